@@ -1,0 +1,37 @@
+cmake_minimum_required(VERSION 3.25)
+project(hmdsim VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(HMDSIM_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(HMDSIM_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# Warnings are errors on project code only (third-party headers are SYSTEM includes).
+# -Wno-restrict: GCC 12 reports false -Wrestrict overlaps in libstdc++'s std::string operator+ at -O3
+# (GCC bug 105329).
+add_library(hmd_warnings INTERFACE)
+target_compile_options(hmd_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                                              -Wno-sign-conversion -Wno-restrict -Werror)
+
+add_subdirectory(optics)
+add_subdirectory(sim)
+add_subdirectory(calib)
+add_subdirectory(apps)
+
+if(HMDSIM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(HMDSIM_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

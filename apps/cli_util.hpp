@@ -1,0 +1,17 @@
+// Helpers shared by the hmdsim subcommands: flag parsing and output. No physics here.
+#pragma once
+
+#include <string>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+namespace hmd::app {
+
+/// Parses "x,y,z" given to `flag`; throws hmd::InputError naming the flag otherwise.
+Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag);
+nlohmann::json to_json(const Eigen::Vector3d& v);
+/// Prints a JSON document (pretty, newline-terminated) on stdout.
+void print_json(const nlohmann::json& doc);
+
+}  // namespace hmd::app

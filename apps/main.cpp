@@ -1,0 +1,23 @@
+// hmdsim: the command-line front end. Subcommands are thin wrappers over the libraries.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "hmd/optics/error.hpp"
+#include "optics_commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"hmdsim: physically based simulation and calibration of eye-tracking VR headset optics"};
+  app.set_version_flag("--version", "hmdsim " HMDSIM_VERSION);
+  app.require_subcommand(1);
+  hmd::app::add_optics_commands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const hmd::InputError& e) {
+    std::cerr << "hmdsim: error: " << e.what() << "\n";
+    return 2;
+  }
+  return 0;
+}

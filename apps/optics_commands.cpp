@@ -1,0 +1,174 @@
+#include "optics_commands.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "cli_util.hpp"
+#include "hmd/optics/error.hpp"
+#include "hmd/optics/medium.hpp"
+#include "hmd/optics/system.hpp"
+#include "hmd/sim/system_file.hpp"
+
+namespace hmd::app {
+namespace {
+
+struct OpticsFlags {
+  std::string material;
+  std::string file;
+  double wavelength_nm = NAN;
+  std::string origin = "0,0,-10";
+  std::string direction = "0,0,1";
+  bool json = false;
+};
+
+double wavelength_or_design(const OpticsFlags& f, const optics::System& system) {
+  const double w = std::isnan(f.wavelength_nm) ? system.design_wavelength_nm : f.wavelength_nm;
+  sim::check_wavelength(system, w, "--wavelength-nm");
+  return w;
+}
+
+void run_ior(const OpticsFlags& f) {
+  const optics::Medium* m = optics::find_material(f.material);
+  if (!m) {
+    std::string names;
+    for (const auto& known : optics::material_catalogue()) names += (names.empty() ? "" : ", ") + known.name;
+    throw InputError("unknown material \"" + f.material + "\" (catalogue: " + names + ")");
+  }
+  if (!std::isfinite(f.wavelength_nm) || !m->valid_at(f.wavelength_nm))
+    throw InputError("--wavelength-nm: " + std::to_string(f.wavelength_nm) + " is outside " + m->name +
+                     "'s data range " + std::to_string(m->min_wavelength_nm) + "-" +
+                     std::to_string(m->max_wavelength_nm) + " nm");
+  const double n = m->index(f.wavelength_nm);
+  if (f.json) {
+    print_json({{"material", m->name}, {"wavelength_nm", f.wavelength_nm}, {"n", n}});
+  } else {
+    std::printf("%s at %.2f nm: n = %.6f\n", m->name.c_str(), f.wavelength_nm, n);
+  }
+}
+
+nlohmann::json optional_json(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); }
+
+void run_paraxial(const OpticsFlags& f) {
+  const optics::System system = sim::load_system_file(f.file);
+  const double w = wavelength_or_design(f, system);
+  const auto p = optics::paraxial(system, w);
+  if (!p) throw InputError(f.file + ": the system has no optical power; paraxial focal data are undefined");
+  if (f.json) {
+    print_json({{"system", system.name},
+                {"wavelength_nm", w},
+                {"power_D", p->power_D},
+                {"efl_mm", p->efl_mm},
+                {"bfl_mm", p->bfl_mm},
+                {"ffl_mm", p->ffl_mm},
+                {"front_principal_mm", p->front_principal_mm},
+                {"rear_principal_mm", p->rear_principal_mm},
+                {"n_object", p->n_object},
+                {"n_image", p->n_image},
+                {"last_powered_surface", p->last_powered_surface},
+                {"entrance_pupil_mm", optional_json(p->entrance_pupil_mm)},
+                {"pupil_magnification", optional_json(p->pupil_magnification)}});
+    return;
+  }
+  std::printf("%s at %.2f nm (positions along +z in mm)\n", system.name.c_str(), w);
+  std::printf("  power                 %10.4f D\n", p->power_D);
+  std::printf("  effective focal len.  %10.4f mm\n", p->efl_mm);
+  std::printf("  front focal point     %10.4f mm from the first vertex\n", p->ffl_mm);
+  std::printf("  back focal point      %10.4f mm from surface %d\n", p->bfl_mm, p->last_powered_surface);
+  std::printf("  front principal plane %10.4f mm from the first vertex\n", p->front_principal_mm);
+  std::printf("  rear principal plane  %10.4f mm from surface %d\n", p->rear_principal_mm, p->last_powered_surface);
+  if (p->entrance_pupil_mm) {
+    std::printf("  entrance pupil        %10.4f mm from the first vertex\n", *p->entrance_pupil_mm);
+    std::printf("  pupil magnification   %10.4f\n", *p->pupil_magnification);
+  } else {
+    std::printf("  entrance pupil        (no surface is marked \"stop\")\n");
+  }
+}
+
+void run_trace(const OpticsFlags& f) {
+  const optics::System system = sim::load_system_file(f.file);
+  const double w = wavelength_or_design(f, system);
+  const Eigen::Vector3d origin = parse_vec3(f.origin, "--origin-mm");
+  const Eigen::Vector3d dir = parse_vec3(f.direction, "--dir");
+  if (dir.norm() == 0.0) throw InputError("--dir: the direction must be non-zero");
+  const optics::Chain chain = system.chain(w);
+  std::vector<optics::TraceEvent> events;
+  const optics::ChainTrace trace = optics::trace_chain(chain, optics::Ray{origin, dir.normalized()}, &events);
+
+  nlohmann::json steps = nlohmann::json::array();
+  for (size_t i = 0; i < events.size(); ++i) {
+    const bool failed = static_cast<int>(i) == trace.failed_surface;
+    const bool located = !(failed && trace.status == optics::TraceStatus::kMiss);
+    const std::string medium = failed ? (i == 0 ? system.object_medium.name : system.surfaces[i - 1].medium_after.name)
+                                      : system.surfaces[i].medium_after.name;
+    steps.push_back({{"index", i},
+                     {"name", system.surfaces[i].name},
+                     {"point_mm", located ? to_json(events[i].point) : nlohmann::json()},
+                     {"direction", to_json(events[i].direction_after)},
+                     {"medium", medium},
+                     {"n", events[i].n_after},
+                     {"status", failed ? optics::to_string(trace.status) : "ok"}});
+  }
+  const bool ok = trace.status == optics::TraceStatus::kOk;
+  if (f.json) {
+    print_json({{"system", system.name},
+                {"wavelength_nm", w},
+                {"origin_mm", to_json(origin)},
+                {"direction", to_json(dir.normalized())},
+                {"status", optics::to_string(trace.status)},
+                {"stopped_at", ok ? nlohmann::json() : nlohmann::json(trace.failed_surface)},
+                {"surfaces", steps}});
+    return;
+  }
+  std::printf("%s at %.2f nm, ray from (%g, %g, %g) mm\n", system.name.c_str(), w, origin.x(), origin.y(),
+              origin.z());
+  std::printf("  %-3s %-22s %-34s %-30s %-18s %s\n", "#", "surface", "point (mm)", "direction after", "medium",
+              "n");
+  for (const auto& s : steps) {
+    const auto& p = s["point_mm"];
+    const auto& d = s["direction"];
+    char point[64] = "-", direction[64];
+    if (!p.is_null())
+      std::snprintf(point, sizeof point, "(%.5f, %.5f, %.5f)", p[0].get<double>(), p[1].get<double>(),
+                    p[2].get<double>());
+    std::snprintf(direction, sizeof direction, "(%.6f, %.6f, %.6f)", d[0].get<double>(), d[1].get<double>(),
+                  d[2].get<double>());
+    std::printf("  %-3d %-22s %-34s %-30s %-18s %.6f  %s\n", s["index"].get<int>(),
+                s["name"].get<std::string>().c_str(), point, direction, s["medium"].get<std::string>().c_str(),
+                s["n"].get<double>(), s["status"].get<std::string>() == "ok" ? "" : s["status"].get<std::string>().c_str());
+  }
+  if (!ok)
+    std::printf("  stopped at surface %d (%s): %s\n", trace.failed_surface,
+                system.surfaces[trace.failed_surface].name.c_str(), optics::to_string(trace.status));
+}
+
+}  // namespace
+
+void add_optics_commands(CLI::App& app) {
+  auto flags = std::make_shared<OpticsFlags>();
+  CLI::App* optics = app.add_subcommand("optics", "Materials, paraxial analysis and ray traces of system files");
+  optics->require_subcommand(1);
+
+  CLI::App* ior = optics->add_subcommand("ior", "Refractive index of a catalogue material");
+  ior->add_option("MATERIAL", flags->material, "Catalogue name (air, pmma, bk7, navarro_cornea, ...)")->required();
+  ior->add_option("--wavelength-nm", flags->wavelength_nm, "Wavelength in nm")->required();
+  ior->add_flag("--json", flags->json, "Print one JSON document");
+  ior->callback([flags] { run_ior(*flags); });
+
+  CLI::App* par = optics->add_subcommand("paraxial", "First-order properties of a system file");
+  par->add_option("FILE", flags->file, "System file (hmdsim.system/1)")->required();
+  par->add_option("--wavelength-nm", flags->wavelength_nm, "Wavelength in nm (default: the design wavelength)");
+  par->add_flag("--json", flags->json, "Print one JSON document");
+  par->callback([flags] { run_paraxial(*flags); });
+
+  CLI::App* trace = optics->add_subcommand("trace", "Trace one ray through a system file");
+  trace->add_option("FILE", flags->file, "System file (hmdsim.system/1)")->required();
+  trace->add_option("--origin-mm", flags->origin, "Ray origin x,y,z in the system frame (mm)")->capture_default_str();
+  trace->add_option("--dir", flags->direction, "Ray direction x,y,z (normalised for you)")->capture_default_str();
+  trace->add_option("--wavelength-nm", flags->wavelength_nm, "Wavelength in nm (default: the design wavelength)");
+  trace->add_flag("--json", flags->json, "Print one JSON document");
+  trace->callback([flags] { run_trace(*flags); });
+}
+
+}  // namespace hmd::app

@@ -1,0 +1,104 @@
+// Exact analytic optical surfaces in double precision, in their local frame: vertex at the origin,
+// axis +z, the surface the graph of its sag z(r) near the vertex. Lengths in mm; curvature c = 1/R
+// in 1/mm with R > 0 when the centre of curvature lies at +z.
+#pragma once
+
+#include <array>
+#include <map>
+#include <optional>
+#include <string>
+#include <variant>
+
+#include "hmd/optics/frames.hpp"
+
+namespace hmd::optics {
+
+struct Plane {};
+
+struct Sphere {
+  double curvature = 0.0;  ///< 1/mm
+};
+
+/// z = c r² / (1 + sqrt(1 − (1+k) c² r²)). k = 0 sphere, −1 paraboloid, < −1 hyperboloid.
+struct Conic {
+  double curvature = 0.0;  ///< 1/mm
+  double conic = 0.0;      ///< k, dimensionless
+};
+
+/// Conic sag plus Σ A_n r^n for even n = 4…16 (A_n in mm^(1−n)); A2 is not used (it duplicates c).
+struct EvenAsphere {
+  static constexpr int kFirstPower = 4;
+  static constexpr int kLastPower = 16;
+  double curvature = 0.0;
+  double conic = 0.0;
+  std::array<double, 7> coefficients{};  ///< A4, A6, …, A16
+
+  double coefficient(int power) const { return coefficients[(power - kFirstPower) / 2]; }
+};
+
+using Shape = std::variant<Plane, Sphere, Conic, EvenAsphere>;
+
+/// No aperture: the surface is unbounded (planes) or bounded only by its sag domain.
+struct Unbounded {};
+struct CircularAperture {
+  double radius = 0.0;  ///< mm
+};
+struct AnnularAperture {
+  double inner_radius = 0.0;  ///< mm; the surface exists only for inner ≤ r ≤ outer
+  double outer_radius = 0.0;  ///< mm
+};
+struct RectangularAperture {
+  double half_width = 0.0;   ///< mm, along local x
+  double half_height = 0.0;  ///< mm, along local y
+};
+using Aperture = std::variant<Unbounded, CircularAperture, AnnularAperture, RectangularAperture>;
+
+struct Surface {
+  Shape shape = Plane{};
+  Aperture aperture = Unbounded{};
+};
+
+/// Largest radial distance (mm) at which the sag is defined: 1/sqrt((1+k)c²) or +inf.
+double sag_domain_radius(const Shape& shape);
+/// Sag z(r) (mm) at r² = x² + y² (mm²). Undefined (NaN) outside the sag domain.
+double sag(const Shape& shape, double r2);
+/// (dz/dr) / r (1/mm), finite at r = 0. The unit normal is normalize(−x·s, −y·s, 1).
+double sag_slope_over_r(const Shape& shape, double r2);
+/// Unit normal at local point (x, y) on the surface, oriented with n_z > 0.
+Vec3 surface_normal(const Shape& shape, double x, double y);
+bool inside_aperture(const Aperture& aperture, double x, double y);
+
+enum class HitStatus { kHit, kMiss, kOutsideAperture, kNoConvergence };
+const char* to_string(HitStatus status);
+
+struct SurfaceHit {
+  double t = 0.0;  ///< ray parameter, mm
+  Vec3 point = Vec3::Zero();
+  Vec3 normal = Vec3::UnitZ();  ///< unit, n_z > 0 (see surface_normal)
+  bool in_aperture = false;
+};
+
+/// Every crossing of the ray with the surface (on its sag branch, inside the sag domain) with t > t_min,
+/// whether or not inside the aperture (see SurfaceHit::in_aperture),
+/// sorted by t: at most two (a ray starting inside glass sees the far root first).
+struct SurfaceCrossings {
+  int count = 0;
+  std::array<SurfaceHit, 2> hits{};
+  bool converged = true;  ///< false when an asphere Newton solve did not reach tolerance
+};
+
+/// The Newton tolerance of the asphere solve: the crossing lies within this distance (mm) of the surface.
+inline constexpr double kAsphereToleranceMm = 1e-11;
+
+SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray_in_surface, double t_min);
+
+struct HitResult {
+  HitStatus status = HitStatus::kMiss;
+  SurfaceHit hit;
+};
+
+/// The first crossing after t_min. kOutsideAperture when that crossing falls outside the aperture
+/// (sequential semantics: the ray is vignetted there).
+HitResult intersect(const Surface& surface, const Ray& ray_in_surface, double t_min = 1e-9);
+
+}  // namespace hmd::optics

@@ -1,0 +1,56 @@
+// Coaxial sequential optical systems and their paraxial (first-order) analysis.
+// The system frame: the first surface's vertex at the origin, the optical axis +z, light travelling +z.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hmd/optics/chain.hpp"
+#include "hmd/optics/medium.hpp"
+
+namespace hmd::optics {
+
+struct SystemSurface {
+  std::string name;
+  Surface surface;
+  double thickness = 0.0;  ///< mm, from this vertex to the next along +z (unused after the last)
+  Medium medium_after;     ///< the medium the ray enters
+  bool is_stop = false;    ///< the aperture stop (its aperture's outer radius is the stop radius)
+};
+
+struct System {
+  std::string name;
+  Medium object_medium;
+  std::vector<SystemSurface> surfaces;
+  double design_wavelength_nm = 587.56;
+
+  double vertex_z(size_t index) const;  ///< mm
+  int stop_index() const;               ///< −1 when no surface is the stop
+  /// First media out of their data range at this wavelength, or empty.
+  std::string media_invalid_at(double wavelength_nm) const;
+  /// The surfaces placed along the axis with indices resolved at `wavelength_nm`.
+  Chain chain(double wavelength_nm) const;
+};
+
+/// First-order properties. Positions along +z, mm. Power is −C of the reduced (y, n·u) ray-transfer
+/// matrix [A B; C D] from the first vertex to the last powered surface.
+struct Paraxial {
+  double power_D = 0.0;      ///< dioptres (1000 · Φ with Φ in 1/mm)
+  double efl_mm = 0.0;       ///< equivalent focal length 1/Φ (in air units)
+  double ffl_mm = 0.0;       ///< front focal point, from the first vertex (negative: in front)
+  double bfl_mm = 0.0;       ///< rear focal point, from the last powered surface's vertex
+  double front_principal_mm = 0.0;  ///< from the first vertex
+  double rear_principal_mm = 0.0;   ///< from the last powered surface's vertex
+  double n_object = 1.0, n_image = 1.0;
+  int last_powered_surface = -1;
+  /// Entrance pupil (the stop imaged into object space): position from the first vertex and its
+  /// magnification (entrance pupil diameter / stop diameter). Empty without a stop.
+  std::optional<double> entrance_pupil_mm;
+  std::optional<double> pupil_magnification;
+};
+
+/// nullopt for an afocal or powerless system (Φ = 0), where focal quantities are undefined.
+std::optional<Paraxial> paraxial(const System& system, double wavelength_nm);
+
+}  // namespace hmd::optics

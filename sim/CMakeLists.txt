@@ -1,0 +1,7 @@
+# hmd::sim: file formats and (from the renderer issue on) the scene, Embree renderer and sensor.
+add_library(hmd_sim
+  src/json_reader.cpp
+  src/system_file.cpp)
+add_library(hmd::sim ALIAS hmd_sim)
+target_include_directories(hmd_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(hmd_sim PUBLIC hmd::optics nlohmann_json::nlohmann_json PRIVATE hmd_warnings)

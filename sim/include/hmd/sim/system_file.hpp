@@ -1,0 +1,24 @@
+// Sequential-system files ("format": "hmdsim.system/1", docs/system-format.md): lenses and schematic
+// eyes as ordered surfaces and media. Loading validates everything and throws hmd::InputError.
+#pragma once
+
+#include <string>
+
+#include "hmd/optics/system.hpp"
+#include "hmd/sim/json_reader.hpp"
+
+namespace hmd::sim {
+
+inline constexpr const char* kSystemFormat = "hmdsim.system/1";
+
+optics::System load_system_file(const std::string& path);
+/// Reads a system from the object at `pointer` of a document (scene files embed systems this way).
+optics::System read_system(const JsonDocument& doc, const std::string& pointer);
+
+/// A medium: a catalogue name (string) or an inline model object, at `pointer`.
+optics::Medium read_medium(const JsonDocument& doc, const std::string& pointer);
+/// Throws unless `wavelength_nm` is finite and inside every medium's validity range; `what` names
+/// the source of the wavelength (a flag or a field) in the message.
+void check_wavelength(const optics::System& system, double wavelength_nm, const std::string& what);
+
+}  // namespace hmd::sim

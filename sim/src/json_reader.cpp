@@ -1,0 +1,272 @@
+#include "hmd/sim/json_reader.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace hmd::sim {
+namespace {
+
+/// Walks already-valid JSON text and records where each value starts, keyed by JSON pointer.
+/// nlohmann::json keeps no positions and silently keeps the last of duplicate keys; this pass adds both.
+class PositionIndexer {
+ public:
+  PositionIndexer(const std::string& text, const std::string& file,
+                  std::unordered_map<std::string, std::pair<int, int>>& out)
+      : text_(text), file_(file), out_(out) {}
+
+  void run() {
+    skip_ws();
+    value("");
+  }
+
+ private:
+  void advance() {
+    if (text_[pos_] == '\n') {
+      ++line_;
+      column_ = 1;
+    } else if ((static_cast<unsigned char>(text_[pos_]) & 0xC0) != 0x80) {
+      ++column_;  // count code points, not UTF-8 continuation bytes
+    }
+    ++pos_;
+  }
+  void skip_ws() {
+    while (pos_ < text_.size() && std::isspace(static_cast<unsigned char>(text_[pos_]))) advance();
+  }
+  std::string string_token() {
+    std::string s;
+    advance();  // opening quote
+    while (text_[pos_] != '"') {
+      if (text_[pos_] == '\\') {
+        advance();
+        const char e = text_[pos_];
+        switch (e) {
+          case 'n': s += '\n'; break;
+          case 't': s += '\t'; break;
+          case 'r': s += '\r'; break;
+          case 'b': s += '\b'; break;
+          case 'f': s += '\f'; break;
+          case 'u': {
+            // Keys with \u escapes are rare; keep the escape literally so the pointer stays unique.
+            s += "\\u";
+            break;
+          }
+          default: s += e;
+        }
+      } else {
+        s += text_[pos_];
+      }
+      advance();
+    }
+    advance();  // closing quote
+    return s;
+  }
+  void value(const std::string& pointer) {
+    out_.emplace(pointer, std::make_pair(line_, column_));
+    const char c = text_[pos_];
+    if (c == '{') {
+      advance();
+      std::set<std::string> seen;
+      skip_ws();
+      while (text_[pos_] != '}') {
+        const int key_line = line_, key_column = column_;
+        const std::string key = string_token();
+        const std::string child = pointer + "/" + escape_pointer_token(key);
+        if (!seen.insert(key).second)
+          throw InputError(SourceLocation{file_, key_line, key_column, child}, "duplicate key \"" + key + "\"");
+        skip_ws();
+        advance();  // ':'
+        skip_ws();
+        value(child);
+        skip_ws();
+        if (text_[pos_] == ',') {
+          advance();
+          skip_ws();
+        }
+      }
+      advance();
+    } else if (c == '[') {
+      advance();
+      skip_ws();
+      for (int index = 0; text_[pos_] != ']'; ++index) {
+        value(pointer + "/" + std::to_string(index));
+        skip_ws();
+        if (text_[pos_] == ',') {
+          advance();
+          skip_ws();
+        }
+      }
+      advance();
+    } else if (c == '"') {
+      string_token();
+    } else {
+      while (pos_ < text_.size() && !std::isspace(static_cast<unsigned char>(text_[pos_])) &&
+             text_[pos_] != ',' && text_[pos_] != '}' && text_[pos_] != ']')
+        advance();
+    }
+  }
+
+  const std::string& text_;
+  const std::string& file_;
+  std::unordered_map<std::string, std::pair<int, int>>& out_;
+  size_t pos_ = 0;
+  int line_ = 1, column_ = 1;
+};
+
+std::pair<int, int> line_column_of_byte(const std::string& text, size_t byte) {
+  int line = 1, column = 1;
+  for (size_t i = 0; i < byte && i < text.size(); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      column = 1;
+    } else if ((static_cast<unsigned char>(text[i]) & 0xC0) != 0x80) {
+      ++column;
+    }
+  }
+  return {line, column};
+}
+
+}  // namespace
+
+std::string escape_pointer_token(const std::string& key) {
+  std::string out;
+  for (char c : key) {
+    if (c == '~') out += "~0";
+    else if (c == '/') out += "~1";
+    else out += c;
+  }
+  return out;
+}
+
+std::string describe_type(const nlohmann::json& v) {
+  if (v.is_null()) return "null";
+  if (v.is_boolean()) return "a boolean";
+  if (v.is_number()) return "a number";
+  if (v.is_string()) return "a string";
+  if (v.is_array()) return "an array";
+  return "an object";
+}
+
+JsonDocument JsonDocument::from_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(SourceLocation{path, 0, 0, ""}, "cannot open file");
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) throw InputError(SourceLocation{path, 0, 0, ""}, "cannot read file");
+  return from_text(buffer.str(), path);
+}
+
+JsonDocument JsonDocument::from_text(const std::string& text, const std::string& name) {
+  JsonDocument doc;
+  doc.file_ = name;
+  try {
+    doc.root_ = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    // e.byte is the 1-based index of the last byte read; report the position of that byte.
+    const auto [line, column] = line_column_of_byte(text, e.byte > 0 ? e.byte - 1 : 0);
+    std::string what = e.what();
+    const auto at = what.find("syntax error");
+    if (at != std::string::npos) what = what.substr(at);
+    throw InputError(SourceLocation{name, line, column, ""}, "invalid JSON: " + what);
+  }
+  PositionIndexer(text, name, doc.positions_).run();
+  return doc;
+}
+
+SourceLocation JsonDocument::locate(const std::string& pointer) const {
+  const auto it = positions_.find(pointer);
+  if (it == positions_.end()) return SourceLocation{file_, 0, 0, pointer};
+  return SourceLocation{file_, it->second.first, it->second.second, pointer.empty() ? "/" : pointer};
+}
+
+void JsonDocument::fail(const std::string& pointer, const std::string& message) const {
+  throw InputError(locate(pointer), message);
+}
+
+ObjectReader::ObjectReader(const JsonDocument& doc, const std::string& pointer)
+    : doc_(doc), object_(doc.root().at(nlohmann::json::json_pointer(pointer))), pointer_(pointer) {
+  if (!object_.is_object()) doc_.fail(pointer_, "expected an object, found " + describe_type(object_));
+}
+
+std::string ObjectReader::child(const std::string& key) const { return pointer_ + "/" + escape_pointer_token(key); }
+
+bool ObjectReader::has(const std::string& key) const { return object_.contains(key); }
+
+void ObjectReader::fail(const std::string& key, const std::string& message) const {
+  doc_.fail(key.empty() ? pointer_ : child(key), message);
+}
+
+const nlohmann::json& ObjectReader::required(const std::string& key) {
+  if (!object_.contains(key)) doc_.fail(pointer_, "missing required field \"" + key + "\"");
+  read_.insert(key);
+  return object_.at(key);
+}
+
+const nlohmann::json& ObjectReader::value(const std::string& key) { return required(key); }
+
+double ObjectReader::number(const std::string& key) {
+  const nlohmann::json& v = required(key);
+  if (!v.is_number()) fail(key, "expected a number, found " + describe_type(v));
+  const double x = v.get<double>();
+  if (!std::isfinite(x)) fail(key, "expected a finite number");
+  return x;
+}
+
+double ObjectReader::number_or(const std::string& key, double fallback) {
+  return has(key) ? number(key) : fallback;
+}
+
+int ObjectReader::integer_or(const std::string& key, int fallback) {
+  if (!has(key)) return fallback;
+  const nlohmann::json& v = required(key);
+  if (!v.is_number_integer()) fail(key, "expected an integer, found " + describe_type(v));
+  return v.get<int>();
+}
+
+std::string ObjectReader::string(const std::string& key) {
+  const nlohmann::json& v = required(key);
+  if (!v.is_string()) fail(key, "expected a string, found " + describe_type(v));
+  return v.get<std::string>();
+}
+
+std::string ObjectReader::string_or(const std::string& key, const std::string& fallback) {
+  return has(key) ? string(key) : fallback;
+}
+
+bool ObjectReader::boolean_or(const std::string& key, bool fallback) {
+  if (!has(key)) return fallback;
+  const nlohmann::json& v = required(key);
+  if (!v.is_boolean()) fail(key, "expected true or false, found " + describe_type(v));
+  return v.get<bool>();
+}
+
+std::vector<double> ObjectReader::numbers(const std::string& key) {
+  const nlohmann::json& v = required(key);
+  if (!v.is_array()) fail(key, "expected an array of numbers, found " + describe_type(v));
+  std::vector<double> out;
+  for (size_t i = 0; i < v.size(); ++i) {
+    const std::string at = child(key) + "/" + std::to_string(i);
+    if (!v[i].is_number()) doc_.fail(at, "expected a number, found " + describe_type(v[i]));
+    out.push_back(v[i].get<double>());
+    if (!std::isfinite(out.back())) doc_.fail(at, "expected a finite number");
+  }
+  return out;
+}
+
+std::vector<std::string> ObjectReader::keys() const {
+  std::vector<std::string> out;
+  for (const auto& item : object_.items()) out.push_back(item.key());
+  std::sort(out.begin(), out.end(), [&](const std::string& a, const std::string& b) {
+    const SourceLocation la = doc_.locate(child(a)), lb = doc_.locate(child(b));
+    return std::tie(la.line, la.column) < std::tie(lb.line, lb.column);
+  });
+  return out;
+}
+
+void ObjectReader::finish() const {
+  for (const std::string& key : keys())
+    if (!read_.count(key)) fail(key, "unknown key \"" + key + "\"");
+}
+
+}  // namespace hmd::sim
