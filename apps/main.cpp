@@ -14,7 +14,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    std::cerr << "hmdsim: error: " << e.what() << " (see hmdsim --help)\n";
+    return e.get_exit_code();
   } catch (const hmd::InputError& e) {
     std::cerr << "hmdsim: error: " << e.what() << "\n";
     return 2;

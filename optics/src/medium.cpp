@@ -12,7 +12,7 @@ struct Overloaded : Ts... {
 };
 
 double navarro_index(const NavarroDispersion& m, double lambda_um) {
-  // α_i(λ) = a + b λ² + c / λ² + d / λ⁴ (Navarro et al. 1985, Table of dispersion coefficients).
+  // α_i(λ) = a + b λ² + c / λ² + d / λ⁴ (Navarro et al. 1985, dispersion coefficients).
   static constexpr double kAlpha[4][4] = {
       {0.66147196, -0.40352796, -0.28046790, 0.03385979},
       {-4.20146383, 2.73508956, 1.50543784, -0.11593235},

@@ -98,31 +98,45 @@ int quadric_roots(ConicParams q, const Ray& ray, double t_min, std::array<double
   return n;
 }
 
+/// Sag and (dz/dr)/r of an even asphere at r², sharing one square root; false outside the sag domain.
+bool asphere_sag_and_slope(const EvenAsphere& s, double r2, double& z, double& slope_over_r) {
+  const double arg = 1.0 - (1.0 + s.conic) * s.curvature * s.curvature * r2;
+  if (arg <= 0.0) return false;
+  const double root = std::sqrt(arg);
+  z = s.curvature * r2 / (1.0 + root) + polynomial_sag(s, r2);
+  slope_over_r = s.curvature / root + polynomial_slope_over_r(s, r2);
+  return true;
+}
+
 /// Newton on g(t) = z(t) − sag(r²(t)) from `t`. Returns false without convergence.
 bool newton_asphere(const EvenAsphere& s, const Ray& ray, double& t) {
-  const Shape shape = s;
   const Vec3& o = ray.origin;
   const Vec3& d = ray.direction;
-  for (int iter = 0; iter < 60; ++iter) {
-    const Vec3 p = o + t * d;
-    const double r2 = p.x() * p.x() + p.y() * p.y();
-    const double g = p.z() - sag(shape, r2);
-    if (!std::isfinite(g)) return false;
-    const double dg = d.z() - sag_slope_over_r(shape, r2) * (p.x() * d.x() + p.y() * d.y());
-    if (!std::isfinite(dg) || dg == 0.0) return false;
+  const auto residual = [&](double at, double& g, double& dg) {
+    const Vec3 p = o + at * d;
+    double z = 0.0, slope = 0.0;
+    if (!asphere_sag_and_slope(s, p.x() * p.x() + p.y() * p.y(), z, slope)) return false;
+    g = p.z() - z;
+    dg = d.z() - slope * (p.x() * d.x() + p.y() * d.y());
+    return true;
+  };
+  double g = 0.0, dg = 0.0;
+  if (!residual(t, g, dg)) return false;
+  for (int iter = 0; iter < 30; ++iter) {
+    // The vertical residual |g| bounds the distance to the surface.
+    if (std::abs(g) <= kAsphereToleranceMm * 1e-2) return true;
+    if (dg == 0.0 || !std::isfinite(dg)) return false;
     double step = g / dg;
-    // Backtrack when the step leaves the sag domain.
-    for (int halvings = 0; halvings < 30; ++halvings) {
-      const Vec3 trial = o + (t - step) * d;
-      if (std::isfinite(sag(shape, trial.x() * trial.x() + trial.y() * trial.y()))) break;
+    double g_next = 0.0, dg_next = 0.0;
+    int halvings = 0;
+    while (!residual(t - step, g_next, dg_next)) {  // backtrack into the sag domain
+      if (++halvings > 40) return false;
       step *= 0.5;
     }
     t -= step;
-    // The vertical residual |g| bounds the distance to the surface; stop once the step is below it.
-    if (std::abs(step) <= kAsphereToleranceMm * 1e-2 || std::abs(g) <= kAsphereToleranceMm * 1e-2) {
-      const Vec3 q = o + t * d;
-      return std::abs(q.z() - sag(shape, q.x() * q.x() + q.y() * q.y())) <= kAsphereToleranceMm;
-    }
+    g = g_next;
+    dg = dg_next;
+    if (std::abs(step) <= kAsphereToleranceMm * 1e-3) return std::abs(g) <= kAsphereToleranceMm;
   }
   return false;
 }
@@ -178,6 +192,14 @@ bool inside_aperture(const Aperture& aperture, double x, double y) {
       aperture);
 }
 
+double aperture_outer_radius(const Aperture& a) {
+  return std::visit(Overloaded{[](const Unbounded&) { return kInf; },
+                               [](const CircularAperture& c) { return c.radius; },
+                               [](const AnnularAperture& c) { return c.outer_radius; },
+                               [](const RectangularAperture& c) { return std::hypot(c.half_width, c.half_height); }},
+                    a);
+}
+
 SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_min) {
   const Shape& shape = surface.shape;
   SurfaceCrossings out;
@@ -192,9 +214,12 @@ SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_
       roots[0] = -ray.origin.z() / ray.direction.z();
       n = 1;
     }
+    const double seed_limit = 1.5 * aperture_outer_radius(surface.aperture) + 1.0;
     int kept = 0;
     for (int i = 0; i < n; ++i) {
       double t = roots[i];
+      const Vec3 seed = ray.at(t);
+      if (std::hypot(seed.x(), seed.y()) > seed_limit) continue;
       if (!newton_asphere(*asphere, ray, t)) {
         out.converged = false;
         continue;

@@ -12,9 +12,9 @@ namespace {
 /// nlohmann::json keeps no positions and silently keeps the last of duplicate keys; this pass adds both.
 class PositionIndexer {
  public:
-  PositionIndexer(const std::string& text, const std::string& file,
-                  std::unordered_map<std::string, std::pair<int, int>>& out)
-      : text_(text), file_(file), out_(out) {}
+  using Positions = std::unordered_map<std::string, std::pair<int, int>>;
+  PositionIndexer(const std::string& text, const std::string& file, Positions& values, Positions& keys)
+      : text_(text), file_(file), out_(values), keys_(keys) {}
 
   void run() {
     skip_ws();
@@ -75,6 +75,7 @@ class PositionIndexer {
         const std::string child = pointer + "/" + escape_pointer_token(key);
         if (!seen.insert(key).second)
           throw InputError(SourceLocation{file_, key_line, key_column, child}, "duplicate key \"" + key + "\"");
+        keys_.emplace(child, std::make_pair(key_line, key_column));
         skip_ws();
         advance();  // ':'
         skip_ws();
@@ -109,7 +110,8 @@ class PositionIndexer {
 
   const std::string& text_;
   const std::string& file_;
-  std::unordered_map<std::string, std::pair<int, int>>& out_;
+  Positions& out_;
+  Positions& keys_;
   size_t pos_ = 0;
   int line_ = 1, column_ = 1;
 };
@@ -170,7 +172,7 @@ JsonDocument JsonDocument::from_text(const std::string& text, const std::string&
     if (at != std::string::npos) what = what.substr(at);
     throw InputError(SourceLocation{name, line, column, ""}, "invalid JSON: " + what);
   }
-  PositionIndexer(text, name, doc.positions_).run();
+  PositionIndexer(text, name, doc.positions_, doc.key_positions_).run();
   return doc;
 }
 
@@ -178,6 +180,12 @@ SourceLocation JsonDocument::locate(const std::string& pointer) const {
   const auto it = positions_.find(pointer);
   if (it == positions_.end()) return SourceLocation{file_, 0, 0, pointer};
   return SourceLocation{file_, it->second.first, it->second.second, pointer.empty() ? "/" : pointer};
+}
+
+SourceLocation JsonDocument::locate_key(const std::string& pointer) const {
+  const auto it = key_positions_.find(pointer);
+  if (it == key_positions_.end()) return locate(pointer);
+  return SourceLocation{file_, it->second.first, it->second.second, pointer};
 }
 
 void JsonDocument::fail(const std::string& pointer, const std::string& message) const {
@@ -266,7 +274,7 @@ std::vector<std::string> ObjectReader::keys() const {
 
 void ObjectReader::finish() const {
   for (const std::string& key : keys())
-    if (!read_.count(key)) fail(key, "unknown key \"" + key + "\"");
+    if (!read_.count(key)) throw InputError(doc_.locate_key(child(key)), "unknown key \"" + key + "\"");
 }
 
 }  // namespace hmd::sim

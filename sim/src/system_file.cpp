@@ -137,19 +137,11 @@ optics::Aperture read_aperture(const JsonDocument& doc, const std::string& point
   return aperture;
 }
 
-/// Largest radial extent of an aperture (mm), +inf when unbounded.
-double outer_radius(const optics::Aperture& a) {
-  if (const auto* c = std::get_if<optics::CircularAperture>(&a)) return c->radius;
-  if (const auto* c = std::get_if<optics::AnnularAperture>(&a)) return c->outer_radius;
-  if (const auto* c = std::get_if<optics::RectangularAperture>(&a)) return std::hypot(c->half_width, c->half_height);
-  return INFINITY;
-}
-
 /// Rejects consecutive surfaces that cross inside their common aperture (negative edge thickness).
 void check_no_crossing(const JsonDocument& doc, const std::string& surfaces_pointer, const optics::System& s) {
   for (size_t i = 0; i + 1 < s.surfaces.size(); ++i) {
-    const double r_max = std::min(outer_radius(s.surfaces[i].surface.aperture),
-                                  outer_radius(s.surfaces[i + 1].surface.aperture));
+    const double r_max = std::min(optics::aperture_outer_radius(s.surfaces[i].surface.aperture),
+                                  optics::aperture_outer_radius(s.surfaces[i + 1].surface.aperture));
     if (!std::isfinite(r_max)) continue;
     for (int k = 1; k <= 64; ++k) {
       const double r = r_max * k / 64.0;
@@ -220,7 +212,7 @@ optics::System read_system(const JsonDocument& doc, const std::string& pointer) 
       surface.surface.aperture = read_aperture(doc, s.child("aperture"));
     }
     const double domain = optics::sag_domain_radius(surface.surface.shape);
-    const double extent = outer_radius(surface.surface.aperture);
+    const double extent = optics::aperture_outer_radius(surface.surface.aperture);
     if (extent > domain) {
       const bool sphere = std::holds_alternative<optics::Sphere>(surface.surface.shape);
       s.fail("aperture", "the aperture reaches r = " + fmt(extent) + " mm, beyond the " +

@@ -23,8 +23,9 @@ struct Sellmeier {
   std::vector<double> c_um2;
 };
 
-/// Navarro, Santamaría & Bescós (1985) ocular dispersion: n(λ) = Σ α_i(λ) n_i with α_i quartic in
-/// λ and 1/λ (µm), interpolating the medium's indices at 365, 486.1, 656.3 and 1014 nm.
+/// Navarro, Santamaría & Bescós (1985) ocular dispersion: n(λ) = Σ α_i(λ) n_i, a weighted sum of the
+/// medium's indices at 365, 486.1, 656.3 and 1014 nm with α_i = a_i + b_i λ² + c_i/λ² + d_i/λ⁴ (λ in µm;
+/// the weights sum to 1 at every λ; they are a fit, not an exact interpolation through the four).
 struct NavarroDispersion {
   std::array<double, 4> n_ref{};  ///< n at 365.0, 486.1, 656.3, 1014.0 nm
 };

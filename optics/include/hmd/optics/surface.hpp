@@ -67,6 +67,8 @@ double sag_slope_over_r(const Shape& shape, double r2);
 /// Unit normal at local point (x, y) on the surface, oriented with n_z > 0.
 Vec3 surface_normal(const Shape& shape, double x, double y);
 bool inside_aperture(const Aperture& aperture, double x, double y);
+/// Largest radial distance (mm) an aperture reaches; +inf when unbounded.
+double aperture_outer_radius(const Aperture& aperture);
 
 enum class HitStatus { kHit, kMiss, kOutsideAperture, kNoConvergence };
 const char* to_string(HitStatus status);
@@ -79,7 +81,9 @@ struct SurfaceHit {
 };
 
 /// Every crossing of the ray with the surface (on its sag branch, inside the sag domain) with t > t_min,
-/// whether or not inside the aperture (see SurfaceHit::in_aperture),
+/// whether or not inside the aperture (see SurfaceHit::in_aperture). Aspheres are solved by Newton from
+/// each root of their base conic; a conic root farther than 1.5 × the aperture's outer radius + 1 mm
+/// from the axis seeds no solve (an asphere's polynomial is not meaningful that far out),
 /// sorted by t: at most two (a ray starting inside glass sees the far root first).
 struct SurfaceCrossings {
   int count = 0;

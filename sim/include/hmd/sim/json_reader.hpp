@@ -25,12 +25,15 @@ class JsonDocument {
   const std::string& file() const { return file_; }
   /// File, line and column of the value at `pointer` (of its key's value; unknown pointers: 0:0).
   SourceLocation locate(const std::string& pointer) const;
+  /// Where the key of the member at `pointer` is written (for unknown-key errors).
+  SourceLocation locate_key(const std::string& pointer) const;
   [[noreturn]] void fail(const std::string& pointer, const std::string& message) const;
 
  private:
   std::string file_;
   nlohmann::json root_;
-  std::unordered_map<std::string, std::pair<int, int>> positions_;  // pointer -> (line, column)
+  std::unordered_map<std::string, std::pair<int, int>> positions_;      // pointer -> (line, column) of value
+  std::unordered_map<std::string, std::pair<int, int>> key_positions_;  // pointer -> (line, column) of key
 };
 
 /// Reads one JSON object field by field. Every key must be read (or listed as ignorable) before

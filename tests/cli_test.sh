@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# The CLI as a user drives it: --json documents on stdout, and for bad input one error line on stderr,
+# exit code 2 (1 or more for flag errors), nothing on stdout. Usage: cli_test.sh HMDSIM SOURCE_DIR
+set -u
+hmdsim=$1
+src=$2
+failures=0
+passes=0
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+check() {  # check NAME CONDITION-EXIT-STATUS MESSAGE
+  if [ "$2" -eq 0 ]; then passes=$((passes + 1)); else failures=$((failures + 1)); echo "FAIL: $1: $3"; fi
+}
+
+# expect_ok NAME JQ-LIKE-REGEX ARGS...: exit 0, stdout a JSON document matching REGEX.
+expect_ok() {
+  local name=$1 pattern=$2; shift 2
+  "$hmdsim" "$@" >"$tmp/out" 2>"$tmp/err"; local rc=$?
+  check "$name" $(( rc != 0 )) "exit $rc, stderr: $(cat "$tmp/err")"
+  /usr/bin/python3 -c 'import json,sys; json.load(open(sys.argv[1]))' "$tmp/out" 2>/dev/null
+  check "$name" $? "stdout is not one JSON document"
+  grep -Eq -- "$pattern" "$tmp/out"
+  check "$name" $? "stdout does not match /$pattern/: $(head -c 400 "$tmp/out")"
+}
+
+# expect_error NAME EXIT MESSAGE-REGEX ARGS...: exit EXIT, one stderr line matching, empty stdout.
+expect_error() {
+  local name=$1 want_rc=$2 pattern=$3; shift 3
+  "$hmdsim" "$@" >"$tmp/out" 2>"$tmp/err"; local rc=$?
+  check "$name" $(( rc != want_rc )) "exit $rc, want $want_rc"
+  grep -Eq -- "$pattern" "$tmp/err"
+  check "$name" $? "stderr does not match /$pattern/: $(cat "$tmp/err")"
+  check "$name" $(( $(wc -l <"$tmp/err") != 1 )) "stderr has $(wc -l <"$tmp/err") lines, want 1"
+  check "$name" $(( $(wc -c <"$tmp/out") != 0 )) "stdout not empty"
+}
+
+gle=$src/scenes/eyes/gullstrand-legrand.json
+dk1=$src/scenes/lenses/dk1.json
+
+expect_ok ior_json '"n": 1\.4837[89]' optics ior pmma --wavelength-nm 830 --json
+expect_ok paraxial_json '"power_D": 59\.9[3-5]' optics paraxial "$gle" --json
+expect_ok paraxial_pupil '"entrance_pupil_mm": 3\.0[34]' optics paraxial "$gle" --json
+expect_ok paraxial_ir '"wavelength_nm": 850' optics paraxial "$dk1" --wavelength-nm 850 --json
+expect_ok trace_json '"status": "ok"' optics trace "$dk1" --origin-mm 0,5,-12 --dir 0,0,1 --json
+expect_ok trace_vignetted '"status": "outside the aperture"' optics trace "$dk1" --origin-mm 0,25,-12 --json
+expect_ok trace_eye '"stopped_at": null' optics trace "$gle" --origin-mm 0,1,-20 --json
+
+expect_error unknown_material 2 'unknown material "unobtainium"' optics ior unobtainium --wavelength-nm 830
+expect_error ior_range 2 'outside pmma' optics ior pmma --wavelength-nm 2000
+expect_error bad_vector 2 '^hmdsim: error: --dir: expected three' optics trace "$dk1" --dir 0,0
+expect_error zero_dir 2 '--dir: the direction must be non-zero' optics trace "$dk1" --dir 0,0,0
+expect_error nan_origin 2 '--origin-mm: expected three finite' optics trace "$dk1" --origin-mm nan,0,0
+expect_error missing_file 2 '/nonexistent/system.json: cannot open file' optics paraxial /nonexistent/system.json
+expect_error wavelength_range 2 '--wavelength-nm: 300 nm is outside medium "pmma"' optics paraxial "$dk1" --wavelength-nm 300
+printf '{"format": "hmdsim.system/1", "name": "x", "design_wavelength_nm": 589,\n "surfaces": [{"type": "sphere", "radius_mm": "big", "medium": "air"}]}\n' >"$tmp/bad.json"
+expect_error bad_file 2 "bad.json:2:47: /surfaces/0/radius_mm: expected a number" optics paraxial "$tmp/bad.json"
+printf '{"format": "hmdsim.system/1", "name": "plate", "design_wavelength_nm": 589, "surfaces": [{"type": "plane", "thickness_mm": 2, "medium": "bk7"}, {"type": "plane", "medium": "air"}]}' >"$tmp/plate.json"
+expect_error afocal 2 'no optical power' optics paraxial "$tmp/plate.json" --json
+expect_error bad_flag 109 'no-such-flag' optics paraxial "$gle" --no-such-flag
+
+echo "$passes passed, $failures failed"
+[ "$failures" -eq 0 ]
