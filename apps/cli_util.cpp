@@ -14,8 +14,10 @@ Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag) {
   };
   std::vector<std::string> parts(1);
   for (char c : text) {
-    if (c == ',') parts.emplace_back();
-    else parts.back() += c;
+    if (c == ',')
+      parts.emplace_back();
+    else
+      parts.back() += c;
   }
   if (parts.size() != 3) throw bad();
   Eigen::Vector3d v;
@@ -31,8 +33,12 @@ Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag) {
   return v;
 }
 
-nlohmann::json to_json(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+nlohmann::json to_json(const Eigen::Vector3d& v) {
+  return nlohmann::json::array({v.x(), v.y(), v.z()});
+}
 
-void print_json(const nlohmann::json& doc) { std::cout << doc.dump(2) << "\n"; }
+void print_json(const nlohmann::json& doc) {
+  std::cout << doc.dump(2) << "\n";
+}
 
 }  // namespace hmd::app

@@ -20,6 +20,10 @@ int main(int argc, char** argv) {
   } catch (const hmd::InputError& e) {
     std::cerr << "hmdsim: error: " << e.what() << "\n";
     return 2;
+  } catch (const std::exception& e) {
+    // Not bad input: a bug or an exhausted resource. Still one line and a clean exit.
+    std::cerr << "hmdsim: internal error: " << e.what() << "\n";
+    return 3;
   }
   return 0;
 }

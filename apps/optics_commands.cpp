@@ -48,7 +48,9 @@ void run_ior(const OpticsFlags& f) {
   }
 }
 
-nlohmann::json optional_json(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); }
+nlohmann::json optional_json(const std::optional<double>& v) {
+  return v ? nlohmann::json(*v) : nlohmann::json();
+}
 
 void run_paraxial(const OpticsFlags& f) {
   const optics::System system = sim::load_system_file(f.file);
@@ -77,7 +79,8 @@ void run_paraxial(const OpticsFlags& f) {
   std::printf("  front focal point     %10.4f mm from the first vertex\n", p->ffl_mm);
   std::printf("  back focal point      %10.4f mm from surface %d\n", p->bfl_mm, p->last_powered_surface);
   std::printf("  front principal plane %10.4f mm from the first vertex\n", p->front_principal_mm);
-  std::printf("  rear principal plane  %10.4f mm from surface %d\n", p->rear_principal_mm, p->last_powered_surface);
+  std::printf("  rear principal plane  %10.4f mm from surface %d\n", p->rear_principal_mm,
+              p->last_powered_surface);
   if (p->entrance_pupil_mm) {
     std::printf("  entrance pupil        %10.4f mm from the first vertex\n", *p->entrance_pupil_mm);
     std::printf("  pupil magnification   %10.4f\n", *p->pupil_magnification);
@@ -100,8 +103,9 @@ void run_trace(const OpticsFlags& f) {
   for (size_t i = 0; i < events.size(); ++i) {
     const bool failed = static_cast<int>(i) == trace.failed_surface;
     const bool located = !(failed && trace.status == optics::TraceStatus::kMiss);
-    const std::string medium = failed ? (i == 0 ? system.object_medium.name : system.surfaces[i - 1].medium_after.name)
-                                      : system.surfaces[i].medium_after.name;
+    const std::string medium =
+        failed ? (i == 0 ? system.object_medium.name : system.surfaces[i - 1].medium_after.name)
+               : system.surfaces[i].medium_after.name;
     steps.push_back({{"index", i},
                      {"name", system.surfaces[i].name},
                      {"point_mm", located ? to_json(events[i].point) : nlohmann::json()},
@@ -123,8 +127,8 @@ void run_trace(const OpticsFlags& f) {
   }
   std::printf("%s at %.2f nm, ray from (%g, %g, %g) mm\n", system.name.c_str(), w, origin.x(), origin.y(),
               origin.z());
-  std::printf("  %-3s %-22s %-34s %-30s %-18s %s\n", "#", "surface", "point (mm)", "direction after", "medium",
-              "n");
+  std::printf("  %-3s %-22s %-34s %-30s %-18s %s\n", "#", "surface", "point (mm)", "direction after",
+              "medium", "n");
   for (const auto& s : steps) {
     const auto& p = s["point_mm"];
     const auto& d = s["direction"];
@@ -135,8 +139,9 @@ void run_trace(const OpticsFlags& f) {
     std::snprintf(direction, sizeof direction, "(%.6f, %.6f, %.6f)", d[0].get<double>(), d[1].get<double>(),
                   d[2].get<double>());
     std::printf("  %-3d %-22s %-34s %-30s %-18s %.6f  %s\n", s["index"].get<int>(),
-                s["name"].get<std::string>().c_str(), point, direction, s["medium"].get<std::string>().c_str(),
-                s["n"].get<double>(), s["status"].get<std::string>() == "ok" ? "" : s["status"].get<std::string>().c_str());
+                s["name"].get<std::string>().c_str(), point, direction,
+                s["medium"].get<std::string>().c_str(), s["n"].get<double>(),
+                s["status"].get<std::string>() == "ok" ? "" : s["status"].get<std::string>().c_str());
   }
   if (!ok)
     std::printf("  stopped at surface %d (%s): %s\n", trace.failed_surface,
@@ -147,26 +152,32 @@ void run_trace(const OpticsFlags& f) {
 
 void add_optics_commands(CLI::App& app) {
   auto flags = std::make_shared<OpticsFlags>();
-  CLI::App* optics = app.add_subcommand("optics", "Materials, paraxial analysis and ray traces of system files");
+  CLI::App* optics =
+      app.add_subcommand("optics", "Materials, paraxial analysis and ray traces of system files");
   optics->require_subcommand(1);
 
   CLI::App* ior = optics->add_subcommand("ior", "Refractive index of a catalogue material");
-  ior->add_option("MATERIAL", flags->material, "Catalogue name (air, pmma, bk7, navarro_cornea, ...)")->required();
+  ior->add_option("MATERIAL", flags->material, "Catalogue name (air, pmma, bk7, navarro_cornea, ...)")
+      ->required();
   ior->add_option("--wavelength-nm", flags->wavelength_nm, "Wavelength in nm")->required();
   ior->add_flag("--json", flags->json, "Print one JSON document");
   ior->callback([flags] { run_ior(*flags); });
 
   CLI::App* par = optics->add_subcommand("paraxial", "First-order properties of a system file");
   par->add_option("FILE", flags->file, "System file (hmdsim.system/1)")->required();
-  par->add_option("--wavelength-nm", flags->wavelength_nm, "Wavelength in nm (default: the design wavelength)");
+  par->add_option("--wavelength-nm", flags->wavelength_nm,
+                  "Wavelength in nm (default: the design wavelength)");
   par->add_flag("--json", flags->json, "Print one JSON document");
   par->callback([flags] { run_paraxial(*flags); });
 
   CLI::App* trace = optics->add_subcommand("trace", "Trace one ray through a system file");
   trace->add_option("FILE", flags->file, "System file (hmdsim.system/1)")->required();
-  trace->add_option("--origin-mm", flags->origin, "Ray origin x,y,z in the system frame (mm)")->capture_default_str();
-  trace->add_option("--dir", flags->direction, "Ray direction x,y,z (normalised for you)")->capture_default_str();
-  trace->add_option("--wavelength-nm", flags->wavelength_nm, "Wavelength in nm (default: the design wavelength)");
+  trace->add_option("--origin-mm", flags->origin, "Ray origin x,y,z in the system frame (mm)")
+      ->capture_default_str();
+  trace->add_option("--dir", flags->direction, "Ray direction x,y,z (normalised for you)")
+      ->capture_default_str();
+  trace->add_option("--wavelength-nm", flags->wavelength_nm,
+                    "Wavelength in nm (default: the design wavelength)");
   trace->add_flag("--json", flags->json, "Print one JSON document");
   trace->callback([flags] { run_trace(*flags); });
 }

@@ -57,6 +57,11 @@ printf '{"format": "hmdsim.system/1", "name": "x", "design_wavelength_nm": 589,\
 expect_error bad_file 2 "bad.json:2:47: /surfaces/0/radius_mm: expected a number" optics paraxial "$tmp/bad.json"
 printf '{"format": "hmdsim.system/1", "name": "plate", "design_wavelength_nm": 589, "surfaces": [{"type": "plane", "thickness_mm": 2, "medium": "bk7"}, {"type": "plane", "medium": "air"}]}' >"$tmp/plate.json"
 expect_error afocal 2 'no optical power' optics paraxial "$tmp/plate.json" --json
+printf '{"format": "hmdsim.system/1", "name": "x", "design_wavelength_nm": 589,\n "surfaces": [{"type": "sphere", "radius_mm": 1e400, "medium": "air"}]}' >"$tmp/huge.json"
+expect_error number_overflow 2 "huge.json:2:47: invalid JSON: number overflow" optics paraxial "$tmp/huge.json"
+expect_error directory 2 'is a directory' optics paraxial "$tmp"
+: >"$tmp/empty.json"
+expect_error empty_file 2 'empty.json:1:1: invalid JSON' optics paraxial "$tmp/empty.json"
 expect_error bad_flag 109 'no-such-flag' optics paraxial "$gle" --no-such-flag
 
 echo "$passes passed, $failures failed"

@@ -33,8 +33,8 @@ TEST(Interaction, SnellInvariantAndCoplanarity) {
     ++refracted;
     EXPECT_NEAR(n1 * d.cross(n).norm(), n2 * t->cross(n).norm(), 1e-12);
     EXPECT_NEAR(t->norm(), 1.0, 1e-14);
-    EXPECT_NEAR(t->dot(d.cross(n)), 0.0, 1e-12);      // in the plane of incidence
-    EXPECT_GT(t->dot(n) * d.dot(n), 0.0);             // continues to the far side
+    EXPECT_NEAR(t->dot(d.cross(n)), 0.0, 1e-12);  // in the plane of incidence
+    EXPECT_GT(t->dot(n) * d.dot(n), 0.0);         // continues to the far side
   }
   EXPECT_GT(refracted, 3000);
 }

@@ -22,10 +22,10 @@ TEST(Medium, PmmaSultanovaGoldenValues) {
 }
 
 TEST(Medium, CatalogueGlassesMatchPublishedIndices) {
-  EXPECT_NEAR(n_of("bk7", 587.56), 1.51680, 1e-5);     // Schott N-BK7 n_d
-  EXPECT_NEAR(n_of("bk7", 486.13), 1.52238, 1e-5);     // n_F
+  EXPECT_NEAR(n_of("bk7", 587.56), 1.51680, 1e-5);         // Schott N-BK7 n_d
+  EXPECT_NEAR(n_of("bk7", 486.13), 1.52238, 1e-5);         // n_F
   EXPECT_NEAR(n_of("polycarbonate", 587.6), 1.585, 1e-3);  // n_d of bisphenol-A polycarbonate
-  EXPECT_EQ(n_of("air", 830.0), 1.0);  // indices are relative to standard air
+  EXPECT_EQ(n_of("air", 830.0), 1.0);                      // indices are relative to standard air
 }
 
 TEST(Medium, NavarroEyeMediaAt589AndNearInfrared) {

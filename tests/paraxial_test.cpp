@@ -10,7 +10,8 @@
 namespace hmd::optics {
 namespace {
 
-SystemSurface surface(Shape shape, double thickness, const char* medium, bool stop = false, double radius = 10.0) {
+SystemSurface surface(Shape shape, double thickness, const char* medium, bool stop = false,
+                      double radius = 10.0) {
   SystemSurface s;
   s.surface = Surface{shape, CircularAperture{radius}};
   s.thickness = thickness;
@@ -38,13 +39,15 @@ TEST(Paraxial, NavarroEyeGeometryGivesItsPublishedPower) {
   // geometry; the catalogue's Navarro dispersion gives slightly lower indices at 589 nm (see below).
   System eye = sim::load_system_file(test::source_path("scenes/eyes/navarro1985.json"));
   const double nominal[] = {1.376, 1.3374, 1.3374, 1.42, 1.336, 1.336};
-  for (size_t i = 0; i < eye.surfaces.size(); ++i) eye.surfaces[i].medium_after.dispersion = ConstantIndex{nominal[i]};
+  for (size_t i = 0; i < eye.surfaces.size(); ++i)
+    eye.surfaces[i].medium_after.dispersion = ConstantIndex{nominal[i]};
   const auto p = paraxial(eye, 589.0);
   ASSERT_TRUE(p);
   EXPECT_NEAR(p->power_D, 60.416, 0.001);
   EXPECT_NEAR(p->bfl_mm, 16.40398, 1e-4);
   // With the dispersion formula's own 589 nm indices (up to 8e-4 below nominal) the power is 60.30 D.
-  const auto dispersed = paraxial(sim::load_system_file(test::source_path("scenes/eyes/navarro1985.json")), 589.0);
+  const auto dispersed =
+      paraxial(sim::load_system_file(test::source_path("scenes/eyes/navarro1985.json")), 589.0);
   ASSERT_TRUE(dispersed);
   EXPECT_NEAR(dispersed->power_D, 60.30, 0.01);
 }

@@ -90,7 +90,8 @@ TEST(SpecularPath, GlintsObeyTheLawOfReflection) {
   for (int led = 0; led < 25; ++led) {
     const double phi = 2.0 * std::numbers::pi * led / 25.0;
     const Vec3 light(18.5 * std::cos(phi), 18.5 * std::sin(phi), -12.0);
-    const PathSolution s = solve_specular_path(chain, camera, light, sphere_reflection_guess(camera, light, centre, 7.8));
+    const PathSolution s =
+        solve_specular_path(chain, camera, light, sphere_reflection_guess(camera, light, centre, 7.8));
     expect_round_trip(chain, camera, light, s);
     // Independent check at the reflection point P: the unit vectors to camera and LED make equal
     // angles with the outward normal, in one plane with it.
@@ -116,8 +117,8 @@ TEST(SpecularPath, GlintThroughTheLens) {
   for (int led = 0; led < 25; ++led) {
     const double phi = 2.0 * std::numbers::pi * led / 25.0;
     const Vec3 light(18.5 * std::cos(phi), 18.5 * std::sin(phi), -13.0);
-    const PathSolution s =
-        solve_specular_path(chain, camera, light, sphere_reflection_guess(camera, light, centre, 7.8), options);
+    const PathSolution s = solve_specular_path(chain, camera, light,
+                                               sphere_reflection_guess(camera, light, centre, 7.8), options);
     expect_round_trip(chain, camera, light, s);
   }
 }
@@ -133,7 +134,8 @@ TEST(SpecularPath, ReportsFailureInsteadOfAWrongAnswer) {
   EXPECT_EQ(target_outside.status, PathStatus::kTargetBehind);
   // A pupil point far outside the corneal aperture: every path to it leaves the cornea's clear
   // aperture, so the solver cannot converge and says so.
-  const PathSolution outside_aperture = solve_specular_path(chain, Vec3(0, 0, -30), Vec3(9, 0, 3.6), Vec3(0.2, 0, 1));
+  const PathSolution outside_aperture =
+      solve_specular_path(chain, Vec3(0, 0, -30), Vec3(9, 0, 3.6), Vec3(0.2, 0, 1));
   EXPECT_NE(outside_aperture.status, PathStatus::kConverged);
   if (outside_aperture.status == PathStatus::kNoConvergence) {
     EXPECT_GT(outside_aperture.miss_distance_mm, 1e-9);

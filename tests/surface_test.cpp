@@ -137,7 +137,7 @@ TEST(Surface, AsphereSagIsConicPlusPolynomial) {
   EvenAsphere a;
   a.curvature = 0.05;
   a.conic = -1.0;
-  a.coefficients[0] = 1e-5;  // A4
+  a.coefficients[0] = 1e-5;   // A4
   a.coefficients[1] = -2e-8;  // A6
   const double r = 6.0;
   // Paraboloid: c r² / 2 exactly.
@@ -152,15 +152,18 @@ TEST(Surface, AperturesClipHits) {
   EXPECT_EQ(intersect(Surface{Plane{}, AnnularAperture{2.0, 4.0}}, ray).status, HitStatus::kHit);
   EXPECT_EQ(intersect(Surface{Plane{}, AnnularAperture{3.5, 4.0}}, ray).status, HitStatus::kOutsideAperture);
   EXPECT_EQ(intersect(Surface{Plane{}, RectangularAperture{3.5, 0.5}}, ray).status, HitStatus::kHit);
-  EXPECT_EQ(intersect(Surface{Plane{}, RectangularAperture{2.5, 9.0}}, ray).status, HitStatus::kOutsideAperture);
+  EXPECT_EQ(intersect(Surface{Plane{}, RectangularAperture{2.5, 9.0}}, ray).status,
+            HitStatus::kOutsideAperture);
 }
 
 TEST(Surface, MissesAreReported) {
   // Parallel to a plane; past a sphere; beyond a conic's sag domain.
-  EXPECT_EQ(intersect(Surface{Plane{}, Unbounded{}}, Ray{Vec3(0, 0, -1), Vec3::UnitX()}).status, HitStatus::kMiss);
+  EXPECT_EQ(intersect(Surface{Plane{}, Unbounded{}}, Ray{Vec3(0, 0, -1), Vec3::UnitX()}).status,
+            HitStatus::kMiss);
   EXPECT_EQ(intersect(Surface{Sphere{0.1}, Unbounded{}}, Ray{Vec3(0, 20, -5), Vec3::UnitZ()}).status,
             HitStatus::kMiss);
-  EXPECT_EQ(intersect(Surface{Plane{}, Unbounded{}}, Ray{Vec3(0, 0, 1), Vec3::UnitZ()}).status, HitStatus::kMiss);
+  EXPECT_EQ(intersect(Surface{Plane{}, Unbounded{}}, Ray{Vec3(0, 0, 1), Vec3::UnitZ()}).status,
+            HitStatus::kMiss);
   EXPECT_DOUBLE_EQ(sag_domain_radius(Sphere{0.1}), 10.0);
   EXPECT_TRUE(std::isinf(sag_domain_radius(Conic{0.1, -1.0})));
   EXPECT_TRUE(std::isnan(sag(Sphere{0.1}, 101.0)));

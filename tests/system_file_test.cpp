@@ -40,15 +40,16 @@ std::string load_error(const std::string& text, const std::string& name = "bad.j
   return "";
 }
 
-#define EXPECT_ERROR(text, ...)                                                    \
-  do {                                                                             \
-    const std::string message = load_error(text);                                  \
-    for (const char* part : {__VA_ARGS__})                                         \
+#define EXPECT_ERROR(text, ...)                                                                        \
+  do {                                                                                                 \
+    const std::string message = load_error(text);                                                      \
+    for (const char* part : {__VA_ARGS__})                                                             \
       EXPECT_NE(message.find(part), std::string::npos) << "got: \"" << message << "\" want: " << part; \
   } while (0)
 
 TEST(SystemFile, BundledFilesLoad) {
-  for (const char* f : {"scenes/eyes/gullstrand-legrand.json", "scenes/eyes/navarro1985.json", "scenes/lenses/dk1.json"}) {
+  for (const char* f :
+       {"scenes/eyes/gullstrand-legrand.json", "scenes/eyes/navarro1985.json", "scenes/lenses/dk1.json"}) {
     const optics::System s = load_system_file(test::source_path(f));
     EXPECT_FALSE(s.surfaces.empty()) << f;
   }
@@ -68,26 +69,30 @@ TEST(SystemFile, ValidTemplateLoadsWithEveryFeature) {
 }
 
 TEST(SystemFile, SyntaxErrorGivesLineAndColumn) {
-  EXPECT_ERROR(replaced(kValid, "\"name\": \"test doublet\",", "\"name\": \"test doublet\""), "bad.json:4:",
-               "invalid JSON");
+  EXPECT_ERROR(replaced(kValid, "\"name\": \"test doublet\",", "\"name\": \"test doublet\""),
+               "bad.json:4:", "invalid JSON");
 }
 
 TEST(SystemFile, UnknownKeyIsNamedWithItsPosition) {
   // The key "radius" starts on line 7, column 60 of the file.
   EXPECT_ERROR(replaced(kValid, "\"radius_mm\": 20.0,", "\"radius_mm\": 20.0, \"radius\": 1,"),
                "bad.json:7:", "/surfaces/0/radius", "unknown key \"radius\"");
-  const std::string m = load_error(replaced(kValid, "\"radius_mm\": 20.0,", "\"radius_mm\": 20.0, \"radius\": 1,"));
+  const std::string m =
+      load_error(replaced(kValid, "\"radius_mm\": 20.0,", "\"radius_mm\": 20.0, \"radius\": 1,"));
   EXPECT_NE(m.find("bad.json:7:60:"), std::string::npos) << m;
 }
 
 TEST(SystemFile, MissingFieldWrongTypeAndDuplicates) {
-  EXPECT_ERROR(replaced(kValid, "\"thickness_mm\": 4.0,", ""), "/surfaces/0", "missing required field \"thickness_mm\"");
+  EXPECT_ERROR(replaced(kValid, "\"thickness_mm\": 4.0,", ""), "/surfaces/0",
+               "missing required field \"thickness_mm\"");
   EXPECT_ERROR(replaced(kValid, "\"radius_mm\": 20.0", "\"radius_mm\": \"20\""), "/surfaces/0/radius_mm",
                "expected a number, found a string");
   EXPECT_ERROR(replaced(kValid, "\"name\": \"front\",", "\"name\": \"front\", \"name\": \"again\","),
                "/surfaces/0/name", "duplicate key");
-  EXPECT_ERROR(replaced(kValid, "\"stop\": true", "\"stop\": 1"), "/surfaces/2/stop", "expected true or false");
-  EXPECT_ERROR(replaced(kValid, "\"surfaces\": [", "\"surfaces\": [], \"x\": ["), "/surfaces", "non-empty array");
+  EXPECT_ERROR(replaced(kValid, "\"stop\": true", "\"stop\": 1"), "/surfaces/2/stop",
+               "expected true or false");
+  EXPECT_ERROR(replaced(kValid, "\"surfaces\": [", "\"surfaces\": [], \"x\": ["), "/surfaces",
+               "non-empty array");
 }
 
 TEST(SystemFile, WrongFormatVersion) {
@@ -96,12 +101,15 @@ TEST(SystemFile, WrongFormatVersion) {
 
 TEST(SystemFile, NonPhysicalValues) {
   EXPECT_ERROR(replaced(kValid, "\"n\": 1.6", "\"n\": 0.9"), "/media/my_glass", "must be >= 1");
-  EXPECT_ERROR(replaced(kValid, "\"radius_mm\": 8.0}, \"thickness_mm\": 4.0", "\"radius_mm\": 21.0}, \"thickness_mm\": 4.0"),
+  EXPECT_ERROR(replaced(kValid, "\"radius_mm\": 8.0}, \"thickness_mm\": 4.0",
+                        "\"radius_mm\": 21.0}, \"thickness_mm\": 4.0"),
                "/surfaces/0/aperture", "beyond the sphere's radius 20 mm");
-  EXPECT_ERROR(replaced(kValid, "\"thickness_mm\": 2.0", "\"thickness_mm\": -2.0"), "/surfaces/1/thickness_mm",
-               "must be >= 0");
-  EXPECT_ERROR(replaced(kValid, "\"radius_mm\": 20.0", "\"radius_mm\": 0"), "/surfaces/0/radius_mm", "non-zero");
-  EXPECT_ERROR(replaced(kValid, "\"radius_mm\": 8.0}, \"thickness_mm\": 4.0", "\"radius_mm\": 0}, \"thickness_mm\": 4.0"),
+  EXPECT_ERROR(replaced(kValid, "\"thickness_mm\": 2.0", "\"thickness_mm\": -2.0"),
+               "/surfaces/1/thickness_mm", "must be >= 0");
+  EXPECT_ERROR(replaced(kValid, "\"radius_mm\": 20.0", "\"radius_mm\": 0"), "/surfaces/0/radius_mm",
+               "non-zero");
+  EXPECT_ERROR(replaced(kValid, "\"radius_mm\": 8.0}, \"thickness_mm\": 4.0",
+                        "\"radius_mm\": 0}, \"thickness_mm\": 4.0"),
                "/surfaces/0/aperture/radius_mm", "must be > 0");
   // Surfaces that cross inside the aperture: the front sphere's sag at r = 8 mm is 1.67 mm, more
   // than a 1 mm centre thickness to the concave asphere behind it allows.
@@ -124,12 +132,13 @@ TEST(SystemFile, UnknownNamesAndModels) {
   EXPECT_ERROR(replaced(kValid, "\"type\": \"circular\", \"radius_mm\": 8.0}, \"thickness_mm\": 4.0",
                         "\"type\": \"hexagonal\", \"radius_mm\": 8.0}, \"thickness_mm\": 4.0"),
                "/surfaces/0/aperture/type", "unknown aperture type");
-  EXPECT_ERROR(replaced(kValid, "\"my_glass\": {", "\"pmma\": {"), "/media/pmma", "shadows a catalogue medium");
+  EXPECT_ERROR(replaced(kValid, "\"my_glass\": {", "\"pmma\": {"), "/media/pmma",
+               "shadows a catalogue medium");
 }
 
 TEST(SystemFile, StopRules) {
-  EXPECT_ERROR(replaced(kValid, "\"name\": \"front\",", "\"name\": \"front\", \"stop\": true,"), "/surfaces/2/stop",
-               "only one surface");
+  EXPECT_ERROR(replaced(kValid, "\"name\": \"front\",", "\"name\": \"front\", \"stop\": true,"),
+               "/surfaces/2/stop", "only one surface");
 }
 
 TEST(SystemFile, WavelengthOutsideTheMediaData) {

@@ -8,7 +8,9 @@
 
 namespace hmd::test {
 
-inline std::string source_path(const std::string& relative) { return std::string(HMDSIM_SOURCE_DIR) + "/" + relative; }
+inline std::string source_path(const std::string& relative) {
+  return std::string(HMDSIM_SOURCE_DIR) + "/" + relative;
+}
 
 /// Writes `text` to a fresh file in the test's temporary directory and returns its path.
 inline std::string write_temp(const std::string& name, const std::string& text) {

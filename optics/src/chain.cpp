@@ -12,10 +12,14 @@ constexpr double kSelfIntersectionEpsMm = 1e-9;
 
 TraceStatus status_of(HitStatus s) {
   switch (s) {
-    case HitStatus::kHit: return TraceStatus::kOk;
-    case HitStatus::kMiss: return TraceStatus::kMiss;
-    case HitStatus::kOutsideAperture: return TraceStatus::kOutsideAperture;
-    case HitStatus::kNoConvergence: return TraceStatus::kNoConvergence;
+    case HitStatus::kHit:
+      return TraceStatus::kOk;
+    case HitStatus::kMiss:
+      return TraceStatus::kMiss;
+    case HitStatus::kOutsideAperture:
+      return TraceStatus::kOutsideAperture;
+    case HitStatus::kNoConvergence:
+      return TraceStatus::kNoConvergence;
   }
   return TraceStatus::kMiss;
 }
@@ -24,11 +28,16 @@ TraceStatus status_of(HitStatus s) {
 
 const char* to_string(TraceStatus status) {
   switch (status) {
-    case TraceStatus::kOk: return "ok";
-    case TraceStatus::kMiss: return "missed the surface";
-    case TraceStatus::kOutsideAperture: return "outside the aperture";
-    case TraceStatus::kTotalInternalReflection: return "total internal reflection";
-    case TraceStatus::kNoConvergence: return "intersection did not converge";
+    case TraceStatus::kOk:
+      return "ok";
+    case TraceStatus::kMiss:
+      return "missed the surface";
+    case TraceStatus::kOutsideAperture:
+      return "outside the aperture";
+    case TraceStatus::kTotalInternalReflection:
+      return "total internal reflection";
+    case TraceStatus::kNoConvergence:
+      return "intersection did not converge";
   }
   return "?";
 }

@@ -69,9 +69,9 @@ std::vector<Medium> build_catalogue() {
   // Polycarbonate, Sultanova et al. (2009): n² − 1 = 1.4182 λ² / (λ² − 0.021304).
   c.push_back(make("polycarbonate", Sellmeier{{1.4182}, {0.021304}}, 400.0, 1100.0));
   // Schott N-BK7 catalogue Sellmeier coefficients.
-  c.push_back(make("bk7",
-                   Sellmeier{{1.03961212, 0.231792344, 1.01046945}, {0.00600069867, 0.0200179144, 103.560653}},
-                   300.0, 2500.0));
+  c.push_back(
+      make("bk7", Sellmeier{{1.03961212, 0.231792344, 1.01046945}, {0.00600069867, 0.0200179144, 103.560653}},
+           300.0, 2500.0));
   c.push_back(make("navarro_cornea", kNavarroCornea, 365.0, 1014.0));
   c.push_back(make("navarro_aqueous", kNavarroAqueous, 365.0, 1014.0));
   c.push_back(make("navarro_lens", kNavarroLens, 365.0, 1014.0));
@@ -120,9 +120,7 @@ std::string check_dispersion(const Dispersion& dispersion) {
       Overloaded{[](const ConstantIndex& m) -> std::string {
                    return m.n >= 1.0 ? "" : "refractive index must be >= 1";
                  },
-                 [](const Cauchy& m) -> std::string {
-                   return m.a >= 1.0 ? "" : "Cauchy A must be >= 1";
-                 },
+                 [](const Cauchy& m) -> std::string { return m.a >= 1.0 ? "" : "Cauchy A must be >= 1"; },
                  [](const Sellmeier& m) -> std::string {
                    if (m.b.empty() || m.b.size() > 3) return "Sellmeier needs 1 to 3 terms";
                    if (m.b.size() != m.c_um2.size()) return "Sellmeier B and C need the same number of terms";

@@ -48,10 +48,14 @@ std::string PathSolverOptions::validate() const {
 
 const char* to_string(PathStatus status) {
   switch (status) {
-    case PathStatus::kConverged: return "converged";
-    case PathStatus::kNoStart: return "no launch direction near the guess traces through the chain";
-    case PathStatus::kNoConvergence: return "did not converge";
-    case PathStatus::kTargetBehind: return "the target lies behind the final ray";
+    case PathStatus::kConverged:
+      return "converged";
+    case PathStatus::kNoStart:
+      return "no launch direction near the guess traces through the chain";
+    case PathStatus::kNoConvergence:
+      return "did not converge";
+    case PathStatus::kTargetBehind:
+      return "the target lies behind the final ray";
   }
   return "?";
 }
@@ -133,7 +137,8 @@ PathSolution solve_specular_path(const Chain& chain, const Vec3& start, const Ve
   out.direction = d;
   residual(d, r, &out.trace);
   out.miss_distance_mm = distance_to_ray(out.trace.ray, target);
-  out.status = out.miss_distance_mm <= options.tolerance_mm ? PathStatus::kConverged : PathStatus::kNoConvergence;
+  out.status =
+      out.miss_distance_mm <= options.tolerance_mm ? PathStatus::kConverged : PathStatus::kNoConvergence;
   return out;
 }
 

@@ -21,9 +21,15 @@ struct ConicParams {
 
 ConicParams base_conic(const Shape& shape) {
   return std::visit(Overloaded{[](const Plane&) { return ConicParams{}; },
-                               [](const Sphere& s) { return ConicParams{s.curvature, 0.0}; },
-                               [](const Conic& s) { return ConicParams{s.curvature, s.conic}; },
-                               [](const EvenAsphere& s) { return ConicParams{s.curvature, s.conic}; }},
+                               [](const Sphere& s) {
+                                 return ConicParams{s.curvature, 0.0};
+                               },
+                               [](const Conic& s) {
+                                 return ConicParams{s.curvature, s.conic};
+                               },
+                               [](const EvenAsphere& s) {
+                                 return ConicParams{s.curvature, s.conic};
+                               }},
                     shape);
 }
 
@@ -145,10 +151,14 @@ bool newton_asphere(const EvenAsphere& s, const Ray& ray, double& t) {
 
 const char* to_string(HitStatus status) {
   switch (status) {
-    case HitStatus::kHit: return "hit";
-    case HitStatus::kMiss: return "miss";
-    case HitStatus::kOutsideAperture: return "outside aperture";
-    case HitStatus::kNoConvergence: return "no convergence";
+    case HitStatus::kHit:
+      return "hit";
+    case HitStatus::kMiss:
+      return "miss";
+    case HitStatus::kOutsideAperture:
+      return "outside aperture";
+    case HitStatus::kNoConvergence:
+      return "no convergence";
   }
   return "?";
 }
@@ -180,24 +190,24 @@ Vec3 surface_normal(const Shape& shape, double x, double y) {
 
 bool inside_aperture(const Aperture& aperture, double x, double y) {
   const double r2 = x * x + y * y;
-  return std::visit(
-      Overloaded{[](const Unbounded&) { return true; },
-                 [&](const CircularAperture& a) { return r2 <= a.radius * a.radius; },
-                 [&](const AnnularAperture& a) {
-                   return r2 >= a.inner_radius * a.inner_radius && r2 <= a.outer_radius * a.outer_radius;
-                 },
-                 [&](const RectangularAperture& a) {
-                   return std::abs(x) <= a.half_width && std::abs(y) <= a.half_height;
-                 }},
-      aperture);
+  return std::visit(Overloaded{[](const Unbounded&) { return true; },
+                               [&](const CircularAperture& a) { return r2 <= a.radius * a.radius; },
+                               [&](const AnnularAperture& a) {
+                                 return r2 >= a.inner_radius * a.inner_radius &&
+                                        r2 <= a.outer_radius * a.outer_radius;
+                               },
+                               [&](const RectangularAperture& a) {
+                                 return std::abs(x) <= a.half_width && std::abs(y) <= a.half_height;
+                               }},
+                    aperture);
 }
 
 double aperture_outer_radius(const Aperture& a) {
-  return std::visit(Overloaded{[](const Unbounded&) { return kInf; },
-                               [](const CircularAperture& c) { return c.radius; },
-                               [](const AnnularAperture& c) { return c.outer_radius; },
-                               [](const RectangularAperture& c) { return std::hypot(c.half_width, c.half_height); }},
-                    a);
+  return std::visit(
+      Overloaded{[](const Unbounded&) { return kInf; }, [](const CircularAperture& c) { return c.radius; },
+                 [](const AnnularAperture& c) { return c.outer_radius; },
+                 [](const RectangularAperture& c) { return std::hypot(c.half_width, c.half_height); }},
+      a);
 }
 
 SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_min) {

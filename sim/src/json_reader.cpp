@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -42,17 +43,28 @@ class PositionIndexer {
         advance();
         const char e = text_[pos_];
         switch (e) {
-          case 'n': s += '\n'; break;
-          case 't': s += '\t'; break;
-          case 'r': s += '\r'; break;
-          case 'b': s += '\b'; break;
-          case 'f': s += '\f'; break;
+          case 'n':
+            s += '\n';
+            break;
+          case 't':
+            s += '\t';
+            break;
+          case 'r':
+            s += '\r';
+            break;
+          case 'b':
+            s += '\b';
+            break;
+          case 'f':
+            s += '\f';
+            break;
           case 'u': {
             // Keys with \u escapes are rare; keep the escape literally so the pointer stays unique.
             s += "\\u";
             break;
           }
-          default: s += e;
+          default:
+            s += e;
         }
       } else {
         s += text_[pos_];
@@ -74,7 +86,8 @@ class PositionIndexer {
         const std::string key = string_token();
         const std::string child = pointer + "/" + escape_pointer_token(key);
         if (!seen.insert(key).second)
-          throw InputError(SourceLocation{file_, key_line, key_column, child}, "duplicate key \"" + key + "\"");
+          throw InputError(SourceLocation{file_, key_line, key_column, child},
+                           "duplicate key \"" + key + "\"");
         keys_.emplace(child, std::make_pair(key_line, key_column));
         skip_ws();
         advance();  // ':'
@@ -134,9 +147,12 @@ std::pair<int, int> line_column_of_byte(const std::string& text, size_t byte) {
 std::string escape_pointer_token(const std::string& key) {
   std::string out;
   for (char c : key) {
-    if (c == '~') out += "~0";
-    else if (c == '/') out += "~1";
-    else out += c;
+    if (c == '~')
+      out += "~0";
+    else if (c == '/')
+      out += "~1";
+    else
+      out += c;
   }
   return out;
 }
@@ -151,6 +167,9 @@ std::string describe_type(const nlohmann::json& v) {
 }
 
 JsonDocument JsonDocument::from_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(SourceLocation{path, 0, 0, ""}, "is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(SourceLocation{path, 0, 0, ""}, "cannot open file");
   std::ostringstream buffer;
@@ -171,6 +190,19 @@ JsonDocument JsonDocument::from_text(const std::string& text, const std::string&
     const auto at = what.find("syntax error");
     if (at != std::string::npos) what = what.substr(at);
     throw InputError(SourceLocation{name, line, column, ""}, "invalid JSON: " + what);
+  } catch (const nlohmann::json::exception& e) {
+    // A number too large for a double (out_of_range 406 names the literal): locate that literal.
+    std::string what = e.what();
+    const auto quote = what.find('\'');
+    SourceLocation where{name, 0, 0, ""};
+    if (quote != std::string::npos) {
+      const std::string literal = what.substr(quote + 1, what.rfind('\'') - quote - 1);
+      const auto at = text.find(literal);
+      if (!literal.empty() && at != std::string::npos)
+        std::tie(where.line, where.column) = line_column_of_byte(text, at);
+    }
+    const auto body = what.find("] ");
+    throw InputError(where, "invalid JSON: " + (body == std::string::npos ? what : what.substr(body + 2)));
   }
   PositionIndexer(text, name, doc.positions_, doc.key_positions_).run();
   return doc;
@@ -197,9 +229,13 @@ ObjectReader::ObjectReader(const JsonDocument& doc, const std::string& pointer)
   if (!object_.is_object()) doc_.fail(pointer_, "expected an object, found " + describe_type(object_));
 }
 
-std::string ObjectReader::child(const std::string& key) const { return pointer_ + "/" + escape_pointer_token(key); }
+std::string ObjectReader::child(const std::string& key) const {
+  return pointer_ + "/" + escape_pointer_token(key);
+}
 
-bool ObjectReader::has(const std::string& key) const { return object_.contains(key); }
+bool ObjectReader::has(const std::string& key) const {
+  return object_.contains(key);
+}
 
 void ObjectReader::fail(const std::string& key, const std::string& message) const {
   doc_.fail(key.empty() ? pointer_ : child(key), message);
@@ -211,7 +247,9 @@ const nlohmann::json& ObjectReader::required(const std::string& key) {
   return object_.at(key);
 }
 
-const nlohmann::json& ObjectReader::value(const std::string& key) { return required(key); }
+const nlohmann::json& ObjectReader::value(const std::string& key) {
+  return required(key);
+}
 
 double ObjectReader::number(const std::string& key) {
   const nlohmann::json& v = required(key);

@@ -48,9 +48,11 @@ Medium read_inline_medium(const JsonDocument& doc, const std::string& pointer, c
     }
     m.dispersion = std::move(t);
   } else {
-    r.fail("model", "unknown medium model \"" + model + "\" (expected constant, cauchy, sellmeier, navarro, table)");
+    r.fail("model",
+           "unknown medium model \"" + model + "\" (expected constant, cauchy, sellmeier, navarro, table)");
   }
-  if (const std::string problem = optics::check_dispersion(m.dispersion); !problem.empty()) r.fail("", problem);
+  if (const std::string problem = optics::check_dispersion(m.dispersion); !problem.empty())
+    r.fail("", problem);
   m.min_wavelength_nm = r.number_or("min_wavelength_nm", default_min);
   m.max_wavelength_nm = r.number_or("max_wavelength_nm", default_max);
   if (!(m.min_wavelength_nm > 0.0 && m.min_wavelength_nm < m.max_wavelength_nm))
@@ -79,7 +81,8 @@ Medium resolve_medium(const JsonDocument& doc, const std::string& pointer,
 
 double read_radius(ObjectReader& r) {
   const double radius = r.number("radius_mm");
-  if (radius == 0.0) r.fail("radius_mm", "radius_mm must be non-zero (use \"type\": \"plane\" for a flat surface)");
+  if (radius == 0.0)
+    r.fail("radius_mm", "radius_mm must be non-zero (use \"type\": \"plane\" for a flat surface)");
   return radius;
 }
 
@@ -100,8 +103,8 @@ optics::Shape read_shape(ObjectReader& r, const std::string& type) {
       for (const std::string& key : c.keys()) {
         int power = 0;
         if (key.size() >= 2 && key[0] == 'A') power = std::atoi(key.c_str() + 1);
-        if (power < optics::EvenAsphere::kFirstPower || power > optics::EvenAsphere::kLastPower || power % 2 ||
-            key != "A" + std::to_string(power))
+        if (power < optics::EvenAsphere::kFirstPower || power > optics::EvenAsphere::kLastPower ||
+            power % 2 || key != "A" + std::to_string(power))
           c.fail(key, "unknown coefficient \"" + key + "\" (expected A4, A6, ..., A16)");
         a.coefficients[(power - optics::EvenAsphere::kFirstPower) / 2] = c.number(key);
       }
@@ -138,7 +141,8 @@ optics::Aperture read_aperture(const JsonDocument& doc, const std::string& point
 }
 
 /// Rejects consecutive surfaces that cross inside their common aperture (negative edge thickness).
-void check_no_crossing(const JsonDocument& doc, const std::string& surfaces_pointer, const optics::System& s) {
+void check_no_crossing(const JsonDocument& doc, const std::string& surfaces_pointer,
+                       const optics::System& s) {
   for (size_t i = 0; i + 1 < s.surfaces.size(); ++i) {
     const double r_max = std::min(optics::aperture_outer_radius(s.surfaces[i].surface.aperture),
                                   optics::aperture_outer_radius(s.surfaces[i + 1].surface.aperture));
@@ -150,7 +154,8 @@ void check_no_crossing(const JsonDocument& doc, const std::string& surfaces_poin
       if (gap < -1e-9)
         doc.fail(surfaces_pointer + "/" + std::to_string(i) + "/thickness_mm",
                  "surfaces " + std::to_string(i) + " and " + std::to_string(i + 1) + " cross: the gap is " +
-                     fmt(gap) + " mm at r = " + fmt(r) + " mm (increase thickness_mm or reduce the apertures)");
+                     fmt(gap) + " mm at r = " + fmt(r) +
+                     " mm (increase thickness_mm or reduce the apertures)");
     }
   }
 }
@@ -164,7 +169,8 @@ Medium read_medium(const JsonDocument& doc, const std::string& pointer) {
     if (const Medium* m = optics::find_material(name)) return *m;
     doc.fail(pointer, "unknown medium \"" + name + "\" (catalogue: " + catalogue_names() + ")");
   }
-  if (!v.is_object()) doc.fail(pointer, "expected a medium name or a medium object, found " + describe_type(v));
+  if (!v.is_object())
+    doc.fail(pointer, "expected a medium name or a medium object, found " + describe_type(v));
   return read_inline_medium(doc, pointer, "inline");
 }
 
@@ -178,7 +184,8 @@ optics::System read_system(const JsonDocument& doc, const std::string& pointer) 
   r.string_or("description", "");
   r.string_or("source", "");
   system.design_wavelength_nm = r.number("design_wavelength_nm");
-  if (!(system.design_wavelength_nm > 0.0)) r.fail("design_wavelength_nm", "design_wavelength_nm must be > 0");
+  if (!(system.design_wavelength_nm > 0.0))
+    r.fail("design_wavelength_nm", "design_wavelength_nm must be > 0");
 
   std::map<std::string, Medium> custom;
   if (r.has("media")) {
@@ -255,8 +262,8 @@ void check_wavelength(const optics::System& system, double wavelength_nm, const 
     const Medium* m = &system.object_medium;
     for (const auto& s : system.surfaces)
       if (s.medium_after.name == bad) m = &s.medium_after;
-    throw InputError(what + ": " + fmt(wavelength_nm) + " nm is outside medium \"" + bad + "\"'s data range " +
-                     medium_range(*m));
+    throw InputError(what + ": " + fmt(wavelength_nm) + " nm is outside medium \"" + bad +
+                     "\"'s data range " + medium_range(*m));
   }
 }
 

@@ -22,8 +22,8 @@ struct Distortion {
 };
 
 struct Camera {
-  int width = 640;   ///< px
-  int height = 480;  ///< px
+  int width = 640;            ///< px
+  int height = 480;           ///< px
   double fx = 0.0, fy = 0.0;  ///< focal lengths, px
   double cx = 0.0, cy = 0.0;  ///< principal point, px
   Distortion distortion;

@@ -42,6 +42,7 @@ struct ChainTrace {
 
 /// Traces `ray_in_frame` (unit direction) through every surface in order. When `events` is given, it
 /// receives one entry per surface reached (including the failing one, whose direction is unchanged).
-ChainTrace trace_chain(const Chain& chain, const Ray& ray_in_frame, std::vector<TraceEvent>* events = nullptr);
+ChainTrace trace_chain(const Chain& chain, const Ray& ray_in_frame,
+                       std::vector<TraceEvent>* events = nullptr);
 
 }  // namespace hmd::optics

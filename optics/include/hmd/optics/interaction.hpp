@@ -17,9 +17,9 @@ std::optional<Vec3> refract(const Vec3& direction, const Vec3& normal, double n1
 
 /// Fresnel power coefficients for light going from n1 into n2 (both real, non-absorbing).
 struct Fresnel {
-  double rs = 0.0, rp = 0.0;  ///< amplitude reflection coefficients (s, p)
-  double Rs = 0.0, Rp = 0.0;  ///< power reflectance
-  double Ts = 0.0, Tp = 0.0;  ///< power transmittance, (n2 cos θt)/(n1 cos θi)·|t|²
+  double rs = 0.0, rp = 0.0;                    ///< amplitude reflection coefficients (s, p)
+  double Rs = 0.0, Rp = 0.0;                    ///< power reflectance
+  double Ts = 0.0, Tp = 0.0;                    ///< power transmittance, (n2 cos θt)/(n1 cos θi)·|t|²
   double R() const { return 0.5 * (Rs + Rp); }  ///< unpolarised
   double T() const { return 0.5 * (Ts + Tp); }
   bool total_internal_reflection = false;

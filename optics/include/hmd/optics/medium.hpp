@@ -54,8 +54,9 @@ struct Medium {
   }
 };
 
-/// The named catalogue (indices relative to standard air, so air = 1): air, pmma, bk7, polycarbonate, the Gullstrand–Le Grand (gle_*) and
-/// Navarro 1985 (navarro_*) eye media, and the Stengel et al. 2015 paper preset (stengel2015_*).
+/// The named catalogue (indices relative to standard air, so air = 1): air, pmma, bk7, polycarbonate, the
+/// Gullstrand–Le Grand (gle_*) and Navarro 1985 (navarro_*) eye media, and the Stengel et al. 2015 paper
+/// preset (stengel2015_*).
 const std::vector<Medium>& material_catalogue();
 /// A catalogue medium by name, or nullptr.
 const Medium* find_material(const std::string& name);

@@ -36,10 +36,10 @@ struct System {
 /// First-order properties. Positions along +z, mm. Power is −C of the reduced (y, n·u) ray-transfer
 /// matrix [A B; C D] from the first vertex to the last powered surface.
 struct Paraxial {
-  double power_D = 0.0;      ///< dioptres (1000 · Φ with Φ in 1/mm)
-  double efl_mm = 0.0;       ///< equivalent focal length 1/Φ (in air units)
-  double ffl_mm = 0.0;       ///< front focal point, from the first vertex (negative: in front)
-  double bfl_mm = 0.0;       ///< rear focal point, from the last powered surface's vertex
+  double power_D = 0.0;             ///< dioptres (1000 · Φ with Φ in 1/mm)
+  double efl_mm = 0.0;              ///< equivalent focal length 1/Φ (in air units)
+  double ffl_mm = 0.0;              ///< front focal point, from the first vertex (negative: in front)
+  double bfl_mm = 0.0;              ///< rear focal point, from the last powered surface's vertex
   double front_principal_mm = 0.0;  ///< from the first vertex
   double rear_principal_mm = 0.0;   ///< from the last powered surface's vertex
   double n_object = 1.0, n_image = 1.0;
