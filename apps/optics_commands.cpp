@@ -8,6 +8,7 @@
 #include "cli_util.hpp"
 #include "hmd/optics/error.hpp"
 #include "hmd/optics/medium.hpp"
+#include "hmd/optics/specular_path.hpp"
 #include "hmd/optics/system.hpp"
 #include "hmd/sim/system_file.hpp"
 
@@ -20,6 +21,10 @@ struct OpticsFlags {
   double wavelength_nm = NAN;
   std::string origin = "0,0,-10";
   std::string direction = "0,0,1";
+  std::string target;
+  std::string guess;
+  int reflect_at = -1;
+  int surface_count = -1;
   bool json = false;
 };
 
@@ -89,63 +94,130 @@ void run_paraxial(const OpticsFlags& f) {
   }
 }
 
-void run_trace(const OpticsFlags& f) {
-  const optics::System system = sim::load_system_file(f.file);
-  const double w = wavelength_or_design(f, system);
-  const Eigen::Vector3d origin = parse_vec3(f.origin, "--origin-mm");
-  const Eigen::Vector3d dir = parse_vec3(f.direction, "--dir");
-  if (dir.norm() == 0.0) throw InputError("--dir: the direction must be non-zero");
-  const optics::Chain chain = system.chain(w);
-  std::vector<optics::TraceEvent> events;
-  const optics::ChainTrace trace = optics::trace_chain(chain, optics::Ray{origin, dir.normalized()}, &events);
-
-  nlohmann::json steps = nlohmann::json::array();
+/// The ray at every surface of a chain, as JSON rows (shared by `trace` and `solve`).
+nlohmann::json path_rows(const optics::Chain& chain, const std::vector<optics::TraceEvent>& events,
+                         const optics::ChainTrace& trace) {
+  nlohmann::json rows = nlohmann::json::array();
   for (size_t i = 0; i < events.size(); ++i) {
     const bool failed = static_cast<int>(i) == trace.failed_surface;
     const bool located = !(failed && trace.status == optics::TraceStatus::kMiss);
-    const std::string medium =
-        failed ? (i == 0 ? system.object_medium.name : system.surfaces[i - 1].medium_after.name)
-               : system.surfaces[i].medium_after.name;
-    steps.push_back({{"index", i},
-                     {"name", system.surfaces[i].name},
-                     {"point_mm", located ? to_json(events[i].point) : nlohmann::json()},
-                     {"direction", to_json(events[i].direction_after)},
-                     {"medium", medium},
-                     {"n", events[i].n_after},
-                     {"status", failed ? optics::to_string(trace.status) : "ok"}});
+    rows.push_back(
+        {{"index", i},
+         {"name", chain[i].name},
+         {"interaction", chain[i].interaction == optics::Interaction::kReflect ? "reflect" : "refract"},
+         {"point_mm", located ? to_json(events[i].point) : nlohmann::json()},
+         {"direction", to_json(events[i].direction_after)},
+         {"medium", failed ? chain[i].medium_before : chain[i].medium_after},
+         {"n", events[i].n_after},
+         {"status", failed ? optics::to_string(trace.status) : "ok"}});
   }
-  const bool ok = trace.status == optics::TraceStatus::kOk;
-  if (f.json) {
-    print_json({{"system", system.name},
-                {"wavelength_nm", w},
-                {"origin_mm", to_json(origin)},
-                {"direction", to_json(dir.normalized())},
-                {"status", optics::to_string(trace.status)},
-                {"stopped_at", ok ? nlohmann::json() : nlohmann::json(trace.failed_surface)},
-                {"surfaces", steps}});
-    return;
-  }
-  std::printf("%s at %.2f nm, ray from (%g, %g, %g) mm\n", system.name.c_str(), w, origin.x(), origin.y(),
-              origin.z());
+  return rows;
+}
+
+void print_path_rows(const nlohmann::json& rows) {
   std::printf("  %-3s %-22s %-34s %-30s %-18s %s\n", "#", "surface", "point (mm)", "direction after",
               "medium", "n");
-  for (const auto& s : steps) {
-    const auto& p = s["point_mm"];
-    const auto& d = s["direction"];
+  for (const auto& row : rows) {
+    const auto& p = row["point_mm"];
+    const auto& d = row["direction"];
     char point[64] = "-", direction[64];
     if (!p.is_null())
       std::snprintf(point, sizeof point, "(%.5f, %.5f, %.5f)", p[0].get<double>(), p[1].get<double>(),
                     p[2].get<double>());
     std::snprintf(direction, sizeof direction, "(%.6f, %.6f, %.6f)", d[0].get<double>(), d[1].get<double>(),
                   d[2].get<double>());
-    std::printf("  %-3d %-22s %-34s %-30s %-18s %.6f  %s\n", s["index"].get<int>(),
-                s["name"].get<std::string>().c_str(), point, direction,
-                s["medium"].get<std::string>().c_str(), s["n"].get<double>(),
-                s["status"].get<std::string>() == "ok" ? "" : s["status"].get<std::string>().c_str());
+    const std::string status = row["status"].get<std::string>();
+    std::printf("  %-3d %-22s %-34s %-30s %-18s %.6f  %s\n", row["index"].get<int>(),
+                row["name"].get<std::string>().c_str(), point, direction,
+                row["medium"].get<std::string>().c_str(), row["n"].get<double>(),
+                status == "ok" ? "" : status.c_str());
   }
+}
+
+Eigen::Vector3d unit_direction(const std::string& text, const std::string& flag) {
+  const Eigen::Vector3d d = parse_vec3(text, flag);
+  if (d.norm() == 0.0) throw InputError(flag + ": the direction must be non-zero");
+  return d.normalized();
+}
+
+void run_trace(const OpticsFlags& f) {
+  const optics::System system = sim::load_system_file(f.file);
+  const double w = wavelength_or_design(f, system);
+  const Eigen::Vector3d origin = parse_vec3(f.origin, "--origin-mm");
+  const Eigen::Vector3d dir = unit_direction(f.direction, "--dir");
+  const optics::Chain chain = system.chain(w);
+  std::vector<optics::TraceEvent> events;
+  const optics::ChainTrace trace = optics::trace_chain(chain, optics::Ray{origin, dir}, &events);
+  const nlohmann::json rows = path_rows(chain, events, trace);
+  const bool ok = trace.status == optics::TraceStatus::kOk;
+  if (f.json) {
+    print_json({{"system", system.name},
+                {"wavelength_nm", w},
+                {"origin_mm", to_json(origin)},
+                {"direction", to_json(dir)},
+                {"status", optics::to_string(trace.status)},
+                {"stopped_at", ok ? nlohmann::json() : nlohmann::json(trace.failed_surface)},
+                {"surfaces", rows}});
+    return;
+  }
+  std::printf("%s at %.2f nm, ray from (%g, %g, %g) mm\n", system.name.c_str(), w, origin.x(), origin.y(),
+              origin.z());
+  print_path_rows(rows);
   if (!ok)
     std::printf("  stopped at surface %d (%s): %s\n", trace.failed_surface,
-                system.surfaces[trace.failed_surface].name.c_str(), optics::to_string(trace.status));
+                chain[trace.failed_surface].name.c_str(), optics::to_string(trace.status));
+}
+
+void run_solve(const OpticsFlags& f) {
+  const optics::System system = sim::load_system_file(f.file);
+  const double w = wavelength_or_design(f, system);
+  const Eigen::Vector3d from = parse_vec3(f.origin, "--from-mm");
+  const Eigen::Vector3d to = parse_vec3(f.target, "--to-mm");
+  const int count = static_cast<int>(system.surfaces.size());
+  optics::Chain chain;
+  Eigen::Vector3d guess = to - from;
+  if (f.reflect_at >= 0) {
+    if (f.reflect_at >= count)
+      throw InputError("--reflect-at: surface " + std::to_string(f.reflect_at) +
+                       " does not exist (the system has " + std::to_string(count) + ")");
+    chain = system.reflection_chain(f.reflect_at, w);
+    guess = system.reflection_guess(f.reflect_at, from, to);
+  } else {
+    const int k = f.surface_count >= 0 ? f.surface_count : system.surfaces_before(to.z());
+    if (k > count) throw InputError("--surfaces: the system has only " + std::to_string(count) + " surfaces");
+    chain = system.chain(w);
+    chain.resize(k);
+  }
+  if (!f.guess.empty()) guess = unit_direction(f.guess, "--guess-dir");
+  optics::PathSolverOptions options;
+  options.search_half_angle_rad = 0.3;
+  const optics::PathSolution s = optics::solve_specular_path(chain, from, to, guess, options);
+  std::vector<optics::TraceEvent> events;
+  const optics::ChainTrace trace = optics::trace_chain(chain, optics::Ray{from, s.direction}, &events);
+  const bool ok = s.status == optics::PathStatus::kConverged;
+  const nlohmann::json rows = ok ? path_rows(chain, events, trace) : nlohmann::json::array();
+  if (f.json) {
+    print_json({{"system", system.name},
+                {"wavelength_nm", w},
+                {"from_mm", to_json(from)},
+                {"to_mm", to_json(to)},
+                {"status", optics::to_string(s.status)},
+                {"converged", ok},
+                {"direction", ok ? to_json(s.direction) : nlohmann::json()},
+                {"miss_distance_mm", s.miss_distance_mm},
+                {"iterations", s.iterations},
+                {"surfaces", rows}});
+    return;
+  }
+  std::printf("%s at %.2f nm: path from (%g, %g, %g) to (%g, %g, %g) mm through %zu surfaces\n",
+              system.name.c_str(), w, from.x(), from.y(), from.z(), to.x(), to.y(), to.z(), chain.size());
+  if (!ok) {
+    std::printf("  no path: %s\n", optics::to_string(s.status));
+    return;
+  }
+  std::printf("  launch direction (%.9f, %.9f, %.9f), target missed by %.2e mm after %d iterations\n",
+              s.direction.x(), s.direction.y(), s.direction.z(), s.miss_distance_mm, s.iterations);
+  print_path_rows(rows);
 }
 
 }  // namespace
@@ -180,6 +252,24 @@ void add_optics_commands(CLI::App& app) {
                     "Wavelength in nm (default: the design wavelength)");
   trace->add_flag("--json", flags->json, "Print one JSON document");
   trace->callback([flags] { run_trace(*flags); });
+
+  CLI::App* solve = optics->add_subcommand(
+      "solve", "Find the ray from one point through the system to another (specular-path solver)");
+  solve->add_option("FILE", flags->file, "System file (hmdsim.system/1)")->required();
+  solve->add_option("--from-mm", flags->origin, "Start point x,y,z in the system frame (mm), e.g. a camera")
+      ->required();
+  solve->add_option("--to-mm", flags->target, "Target point x,y,z (mm): a pupil-edge point, an LED")
+      ->required();
+  solve->add_option("--reflect-at", flags->reflect_at,
+                    "Reflect at this surface index and come back out (0: corneal glint, Purkinje I)");
+  solve->add_option("--surfaces", flags->surface_count,
+                    "Refract through this many leading surfaces (default: those before the target's z)");
+  solve->add_option("--guess-dir", flags->guess,
+                    "Initial launch direction x,y,z (default: a geometric guess)");
+  solve->add_option("--wavelength-nm", flags->wavelength_nm,
+                    "Wavelength in nm (default: the design wavelength)");
+  solve->add_flag("--json", flags->json, "Print one JSON document");
+  solve->callback([flags] { run_solve(*flags); });
 }
 
 }  // namespace hmd::app

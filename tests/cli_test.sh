@@ -46,6 +46,11 @@ expect_ok trace_json '"status": "ok"' optics trace "$dk1" --origin-mm 0,5,-12 --
 expect_ok trace_vignetted '"status": "outside the aperture"' optics trace "$dk1" --origin-mm 0,25,-12 --json
 expect_ok trace_eye '"stopped_at": null' optics trace "$gle" --origin-mm 0,1,-20 --json
 
+expect_ok solve_pupil '"converged": true' optics solve "$gle" --from-mm 8,-6,-30 --to-mm 2,0,3.6 --json
+expect_ok solve_glint '"interaction": "reflect"' optics solve "$gle" --from-mm 0,-5,-40 --to-mm 15,0,-20 --reflect-at 0 --json
+expect_ok solve_unreachable '"converged": false' optics solve "$gle" --from-mm 0,0,-30 --to-mm 9,0,3.6 --json
+expect_error solve_bad_surface 2 '--reflect-at: surface 9 does not exist' optics solve "$gle" --from-mm 0,0,-30 --to-mm 0,0,-5 --reflect-at 9
+
 expect_error unknown_material 2 'unknown material "unobtainium"' optics ior unobtainium --wavelength-nm 830
 expect_error ior_range 2 'outside pmma' optics ior pmma --wavelength-nm 2000
 expect_error bad_vector 2 '^hmdsim: error: --dir: expected three' optics trace "$dk1" --dir 0,0

@@ -142,6 +142,41 @@ TEST(SpecularPath, ReportsFailureInsteadOfAWrongAnswer) {
   }
 }
 
+TEST(SpecularPath, FirstPurkinjeImageOfADistantLightMatchesTheMirrorLaw) {
+  // Camera far along the axis, light far at angle θ: the corneal reflection point is where the
+  // normal bisects the two directions, at height R sin(θ/2) (here 7.8 · sin 10° = 1.35446 mm). At
+  // 1e7 mm the finite distances shift it by ~R²/L ≈ 1e-5 mm.
+  const System eye = sim::load_system_file(test::source_path("scenes/eyes/gullstrand-legrand.json"));
+  const Chain chain = eye.reflection_chain(0, kWavelength);
+  ASSERT_EQ(chain.size(), 1u);
+  const double theta = 20.0 * std::numbers::pi / 180.0, far = 1e7;
+  const Vec3 camera(0, 0, -far), light(far * std::sin(theta), 0, -far * std::cos(theta));
+  PathSolverOptions options;
+  options.tolerance_mm = 1e-6 * far * 1e-9;  // relative to the distance
+  const PathSolution s = solve_specular_path(
+      chain, camera, light, sphere_reflection_guess(camera, light, Vec3(0, 0, 7.8), 7.8), options);
+  ASSERT_EQ(s.status, PathStatus::kConverged) << s.miss_distance_mm;
+  std::vector<TraceEvent> events;
+  trace_chain(chain, Ray{camera, s.direction}, &events);
+  EXPECT_NEAR(events[0].point.x(), 7.8 * std::sin(theta / 2), 1e-4);
+  EXPECT_NEAR(events[0].point.y(), 0.0, 1e-9);
+}
+
+TEST(SpecularPath, FourthPurkinjeImageThroughTheWholeAnteriorEye) {
+  // Reflection off the posterior lens surface: in through cornea, pupil and lens, back out again.
+  const System eye = sim::load_system_file(test::source_path("scenes/eyes/gullstrand-legrand.json"));
+  const Chain chain = eye.reflection_chain(4, kWavelength);
+  ASSERT_EQ(chain.size(), 9u);
+  EXPECT_EQ(chain[4].interaction, Interaction::kReflect);
+  EXPECT_EQ(chain[5].n_after, chain[3].n_before);  // the way back swaps the sides
+  const Vec3 camera(0, -5, -40), light(15, 0, -20);
+  PathSolverOptions options;
+  options.search_half_angle_rad = 0.3;
+  const PathSolution s =
+      solve_specular_path(chain, camera, light, eye.reflection_guess(4, camera, light), options);
+  expect_round_trip(chain, camera, light, s);
+}
+
 TEST(SpecularPath, OptionsValidate) {
   PathSolverOptions o;
   EXPECT_EQ(o.validate(), "");

@@ -163,6 +163,10 @@ const char* to_string(HitStatus status) {
   return "?";
 }
 
+double vertex_curvature(const Shape& shape) {
+  return base_conic(shape).c;
+}
+
 double sag_domain_radius(const Shape& shape) {
   const ConicParams q = base_conic(shape);
   const double a = (1.0 + q.k) * q.c * q.c;

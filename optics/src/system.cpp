@@ -5,15 +5,10 @@
 
 #include <Eigen/Core>
 
+#include "hmd/optics/specular_path.hpp"
+
 namespace hmd::optics {
 namespace {
-
-double vertex_curvature(const Shape& shape) {
-  if (const auto* s = std::get_if<Sphere>(&shape)) return s->curvature;
-  if (const auto* s = std::get_if<Conic>(&shape)) return s->curvature;
-  if (const auto* s = std::get_if<EvenAsphere>(&shape)) return s->curvature;
-  return 0.0;
-}
 
 /// Reduced ray-transfer matrices acting on (y, n·u).
 Eigen::Matrix2d refraction(double power_per_mm) {
@@ -52,6 +47,7 @@ Chain System::chain(double wavelength_nm) const {
   Chain chain;
   chain.reserve(surfaces.size());
   double n_before = object_medium.index(wavelength_nm);
+  std::string medium_before = object_medium.name;
   double z = 0.0;
   for (const SystemSurface& s : surfaces) {
     ChainSurface c;
@@ -61,11 +57,44 @@ Chain System::chain(double wavelength_nm) const {
     c.frame_from_surface.translation() = Vec3(0.0, 0.0, z);
     c.n_before = n_before;
     c.n_after = s.medium_after.index(wavelength_nm);
+    c.medium_before = medium_before;
+    c.medium_after = s.medium_after.name;
     chain.push_back(c);
     n_before = c.n_after;
+    medium_before = c.medium_after;
     z += s.thickness;
   }
   return chain;
+}
+
+Chain System::reflection_chain(int k, double wavelength_nm) const {
+  const Chain forward = chain(wavelength_nm);
+  Chain out(forward.begin(), forward.begin() + k + 1);
+  out.back().interaction = Interaction::kReflect;
+  out.back().n_after = out.back().n_before;
+  out.back().medium_after = out.back().medium_before;
+  for (int i = k - 1; i >= 0; --i) {
+    ChainSurface back = forward[i];
+    std::swap(back.n_before, back.n_after);
+    std::swap(back.medium_before, back.medium_after);
+    out.push_back(back);
+  }
+  return out;
+}
+
+Vec3 System::reflection_guess(int k, const Vec3& from, const Vec3& to) const {
+  const double c = vertex_curvature(surfaces[k].surface.shape);
+  const Vec3 vertex(0.0, 0.0, vertex_z(k));
+  if (c == 0.0) return (vertex - from).normalized();
+  return sphere_reflection_guess(from, to, vertex + Vec3(0.0, 0.0, 1.0 / c), std::abs(1.0 / c));
+}
+
+int System::surfaces_before(double z_mm) const {
+  int n = 0;
+  // 1 nm of slack: a vertex at the point's own depth (a stop plane under a pupil point) is not before
+  // it, even when the summed thicknesses round just below.
+  while (n < static_cast<int>(surfaces.size()) && vertex_z(n) < z_mm - 1e-6) ++n;
+  return n;
 }
 
 std::optional<Paraxial> paraxial(const System& system, double wavelength_nm) {

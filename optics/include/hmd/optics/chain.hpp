@@ -16,8 +16,9 @@ struct ChainSurface {
   Surface surface;
   Pose frame_from_surface = Pose::Identity();  ///< places the surface in the chain's frame
   Interaction interaction = Interaction::kRefract;
-  double n_before = 1.0;  ///< index on the incoming side
-  double n_after = 1.0;   ///< index on the outgoing side (= n_before for a reflection)
+  double n_before = 1.0;                    ///< index on the incoming side
+  double n_after = 1.0;                     ///< index on the outgoing side (= n_before for a reflection)
+  std::string medium_before, medium_after;  ///< names, for reports
 };
 using Chain = std::vector<ChainSurface>;
 

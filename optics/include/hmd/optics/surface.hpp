@@ -58,6 +58,8 @@ struct Surface {
   Aperture aperture = Unbounded{};
 };
 
+/// Vertex curvature c (1/mm); 0 for a plane.
+double vertex_curvature(const Shape& shape);
 /// Largest radial distance (mm) at which the sag is defined: 1/sqrt((1+k)c²) or +inf.
 double sag_domain_radius(const Shape& shape);
 /// Sag z(r) (mm) at r² = x² + y² (mm²). Undefined (NaN) outside the sag domain.

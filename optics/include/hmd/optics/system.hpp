@@ -31,6 +31,15 @@ struct System {
   std::string media_invalid_at(double wavelength_nm) const;
   /// The surfaces placed along the axis with indices resolved at `wavelength_nm`.
   Chain chain(double wavelength_nm) const;
+  /// The path of a Purkinje reflection: in through surfaces 0 … k−1, reflected at surface k, and back
+  /// out through k−1 … 0 into object space (k = 0: the first Purkinje image, the corneal glint).
+  Chain reflection_chain(int k, double wavelength_nm) const;
+  /// A launch direction to start the solver on reflection_chain(k): the mirror-law point on surface
+  /// k's vertex sphere (its vertex for a plane), ignoring the refraction on the way.
+  Vec3 reflection_guess(int k, const Vec3& from, const Vec3& to) const;
+  /// How many leading surfaces have their vertex strictly before `z_mm` (those a ray from object
+  /// space crosses to reach a point at that depth near the axis).
+  int surfaces_before(double z_mm) const;
 };
 
 /// First-order properties. Positions along +z, mm. Power is −C of the reduced (y, n·u) ray-transfer
