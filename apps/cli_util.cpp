@@ -5,12 +5,14 @@
 #include <vector>
 
 #include "hmd/optics/error.hpp"
+#include "hmd/sim/json_reader.hpp"
 
 namespace hmd::app {
 
 Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag) {
   const auto bad = [&] {
-    return InputError(flag + ": expected three finite comma-separated numbers x,y,z, got \"" + text + "\"");
+    return InputError(flag + ": expected three finite comma-separated numbers x,y,z, got " +
+                      sim::quoted(text));
   };
   std::vector<std::string> parts(1);
   for (char c : text) {

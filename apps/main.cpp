@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
     std::cerr << "hmdsim: error: " << e.what() << " (see hmdsim --help)\n";
-    return e.get_exit_code();
+    return 2;  // every kind of bad input exits 2
   } catch (const hmd::InputError& e) {
     std::cerr << "hmdsim: error: " << e.what() << "\n";
     return 2;

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "cli_util.hpp"
 #include "hmd/optics/error.hpp"
@@ -18,7 +19,7 @@ namespace {
 struct OpticsFlags {
   std::string material;
   std::string file;
-  double wavelength_nm = NAN;
+  std::optional<double> wavelength_nm;
   std::string origin = "0,0,-10";
   std::string direction = "0,0,1";
   std::string target;
@@ -29,8 +30,9 @@ struct OpticsFlags {
 };
 
 double wavelength_or_design(const OpticsFlags& f, const optics::System& system) {
-  const double w = std::isnan(f.wavelength_nm) ? system.design_wavelength_nm : f.wavelength_nm;
-  sim::check_wavelength(system, w, "--wavelength-nm");
+  const double w = f.wavelength_nm.value_or(system.design_wavelength_nm);
+  if (const std::string problem = sim::wavelength_problem(system, w); !problem.empty())
+    throw InputError("--wavelength-nm: " + problem);
   return w;
 }
 
@@ -39,17 +41,18 @@ void run_ior(const OpticsFlags& f) {
   if (!m) {
     std::string names;
     for (const auto& known : optics::material_catalogue()) names += (names.empty() ? "" : ", ") + known.name;
-    throw InputError("unknown material \"" + f.material + "\" (catalogue: " + names + ")");
+    throw InputError("unknown material " + sim::quoted(f.material) + " (catalogue: " + names + ")");
   }
-  if (!std::isfinite(f.wavelength_nm) || !m->valid_at(f.wavelength_nm))
-    throw InputError("--wavelength-nm: " + std::to_string(f.wavelength_nm) + " is outside " + m->name +
-                     "'s data range " + std::to_string(m->min_wavelength_nm) + "-" +
-                     std::to_string(m->max_wavelength_nm) + " nm");
-  const double n = m->index(f.wavelength_nm);
+  const double w = *f.wavelength_nm;  // a required flag
+  if (!std::isfinite(w) || !m->valid_at(w))
+    throw InputError("--wavelength-nm: " + std::to_string(w) + " is outside " + m->name + "'s data range " +
+                     std::to_string(m->min_wavelength_nm) + "-" + std::to_string(m->max_wavelength_nm) +
+                     " nm");
+  const double n = m->index(w);
   if (f.json) {
-    print_json({{"material", m->name}, {"wavelength_nm", f.wavelength_nm}, {"n", n}});
+    print_json({{"material", m->name}, {"wavelength_nm", w}, {"n", n}});
   } else {
-    std::printf("%s at %.2f nm: n = %.6f\n", m->name.c_str(), f.wavelength_nm, n);
+    std::printf("%s at %.2f nm: n = %.6f\n", m->name.c_str(), w, n);
   }
 }
 
@@ -75,6 +78,7 @@ void run_paraxial(const OpticsFlags& f) {
                 {"n_image", p->n_image},
                 {"last_powered_surface", p->last_powered_surface},
                 {"entrance_pupil_mm", optional_json(p->entrance_pupil_mm)},
+                {"entrance_pupil_at_infinity", p->entrance_pupil_at_infinity},
                 {"pupil_magnification", optional_json(p->pupil_magnification)}});
     return;
   }
@@ -89,6 +93,8 @@ void run_paraxial(const OpticsFlags& f) {
   if (p->entrance_pupil_mm) {
     std::printf("  entrance pupil        %10.4f mm from the first vertex\n", *p->entrance_pupil_mm);
     std::printf("  pupil magnification   %10.4f\n", *p->pupil_magnification);
+  } else if (p->entrance_pupil_at_infinity) {
+    std::printf("  entrance pupil        at infinity (telecentric in object space)\n");
   } else {
     std::printf("  entrance pupil        (no surface is marked \"stop\")\n");
   }
@@ -100,7 +106,8 @@ nlohmann::json path_rows(const optics::Chain& chain, const std::vector<optics::T
   nlohmann::json rows = nlohmann::json::array();
   for (size_t i = 0; i < events.size(); ++i) {
     const bool failed = static_cast<int>(i) == trace.failed_surface;
-    const bool located = !(failed && trace.status == optics::TraceStatus::kMiss);
+    const bool located = !failed || trace.status == optics::TraceStatus::kOutsideAperture ||
+                         trace.status == optics::TraceStatus::kTotalInternalReflection;
     rows.push_back(
         {{"index", i},
          {"name", chain[i].name},
@@ -136,8 +143,8 @@ void print_path_rows(const nlohmann::json& rows) {
 
 Eigen::Vector3d unit_direction(const std::string& text, const std::string& flag) {
   const Eigen::Vector3d d = parse_vec3(text, flag);
-  if (d.norm() == 0.0) throw InputError(flag + ": the direction must be non-zero");
-  return d.normalized();
+  if (d.stableNorm() == 0.0) throw InputError(flag + ": the direction must be non-zero");
+  return d.stableNormalized();
 }
 
 void run_trace(const OpticsFlags& f) {

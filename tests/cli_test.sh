@@ -45,6 +45,9 @@ expect_ok paraxial_ir '"wavelength_nm": 850' optics paraxial "$dk1" --wavelength
 expect_ok trace_json '"status": "ok"' optics trace "$dk1" --origin-mm 0,5,-12 --dir 0,0,1 --json
 expect_ok trace_vignetted '"status": "outside the aperture"' optics trace "$dk1" --origin-mm 0,25,-12 --json
 expect_ok trace_eye '"stopped_at": null' optics trace "$gle" --origin-mm 0,1,-20 --json
+expect_ok trace_on_axis '"stopped_at": null' optics trace "$gle" --origin-mm 0,0,-20 --json
+expect_ok trace_far '"stopped_at": null' optics trace "$dk1" --origin-mm 5,3,-10000 --json
+expect_ok trace_huge_dir '"stopped_at": null' optics trace "$dk1" --origin-mm 0,0,-10 --dir 0,1e-300,1e300 --json
 
 expect_ok solve_pupil '"converged": true' optics solve "$gle" --from-mm 8,-6,-30 --to-mm 2,0,3.6 --json
 expect_ok solve_glint '"interaction": "reflect"' optics solve "$gle" --from-mm 0,-5,-40 --to-mm 15,0,-20 --reflect-at 0 --json
@@ -63,11 +66,21 @@ expect_error bad_file 2 "bad.json:2:47: /surfaces/0/radius_mm: expected a number
 printf '{"format": "hmdsim.system/1", "name": "plate", "design_wavelength_nm": 589, "surfaces": [{"type": "plane", "thickness_mm": 2, "medium": "bk7"}, {"type": "plane", "medium": "air"}]}' >"$tmp/plate.json"
 expect_error afocal 2 'no optical power' optics paraxial "$tmp/plate.json" --json
 printf '{"format": "hmdsim.system/1", "name": "x", "design_wavelength_nm": 589,\n "surfaces": [{"type": "sphere", "radius_mm": 1e400, "medium": "air"}]}' >"$tmp/huge.json"
-expect_error number_overflow 2 "huge.json:2:47: invalid JSON: number overflow" optics paraxial "$tmp/huge.json"
+expect_error number_overflow 2 "huge.json:2:47: number 1e400 is too large for a double" optics paraxial "$tmp/huge.json"
 expect_error directory 2 'is a directory' optics paraxial "$tmp"
 : >"$tmp/empty.json"
 expect_error empty_file 2 'empty.json:1:1: invalid JSON' optics paraxial "$tmp/empty.json"
-expect_error bad_flag 109 'no-such-flag' optics paraxial "$gle" --no-such-flag
+expect_error nan_wavelength 2 'wavelength must be a positive number' optics paraxial "$dk1" --wavelength-nm nan
+expect_error missing_argument 2 'FILE is required' optics paraxial
+printf '{"format": "hmdsim.system/1", "name": "a\\nb", "nam\\u0065": "dup", "design_wavelength_nm": 589, "surfaces": []}' >"$tmp/dup.json"
+expect_error escaped_duplicate 2 'dup.json:1:47: /name: duplicate key "name"' optics paraxial "$tmp/dup.json"
+printf '\xef\xbb\xbf{"format": "hmdsim.system/1", "format": "x"}' >"$tmp/bom.json"
+expect_error bom 2 'bom.json:1:31: /format: duplicate key' optics paraxial "$tmp/bom.json"
+/usr/bin/python3 -c "print('['*30000 + ']'*30000)" >"$tmp/deep.json"
+expect_error deep 2 'deep.json:1:257: invalid JSON: nested deeper than 256' optics paraxial "$tmp/deep.json"
+printf '{"format": "hmdsim.system/1", "name": "x", "design_wavelength_nm": 589, "surfaces": [{"type": "plane", "medium": "bk\\n8"}]}' >"$tmp/newline.json"
+expect_error newline_in_name 2 'unknown medium "bk\\n8"' optics paraxial "$tmp/newline.json"
+expect_error bad_flag 2 'no-such-flag' optics paraxial "$gle" --no-such-flag
 
 echo "$passes passed, $failures failed"
 [ "$failures" -eq 0 ]

@@ -82,6 +82,39 @@ TEST(Paraxial, StopAtTheFrontIsItsOwnEntrancePupil) {
   EXPECT_NEAR(p->power_D, 1000 * (find_material("pmma")->index(560.0) - 1.0) / 20.0, 1e-10);
 }
 
+TEST(Paraxial, StopBehindTheLensIsImagedThroughIt) {
+  // A BK7 singlet with the stop 10 mm behind it: the entrance pupil is the stop's image through the
+  // lens, from the principal planes and the Gaussian lens equation (air on both sides).
+  const double r1 = 30.0, r2 = -45.0, t = 6.0, gap = 10.0;
+  System s;
+  s.object_medium = *find_material("air");
+  s.surfaces = {surface(Sphere{1 / r1}, t, "bk7"), surface(Sphere{1 / r2}, gap, "air"),
+                surface(Plane{}, 0.0, "air", true, 3.0)};
+  const auto p = paraxial(s, 587.56);
+  ASSERT_TRUE(p && p->entrance_pupil_mm);
+  const double f = p->efl_mm;
+  const double u = gap - p->rear_principal_mm;  // stop distance behind the rear principal point
+  const double v = 1.0 / (1.0 / f - 1.0 / u);   // image distance in front of the front principal point
+  EXPECT_NEAR(*p->entrance_pupil_mm, p->front_principal_mm - v, 1e-9);
+  EXPECT_NEAR(*p->pupil_magnification, -v / u, 1e-12);
+}
+
+TEST(Paraxial, StopAtTheRearFocalPointGivesATelecentricEntrancePupil) {
+  const double r1 = 30.0, r2 = -45.0, t = 6.0;
+  System s;
+  s.object_medium = *find_material("air");
+  s.surfaces = {surface(Sphere{1 / r1}, t, "bk7"), surface(Sphere{1 / r2}, 0.0, "air")};
+  const auto focus = paraxial(s, 587.56);
+  ASSERT_TRUE(focus);
+  s.surfaces[1].thickness = focus->bfl_mm;
+  s.surfaces.push_back(surface(Plane{}, 0.0, "air", true, 3.0));
+  const auto p = paraxial(s, 587.56);
+  ASSERT_TRUE(p);
+  // To rounding the stop is at the focal point; A is ~1e-16 rather than 0, so check either outcome:
+  // an entrance pupil farther than 1e9 mm, or one reported at infinity.
+  EXPECT_TRUE(p->entrance_pupil_at_infinity || std::abs(*p->entrance_pupil_mm) > 1e9);
+}
+
 TEST(Paraxial, PlaneParallelPlateHasNoFocalData) {
   System plate;
   plate.object_medium = *find_material("air");

@@ -29,12 +29,16 @@ std::vector<NamedShape> test_shapes() {
           {"even asphere", asphere}};
 }
 
-/// The first t in (t_min, t_max] where the ray crosses the sag graph, by scanning g(t) = z − sag and
-/// bisecting each sign change to 1e-14 mm; NaN when there is none.
-double brute_force_first_root(const Shape& shape, const Ray& ray, double t_min, double t_max) {
+/// The first two t in (t_min, t_max] where the ray crosses the sag graph, by scanning g(t) = z − sag
+/// and bisecting each sign change to 1e-14 mm.
+/// Only r ≤ r_max counts (intersect_all searches aspheres within 1.5 × the aperture + 1 mm).
+std::vector<double> brute_force_roots(const Shape& shape, const Ray& ray, double t_min, double t_max,
+                                      double r_max = INFINITY) {
+  std::vector<double> roots;
   const auto g = [&](double t) {
     const Vec3 p = ray.at(t);
-    return p.z() - sag(shape, p.x() * p.x() + p.y() * p.y());
+    const double r2 = p.x() * p.x() + p.y() * p.y();
+    return r2 <= r_max * r_max ? p.z() - sag(shape, r2) : NAN;
   };
   const int steps = 200000;
   double t_prev = t_min, g_prev = g(t_min);
@@ -43,7 +47,7 @@ double brute_force_first_root(const Shape& shape, const Ray& ray, double t_min, 
     const double gt = g(t);
     if (std::isfinite(g_prev) && std::isfinite(gt) && (g_prev == 0.0 || (g_prev < 0) != (gt < 0))) {
       double lo = t_prev, hi = t, glo = g_prev;
-      while (hi - lo > 1e-14) {
+      for (int it = 0; it < 200 && hi - lo > 1e-15 * (1.0 + std::abs(lo)); ++it) {
         const double mid = 0.5 * (lo + hi);
         const double gm = g(mid);
         if ((gm < 0) == (glo < 0)) {
@@ -53,41 +57,90 @@ double brute_force_first_root(const Shape& shape, const Ray& ray, double t_min, 
           hi = mid;
         }
       }
-      return 0.5 * (lo + hi);
+      roots.push_back(0.5 * (lo + hi));
+      if (roots.size() == 2) return roots;
     }
     t_prev = t;
     g_prev = gt;
   }
-  return NAN;
+  return roots;
 }
 
 TEST(Surface, IntersectionsMatchBruteForceRootBracketing) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (const NamedShape& s : test_shapes()) {
-    int hits = 0;
+    int hits = 0, two_roots = 0;
     for (int trial = 0; trial < 60; ++trial) {
       // Rays from in front of the vertex (or from behind, "inside the glass") towards the central 4 mm.
       const bool from_inside = trial % 3 == 0;
       Ray ray;
       ray.origin = Vec3(4.0 * u(rng), 4.0 * u(rng), from_inside ? 6.0 + 2.0 * u(rng) : -8.0 + 2.0 * u(rng));
-      const Vec3 aim(3.0 * u(rng), 3.0 * u(rng), 0.0);
+      // Every fifth ray runs across the axis (it may cross a curved surface twice).
+      const Vec3 aim = trial % 5 == 1 ? Vec3(-ray.origin.x(), -ray.origin.y(), ray.origin.z() + 4.0 * u(rng))
+                                      : Vec3(3.0 * u(rng), 3.0 * u(rng), 0.0);
       ray.direction = (aim - ray.origin).normalized();
-      const double expected = brute_force_first_root(s.shape, ray, 1e-9, 25.0);
-      const SurfaceCrossings got = intersect_all(Surface{s.shape, Unbounded{}}, ray, 1e-9);
+      // Aspheres are defined over their aperture (searched to 1.5 × 6 + 1 mm); quadrics are unbounded.
+      const bool asphere = std::holds_alternative<EvenAsphere>(s.shape);
+      const Aperture aperture = asphere ? Aperture{CircularAperture{6.0}} : Aperture{Unbounded{}};
+      const std::vector<double> expected =
+          brute_force_roots(s.shape, ray, 1e-9, 25.0, asphere ? 10.0 : INFINITY);
+      const SurfaceCrossings got = intersect_all(Surface{s.shape, aperture}, ray, 1e-9);
       ASSERT_TRUE(got.converged) << s.name;
-      if (std::isnan(expected)) {
-        EXPECT_EQ(got.count, 0) << s.name << " trial " << trial;
-        continue;
+      // Both crossings, where the ray meets the surface twice within the scanned range (t ≤ 25 mm).
+      int in_range = 0;
+      for (int k = 0; k < got.count; ++k) in_range += got.hits[k].t <= 25.0;
+      ASSERT_EQ(in_range, static_cast<int>(expected.size())) << s.name << " trial " << trial;
+      for (size_t k = 0; k < expected.size(); ++k) {
+        EXPECT_NEAR(got.hits[k].t, expected[k], 1e-9) << s.name << " trial " << trial << " root " << k;
+        const Vec3 p = got.hits[k].point;
+        EXPECT_LE(std::abs(p.z() - sag(s.shape, p.x() * p.x() + p.y() * p.y())), kAsphereToleranceMm)
+            << s.name;
+        EXPECT_EQ(got.hits[k].in_aperture, inside_aperture(aperture, p.x(), p.y()));
+        two_roots += k == 1;
       }
-      ASSERT_GE(got.count, 1) << s.name << " trial " << trial;
-      EXPECT_NEAR(got.hits[0].t, expected, 1e-9) << s.name << " trial " << trial;
-      const Vec3 p = got.hits[0].point;
-      EXPECT_LE(std::abs(p.z() - sag(s.shape, p.x() * p.x() + p.y() * p.y())), kAsphereToleranceMm) << s.name;
-      ++hits;
+      hits += !expected.empty();
     }
     EXPECT_GT(hits, 30) << s.name << ": too few rays reached the surface to test it";
+    // Closed quadrics (sphere, ellipsoids) are crossed twice by chords: make sure some ray tested that.
+    const double conic_k = std::holds_alternative<Conic>(s.shape) ? std::get<Conic>(s.shape).conic : 0.0;
+    if (!std::holds_alternative<Plane>(s.shape) && !std::holds_alternative<EvenAsphere>(s.shape) &&
+        conic_k > -1.0) {
+      EXPECT_GT(two_roots, 0) << s.name << ": no ray tested the second root";
+    }
   }
+}
+
+TEST(Surface, FarOriginsLoseNoPrecision) {
+  // The same line started 10 m away and 10 mm away must give the same crossing.
+  for (const NamedShape& s : test_shapes()) {
+    const Surface surface{s.shape, CircularAperture{5.0}};
+    const Vec3 dir = Vec3(0.0004, 0.0003, 1.0).normalized();
+    const Ray far{Vec3(1.0, 0.5, 0.0) - 1e4 * dir, dir};
+    const Ray near{Vec3(1.0, 0.5, 0.0) - 10.0 * dir, dir};
+    const HitResult a = intersect(surface, far), b = intersect(surface, near);
+    ASSERT_EQ(a.status, HitStatus::kHit) << s.name;
+    ASSERT_EQ(b.status, HitStatus::kHit) << s.name;
+    EXPECT_LT((a.hit.point - b.hit.point).norm(), 1e-9) << s.name;
+  }
+}
+
+TEST(Surface, AsphereRootWhoseBaseConicRootLiesFarOut) {
+  // A paraboloid with a strong A4: a ray parallel to the vertex plane at z = 16.07 meets the
+  // asphere at r ≈ 15 mm, inside the 18 mm aperture, while the base paraboloid reaches that height
+  // only at r ≈ 30 mm.
+  EvenAsphere a;
+  a.curvature = 1.0 / 28.0;
+  a.conic = -1.0;
+  a.coefficients[0] = 2.38e-4;
+  const Surface surface{a, CircularAperture{18.0}};
+  const Ray ray{Vec3(-50.0, 0.0, 16.07), Vec3::UnitX()};
+  const std::vector<double> expected = brute_force_roots(a, ray, 0.0, 100.0);
+  ASSERT_EQ(expected.size(), 2u);
+  const HitResult hit = intersect(surface, ray);
+  ASSERT_EQ(hit.status, HitStatus::kHit);
+  EXPECT_NEAR(hit.hit.t, expected[0], 1e-9);
+  EXPECT_NEAR(std::abs(hit.hit.point.x()), 15.0, 0.1);
 }
 
 TEST(Surface, SecondRootOfASphereIsTheFarCrossing) {

@@ -29,13 +29,20 @@ std::string replaced(std::string text, const std::string& from, const std::strin
   return text.replace(at, from.size(), to);
 }
 
-/// Loads `text` as a file and returns the error message ("" if it loaded).
+/// Loads `text` as a file and returns the error message ("" if it loaded). Every error in a file
+/// must name it with line:column.
 std::string load_error(const std::string& text, const std::string& name = "bad.json") {
   try {
     load_system_file(test::write_temp(name, text));
   } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << "errors are one line";
-    return e.what();
+    const std::string what = e.what();
+    EXPECT_EQ(what.find('\n'), std::string::npos) << "errors are one line";
+    EXPECT_TRUE(e.where().line > 0 && e.where().column > 0) << "no line:column in: " << what;
+    EXPECT_NE(what.find(name + ":" + std::to_string(e.where().line) + ":" + std::to_string(e.where().column) +
+                        ": "),
+              std::string::npos)
+        << what;
+    return what;
   }
   return "";
 }
@@ -134,6 +141,21 @@ TEST(SystemFile, UnknownNamesAndModels) {
                "/surfaces/0/aperture/type", "unknown aperture type");
   EXPECT_ERROR(replaced(kValid, "\"my_glass\": {", "\"pmma\": {"), "/media/pmma",
                "shadows a catalogue medium");
+}
+
+TEST(SystemFile, ApertureRules) {
+  // A sphere without an aperture is the hemisphere around its vertex: allowed.
+  EXPECT_EQ(load_error(replaced(
+                kValid, "\"aperture\": {\"type\": \"circular\", \"radius_mm\": 8.0}, \"thickness_mm\": 4.0",
+                "\"thickness_mm\": 4.0")),
+            "");
+  // An even asphere's polynomial is defined over its clear aperture only.
+  EXPECT_ERROR(
+      replaced(kValid, "\"aperture\": {\"type\": \"circular\", \"radius_mm\": 8.0}, \"thickness_mm\": 2.0",
+               "\"thickness_mm\": 2.0"),
+      "/surfaces/1", "needs an \"aperture\"");
+  EXPECT_ERROR(replaced(kValid, "\"radius_mm\": 20.0", "\"radius_mm\": 1e-320"), "/surfaces/0/radius_mm",
+               "at least 0.001");
 }
 
 TEST(SystemFile, StopRules) {

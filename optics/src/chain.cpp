@@ -7,8 +7,10 @@
 namespace hmd::optics {
 namespace {
 
-/// Rays leaving a surface start this far past it, so they do not find the same crossing again.
-constexpr double kSelfIntersectionEpsMm = 1e-9;
+/// Each surface is searched from this far behind the ray's origin (the previous hit), so that two
+/// surfaces meeting at one point (a stop plane on a lens vertex, zero thickness) are both found.
+/// Sequential order, not an offset, keeps a ray from finding the surface it just left.
+constexpr double kJunctionToleranceMm = 1e-9;
 
 TraceStatus status_of(HitStatus s) {
   switch (s) {
@@ -49,10 +51,9 @@ ChainTrace trace_chain(const Chain& chain, const Ray& ray_in_frame, std::vector<
     const ChainSurface& s = chain[i];
     const Pose surface_from_frame = s.frame_from_surface.inverse();
     const Ray local = transform(surface_from_frame, out.ray);
-    // The previous surface already advanced the origin by kSelfIntersectionEpsMm; accept any t > 0.
-    const HitResult hit = intersect(s.surface, local, 0.0);
+    const HitResult hit = intersect(s.surface, local, -kJunctionToleranceMm);
     TraceEvent event;
-    if (hit.status != HitStatus::kMiss) {
+    if (hit.status == HitStatus::kHit || hit.status == HitStatus::kOutsideAperture) {
       event.point = s.frame_from_surface * hit.hit.point;
       event.normal = s.frame_from_surface.linear() * hit.hit.normal;
       event.cos_incidence = std::abs(out.ray.direction.dot(event.normal));
@@ -80,7 +81,7 @@ ChainTrace trace_chain(const Chain& chain, const Ray& ray_in_frame, std::vector<
     }
     if (events) events->push_back(event);
     out.ray.direction = event.direction_after;
-    out.ray.origin = event.point + kSelfIntersectionEpsMm * event.direction_after;
+    out.ray.origin = event.point;
     out.surfaces_passed = static_cast<int>(i) + 1;
   }
   return out;

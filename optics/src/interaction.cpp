@@ -15,7 +15,7 @@ std::optional<Vec3> refract(const Vec3& direction, const Vec3& normal, double n1
   cos_i = std::abs(cos_i);
   const double eta = n1 / n2;
   const double sin2_t = eta * eta * std::max(0.0, 1.0 - cos_i * cos_i);
-  if (sin2_t > 1.0) return std::nullopt;
+  if (sin2_t >= 1.0) return std::nullopt;  // the same TIR predicate as fresnel()
   const double cos_t = std::sqrt(1.0 - sin2_t);
   return (eta * direction + (eta * cos_i - cos_t) * n).normalized();
 }

@@ -114,9 +114,68 @@ bool asphere_sag_and_slope(const EvenAsphere& s, double r2, double& z, double& s
   return true;
 }
 
-/// Newton on g(t) = z(t) − sag(r²(t)) from `t`. Returns false without convergence.
-bool newton_asphere(const EvenAsphere& s, const Ray& ray, double& t) {
+/// The parameter interval [lo, hi] (clipped to t > t_min) where the ray lies within radius r_lim of
+/// the axis and between the planes z = z_lo and z = z_hi; false when empty.
+bool clip_to_cylinder_slab(const Ray& ray, double r_lim, double z_lo, double z_hi, double t_min, double& lo,
+                           double& hi) {
   const Vec3& o = ray.origin;
+  const Vec3& d = ray.direction;
+  lo = t_min;
+  hi = kInf;
+  if (d.z() != 0.0) {
+    const double a = (z_lo - o.z()) / d.z(), b = (z_hi - o.z()) / d.z();
+    lo = std::max(lo, std::min(a, b));
+    hi = std::min(hi, std::max(a, b));
+  } else if (o.z() < z_lo || o.z() > z_hi) {
+    return false;
+  }
+  const double a = d.x() * d.x() + d.y() * d.y();
+  const double b = 2.0 * (o.x() * d.x() + o.y() * d.y());
+  const double c = o.x() * o.x() + o.y() * o.y() - r_lim * r_lim;
+  if (a > 0.0) {
+    const double disc = b * b - 4.0 * a * c;
+    if (disc < 0.0) return false;
+    const double q = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+    const double t1 = q / a, t2 = q != 0.0 ? c / q : 0.0;
+    lo = std::max(lo, std::min(t1, t2));
+    hi = std::min(hi, std::max(t1, t2));
+  } else if (c > 0.0) {
+    return false;
+  }
+  return lo < hi && std::isfinite(hi);
+}
+
+/// Crossings of an even asphere: the ray is clipped to the cylinder r ≤ r_lim and the slab that bounds
+/// the sag there, g(t) = z(t) − sag(r(t)) is sampled on kSegments pieces, and every sign change is
+/// solved by safeguarded Newton (bisection whenever Newton leaves the bracket). Approximation: two
+/// crossings closer than one piece (a grazing ray) may be missed; r_lim is 1.5 × the aperture's outer
+/// radius + 1 mm (min(|R|, 100 mm) unbounded), capped by the sag domain.
+int asphere_roots(const EvenAsphere& s, const Aperture& aperture, const Ray& ray, double t_min,
+                  std::array<double, 2>& roots, bool& converged) {
+  constexpr int kSegments = 32;
+  const double outer = aperture_outer_radius(aperture);
+  const double unbounded = s.curvature != 0.0 ? std::min(1.0 / std::abs(s.curvature), 100.0) : 100.0;
+  double r_lim = std::isfinite(outer) ? 1.5 * outer + 1.0 : unbounded;
+  r_lim = std::min(r_lim, sag_domain_radius(s) * (1.0 - 1e-9));
+  // The sag's range over r ≤ r_lim from 17 samples, widened by the largest change between neighbours
+  // (a profile cannot leave that band between samples unless it wiggles within one sample step).
+  double z_lo = kInf, z_hi = -kInf, step_change = 0.0, previous = 0.0;
+  for (int i = 0; i <= 16; ++i) {
+    const double r = r_lim * i / 16.0;
+    double z = 0.0, slope = 0.0;
+    asphere_sag_and_slope(s, r * r, z, slope);
+    z_lo = std::min(z_lo, z);
+    z_hi = std::max(z_hi, z);
+    if (i > 0) step_change = std::max(step_change, std::abs(z - previous));
+    previous = z;
+  }
+  z_lo -= step_change + 1e-6;
+  z_hi += step_change + 1e-6;
+  double lo = 0.0, hi = 0.0;
+  if (!clip_to_cylinder_slab(ray, r_lim, z_lo, z_hi, t_min, lo, hi)) return 0;
+
+  // Work from the interval's start so that coordinates stay small whatever the ray's origin.
+  const Vec3 o = ray.at(lo);
   const Vec3& d = ray.direction;
   const auto residual = [&](double at, double& g, double& dg) {
     const Vec3 p = o + at * d;
@@ -126,25 +185,46 @@ bool newton_asphere(const EvenAsphere& s, const Ray& ray, double& t) {
     dg = d.z() - slope * (p.x() * d.x() + p.y() * d.y());
     return true;
   };
-  double g = 0.0, dg = 0.0;
-  if (!residual(t, g, dg)) return false;
-  for (int iter = 0; iter < 30; ++iter) {
-    // The vertical residual |g| bounds the distance to the surface.
-    if (std::abs(g) <= kAsphereToleranceMm * 1e-2) return true;
-    if (dg == 0.0 || !std::isfinite(dg)) return false;
-    double step = g / dg;
-    double g_next = 0.0, dg_next = 0.0;
-    int halvings = 0;
-    while (!residual(t - step, g_next, dg_next)) {  // backtrack into the sag domain
-      if (++halvings > 40) return false;
-      step *= 0.5;
+  const double length = hi - lo;
+  int n = 0;
+  double a = 0.0, ga = 0.0, dga = 0.0;
+  if (!residual(a, ga, dga)) return 0;
+  for (int k = 1; k <= kSegments && n < 2; ++k) {
+    const double b = length * k / kSegments;
+    double gb = 0.0, dgb = 0.0;
+    if (!residual(b, gb, dgb)) return n;
+    if (ga == 0.0 || (ga < 0.0) != (gb < 0.0)) {
+      // Safeguarded Newton in [a, b].
+      double x_lo = a, x_hi = b, g_lo = ga;
+      double x = ga == 0.0 ? a : a - ga * (b - a) / (gb - ga);  // secant start
+      bool done = ga == 0.0;
+      for (int iter = 0; iter < 60 && !done; ++iter) {
+        double g = 0.0, dg = 0.0;
+        residual(x, g, dg);
+        if (std::abs(g) <= kAsphereToleranceMm * 1e-2) break;
+        if ((g < 0.0) == (g_lo < 0.0)) {
+          x_lo = x;
+          g_lo = g;
+        } else {
+          x_hi = x;
+        }
+        double next = dg != 0.0 ? x - g / dg : 0.5 * (x_lo + x_hi);
+        if (!(next > x_lo && next < x_hi)) next = 0.5 * (x_lo + x_hi);
+        done = std::abs(next - x) <= 1e-15 * (1.0 + std::abs(x)) || x_hi - x_lo <= 1e-15;
+        x = next;
+      }
+      double g = 0.0, dg = 0.0;
+      residual(x, g, dg);
+      if (std::abs(g) <= kAsphereToleranceMm && lo + x > t_min) {
+        roots[n++] = lo + x;
+      } else if (std::abs(g) > kAsphereToleranceMm) {
+        converged = false;
+      }
     }
-    t -= step;
-    g = g_next;
-    dg = dg_next;
-    if (std::abs(step) <= kAsphereToleranceMm * 1e-3) return std::abs(g) <= kAsphereToleranceMm;
+    a = b;
+    ga = gb;
   }
-  return false;
+  return n;
 }
 
 }  // namespace
@@ -220,30 +300,15 @@ SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_
   std::array<double, 2> roots{};
   const ConicParams q = base_conic(shape);
   const auto* asphere = std::get_if<EvenAsphere>(&shape);
-  int n = quadric_roots(q, ray, t_min, roots);
+  int n = 0;
   if (asphere) {
-    // Seed Newton from the base conic's roots (or the vertex plane when the conic is missed).
-    if (n == 0) {
-      if (ray.direction.z() == 0.0) return out;
-      roots[0] = -ray.origin.z() / ray.direction.z();
-      n = 1;
-    }
-    const double seed_limit = 1.5 * aperture_outer_radius(surface.aperture) + 1.0;
-    int kept = 0;
-    for (int i = 0; i < n; ++i) {
-      double t = roots[i];
-      const Vec3 seed = ray.at(t);
-      if (std::hypot(seed.x(), seed.y()) > seed_limit) continue;
-      if (!newton_asphere(*asphere, ray, t)) {
-        out.converged = false;
-        continue;
-      }
-      if (!(t > t_min)) continue;
-      if (kept == 1 && std::abs(t - roots[0]) <= 1e-9) continue;  // both seeds found the same root
-      roots[kept++] = t;
-    }
-    n = kept;
-    if (n == 2 && roots[1] < roots[0]) std::swap(roots[0], roots[1]);
+    n = asphere_roots(*asphere, surface.aperture, ray, t_min, roots, out.converged);
+  } else {
+    // Solve from the ray's closest approach to the vertex: a far origin would otherwise make the
+    // quadratic's coefficients cancel (1e4 mm away costs ~1e-8 mm).
+    const double shift = -ray.origin.dot(ray.direction);
+    n = quadric_roots(q, Ray{ray.at(shift), ray.direction}, t_min - shift, roots);
+    for (int i = 0; i < n; ++i) roots[i] += shift;
   }
   for (int i = 0; i < n; ++i) {
     SurfaceHit& hit = out.hits[out.count++];

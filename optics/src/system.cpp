@@ -36,11 +36,11 @@ int System::stop_index() const {
   return -1;
 }
 
-std::string System::media_invalid_at(double wavelength_nm) const {
-  if (!object_medium.valid_at(wavelength_nm)) return object_medium.name;
+const Medium* System::medium_invalid_at(double wavelength_nm) const {
+  if (!object_medium.valid_at(wavelength_nm)) return &object_medium;
   for (const SystemSurface& s : surfaces)
-    if (!s.medium_after.valid_at(wavelength_nm)) return s.medium_after.name;
-  return {};
+    if (!s.medium_after.valid_at(wavelength_nm)) return &s.medium_after;
+  return nullptr;
 }
 
 Chain System::chain(double wavelength_nm) const {
@@ -131,6 +131,8 @@ std::optional<Paraxial> paraxial(const System& system, double wavelength_nm) {
   p.ffl_mm = p.n_object * d / cc;
   p.rear_principal_mm = p.bfl_mm - p.n_image / phi;
   p.front_principal_mm = p.ffl_mm + p.n_object / phi;
+  for (double v : {p.efl_mm, p.bfl_mm, p.ffl_mm, p.rear_principal_mm, p.front_principal_mm})
+    if (!std::isfinite(v)) return std::nullopt;
 
   if (stop >= 0) {
     // The chief ray crosses the stop on axis: A y1 + B (n u1) = 0, so in object space it crosses the
@@ -139,6 +141,8 @@ std::optional<Paraxial> paraxial(const System& system, double wavelength_nm) {
     if (sa != 0.0) {
       p.entrance_pupil_mm = p.n_object * sb / sa;
       p.pupil_magnification = 1.0 / sa;
+    } else {
+      p.entrance_pupil_at_infinity = true;
     }
   }
   return p;

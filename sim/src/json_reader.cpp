@@ -1,7 +1,9 @@
 #include "hmd/sim/json_reader.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -35,6 +37,45 @@ class PositionIndexer {
   void skip_ws() {
     while (pos_ < text_.size() && std::isspace(static_cast<unsigned char>(text_[pos_]))) advance();
   }
+  unsigned hex4() {
+    unsigned v = 0;
+    for (int i = 0; i < 4; ++i) {
+      advance();
+      const char h = text_[pos_];
+      v = v * 16 + static_cast<unsigned>(
+                       std::isdigit(static_cast<unsigned char>(h)) ? h - '0' : (std::tolower(h) - 'a' + 10));
+    }
+    return v;
+  }
+  /// At the 'u' of "\uXXXX": decodes it (and a following low surrogate) and leaves pos_ after it.
+  unsigned read_escaped_code_point() {
+    unsigned cp = hex4();
+    advance();
+    if (cp >= 0xD800 && cp < 0xDC00 && text_[pos_] == '\\' && text_[pos_ + 1] == 'u') {
+      advance();
+      const unsigned low = hex4();
+      advance();
+      cp = 0x10000 + ((cp - 0xD800) << 10) + (low - 0xDC00);
+    }
+    return cp;
+  }
+  static void append_utf8(std::string& s, unsigned cp) {
+    if (cp < 0x80) {
+      s += static_cast<char>(cp);
+    } else if (cp < 0x800) {
+      s += static_cast<char>(0xC0 | (cp >> 6));
+      s += static_cast<char>(0x80 | (cp & 0x3F));
+    } else if (cp < 0x10000) {
+      s += static_cast<char>(0xE0 | (cp >> 12));
+      s += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
+      s += static_cast<char>(0x80 | (cp & 0x3F));
+    } else {
+      s += static_cast<char>(0xF0 | (cp >> 18));
+      s += static_cast<char>(0x80 | ((cp >> 12) & 0x3F));
+      s += static_cast<char>(0x80 | ((cp >> 6) & 0x3F));
+      s += static_cast<char>(0x80 | (cp & 0x3F));
+    }
+  }
   std::string string_token() {
     std::string s;
     advance();  // opening quote
@@ -58,11 +99,9 @@ class PositionIndexer {
           case 'f':
             s += '\f';
             break;
-          case 'u': {
-            // Keys with \u escapes are rare; keep the escape literally so the pointer stays unique.
-            s += "\\u";
-            break;
-          }
+          case 'u':
+            append_utf8(s, read_escaped_code_point());
+            continue;  // read_escaped_code_point() consumed the digits
           default:
             s += e;
         }
@@ -87,7 +126,7 @@ class PositionIndexer {
         const std::string child = pointer + "/" + escape_pointer_token(key);
         if (!seen.insert(key).second)
           throw InputError(SourceLocation{file_, key_line, key_column, child},
-                           "duplicate key \"" + key + "\"");
+                           "duplicate key " + quoted(key));
         keys_.emplace(child, std::make_pair(key_line, key_column));
         skip_ws();
         advance();  // ':'
@@ -129,6 +168,51 @@ class PositionIndexer {
   int line_ = 1, column_ = 1;
 };
 
+/// Deepest nesting accepted; deeper documents are rejected before parsing (no hmdsim file needs 10).
+constexpr int kMaxDepth = 256;
+
+std::pair<int, int> line_column_of_byte(const std::string& text, size_t byte);
+
+/// A linear pass before parsing that needs no valid JSON: rejects nesting deeper than kMaxDepth and
+/// number literals that overflow a double, each at its own line:column.
+void prescan(const std::string& text, const std::string& file) {
+  int depth = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\')
+        ++i;
+      else if (c == '"')
+        in_string = false;
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxDepth) {
+        const auto [line, column] = line_column_of_byte(text, i);
+        throw InputError(SourceLocation{file, line, column, ""},
+                         "invalid JSON: nested deeper than " + std::to_string(kMaxDepth) + " levels");
+      }
+    } else if (c == ']' || c == '}') {
+      --depth;
+    } else if (c == '-' || std::isdigit(static_cast<unsigned char>(c))) {
+      size_t end = i;
+      while (end < text.size() && (std::isalnum(static_cast<unsigned char>(text[end])) || text[end] == '.' ||
+                                   text[end] == '-' || text[end] == '+'))
+        ++end;
+      const std::string literal = text.substr(i, end - i);
+      if (std::isinf(std::strtod(literal.c_str(), nullptr))) {
+        const auto [line, column] = line_column_of_byte(text, i);
+        throw InputError(SourceLocation{file, line, column, ""},
+                         "number " + literal + " is too large for a double");
+      }
+      i = end - 1;
+    }
+  }
+}
+
 std::pair<int, int> line_column_of_byte(const std::string& text, size_t byte) {
   int line = 1, column = 1;
   for (size_t i = 0; i < byte && i < text.size(); ++i) {
@@ -143,6 +227,17 @@ std::pair<int, int> line_column_of_byte(const std::string& text, size_t byte) {
 }
 
 }  // namespace
+
+std::string quoted(const std::string& text) {
+  return nlohmann::json(text).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+std::string quoted_line(const std::string& text) {
+  std::string out = text;
+  for (char& c : out)
+    if (c == '\n' || c == '\r') c = ' ';
+  return out;
+}
 
 std::string escape_pointer_token(const std::string& key) {
   std::string out;
@@ -178,31 +273,23 @@ JsonDocument JsonDocument::from_file(const std::string& path) {
   return from_text(buffer.str(), path);
 }
 
-JsonDocument JsonDocument::from_text(const std::string& text, const std::string& name) {
+JsonDocument JsonDocument::from_text(const std::string& raw, const std::string& name) {
+  // A UTF-8 byte-order mark is invisible: drop it so that columns on line 1 stay right.
+  const std::string text = raw.rfind("\xEF\xBB\xBF", 0) == 0 ? raw.substr(3) : raw;
+  prescan(text, name);
   JsonDocument doc;
   doc.file_ = name;
   try {
     doc.root_ = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    // e.byte is the 1-based index of the last byte read; report the position of that byte.
-    const auto [line, column] = line_column_of_byte(text, e.byte > 0 ? e.byte - 1 : 0);
+  } catch (const nlohmann::json::exception& e) {
+    // parse_error::byte is the 1-based index of the last byte read; report the position of that byte.
+    const auto* parse = dynamic_cast<const nlohmann::json::parse_error*>(&e);
+    const size_t byte = parse && parse->byte > 0 ? parse->byte - 1 : 0;
+    const auto [line, column] = line_column_of_byte(text, byte);
     std::string what = e.what();
     const auto at = what.find("syntax error");
     if (at != std::string::npos) what = what.substr(at);
-    throw InputError(SourceLocation{name, line, column, ""}, "invalid JSON: " + what);
-  } catch (const nlohmann::json::exception& e) {
-    // A number too large for a double (out_of_range 406 names the literal): locate that literal.
-    std::string what = e.what();
-    const auto quote = what.find('\'');
-    SourceLocation where{name, 0, 0, ""};
-    if (quote != std::string::npos) {
-      const std::string literal = what.substr(quote + 1, what.rfind('\'') - quote - 1);
-      const auto at = text.find(literal);
-      if (!literal.empty() && at != std::string::npos)
-        std::tie(where.line, where.column) = line_column_of_byte(text, at);
-    }
-    const auto body = what.find("] ");
-    throw InputError(where, "invalid JSON: " + (body == std::string::npos ? what : what.substr(body + 2)));
+    throw InputError(SourceLocation{name, line, column, ""}, "invalid JSON: " + quoted_line(what));
   }
   PositionIndexer(text, name, doc.positions_, doc.key_positions_).run();
   return doc;
@@ -242,7 +329,7 @@ void ObjectReader::fail(const std::string& key, const std::string& message) cons
 }
 
 const nlohmann::json& ObjectReader::required(const std::string& key) {
-  if (!object_.contains(key)) doc_.fail(pointer_, "missing required field \"" + key + "\"");
+  if (!object_.contains(key)) doc_.fail(pointer_, "missing required field " + quoted(key));
   read_.insert(key);
   return object_.at(key);
 }
@@ -312,7 +399,7 @@ std::vector<std::string> ObjectReader::keys() const {
 
 void ObjectReader::finish() const {
   for (const std::string& key : keys())
-    if (!read_.count(key)) throw InputError(doc_.locate_key(child(key)), "unknown key \"" + key + "\"");
+    if (!read_.count(key)) throw InputError(doc_.locate_key(child(key)), "unknown key " + quoted(key));
 }
 
 }  // namespace hmd::sim

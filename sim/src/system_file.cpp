@@ -48,8 +48,8 @@ Medium read_inline_medium(const JsonDocument& doc, const std::string& pointer, c
     }
     m.dispersion = std::move(t);
   } else {
-    r.fail("model",
-           "unknown medium model \"" + model + "\" (expected constant, cauchy, sellmeier, navarro, table)");
+    r.fail("model", "unknown medium model " + quoted(model) +
+                        " (expected constant, cauchy, sellmeier, navarro, table)");
   }
   if (const std::string problem = optics::check_dispersion(m.dispersion); !problem.empty())
     r.fail("", problem);
@@ -83,6 +83,7 @@ double read_radius(ObjectReader& r) {
   const double radius = r.number("radius_mm");
   if (radius == 0.0)
     r.fail("radius_mm", "radius_mm must be non-zero (use \"type\": \"plane\" for a flat surface)");
+  if (std::abs(radius) < 1e-3) r.fail("radius_mm", "|radius_mm| must be at least 0.001 mm");
   return radius;
 }
 
@@ -105,13 +106,13 @@ optics::Shape read_shape(ObjectReader& r, const std::string& type) {
         if (key.size() >= 2 && key[0] == 'A') power = std::atoi(key.c_str() + 1);
         if (power < optics::EvenAsphere::kFirstPower || power > optics::EvenAsphere::kLastPower ||
             power % 2 || key != "A" + std::to_string(power))
-          c.fail(key, "unknown coefficient \"" + key + "\" (expected A4, A6, ..., A16)");
+          c.fail(key, "unknown coefficient " + quoted(key) + " (expected A4, A6, ..., A16)");
         a.coefficients[(power - optics::EvenAsphere::kFirstPower) / 2] = c.number(key);
       }
     }
     return a;
   }
-  r.fail("type", "unknown surface type \"" + type + "\" (expected plane, sphere, conic, even_asphere)");
+  r.fail("type", "unknown surface type " + quoted(type) + " (expected plane, sphere, conic, even_asphere)");
 }
 
 optics::Aperture read_aperture(const JsonDocument& doc, const std::string& pointer) {
@@ -134,7 +135,7 @@ optics::Aperture read_aperture(const JsonDocument& doc, const std::string& point
   } else if (type == "rectangular") {
     aperture = optics::RectangularAperture{0.5 * positive("width_mm"), 0.5 * positive("height_mm")};
   } else {
-    r.fail("type", "unknown aperture type \"" + type + "\" (expected circular, annular, rectangular)");
+    r.fail("type", "unknown aperture type " + quoted(type) + " (expected circular, annular, rectangular)");
   }
   r.finish();
   return aperture;
@@ -167,7 +168,7 @@ Medium read_medium(const JsonDocument& doc, const std::string& pointer) {
   if (v.is_string()) {
     const std::string name = v.get<std::string>();
     if (const Medium* m = optics::find_material(name)) return *m;
-    doc.fail(pointer, "unknown medium \"" + name + "\" (catalogue: " + catalogue_names() + ")");
+    doc.fail(pointer, "unknown medium " + quoted(name) + " (catalogue: " + catalogue_names() + ")");
   }
   if (!v.is_object())
     doc.fail(pointer, "expected a medium name or a medium object, found " + describe_type(v));
@@ -178,7 +179,8 @@ optics::System read_system(const JsonDocument& doc, const std::string& pointer) 
   ObjectReader r(doc, pointer);
   const std::string format = r.string("format");
   if (format != kSystemFormat)
-    r.fail("format", "unsupported format \"" + format + "\" (this build reads \"" + kSystemFormat + "\")");
+    r.fail("format",
+           "unsupported format " + quoted(format) + " (this build reads " + quoted(kSystemFormat) + ")");
   optics::System system;
   system.name = r.string("name");
   r.string_or("description", "");
@@ -193,7 +195,8 @@ optics::System read_system(const JsonDocument& doc, const std::string& pointer) 
     ObjectReader media(doc, r.child("media"));
     for (const std::string& name : media.keys()) {
       media.value(name);
-      if (optics::find_material(name)) media.fail(name, "medium \"" + name + "\" shadows a catalogue medium");
+      if (optics::find_material(name))
+        media.fail(name, "medium " + quoted(name) + " shadows a catalogue medium");
       if (!doc.root().at(nlohmann::json::json_pointer(media.child(name))).is_object())
         media.fail(name, "expected a medium object");
       custom.emplace(name, read_inline_medium(doc, media.child(name), name));
@@ -220,7 +223,11 @@ optics::System read_system(const JsonDocument& doc, const std::string& pointer) 
     }
     const double domain = optics::sag_domain_radius(surface.surface.shape);
     const double extent = optics::aperture_outer_radius(surface.surface.aperture);
-    if (extent > domain) {
+    const bool unbounded = std::holds_alternative<optics::Unbounded>(surface.surface.aperture);
+    if (unbounded && std::holds_alternative<optics::EvenAsphere>(surface.surface.shape))
+      s.fail("",
+             "an even asphere needs an \"aperture\": its polynomial is defined over the clear aperture only");
+    if (!unbounded && extent > domain) {
       const bool sphere = std::holds_alternative<optics::Sphere>(surface.surface.shape);
       s.fail("aperture", "the aperture reaches r = " + fmt(extent) + " mm, beyond the " +
                              (sphere ? "sphere's radius " : "conic's sag domain r < ") + fmt(domain) + " mm");
@@ -242,7 +249,8 @@ optics::System read_system(const JsonDocument& doc, const std::string& pointer) 
   }
   r.finish();
   check_no_crossing(doc, r.child("surfaces"), system);
-  check_wavelength(system, system.design_wavelength_nm, doc.file() + ": design_wavelength_nm");
+  if (const std::string problem = wavelength_problem(system, system.design_wavelength_nm); !problem.empty())
+    r.fail("design_wavelength_nm", problem);
   return system;
 }
 
@@ -251,20 +259,13 @@ optics::System load_system_file(const std::string& path) {
   return read_system(doc, "");
 }
 
-void check_wavelength(const optics::System& system, double wavelength_nm, const std::string& what) {
+std::string wavelength_problem(const optics::System& system, double wavelength_nm) {
   if (!std::isfinite(wavelength_nm) || wavelength_nm <= 0.0)
-    throw InputError(what + ": wavelength must be a positive number of nm");
-  const std::string bad = system.media_invalid_at(wavelength_nm);
-  if (!bad.empty()) {
-    const auto medium_range = [&](const Medium& m) {
-      return fmt(m.min_wavelength_nm) + "-" + fmt(m.max_wavelength_nm) + " nm";
-    };
-    const Medium* m = &system.object_medium;
-    for (const auto& s : system.surfaces)
-      if (s.medium_after.name == bad) m = &s.medium_after;
-    throw InputError(what + ": " + fmt(wavelength_nm) + " nm is outside medium \"" + bad +
-                     "\"'s data range " + medium_range(*m));
-  }
+    return "wavelength must be a positive number of nm";
+  const Medium* bad = system.medium_invalid_at(wavelength_nm);
+  if (!bad) return {};
+  return fmt(wavelength_nm) + " nm is outside medium " + quoted(bad->name) + "'s data range " +
+         fmt(bad->min_wavelength_nm) + "-" + fmt(bad->max_wavelength_nm) + " nm";
 }
 
 }  // namespace hmd::sim

@@ -83,9 +83,9 @@ struct SurfaceHit {
 };
 
 /// Every crossing of the ray with the surface (on its sag branch, inside the sag domain) with t > t_min,
-/// whether or not inside the aperture (see SurfaceHit::in_aperture). Aspheres are solved by Newton from
-/// each root of their base conic; a conic root farther than 1.5 × the aperture's outer radius + 1 mm
-/// from the axis seeds no solve (an asphere's polynomial is not meaningful that far out),
+/// whether or not inside the aperture (see SurfaceHit::in_aperture). Aspheres are searched within
+/// 1.5 × the aperture's outer radius + 1 mm of the axis (1 m when unbounded) by bracketing and
+/// safeguarded Newton; the first two crossings are returned,
 /// sorted by t: at most two (a ray starting inside glass sees the far root first).
 struct SurfaceCrossings {
   int count = 0;

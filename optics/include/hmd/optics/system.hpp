@@ -27,8 +27,8 @@ struct System {
 
   double vertex_z(size_t index) const;  ///< mm
   int stop_index() const;               ///< −1 when no surface is the stop
-  /// First media out of their data range at this wavelength, or empty.
-  std::string media_invalid_at(double wavelength_nm) const;
+  /// The first medium whose data range excludes this wavelength, or nullptr.
+  const Medium* medium_invalid_at(double wavelength_nm) const;
   /// The surfaces placed along the axis with indices resolved at `wavelength_nm`.
   Chain chain(double wavelength_nm) const;
   /// The path of a Purkinje reflection: in through surfaces 0 … k−1, reflected at surface k, and back
@@ -54,12 +54,15 @@ struct Paraxial {
   double n_object = 1.0, n_image = 1.0;
   int last_powered_surface = -1;
   /// Entrance pupil (the stop imaged into object space): position from the first vertex and its
-  /// magnification (entrance pupil diameter / stop diameter). Empty without a stop.
+  /// magnification (entrance pupil diameter / stop diameter). Empty without a stop, and when the
+  /// stop is imaged to infinity (telecentric in object space: entrance_pupil_at_infinity).
   std::optional<double> entrance_pupil_mm;
   std::optional<double> pupil_magnification;
+  bool entrance_pupil_at_infinity = false;
 };
 
-/// nullopt for an afocal or powerless system (Φ = 0), where focal quantities are undefined.
+/// nullopt for an afocal or powerless system (Φ = 0, or so weak that 1/Φ overflows), where focal
+/// quantities are undefined.
 std::optional<Paraxial> paraxial(const System& system, double wavelength_nm);
 
 }  // namespace hmd::optics

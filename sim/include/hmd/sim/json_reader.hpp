@@ -72,6 +72,11 @@ class ObjectReader {
   std::set<std::string> read_;
 };
 
+/// A user string as a JSON string literal (quotes, escapes, invalid UTF-8 replaced): safe to put in a
+/// one-line message whatever it contains.
+std::string quoted(const std::string& text);
+/// `text` with line breaks replaced by spaces.
+std::string quoted_line(const std::string& text);
 /// Escapes a key for a JSON pointer (RFC 6901: "~" -> "~0", "/" -> "~1").
 std::string escape_pointer_token(const std::string& key);
 /// The JSON type name of a value, for messages ("a string", "an array", ...).

@@ -17,8 +17,7 @@ optics::System read_system(const JsonDocument& doc, const std::string& pointer);
 
 /// A medium: a catalogue name (string) or an inline model object, at `pointer`.
 optics::Medium read_medium(const JsonDocument& doc, const std::string& pointer);
-/// Throws unless `wavelength_nm` is finite and inside every medium's validity range; `what` names
-/// the source of the wavelength (a flag or a field) in the message.
-void check_wavelength(const optics::System& system, double wavelength_nm, const std::string& what);
+/// Empty when `wavelength_nm` is finite, positive and inside every medium's data range; else why not.
+std::string wavelength_problem(const optics::System& system, double wavelength_nm);
 
 }  // namespace hmd::sim
