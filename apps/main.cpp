@@ -5,12 +5,14 @@
 
 #include "hmd/optics/error.hpp"
 #include "optics_commands.hpp"
+#include "scene_commands.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"hmdsim: physically based simulation and calibration of eye-tracking VR headset optics"};
   app.set_version_flag("--version", "hmdsim " HMDSIM_VERSION);
   app.require_subcommand(1);
   hmd::app::add_optics_commands(app);
+  hmd::app::add_scene_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

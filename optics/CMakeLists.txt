@@ -2,6 +2,7 @@ add_library(hmd_optics
   src/camera.cpp
   src/chain.cpp
   src/coating.cpp
+  src/ellipse.cpp
   src/error.cpp
   src/frames.cpp
   src/interaction.cpp

@@ -1,6 +1,10 @@
 # hmd::sim: file formats and (from the renderer issue on) the scene, Embree renderer and sensor.
 add_library(hmd_sim
   src/json_reader.cpp
+  src/labels.cpp
+  src/output.cpp
+  src/scene.cpp
+  src/scene_file.cpp
   src/system_file.cpp)
 add_library(hmd::sim ALIAS hmd_sim)
 target_include_directories(hmd_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -54,6 +54,19 @@ expect_ok solve_glint '"interaction": "reflect"' optics solve "$gle" --from-mm 0
 expect_ok solve_unreachable '"converged": false' optics solve "$gle" --from-mm 0,0,-30 --to-mm 9,0,3.6 --json
 expect_error solve_bad_surface 2 '--reflect-at: surface 9 does not exist' optics solve "$gle" --from-mm 0,0,-30 --to-mm 0,0,-5 --reflect-at 9
 
+scene=$src/scenes/stengel2015.json
+expect_ok labels_json '"format": "hmdsim.labels/1"' labels "$scene" --json
+expect_ok labels_gaze '"yaw_deg": 20' labels "$scene" --set eye.yaw_deg=20 --json
+"$hmdsim" labels "$scene" -o "$tmp/labels.json" >/dev/null 2>&1
+check labels_file $? "labels -o failed"
+/usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert len(d["glints"]) == 25 and d["pupil"]["ellipse"]' "$tmp/labels.json"
+check labels_file_content $? "labels file lacks glints or the pupil ellipse"
+expect_error labels_bad_set 2 '^hmdsim: error: --set eye.yaw_deg=x: /eye/yaw_deg: expected a number' labels "$scene" --set eye.yaw_deg=x -o "$tmp/none.json"
+[ ! -e "$tmp/none.json" ]
+check labels_no_output_on_error $? "an output file was written despite the error"
+expect_error labels_no_dir 2 'does not exist' labels "$scene" -o "$tmp/missing/dir/l.json"
+expect_error labels_points 2 '--points: pupil_points must lie within' labels "$scene" --points 2
+
 expect_error unknown_material 2 'unknown material "unobtainium"' optics ior unobtainium --wavelength-nm 830
 expect_error ior_range 2 'outside pmma' optics ior pmma --wavelength-nm 2000
 expect_error bad_vector 2 '^hmdsim: error: --dir: expected three' optics trace "$dk1" --dir 0,0

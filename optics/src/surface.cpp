@@ -1,5 +1,6 @@
 #include "hmd/optics/surface.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -146,13 +147,13 @@ bool clip_to_cylinder_slab(const Ray& ray, double r_lim, double z_lo, double z_h
 }
 
 /// Crossings of an even asphere: the ray is clipped to the cylinder r ≤ r_lim and the slab that bounds
-/// the sag there, g(t) = z(t) − sag(r(t)) is sampled on kSegments pieces, and every sign change is
+/// the sag there, g(t) = z(t) − sag(r(t)) is sampled on pieces no longer than 5 % of r_lim (4 to 64
+/// of them), and every sign change is
 /// solved by safeguarded Newton (bisection whenever Newton leaves the bracket). Approximation: two
 /// crossings closer than one piece (a grazing ray) may be missed; r_lim is 1.5 × the aperture's outer
 /// radius + 1 mm (min(|R|, 100 mm) unbounded), capped by the sag domain.
 int asphere_roots(const EvenAsphere& s, const Aperture& aperture, const Ray& ray, double t_min,
                   std::array<double, 2>& roots, bool& converged) {
-  constexpr int kSegments = 32;
   const double outer = aperture_outer_radius(aperture);
   const double unbounded = s.curvature != 0.0 ? std::min(1.0 / std::abs(s.curvature), 100.0) : 100.0;
   double r_lim = std::isfinite(outer) ? 1.5 * outer + 1.0 : unbounded;
@@ -186,11 +187,12 @@ int asphere_roots(const EvenAsphere& s, const Aperture& aperture, const Ray& ray
     return true;
   };
   const double length = hi - lo;
+  const int pieces = std::clamp(static_cast<int>(std::ceil(length / (0.05 * r_lim))), 4, 64);
   int n = 0;
   double a = 0.0, ga = 0.0, dga = 0.0;
   if (!residual(a, ga, dga)) return 0;
-  for (int k = 1; k <= kSegments && n < 2; ++k) {
-    const double b = length * k / kSegments;
+  for (int k = 1; k <= pieces && n < 2; ++k) {
+    const double b = length * k / pieces;
     double gb = 0.0, dgb = 0.0;
     if (!residual(b, gb, dgb)) return n;
     if (ga == 0.0 || (ga < 0.0) != (gb < 0.0)) {

@@ -295,13 +295,46 @@ JsonDocument JsonDocument::from_text(const std::string& raw, const std::string& 
   return doc;
 }
 
+const std::string* JsonDocument::override_origin(const std::string& pointer) const {
+  for (auto it = overrides_.rbegin(); it != overrides_.rend(); ++it) {
+    const std::string& p = it->first;
+    if (pointer == p ||
+        (pointer.size() > p.size() && pointer.compare(0, p.size(), p) == 0 && pointer[p.size()] == '/'))
+      return &it->second;
+  }
+  return nullptr;
+}
+
+void JsonDocument::apply_override(const std::string& pointer, const nlohmann::json& value,
+                                  const std::string& origin) {
+  if (pointer.empty() || pointer[0] != '/') throw InputError(origin + ": name a field, e.g. eye.yaw_deg=10");
+  const nlohmann::json::json_pointer target(pointer);
+  const nlohmann::json::json_pointer parent = target.parent_pointer();
+  if (!root_.contains(parent))
+    throw InputError(origin + ": " + parent.to_string() + " does not exist in " + file_);
+  nlohmann::json& container = root_[parent];
+  if (container.is_array()) {
+    const std::string& last = target.back();
+    const bool index = !last.empty() && last.find_first_not_of("0123456789") == std::string::npos;
+    if (!index || std::stoul(last) >= container.size())
+      throw InputError(origin + ": " + pointer + " is not an element of the array " + parent.to_string());
+  } else if (!container.is_object()) {
+    throw InputError(origin + ": " + parent.to_string() + " is " + describe_type(container) +
+                     ", not an object");
+  }
+  root_[target] = value;
+  overrides_.emplace_back(pointer, origin);
+}
+
 SourceLocation JsonDocument::locate(const std::string& pointer) const {
+  if (const std::string* origin = override_origin(pointer)) return SourceLocation{*origin, 0, 0, pointer};
   const auto it = positions_.find(pointer);
   if (it == positions_.end()) return SourceLocation{file_, 0, 0, pointer};
   return SourceLocation{file_, it->second.first, it->second.second, pointer.empty() ? "/" : pointer};
 }
 
 SourceLocation JsonDocument::locate_key(const std::string& pointer) const {
+  if (const std::string* origin = override_origin(pointer)) return SourceLocation{*origin, 0, 0, pointer};
   const auto it = key_positions_.find(pointer);
   if (it == key_positions_.end()) return locate(pointer);
   return SourceLocation{file_, it->second.first, it->second.second, pointer};

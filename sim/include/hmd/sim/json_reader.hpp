@@ -25,6 +25,9 @@ class JsonDocument {
   const std::string& file() const { return file_; }
   /// File, line and column of the value at `pointer` (of its key's value; unknown pointers: 0:0).
   SourceLocation locate(const std::string& pointer) const;
+  /// Replaces or adds the member at `pointer` (its parent must exist). Errors about it, or anything
+  /// inside it, name `origin` (e.g. "--set eye.yaw_deg=x") instead of a file position.
+  void apply_override(const std::string& pointer, const nlohmann::json& value, const std::string& origin);
   /// Where the key of the member at `pointer` is written (for unknown-key errors).
   SourceLocation locate_key(const std::string& pointer) const;
   [[noreturn]] void fail(const std::string& pointer, const std::string& message) const;
@@ -34,6 +37,8 @@ class JsonDocument {
   nlohmann::json root_;
   std::unordered_map<std::string, std::pair<int, int>> positions_;      // pointer -> (line, column) of value
   std::unordered_map<std::string, std::pair<int, int>> key_positions_;  // pointer -> (line, column) of key
+  std::vector<std::pair<std::string, std::string>> overrides_;          // pointer, origin
+  const std::string* override_origin(const std::string& pointer) const;
 };
 
 /// Reads one JSON object field by field. Every key must be read (or listed as ignorable) before

@@ -1,0 +1,51 @@
+// Exact image labels through the real optics: the apparent pupil (edge points solved camera → mirror
+// → lens → cornea → pupil plane, and the ellipse through their images), the image of the 3D pupil
+// centre, and every LED's corneal glint (camera → mirror → lens → cornea reflection → LED).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "hmd/optics/chain.hpp"
+#include "hmd/optics/ellipse.hpp"
+#include "hmd/sim/scene.hpp"
+
+namespace hmd::sim {
+
+struct LabelOptions {
+  int pupil_points = 64;  ///< edge points solved on the pupil circle
+  std::string validate() const;
+};
+
+struct GlintLabel {
+  int led = 0;
+  std::optional<optics::Vec2> position_px;  ///< empty when no unobstructed reflection path exists
+  Vec3 point_in_hmd = Vec3::Zero();         ///< reflection point on the cornea (when solved)
+  bool occluded = true;
+  std::string status;  ///< "visible", or why not
+};
+
+struct Labels {
+  Vec3 eye_center_in_hmd, optical_axis, visual_axis, pupil_center_in_hmd;
+  double pupil_radius_mm = 0.0;
+  std::vector<optics::Vec2> pupil_edge_px;  ///< the solved edge points' images, in order round the circle
+  int pupil_edge_unsolved = 0;              ///< edge points without a path (hidden by the optics)
+  std::optional<optics::Ellipse> pupil_ellipse;
+  std::optional<optics::Vec2> pupil_center_px;  ///< image of the 3D pupil centre through the optics
+  std::vector<GlintLabel> glints;
+};
+
+/// The surfaces from the eye camera to the eye in the HMD frame at the scene's wavelength: hot mirror
+/// (reflection), lens (display side, eye side), cornea anterior, and — unless `glint` — the cornea's
+/// posterior surface (ending in the aqueous); with `glint` the anterior cornea reflects.
+optics::Chain camera_to_eye_chain(const Scene& scene, bool glint);
+
+Labels compute_labels(const Scene& scene, const LabelOptions& options = {});
+
+/// The documented label document (docs/labels.md): key names with units.
+nlohmann::json labels_to_json(const Scene& scene, const Labels& labels);
+
+}  // namespace hmd::sim

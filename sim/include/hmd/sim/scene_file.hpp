@@ -1,0 +1,18 @@
+// Loading scene files: strict validation, paths relative to the scene file, and `--set` overrides.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "hmd/sim/scene.hpp"
+
+namespace hmd::sim {
+
+inline constexpr const char* kSceneFormat = "hmdsim.scene/1";
+
+/// Loads a scene. Each override is "key.path=value" (e.g. "eye.yaw_deg=10", "eye.center_mm.2=80");
+/// the value is JSON (a bare word is taken as a string) and replaces or adds that member before
+/// validation, so an override error names the override, not the file.
+Scene load_scene_file(const std::string& path, const std::vector<std::string>& overrides = {});
+
+}  // namespace hmd::sim

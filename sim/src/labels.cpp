@@ -1,0 +1,216 @@
+#include "hmd/sim/labels.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "hmd/optics/specular_path.hpp"
+
+namespace hmd::sim {
+namespace {
+
+using optics::Chain;
+using optics::ChainSurface;
+using optics::Vec2;
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+/// Mirror image of a point in the hot mirror's coated plane: unfolds the reflection for initial guesses.
+Vec3 unfold(const Scene& scene, const Vec3& p) {
+  const Vec3 n = scene.mirror.hmd_from_mirror.linear().col(2);
+  const Vec3 o = scene.mirror.hmd_from_mirror.translation();
+  return p - 2.0 * (p - o).dot(n) * n;
+}
+
+std::optional<Vec2> pixel_of(const Scene& scene, const Vec3& direction_in_hmd) {
+  const Vec3 d = scene.camera.hmd_from_camera.linear().transpose() * direction_in_hmd;
+  return scene.camera.intrinsics.project(d);
+}
+
+Pose hmd_from_eye_system(const Scene& scene) {
+  return scene.eye.hmd_from_eye() * scene.eye.eye_from_system();
+}
+
+optics::PathSolverOptions solver_options() {
+  optics::PathSolverOptions o;
+  o.tolerance_mm = 1e-9;
+  o.search_half_angle_rad = 0.15;
+  o.search_rings = 6;
+  return o;
+}
+
+nlohmann::json vec(const Vec3& v) {
+  return {v.x(), v.y(), v.z()};
+}
+nlohmann::json vec(const Vec2& v) {
+  return {v.x(), v.y()};
+}
+
+}  // namespace
+
+std::string LabelOptions::validate() const {
+  if (pupil_points < 5 || pupil_points > 100000) return "pupil_points must lie within 5..100000";
+  return {};
+}
+
+Chain camera_to_eye_chain(const Scene& scene, bool glint) {
+  const double w = scene.wavelength_nm;
+  Chain chain;
+  ChainSurface mirror;
+  mirror.name = "hot_mirror";
+  mirror.surface = optics::Surface{
+      optics::Plane{}, optics::RectangularAperture{0.5 * scene.mirror.width, 0.5 * scene.mirror.height}};
+  mirror.frame_from_surface = scene.mirror.hmd_from_mirror;
+  mirror.interaction = optics::Interaction::kReflect;
+  mirror.medium_before = mirror.medium_after = "air";
+  chain.push_back(mirror);
+  // The lens file runs eye side first; the camera's rays meet the display side first.
+  const Chain lens = scene.lens.optics.chain(w);
+  for (auto it = lens.rbegin(); it != lens.rend(); ++it) {
+    ChainSurface c = *it;
+    std::swap(c.n_before, c.n_after);
+    std::swap(c.medium_before, c.medium_after);
+    c.name = "lens_" + c.name;
+    c.frame_from_surface = scene.lens.hmd_from_lens * c.frame_from_surface;
+    chain.push_back(c);
+  }
+  const Chain eye = scene.eye.optics.chain(w);
+  const Pose hmd_from_system = hmd_from_eye_system(scene);
+  for (int i = 0; i < (glint ? 1 : 2); ++i) {
+    ChainSurface c = eye[i];
+    c.frame_from_surface = hmd_from_system * c.frame_from_surface;
+    if (glint) {
+      c.interaction = optics::Interaction::kReflect;
+      c.n_after = c.n_before;
+      c.medium_after = c.medium_before;
+    }
+    chain.push_back(c);
+  }
+  return chain;
+}
+
+Labels compute_labels(const Scene& scene, const LabelOptions& options) {
+  Labels out;
+  const Eye& eye = scene.eye;
+  const Pose hmd_from_system = hmd_from_eye_system(scene);
+  const Vec3 camera = scene.camera.hmd_from_camera.translation();
+  out.eye_center_in_hmd = eye.center_in_hmd;
+  out.optical_axis = eye.optical_axis_in_hmd();
+  out.visual_axis = eye.visual_axis_in_hmd();
+  out.pupil_radius_mm = eye.pupil_radius;
+  const double z_pupil = eye.pupil_plane_z();
+  out.pupil_center_in_hmd = hmd_from_system * Vec3(0.0, 0.0, z_pupil);
+
+  // The pupil centre first, from the unfolded straight line (the lens bends it: search around it);
+  // then each edge point from the centre's solution plus the unfolded offset (continuation).
+  const Chain chain = camera_to_eye_chain(scene, false);
+  const optics::PathSolverOptions solver = solver_options();
+  const auto unfolded_dir = [&](const Vec3& p) { return (unfold(scene, p) - camera).normalized(); };
+  const optics::PathSolution centre = optics::solve_specular_path(
+      chain, camera, out.pupil_center_in_hmd, unfolded_dir(out.pupil_center_in_hmd), solver);
+  Vec3 anchor = unfolded_dir(out.pupil_center_in_hmd);
+  Vec3 anchor_solution = anchor;
+  if (centre.status == optics::PathStatus::kConverged) {
+    out.pupil_center_px = pixel_of(scene, centre.direction);
+    anchor_solution = centre.direction;
+  }
+  std::vector<Vec2> edge;
+  for (int k = 0; k < options.pupil_points; ++k) {
+    const double phi = 2.0 * std::numbers::pi * k / options.pupil_points;
+    const Vec3 p =
+        hmd_from_system * Vec3(eye.pupil_radius * std::cos(phi), eye.pupil_radius * std::sin(phi), z_pupil);
+    const Vec3 guess = anchor_solution + (unfolded_dir(p) - anchor);
+    const optics::PathSolution s = optics::solve_specular_path(chain, camera, p, guess, solver);
+    const auto px = s.status == optics::PathStatus::kConverged ? pixel_of(scene, s.direction) : std::nullopt;
+    if (px) {
+      edge.push_back(*px);
+    } else {
+      ++out.pupil_edge_unsolved;
+    }
+  }
+  out.pupil_edge_px = edge;
+  out.pupil_ellipse = optics::fit_ellipse(edge);
+
+  // Glints: the anterior cornea as a mirror; start from the mirror-law point on its vertex sphere
+  // as seen by the camera's image in the hot mirror.
+  const Chain glint_chain = camera_to_eye_chain(scene, true);
+  const double r_cornea = 1.0 / optics::vertex_curvature(eye.optics.surfaces[0].surface.shape);
+  const Vec3 cornea_centre = hmd_from_system * Vec3(0.0, 0.0, r_cornea);
+  const Vec3 virtual_camera = unfold(scene, camera);
+  const Vec3 led_axis = scene.leds.hmd_from_ring.linear().col(2);
+  for (int i = 0; i < scene.leds.count; ++i) {
+    GlintLabel g;
+    g.led = i;
+    const Vec3 led = scene.leds.led_position_in_hmd(i);
+    const Vec3 on_sphere =
+        cornea_centre +
+        std::abs(r_cornea) *
+            ((virtual_camera - cornea_centre).normalized() + (led - cornea_centre).normalized()).normalized();
+    const optics::PathSolution s =
+        optics::solve_specular_path(glint_chain, camera, led, unfold(scene, on_sphere) - camera, solver);
+    if (s.status != optics::PathStatus::kConverged) {
+      g.status = "no reflection path through the lens and on the cornea";
+    } else {
+      std::vector<optics::TraceEvent> events;
+      optics::trace_chain(glint_chain, optics::Ray{camera, s.direction}, &events);
+      g.point_in_hmd = events.back().point;
+      g.position_px = pixel_of(scene, s.direction);
+      const double emission =
+          std::acos(std::clamp((g.point_in_hmd - led).normalized().dot(led_axis), -1.0, 1.0));
+      if (!g.position_px) {
+        g.status = "behind the camera";
+      } else if (emission > scene.leds.half_angle) {
+        g.status = "outside the LED's emission cone";
+      } else {
+        g.status = "visible";
+        g.occluded = false;
+      }
+    }
+    out.glints.push_back(g);
+  }
+  return out;
+}
+
+nlohmann::json labels_to_json(const Scene& scene, const Labels& labels) {
+  nlohmann::json pupil;
+  if (labels.pupil_ellipse) {
+    const optics::Ellipse& e = *labels.pupil_ellipse;
+    pupil["ellipse"] = {{"center_px", vec(e.center)},
+                        {"semi_axes_px", {e.semi_major, e.semi_minor}},
+                        {"angle_deg", e.angle * kDeg}};
+  } else {
+    pupil["ellipse"] = nullptr;
+  }
+  pupil["center_px"] = labels.pupil_center_px ? vec(*labels.pupil_center_px) : nlohmann::json();
+  nlohmann::json edge = nlohmann::json::array();
+  for (const Vec2& p : labels.pupil_edge_px) edge.push_back(vec(p));
+  pupil["edge_px"] = edge;
+  pupil["edge_unsolved"] = labels.pupil_edge_unsolved;
+  nlohmann::json glints = nlohmann::json::array();
+  for (const GlintLabel& g : labels.glints)
+    glints.push_back({{"led", g.led},
+                      {"position_px", g.position_px ? vec(*g.position_px) : nlohmann::json()},
+                      {"occluded", g.occluded},
+                      {"status", g.status},
+                      {"point_mm", g.position_px ? vec(g.point_in_hmd) : nlohmann::json()}});
+  const Eye& eye = scene.eye;
+  return {
+      {"format", "hmdsim.labels/1"},
+      {"scene", scene.name},
+      {"scene_file", scene.file},
+      {"wavelength_nm", scene.wavelength_nm},
+      {"image", {{"width_px", scene.camera.intrinsics.width}, {"height_px", scene.camera.intrinsics.height}}},
+      {"gaze",
+       {{"yaw_deg", eye.yaw * kDeg},
+        {"pitch_deg", eye.pitch * kDeg},
+        {"torsion_deg", eye.torsion * kDeg},
+        {"optical_axis", vec(labels.optical_axis)},
+        {"visual_axis", vec(labels.visual_axis)}}},
+      {"eye",
+       {{"center_mm", vec(labels.eye_center_in_hmd)},
+        {"pupil_center_mm", vec(labels.pupil_center_in_hmd)},
+        {"pupil_radius_mm", labels.pupil_radius_mm}}},
+      {"pupil", pupil},
+      {"glints", glints}};
+}
+
+}  // namespace hmd::sim

@@ -1,0 +1,72 @@
+#include "hmd/sim/scene.hpp"
+
+#include <cmath>
+#include <numbers>
+
+namespace hmd::sim {
+namespace {
+
+Eigen::Matrix3d rot(const Vec3& axis, double angle) {
+  return Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+}
+
+}  // namespace
+
+Pose Eye::hmd_from_eye() const {
+  // At rest the eye looks along −z of the HMD (towards the display) with +y up: eye axes
+  // x_E = −x_H, y_E = y_H, z_E = −z_H. Gaze is a Fick rotation in the HMD frame: yaw about +y
+  // (positive to the wearer's right, +x), then pitch about the turned x axis (positive up), then
+  // torsion about the line of sight.
+  const Eigen::Matrix3d rest = rot(Vec3::UnitY(), std::numbers::pi);
+  const Eigen::Matrix3d gaze =
+      rot(Vec3::UnitY(), -yaw) * rot(Vec3::UnitX(), pitch) * rot(-Vec3::UnitZ(), torsion);
+  Pose pose = Pose::Identity();
+  pose.linear() = gaze * rest;
+  pose.translation() = center_in_hmd;
+  return pose;
+}
+
+Pose Eye::eye_from_system() const {
+  // The system's +z runs into the eye (−z_E); its +y stays up: a half turn about y.
+  Pose pose = Pose::Identity();
+  pose.linear() = rot(Vec3::UnitY(), std::numbers::pi);
+  pose.translation() = Vec3(0.0, 0.0, apex_distance);
+  return pose;
+}
+
+Vec3 Eye::optical_axis_in_hmd() const {
+  return hmd_from_eye().linear() * Vec3::UnitZ();
+}
+
+Vec3 Eye::visual_axis_in_hmd() const {
+  // Kappa turns the visual axis nasally and upwards from the optical axis. Nasal is +x_E for the
+  // right eye (x_E = −x_H at rest) and −x_E for the left.
+  const double nasal = side == "left" ? -1.0 : 1.0;
+  const Eigen::Matrix3d kappa =
+      rot(Vec3::UnitY(), nasal * kappa_horizontal) * rot(-Vec3::UnitX(), kappa_vertical);
+  return hmd_from_eye().linear() * (kappa * Vec3::UnitZ());
+}
+
+double Eye::pupil_plane_z() const {
+  const int stop = optics.stop_index();
+  return optics.vertex_z(stop < 0 ? 0 : static_cast<size_t>(stop));
+}
+
+Vec3 LedRing::led_position_in_hmd(int index) const {
+  const double phi = first_led_angle + 2.0 * std::numbers::pi * index / count;
+  return hmd_from_ring * Vec3(radius * std::cos(phi), radius * std::sin(phi), 0.0);
+}
+
+Pose look_at(const Vec3& position, const Vec3& target, const Vec3& up) {
+  const Vec3 z = (target - position).normalized();
+  const Vec3 x = z.cross(up).normalized();  // image right
+  const Vec3 y = z.cross(x);                // image down
+  Pose pose = Pose::Identity();
+  pose.linear().col(0) = x;
+  pose.linear().col(1) = y;
+  pose.linear().col(2) = z;
+  pose.translation() = position;
+  return pose;
+}
+
+}  // namespace hmd::sim

@@ -1,0 +1,241 @@
+#include "hmd/sim/scene_file.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+#include <sstream>
+
+#include "hmd/sim/json_reader.hpp"
+#include "hmd/sim/system_file.hpp"
+
+namespace hmd::sim {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+std::string fmt(double x) {
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
+Vec3 read_vec3(ObjectReader& r, const std::string& key) {
+  const std::vector<double> v = r.numbers(key);
+  if (v.size() != 3) r.fail(key, "expected 3 numbers [x, y, z]");
+  return Vec3(v[0], v[1], v[2]);
+}
+
+double positive(ObjectReader& r, const std::string& key, double fallback) {
+  const double x = r.number_or(key, fallback);
+  if (!(x > 0.0)) r.fail(key, key + " must be > 0");
+  return x;
+}
+
+double angle_deg(ObjectReader& r, const std::string& key, double fallback_deg, double limit_deg) {
+  const double x = r.number_or(key, fallback_deg);
+  if (std::abs(x) > limit_deg) r.fail(key, key + " must lie within ±" + fmt(limit_deg));
+  return x * kDeg;
+}
+
+/// A system file named relative to the scene file.
+optics::System load_relative_system(const JsonDocument& doc, ObjectReader& r, const std::string& key,
+                                    std::string& resolved) {
+  const std::string name = r.string(key);
+  const std::filesystem::path base = std::filesystem::path(doc.file()).parent_path();
+  resolved = (base / name).lexically_normal().string();
+  std::error_code ec;
+  if (!std::filesystem::exists(resolved, ec))
+    r.fail(key, "system file " + sim::quoted(resolved) + " does not exist");
+  return load_system_file(resolved);
+}
+
+/// Replaces every use of the medium named `original` in a system (surfaces' media after them).
+void replace_medium(optics::System& system, const std::string& original, const optics::Medium& medium) {
+  for (optics::SystemSurface& s : system.surfaces)
+    if (s.medium_after.name == original) s.medium_after = medium;
+}
+
+Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
+  ObjectReader r(doc, pointer);
+  Eye eye;
+  eye.optics = load_relative_system(doc, r, "system", eye.system_file);
+  if (eye.optics.stop_index() < 0 || eye.optics.surfaces.size() < 3)
+    r.fail("system",
+           "an eye system needs the cornea's two surfaces and a surface marked \"stop\" (the pupil)");
+  eye.side = r.string_or("side", "right");
+  if (eye.side != "right" && eye.side != "left") r.fail("side", "side must be \"left\" or \"right\"");
+  eye.center_in_hmd = read_vec3(r, "center_mm");
+  eye.apex_distance = positive(r, "apex_distance_mm", 13.5);
+  eye.eyeball_radius = positive(r, "eyeball_radius_mm", 12.0);
+  if (eye.apex_distance > eye.eyeball_radius + 5.0 || eye.apex_distance < eye.eyeball_radius - 2.0)
+    r.fail("apex_distance_mm",
+           "apex_distance_mm must lie within [eyeball_radius − 2, eyeball_radius + 5] mm");
+  eye.yaw = angle_deg(r, "yaw_deg", 0.0, 60.0);
+  eye.pitch = angle_deg(r, "pitch_deg", 0.0, 60.0);
+  eye.torsion = angle_deg(r, "torsion_deg", 0.0, 30.0);
+  eye.kappa_horizontal = angle_deg(r, "kappa_horizontal_deg", 5.0, 15.0);
+  eye.kappa_vertical = angle_deg(r, "kappa_vertical_deg", 1.5, 15.0);
+  eye.iris_radius = positive(r, "iris_radius_mm", 6.0);
+  const double pupil_diameter = positive(r, "pupil_diameter_mm", 4.0);
+  eye.pupil_radius = 0.5 * pupil_diameter;
+  if (eye.pupil_radius >= eye.iris_radius)
+    r.fail("pupil_diameter_mm", "the pupil (" + fmt(pupil_diameter) + " mm) must be smaller than the iris (" +
+                                    fmt(2 * eye.iris_radius) + " mm)");
+  // The pupil is the eye system's aperture stop.
+  eye.optics.surfaces[eye.optics.stop_index()].surface.aperture = optics::CircularAperture{eye.pupil_radius};
+  const std::string cornea = eye.optics.surfaces[0].medium_after.name;
+  const std::string aqueous = eye.optics.surfaces[1].medium_after.name;
+  if (r.has("cornea_medium")) {
+    r.value("cornea_medium");
+    replace_medium(eye.optics, cornea, read_medium(doc, r.child("cornea_medium")));
+  }
+  if (r.has("aqueous_medium")) {
+    r.value("aqueous_medium");
+    replace_medium(eye.optics, aqueous, read_medium(doc, r.child("aqueous_medium")));
+  }
+  r.finish();
+  return eye;
+}
+
+Lens read_lens(const JsonDocument& doc, const std::string& pointer) {
+  ObjectReader r(doc, pointer);
+  Lens lens;
+  lens.optics = load_relative_system(doc, r, "system", lens.system_file);
+  // The lens system runs from its eye-side vertex towards the display: its +z is the HMD's −z.
+  const Vec3 vertex = read_vec3(r, "eye_side_vertex_mm");
+  const double yaw = angle_deg(r, "yaw_deg", 0.0, 30.0), pitch = angle_deg(r, "pitch_deg", 0.0, 30.0);
+  lens.hmd_from_lens = optics::pose_from_yaw_pitch_roll(vertex, std::numbers::pi + yaw, pitch, 0.0);
+  if (r.has("medium")) {
+    r.value("medium");
+    const std::string glass = lens.optics.surfaces[0].medium_after.name;
+    replace_medium(lens.optics, glass, read_medium(doc, r.child("medium")));
+  }
+  r.finish();
+  return lens;
+}
+
+LedRing read_leds(const JsonDocument& doc, const std::string& pointer) {
+  ObjectReader r(doc, pointer);
+  LedRing ring;
+  ring.count = r.integer_or("count", 25);
+  if (ring.count < 1 || ring.count > 1000) r.fail("count", "count must lie within 1..1000");
+  ring.radius = 0.5 * positive(r, "diameter_mm", 37.0);
+  // The ring faces the eye: its local +z (emission axis) is the HMD's +z.
+  ring.hmd_from_ring = Pose::Identity();
+  ring.hmd_from_ring.translation() = read_vec3(r, "center_mm");
+  ring.first_led_angle = angle_deg(r, "first_led_angle_deg", 90.0, 360.0);
+  ring.wavelength_nm = positive(r, "wavelength_nm", 830.0);
+  ring.half_angle = angle_deg(r, "emission_half_angle_deg", 70.0, 90.0);
+  ring.radiant_intensity_w_sr = 1e-3 * positive(r, "radiant_intensity_mw_sr", 5.0);
+  r.finish();
+  return ring;
+}
+
+HotMirror read_mirror(const JsonDocument& doc, const std::string& pointer) {
+  ObjectReader r(doc, pointer);
+  HotMirror m;
+  const Vec3 center = read_vec3(r, "center_mm");
+  // Tilted about the vertical axis; its coated face (local +z) faces the eye side and the camera.
+  const double tilt = angle_deg(r, "tilt_deg", 19.5, 60.0);
+  m.hmd_from_mirror = optics::pose_from_yaw_pitch_roll(center, tilt, 0.0, 0.0);
+  m.width = positive(r, "width_mm", 80.0);
+  m.height = positive(r, "height_mm", 80.0);
+  m.thickness = positive(r, "thickness_mm", 2.0);
+  if (r.has("coating")) {
+    r.value("coating");
+    ObjectReader c(doc, r.child("coating"));
+    m.coating.edge_nm = c.number_or("edge_nm", m.coating.edge_nm);
+    m.coating.edge_width_nm = c.number_or("edge_width_nm", m.coating.edge_width_nm);
+    m.coating.effective_index = c.number_or("effective_index", m.coating.effective_index);
+    m.coating.max_reflectance = c.number_or("max_reflectance", m.coating.max_reflectance);
+    m.coating.max_transmittance = c.number_or("max_transmittance", m.coating.max_transmittance);
+    if (const std::string_view problem = m.coating.validate(); !problem.empty())
+      c.fail("", std::string(problem));
+    c.finish();
+  }
+  r.finish();
+  return m;
+}
+
+EyeCamera read_camera(const JsonDocument& doc, const std::string& pointer) {
+  ObjectReader r(doc, pointer);
+  EyeCamera cam;
+  const std::vector<double> res = r.numbers("resolution_px");
+  if (res.size() != 2 || res[0] < 1 || res[1] < 1 || res[0] > 16384 || res[1] > 16384 ||
+      res[0] != std::floor(res[0]) || res[1] != std::floor(res[1]))
+    r.fail("resolution_px", "expected [width, height], whole numbers of pixels from 1 to 16384");
+  const double fov = r.number("diagonal_fov_deg");
+  if (!(fov > 0.0 && fov < 170.0)) r.fail("diagonal_fov_deg", "diagonal_fov_deg must lie within (0, 170)");
+  cam.intrinsics =
+      optics::Camera::from_diagonal_fov(static_cast<int>(res[0]), static_cast<int>(res[1]), fov * kDeg);
+  if (r.has("distortion")) {
+    r.value("distortion");
+    ObjectReader d(doc, r.child("distortion"));
+    optics::Distortion& k = cam.intrinsics.distortion;
+    k.k1 = d.number_or("k1", 0.0);
+    k.k2 = d.number_or("k2", 0.0);
+    k.k3 = d.number_or("k3", 0.0);
+    k.p1 = d.number_or("p1", 0.0);
+    k.p2 = d.number_or("p2", 0.0);
+    d.finish();
+  }
+  const Vec3 position = read_vec3(r, "position_mm");
+  const Vec3 target = read_vec3(r, "look_at_mm");
+  const Vec3 up = r.has("up") ? read_vec3(r, "up") : Vec3::UnitY();
+  const Vec3 view = target - position;
+  if (view.norm() < 1e-6) r.fail("look_at_mm", "look_at_mm must differ from position_mm");
+  if (view.normalized().cross(up).norm() < 1e-6)
+    r.fail("up", "up must not be parallel to the viewing direction");
+  cam.hmd_from_camera = look_at(position, target, up);
+  if (const std::string problem = cam.intrinsics.validate(); !problem.empty()) r.fail("", problem);
+  r.finish();
+  return cam;
+}
+
+}  // namespace
+
+Scene load_scene_file(const std::string& path, const std::vector<std::string>& overrides) {
+  JsonDocument doc = JsonDocument::from_file(path);
+  for (const std::string& o : overrides) {
+    const std::string origin = "--set " + o;
+    const auto eq = o.find('=');
+    if (eq == std::string::npos || eq == 0) throw InputError(origin + ": expected key.path=value");
+    std::string pointer;
+    std::istringstream keys(o.substr(0, eq));
+    for (std::string part; std::getline(keys, part, '.');) pointer += "/" + escape_pointer_token(part);
+    const std::string text = o.substr(eq + 1);
+    nlohmann::json value = nlohmann::json::parse(text, nullptr, false);
+    if (value.is_discarded()) value = text;  // a bare word: a string
+    doc.apply_override(pointer, value, origin);
+  }
+  ObjectReader r(doc, "");
+  const std::string format = r.string("format");
+  if (format != kSceneFormat)
+    r.fail("format", "unsupported format " + sim::quoted(format) + " (this build reads " +
+                         sim::quoted(kSceneFormat) + ")");
+  Scene scene;
+  scene.file = path;
+  scene.name = r.string("name");
+  r.string_or("description", "");
+  r.value("eye");
+  scene.eye = read_eye(doc, r.child("eye"));
+  r.value("headset");
+  ObjectReader h(doc, r.child("headset"));
+  h.value("lens");
+  scene.lens = read_lens(doc, h.child("lens"));
+  h.value("led_ring");
+  scene.leds = read_leds(doc, h.child("led_ring"));
+  h.value("hot_mirror");
+  scene.mirror = read_mirror(doc, h.child("hot_mirror"));
+  h.value("camera");
+  scene.camera = read_camera(doc, h.child("camera"));
+  h.finish();
+  scene.wavelength_nm = scene.leds.wavelength_nm;
+  for (const optics::System* s : {&scene.eye.optics, &scene.lens.optics})
+    if (const std::string problem = wavelength_problem(*s, scene.wavelength_nm); !problem.empty())
+      doc.fail(h.child("led_ring") + "/wavelength_nm", problem);
+  r.finish();
+  return scene;
+}
+
+}  // namespace hmd::sim

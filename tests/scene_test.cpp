@@ -1,0 +1,191 @@
+// Scene files and exact labels: the bundled headset loads; bad scenes and overrides give their own
+// errors; labels agree with the optics (forward re-trace) and, with every index set to 1, with the
+// plain perspective projection of the pupil circle seen in the hot mirror.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "hmd/optics/error.hpp"
+#include "hmd/optics/specular_path.hpp"
+#include "hmd/sim/labels.hpp"
+#include "hmd/sim/scene_file.hpp"
+#include "test_support.hpp"
+
+namespace hmd::sim {
+namespace {
+
+const std::string kScene = test::source_path("scenes/stengel2015.json");
+
+Scene load(const std::vector<std::string>& overrides = {}) {
+  return load_scene_file(kScene, overrides);
+}
+
+std::string scene_error(const std::vector<std::string>& overrides) {
+  try {
+    load(overrides);
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos);
+    return e.what();
+  }
+  return "";
+}
+
+#define EXPECT_SCENE_ERROR(overrides, ...)                                                             \
+  do {                                                                                                 \
+    const std::string message = scene_error(overrides);                                                \
+    for (const char* part : {__VA_ARGS__})                                                             \
+      EXPECT_NE(message.find(part), std::string::npos) << "got: \"" << message << "\" want: " << part; \
+  } while (0)
+
+TEST(Scene, DefaultHeadsetLoads) {
+  const Scene s = load();
+  EXPECT_EQ(s.leds.count, 25);
+  EXPECT_DOUBLE_EQ(2 * s.leds.radius, 37.0);
+  EXPECT_EQ(s.camera.intrinsics.width, 640);
+  EXPECT_NEAR(s.camera.intrinsics.fx, 400.0 / std::tan(28.0 * std::numbers::pi / 180.0), 1e-9);
+  // Looking straight ahead the optical axis is the HMD's −z, the eye's frame is right-handed.
+  EXPECT_NEAR((s.eye.optical_axis_in_hmd() - Vec3(0, 0, -1)).norm(), 0.0, 1e-15);
+  EXPECT_NEAR(s.eye.hmd_from_eye().linear().determinant(), 1.0, 1e-15);
+  // Kappa: the right eye's visual axis turns nasally (−x) and up by 5° and 1.5°.
+  const Vec3 v = s.eye.visual_axis_in_hmd();
+  EXPECT_LT(v.x(), 0.0);
+  EXPECT_GT(v.y(), 0.0);
+  EXPECT_NEAR(std::acos(-v.z()), std::hypot(5.0, 1.5) * std::numbers::pi / 180.0, 2e-4);
+  // The corneal apex sits apex_distance in front of the rotation centre.
+  const Vec3 apex = s.eye.hmd_from_eye() * s.eye.eye_from_system() * Vec3::Zero();
+  EXPECT_NEAR((apex - Vec3(32, 0, 65)).norm(), 0.0, 1e-12);
+}
+
+TEST(Scene, OverridesChangeTheScene) {
+  const Scene s = load({"eye.yaw_deg=20", "eye.pupil_diameter_mm=6", "eye.center_mm.2=80"});
+  EXPECT_NEAR(s.eye.yaw, 20.0 * std::numbers::pi / 180.0, 1e-15);
+  EXPECT_DOUBLE_EQ(s.eye.pupil_radius, 3.0);
+  EXPECT_DOUBLE_EQ(s.eye.center_in_hmd.z(), 80.0);
+  EXPECT_GT(s.eye.optical_axis_in_hmd().x(), 0.0);  // positive yaw looks to the wearer's right (+x)
+}
+
+TEST(Scene, BadScenesAndOverrides) {
+  EXPECT_SCENE_ERROR({"eye.yaw_deg=abc"}, "--set eye.yaw_deg=abc: /eye/yaw_deg: expected a number");
+  EXPECT_SCENE_ERROR({"eye.yaw_dg=3"}, "/eye/yaw_dg: unknown key");
+  EXPECT_SCENE_ERROR({"eye.pupil_diameter_mm=13"}, "must be smaller than the iris");
+  EXPECT_SCENE_ERROR({"eye.pupil_diameter_mm=-1"}, "pupil_diameter_mm must be > 0");
+  EXPECT_SCENE_ERROR({"eye.system=\"eyes/none.json\""}, "/eye/system", "does not exist");
+  EXPECT_SCENE_ERROR({"headset.led_ring.wavelength_nm=2000"}, "/headset/led_ring/wavelength_nm",
+                     "outside medium");
+  EXPECT_SCENE_ERROR({"headset.camera.resolution_px=[640]"}, "/headset/camera/resolution_px",
+                     "[width, height]");
+  EXPECT_SCENE_ERROR({"headset.camera.look_at_mm=[70.225, 0.0, 46.2]"}, "must differ from position_mm");
+  EXPECT_SCENE_ERROR({"headset.hot_mirror.coating={\"max_reflectance\": 2}"}, "/headset/hot_mirror/coating",
+                     "max_reflectance must lie in [0, 1]");
+  EXPECT_SCENE_ERROR({"format=\"hmdsim.scene/9\""}, "unsupported format");
+  EXPECT_SCENE_ERROR({"nothing.x=1"}, "/nothing does not exist");
+  EXPECT_SCENE_ERROR({"eye.center_mm.5=1"}, "is not an element of the array");
+  EXPECT_SCENE_ERROR({"no-equals-sign"}, "expected key.path=value");
+  EXPECT_SCENE_ERROR({"eye.cornea_medium=\"unobtainium\""}, "unknown medium");
+}
+
+TEST(Scene, FileErrorsNameTheFile) {
+  const std::string bad = test::write_temp("scene_bad.json", "{\"format\": \"hmdsim.scene/1\", \"name\": 3}");
+  try {
+    load_scene_file(bad);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("scene_bad.json:1:38: /name: expected a string"), std::string::npos)
+        << e.what();
+  }
+}
+
+double distance_to_ray(const optics::Ray& ray, const Vec3& p) {
+  const Vec3 v = p - ray.origin;
+  return (v - v.dot(ray.direction) * ray.direction).norm();
+}
+
+TEST(Labels, PupilEdgePixelsTraceBackOntoThePupilCircle) {
+  // Forward check of every label: the ray through the labelled pixel, traced camera → mirror → lens
+  // → cornea, passes within 1e-6 mm of the pupil circle's plane point at the pupil radius.
+  for (const char* gaze : {"eye.yaw_deg=0", "eye.yaw_deg=25", "eye.pitch_deg=-20"}) {
+    const Scene s = load({gaze});
+    const Labels labels = compute_labels(s);
+    ASSERT_EQ(labels.pupil_edge_unsolved, 0) << gaze;
+    ASSERT_TRUE(labels.pupil_ellipse) << gaze;
+    const optics::Chain chain = camera_to_eye_chain(s, false);
+    const Pose hmd_from_system = s.eye.hmd_from_eye() * s.eye.eye_from_system();
+    const Pose system_from_hmd = hmd_from_system.inverse();
+    for (size_t k = 0; k < labels.pupil_edge_px.size(); ++k) {
+      const auto ray_in_camera = s.camera.intrinsics.pixel_ray(labels.pupil_edge_px[k]);
+      ASSERT_TRUE(ray_in_camera);
+      const optics::ChainTrace t =
+          optics::trace_chain(chain, optics::transform(s.camera.hmd_from_camera, *ray_in_camera));
+      ASSERT_EQ(t.status, optics::TraceStatus::kOk);
+      // Where the final ray meets the pupil plane (system frame z = pupil_plane_z()).
+      const optics::Ray in_system = optics::transform(system_from_hmd, t.ray);
+      const double along = (s.eye.pupil_plane_z() - in_system.origin.z()) / in_system.direction.z();
+      const Vec3 hit = in_system.at(along);
+      EXPECT_NEAR(std::hypot(hit.x(), hit.y()), s.eye.pupil_radius, 1e-6) << gaze << " point " << k;
+      const double phi =
+          2 * std::numbers::pi * static_cast<double>(k) / static_cast<double>(labels.pupil_edge_px.size());
+      EXPECT_NEAR(std::remainder(std::atan2(hit.y(), hit.x()) - phi, 2 * std::numbers::pi), 0.0, 1e-6);
+    }
+    for (const GlintLabel& g : labels.glints) {
+      if (g.occluded) continue;
+      const auto ray_in_camera = s.camera.intrinsics.pixel_ray(*g.position_px);
+      const optics::ChainTrace t = optics::trace_chain(
+          camera_to_eye_chain(s, true), optics::transform(s.camera.hmd_from_camera, *ray_in_camera));
+      ASSERT_EQ(t.status, optics::TraceStatus::kOk);
+      EXPECT_LT(distance_to_ray(t.ray, s.leds.led_position_in_hmd(g.led)), 1e-6) << gaze << " LED " << g.led;
+    }
+  }
+}
+
+TEST(Labels, WithEveryIndexOneThePupilIsThePerspectiveProjectionOfItsCircle) {
+  // Cornea, aqueous and lens set to n = 1: nothing refracts, so the apparent pupil is the pupil circle
+  // seen straight in the hot mirror, i.e. its mirror image projected by the pinhole camera.
+  const Scene s = load({"eye.yaw_deg=18", "eye.pitch_deg=7", "eye.cornea_medium=\"air\"",
+                        "eye.aqueous_medium=\"air\"", "headset.lens.medium=\"air\""});
+  const Labels labels = compute_labels(s);
+  ASSERT_TRUE(labels.pupil_ellipse);
+  const Vec3 n = s.mirror.hmd_from_mirror.linear().col(2), o = s.mirror.hmd_from_mirror.translation();
+  const Pose hmd_from_system = s.eye.hmd_from_eye() * s.eye.eye_from_system();
+  const Pose camera_from_hmd = s.camera.hmd_from_camera.inverse();
+  std::vector<optics::Vec2> projected;
+  for (int k = 0; k < 360; ++k) {
+    const double phi = 2 * std::numbers::pi * k / 360;
+    const Vec3 p = hmd_from_system * Vec3(s.eye.pupil_radius * std::cos(phi),
+                                          s.eye.pupil_radius * std::sin(phi), s.eye.pupil_plane_z());
+    const Vec3 mirrored = p - 2.0 * (p - o).dot(n) * n;
+    projected.push_back(*s.camera.intrinsics.project(camera_from_hmd * mirrored));
+  }
+  const auto reference = optics::fit_ellipse(projected);
+  ASSERT_TRUE(reference);
+  const optics::Ellipse& e = *labels.pupil_ellipse;
+  EXPECT_NEAR((e.center - reference->center).norm(), 0.0, 1e-6);
+  EXPECT_NEAR(e.semi_major, reference->semi_major, 1e-6);
+  EXPECT_NEAR(e.semi_minor, reference->semi_minor, 1e-6);
+  EXPECT_NEAR(std::sin(2 * (e.angle - reference->angle)), 0.0, 1e-6);
+  // And the refracting eye differs measurably: the cornea magnifies the pupil (the entrance pupil is
+  // ~13 % larger than the real one).
+  const Labels real =
+      compute_labels(load({"eye.yaw_deg=18", "eye.pitch_deg=7", "headset.lens.medium=\"air\""}));
+  EXPECT_GT(real.pupil_ellipse->semi_major / e.semi_major, 1.08);
+}
+
+TEST(Labels, LookingAheadAllGlintsAreVisibleAndRingThePupil) {
+  const Labels labels = compute_labels(load());
+  ASSERT_EQ(labels.glints.size(), 25u);
+  std::vector<optics::Vec2> ring;
+  for (const GlintLabel& g : labels.glints) {
+    EXPECT_FALSE(g.occluded) << g.led << ": " << g.status;
+    if (g.position_px) ring.push_back(*g.position_px);
+  }
+  const auto circle = optics::fit_ellipse(ring);
+  ASSERT_TRUE(circle);
+  // The glint ellipse surrounds the pupil and is nearly round (paper §4.2: an almost perfect circle
+  // when the eye looks along the camera's axis; ours is viewed 10° off-axis through the lens).
+  EXPECT_LT((circle->center - labels.pupil_ellipse->center).norm(), 10.0);
+  EXPECT_GT(circle->semi_minor / circle->semi_major, 0.9);
+  EXPECT_GT(circle->semi_minor, labels.pupil_ellipse->semi_major);
+}
+
+}  // namespace
+}  // namespace hmd::sim
