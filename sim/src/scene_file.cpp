@@ -49,8 +49,14 @@ optics::System load_relative_system(const JsonDocument& doc, ObjectReader& r, co
   return load_system_file(resolved);
 }
 
-/// Replaces every use of the medium named `original` in a system (surfaces' media after them).
-void replace_medium(optics::System& system, const std::string& original, const optics::Medium& medium) {
+/// When the object has `key`, replaces every use of the medium that follows surface `surface` of
+/// the system (the cornea's, the aqueous', the lens glass) with the medium the key gives.
+void override_medium(const JsonDocument& doc, ObjectReader& r, const std::string& key, optics::System& system,
+                     size_t surface) {
+  if (!r.has(key)) return;
+  r.value(key);
+  const std::string original = system.surfaces.at(surface).medium_after.name;
+  const optics::Medium medium = read_medium(doc, r.child(key));
   for (optics::SystemSurface& s : system.surfaces)
     if (s.medium_after.name == original) s.medium_after = medium;
 }
@@ -83,16 +89,8 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
                                     fmt(2 * eye.iris_radius) + " mm)");
   // The pupil is the eye system's aperture stop.
   eye.optics.surfaces[eye.optics.stop_index()].surface.aperture = optics::CircularAperture{eye.pupil_radius};
-  const std::string cornea = eye.optics.surfaces[0].medium_after.name;
-  const std::string aqueous = eye.optics.surfaces[1].medium_after.name;
-  if (r.has("cornea_medium")) {
-    r.value("cornea_medium");
-    replace_medium(eye.optics, cornea, read_medium(doc, r.child("cornea_medium")));
-  }
-  if (r.has("aqueous_medium")) {
-    r.value("aqueous_medium");
-    replace_medium(eye.optics, aqueous, read_medium(doc, r.child("aqueous_medium")));
-  }
+  override_medium(doc, r, "aqueous_medium", eye.optics, 1);
+  override_medium(doc, r, "cornea_medium", eye.optics, 0);
   r.finish();
   return eye;
 }
@@ -105,11 +103,7 @@ Lens read_lens(const JsonDocument& doc, const std::string& pointer) {
   const Vec3 vertex = read_vec3(r, "eye_side_vertex_mm");
   const double yaw = angle_deg(r, "yaw_deg", 0.0, 30.0), pitch = angle_deg(r, "pitch_deg", 0.0, 30.0);
   lens.hmd_from_lens = optics::pose_from_yaw_pitch_roll(vertex, std::numbers::pi + yaw, pitch, 0.0);
-  if (r.has("medium")) {
-    r.value("medium");
-    const std::string glass = lens.optics.surfaces[0].medium_after.name;
-    replace_medium(lens.optics, glass, read_medium(doc, r.child("medium")));
-  }
+  override_medium(doc, r, "medium", lens.optics, 0);
   r.finish();
   return lens;
 }
