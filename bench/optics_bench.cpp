@@ -5,7 +5,10 @@
 #include <random>
 
 #include "hmd/optics/chain.hpp"
+#include "hmd/optics/specular_path.hpp"
 #include "hmd/optics/system.hpp"
+#include "hmd/sim/labels.hpp"
+#include "hmd/sim/scene_file.hpp"
 #include "hmd/sim/system_file.hpp"
 
 namespace {
@@ -63,6 +66,30 @@ void system_bench(benchmark::State& state, const char* file, double wavelength_n
 
 BENCHMARK_CAPTURE(system_bench, dk1_lens, "scenes/lenses/dk1.json", 850.0, 15.0);
 BENCHMARK_CAPTURE(system_bench, navarro_eye, "scenes/eyes/navarro1985.json", 850.0, 1.8);
+
+void pupil_edge_solve_bench(benchmark::State& state) {
+  // One specular path camera → hot mirror → lens → cornea → pupil edge in the default headset.
+  const hmd::sim::Scene scene =
+      hmd::sim::load_scene_file(std::string(HMDSIM_SOURCE_DIR) + "/scenes/stengel2015.json");
+  const Chain chain = hmd::sim::camera_to_eye_chain(scene, false);
+  const Vec3 camera = scene.camera.hmd_from_camera.translation();
+  const hmd::sim::Labels labels = hmd::sim::compute_labels(scene);
+  const Vec3 target = labels.pupil_center_in_hmd;
+  const auto ray = scene.camera.intrinsics.pixel_ray(*labels.pupil_center_px);
+  const Vec3 guess = scene.camera.hmd_from_camera.linear() * ray->direction + Vec3(0.002, -0.001, 0.0);
+  for (auto _ : state) benchmark::DoNotOptimize(solve_specular_path(chain, camera, target, guess));
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(pupil_edge_solve_bench);
+
+void labels_bench(benchmark::State& state) {
+  // A whole label document: 64 pupil-edge paths, the pupil centre and 25 glints.
+  const hmd::sim::Scene scene =
+      hmd::sim::load_scene_file(std::string(HMDSIM_SOURCE_DIR) + "/scenes/stengel2015.json");
+  for (auto _ : state) benchmark::DoNotOptimize(hmd::sim::compute_labels(scene));
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(labels_bench)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -137,8 +137,10 @@ PathSolution solve_specular_path(const Chain& chain, const Vec3& start, const Ve
   out.direction = d;
   residual(d, r, &out.trace);
   out.miss_distance_mm = distance_to_ray(out.trace.ray, target);
+  const bool reached = out.trace.status == TraceStatus::kOk && out.miss_distance_mm <= options.tolerance_mm;
+  const bool ahead = (target - out.trace.ray.origin).dot(out.trace.ray.direction) > 0.0;
   out.status =
-      out.miss_distance_mm <= options.tolerance_mm ? PathStatus::kConverged : PathStatus::kNoConvergence;
+      reached ? (ahead ? PathStatus::kConverged : PathStatus::kTargetBehind) : PathStatus::kNoConvergence;
   return out;
 }
 
