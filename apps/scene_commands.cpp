@@ -41,8 +41,9 @@ void run_labels(const LabelFlags& f) {
                 e.center.x(), e.center.y(), e.semi_major, e.semi_minor,
                 doc["pupil"]["ellipse"]["angle_deg"].get<double>());
   } else {
-    std::printf("  pupil ellipse   none (%d of %d edge points have no path to the camera)\n",
-                labels.pupil_edge_unsolved, options.pupil_points);
+    std::printf(
+        "  pupil ellipse   none: %d of %d edge points have no path to the camera (partly hidden pupil)\n",
+        labels.pupil_edge_unsolved, options.pupil_points);
   }
   if (labels.pupil_center_px)
     std::printf("  pupil centre    (%.3f, %.3f) px (the 3D centre seen through the optics)\n",

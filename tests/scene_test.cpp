@@ -113,7 +113,8 @@ TEST(Labels, PupilEdgePixelsTraceBackOntoThePupilCircle) {
     const Pose hmd_from_system = s.eye.hmd_from_eye() * s.eye.eye_from_system();
     const Pose system_from_hmd = hmd_from_system.inverse();
     for (size_t k = 0; k < labels.pupil_edge_px.size(); ++k) {
-      const auto ray_in_camera = s.camera.intrinsics.pixel_ray(labels.pupil_edge_px[k]);
+      ASSERT_TRUE(labels.pupil_edge_px[k]);
+      const auto ray_in_camera = s.camera.intrinsics.pixel_ray(*labels.pupil_edge_px[k]);
       ASSERT_TRUE(ray_in_camera);
       const optics::ChainTrace t =
           optics::trace_chain(chain, optics::transform(s.camera.hmd_from_camera, *ray_in_camera));
@@ -127,15 +128,107 @@ TEST(Labels, PupilEdgePixelsTraceBackOntoThePupilCircle) {
           2 * std::numbers::pi * static_cast<double>(k) / static_cast<double>(labels.pupil_edge_px.size());
       EXPECT_NEAR(std::remainder(std::atan2(hit.y(), hit.x()) - phi, 2 * std::numbers::pi), 0.0, 1e-6);
     }
+    int visible = 0;
     for (const GlintLabel& g : labels.glints) {
       if (g.occluded) continue;
+      ++visible;
       const auto ray_in_camera = s.camera.intrinsics.pixel_ray(*g.position_px);
       const optics::ChainTrace t = optics::trace_chain(
           camera_to_eye_chain(s, true), optics::transform(s.camera.hmd_from_camera, *ray_in_camera));
       ASSERT_EQ(t.status, optics::TraceStatus::kOk);
       EXPECT_LT(distance_to_ray(t.ray, s.leds.led_position_in_hmd(g.led)), 1e-6) << gaze << " LED " << g.led;
     }
+    EXPECT_GE(visible, 10) << gaze;
   }
+}
+
+TEST(Labels, CameraPathThroughTheLensIsTheReverseOfTheForwardLens) {
+  // Light is reversible: the camera's path between hot mirror and eye, reversed and traced through
+  // the lens file in its own order (eye side first, System::chain), must come back to the mirror
+  // point. This checks the chain's reversal of the lens independently of camera_to_eye_chain.
+  const Scene s = load({"eye.yaw_deg=15", "eye.pitch_deg=-8"});
+  const Labels labels = compute_labels(s);
+  const optics::Chain chain = camera_to_eye_chain(s, false);
+  optics::Chain lens = s.lens.optics.chain(s.wavelength_nm);
+  for (optics::ChainSurface& c : lens) c.frame_from_surface = s.lens.hmd_from_lens * c.frame_from_surface;
+  int checked = 0;
+  for (const auto& px : labels.pupil_edge_px) {
+    const auto ray = s.camera.intrinsics.pixel_ray(*px);
+    std::vector<optics::TraceEvent> events;
+    optics::trace_chain(chain, optics::transform(s.camera.hmd_from_camera, *ray), &events);
+    ASSERT_EQ(events.size(), chain.size());
+    const Vec3 out_of_lens = events[2].direction_after;  // towards the eye, after the eye-side surface
+    const optics::Ray back{events[2].point + 3.0 * out_of_lens, -out_of_lens};
+    const optics::ChainTrace t = optics::trace_chain(lens, back);
+    ASSERT_EQ(t.status, optics::TraceStatus::kOk);
+    EXPECT_LT(distance_to_ray(t.ray, events[0].point), 1e-9);
+    EXPECT_NEAR(t.ray.direction.dot(-events[0].direction_after), 1.0, 1e-12);
+    ++checked;
+  }
+  EXPECT_EQ(checked, 64);
+}
+
+TEST(Labels, GazeMovesThePupilTheRightWay) {
+  // The camera's image x is the HMD's +x and its image y the HMD's −y: looking right moves the pupil
+  // right in the image, looking up moves it up (smaller y).
+  const auto centre = [](const std::vector<std::string>& o) {
+    return compute_labels(load(o)).pupil_ellipse->center;
+  };
+  const optics::Vec2 ahead = centre({}), right = centre({"eye.yaw_deg=15"}),
+                     up = centre({"eye.pitch_deg=15"});
+  EXPECT_GT(right.x(), ahead.x() + 20.0);
+  EXPECT_LT(up.y(), ahead.y() - 20.0);
+  EXPECT_GT(load({"eye.pitch_deg=15"}).eye.optical_axis_in_hmd().y(), 0.2);
+  // Kappa is nasal for either eye: −x for the right eye, +x for the left.
+  EXPECT_LT(load({}).eye.visual_axis_in_hmd().x(), 0.0);
+  EXPECT_GT(load({"eye.side=\"left\""}).eye.visual_axis_in_hmd().x(), 0.0);
+}
+
+TEST(Labels, GlintsReflectOnTheAnteriorCornea) {
+  const Scene s = load({"eye.yaw_deg=10"});
+  const Labels labels = compute_labels(s);
+  const Pose system_from_hmd = (s.eye.hmd_from_eye() * s.eye.eye_from_system()).inverse();
+  int checked = 0;
+  for (const GlintLabel& g : labels.glints) {
+    if (g.occluded) continue;
+    const Vec3 p = system_from_hmd * g.point_in_hmd;
+    EXPECT_NEAR(p.z(), optics::sag(s.eye.optics.surfaces[0].surface.shape, p.x() * p.x() + p.y() * p.y()),
+                1e-9);
+    ++checked;
+  }
+  EXPECT_GT(checked, 10);
+}
+
+TEST(Labels, OcclusionAndVignettingAreReportedNotInvented) {
+  // Narrow LEDs light nothing the camera sees.
+  for (const GlintLabel& g : compute_labels(load({"headset.led_ring.emission_half_angle_deg=5"})).glints) {
+    EXPECT_TRUE(g.occluded);
+    if (g.position_px) {
+      EXPECT_EQ(g.status, "outside the LED's emission cone");
+    }
+  }
+  // A camera aimed away: the pupil and glints fall off the sensor.
+  const Labels away = compute_labels(load({"headset.camera.look_at_mm=[40, 30, 20]"}));
+  EXPECT_FALSE(away.pupil_in_image);
+  for (const GlintLabel& g : away.glints) EXPECT_TRUE(g.occluded);
+  // Far to the side the lens rim hides part of the pupil: no ellipse is made up from the arc.
+  const Labels side = compute_labels(load({"eye.yaw_deg=40"}));
+  EXPECT_GT(side.pupil_edge_unsolved, 0);
+  EXPECT_LT(side.pupil_edge_unsolved, 64);
+  EXPECT_FALSE(side.pupil_ellipse);
+  EXPECT_EQ(side.pupil_edge_px.size(), 64u);
+}
+
+TEST(Scene, ImpossibleLayoutsAreErrors) {
+  EXPECT_SCENE_ERROR({"eye.center_mm.2=60"}, "--set eye.center_mm.2=60",
+                     "must lie at least 1 mm behind the lens");
+  EXPECT_SCENE_ERROR({"headset.led_ring.wavelength_nm=600"}, "the hot mirror reflects only");
+  const std::vector<std::string> behind_mirror{"headset.camera.position_mm=[30, 0, 0]",
+                                               "headset.camera.look_at_mm=[40, 0, 20]"};
+  EXPECT_SCENE_ERROR(behind_mirror, "coated side");
+  EXPECT_SCENE_ERROR({"headset.led_ring.count=4294967297"}, "integer out of range");
+  EXPECT_SCENE_ERROR({"eye.center_mm.01=1"}, "not a valid array index");
+  EXPECT_SCENE_ERROR({"eye.yaw_deg.=5"}, "empty key");
 }
 
 TEST(Labels, WithEveryIndexOneThePupilIsThePerspectiveProjectionOfItsCircle) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -265,6 +266,11 @@ JsonDocument JsonDocument::from_file(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw InputError(SourceLocation{path, 0, 0, ""}, "is a directory, not a file");
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw InputError(SourceLocation{path, 0, 0, ""}, "is not a regular file");
+  constexpr std::uintmax_t kMaxBytes = 64u << 20;  // hmdsim's JSON files are kilobytes
+  if (std::filesystem::is_regular_file(path, ec) && std::filesystem::file_size(path, ec) > kMaxBytes)
+    throw InputError(SourceLocation{path, 0, 0, ""}, "is larger than 64 MiB; not an hmdsim file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(SourceLocation{path, 0, 0, ""}, "cannot open file");
   std::ostringstream buffer;
@@ -298,9 +304,16 @@ JsonDocument JsonDocument::from_text(const std::string& raw, const std::string& 
 const std::string* JsonDocument::override_origin(const std::string& pointer) const {
   for (auto it = overrides_.rbegin(); it != overrides_.rend(); ++it) {
     const std::string& p = it->first;
-    if (pointer == p ||
-        (pointer.size() > p.size() && pointer.compare(0, p.size(), p) == 0 && pointer[p.size()] == '/'))
-      return &it->second;
+    const auto inside = [](const std::string& outer, const std::string& inner) {
+      return inner.size() > outer.size() && inner.compare(0, outer.size(), outer) == 0 &&
+             inner[outer.size()] == '/';
+    };
+    // The override itself, a field inside it, or the array one element of which it replaced (an
+    // error about a whole vector) come from the override.
+    const bool element_of = !pointer.empty() && p.rfind('/') == pointer.size() && inside(pointer, p) &&
+                            root_.contains(nlohmann::json::json_pointer(pointer)) &&
+                            root_.at(nlohmann::json::json_pointer(pointer)).is_array();
+    if (pointer == p || inside(p, pointer) || element_of) return &it->second;
   }
   return nullptr;
 }
@@ -308,6 +321,26 @@ const std::string* JsonDocument::override_origin(const std::string& pointer) con
 void JsonDocument::apply_override(const std::string& pointer, const nlohmann::json& value,
                                   const std::string& origin) {
   if (pointer.empty() || pointer[0] != '/') throw InputError(origin + ": name a field, e.g. eye.yaw_deg=10");
+  // Array indices: digits, no leading zero, at most 9 of them (RFC 6901 and a sane size).
+  for (size_t at = 1; at <= pointer.size();) {
+    const size_t end = std::min(pointer.find('/', at), pointer.size());
+    const std::string token = pointer.substr(at, end - at);
+    if (token.empty()) throw InputError(origin + ": empty key in the path");
+    const bool digits = token.find_first_not_of("0123456789") == std::string::npos;
+    if (digits && ((token.size() > 1 && token[0] == '0') || token.size() > 9))
+      throw InputError(origin + ": " + sim::quoted(token) + " is not a valid array index");
+    at = end + 1;
+  }
+  try {
+    set_member(pointer, value, origin);
+  } catch (const nlohmann::json::exception&) {
+    throw InputError(origin + ": " + pointer + " is not a field that can be set in " + file_);
+  }
+  overrides_.emplace_back(pointer, origin);
+}
+
+void JsonDocument::set_member(const std::string& pointer, const nlohmann::json& value,
+                              const std::string& origin) {
   const nlohmann::json::json_pointer target(pointer);
   const nlohmann::json::json_pointer parent = target.parent_pointer();
   if (!root_.contains(parent))
@@ -323,7 +356,6 @@ void JsonDocument::apply_override(const std::string& pointer, const nlohmann::js
                      ", not an object");
   }
   root_[target] = value;
-  overrides_.emplace_back(pointer, origin);
 }
 
 SourceLocation JsonDocument::locate(const std::string& pointer) const {
@@ -387,6 +419,10 @@ int ObjectReader::integer_or(const std::string& key, int fallback) {
   if (!has(key)) return fallback;
   const nlohmann::json& v = required(key);
   if (!v.is_number_integer()) fail(key, "expected an integer, found " + describe_type(v));
+  const bool out_of_range = v.is_number_unsigned()
+                                ? v.get<std::uint64_t>() > INT32_MAX
+                                : (v.get<std::int64_t>() < INT32_MIN || v.get<std::int64_t>() > INT32_MAX);
+  if (out_of_range) fail(key, "integer out of range");
   return v.get<int>();
 }
 

@@ -114,6 +114,7 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options) {
     anchor_solution = centre.direction;
   }
   std::vector<Vec2> edge;
+  out.pupil_in_image = true;
   for (int k = 0; k < options.pupil_points; ++k) {
     const double phi = 2.0 * std::numbers::pi * k / options.pupil_points;
     const Vec3 p =
@@ -121,14 +122,16 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options) {
     const Vec3 guess = anchor_solution + (unfolded_dir(p) - anchor);
     const optics::PathSolution s = optics::solve_specular_path(chain, camera, p, guess, solver);
     const auto px = s.status == optics::PathStatus::kConverged ? pixel_of(scene, s.direction) : std::nullopt;
+    out.pupil_edge_px.push_back(px);
     if (px) {
       edge.push_back(*px);
+      out.pupil_in_image = out.pupil_in_image && scene.camera.intrinsics.contains(*px);
     } else {
       ++out.pupil_edge_unsolved;
+      out.pupil_in_image = false;
     }
   }
-  out.pupil_edge_px = edge;
-  out.pupil_ellipse = optics::fit_ellipse(edge);
+  if (out.pupil_edge_unsolved == 0) out.pupil_ellipse = optics::fit_ellipse(edge);
 
   // Glints: the anterior cornea as a mirror; start from the mirror-law point on its vertex sphere
   // as seen by the camera's image in the hot mirror.
@@ -158,6 +161,8 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options) {
           std::acos(std::clamp((g.point_in_hmd - led).normalized().dot(led_axis), -1.0, 1.0));
       if (!g.position_px) {
         g.status = "behind the camera";
+      } else if (!scene.camera.intrinsics.contains(*g.position_px)) {
+        g.status = "outside the image";
       } else if (emission > scene.leds.half_angle) {
         g.status = "outside the LED's emission cone";
       } else {
@@ -182,9 +187,10 @@ nlohmann::json labels_to_json(const Scene& scene, const Labels& labels) {
   }
   pupil["center_px"] = labels.pupil_center_px ? vec(*labels.pupil_center_px) : nlohmann::json();
   nlohmann::json edge = nlohmann::json::array();
-  for (const Vec2& p : labels.pupil_edge_px) edge.push_back(vec(p));
+  for (const auto& p : labels.pupil_edge_px) edge.push_back(p ? vec(*p) : nlohmann::json());
   pupil["edge_px"] = edge;
   pupil["edge_unsolved"] = labels.pupil_edge_unsolved;
+  pupil["in_image"] = labels.pupil_in_image;
   nlohmann::json glints = nlohmann::json::array();
   for (const GlintLabel& g : labels.glints)
     glints.push_back({{"led", g.led},

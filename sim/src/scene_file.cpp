@@ -186,6 +186,32 @@ EyeCamera read_camera(const JsonDocument& doc, const std::string& pointer) {
   return cam;
 }
 
+/// Rejects impossible layouts: the eye must sit behind the lens (towards +z) and in front of the LEDs'
+/// plane, camera and eye on the hot mirror's coated side, and the mirror must reflect the LEDs' light.
+void check_layout(const JsonDocument& doc, const Scene& s) {
+  const Vec3 apex = s.eye.hmd_from_eye() * s.eye.eye_from_system() * Vec3::Zero();
+  const Vec3 lens_vertex = s.lens.hmd_from_lens.translation();
+  if (apex.z() < lens_vertex.z() + 1.0)
+    doc.fail("/eye/center_mm", "the corneal apex (z = " + fmt(apex.z()) +
+                                   " mm) must lie at least 1 mm behind the lens's eye-side vertex (z = " +
+                                   fmt(lens_vertex.z()) + " mm)");
+  if (s.leds.hmd_from_ring.translation().z() >= apex.z())
+    doc.fail(
+        "/headset/led_ring/center_mm",
+        "the LED ring must lie in front of the eye (z below the corneal apex's " + fmt(apex.z()) + " mm)");
+  const Vec3 n = s.mirror.hmd_from_mirror.linear().col(2), m = s.mirror.hmd_from_mirror.translation();
+  if ((s.camera.hmd_from_camera.translation() - m).dot(n) <= 0.0)
+    doc.fail("/headset/camera/position_mm",
+             "the camera must be on the hot mirror's coated side (towards the eye)");
+  if ((apex - m).dot(n) <= 0.0) doc.fail("/eye/center_mm", "the eye must be on the hot mirror's coated side");
+  const double incidence = std::acos(std::abs(n.z()));
+  if (s.mirror.coating.reflectance(s.wavelength_nm, incidence) < 0.5)
+    doc.fail("/headset/led_ring/wavelength_nm",
+             "the hot mirror reflects only " + fmt(s.mirror.coating.reflectance(s.wavelength_nm, incidence)) +
+                 " at " + fmt(s.wavelength_nm) + " nm and " + fmt(incidence * 180.0 / std::numbers::pi) +
+                 " deg: the eye camera would not see the eye");
+}
+
 }  // namespace
 
 Scene load_scene_file(const std::string& path, const std::vector<std::string>& overrides) {
@@ -195,8 +221,13 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
     const auto eq = o.find('=');
     if (eq == std::string::npos || eq == 0) throw InputError(origin + ": expected key.path=value");
     std::string pointer;
-    std::istringstream keys(o.substr(0, eq));
-    for (std::string part; std::getline(keys, part, '.');) pointer += "/" + escape_pointer_token(part);
+    const std::string key_path = o.substr(0, eq);
+    for (size_t at = 0; at <= key_path.size();) {
+      const size_t dot = std::min(key_path.find('.', at), key_path.size());
+      if (dot == at) throw InputError(origin + ": empty key in " + sim::quoted(key_path));
+      pointer += "/" + escape_pointer_token(key_path.substr(at, dot - at));
+      at = dot + 1;
+    }
     const std::string text = o.substr(eq + 1);
     nlohmann::json value = nlohmann::json::parse(text, nullptr, false);
     if (value.is_discarded()) value = text;  // a bare word: a string
@@ -225,6 +256,7 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
   scene.camera = read_camera(doc, h.child("camera"));
   h.finish();
   scene.wavelength_nm = scene.leds.wavelength_nm;
+  check_layout(doc, scene);
   for (const optics::System* s : {&scene.eye.optics, &scene.lens.optics})
     if (const std::string problem = wavelength_problem(*s, scene.wavelength_nm); !problem.empty())
       doc.fail(h.child("led_ring") + "/wavelength_nm", problem);

@@ -33,7 +33,11 @@ struct Camera {
   /// Empty string when valid, else the rule broken ("fx must be > 0", ...).
   std::string validate() const;
 
-  /// Pixel of a point in the camera frame; nullopt behind the camera (Z ≤ 0).
+  /// Whether an image position lies on the sensor, [−0.5, W − 0.5] × [−0.5, H − 0.5].
+  bool contains(const Vec2& pixel) const {
+    return pixel.x() >= -0.5 && pixel.x() <= width - 0.5 && pixel.y() >= -0.5 && pixel.y() <= height - 0.5;
+  }
+  /// Pixel of a point in the camera frame; nullopt behind the camera (Z ≤ 0). It may lie off the sensor.
   std::optional<Vec2> project(const Vec3& p_in_camera) const;
   /// Unit viewing direction (camera frame) of a pixel; nullopt when undistortion fails.
   std::optional<Vec3> unproject(const Vec2& pixel) const;

@@ -39,6 +39,7 @@ class JsonDocument {
   std::unordered_map<std::string, std::pair<int, int>> key_positions_;  // pointer -> (line, column) of key
   std::vector<std::pair<std::string, std::string>> overrides_;          // pointer, origin
   const std::string* override_origin(const std::string& pointer) const;
+  void set_member(const std::string& pointer, const nlohmann::json& value, const std::string& origin);
 };
 
 /// Reads one JSON object field by field. Every key must be read (or listed as ignorable) before

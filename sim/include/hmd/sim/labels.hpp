@@ -31,8 +31,12 @@ struct GlintLabel {
 struct Labels {
   Vec3 eye_center_in_hmd, optical_axis, visual_axis, pupil_center_in_hmd;
   double pupil_radius_mm = 0.0;
-  std::vector<optics::Vec2> pupil_edge_px;  ///< the solved edge points' images, in order round the circle
-  int pupil_edge_unsolved = 0;              ///< edge points without a path (hidden by the optics)
+  /// Edge point k (at angle 2πk/N round the pupil circle) as imaged; empty without a path.
+  std::vector<std::optional<optics::Vec2>> pupil_edge_px;
+  int pupil_edge_unsolved = 0;  ///< edge points without a path (vignetted by the lens or mirror)
+  bool pupil_in_image = false;  ///< every edge point solved and on the sensor
+  /// Fitted to the edge images only when every edge point has a path: a partial pupil is not an
+  /// ellipse, and a fit to its arc would be a made-up label.
   std::optional<optics::Ellipse> pupil_ellipse;
   std::optional<optics::Vec2> pupil_center_px;  ///< image of the 3D pupil centre through the optics
   std::vector<GlintLabel> glints;
