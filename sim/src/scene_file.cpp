@@ -178,8 +178,8 @@ EyeCamera read_camera(const JsonDocument& doc, const std::string& pointer) {
   const Vec3 up = r.has("up") ? read_vec3(r, "up") : Vec3::UnitY();
   const Vec3 view = target - position;
   if (view.norm() < 1e-6) r.fail("look_at_mm", "look_at_mm must differ from position_mm");
-  if (view.normalized().cross(up).norm() < 1e-6)
-    r.fail("up", "up must not be parallel to the viewing direction");
+  if (!(up.norm() > 0.0) || view.normalized().cross(up.normalized()).norm() < 1e-6)
+    r.fail("up", "up must be non-zero and not parallel to the viewing direction");
   cam.hmd_from_camera = look_at(position, target, up);
   if (const std::string problem = cam.intrinsics.validate(); !problem.empty()) r.fail("", problem);
   r.finish();
