@@ -305,6 +305,10 @@ SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_
   int n = 0;
   if (asphere) {
     n = asphere_roots(*asphere, surface.aperture, ray, t_min, roots, out.converged);
+  } else if (std::holds_alternative<Plane>(shape)) {
+    // z = 0: exact in one division, whatever the origin.
+    const double t = -ray.origin.z() / ray.direction.z();
+    if (ray.direction.z() != 0.0 && t > t_min) roots[n++] = t;
   } else {
     // Solve from the ray's closest approach to the vertex: a far origin would otherwise make the
     // quadratic's coefficients cancel (1e4 mm away costs ~1e-8 mm).
