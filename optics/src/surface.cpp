@@ -231,20 +231,6 @@ int asphere_roots(const EvenAsphere& s, const Aperture& aperture, const Ray& ray
 
 }  // namespace
 
-const char* to_string(HitStatus status) {
-  switch (status) {
-    case HitStatus::kHit:
-      return "hit";
-    case HitStatus::kMiss:
-      return "miss";
-    case HitStatus::kOutsideAperture:
-      return "outside aperture";
-    case HitStatus::kNoConvergence:
-      return "no convergence";
-  }
-  return "?";
-}
-
 double vertex_curvature(const Shape& shape) {
   return base_conic(shape).c;
 }

@@ -73,7 +73,6 @@ bool inside_aperture(const Aperture& aperture, double x, double y);
 double aperture_outer_radius(const Aperture& aperture);
 
 enum class HitStatus { kHit, kMiss, kOutsideAperture, kNoConvergence };
-const char* to_string(HitStatus status);
 
 struct SurfaceHit {
   double t = 0.0;  ///< ray parameter, mm

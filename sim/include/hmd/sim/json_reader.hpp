@@ -50,7 +50,6 @@ class ObjectReader {
   ObjectReader(const JsonDocument& doc, const std::string& pointer);
 
   const JsonDocument& doc() const { return doc_; }
-  const std::string& pointer() const { return pointer_; }
   std::string child(const std::string& key) const;  ///< the pointer of a member
   bool has(const std::string& key) const;
 
