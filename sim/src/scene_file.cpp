@@ -13,12 +13,6 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-std::string fmt(double x) {
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
-
 Vec3 read_vec3(ObjectReader& r, const std::string& key) {
   const std::vector<double> v = r.numbers(key);
   if (v.size() != 3) r.fail(key, "expected 3 numbers [x, y, z]");
@@ -33,7 +27,7 @@ double positive(ObjectReader& r, const std::string& key, double fallback) {
 
 double angle_deg(ObjectReader& r, const std::string& key, double fallback_deg, double limit_deg) {
   const double x = r.number_or(key, fallback_deg);
-  if (std::abs(x) > limit_deg) r.fail(key, key + " must lie within ±" + fmt(limit_deg));
+  if (std::abs(x) > limit_deg) r.fail(key, key + " must lie within ±" + format_number(limit_deg));
   return x * kDeg;
 }
 
@@ -85,8 +79,9 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
   const double pupil_diameter = positive(r, "pupil_diameter_mm", 4.0);
   eye.pupil_radius = 0.5 * pupil_diameter;
   if (eye.pupil_radius >= eye.iris_radius)
-    r.fail("pupil_diameter_mm", "the pupil (" + fmt(pupil_diameter) + " mm) must be smaller than the iris (" +
-                                    fmt(2 * eye.iris_radius) + " mm)");
+    r.fail("pupil_diameter_mm", "the pupil (" + format_number(pupil_diameter) +
+                                    " mm) must be smaller than the iris (" +
+                                    format_number(2 * eye.iris_radius) + " mm)");
   // The pupil is the eye system's aperture stop.
   eye.optics.surfaces[eye.optics.stop_index()].surface.aperture = optics::CircularAperture{eye.pupil_radius};
   override_medium(doc, r, "aqueous_medium", eye.optics, 1);
@@ -192,13 +187,13 @@ void check_layout(const JsonDocument& doc, const Scene& s) {
   const Vec3 apex = s.eye.hmd_from_eye() * s.eye.eye_from_system() * Vec3::Zero();
   const Vec3 lens_vertex = s.lens.hmd_from_lens.translation();
   if (apex.z() < lens_vertex.z() + 1.0)
-    doc.fail("/eye/center_mm", "the corneal apex (z = " + fmt(apex.z()) +
+    doc.fail("/eye/center_mm", "the corneal apex (z = " + format_number(apex.z()) +
                                    " mm) must lie at least 1 mm behind the lens's eye-side vertex (z = " +
-                                   fmt(lens_vertex.z()) + " mm)");
+                                   format_number(lens_vertex.z()) + " mm)");
   if (s.leds.hmd_from_ring.translation().z() >= apex.z())
-    doc.fail(
-        "/headset/led_ring/center_mm",
-        "the LED ring must lie in front of the eye (z below the corneal apex's " + fmt(apex.z()) + " mm)");
+    doc.fail("/headset/led_ring/center_mm",
+             "the LED ring must lie in front of the eye (z below the corneal apex's " +
+                 format_number(apex.z()) + " mm)");
   const Vec3 n = s.mirror.hmd_from_mirror.linear().col(2), m = s.mirror.hmd_from_mirror.translation();
   if ((s.camera.hmd_from_camera.translation() - m).dot(n) <= 0.0)
     doc.fail("/headset/camera/position_mm",
@@ -207,8 +202,10 @@ void check_layout(const JsonDocument& doc, const Scene& s) {
   const double incidence = std::acos(std::abs(n.z()));
   if (s.mirror.coating.reflectance(s.wavelength_nm, incidence) < 0.5)
     doc.fail("/headset/led_ring/wavelength_nm",
-             "the hot mirror reflects only " + fmt(s.mirror.coating.reflectance(s.wavelength_nm, incidence)) +
-                 " at " + fmt(s.wavelength_nm) + " nm and " + fmt(incidence * 180.0 / std::numbers::pi) +
+             "the hot mirror reflects only " +
+                 format_number(s.mirror.coating.reflectance(s.wavelength_nm, incidence)) + " at " +
+                 format_number(s.wavelength_nm) + " nm and " +
+                 format_number(incidence * 180.0 / std::numbers::pi) +
                  " deg: the eye camera would not see the eye");
 }
 

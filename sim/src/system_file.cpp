@@ -10,12 +10,6 @@ namespace {
 using optics::Medium;
 using optics::Surface;
 
-std::string fmt(double x) {
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
-
 std::string catalogue_names() {
   std::string out;
   for (const Medium& m : optics::material_catalogue()) out += (out.empty() ? "" : ", ") + m.name;
@@ -63,7 +57,8 @@ Medium read_inline_medium(const JsonDocument& doc, const std::string& pointer, c
     const double nm = m.min_wavelength_nm + (m.max_wavelength_nm - m.min_wavelength_nm) * i / 100.0;
     const double n = m.index(nm);
     if (!(n >= 1.0))
-      doc.fail(pointer, "refractive index " + fmt(n) + " at " + fmt(nm) + " nm is below 1 or undefined");
+      doc.fail(pointer, "refractive index " + format_number(n) + " at " + format_number(nm) +
+                            " nm is below 1 or undefined");
   }
   return m;
 }
@@ -155,7 +150,7 @@ void check_no_crossing(const JsonDocument& doc, const std::string& surfaces_poin
       if (gap < -1e-9)
         doc.fail(surfaces_pointer + "/" + std::to_string(i) + "/thickness_mm",
                  "surfaces " + std::to_string(i) + " and " + std::to_string(i + 1) + " cross: the gap is " +
-                     fmt(gap) + " mm at r = " + fmt(r) +
+                     format_number(gap) + " mm at r = " + format_number(r) +
                      " mm (increase thickness_mm or reduce the apertures)");
     }
   }
@@ -229,8 +224,9 @@ optics::System read_system(const JsonDocument& doc, const std::string& pointer) 
              "an even asphere needs an \"aperture\": its polynomial is defined over the clear aperture only");
     if (!unbounded && extent > domain) {
       const bool sphere = std::holds_alternative<optics::Sphere>(surface.surface.shape);
-      s.fail("aperture", "the aperture reaches r = " + fmt(extent) + " mm, beyond the " +
-                             (sphere ? "sphere's radius " : "conic's sag domain r < ") + fmt(domain) + " mm");
+      s.fail("aperture", "the aperture reaches r = " + format_number(extent) + " mm, beyond the " +
+                             (sphere ? "sphere's radius " : "conic's sag domain r < ") +
+                             format_number(domain) + " mm");
     }
     const bool last = i + 1 == surfaces.size();
     surface.thickness = last ? s.number_or("thickness_mm", 0.0) : s.number("thickness_mm");
@@ -264,8 +260,8 @@ std::string wavelength_problem(const optics::System& system, double wavelength_n
     return "wavelength must be a positive number of nm";
   const Medium* bad = system.medium_invalid_at(wavelength_nm);
   if (!bad) return {};
-  return fmt(wavelength_nm) + " nm is outside medium " + quoted(bad->name) + "'s data range " +
-         fmt(bad->min_wavelength_nm) + "-" + fmt(bad->max_wavelength_nm) + " nm";
+  return format_number(wavelength_nm) + " nm is outside medium " + quoted(bad->name) + "'s data range " +
+         format_number(bad->min_wavelength_nm) + "-" + format_number(bad->max_wavelength_nm) + " nm";
 }
 
 }  // namespace hmd::sim

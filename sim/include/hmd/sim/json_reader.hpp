@@ -80,6 +80,8 @@ class ObjectReader {
 /// A user string as a JSON string literal (quotes, escapes, invalid UTF-8 replaced): safe to put in a
 /// one-line message whatever it contains.
 std::string quoted(const std::string& text);
+/// A number as people write it in messages (6 significant digits: "7.8", "2.76e-33").
+std::string format_number(double x);
 /// `text` with line breaks replaced by spaces.
 std::string quoted_line(const std::string& text);
 /// Escapes a key for a JSON pointer (RFC 6901: "~" -> "~0", "/" -> "~1").
