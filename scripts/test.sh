@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Builds (if needed) and runs the whole test suite. Slow end-to-end cases carry the ctest label
-# "slow" and run here too (the suite stays within minutes).
+# Builds (if needed) and runs the whole test suite: the GoogleTest cases and the CLI checks (a few
+# seconds after the build).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh
