@@ -50,6 +50,17 @@ BENCHMARK_CAPTURE(intersect_bench, sphere, Shape{Sphere{1.0 / 7.8}});
 BENCHMARK_CAPTURE(intersect_bench, conic, Shape{Conic{1.0 / 7.72, -0.26}});
 BENCHMARK_CAPTURE(intersect_bench, even_asphere, Shape{dk1_like_asphere()});
 
+void prepared_asphere_bench(benchmark::State& state) {
+  // As the chain tracer uses it: the asphere's search band computed once, not per call.
+  const Surface surface{dk1_like_asphere(), CircularAperture{6.0}};
+  const SagBand band = asphere_sag_band(dk1_like_asphere(), surface.aperture);
+  const std::vector<Ray> rays = random_rays(4096, -10.0, 4.0);
+  size_t i = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(intersect(surface, rays[i++ & 4095], 1e-9, &band));
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(prepared_asphere_bench);
+
 void system_bench(benchmark::State& state, const char* file, double wavelength_nm, double spread) {
   const System system = hmd::sim::load_system_file(std::string(HMDSIM_SOURCE_DIR) + "/" + file);
   const Chain chain = system.chain(wavelength_nm);

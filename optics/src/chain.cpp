@@ -51,7 +51,7 @@ ChainTrace trace_chain(const Chain& chain, const Ray& ray_in_frame, std::vector<
     const ChainSurface& s = chain[i];
     const Pose surface_from_frame = s.frame_from_surface.inverse();
     const Ray local = transform(surface_from_frame, out.ray);
-    const HitResult hit = intersect(s.surface, local, -kJunctionToleranceMm);
+    const HitResult hit = intersect(s.surface, local, -kJunctionToleranceMm, s.band ? &*s.band : nullptr);
     TraceEvent event;
     if (hit.status == HitStatus::kHit || hit.status == HitStatus::kOutsideAperture) {
       event.point = s.frame_from_surface * hit.hit.point;

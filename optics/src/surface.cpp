@@ -152,28 +152,11 @@ bool clip_to_cylinder_slab(const Ray& ray, double r_lim, double z_lo, double z_h
 /// solved by safeguarded Newton (bisection whenever Newton leaves the bracket). Approximation: two
 /// crossings closer than one piece (a grazing ray) may be missed; r_lim is 1.5 × the aperture's outer
 /// radius + 1 mm (min(|R|, 100 mm) unbounded), capped by the sag domain.
-int asphere_roots(const EvenAsphere& s, const Aperture& aperture, const Ray& ray, double t_min,
+int asphere_roots(const EvenAsphere& s, const SagBand& band, const Ray& ray, double t_min,
                   std::array<double, 2>& roots, bool& converged) {
-  const double outer = aperture_outer_radius(aperture);
-  const double unbounded = s.curvature != 0.0 ? std::min(1.0 / std::abs(s.curvature), 100.0) : 100.0;
-  double r_lim = std::isfinite(outer) ? 1.5 * outer + 1.0 : unbounded;
-  r_lim = std::min(r_lim, sag_domain_radius(s) * (1.0 - 1e-9));
-  // The sag's range over r ≤ r_lim from 17 samples, widened by the largest change between neighbours
-  // (a profile cannot leave that band between samples unless it wiggles within one sample step).
-  double z_lo = kInf, z_hi = -kInf, step_change = 0.0, previous = 0.0;
-  for (int i = 0; i <= 16; ++i) {
-    const double r = r_lim * i / 16.0;
-    double z = 0.0, slope = 0.0;
-    asphere_sag_and_slope(s, r * r, z, slope);
-    z_lo = std::min(z_lo, z);
-    z_hi = std::max(z_hi, z);
-    if (i > 0) step_change = std::max(step_change, std::abs(z - previous));
-    previous = z;
-  }
-  z_lo -= step_change + 1e-6;
-  z_hi += step_change + 1e-6;
+  const double r_lim = band.r_lim;
   double lo = 0.0, hi = 0.0;
-  if (!clip_to_cylinder_slab(ray, r_lim, z_lo, z_hi, t_min, lo, hi)) return 0;
+  if (!clip_to_cylinder_slab(ray, r_lim, band.z_lo, band.z_hi, t_min, lo, hi)) return 0;
 
   // Work from the interval's start so that coordinates stay small whatever the ray's origin.
   const Vec3 o = ray.at(lo);
@@ -231,6 +214,31 @@ int asphere_roots(const EvenAsphere& s, const Aperture& aperture, const Ray& ray
 
 }  // namespace
 
+SagBand asphere_sag_band(const EvenAsphere& s, const Aperture& aperture) {
+  SagBand band;
+  const double outer = aperture_outer_radius(aperture);
+  const double unbounded = s.curvature != 0.0 ? std::min(1.0 / std::abs(s.curvature), 100.0) : 100.0;
+  band.r_lim =
+      std::min(std::isfinite(outer) ? 1.5 * outer + 1.0 : unbounded, sag_domain_radius(s) * (1.0 - 1e-9));
+  // The sag's range over r ≤ r_lim from 17 samples, widened by the largest change between neighbours
+  // (a profile cannot leave that band between samples unless it wiggles within one sample step).
+  double step_change = 0.0, previous = 0.0;
+  band.z_lo = kInf;
+  band.z_hi = -kInf;
+  for (int i = 0; i <= 16; ++i) {
+    const double r = band.r_lim * i / 16.0;
+    double z = 0.0, slope = 0.0;
+    asphere_sag_and_slope(s, r * r, z, slope);
+    band.z_lo = std::min(band.z_lo, z);
+    band.z_hi = std::max(band.z_hi, z);
+    if (i > 0) step_change = std::max(step_change, std::abs(z - previous));
+    previous = z;
+  }
+  band.z_lo -= step_change + 1e-6;
+  band.z_hi += step_change + 1e-6;
+  return band;
+}
+
 double vertex_curvature(const Shape& shape) {
   return base_conic(shape).c;
 }
@@ -282,7 +290,7 @@ double aperture_outer_radius(const Aperture& a) {
       a);
 }
 
-SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_min) {
+SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_min, const SagBand* band) {
   const Shape& shape = surface.shape;
   SurfaceCrossings out;
   std::array<double, 2> roots{};
@@ -290,7 +298,8 @@ SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_
   const auto* asphere = std::get_if<EvenAsphere>(&shape);
   int n = 0;
   if (asphere) {
-    n = asphere_roots(*asphere, surface.aperture, ray, t_min, roots, out.converged);
+    const SagBand computed = band ? SagBand{} : asphere_sag_band(*asphere, surface.aperture);
+    n = asphere_roots(*asphere, band ? *band : computed, ray, t_min, roots, out.converged);
   } else if (std::holds_alternative<Plane>(shape)) {
     // z = 0: exact in one division, whatever the origin.
     const double t = -ray.origin.z() / ray.direction.z();
@@ -312,8 +321,8 @@ SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_
   return out;
 }
 
-HitResult intersect(const Surface& surface, const Ray& ray, double t_min) {
-  const SurfaceCrossings crossings = intersect_all(surface, ray, t_min);
+HitResult intersect(const Surface& surface, const Ray& ray, double t_min, const SagBand* band) {
+  const SurfaceCrossings crossings = intersect_all(surface, ray, t_min, band);
   HitResult result;
   if (crossings.count == 0) {
     result.status = crossings.converged ? HitStatus::kMiss : HitStatus::kNoConvergence;

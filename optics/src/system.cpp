@@ -59,6 +59,8 @@ Chain System::chain(double wavelength_nm) const {
     c.n_after = s.medium_after.index(wavelength_nm);
     c.medium_before = medium_before;
     c.medium_after = s.medium_after.name;
+    if (const auto* asphere = std::get_if<EvenAsphere>(&s.surface.shape))
+      c.band = asphere_sag_band(*asphere, s.surface.aperture);
     chain.push_back(c);
     n_before = c.n_after;
     medium_before = c.medium_after;

@@ -2,6 +2,7 @@
 // specular-path solver and (later) of the renderer's labels. Lengths in mm.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,8 @@ struct ChainSurface {
   double n_before = 1.0;                    ///< index on the incoming side
   double n_after = 1.0;                     ///< index on the outgoing side (= n_before for a reflection)
   std::string medium_before, medium_after;  ///< names, for reports
+  /// An even asphere's search band, precomputed (System::chain sets it); must match `surface`.
+  std::optional<SagBand> band;
 };
 using Chain = std::vector<ChainSurface>;
 

@@ -95,7 +95,16 @@ struct SurfaceCrossings {
 /// The Newton tolerance of the asphere solve: the crossing lies within this distance (mm) of the surface.
 inline constexpr double kAsphereToleranceMm = 1e-11;
 
-SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray_in_surface, double t_min);
+/// Where an even asphere is searched: r ≤ r_lim, z_lo ≤ z ≤ z_hi (mm, surface frame). It depends on
+/// the shape and aperture only, so callers that intersect one surface many times compute it once.
+struct SagBand {
+  double r_lim = 0.0, z_lo = 0.0, z_hi = 0.0;
+};
+SagBand asphere_sag_band(const EvenAsphere& shape, const Aperture& aperture);
+
+/// `band`: the asphere's precomputed SagBand (computed here when null; ignored for other shapes).
+SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray_in_surface, double t_min,
+                               const SagBand* band = nullptr);
 
 struct HitResult {
   HitStatus status = HitStatus::kMiss;
@@ -104,6 +113,7 @@ struct HitResult {
 
 /// The first crossing after t_min. kOutsideAperture when that crossing falls outside the aperture
 /// (sequential semantics: the ray is vignetted there).
-HitResult intersect(const Surface& surface, const Ray& ray_in_surface, double t_min = 1e-9);
+HitResult intersect(const Surface& surface, const Ray& ray_in_surface, double t_min = 1e-9,
+                    const SagBand* band = nullptr);
 
 }  // namespace hmd::optics
