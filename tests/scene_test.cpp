@@ -263,6 +263,18 @@ TEST(Labels, WithEveryIndexOneThePupilIsThePerspectiveProjectionOfItsCircle) {
   EXPECT_GT(real.pupil_ellipse->semi_major / e.semi_major, 1.08);
 }
 
+TEST(Labels, PaperEyePresetMagnifiesThePupilLess) {
+  // The paper's eye (cornea 1.2, fluid 1.276) refracts less than the Navarro eye, so its entrance
+  // pupil, and so the apparent pupil, is smaller: paraxially 1.111× against 1.133× the real pupil
+  // (hmdsim optics paraxial), a ratio of 0.98.
+  const Labels navarro = compute_labels(load());
+  const Labels paper = compute_labels(load({"eye.system=\"eyes/stengel2015.json\""}));
+  ASSERT_TRUE(navarro.pupil_ellipse && paper.pupil_ellipse);
+  const double ratio = paper.pupil_ellipse->semi_major / navarro.pupil_ellipse->semi_major;
+  EXPECT_LT(ratio, 0.99);
+  EXPECT_GT(ratio, 0.9);
+}
+
 TEST(Labels, LookingAheadAllGlintsAreVisibleAndRingThePupil) {
   const Labels labels = compute_labels(load());
   ASSERT_EQ(labels.glints.size(), 25u);
