@@ -31,12 +31,7 @@ std::string scene_error(const std::vector<std::string>& overrides) {
   return "";
 }
 
-#define EXPECT_SCENE_ERROR(overrides, ...)                                                             \
-  do {                                                                                                 \
-    const std::string message = scene_error(overrides);                                                \
-    for (const char* part : {__VA_ARGS__})                                                             \
-      EXPECT_NE(message.find(part), std::string::npos) << "got: \"" << message << "\" want: " << part; \
-  } while (0)
+#define EXPECT_SCENE_ERROR(overrides, ...) test::expect_contains_all(scene_error(overrides), {__VA_ARGS__})
 
 TEST(Scene, DefaultHeadsetLoads) {
   const Scene s = load();

@@ -47,12 +47,7 @@ std::string load_error(const std::string& text, const std::string& name = "bad.j
   return "";
 }
 
-#define EXPECT_ERROR(text, ...)                                                                        \
-  do {                                                                                                 \
-    const std::string message = load_error(text);                                                      \
-    for (const char* part : {__VA_ARGS__})                                                             \
-      EXPECT_NE(message.find(part), std::string::npos) << "got: \"" << message << "\" want: " << part; \
-  } while (0)
+#define EXPECT_ERROR(text, ...) test::expect_contains_all(load_error(text), {__VA_ARGS__})
 
 TEST(SystemFile, BundledFilesLoad) {
   for (const char* f :

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <fstream>
+#include <initializer_list>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -17,6 +18,12 @@ inline std::string write_temp(const std::string& name, const std::string& text) 
   const std::string path = ::testing::TempDir() + name;
   std::ofstream(path, std::ios::binary) << text;
   return path;
+}
+
+/// Expects every part in `message` (an error message), naming what was missing.
+inline void expect_contains_all(const std::string& message, std::initializer_list<const char*> parts) {
+  for (const char* part : parts)
+    EXPECT_NE(message.find(part), std::string::npos) << "got: \"" << message << "\" want: " << part;
 }
 
 }  // namespace hmd::test
