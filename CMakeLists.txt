@@ -15,6 +15,9 @@ option(HMDSIM_BUILD_BENCH "Build the Google Benchmark programs" ON)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(TBB REQUIRED)
+find_package(OpenImageIO REQUIRED)
 
 # Warnings are errors on project code only (third-party headers are SYSTEM includes).
 # -Wno-restrict: GCC 12 reports false -Wrestrict overlaps in libstdc++'s std::string operator+ at -O3

@@ -5,6 +5,7 @@
 
 #include "hmd/optics/error.hpp"
 #include "optics_commands.hpp"
+#include "render_commands.hpp"
 #include "scene_commands.hpp"
 
 int main(int argc, char** argv) {
@@ -13,6 +14,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   hmd::app::add_optics_commands(app);
   hmd::app::add_scene_commands(app);
+  hmd::app::add_render_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -7,6 +7,7 @@
 #include "hmd/optics/error.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/output.hpp"
+#include "hmd/sim/render_geometry.hpp"
 #include "hmd/sim/scene_file.hpp"
 
 namespace hmd::app {
@@ -26,7 +27,8 @@ void run_labels(const LabelFlags& f) {
   if (const std::string problem = options.validate(); !problem.empty())
     throw InputError("--points: " + problem);
   const sim::Scene scene = sim::load_scene_file(f.scene, f.overrides);
-  const sim::Labels labels = sim::compute_labels(scene, options);
+  const sim::RenderGeometry geometry(scene);
+  const sim::Labels labels = sim::compute_labels(scene, options, &geometry);
   const nlohmann::json doc = sim::labels_to_json(scene, labels);
   if (!f.output.empty()) sim::write_file_atomically(f.output, doc.dump(2) + "\n");
   if (f.json) {

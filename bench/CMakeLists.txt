@@ -2,3 +2,7 @@ find_package(benchmark REQUIRED)
 add_executable(optics_bench optics_bench.cpp)
 target_link_libraries(optics_bench PRIVATE hmd::optics hmd::sim benchmark::benchmark hmd_warnings)
 target_compile_definitions(optics_bench PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(render_bench render_bench.cpp)
+target_link_libraries(render_bench PRIVATE hmd::sim benchmark::benchmark hmd_warnings)
+target_compile_definitions(render_bench PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,11 +1,18 @@
 # hmd::sim: file formats and (from the renderer issue on) the scene, Embree renderer and sensor.
 add_library(hmd_sim
+  src/image_io.cpp
+  src/iris_lighting.cpp
   src/json_reader.cpp
   src/labels.cpp
   src/output.cpp
+  src/render_geometry.cpp
+  src/render_job.cpp
+  src/renderer.cpp
   src/scene.cpp
   src/scene_file.cpp
+  src/sensor.cpp
   src/system_file.cpp)
 add_library(hmd::sim ALIAS hmd_sim)
 target_include_directories(hmd_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(hmd_sim PUBLIC hmd::optics nlohmann_json::nlohmann_json PRIVATE hmd_warnings)
+target_link_libraries(hmd_sim PUBLIC hmd::optics nlohmann_json::nlohmann_json
+                              PRIVATE embree TBB::tbb OpenImageIO::OpenImageIO hmd_warnings)

@@ -65,6 +65,21 @@ expect_error labels_bad_set 2 '^hmdsim: error: --set eye.yaw_deg=x: /eye/yaw_deg
 [ ! -e "$tmp/none.json" ]
 check labels_no_output_on_error $? "an output file was written despite the error"
 expect_error labels_no_dir 2 'does not exist' labels "$scene" -o "$tmp/missing/dir/l.json"
+# render: a frame with its mask and labels; errors before any work, and nothing written.
+mkdir -p "$tmp/frame"
+"$hmdsim" render "$scene" -o "$tmp/frame" --spp 1 --set eye.yaw_deg=10 -q >/dev/null 2>"$tmp/err"
+check render_runs $? "render failed: $(cat "$tmp/err")"
+for f in image.png radiance.exr mask.png labels.json; do
+  test -s "$tmp/frame/$f"; check "render_writes_$f" $? "$f missing"
+done
+/usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["render"]["spp"] == 1 and d["mask_classes"]["1"] == "pupil" and d["gaze"]["yaw_deg"] == 10 and d["pupil"]["ellipse"]' "$tmp/frame/labels.json"
+check render_labels_content $? "labels.json lacks render, mask classes, gaze or the pupil ellipse"
+test -z "$(ls -A "$tmp/frame" | grep tmp)"; check render_no_temp_files $? "temporary files left behind"
+mkdir -p "$tmp/empty"
+expect_error render_bad_spp 2 '--spp must lie within' render "$scene" -o "$tmp/empty" --spp 0
+expect_error render_no_dir 2 'output directory does not exist' render "$scene" -o "$tmp/missing"
+expect_error render_bad_set 2 '/headset/camera/sensor/bits' render "$scene" -o "$tmp/empty" --set 'headset.camera.sensor={"bits": 9}'
+test -z "$(ls -A "$tmp/empty")"; check render_nothing_written_on_error $? "files written despite errors"
 expect_error labels_points 2 '--points: pupil_points must lie within' labels "$scene" --points 2
 
 expect_error unknown_material 2 'unknown material "unobtainium"' optics ior unobtainium --wavelength-nm 830

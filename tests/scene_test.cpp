@@ -195,12 +195,13 @@ TEST(Labels, GlintsReflectOnTheAnteriorCornea) {
 }
 
 TEST(Labels, OcclusionAndVignettingAreReportedNotInvented) {
-  // Narrow LEDs light nothing the camera sees.
+  // Narrow LEDs (half intensity at 5°) send almost nothing towards the cornea's reflection points,
+  // which lie 15–40° off their axes.
   for (const GlintLabel& g : compute_labels(load({"headset.led_ring.emission_half_angle_deg=5"})).glints) {
-    EXPECT_TRUE(g.occluded);
-    if (g.position_px) {
-      EXPECT_EQ(g.status, "outside the LED's emission cone");
-    }
+    EXPECT_LT(g.relative_intensity, 1e-3) << g.led;
+  }
+  for (const GlintLabel& g : compute_labels(load()).glints) {
+    EXPECT_GT(g.relative_intensity, 0.5) << g.led;
   }
   // A camera aimed away: the pupil and glints fall off the sensor.
   const Labels away = compute_labels(load({"headset.camera.look_at_mm=[40, 30, 20]"}));

@@ -215,11 +215,14 @@ int asphere_roots(const EvenAsphere& s, const SagBand& band, const Ray& ray, dou
 }  // namespace
 
 SagBand asphere_sag_band(const EvenAsphere& s, const Aperture& aperture) {
-  SagBand band;
   const double outer = aperture_outer_radius(aperture);
   const double unbounded = s.curvature != 0.0 ? std::min(1.0 / std::abs(s.curvature), 100.0) : 100.0;
-  band.r_lim =
-      std::min(std::isfinite(outer) ? 1.5 * outer + 1.0 : unbounded, sag_domain_radius(s) * (1.0 - 1e-9));
+  return asphere_sag_band_within(s, std::isfinite(outer) ? 1.5 * outer + 1.0 : unbounded);
+}
+
+SagBand asphere_sag_band_within(const EvenAsphere& s, double r_lim) {
+  SagBand band;
+  band.r_lim = std::min(r_lim, sag_domain_radius(s) * (1.0 - 1e-9));
   // The sag's range over r ≤ r_lim from 17 samples, widened by the largest change between neighbours
   // (a profile cannot leave that band between samples unless it wiggles within one sample step).
   double step_change = 0.0, previous = 0.0;

@@ -4,6 +4,7 @@
 #include <numbers>
 
 #include "hmd/optics/specular_path.hpp"
+#include "hmd/sim/render_geometry.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -36,6 +37,36 @@ optics::PathSolverOptions solver_options() {
   o.search_half_angle_rad = 0.15;
   o.search_rings = 6;
   return o;
+}
+
+/// The render primitive a chain surface is (camera_to_eye_chain's names), or −1.
+int primitive_of(const RenderGeometry& geometry, const std::string& chain_name) {
+  if (chain_name == "hot_mirror") return geometry.mirror_front();
+  const int direct = geometry.find(chain_name);
+  return direct >= 0 ? direct : geometry.find("eye_" + chain_name);
+}
+
+/// The name of the first surface that blocks the traced path camera → chain → target (a surface
+/// met on a segment before the segment's own end), or empty when the path is clear.
+std::string path_blocker(const RenderGeometry& geometry, const Chain& chain, const Vec3& camera,
+                         const Vec3& direction, const Vec3& target, int target_primitive) {
+  std::vector<optics::TraceEvent> events;
+  optics::trace_chain(chain, optics::Ray{camera, direction}, &events);
+  std::vector<Vec3> points{camera};
+  std::vector<int> primitives{-1};
+  for (size_t k = 0; k < events.size(); ++k) {
+    points.push_back(events[k].point);
+    primitives.push_back(primitive_of(geometry, chain[k].name));
+  }
+  points.push_back(target);
+  primitives.push_back(target_primitive);
+  for (size_t k = 0; k + 1 < points.size(); ++k) {
+    const Vec3 d = points[k + 1] - points[k];
+    const double length = d.norm();
+    const auto hit = geometry.intersect(optics::Ray{points[k], d / length}, primitives[k], length - 1e-6);
+    if (hit && hit->primitive != primitives[k + 1]) return geometry.primitives()[hit->primitive].name;
+  }
+  return {};
 }
 
 nlohmann::json vec(const Vec3& v) {
@@ -88,7 +119,7 @@ Chain camera_to_eye_chain(const Scene& scene, bool glint) {
   return chain;
 }
 
-Labels compute_labels(const Scene& scene, const LabelOptions& options) {
+Labels compute_labels(const Scene& scene, const LabelOptions& options, const RenderGeometry* geometry) {
   Labels out;
   const Eye& eye = scene.eye;
   const Pose hmd_from_system = hmd_from_eye_system(scene);
@@ -121,7 +152,9 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options) {
         hmd_from_system * Vec3(eye.pupil_radius * std::cos(phi), eye.pupil_radius * std::sin(phi), z_pupil);
     const Vec3 guess = anchor_solution + (unfolded_dir(p) - anchor);
     const optics::PathSolution s = optics::solve_specular_path(chain, camera, p, guess, solver);
-    const auto px = s.status == optics::PathStatus::kConverged ? pixel_of(scene, s.direction) : std::nullopt;
+    const bool clear = s.status == optics::PathStatus::kConverged &&
+                       (!geometry || path_blocker(*geometry, chain, camera, s.direction, p, -1).empty());
+    const auto px = clear ? pixel_of(scene, s.direction) : std::nullopt;
     out.pupil_edge_px.push_back(px);
     if (px) {
       edge.push_back(*px);
@@ -139,7 +172,7 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options) {
   const double r_cornea = 1.0 / optics::vertex_curvature(eye.optics.surfaces[0].surface.shape);
   const Vec3 cornea_centre = hmd_from_system * Vec3(0.0, 0.0, r_cornea);
   const Vec3 virtual_camera = unfold(scene, camera);
-  const Vec3 led_axis = scene.leds.hmd_from_ring.linear().col(2);
+  const Vec3 led_axis = scene.leds.axis_in_hmd();
   for (int i = 0; i < scene.leds.count; ++i) {
     GlintLabel g;
     g.led = i;
@@ -157,14 +190,21 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options) {
       optics::trace_chain(glint_chain, optics::Ray{camera, s.direction}, &events);
       g.point_in_hmd = events.back().point;
       g.position_px = pixel_of(scene, s.direction);
-      const double emission =
-          std::acos(std::clamp((g.point_in_hmd - led).normalized().dot(led_axis), -1.0, 1.0));
+      const double cos_emission = (g.point_in_hmd - led).normalized().dot(led_axis);
+      g.relative_intensity =
+          scene.leds.profile.intensity(cos_emission) / scene.leds.profile.radiant_intensity_w_sr;
       if (!g.position_px) {
         g.status = "behind the camera";
       } else if (!scene.camera.intrinsics.contains(*g.position_px)) {
         g.status = "outside the image";
-      } else if (emission > scene.leds.half_angle) {
+      } else if (cos_emission <= 0.0) {
         g.status = "outside the LED's emission cone";
+      } else if (const std::string blocker =
+                     geometry ? path_blocker(*geometry, glint_chain, camera, s.direction, led,
+                                             geometry->find("led_" + std::to_string(i)))
+                              : std::string();
+                 !blocker.empty()) {
+        g.status = "occluded by " + blocker;
       } else {
         g.status = "visible";
         g.occluded = false;
@@ -197,6 +237,7 @@ nlohmann::json labels_to_json(const Scene& scene, const Labels& labels) {
                       {"position_px", g.position_px ? vec(*g.position_px) : nlohmann::json()},
                       {"occluded", g.occluded},
                       {"status", g.status},
+                      {"relative_intensity", g.relative_intensity},
                       {"point_mm", g.position_px ? vec(g.point_in_hmd) : nlohmann::json()}});
   const Eye& eye = scene.eye;
   return {

@@ -34,6 +34,25 @@ Pose Eye::eye_from_system() const {
   return pose;
 }
 
+std::optional<double> Eye::limbus_radius() const {
+  // f(r) = |anterior-cornea point at r − rotation centre|² − R²: positive at the apex (it lies
+  // outside the eyeball sphere), negative once the cornea dips inside it. Bisection.
+  const optics::Shape& cornea = optics.surfaces.front().surface.shape;
+  const auto f = [&](double r) {
+    const double z = apex_distance - optics::sag(cornea, r * r);
+    return z * z + r * r - eyeball_radius * eyeball_radius;
+  };
+  if (!(f(0.0) > 0.0)) return std::nullopt;
+  double hi = std::min(optics::sag_domain_radius(cornea) * (1.0 - 1e-12), eyeball_radius);
+  if (!(f(hi) < 0.0)) return std::nullopt;
+  double lo = 0.0;
+  for (int i = 0; i < 200 && hi - lo > 1e-13; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (f(mid) > 0.0 ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 Vec3 Eye::optical_axis_in_hmd() const {
   return hmd_from_eye().linear() * Vec3::UnitZ();
 }
@@ -50,6 +69,14 @@ Vec3 Eye::visual_axis_in_hmd() const {
 double Eye::pupil_plane_z() const {
   const int stop = optics.stop_index();
   return optics.vertex_z(stop < 0 ? 0 : static_cast<size_t>(stop));
+}
+
+double LedProfile::exponent() const {
+  return std::log(0.5) / std::log(std::cos(half_angle));
+}
+
+double LedProfile::intensity(double cos_theta) const {
+  return cos_theta > 0.0 ? radiant_intensity_w_sr * std::pow(cos_theta, exponent()) : 0.0;
 }
 
 Vec3 LedRing::led_position_in_hmd(int index) const {

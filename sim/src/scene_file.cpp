@@ -1,5 +1,6 @@
 #include "hmd/sim/scene_file.hpp"
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <numbers>
@@ -22,6 +23,21 @@ Vec3 read_vec3(ObjectReader& r, const std::string& key) {
 double positive(ObjectReader& r, const std::string& key, double fallback) {
   const double x = r.number_or(key, fallback);
   if (!(x > 0.0)) r.fail(key, key + " must be > 0");
+  return x;
+}
+
+/// `resolution_px`: [width, height], whole pixels from 1 to 16384.
+std::array<int, 2> read_resolution(ObjectReader& r) {
+  const std::vector<double> res = r.numbers("resolution_px");
+  if (res.size() != 2 || res[0] < 1 || res[1] < 1 || res[0] > 16384 || res[1] > 16384 ||
+      res[0] != std::floor(res[0]) || res[1] != std::floor(res[1]))
+    r.fail("resolution_px", "expected [width, height], whole numbers of pixels from 1 to 16384");
+  return {static_cast<int>(res[0]), static_cast<int>(res[1])};
+}
+
+double fraction(ObjectReader& r, const std::string& key, double fallback) {
+  const double x = r.number_or(key, fallback);
+  if (!(x >= 0.0 && x <= 1.0)) r.fail(key, key + " must lie within [0, 1]");
   return x;
 }
 
@@ -84,6 +100,13 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
                                     format_number(2 * eye.iris_radius) + " mm)");
   // The pupil is the eye system's aperture stop.
   eye.optics.surfaces[eye.optics.stop_index()].surface.aperture = optics::CircularAperture{eye.pupil_radius};
+  eye.iris_albedo = fraction(r, "iris_albedo", eye.iris_albedo);
+  eye.sclera_albedo = fraction(r, "sclera_albedo", eye.sclera_albedo);
+  if (!eye.limbus_radius())
+    r.fail("apex_distance_mm",
+           "the anterior cornea does not meet the eyeball sphere (apex " + format_number(eye.apex_distance) +
+               " mm from the centre, eyeball radius " + format_number(eye.eyeball_radius) +
+               " mm): the apex must lie outside the sphere and the cornea curve back into it");
   override_medium(doc, r, "aqueous_medium", eye.optics, 1);
   override_medium(doc, r, "cornea_medium", eye.optics, 0);
   r.finish();
@@ -103,6 +126,15 @@ Lens read_lens(const JsonDocument& doc, const std::string& pointer) {
   return lens;
 }
 
+LedProfile read_led_profile(ObjectReader& r, LedProfile p) {
+  p.half_angle = r.number_or("emission_half_angle_deg", p.half_angle / kDeg) * kDeg;
+  if (!(p.half_angle >= 1.0 * kDeg && p.half_angle <= 85.0 * kDeg))
+    r.fail("emission_half_angle_deg", "emission_half_angle_deg (half intensity) must lie within [1, 85]");
+  p.radiant_intensity_w_sr = 1e-3 * positive(r, "radiant_intensity_mw_sr", 1e3 * p.radiant_intensity_w_sr);
+  p.radius = 0.5 * positive(r, "led_diameter_mm", 2.0 * p.radius);
+  return p;
+}
+
 LedRing read_leds(const JsonDocument& doc, const std::string& pointer) {
   ObjectReader r(doc, pointer);
   LedRing ring;
@@ -114,10 +146,99 @@ LedRing read_leds(const JsonDocument& doc, const std::string& pointer) {
   ring.hmd_from_ring.translation() = read_vec3(r, "center_mm");
   ring.first_led_angle = angle_deg(r, "first_led_angle_deg", 90.0, 360.0);
   ring.wavelength_nm = positive(r, "wavelength_nm", 830.0);
-  ring.half_angle = angle_deg(r, "emission_half_angle_deg", 70.0, 90.0);
-  ring.radiant_intensity_w_sr = 1e-3 * positive(r, "radiant_intensity_mw_sr", 5.0);
+  ring.profile = read_led_profile(r, ring.profile);
+  ring.on = r.boolean_or("on", true);
   r.finish();
   return ring;
+}
+
+LensHolder read_holder(const JsonDocument& doc, const std::string& pointer, const Lens& lens) {
+  ObjectReader r(doc, pointer);
+  LensHolder h;
+  const double lens_radius = optics::aperture_outer_radius(lens.optics.surfaces.front().surface.aperture);
+  h.inner_radius = lens_radius;
+  h.inner_radius = 0.5 * positive(r, "inner_diameter_mm", 2.0 * h.inner_radius);
+  h.outer_radius = 0.5 * positive(r, "outer_diameter_mm", 2.0 * h.outer_radius);
+  h.eye_face_z = r.number_or("eye_face_mm", h.eye_face_z);
+  h.display_face_z = r.number_or("display_face_mm", h.display_face_z);
+  h.albedo = fraction(r, "albedo", h.albedo);
+  h.ring_inner_radius = 0.5 * positive(r, "ring_inner_diameter_mm", 2.0 * h.ring_inner_radius);
+  h.ring_outer_radius = 0.5 * positive(r, "ring_outer_diameter_mm", 2.0 * h.ring_outer_radius);
+  h.ring_albedo = fraction(r, "ring_albedo", h.ring_albedo);
+  if (h.inner_radius < lens_radius - 1e-9)
+    r.fail("inner_diameter_mm", "the holder's inner diameter (" + format_number(2 * h.inner_radius) +
+                                    " mm) is smaller than the lens (" + format_number(2 * lens_radius) +
+                                    " mm)");
+  if (!(h.inner_radius <= h.ring_inner_radius && h.ring_inner_radius < h.ring_outer_radius &&
+        h.ring_outer_radius <= h.outer_radius))
+    r.fail("ring_inner_diameter_mm",
+           "need inner_diameter ≤ ring_inner_diameter < ring_outer_diameter ≤ outer_diameter");
+  if (!(h.display_face_z > h.eye_face_z))
+    r.fail("display_face_mm", "the display face must lie on the display side of the eye face");
+  r.finish();
+  return h;
+}
+
+RingLights read_ring_lights(const JsonDocument& doc, const std::string& pointer) {
+  ObjectReader r(doc, pointer);
+  RingLights lights;
+  lights.on = r.boolean_or("on", false);
+  const nlohmann::json& list = r.value("positions_mm");
+  if (!list.is_array() || list.empty() || list.size() > 64)
+    r.fail("positions_mm", "expected a list of 1 to 64 positions [[x, y, z], ...]");
+  for (size_t i = 0; i < list.size(); ++i) {
+    const nlohmann::json& p = list[i];
+    if (!p.is_array() || p.size() != 3 || !p[0].is_number() || !p[1].is_number() || !p[2].is_number())
+      r.fail("positions_mm", "entry " + std::to_string(i) + " is not [x, y, z] in mm");
+    lights.positions_in_hmd.emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+  }
+  lights.aim_in_hmd = read_vec3(r, "aim_mm");
+  for (const Vec3& p : lights.positions_in_hmd)
+    if ((lights.aim_in_hmd - p).norm() < 1e-6) r.fail("aim_mm", "aim_mm coincides with an LED position");
+  lights.profile = read_led_profile(r, lights.profile);
+  r.finish();
+  return lights;
+}
+
+Display read_display(const JsonDocument& doc, const std::string& pointer) {
+  ObjectReader r(doc, pointer);
+  Display d;
+  d.hmd_from_display = Pose::Identity();
+  d.hmd_from_display.translation() = read_vec3(r, "center_mm");
+  const std::vector<double> size = r.numbers("size_mm");
+  if (size.size() != 2 || !(size[0] > 0.0) || !(size[1] > 0.0))
+    r.fail("size_mm", "expected [width, height] in mm, both > 0");
+  d.width = size[0];
+  d.height = size[1];
+  const std::array<int, 2> res = read_resolution(r);
+  d.width_px = res[0];
+  d.height_px = res[1];
+  d.albedo = fraction(r, "albedo", d.albedo);
+  r.finish();
+  return d;
+}
+
+Sensor read_sensor(const JsonDocument& doc, const std::string& pointer) {
+  ObjectReader r(doc, pointer);
+  Sensor s;
+  s.pixel_pitch_um = positive(r, "pixel_pitch_um", s.pixel_pitch_um);
+  s.f_number = positive(r, "f_number", s.f_number);
+  s.exposure_ms = positive(r, "exposure_ms", s.exposure_ms);
+  s.quantum_efficiency = fraction(r, "quantum_efficiency", s.quantum_efficiency);
+  s.full_well_e = positive(r, "full_well_e", s.full_well_e);
+  s.read_noise_e = r.number_or("read_noise_e", s.read_noise_e);
+  if (!(s.read_noise_e >= 0.0)) r.fail("read_noise_e", "read_noise_e must be ≥ 0");
+  s.gain = positive(r, "gain", s.gain);
+  s.bits = r.integer_or("bits", s.bits);
+  if (s.bits != 8 && s.bits != 10 && s.bits != 12 && s.bits != 16)
+    r.fail("bits", "bits must be 8, 10, 12 or 16");
+  s.shot_noise = r.boolean_or("shot_noise", s.shot_noise);
+  s.vignetting = r.boolean_or("vignetting", s.vignetting);
+  s.focus_distance_mm = r.number_or("focus_distance_mm", 0.0);
+  if (!(s.focus_distance_mm >= 0.0))
+    r.fail("focus_distance_mm", "focus_distance_mm must be ≥ 0 (0: pinhole)");
+  r.finish();
+  return s;
 }
 
 HotMirror read_mirror(const JsonDocument& doc, const std::string& pointer) {
@@ -130,6 +251,11 @@ HotMirror read_mirror(const JsonDocument& doc, const std::string& pointer) {
   m.width = positive(r, "width_mm", 80.0);
   m.height = positive(r, "height_mm", 80.0);
   m.thickness = positive(r, "thickness_mm", 2.0);
+  m.glass = *optics::find_material("bk7");
+  if (r.has("glass")) {
+    r.value("glass");
+    m.glass = read_medium(doc, r.child("glass"));
+  }
   if (r.has("coating")) {
     r.value("coating");
     ObjectReader c(doc, r.child("coating"));
@@ -149,14 +275,10 @@ HotMirror read_mirror(const JsonDocument& doc, const std::string& pointer) {
 EyeCamera read_camera(const JsonDocument& doc, const std::string& pointer) {
   ObjectReader r(doc, pointer);
   EyeCamera cam;
-  const std::vector<double> res = r.numbers("resolution_px");
-  if (res.size() != 2 || res[0] < 1 || res[1] < 1 || res[0] > 16384 || res[1] > 16384 ||
-      res[0] != std::floor(res[0]) || res[1] != std::floor(res[1]))
-    r.fail("resolution_px", "expected [width, height], whole numbers of pixels from 1 to 16384");
+  const std::array<int, 2> res = read_resolution(r);
   const double fov = r.number("diagonal_fov_deg");
   if (!(fov > 0.0 && fov < 170.0)) r.fail("diagonal_fov_deg", "diagonal_fov_deg must lie within (0, 170)");
-  cam.intrinsics =
-      optics::Camera::from_diagonal_fov(static_cast<int>(res[0]), static_cast<int>(res[1]), fov * kDeg);
+  cam.intrinsics = optics::Camera::from_diagonal_fov(res[0], res[1], fov * kDeg);
   if (r.has("distortion")) {
     r.value("distortion");
     ObjectReader d(doc, r.child("distortion"));
@@ -176,6 +298,10 @@ EyeCamera read_camera(const JsonDocument& doc, const std::string& pointer) {
   if (!(up.norm() > 0.0) || view.normalized().cross(up.normalized()).norm() < 1e-6)
     r.fail("up", "up must be non-zero and not parallel to the viewing direction");
   cam.hmd_from_camera = look_at(position, target, up);
+  if (r.has("sensor")) {
+    r.value("sensor");
+    cam.sensor = read_sensor(doc, r.child("sensor"));
+  }
   if (const std::string problem = cam.intrinsics.validate(); !problem.empty()) r.fail("", problem);
   r.finish();
   return cam;
@@ -251,12 +377,30 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
   scene.mirror = read_mirror(doc, h.child("hot_mirror"));
   h.value("camera");
   scene.camera = read_camera(doc, h.child("camera"));
+  scene.holder.inner_radius =
+      optics::aperture_outer_radius(scene.lens.optics.surfaces.front().surface.aperture);
+  if (h.has("lens_holder")) {
+    h.value("lens_holder");
+    scene.holder = read_holder(doc, h.child("lens_holder"), scene.lens);
+  }
+  if (h.has("ring_lights")) {
+    h.value("ring_lights");
+    scene.ring_lights = read_ring_lights(doc, h.child("ring_lights"));
+  }
+  if (h.has("display")) {
+    h.value("display");
+    scene.display = read_display(doc, h.child("display"));
+  }
   h.finish();
   scene.wavelength_nm = scene.leds.wavelength_nm;
   check_layout(doc, scene);
   for (const optics::System* s : {&scene.eye.optics, &scene.lens.optics})
     if (const std::string problem = wavelength_problem(*s, scene.wavelength_nm); !problem.empty())
       doc.fail(h.child("led_ring") + "/wavelength_nm", problem);
+  if (!scene.mirror.glass.valid_at(scene.wavelength_nm))
+    doc.fail(h.child("led_ring") + "/wavelength_nm",
+             "the hot mirror's glass " + sim::quoted(scene.mirror.glass.name) + " has no data at " +
+                 format_number(scene.wavelength_nm) + " nm");
   r.finish();
   return scene;
 }

@@ -101,6 +101,9 @@ struct SagBand {
   double r_lim = 0.0, z_lo = 0.0, z_hi = 0.0;
 };
 SagBand asphere_sag_band(const EvenAsphere& shape, const Aperture& aperture);
+/// The band for r ≤ r_lim only (mm): for callers that discard crossings outside the aperture (the
+/// renderer), a shorter search than asphere_sag_band's.
+SagBand asphere_sag_band_within(const EvenAsphere& shape, double r_lim);
 
 /// `band`: the asphere's precomputed SagBand (computed here when null; ignored for other shapes).
 SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray_in_surface, double t_min,

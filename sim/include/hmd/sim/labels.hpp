@@ -25,7 +25,8 @@ struct GlintLabel {
   std::optional<optics::Vec2> position_px;  ///< empty when no unobstructed reflection path exists
   Vec3 point_in_hmd = Vec3::Zero();         ///< reflection point on the cornea (when solved)
   bool occluded = true;
-  std::string status;  ///< "visible", or why not
+  double relative_intensity = 0.0;  ///< the LED's intensity towards the cornea over its on-axis value
+  std::string status;               ///< "visible", or why not
 };
 
 struct Labels {
@@ -47,7 +48,11 @@ struct Labels {
 /// posterior surface (ending in the aqueous); with `glint` the anterior cornea reflects.
 optics::Chain camera_to_eye_chain(const Scene& scene, bool glint);
 
-Labels compute_labels(const Scene& scene, const LabelOptions& options = {});
+class RenderGeometry;
+/// With `geometry`, every solved path is also checked segment by segment against the scene's other
+/// surfaces: a pupil-edge point or glint whose path something blocks is unsolved / occluded.
+Labels compute_labels(const Scene& scene, const LabelOptions& options = {},
+                      const RenderGeometry* geometry = nullptr);
 
 /// The documented label document (docs/labels.md): key names with units.
 nlohmann::json labels_to_json(const Scene& scene, const Labels& labels);

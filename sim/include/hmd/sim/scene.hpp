@@ -3,6 +3,7 @@
 // point; +z from the display towards the eye; +y up; +x the wearer's right). Lengths mm, angles rad.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,7 +26,9 @@ struct Eye {
   double kappa_horizontal = 0.0, kappa_vertical = 0.0;  ///< visual axis from the optical axis: + = nasal, up
   double pupil_radius = 2.0;                            ///< mm
   double eyeball_radius = 12.0;                         ///< mm
-  double iris_radius = 6.0;                             ///< limbus, mm
+  double iris_radius = 6.0;                             ///< outer edge of the iris, mm
+  double iris_albedo = 0.35;                            ///< Lambertian NIR reflectance of the iris
+  double sclera_albedo = 0.6;  ///< Lambertian NIR reflectance of the sclera under its tear film
 
   /// The eye frame: origin at the rotation centre, +z the optical axis out of the eye, +y up at rest.
   Pose hmd_from_eye() const;
@@ -34,6 +37,9 @@ struct Eye {
   Vec3 optical_axis_in_hmd() const;  ///< unit, pointing out of the eye
   Vec3 visual_axis_in_hmd() const;   ///< unit, pointing out of the eye
   double pupil_plane_z() const;      ///< of the system's stop surface, mm in the system frame
+  /// Radial distance (mm, system frame) at which the anterior cornea meets the eyeball sphere: the
+  /// limbus. Empty when they do not meet inside the cornea's sag domain.
+  std::optional<double> limbus_radius() const;
 };
 
 struct Lens {
@@ -42,26 +48,83 @@ struct Lens {
   Pose hmd_from_lens = Pose::Identity();  ///< lens system frame (eye-side vertex) in the HMD frame
 };
 
+/// A small LED: a flat disc emitting along its axis with I(θ) = I0 cos^m θ, m set so that the
+/// intensity halves at `half_angle` (a datasheet's half viewing angle); nothing at θ ≥ 90°.
+struct LedProfile {
+  double radiant_intensity_w_sr = 0.005;     ///< I0, on axis
+  double half_angle = 1.2217304763960306;    ///< rad (paper: 140° emission, so 70°)
+  double radius = 0.5;                       ///< emitting disc, mm
+  double exponent() const;                   ///< m
+  double intensity(double cos_theta) const;  ///< W/sr
+};
+
 struct LedRing {
   int count = 25;
   double radius = 18.5;                   ///< mm (paper: 37 mm inner diameter)
   Pose hmd_from_ring = Pose::Identity();  ///< ring in its local xy plane, LEDs emitting along +z
   double first_led_angle = 0.0;           ///< angle of LED 0 from the ring's +x axis, rad
   double wavelength_nm = 830.0;
-  double half_angle = 1.2217304763960306;  ///< emission half-angle, rad (paper: 140° full)
-  double radiant_intensity_w_sr = 0.005;   ///< on axis
+  LedProfile profile;
+  bool on = true;
   Vec3 led_position_in_hmd(int index) const;
+  Vec3 axis_in_hmd() const { return hmd_from_ring.linear().col(2); }
+};
+
+/// The lens holder: a tube round the lens rim with a flat face towards the eye (carrying the LED ring)
+/// and one towards the display and camera, which carries the white IR-reflective ring. Lengths are
+/// in the lens system frame (eye-side vertex at 0, +z towards the display), mm.
+struct LensHolder {
+  double inner_radius = 18.0, outer_radius = 26.0;
+  double eye_face_z = 3.5;       ///< eye-side face, carrying the LED ring (just behind the LEDs)
+  double display_face_z = 12.0;  ///< display-side face
+  double albedo = 0.05;          ///< black plastic in the NIR
+  double ring_inner_radius = 19.5, ring_outer_radius = 23.5;
+  double ring_albedo = 0.85;
+};
+
+/// The LEDs beside the eye camera that light the reflective ring (lens-holder calibration).
+struct RingLights {
+  bool on = false;
+  std::vector<Vec3> positions_in_hmd;
+  Vec3 aim_in_hmd = Vec3::Zero();  ///< every LED's axis points at this point
+  LedProfile profile;
 };
 
 struct HotMirror {
   Pose hmd_from_mirror = Pose::Identity();  ///< coated face at local z = 0, normal +z towards the eye
   double width = 80.0, height = 80.0, thickness = 2.0;  ///< mm
   optics::HotMirrorCoating coating;
+  optics::Medium glass;  ///< the substrate (default BK7)
+};
+
+/// The eye camera's sensor: turns the radiance reaching each pixel into digital numbers.
+struct Sensor {
+  double pixel_pitch_um = 3.0;
+  double f_number = 2.8;
+  double exposure_ms = 0.2;
+  double quantum_efficiency = 0.35;  ///< at the scene's wavelength
+  double full_well_e = 10000.0;      ///< electrons at which the output saturates (gain 1)
+  double read_noise_e = 3.0;         ///< rms, electrons
+  double gain = 1.0;                 ///< analogue gain: full scale at full_well_e / gain
+  int bits = 8;                      ///< 8, 10, 12 or 16
+  bool shot_noise = true;
+  bool vignetting = true;          ///< the natural cos⁴ fall-off of the camera lens
+  double focus_distance_mm = 0.0;  ///< > 0: a thin lens of aperture f/N focused there (defocus)
+  double focal_length_mm(const optics::Camera& camera) const { return camera.fx * pixel_pitch_um * 1e-3; }
 };
 
 struct EyeCamera {
   optics::Camera intrinsics;
   Pose hmd_from_camera = Pose::Identity();  ///< camera frame: +x right, +y down, +z viewing direction
+  Sensor sensor;
+};
+
+/// The display (one eye's half): a plane facing the eye, black in the NIR.
+struct Display {
+  Pose hmd_from_display = Pose::Identity();  ///< centre; local +z towards the eye
+  double width = 60.3, height = 75.4;        ///< mm (half of a 5.6" 16:10 panel)
+  int width_px = 640, height_px = 800;
+  double albedo = 0.04;  ///< NIR reflectance of the panel
 };
 
 struct Scene {
@@ -73,6 +136,9 @@ struct Scene {
   LedRing leds;
   HotMirror mirror;
   EyeCamera camera;
+  LensHolder holder;
+  RingLights ring_lights;
+  Display display;
 };
 
 /// A camera pose looking from `position` at `target` with `up` (HMD frame) pointing up in the image.

@@ -1,0 +1,79 @@
+#include "render_commands.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <memory>
+#include <mutex>
+
+#include "cli_util.hpp"
+#include "hmd/optics/error.hpp"
+#include "hmd/sim/render_job.hpp"
+#include "hmd/sim/scene_file.hpp"
+
+namespace hmd::app {
+namespace {
+
+struct RenderFlags {
+  std::string scene;
+  std::vector<std::string> overrides;
+  std::string output = ".";
+  sim::RenderOptions options;
+  bool no_exr = false;
+  bool json = false;
+  bool quiet = false;
+};
+
+void run_render(const RenderFlags& f) {
+  if (const std::string problem = f.options.validate(); !problem.empty()) throw InputError("--" + problem);
+  const sim::Scene scene = sim::load_scene_file(f.scene, f.overrides);
+  sim::RenderJob job;
+  job.output_dir = f.output;
+  job.options = f.options;
+  job.write_exr = !f.no_exr;
+  const bool show = !f.quiet && ::isatty(STDERR_FILENO);
+  std::mutex mutex;
+  const sim::RenderProgress progress = [&](int done, int total) {
+    if (!show || (done % 16 != 0 && done != total)) return;
+    const std::lock_guard<std::mutex> lock(mutex);
+    std::fprintf(stderr, "\rrendering %3d%% (%d/%d rows)", 100 * done / total, done, total);
+    if (done == total) std::fprintf(stderr, "\n");
+  };
+  const sim::RenderOutputs out = sim::run_render_job(scene, job, progress);
+  if (f.json) {
+    print_json(out.document);
+    return;
+  }
+  const sim::RenderStats& st = out.render.stats;
+  std::printf("%s: %dx%d px, %d spp, seed %llu, %.2f s (iris lighting %.2f s), %.2f Mrays/s\n",
+              scene.name.c_str(), out.render.width, out.render.height, f.options.spp,
+              static_cast<unsigned long long>(f.options.seed), st.seconds + st.lighting_seconds,
+              st.lighting_seconds, 1e-6 * static_cast<double>(st.rays + st.shadow_rays) / st.seconds);
+  for (const std::string& file : out.files) std::printf("  wrote %s\n", file.c_str());
+}
+
+}  // namespace
+
+void add_render_commands(CLI::App& app) {
+  auto flags = std::make_shared<RenderFlags>();
+  CLI::App* render = app.add_subcommand(
+      "render",
+      "Render the eye camera's image of a scene with its mask and exact labels (docs/rendering.md)");
+  render->add_option("SCENE", flags->scene, "Scene file (hmdsim.scene/1)")->required();
+  render
+      ->add_option("-o,--output", flags->output,
+                   "Existing directory for image.png, radiance.exr, mask.png, labels.json")
+      ->capture_default_str();
+  render->add_option("--spp", flags->options.spp, "Samples per pixel")->capture_default_str();
+  render->add_option("--seed", flags->options.seed, "Seed of the sampling and the sensor noise")
+      ->capture_default_str();
+  render->add_option("--threads", flags->options.threads, "Worker threads (0: every core)")
+      ->capture_default_str();
+  render->add_option("--set", flags->overrides, "Override a scene field: key.path=value (repeatable)");
+  render->add_flag("--no-exr", flags->no_exr, "Do not write radiance.exr");
+  render->add_flag("--json", flags->json, "Print the label document on stdout");
+  render->add_flag("-q,--quiet", flags->quiet, "No progress on the terminal");
+  render->callback([flags] { run_render(*flags); });
+}
+
+}  // namespace hmd::app

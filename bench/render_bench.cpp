@@ -1,0 +1,80 @@
+// Renderer throughput on the default headset (640×480): images/s and rays/s at 1 and 4 samples per
+// pixel on 1 and 2 threads, and the render noise those counts leave on the iris (relative standard
+// deviation of the difference of two seeds' renders over flat iris pixels, divided by √2).
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "hmd/sim/renderer.hpp"
+#include "hmd/sim/scene_file.hpp"
+
+namespace {
+
+const hmd::sim::Scene& scene() {
+  static const hmd::sim::Scene s = hmd::sim::load_scene_file(HMDSIM_SOURCE_DIR "/scenes/stengel2015.json");
+  return s;
+}
+
+void BM_RenderFrame(benchmark::State& state) {
+  hmd::sim::RenderOptions o;
+  o.spp = static_cast<int>(state.range(0));
+  o.threads = static_cast<int>(state.range(1));
+  std::uint64_t rays = 0;
+  double noise = 0.0;
+  for (auto _ : state) {
+    const hmd::sim::RenderResult a = hmd::sim::render(scene(), o);
+    rays += a.stats.rays + a.stats.shadow_rays;
+    state.PauseTiming();
+    hmd::sim::RenderOptions other = o;
+    other.seed = o.seed + 1;
+    const hmd::sim::RenderResult b = hmd::sim::render(scene(), other);
+    // Flat iris: pixels whose 5×5 neighbourhood is all iris (no pupil or limbus edge) and not a glint
+    // (radiance below twice the median iris radiance).
+    const int w = a.width;
+    std::vector<size_t> flat;
+    std::vector<float> values;
+    for (int y = 2; y < a.height - 2; ++y)
+      for (int x = 2; x < w - 2; ++x) {
+        bool inside = true;
+        for (int dy = -2; dy <= 2 && inside; ++dy)
+          for (int dx = -2; dx <= 2 && inside; ++dx)
+            inside = a.mask[(y + dy) * w + x + dx] == static_cast<std::uint8_t>(hmd::sim::MaskClass::kIris);
+        if (inside) {
+          flat.push_back(static_cast<size_t>(y) * w + x);
+          values.push_back(a.radiance[flat.back()]);
+        }
+      }
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    const double median = values[values.size() / 2];
+    double sum = 0, diff2 = 0;
+    int n = 0;
+    for (size_t i : flat) {
+      if (a.radiance[i] > 2 * median || b.radiance[i] > 2 * median) continue;
+      sum += a.radiance[i];
+      diff2 += std::pow(a.radiance[i] - b.radiance[i], 2);
+      ++n;
+    }
+    noise = std::sqrt(diff2 / n / 2.0) / (sum / n);
+    state.ResumeTiming();
+  }
+  state.counters["images_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["Mrays_per_s"] =
+      benchmark::Counter(1e-6 * static_cast<double>(rays), benchmark::Counter::kIsRate);
+  state.counters["iris_noise_rel"] = noise;
+}
+BENCHMARK(BM_RenderFrame)
+    ->ArgNames({"spp", "threads"})
+    ->Args({1, 1})
+    ->Args({1, 2})
+    ->Args({4, 1})
+    ->Args({4, 2})
+    ->Iterations(2)
+    ->Unit(benchmark::kSecond)
+    ->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,52 @@
+// Direct light on the iris through the cornea, by manifold next-event estimation (Hanika et al.
+// 2015): for an iris point x and an LED at L, the specular-path solver finds the refracted path
+// x → posterior cornea → anterior cornea → L, and the irradiance it brings is
+//     E = I(θ_L) · T₁ · T₂ · dω_L / dA_x,
+// with I the LED's intensity towards the path, T the Fresnel transmittances of the two interfaces and
+// dω_L/dA_x the path's Jacobian (solid angle at the LED per unit iris area), from central differences
+// of forward traces LED → cornea → iris plane. Exact per point (no noise, the cornea's focusing
+// included); the renderer interpolates it from a polar grid over the iris (docs/rendering.md gives
+// the interpolation error). Irradiance in W/mm².
+#pragma once
+
+#include <vector>
+
+#include "hmd/sim/render_geometry.hpp"
+
+namespace hmd::sim {
+
+struct IrisLightingOptions {
+  int radial = 16;   ///< grid nodes from the pupil edge to the iris root
+  int angular = 64;  ///< grid nodes round the iris
+  std::string validate() const;
+};
+
+class IrisLighting {
+ public:
+  /// Solves every grid node (in parallel, deterministically).
+  IrisLighting(const Scene& scene, const RenderGeometry& geometry, const IrisLightingOptions& options = {});
+
+  /// Interpolated irradiance at a point of the iris plane (HMD frame), W/mm².
+  double irradiance(const Vec3& point_in_hmd) const;
+  /// The exact value, solved at that point.
+  double irradiance_exact(const Vec3& point_in_hmd) const;
+  /// What shadow rays straight through the cornea would give (Fresnel at both crossings, no
+  /// bending): the cheap estimate this replaces, for measuring its error.
+  double irradiance_straight(const Vec3& point_in_hmd) const;
+
+  double inner_radius() const { return r0_; }  ///< mm
+  double outer_radius() const { return r1_; }  ///< mm
+  Pose hmd_from_iris() const { return hmd_from_iris_; }
+
+ private:
+  const Scene& scene_;
+  const RenderGeometry& geometry_;
+  IrisLightingOptions options_;
+  Pose hmd_from_iris_, iris_from_hmd_;
+  double r0_ = 0.0, r1_ = 0.0;
+  optics::Chain out_, in_;  ///< iris → air through the cornea, and LED → iris plane
+  int cornea_ = -1;         ///< the anterior cornea's primitive
+  std::vector<double> grid_;
+};
+
+}  // namespace hmd::sim

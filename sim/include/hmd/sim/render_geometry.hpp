@@ -1,0 +1,128 @@
+// The scene as renderable primitives in the HMD frame, intersected exactly in double precision.
+// Embree's float BVH only proposes candidates: every primitive is Embree user geometry whose
+// callback solves the analytic surface in double (optics library) on the double ray kept in the
+// query. Lengths mm.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "hmd/optics/surface.hpp"
+#include "hmd/sim/scene.hpp"
+
+namespace hmd::sim {
+
+/// What a pixel of the segmentation mask shows (the first opaque surface on the pixel's main path).
+enum class MaskClass : std::uint8_t {
+  kBackground = 0,
+  kPupil = 1,
+  kIris = 2,
+  kSclera = 3,
+  kSkin = 4,
+  kLensHolder = 5,
+  kReflectiveRing = 6,
+  kLed = 7,
+};
+const char* to_string(MaskClass mask);
+inline constexpr int kMaskClassCount = 8;
+
+enum class FaceKind {
+  kAbsorber,    ///< black: ends the path
+  kDiffuse,     ///< Lambertian, lit by next-event estimation to the lights
+  kWetDiffuse,  ///< Lambertian under a tear film: Fresnel specular reflection on top (the sclera)
+  kIris,        ///< Lambertian, lit through the cornea (IrisLighting)
+  kDielectric,  ///< Fresnel reflection and Snell refraction between n_front and n_back
+  kHotMirror,   ///< the dichroic coating: reflects / transmits as its curves say
+  kEmitter,     ///< an LED's emitting disc
+};
+
+struct Face {
+  FaceKind kind = FaceKind::kAbsorber;
+  double albedo = 0.0;
+  MaskClass mask = MaskClass::kBackground;
+};
+
+/// A sag surface with its aperture (local frame: vertex at 0, axis +z, normal n_z > 0).
+struct SagShape {
+  optics::Surface surface;
+  std::optional<optics::SagBand> band;
+};
+/// The sphere |p| = radius, only where local z ≤ z_max (the eyeball without its corneal cap).
+struct BallShape {
+  double radius = 12.0;
+  double z_max = 0.0;
+};
+/// The cylinder x² + y² = radius², z_min ≤ z ≤ z_max (normal pointing outwards).
+struct TubeShape {
+  double radius = 1.0;
+  double z_min = 0.0, z_max = 1.0;
+};
+using PrimitiveShape = std::variant<SagShape, BallShape, TubeShape>;
+
+struct Primitive {
+  std::string name;
+  PrimitiveShape shape;
+  Pose hmd_from_local = Pose::Identity();
+  Face front, back;                    ///< front: the side the normal points to
+  double n_front = 1.0, n_back = 1.0;  ///< indices on either side (dielectrics and the mirror)
+  const optics::HotMirrorCoating* coating = nullptr;
+  int light = -1;  ///< for emitters: the light index
+};
+
+/// A light for next-event estimation: an LED treated as a point at its disc's centre (the disc is
+/// ≤ 1 mm across and ≥ 10 mm from anything it lights: the point error is below (r/d)² = 0.25 %).
+struct Light {
+  std::string name;
+  Vec3 position = Vec3::Zero();
+  Vec3 axis = Vec3::UnitZ();
+  LedProfile profile;
+  int primitive = -1;  ///< its emitting disc
+};
+
+struct Hit {
+  int primitive = -1;
+  double t = 0.0;
+  Vec3 point = Vec3::Zero();
+  Vec3 normal = Vec3::UnitZ();  ///< unit, HMD frame, pointing to the front face
+};
+
+/// The scene's primitives and an Embree BVH over them. Thread-safe for queries after construction.
+class RenderGeometry {
+ public:
+  /// Builds the eye (cornea, iris, pupil, eyeball), lens, lens holder with its reflective ring,
+  /// LEDs, hot mirror and display of `scene` at its wavelength. Throws InputError (naming the
+  /// field) when the eye's cornea does not meet its eyeball sphere.
+  explicit RenderGeometry(const Scene& scene);
+  ~RenderGeometry();
+  RenderGeometry(const RenderGeometry&) = delete;
+  RenderGeometry& operator=(const RenderGeometry&) = delete;
+
+  const std::vector<Primitive>& primitives() const { return primitives_; }
+  const std::vector<Light>& lights() const { return lights_; }
+  int mirror_front() const { return mirror_front_; }
+  /// The index of the primitive with this name, or −1.
+  int find(const std::string& name) const;
+
+  /// The first hit along the ray (unit direction) with t < t_max. A ray leaving primitive `from`
+  /// ignores that primitive's crossings within 1e-6 mm of its origin (no self-intersection).
+  std::optional<Hit> intersect(const optics::Ray& ray, int from = -1,
+                               double t_max = std::numeric_limits<double>::infinity()) const;
+  /// Whether anything lies strictly between `from_point` (on primitive `from`) and `to_point` (on
+  /// primitive `to`, ignored).
+  bool occluded(const Vec3& from_point, int from, const Vec3& to_point, int to) const;
+
+ private:
+  struct Impl;
+  std::vector<Primitive> primitives_;
+  std::vector<Light> lights_;
+  int mirror_front_ = -1;
+  std::unique_ptr<Impl> impl_;
+  void add(Primitive p);
+};
+
+}  // namespace hmd::sim

@@ -1,0 +1,35 @@
+// `hmdsim render`: one frame of the eye camera with its ground truth, written into a directory:
+// image.png (sensor output), radiance.exr (noise-free radiance, W/(m²·sr)), mask.png (MaskClass per
+// pixel) and labels.json (docs/labels.md). Every file is written atomically.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "hmd/sim/labels.hpp"
+#include "hmd/sim/renderer.hpp"
+#include "hmd/sim/sensor.hpp"
+
+namespace hmd::sim {
+
+struct RenderJob {
+  std::string output_dir = ".";
+  RenderOptions options;
+  bool write_exr = true;
+};
+
+struct RenderOutputs {
+  RenderResult render;
+  SensorImage sensor;
+  Labels labels;
+  nlohmann::json document;  ///< labels.json
+  std::vector<std::string> files;
+};
+
+/// Renders, exposes and labels the scene, then writes the files. Throws InputError (before any long
+/// work) when the options are invalid or the output directory does not exist.
+RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const RenderProgress& progress = {});
+
+}  // namespace hmd::sim

@@ -1,0 +1,51 @@
+// The eye-camera renderer: single-wavelength transport from the camera through the hot mirror, the
+// lens and the cornea (docs/rendering.md). Specular interfaces split the path into its Fresnel-
+// weighted reflected and transmitted branches; diffuse surfaces take direct light from every LED by
+// next-event estimation (the iris through the cornea by IrisLighting). Radiance in W/(m²·sr).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "hmd/sim/iris_lighting.hpp"
+#include "hmd/sim/render_geometry.hpp"
+
+namespace hmd::sim {
+
+struct RenderOptions {
+  int spp = 4;  ///< samples per pixel: a jittered √spp × √spp grid when square
+  std::uint64_t seed = 1;
+  double split_weight = 0.01;  ///< branches at least this heavy are always traced, lighter ones by
+                               ///< Russian roulette (survival weight / split_weight)
+  int max_depth = 12;          ///< specular interactions per path
+  int threads = 0;             ///< 0: every core
+  /// Render only this pixel rectangle {x, y, width, height} (the rest stays 0 / background);
+  /// width 0: the whole image.
+  std::array<int, 4> window{0, 0, 0, 0};
+  std::string validate() const;
+};
+
+struct RenderStats {
+  std::uint64_t rays = 0;         ///< intersection queries
+  std::uint64_t shadow_rays = 0;  ///< occlusion queries
+  double seconds = 0.0;           ///< wall time of the pixel loop
+  double lighting_seconds = 0.0;  ///< wall time of the iris lighting grid
+};
+
+struct RenderResult {
+  int width = 0, height = 0;
+  std::vector<float> radiance;     ///< W/(m²·sr) reaching each pixel's projection centre, row-major
+  std::vector<std::uint8_t> mask;  ///< MaskClass at each pixel centre
+  RenderStats stats;
+};
+
+/// Called with (rows done, rows) from worker threads; must be thread-safe.
+using RenderProgress = std::function<void(int, int)>;
+
+/// Renders the eye-camera view of `scene` (geometry and iris lighting built here).
+RenderResult render(const Scene& scene, const RenderOptions& options, const RenderProgress& progress = {});
+
+}  // namespace hmd::sim

@@ -1,0 +1,159 @@
+#include "hmd/sim/iris_lighting.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "hmd/optics/interaction.hpp"
+#include "hmd/optics/specular_path.hpp"
+
+namespace hmd::sim {
+namespace {
+
+/// Launch-direction step of the Jacobian's central differences (rad): moves the iris point by
+/// ~2e-4 mm, where the traces' 1e-13 mm noise is 1e-9 relative and the O(δ²) truncation smaller.
+constexpr double kJacobianStep = 1e-5;
+
+optics::PathSolverOptions solver_options() {
+  optics::PathSolverOptions o;
+  o.tolerance_mm = 1e-9;
+  o.search_half_angle_rad = 0.2;
+  o.search_rings = 4;
+  return o;
+}
+
+}  // namespace
+
+std::string IrisLightingOptions::validate() const {
+  if (radial < 2 || radial > 4096) return "radial must lie within 2..4096";
+  if (angular < 4 || angular > 4096) return "angular must lie within 4..4096";
+  return {};
+}
+
+IrisLighting::IrisLighting(const Scene& scene, const RenderGeometry& geometry,
+                           const IrisLightingOptions& options)
+    : scene_(scene), geometry_(geometry), options_(options) {
+  const int iris = geometry.find("eye_iris");
+  const int anterior = geometry.find("eye_cornea_anterior");
+  const int posterior = geometry.find("eye_cornea_posterior");
+  const Primitive& iris_p = geometry.primitives()[iris];
+  hmd_from_iris_ = iris_p.hmd_from_local;
+  iris_from_hmd_ = hmd_from_iris_.inverse();
+  const auto& annulus = std::get<optics::AnnularAperture>(std::get<SagShape>(iris_p.shape).surface.aperture);
+  r0_ = annulus.inner_radius;
+  r1_ = annulus.outer_radius;
+  cornea_ = anterior;
+
+  // The two corneal interfaces as chain surfaces, both ways, in the HMD frame.
+  const auto surface = [&](int index, bool outwards) {
+    const Primitive& p = geometry.primitives()[index];
+    optics::ChainSurface c;
+    c.name = p.name;
+    c.surface = std::get<SagShape>(p.shape).surface;
+    c.frame_from_surface = p.hmd_from_local;
+    c.n_before = outwards ? p.n_front : p.n_back;  // the normal points into the eye
+    c.n_after = outwards ? p.n_back : p.n_front;
+    return c;
+  };
+  out_ = {surface(posterior, true), surface(anterior, true)};
+  optics::ChainSurface plane;
+  plane.name = "iris_plane";
+  plane.frame_from_surface = hmd_from_iris_;
+  plane.n_before = plane.n_after = geometry.primitives()[posterior].n_front;
+  in_ = {surface(anterior, false), surface(posterior, false), plane};
+
+  grid_.assign(static_cast<size_t>(options_.radial) * options_.angular, 0.0);
+  tbb::parallel_for(0, static_cast<int>(grid_.size()), [&](int k) {
+    const int i = k / options_.angular, j = k % options_.angular;
+    const double r = r0_ + (r1_ - r0_) * i / (options_.radial - 1);
+    const double phi = 2.0 * std::numbers::pi * j / options_.angular;
+    grid_[k] = irradiance_exact(hmd_from_iris_ * Vec3(r * std::cos(phi), r * std::sin(phi), 0.0));
+  });
+}
+
+double IrisLighting::irradiance_exact(const Vec3& x) const {
+  const optics::PathSolverOptions solver = solver_options();
+  double total = 0.0;
+  for (const Light& light : geometry_.lights()) {
+    const optics::PathSolution s =
+        optics::solve_specular_path(out_, x, light.position, light.position - x, solver);
+    if (s.status != optics::PathStatus::kConverged) continue;
+    std::vector<optics::TraceEvent> events;
+    optics::trace_chain(out_, optics::Ray{x, s.direction}, &events);
+    const Vec3 exit = events.back().point;
+    const Vec3 emitted = (exit - light.position).normalized();
+    const double intensity = light.profile.intensity(emitted.dot(light.axis));
+    if (intensity <= 0.0) continue;
+    double transmittance = 1.0;
+    for (size_t k = 0; k < out_.size(); ++k) {
+      const optics::Fresnel f = optics::fresnel(events[k].cos_incidence, out_[k].n_before, out_[k].n_after);
+      transmittance *= f.T();
+    }
+    if (geometry_.occluded(exit, cornea_, light.position, light.primitive)) continue;
+    // dA/dω: where rays leaving the LED round `emitted` land on the iris plane.
+    Vec3 a, b;
+    optics::orthonormal_basis(emitted, a, b);
+    const auto land = [&](const Vec3& offset, Vec3& p) {
+      const optics::ChainTrace t =
+          optics::trace_chain(in_, optics::Ray{light.position, (emitted + offset).normalized()});
+      if (t.status != optics::TraceStatus::kOk) return false;
+      p = t.ray.origin;
+      return true;
+    };
+    Vec3 pa, ma, pb, mb;
+    const double h = kJacobianStep;
+    if (!land(h * a, pa) || !land(-h * a, ma) || !land(h * b, pb) || !land(-h * b, mb)) continue;
+    const double area_per_sr = ((pa - ma) / (2 * h)).cross((pb - mb) / (2 * h)).norm();
+    if (!(area_per_sr > 0.0)) continue;
+    total += intensity * transmittance / area_per_sr;
+  }
+  return total;
+}
+
+double IrisLighting::irradiance_straight(const Vec3& x) const {
+  const Vec3 normal = -hmd_from_iris_.linear().col(2);  // the iris faces the cornea (system −z)
+  double total = 0.0;
+  for (const Light& light : geometry_.lights()) {
+    const Vec3 v = light.position - x;
+    const double d = v.norm();
+    const Vec3 w = v / d;
+    const double cos_iris = w.dot(normal);
+    const double intensity = light.profile.intensity(-w.dot(light.axis));
+    if (cos_iris <= 0.0 || intensity <= 0.0) continue;
+    // Fresnel at the two crossings of the straight segment, if it crosses both.
+    double transmittance = 1.0;
+    bool through = true;
+    for (const optics::ChainSurface& c : out_) {
+      const optics::Ray local = optics::transform(c.frame_from_surface.inverse(), optics::Ray{x, w});
+      const optics::HitResult hit = optics::intersect(c.surface, local);
+      if (hit.status != optics::HitStatus::kHit) {
+        through = false;
+        break;
+      }
+      transmittance *=
+          optics::fresnel(std::abs(local.direction.dot(hit.hit.normal)), c.n_before, c.n_after).T();
+    }
+    if (!through) continue;
+    total += intensity * transmittance * cos_iris / (d * d);
+  }
+  return total;
+}
+
+double IrisLighting::irradiance(const Vec3& point_in_hmd) const {
+  const Vec3 p = iris_from_hmd_ * point_in_hmd;
+  const double r = std::hypot(p.x(), p.y());
+  double phi = std::atan2(p.y(), p.x());
+  if (phi < 0.0) phi += 2.0 * std::numbers::pi;
+  const double u = std::clamp((r - r0_) / (r1_ - r0_), 0.0, 1.0) * (options_.radial - 1);
+  const double v = phi / (2.0 * std::numbers::pi) * options_.angular;
+  const int i = std::min(static_cast<int>(u), options_.radial - 2);
+  const int j = static_cast<int>(v) % options_.angular;
+  const int j1 = (j + 1) % options_.angular;
+  const double fu = u - i, fv = v - std::floor(v);
+  const auto g = [&](int a, int b) { return grid_[static_cast<size_t>(a) * options_.angular + b]; };
+  return (1 - fu) * ((1 - fv) * g(i, j) + fv * g(i, j1)) + fu * ((1 - fv) * g(i + 1, j) + fv * g(i + 1, j1));
+}
+
+}  // namespace hmd::sim

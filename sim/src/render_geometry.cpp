@@ -1,0 +1,563 @@
+#include "hmd/sim/render_geometry.hpp"
+
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+#include "hmd/optics/error.hpp"
+
+namespace hmd::sim {
+namespace {
+
+using optics::Ray;
+
+/// A ray leaving a primitive ignores that primitive's crossings closer than this (mm): far above the
+/// solvers' 1e-11 mm residual, far below any feature of the scene.
+constexpr double kSelfHitMm = 1e-6;
+
+struct Box {
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+  Vec3 hi = -Vec3::Constant(std::numeric_limits<double>::infinity());
+  void add(const Vec3& p) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+};
+
+/// The shape's bounding box in its local frame.
+Box local_box(const PrimitiveShape& shape) {
+  Box box;
+  if (const auto* sag = std::get_if<SagShape>(&shape)) {
+    const optics::Aperture& a = sag->surface.aperture;
+    double hx = 0.0, hy = 0.0;
+    if (const auto* rect = std::get_if<optics::RectangularAperture>(&a)) {
+      hx = rect->half_width;
+      hy = rect->half_height;
+    } else {
+      hx = hy = optics::aperture_outer_radius(a);
+    }
+    const double r_max = std::hypot(hx, hy);
+    // The sag sampled densely over the aperture; the margin covers what lies between samples (the
+    // sag's variation over one step, bounded by 1 % of its range for these smooth surfaces).
+    double z_lo = 0.0, z_hi = 0.0;
+    for (int i = 0; i <= 1024; ++i) {
+      const double r = r_max * i / 1024.0;
+      const double z = optics::sag(sag->surface.shape, r * r);
+      if (std::isfinite(z)) {
+        z_lo = std::min(z_lo, z);
+        z_hi = std::max(z_hi, z);
+      }
+    }
+    const double margin = 0.01 * (z_hi - z_lo) + 1e-3;
+    box.add(Vec3(-hx, -hy, z_lo - margin));
+    box.add(Vec3(hx, hy, z_hi + margin));
+  } else if (const auto* ball = std::get_if<BallShape>(&shape)) {
+    box.add(Vec3::Constant(-ball->radius));
+    box.add(Vec3(ball->radius, ball->radius, std::min(ball->radius, ball->z_max)));
+  } else {
+    const auto& tube = std::get<TubeShape>(shape);
+    box.add(Vec3(-tube.radius, -tube.radius, tube.z_min));
+    box.add(Vec3(tube.radius, tube.radius, tube.z_max));
+  }
+  return box;
+}
+
+/// Roots t0 ≤ t1 of |o_perp + t d_perp|² = r², computed from the closest approach (no cancellation
+/// for far origins). `a` = |d_perp|².
+int circle_roots(double od, double oo, double a, double r, double& t0, double& t1) {
+  if (a < 1e-300) return 0;
+  const double tc = -od / a;
+  const double closest2 = oo - od * od / a;  // |o_perp + tc d_perp|²
+  const double h2 = (r * r - closest2) / a;
+  if (h2 < 0.0) return 0;
+  const double h = std::sqrt(h2);
+  t0 = tc - h;
+  t1 = tc + h;
+  return 2;
+}
+
+/// The first crossing of a primitive with t_min < t < t_max (local-frame ray), normal to the front.
+bool intersect_local(const Primitive& p, const Ray& ray, double t_min, double t_max, double& t,
+                     Vec3& normal) {
+  if (const auto* sag = std::get_if<SagShape>(&p.shape)) {
+    const optics::SagBand* band = sag->band ? &*sag->band : nullptr;
+    const optics::SurfaceCrossings c = optics::intersect_all(sag->surface, ray, t_min, band);
+    for (int i = 0; i < c.count; ++i) {
+      const optics::SurfaceHit& h = c.hits[i];
+      if (h.t <= t_min || h.t >= t_max || !h.in_aperture) continue;
+      t = h.t;
+      normal = h.normal;
+      return true;
+    }
+    return false;
+  }
+  double roots[2];
+  if (const auto* ball = std::get_if<BallShape>(&p.shape)) {
+    const Vec3& o = ray.origin;
+    const Vec3& d = ray.direction;
+    if (!circle_roots(o.dot(d), o.squaredNorm(), d.squaredNorm(), ball->radius, roots[0], roots[1]))
+      return false;
+    for (double r : roots) {
+      if (r <= t_min || r >= t_max) continue;
+      const Vec3 q = ray.at(r);
+      if (q.z() > ball->z_max) continue;
+      t = r;
+      normal = q.normalized();
+      return true;
+    }
+    return false;
+  }
+  const auto& tube = std::get<TubeShape>(p.shape);
+  const Eigen::Vector2d o = ray.origin.head<2>(), d = ray.direction.head<2>();
+  if (!circle_roots(o.dot(d), o.squaredNorm(), d.squaredNorm(), tube.radius, roots[0], roots[1]))
+    return false;
+  for (double r : roots) {
+    if (r <= t_min || r >= t_max) continue;
+    const Vec3 q = ray.at(r);
+    if (q.z() < tube.z_min || q.z() > tube.z_max) continue;
+    t = r;
+    normal = Vec3(q.x(), q.y(), 0.0).normalized();
+    return true;
+  }
+  return false;
+}
+
+/// The query Embree hands to the callbacks: its context first, then the double ray and the result.
+struct Query {
+  RTCIntersectContext context;
+  const std::vector<Primitive>* primitives = nullptr;
+  const std::vector<Pose>* local_from_hmd = nullptr;
+  Ray ray;
+  int from = -1;
+  int skip = -1;
+  double t_best = 0.0;
+  Hit hit;
+  bool occluded = false;
+};
+
+/// What each Embree geometry's user pointer points to.
+struct Slot {
+  int index = 0;
+  Box box;
+};
+
+void bounds_callback(const RTCBoundsFunctionArguments* args) {
+  const Box* box = &static_cast<const Slot*>(args->geometryUserPtr)->box;
+  RTCBounds* b = args->bounds_o;
+  b->lower_x = static_cast<float>(box->lo.x());
+  b->lower_y = static_cast<float>(box->lo.y());
+  b->lower_z = static_cast<float>(box->lo.z());
+  b->upper_x = static_cast<float>(box->hi.x());
+  b->upper_y = static_cast<float>(box->hi.y());
+  b->upper_z = static_cast<float>(box->hi.z());
+}
+
+/// Tests primitive `index` against the query's double ray; true when it hits closer than t_best.
+bool test_primitive(Query& q, int index, double& t, Vec3& normal_in_hmd) {
+  if (index == q.skip) return false;
+  const Primitive& p = (*q.primitives)[index];
+  const Pose& local_from_hmd = (*q.local_from_hmd)[index];
+  const Ray local = optics::transform(local_from_hmd, q.ray);
+  Vec3 n;
+  if (!intersect_local(p, local, index == q.from ? kSelfHitMm : 0.0, q.t_best, t, n)) return false;
+  normal_in_hmd = p.hmd_from_local.linear() * n;
+  return true;
+}
+
+float float_above(double t) {
+  const float f = static_cast<float>(t);
+  return static_cast<double>(f) >= t ? f : std::nextafter(f, std::numeric_limits<float>::infinity());
+}
+
+/// The shared start of both callbacks: the query and whether this primitive is hit closer.
+template <class Arguments>
+bool callback_hit(const Arguments* args, Query*& q, int& index, double& t, Vec3& normal) {
+  if (args->N != 1 || !args->valid[0]) return false;
+  q = reinterpret_cast<Query*>(args->context);
+  index = static_cast<const Slot*>(args->geometryUserPtr)->index;
+  return test_primitive(*q, index, t, normal);
+}
+
+void intersect_callback(const RTCIntersectFunctionNArguments* args) {
+  Query* q = nullptr;
+  int index = -1;
+  double t = 0.0;
+  Vec3 normal;
+  if (!callback_hit(args, q, index, t, normal)) return;
+  q->t_best = t;
+  q->hit = Hit{index, t, q->ray.at(t), normal};
+  auto* rayhit = reinterpret_cast<RTCRayHit*>(args->rayhit);
+  rayhit->ray.tfar = float_above(t);
+  rayhit->hit.geomID = args->geomID;
+  rayhit->hit.primID = args->primID;
+}
+
+void occluded_callback(const RTCOccludedFunctionNArguments* args) {
+  Query* q = nullptr;
+  int index = -1;
+  double t = 0.0;
+  Vec3 normal;
+  if (!callback_hit(args, q, index, t, normal)) return;
+  q->occluded = true;
+  reinterpret_cast<RTCRay*>(args->ray)->tfar = -std::numeric_limits<float>::infinity();
+}
+
+RTCRay embree_ray(const Ray& ray, double t_max) {
+  RTCRay r{};
+  r.org_x = static_cast<float>(ray.origin.x());
+  r.org_y = static_cast<float>(ray.origin.y());
+  r.org_z = static_cast<float>(ray.origin.z());
+  r.dir_x = static_cast<float>(ray.direction.x());
+  r.dir_y = static_cast<float>(ray.direction.y());
+  r.dir_z = static_cast<float>(ray.direction.z());
+  r.tnear = 0.0f;
+  r.tfar = std::isfinite(t_max) ? float_above(t_max) : std::numeric_limits<float>::infinity();
+  r.mask = 0xFFFFFFFFu;
+  r.flags = 0;
+  return r;
+}
+
+Pose translated(const Pose& frame, const Vec3& offset_in_frame) {
+  Pose p = frame;
+  p.translation() = frame * offset_in_frame;
+  return p;
+}
+
+/// A pose whose local +z is `axis` (unit), placed at `origin`.
+Pose pose_along(const Vec3& origin, const Vec3& axis) {
+  Vec3 u, v;
+  optics::orthonormal_basis(axis, u, v);
+  Pose p = Pose::Identity();
+  p.linear().col(0) = u;
+  p.linear().col(1) = v;
+  p.linear().col(2) = axis;
+  p.translation() = origin;
+  return p;
+}
+
+optics::Surface flat(const optics::Aperture& aperture) {
+  return optics::Surface{optics::Plane{}, aperture};
+}
+
+Face diffuse(double albedo, MaskClass mask) {
+  return Face{FaceKind::kDiffuse, albedo, mask};
+}
+Face black(MaskClass mask) {
+  return Face{FaceKind::kAbsorber, 0.0, mask};
+}
+constexpr Face kGlass{FaceKind::kDielectric, 0.0, MaskClass::kBackground};
+
+}  // namespace
+
+const char* to_string(MaskClass mask) {
+  switch (mask) {
+    case MaskClass::kBackground:
+      return "background";
+    case MaskClass::kPupil:
+      return "pupil";
+    case MaskClass::kIris:
+      return "iris";
+    case MaskClass::kSclera:
+      return "sclera";
+    case MaskClass::kSkin:
+      return "skin";
+    case MaskClass::kLensHolder:
+      return "lens_holder";
+    case MaskClass::kReflectiveRing:
+      return "reflective_ring";
+    case MaskClass::kLed:
+      return "led";
+  }
+  return "?";
+}
+
+struct RenderGeometry::Impl {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  std::vector<Pose> local_from_hmd;
+  std::vector<Slot> slots;
+  ~Impl() {
+    if (scene) rtcReleaseScene(scene);
+    if (device) rtcReleaseDevice(device);
+  }
+};
+
+void RenderGeometry::add(Primitive p) {
+  primitives_.push_back(std::move(p));
+}
+
+RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl>()) {
+  const double w = scene.wavelength_nm;
+  const Eye& eye = scene.eye;
+
+  // The eye: the clear cornea out to the limbus (iris_radius), opaque sclera on the corneal bulge
+  // beyond it up to where the bulge meets the eyeball sphere, the posterior cornea, iris and pupil
+  // in the stop plane, and the eyeball sphere (sclera outside, the dark interior inside).
+  const Pose hmd_from_system = eye.hmd_from_eye() * eye.eye_from_system();
+  const optics::Chain eye_chain = eye.optics.chain(w);
+  const std::optional<double> junction = eye.limbus_radius();
+  if (!junction)
+    throw InputError(scene.file + ": /eye/apex_distance_mm: the cornea does not meet the eyeball");
+  const double limbus = std::min(eye.iris_radius, *junction);
+  const double n_cornea = eye_chain[0].n_after;
+  const int stop = eye.optics.stop_index();
+  const double z_stop = eye.pupil_plane_z();
+  // The iris root: where the posterior cornea reaches the iris plane (the chamber angle), else its rim.
+  const optics::Shape& posterior = eye.optics.surfaces[1].surface.shape;
+  double root = optics::aperture_outer_radius(eye.optics.surfaces[1].surface.aperture);
+  const double t_cornea = eye.optics.vertex_z(1);
+  if (t_cornea + optics::sag(posterior, root * root) > z_stop) {
+    double lo = 0.0, hi = root;
+    for (int i = 0; i < 200; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (t_cornea + optics::sag(posterior, mid * mid) > z_stop ? hi : lo) = mid;
+    }
+    root = lo;
+  }
+  for (int i = 0; i < 2; ++i) {
+    const optics::ChainSurface& c = eye_chain[i];
+    Primitive p;
+    p.name = "eye_" + c.name;
+    optics::Surface surface = c.surface;
+    surface.aperture = optics::CircularAperture{i == 0 ? limbus : root};
+    p.shape = SagShape{surface, std::nullopt};
+    p.hmd_from_local = hmd_from_system * c.frame_from_surface;
+    p.front = p.back = kGlass;
+    p.n_front = c.n_after;  // the surface normal points along +z of the system: into the eye
+    p.n_back = c.n_before;
+    add(p);
+  }
+  if (*junction > limbus) {
+    Primitive bulge;
+    bulge.name = "eye_limbal_sclera";
+    bulge.shape =
+        SagShape{optics::Surface{eye_chain[0].surface.shape, optics::AnnularAperture{limbus, *junction}}, {}};
+    bulge.hmd_from_local = hmd_from_system * eye_chain[0].frame_from_surface;
+    bulge.back = Face{FaceKind::kWetDiffuse, eye.sclera_albedo, MaskClass::kSclera};  // outside the eye
+    bulge.front = black(MaskClass::kIris);
+    bulge.n_back = 1.0;
+    bulge.n_front = n_cornea;
+    add(bulge);
+  }
+  const Pose hmd_from_stop = hmd_from_system * eye_chain[stop].frame_from_surface;
+  const double z_stop_in_eye = eye.apex_distance - z_stop;
+  const double wall =
+      std::sqrt(std::max(0.0, eye.eyeball_radius * eye.eyeball_radius - z_stop_in_eye * z_stop_in_eye));
+  const double iris_outer = std::max(std::min(wall, root), eye.pupil_radius);
+  {
+    Primitive iris;
+    iris.name = "eye_iris";
+    iris.shape = SagShape{flat(optics::AnnularAperture{eye.pupil_radius, iris_outer}), {}};
+    iris.hmd_from_local = hmd_from_stop;
+    iris.back = Face{FaceKind::kIris, eye.iris_albedo, MaskClass::kIris};  // seen from the cornea
+    iris.front = black(MaskClass::kIris);
+    add(iris);
+    Primitive pupil;
+    pupil.name = "eye_pupil";
+    pupil.shape = SagShape{flat(optics::CircularAperture{eye.pupil_radius}), {}};
+    pupil.hmd_from_local = hmd_from_stop;
+    pupil.front = pupil.back = black(MaskClass::kPupil);
+    add(pupil);
+  }
+  {
+    Primitive ball;
+    ball.name = "eye_sclera";
+    const double z_limbus =
+        eye.apex_distance - optics::sag(eye.optics.surfaces[0].surface.shape, *junction * *junction);
+    ball.shape = BallShape{eye.eyeball_radius, z_limbus};
+    ball.hmd_from_local = eye.hmd_from_eye();
+    ball.front = Face{FaceKind::kWetDiffuse, eye.sclera_albedo, MaskClass::kSclera};
+    ball.back = black(MaskClass::kIris);
+    ball.n_front = 1.0;
+    ball.n_back = n_cornea;  // the tear film's index, for the sclera's specular reflection
+    add(ball);
+  }
+
+  // The lens and its holder.
+  const optics::Chain lens = scene.lens.optics.chain(w);
+  for (const optics::ChainSurface& c : lens) {
+    Primitive p;
+    p.name = "lens_" + c.name;
+    // Crossings outside the aperture are discarded here, so the asphere is searched within it only.
+    std::optional<optics::SagBand> band;
+    if (const auto* asphere = std::get_if<optics::EvenAsphere>(&c.surface.shape))
+      band =
+          optics::asphere_sag_band_within(*asphere, optics::aperture_outer_radius(c.surface.aperture) + 1e-3);
+    p.shape = SagShape{c.surface, band};
+    p.hmd_from_local = scene.lens.hmd_from_lens * c.frame_from_surface;
+    p.front = p.back = kGlass;
+    p.n_front = c.n_after;
+    p.n_back = c.n_before;
+    add(p);
+  }
+  const LensHolder& h = scene.holder;
+  const Pose& hmd_from_lens = scene.lens.hmd_from_lens;
+  {
+    Primitive eye_face;
+    eye_face.name = "holder_eye_face";
+    eye_face.shape = SagShape{flat(optics::AnnularAperture{h.inner_radius, h.outer_radius}), {}};
+    eye_face.hmd_from_local = translated(hmd_from_lens, Vec3(0, 0, h.eye_face_z));
+    eye_face.back = diffuse(h.albedo, MaskClass::kLensHolder);  // lens frame −z: towards the eye
+    eye_face.front = black(MaskClass::kLensHolder);
+    add(eye_face);
+    const double radii[4] = {h.inner_radius, h.ring_inner_radius, h.ring_outer_radius, h.outer_radius};
+    for (int band = 0; band < 3; ++band) {
+      if (radii[band + 1] <= radii[band]) continue;
+      Primitive face;
+      face.name = band == 1 ? "holder_reflective_ring" : "holder_display_face";
+      face.shape = SagShape{flat(optics::AnnularAperture{radii[band], radii[band + 1]}), {}};
+      face.hmd_from_local = translated(hmd_from_lens, Vec3(0, 0, h.display_face_z));
+      face.front = band == 1 ? diffuse(h.ring_albedo, MaskClass::kReflectiveRing)
+                             : diffuse(h.albedo, MaskClass::kLensHolder);
+      face.back = black(MaskClass::kLensHolder);
+      add(face);
+    }
+    for (const double radius : {h.inner_radius, h.outer_radius}) {
+      Primitive tube;
+      tube.name = radius == h.inner_radius ? "holder_inner_wall" : "holder_outer_wall";
+      tube.shape = TubeShape{radius, h.eye_face_z, h.display_face_z};
+      tube.hmd_from_local = hmd_from_lens;
+      tube.front = tube.back = black(MaskClass::kLensHolder);
+      add(tube);
+    }
+  }
+
+  // LEDs: emitting discs, and the lights next-event estimation samples.
+  const auto add_led = [&](const std::string& name, const Vec3& position, const Vec3& axis,
+                           const LedProfile& profile, bool on) {
+    Primitive disc;
+    disc.name = name;
+    disc.shape = SagShape{flat(optics::CircularAperture{profile.radius}), {}};
+    disc.hmd_from_local = pose_along(position, axis);
+    disc.front = on ? Face{FaceKind::kEmitter, 0.0, MaskClass::kLed} : black(MaskClass::kLed);
+    disc.back = black(MaskClass::kLed);
+    if (on) {
+      disc.light = static_cast<int>(lights_.size());
+      lights_.push_back(Light{name, position, axis, profile, static_cast<int>(primitives_.size())});
+    }
+    add(disc);
+  };
+  for (int i = 0; i < scene.leds.count; ++i)
+    add_led("led_" + std::to_string(i), scene.leds.led_position_in_hmd(i), scene.leds.axis_in_hmd(),
+            scene.leds.profile, scene.leds.on);
+  for (size_t i = 0; i < scene.ring_lights.positions_in_hmd.size(); ++i) {
+    const Vec3& p = scene.ring_lights.positions_in_hmd[i];
+    add_led("ring_light_" + std::to_string(i), p, (scene.ring_lights.aim_in_hmd - p).normalized(),
+            scene.ring_lights.profile, scene.ring_lights.on);
+  }
+
+  // The hot mirror: coated face (towards eye and camera), glass, uncoated back face.
+  {
+    const double n_glass = scene.mirror.glass.index(w);
+    const optics::Aperture rect =
+        optics::RectangularAperture{0.5 * scene.mirror.width, 0.5 * scene.mirror.height};
+    Primitive coated;
+    coated.name = "hot_mirror_coated_face";
+    coated.shape = SagShape{flat(rect), {}};
+    coated.hmd_from_local = scene.mirror.hmd_from_mirror;
+    coated.front = coated.back = Face{FaceKind::kHotMirror, 0.0, MaskClass::kBackground};
+    coated.n_front = 1.0;
+    coated.n_back = n_glass;
+    coated.coating = &scene.mirror.coating;
+    mirror_front_ = static_cast<int>(primitives_.size());
+    add(coated);
+    Primitive back;
+    back.name = "hot_mirror_back_face";
+    back.shape = SagShape{flat(rect), {}};
+    back.hmd_from_local = translated(scene.mirror.hmd_from_mirror, Vec3(0, 0, -scene.mirror.thickness));
+    back.front = back.back = kGlass;
+    back.n_front = n_glass;
+    back.n_back = 1.0;
+    add(back);
+  }
+  {
+    Primitive display;
+    display.name = "display";
+    display.shape = SagShape{
+        flat(optics::RectangularAperture{0.5 * scene.display.width, 0.5 * scene.display.height}), {}};
+    display.hmd_from_local = scene.display.hmd_from_display;
+    display.front = diffuse(scene.display.albedo, MaskClass::kBackground);
+    display.back = black(MaskClass::kBackground);
+    add(display);
+  }
+
+  // Embree: one user geometry per primitive, with padded float bounds.
+  Impl& im = *impl_;
+  im.device = rtcNewDevice("verbose=0");
+  if (!im.device) throw std::runtime_error("Embree: cannot create a device");
+  im.scene = rtcNewScene(im.device);
+  rtcSetSceneFlags(im.scene, RTC_SCENE_FLAG_ROBUST);
+  const size_t n = primitives_.size();
+  im.local_from_hmd.resize(n);
+  im.slots.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Primitive& p = primitives_[i];
+    im.local_from_hmd[i] = p.hmd_from_local.inverse();
+    const Box local = local_box(p.shape);
+    Box& world = im.slots[i].box;
+    for (int corner = 0; corner < 8; ++corner)
+      world.add(p.hmd_from_local * Vec3(corner & 1 ? local.hi.x() : local.lo.x(),
+                                        corner & 2 ? local.hi.y() : local.lo.y(),
+                                        corner & 4 ? local.hi.z() : local.lo.z()));
+    const double pad = 1e-3 + 1e-6 * std::max(world.lo.cwiseAbs().maxCoeff(), world.hi.cwiseAbs().maxCoeff());
+    world.lo -= Vec3::Constant(pad);
+    world.hi += Vec3::Constant(pad);
+    im.slots[i].index = static_cast<int>(i);
+    RTCGeometry g = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_USER);
+    rtcSetGeometryUserPrimitiveCount(g, 1);
+    rtcSetGeometryUserData(g, &im.slots[i]);
+    rtcSetGeometryBoundsFunction(g, bounds_callback, nullptr);
+    rtcSetGeometryIntersectFunction(g, intersect_callback);
+    rtcSetGeometryOccludedFunction(g, occluded_callback);
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(im.scene, g);
+    rtcReleaseGeometry(g);
+  }
+  rtcCommitScene(im.scene);
+}
+
+RenderGeometry::~RenderGeometry() = default;
+
+int RenderGeometry::find(const std::string& name) const {
+  for (size_t i = 0; i < primitives_.size(); ++i)
+    if (primitives_[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+std::optional<Hit> RenderGeometry::intersect(const optics::Ray& ray, int from, double t_max) const {
+  Query q;
+  rtcInitIntersectContext(&q.context);
+  q.primitives = &primitives_;
+  q.local_from_hmd = &impl_->local_from_hmd;
+  q.ray = ray;
+  q.from = from;
+  q.t_best = t_max;
+  RTCRayHit rayhit{};
+  rayhit.ray = embree_ray(ray, t_max);
+  rayhit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->scene, &q.context, &rayhit);
+  if (q.hit.primitive < 0) return std::nullopt;
+  return q.hit;
+}
+
+bool RenderGeometry::occluded(const Vec3& from_point, int from, const Vec3& to_point, int to) const {
+  const Vec3 delta = to_point - from_point;
+  const double distance = delta.norm();
+  if (!(distance > 0.0)) return false;
+  Query q;
+  rtcInitIntersectContext(&q.context);
+  q.primitives = &primitives_;
+  q.local_from_hmd = &impl_->local_from_hmd;
+  q.ray = Ray{from_point, delta / distance};
+  q.from = from;
+  q.skip = to;
+  q.t_best = distance - kSelfHitMm;  // nothing at the end point itself counts
+  RTCRay ray = embree_ray(q.ray, distance);
+  rtcOccluded1(impl_->scene, &q.context, &ray);
+  return q.occluded;
+}
+
+}  // namespace hmd::sim

@@ -1,0 +1,74 @@
+#include "hmd/sim/render_job.hpp"
+
+#include <filesystem>
+
+#include "hmd/optics/error.hpp"
+#include "hmd/sim/image_io.hpp"
+#include "hmd/sim/output.hpp"
+
+namespace hmd::sim {
+
+RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const RenderProgress& progress) {
+  if (const std::string problem = job.options.validate(); !problem.empty()) throw InputError(problem);
+  std::error_code ec;
+  if (!std::filesystem::is_directory(job.output_dir, ec))
+    throw InputError(job.output_dir + ": the output directory does not exist");
+  RenderOutputs out;
+  out.render = render(scene, job.options, progress);
+  out.sensor = expose(scene, out.render.radiance, job.options.seed);
+  const RenderGeometry geometry(scene);
+  out.labels = compute_labels(scene, {}, &geometry);
+
+  const std::filesystem::path dir(job.output_dir);
+  const int w = out.render.width, h = out.render.height;
+  const std::string image = (dir / "image.png").string();
+  if (out.sensor.bits == 8) {
+    std::vector<std::uint8_t> pixels(out.sensor.dn.begin(), out.sensor.dn.end());
+    write_png8(image, w, h, pixels);
+  } else {
+    std::vector<std::uint16_t> pixels(out.sensor.dn);
+    for (std::uint16_t& p : pixels) p = static_cast<std::uint16_t>(p << (16 - out.sensor.bits));
+    write_png16(image, w, h, pixels);
+  }
+  out.files.push_back(image);
+  if (job.write_exr) {
+    const std::string exr = (dir / "radiance.exr").string();
+    write_exr(exr, w, h, out.render.radiance);
+    out.files.push_back(exr);
+  }
+  const std::string mask = (dir / "mask.png").string();
+  write_png8(mask, w, h, out.render.mask);
+  out.files.push_back(mask);
+
+  nlohmann::json doc = labels_to_json(scene, out.labels);
+  nlohmann::json classes = nlohmann::json::object();
+  for (int c = 0; c < kMaskClassCount; ++c) classes[std::to_string(c)] = to_string(static_cast<MaskClass>(c));
+  const Sensor& s = scene.camera.sensor;
+  doc["render"] = {{"spp", job.options.spp},
+                   {"seed", job.options.seed},
+                   {"split_weight", job.options.split_weight},
+                   {"max_depth", job.options.max_depth},
+                   {"rays", out.render.stats.rays},
+                   {"shadow_rays", out.render.stats.shadow_rays},
+                   {"seconds", out.render.stats.seconds + out.render.stats.lighting_seconds}};
+  doc["sensor"] = {{"bits", s.bits},
+                   {"png_value_scale", 1 << (s.bits == 8 ? 0 : 16 - s.bits)},
+                   {"exposure_ms", s.exposure_ms},
+                   {"gain", s.gain},
+                   {"full_well_e", s.full_well_e},
+                   {"read_noise_e", s.read_noise_e},
+                   {"quantum_efficiency", s.quantum_efficiency},
+                   {"f_number", s.f_number},
+                   {"pixel_pitch_um", s.pixel_pitch_um},
+                   {"electrons_per_radiance", electrons_per_radiance(s, scene.wavelength_nm)}};
+  doc["mask_classes"] = classes;
+  doc["files"] = {{"image", "image.png"}, {"mask", "mask.png"}};
+  if (job.write_exr) doc["files"]["radiance"] = "radiance.exr";
+  out.document = doc;
+  const std::string labels = (dir / "labels.json").string();
+  write_file_atomically(labels, doc.dump(2) + "\n");
+  out.files.push_back(labels);
+  return out;
+}
+
+}  // namespace hmd::sim

@@ -1,0 +1,297 @@
+#include "hmd/sim/renderer.hpp"
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+
+#include "hmd/optics/interaction.hpp"
+#include "hmd/sim/random.hpp"
+
+namespace hmd::sim {
+namespace {
+
+using optics::Ray;
+
+constexpr double kInvPi = 1.0 / std::numbers::pi;
+constexpr int kMaxSamples = 1 << 16;
+
+struct Branch {
+  Ray ray;
+  double weight = 1.0;
+  int from = -1;
+  int depth = 0;
+  bool main = true;
+};
+
+/// The radiance of one camera ray (W/(mm²·sr)) and the mask class of its main path.
+struct RayRadiance {
+  double radiance = 0.0;
+  MaskClass mask = MaskClass::kBackground;
+};
+
+bool is_specular(FaceKind kind) {
+  return kind == FaceKind::kDielectric || kind == FaceKind::kHotMirror;
+}
+
+/// One path tree from the camera: the pixel kernel.
+class Tracer {
+ public:
+  Tracer(const Scene& scene, const RenderGeometry& geometry, const IrisLighting& iris,
+         const RenderOptions& options, std::uint64_t key)
+      : scene_(scene),
+        geometry_(geometry),
+        iris_(iris),
+        options_(options),
+        rng_(options.seed, key),
+        mirror_(geometry.primitives()[geometry.mirror_front()]),
+        mirror_from_hmd_(mirror_.hmd_from_local.inverse()) {}
+
+  RayRadiance run(const Ray& camera_ray, bool mask_only) {
+    RayRadiance out;
+    top_ = 0;
+    stack_[top_++] = Branch{camera_ray, 1.0, -1, 0, true};
+    while (top_ > 0) {
+      const Branch b = stack_[--top_];
+      ++stats.rays;
+      const std::optional<Hit> hit = geometry_.intersect(b.ray, b.from);
+      if (!hit) continue;
+      const Primitive& p = geometry_.primitives()[hit->primitive];
+      const double dn = b.ray.direction.dot(hit->normal);
+      const bool front = dn < 0.0;
+      const Face& face = front ? p.front : p.back;
+      const Vec3 facing = front ? hit->normal : Vec3(-hit->normal);
+      const double cos_i = std::min(1.0, std::abs(dn));
+      const double n1 = front ? p.n_front : p.n_back, n2 = front ? p.n_back : p.n_front;
+      if (b.main && !is_specular(face.kind)) out.mask = face.mask;
+      const Vec3 reflected = optics::reflect(b.ray.direction, facing);
+      switch (face.kind) {
+        case FaceKind::kAbsorber:
+          break;
+        case FaceKind::kEmitter:
+          if (!mask_only) {
+            const Light& light = geometry_.lights()[p.light];
+            const double area = std::numbers::pi * light.profile.radius * light.profile.radius;
+            out.radiance += b.weight * light.profile.intensity(cos_i) / (area * cos_i);
+          }
+          break;
+        case FaceKind::kDiffuse:
+          if (!mask_only) out.radiance += b.weight * face.albedo * kInvPi * direct(*hit, facing);
+          break;
+        case FaceKind::kIris:
+          if (!mask_only) out.radiance += b.weight * face.albedo * kInvPi * iris_.irradiance(hit->point);
+          break;
+        case FaceKind::kWetDiffuse: {
+          const double r = optics::fresnel(cos_i, n1, n2).R();
+          if (!mask_only) out.radiance += b.weight * (1.0 - r) * face.albedo * kInvPi * direct(*hit, facing);
+          push(Ray{hit->point, reflected}, b.weight * r, hit->primitive, b.depth, false, mask_only);
+          break;
+        }
+        case FaceKind::kDielectric: {
+          const std::optional<Vec3> refracted = optics::refract(b.ray.direction, facing, n1, n2);
+          if (!refracted) {  // total internal reflection
+            push(Ray{hit->point, reflected}, b.weight, hit->primitive, b.depth, b.main, mask_only);
+            break;
+          }
+          const double r = optics::fresnel(cos_i, n1, n2).R();
+          push(Ray{hit->point, reflected}, b.weight * r, hit->primitive, b.depth, b.main && r > 0.5,
+               mask_only);
+          push(Ray{hit->point, *refracted}, b.weight * (1.0 - r), hit->primitive, b.depth, b.main && r <= 0.5,
+               mask_only);
+          break;
+        }
+        case FaceKind::kHotMirror: {
+          // The coating's curves are given for the angle of incidence in air; from the glass side
+          // that is the angle the light has (or would have) in air.
+          const double sin_i = std::sqrt(std::max(0.0, 1.0 - cos_i * cos_i));
+          const double sin_air = n1 * sin_i;
+          const std::optional<Vec3> refracted = optics::refract(b.ray.direction, facing, n1, n2);
+          if (sin_air >= 1.0 || !refracted) {
+            push(Ray{hit->point, reflected}, b.weight, hit->primitive, b.depth, b.main, mask_only);
+            break;
+          }
+          const double angle = std::asin(sin_air);
+          const double r = p.coating->reflectance(scene_.wavelength_nm, angle);
+          const double t = p.coating->transmittance(scene_.wavelength_nm, angle);
+          push(Ray{hit->point, reflected}, b.weight * r, hit->primitive, b.depth, b.main && r >= t,
+               mask_only);
+          push(Ray{hit->point, *refracted}, b.weight * t, hit->primitive, b.depth, b.main && r < t,
+               mask_only);
+          break;
+        }
+      }
+    }
+    return out;
+  }
+
+  Rng& rng() { return rng_; }
+  RenderStats stats;
+
+ private:
+  void push(const Ray& ray, double weight, int from, int depth, bool main, bool mask_only) {
+    if (depth + 1 > options_.max_depth || top_ >= kStack) return;
+    if (mask_only) {
+      if (main) stack_[top_++] = Branch{ray, weight, from, depth + 1, true};
+      return;
+    }
+    if (!(weight > 0.0)) return;
+    if (weight < options_.split_weight) {
+      if (rng_.uniform() * options_.split_weight >= weight) return;
+      weight = options_.split_weight;
+    }
+    stack_[top_++] = Branch{ray, weight, from, depth + 1, main};
+  }
+
+  /// Irradiance (W/mm²) at a diffuse point from every light, straight and by way of the hot
+  /// mirror's coated face (its plane mirror image; the camera-side LEDs light the reflective ring so).
+  /// A shadow segment that meets any surface, refracting ones included, is blocked.
+  double direct(const Hit& hit, const Vec3& normal) {
+    double e = 0.0;
+    const Vec3 mn = mirror_.hmd_from_local.linear().col(2), mo = mirror_.hmd_from_local.translation();
+    const double h = (hit.point - mo).dot(mn);
+    for (const Light& light : geometry_.lights()) {
+      const Vec3 v = light.position - hit.point;
+      const double d2 = v.squaredNorm();
+      const Vec3 w = v / std::sqrt(d2);
+      const double cos_s = w.dot(normal);
+      const double intensity = light.profile.intensity(-w.dot(light.axis));
+      if (cos_s > 0.0 && intensity > 0.0) {
+        ++stats.shadow_rays;
+        if (!geometry_.occluded(hit.point, hit.primitive, light.position, light.primitive))
+          e += intensity * cos_s / d2;
+      }
+      const double hl = (light.position - mo).dot(mn);
+      if (h <= 0.0 || hl <= 0.0) continue;
+      const Vec3 image = light.position - 2.0 * hl * mn;
+      const Vec3 v2 = image - hit.point;
+      const double d2m = v2.squaredNorm();
+      const Vec3 w2 = v2 / std::sqrt(d2m);
+      const double cos_m = -w2.dot(mn), cos_s2 = w2.dot(normal);
+      if (cos_m <= 0.0 || cos_s2 <= 0.0) continue;
+      const Vec3 m = hit.point + (h / cos_m) * w2;
+      const Vec3 m_local = mirror_from_hmd_ * m;
+      const optics::Surface& face = std::get<SagShape>(mirror_.shape).surface;
+      if (!optics::inside_aperture(face.aperture, m_local.x(), m_local.y())) continue;
+      const double intensity2 = light.profile.intensity((m - light.position).normalized().dot(light.axis));
+      if (intensity2 <= 0.0) continue;
+      const double r = mirror_.coating->reflectance(scene_.wavelength_nm, std::acos(std::min(1.0, cos_m)));
+      stats.shadow_rays += 2;
+      if (geometry_.occluded(hit.point, hit.primitive, m, geometry_.mirror_front()) ||
+          geometry_.occluded(m, geometry_.mirror_front(), light.position, light.primitive))
+        continue;
+      e += intensity2 * r * cos_s2 / d2m;
+    }
+    return e;
+  }
+
+  static constexpr int kStack = 64;
+  const Scene& scene_;
+  const RenderGeometry& geometry_;
+  const IrisLighting& iris_;
+  const RenderOptions& options_;
+  Rng rng_;
+  const Primitive& mirror_;
+  Pose mirror_from_hmd_;
+  Branch stack_[kStack];
+  int top_ = 0;
+};
+
+/// The camera ray through image position `pixel` (HMD frame); with a focus distance, through a point
+/// of the thin lens's aperture (u, v uniform).
+std::optional<Ray> camera_ray(const Scene& scene, const optics::Vec2& pixel, double u, double v) {
+  const std::optional<Ray> r = scene.camera.intrinsics.pixel_ray(pixel);
+  if (!r) return std::nullopt;
+  Ray ray = *r;
+  const Sensor& sensor = scene.camera.sensor;
+  if (sensor.focus_distance_mm > 0.0) {
+    const Vec3 focus = ray.direction * (sensor.focus_distance_mm / ray.direction.z());
+    const double aperture = 0.5 * sensor.focal_length_mm(scene.camera.intrinsics) / sensor.f_number;
+    const double radius = aperture * std::sqrt(u), angle = 2.0 * std::numbers::pi * v;
+    const Vec3 lens(radius * std::cos(angle), radius * std::sin(angle), 0.0);
+    ray = Ray{lens, (focus - lens).normalized()};
+  }
+  return optics::transform(scene.camera.hmd_from_camera, ray);
+}
+
+}  // namespace
+
+std::string RenderOptions::validate() const {
+  if (spp < 1 || spp > kMaxSamples) return "spp must lie within 1.." + std::to_string(kMaxSamples);
+  if (!(split_weight > 0.0 && split_weight <= 1.0)) return "split_weight must lie within (0, 1]";
+  if (max_depth < 1 || max_depth > 48) return "max_depth must lie within 1..48";
+  if (threads < 0 || threads > 1024) return "threads must lie within 0..1024 (0: every core)";
+  if (window[0] < 0 || window[1] < 0 || window[2] < 0 || window[3] < 0)
+    return "window must be {x, y, width, height} with non-negative entries";
+  return {};
+}
+
+RenderResult render(const Scene& scene, const RenderOptions& options, const RenderProgress& progress) {
+  using Clock = std::chrono::steady_clock;
+  RenderResult out;
+  const optics::Camera& cam = scene.camera.intrinsics;
+  out.width = cam.width;
+  out.height = cam.height;
+  out.radiance.assign(static_cast<size_t>(cam.width) * cam.height, 0.0f);
+  out.mask.assign(out.radiance.size(), static_cast<std::uint8_t>(MaskClass::kBackground));
+  tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+  const RenderGeometry geometry(scene);
+  const auto t0 = Clock::now();
+  std::optional<IrisLighting> iris;
+  arena.execute([&] { iris.emplace(scene, geometry); });
+  const auto t1 = Clock::now();
+  const int grid = static_cast<int>(std::lround(std::sqrt(options.spp)));
+  const bool stratified = grid * grid == options.spp;
+  std::atomic<std::uint64_t> rays{0}, shadow_rays{0};
+  std::atomic<int> rows_done{0};
+  int x0 = 0, y0 = 0, x1 = cam.width, y1 = cam.height;
+  if (options.window[2] > 0) {
+    x0 = std::min(options.window[0], cam.width);
+    y0 = std::min(options.window[1], cam.height);
+    x1 = std::min(x0 + options.window[2], cam.width);
+    y1 = std::min(y0 + options.window[3], cam.height);
+  }
+  const int rows = y1 - y0;
+  arena.execute([&] {
+    tbb::parallel_for(y0, y1, [&](int y) {
+      std::uint64_t row_rays = 0, row_shadow = 0;
+      for (int x = x0; x < x1; ++x) {
+        const std::uint64_t pixel = static_cast<std::uint64_t>(y) * cam.width + x;
+        double sum = 0.0;
+        for (int s = 0; s < options.spp; ++s) {
+          Tracer tracer(scene, geometry, *iris, options, pixel * kMaxSamples + s);
+          Rng& rng = tracer.rng();
+          double u = rng.uniform(), v = rng.uniform();
+          if (stratified) {
+            u = (s % grid + u) / grid;
+            v = (s / grid + v) / grid;
+          }
+          const double a = rng.uniform(), b = rng.uniform();
+          const std::optional<Ray> ray = camera_ray(scene, optics::Vec2(x - 0.5 + u, y - 0.5 + v), a, b);
+          if (!ray) continue;
+          sum += tracer.run(*ray, false).radiance;
+          row_rays += tracer.stats.rays;
+          row_shadow += tracer.stats.shadow_rays;
+        }
+        out.radiance[pixel] = static_cast<float>(1e6 * sum / options.spp);  // W/mm² → W/m²
+        if (const std::optional<Ray> centre = camera_ray(scene, optics::Vec2(x, y), 0.0, 0.0)) {
+          Tracer tracer(scene, geometry, *iris, options, 0);
+          out.mask[pixel] = static_cast<std::uint8_t>(tracer.run(*centre, true).mask);
+        }
+      }
+      rays += row_rays;
+      shadow_rays += row_shadow;
+      const int done = ++rows_done;
+      if (progress) progress(done, rows);
+    });
+  });
+  out.stats.rays = rays;
+  out.stats.shadow_rays = shadow_rays;
+  out.stats.lighting_seconds = std::chrono::duration<double>(t1 - t0).count();
+  out.stats.seconds = std::chrono::duration<double>(Clock::now() - t1).count();
+  return out;
+}
+
+}  // namespace hmd::sim

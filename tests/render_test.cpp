@@ -1,0 +1,329 @@
+// The renderer against its own labels and against physics: the mask's pupil is the label ellipse,
+// every visible label glint sits on a rendered glint, the iris lighting through the cornea is exact
+// where solved and close where interpolated, hits lie on the analytic surfaces, and the image does not
+// depend on the thread count.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+
+#include "hmd/optics/error.hpp"
+#include "hmd/optics/interaction.hpp"
+#include "hmd/sim/image_io.hpp"
+#include "hmd/sim/iris_lighting.hpp"
+#include "hmd/sim/labels.hpp"
+#include "hmd/sim/random.hpp"
+#include "hmd/sim/renderer.hpp"
+#include "hmd/sim/scene_file.hpp"
+#include "hmd/sim/sensor.hpp"
+#include "test_support.hpp"
+
+namespace hmd::sim {
+namespace {
+
+const std::string kScene = test::source_path("scenes/stengel2015.json");
+
+Scene load(const std::vector<std::string>& overrides = {}) {
+  return load_scene_file(kScene, overrides);
+}
+
+struct Gaze {
+  double yaw, pitch;
+};
+
+class PupilMask : public ::testing::TestWithParam<Gaze> {};
+
+// The mask's pupil pixels (pixel centres whose main path ends in the pupil) against the label
+// ellipse rasterised at the same centres. IoU ≥ 0.95 and centres within 0.5 px (issue tolerance);
+// both are sampled at the same points, so they differ only by how far the true apparent pupil
+// departs from an ellipse and by boundary pixels.
+TEST_P(PupilMask, MatchesTheLabelEllipse) {
+  const Gaze g = GetParam();
+  const Scene s = load({"eye.yaw_deg=" + std::to_string(g.yaw), "eye.pitch_deg=" + std::to_string(g.pitch)});
+  const RenderGeometry geometry(s);
+  const Labels labels = compute_labels(s, {}, &geometry);
+  ASSERT_TRUE(labels.pupil_ellipse);
+  const optics::Ellipse& e = *labels.pupil_ellipse;
+  RenderOptions o;
+  o.spp = 1;
+  const int margin = static_cast<int>(e.semi_major) + 4;
+  o.window = {static_cast<int>(e.center.x()) - margin, static_cast<int>(e.center.y()) - margin, 2 * margin,
+              2 * margin};
+  const RenderResult r = render(s, o);
+  int both = 0, either = 0;
+  double sx = 0, sy = 0;
+  int n = 0;
+  const double c = std::cos(e.angle), si = std::sin(e.angle);
+  for (int y = 0; y < r.height; ++y) {
+    for (int x = 0; x < r.width; ++x) {
+      const bool in_mask = r.mask[y * r.width + x] == static_cast<std::uint8_t>(MaskClass::kPupil);
+      const double dx = x - e.center.x(), dy = y - e.center.y();
+      const double u = (c * dx + si * dy) / e.semi_major, v = (-si * dx + c * dy) / e.semi_minor;
+      const bool in_ellipse = u * u + v * v <= 1.0;
+      both += in_mask && in_ellipse;
+      either += in_mask || in_ellipse;
+      if (in_mask) {
+        sx += x;
+        sy += y;
+        ++n;
+      }
+    }
+  }
+  ASSERT_GT(n, 100);
+  EXPECT_GE(static_cast<double>(both) / either, 0.95) << both << " / " << either;
+  EXPECT_LT(std::hypot(sx / n - e.center.x(), sy / n - e.center.y()), 0.5);
+}
+
+INSTANTIATE_TEST_SUITE_P(GazeSweep, PupilMask,
+                         ::testing::Values(Gaze{0, 0}, Gaze{-20, 0}, Gaze{20, 0}, Gaze{0, 15}, Gaze{0, -15},
+                                           Gaze{15, 10}),
+                         [](const ::testing::TestParamInfo<Gaze>& param_info) {
+                           const auto name = [](double a) {
+                             return (a < 0 ? "m" : "p") + std::to_string(static_cast<int>(std::abs(a)));
+                           };
+                           return "yaw_" + name(param_info.param.yaw) + "_pitch_" +
+                                  name(param_info.param.pitch);
+                         });
+
+TEST(Render, EveryVisibleLabelGlintIsARenderedGlint) {
+  // Each visible glint's intensity centroid (radiance above the window's median, within 2.5 px of
+  // the brightest pixel) in a 64-spp render lies within 0.5 px of its label.
+  const Scene s = load({"eye.yaw_deg=8", "eye.pitch_deg=-5"});
+  const RenderGeometry geometry(s);
+  const Labels labels = compute_labels(s, {}, &geometry);
+  int checked = 0;
+  for (const GlintLabel& g : labels.glints) {
+    if (g.occluded) continue;
+    RenderOptions o;
+    o.spp = 64;
+    const int x0 = static_cast<int>(std::lround(g.position_px->x())) - 5;
+    const int y0 = static_cast<int>(std::lround(g.position_px->y())) - 5;
+    o.window = {x0, y0, 11, 11};
+    const RenderResult r = render(s, o);
+    std::vector<float> window;
+    int peak = -1;
+    for (int y = y0; y < y0 + 11; ++y)
+      for (int x = x0; x < x0 + 11; ++x) {
+        const int i = y * r.width + x;
+        window.push_back(r.radiance[i]);
+        if (peak < 0 || r.radiance[i] > r.radiance[peak]) peak = i;
+      }
+    std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
+    const double background = window[window.size() / 2];
+    const int px = peak % r.width, py = peak / r.width;
+    double sum = 0, sx = 0, sy = 0;
+    for (int y = py - 3; y <= py + 3; ++y)
+      for (int x = px - 3; x <= px + 3; ++x) {
+        if (std::hypot(x - px, y - py) > 2.5) continue;
+        const double v = std::max(0.0, r.radiance[y * r.width + x] - background);
+        sum += v;
+        sx += v * x;
+        sy += v * y;
+      }
+    ASSERT_GT(sum, 0.0) << "LED " << g.led;
+    EXPECT_GT(r.radiance[peak], 3.0 * background) << "LED " << g.led << " is not a bright blob";
+    EXPECT_LT(std::hypot(sx / sum - g.position_px->x(), sy / sum - g.position_px->y()), 0.5)
+        << "LED " << g.led;
+    ++checked;
+    if (checked == 8) break;  // eight LEDs round the ring keep the test fast
+  }
+  EXPECT_EQ(checked, 8);
+}
+
+TEST(Render, SameSeedSameImageForAnyThreadCount) {
+  const Scene s = load({"eye.yaw_deg=5"});
+  RenderOptions o;
+  o.spp = 4;
+  o.seed = 77;
+  o.window = {250, 160, 140, 140};
+  o.threads = 1;
+  const RenderResult one = render(s, o);
+  o.threads = 2;
+  const RenderResult two = render(s, o);
+  ASSERT_EQ(one.radiance.size(), two.radiance.size());
+  EXPECT_EQ(0, std::memcmp(one.radiance.data(), two.radiance.data(), one.radiance.size() * sizeof(float)));
+  EXPECT_EQ(one.mask, two.mask);
+  EXPECT_EQ(expose(s, one.radiance, 77).dn, expose(s, two.radiance, 77).dn);
+  // And another seed changes the sampling.
+  o.seed = 78;
+  const RenderResult other = render(s, o);
+  EXPECT_NE(0, std::memcmp(one.radiance.data(), other.radiance.data(), one.radiance.size() * sizeof(float)));
+}
+
+TEST(Render, HitsLieOnTheAnalyticSurfacesAndNeverOnTheirOwnOrigin) {
+  // Camera rays across the image, followed through every specular interface: each hit point lies on
+  // its surface to 1e-9 mm, and a ray leaving a surface never meets it again within 1e-3 mm.
+  const Scene s = load({"eye.yaw_deg=12"});
+  const RenderGeometry geometry(s);
+  int hits = 0;
+  for (int k = 0; k < 400; ++k) {
+    const optics::Vec2 px(16 + (k % 20) * 31.0, 12 + (k / 20) * 23.0);
+    optics::Ray ray = optics::transform(s.camera.hmd_from_camera, *s.camera.intrinsics.pixel_ray(px));
+    int from = -1;
+    for (int depth = 0; depth < 10; ++depth) {
+      const auto hit = geometry.intersect(ray, from);
+      if (!hit) break;
+      const Primitive& p = geometry.primitives()[hit->primitive];
+      if (hit->primitive == from) {
+        EXPECT_GT(hit->t, 1e-3) << p.name;
+      }
+      if (const auto* sag = std::get_if<SagShape>(&p.shape)) {
+        const Vec3 local = p.hmd_from_local.inverse() * hit->point;
+        EXPECT_NEAR(local.z(), optics::sag(sag->surface.shape, local.head<2>().squaredNorm()), 1e-9)
+            << p.name;
+      }
+      ++hits;
+      const bool front = ray.direction.dot(hit->normal) < 0;
+      const Face& f = front ? p.front : p.back;
+      if (f.kind != FaceKind::kDielectric && f.kind != FaceKind::kHotMirror) break;
+      const Vec3 facing = front ? hit->normal : Vec3(-hit->normal);
+      const auto refracted =
+          optics::refract(ray.direction, facing, front ? p.n_front : p.n_back, front ? p.n_back : p.n_front);
+      ray = optics::Ray{hit->point, refracted ? *refracted : optics::reflect(ray.direction, facing)};
+      if (f.kind == FaceKind::kHotMirror) ray.direction = optics::reflect(ray.direction, facing);
+      from = hit->primitive;
+    }
+  }
+  EXPECT_GT(hits, 1000);
+}
+
+TEST(IrisLighting, GridInterpolationIsCloseToTheExactSolveAndStraightShadowsAreNot) {
+  // Manifold NEE through the cornea, solved exactly at 200 iris points, against (a) the renderer's
+  // interpolated 16 × 64 grid and (b) shadow rays that go straight through the cornea. Measured:
+  // grid mean error 1.0 % (largest where an LED's path is cut off between nodes), straight rays 31 %
+  // (they ignore the cornea's focusing). Tolerances: grid ≤ 1.5 %, straight ≥ 10 %.
+  const Scene s = load({"eye.yaw_deg=10", "eye.pitch_deg=5"});
+  const RenderGeometry geometry(s);
+  const IrisLighting iris(s, geometry);
+  double grid_error = 0, straight_error = 0, total = 0;
+  Rng rng(5, 0);
+  for (int k = 0; k < 200; ++k) {
+    const double r =
+        iris.inner_radius() + (iris.outer_radius() - iris.inner_radius()) * (0.05 + 0.9 * rng.uniform());
+    const double phi = 2 * std::numbers::pi * rng.uniform();
+    const Vec3 p = iris.hmd_from_iris() * Vec3(r * std::cos(phi), r * std::sin(phi), 0.0);
+    const double exact = iris.irradiance_exact(p);
+    ASSERT_GT(exact, 0.0);
+    grid_error += std::abs(iris.irradiance(p) - exact);
+    straight_error += std::abs(iris.irradiance_straight(p) - exact);
+    total += exact;
+  }
+  std::printf("iris lighting: grid mean relative error %.4f, straight shadow rays %.4f\n", grid_error / total,
+              straight_error / total);
+  EXPECT_LT(grid_error / total, 0.015);
+  EXPECT_GT(straight_error / total, 0.10);
+}
+
+TEST(IrisLighting, ConservesTheFluxOfAnLedOnAnUnrefractedEye) {
+  // With cornea and aqueous set to air nothing refracts or reflects: the solved irradiance must equal
+  // the inverse-square law I cos θ / d² exactly (the Jacobian by differences to 1e-6).
+  const Scene s = load({"eye.cornea_medium=\"air\"", "eye.aqueous_medium=\"air\""});
+  const RenderGeometry geometry(s);
+  const IrisLighting iris(s, geometry);
+  for (double r : {2.5, 3.5, 4.5}) {
+    const Vec3 p = iris.hmd_from_iris() * Vec3(r, 0.3, 0.0);
+    const double exact = iris.irradiance_exact(p), straight = iris.irradiance_straight(p);
+    ASSERT_GT(straight, 0.0);
+    EXPECT_NEAR(exact / straight, 1.0, 1e-6) << r;
+  }
+}
+
+TEST(Render, BadRenderScenesAndOptionsGetTheirOwnErrors) {
+  const auto error = [](const std::vector<std::string>& overrides) {
+    try {
+      load(overrides);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  test::expect_contains_all(error({"headset.camera.sensor={\"bits\": 9}"}),
+                            {"/headset/camera/sensor/bits", "8, 10, 12 or 16"});
+  test::expect_contains_all(error({"headset.camera.sensor={\"exposure_ms\": -1}"}),
+                            {"exposure_ms must be > 0"});
+  test::expect_contains_all(error({"headset.camera.sensor={\"shutter\": 1}"}), {"unknown key", "shutter"});
+  test::expect_contains_all(error({"headset.lens_holder={\"ring_inner_diameter_mm\": 60}"}),
+                            {"/headset/lens_holder", "ring_inner_diameter"});
+  test::expect_contains_all(error({"headset.lens_holder={\"inner_diameter_mm\": 30}"}),
+                            {"smaller than the lens"});
+  test::expect_contains_all(
+      error({"headset.ring_lights={\"positions_mm\": [[1, 2]], \"aim_mm\": [0, 0, 0]}"}),
+      {"/headset/ring_lights/positions_mm", "entry 0"});
+  test::expect_contains_all(
+      error({"headset.display={\"center_mm\": [0, 0, 5], \"size_mm\": [0, 1], \"resolution_px\": [2, 2]}"}),
+      {"/headset/display/size_mm"});
+  test::expect_contains_all(error({"headset.led_ring.emission_half_angle_deg=89"}), {"within [1, 85]"});
+  test::expect_contains_all(error({"eye.iris_albedo=1.5"}), {"/eye/iris_albedo", "within [0, 1]"});
+  test::expect_contains_all(error({"eye.apex_distance_mm=10.5"}),
+                            {"/eye/apex_distance_mm", "does not meet the eyeball"});
+  RenderOptions o;
+  o.spp = 0;
+  test::expect_contains_all(o.validate(), {"spp must lie within"});
+  o.spp = 1;
+  o.split_weight = 0.0;
+  test::expect_contains_all(o.validate(), {"split_weight"});
+}
+
+TEST(ImageIo, PngAndExrRoundTripExactly) {
+  const std::string dir = ::testing::TempDir();
+  std::vector<std::uint8_t> mask(6 * 4);
+  std::vector<std::uint16_t> deep(mask.size());
+  std::vector<float> radiance(mask.size());
+  for (size_t i = 0; i < mask.size(); ++i) {
+    mask[i] = static_cast<std::uint8_t>(i % kMaskClassCount);
+    deep[i] = static_cast<std::uint16_t>(i * 2731);
+    radiance[i] = 0.1f * static_cast<float>(i) + 1e-3f;
+  }
+  write_png8(dir + "/m.png", 6, 4, mask);
+  write_png16(dir + "/d.png", 6, 4, deep);
+  write_exr(dir + "/r.exr", 6, 4, radiance);
+  int w = 0, h = 0;
+  const std::vector<float> m = read_grey_image(dir + "/m.png", w, h);
+  EXPECT_EQ(w, 6);
+  EXPECT_EQ(h, 4);
+  for (size_t i = 0; i < mask.size(); ++i) EXPECT_EQ(m[i], mask[i]);
+  const std::vector<float> d = read_grey_image(dir + "/d.png", w, h);
+  for (size_t i = 0; i < deep.size(); ++i) EXPECT_EQ(d[i], deep[i]);
+  EXPECT_EQ(read_grey_image(dir + "/r.exr", w, h), radiance);
+  test::expect_contains_all(
+      [&] {
+        try {
+          write_png8(dir + "/no/such/dir/m.png", 6, 4, mask);
+        } catch (const InputError& e) {
+          return std::string(e.what());
+        }
+        return std::string();
+      }(),
+      {"no/such/dir/m.png", "does not exist"});
+}
+
+TEST(Sensor, ElectronsFollowTheRadiometryAndNoiseHasPoissonVariance) {
+  Scene s = load();
+  Sensor& sensor = s.camera.sensor;
+  sensor.vignetting = false;
+  sensor.read_noise_e = 0.0;
+  // QE·π/(4N²)·A·t·λ/(hc) by hand: 0.35·π/31.36·9e-12·2e-4·830e-9/(6.62607015e-34·299792458).
+  const double expected =
+      0.35 * std::numbers::pi / 31.36 * 9e-12 * 2e-4 * 830e-9 / (6.62607015e-34 * 299792458.0);
+  EXPECT_NEAR(electrons_per_radiance(sensor, 830.0), expected, 1e-9 * expected);
+  const int n = s.camera.intrinsics.width * s.camera.intrinsics.height;
+  const float radiance = static_cast<float>(2000.0 / expected);  // 2000 e- per pixel
+  const SensorImage img = expose(s, std::vector<float>(n, radiance), 3);
+  double mean = 0, var = 0;
+  const double dn_per_e = 255.0 / sensor.full_well_e;
+  for (std::uint16_t v : img.dn) mean += v / dn_per_e;
+  mean /= n;
+  for (std::uint16_t v : img.dn) var += std::pow(v / dn_per_e - mean, 2);
+  var /= n - 1;
+  EXPECT_NEAR(mean, 2000.0, 5.0);
+  // Poisson variance 2000 e² plus quantisation (step 39.2 e: step²/12 = 128 e²).
+  EXPECT_NEAR(var, 2000.0 + std::pow(1.0 / dn_per_e, 2) / 12.0, 150.0);
+  // Saturation at the full well.
+  const SensorImage bright = expose(s, std::vector<float>(n, 10.0f * radiance), 3);
+  EXPECT_EQ(*std::min_element(bright.dn.begin(), bright.dn.end()), 255);
+}
+
+}  // namespace
+}  // namespace hmd::sim
