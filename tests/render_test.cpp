@@ -266,6 +266,43 @@ TEST(Render, BadRenderScenesAndOptionsGetTheirOwnErrors) {
   test::expect_contains_all(o.validate(), {"split_weight"});
 }
 
+TEST(Render, TheEyeIsSeenByWayOfTheHotMirrorsReflectanceAndLensGhosts) {
+  // Scaling the coating's maximum reflectance by 3/4 (0.98 → 0.735; at 830 nm, 55 edge widths above
+  // the 725 nm edge, the curve is saturated): paths of up to 6 specular events meet the mirror once,
+  // so the iris's radiance scales by exactly 3/4. Deeper paths add the lens's ghosts: camera →
+  // mirror → reflection on the lens's display side → mirror again → lens → cornea → iris (7 events),
+  // which scale with R². Measured: where a ghost lands it carries up to 3 % of an iris pixel's light
+  // (ratio 0.7445); bounds: between (3/4)² and 3/4 everywhere, below 0.749 somewhere. No roulette
+  // (split_weight 1e-9), so both renders trace the same tree.
+  RenderOptions o;
+  o.spp = 1;
+  o.split_weight = 1e-9;
+  o.window = {300, 230, 8, 4};
+  const std::vector<std::string> dim_mirror{"headset.hot_mirror.coating={\"max_reflectance\": 0.735}"};
+  for (const int depth : {6, 12}) {
+    o.max_depth = depth;
+    const RenderResult full = render(load(), o);
+    const RenderResult dim = render(load(dim_mirror), o);
+    int checked = 0, ghosted = 0;
+    for (size_t i = 0; i < full.radiance.size(); ++i) {
+      if (full.mask[i] != static_cast<std::uint8_t>(MaskClass::kIris) || full.radiance[i] <= 0.0f) continue;
+      const double ratio = dim.radiance[i] / full.radiance[i];
+      if (depth == 6) {
+        EXPECT_NEAR(ratio, 0.75, 1e-6) << i;
+      } else {
+        EXPECT_LE(ratio, 0.75 + 1e-6) << i;
+        EXPECT_GT(ratio, 0.5625) << i;
+        ghosted += ratio < 0.749;
+      }
+      ++checked;
+    }
+    EXPECT_GT(checked, 10);
+    if (depth == 12) {
+      EXPECT_GT(ghosted, 0);
+    }
+  }
+}
+
 TEST(ImageIo, PngAndExrRoundTripExactly) {
   const std::string dir = ::testing::TempDir();
   std::vector<std::uint8_t> mask(6 * 4);
