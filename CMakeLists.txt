@@ -18,6 +18,7 @@ find_package(CLI11 REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(OpenImageIO REQUIRED)
+find_package(TinyGLTF REQUIRED)
 
 # Warnings are errors on project code only (third-party headers are SYSTEM includes).
 # -Wno-restrict: GCC 12 reports false -Wrestrict overlaps in libstdc++'s std::string operator+ at -O3

@@ -8,6 +8,7 @@
 
 #include "cli_util.hpp"
 #include "hmd/optics/error.hpp"
+#include "hmd/sim/mesh.hpp"
 #include "hmd/sim/render_job.hpp"
 #include "hmd/sim/scene_file.hpp"
 
@@ -52,9 +53,38 @@ void run_render(const RenderFlags& f) {
   for (const std::string& file : out.files) std::printf("  wrote %s\n", file.c_str());
 }
 
+struct AssetFlags {
+  std::string output = "assets/eyelids.gltf";
+  sim::EyelidOptions options;
+};
+
+void run_eyelid_asset(const AssetFlags& f) {
+  if (const std::string problem = f.options.validate(); !problem.empty()) throw InputError(problem);
+  const sim::MorphMesh mesh = sim::generate_eyelids(f.options);
+  sim::write_gltf(mesh, f.output);
+  std::printf("wrote %s: %zu vertices, %zu triangles, morph targets closed, gaze_up_30\n", f.output.c_str(),
+              mesh.positions.size(), mesh.triangles.size());
+}
+
 }  // namespace
 
 void add_render_commands(CLI::App& app) {
+  auto assets = std::make_shared<AssetFlags>();
+  CLI::App* asset = app.add_subcommand("assets", "Generate the project's glTF assets");
+  asset->require_subcommand(1);
+  CLI::App* lids = asset->add_subcommand(
+      "eyelids",
+      "The eyelids and skin round the eye with morph targets closed and gaze_up_30 (docs/rendering.md)");
+  lids->add_option("-o,--output", assets->output, "glTF file to write")->capture_default_str();
+  lids->add_option("--lid-radius-mm", assets->options.lid_radius, "Sphere the lids lie on")
+      ->capture_default_str();
+  lids->add_option("--margin-radius-mm", assets->options.margin_radius, "Inner edge of the lid margins")
+      ->capture_default_str();
+  lids->add_option("--columns", assets->options.columns, "Vertices across")->capture_default_str();
+  lids->add_option("--rows", assets->options.rows, "Vertices from each margin outwards")
+      ->capture_default_str();
+  lids->callback([assets] { run_eyelid_asset(*assets); });
+
   auto flags = std::make_shared<RenderFlags>();
   CLI::App* render = app.add_subcommand(
       "render",

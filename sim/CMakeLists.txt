@@ -4,6 +4,7 @@ add_library(hmd_sim
   src/iris_lighting.cpp
   src/json_reader.cpp
   src/labels.cpp
+  src/mesh.cpp
   src/output.cpp
   src/render_geometry.cpp
   src/render_job.cpp
@@ -15,4 +16,4 @@ add_library(hmd_sim
 add_library(hmd::sim ALIAS hmd_sim)
 target_include_directories(hmd_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hmd_sim PUBLIC hmd::optics nlohmann_json::nlohmann_json
-                              PRIVATE embree TBB::tbb OpenImageIO::OpenImageIO hmd_warnings)
+                              PRIVATE embree TBB::tbb OpenImageIO::OpenImageIO TinyGLTF::TinyGLTF hmd_warnings)

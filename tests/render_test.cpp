@@ -191,9 +191,11 @@ TEST(Render, HitsLieOnTheAnalyticSurfacesAndNeverOnTheirOwnOrigin) {
 
 TEST(IrisLighting, GridInterpolationIsCloseToTheExactSolveAndStraightShadowsAreNot) {
   // Manifold NEE through the cornea, solved exactly at 200 iris points, against (a) the renderer's
-  // interpolated 16 × 64 grid and (b) shadow rays that go straight through the cornea. Measured:
-  // grid mean error 1.0 % (largest where an LED's path is cut off between nodes), straight rays 31 %
-  // (they ignore the cornea's focusing). Tolerances: grid ≤ 1.5 %, straight ≥ 10 %.
+  // interpolated 16 × 64 grid and (b) shadow rays that go straight through the cornea. Measured with
+  // the default eyelids (whose shadows fall on the upper iris): grid mean error 1.4 % (1.0 % without
+  // lids; largest where an LED's path is cut off between nodes), straight rays 34 % (they ignore the
+  // cornea's focusing). Tolerances: grid ≤ 1.5 % (below the renderer's 2 % noise aim), straight
+  // ≥ 10 %.
   const Scene s = load({"eye.yaw_deg=10", "eye.pitch_deg=5"});
   const RenderGeometry geometry(s);
   const IrisLighting iris(s, geometry);
@@ -205,7 +207,7 @@ TEST(IrisLighting, GridInterpolationIsCloseToTheExactSolveAndStraightShadowsAreN
     const double phi = 2 * std::numbers::pi * rng.uniform();
     const Vec3 p = iris.hmd_from_iris() * Vec3(r * std::cos(phi), r * std::sin(phi), 0.0);
     const double exact = iris.irradiance_exact(p);
-    ASSERT_GT(exact, 0.0);
+    ASSERT_GE(exact, 0.0);
     grid_error += std::abs(iris.irradiance(p) - exact);
     straight_error += std::abs(iris.irradiance_straight(p) - exact);
     total += exact;

@@ -54,6 +54,8 @@ Box local_box(const PrimitiveShape& shape) {
     const double margin = 0.01 * (z_hi - z_lo) + 1e-3;
     box.add(Vec3(-hx, -hy, z_lo - margin));
     box.add(Vec3(hx, hy, z_hi + margin));
+  } else if (const auto* mesh = std::get_if<MeshShape>(&shape)) {
+    for (const Vec3& v : mesh->vertices) box.add(v);
   } else if (const auto* ball = std::get_if<BallShape>(&shape)) {
     box.add(Vec3::Constant(-ball->radius));
     box.add(Vec3(ball->radius, ball->radius, std::min(ball->radius, ball->z_max)));
@@ -79,7 +81,31 @@ int circle_roots(double od, double oo, double a, double r, double& t0, double& t
   return 2;
 }
 
+/// Möller–Trumbore in double; the normal is the triangle's geometric normal (its winding's).
+bool intersect_triangle(const MeshShape& mesh, int triangle, const Ray& ray, double t_min, double t_max,
+                        double& t, Vec3& normal) {
+  const auto& tri = mesh.triangles[triangle];
+  const Vec3& a = mesh.vertices[tri[0]];
+  const Vec3 e1 = mesh.vertices[tri[1]] - a, e2 = mesh.vertices[tri[2]] - a;
+  const Vec3 p = ray.direction.cross(e2);
+  const double det = e1.dot(p);
+  if (std::abs(det) < 1e-300) return false;
+  const double inv = 1.0 / det;
+  const Vec3 s = ray.origin - a;
+  const double u = s.dot(p) * inv;
+  if (u < 0.0 || u > 1.0) return false;
+  const Vec3 q = s.cross(e1);
+  const double v = ray.direction.dot(q) * inv;
+  if (v < 0.0 || u + v > 1.0) return false;
+  const double hit = e2.dot(q) * inv;
+  if (hit <= t_min || hit >= t_max) return false;
+  t = hit;
+  normal = e1.cross(e2).normalized();
+  return true;
+}
+
 /// The first crossing of a primitive with t_min < t < t_max (local-frame ray), normal to the front.
+/// Not for meshes (intersect_triangle tests them triangle by triangle).
 bool intersect_local(const Primitive& p, const Ray& ray, double t_min, double t_max, double& t,
                      Vec3& normal) {
   if (const auto* sag = std::get_if<SagShape>(&p.shape)) {
@@ -110,6 +136,7 @@ bool intersect_local(const Primitive& p, const Ray& ray, double t_min, double t_
     }
     return false;
   }
+  if (std::holds_alternative<MeshShape>(p.shape)) return false;
   const auto& tube = std::get<TubeShape>(p.shape);
   const Eigen::Vector2d o = ray.origin.head<2>(), d = ray.direction.head<2>();
   if (!circle_roots(o.dot(d), o.squaredNorm(), d.squaredNorm(), tube.radius, roots[0], roots[1]))
@@ -142,10 +169,24 @@ struct Query {
 struct Slot {
   int index = 0;
   Box box;
+  const MeshShape* mesh = nullptr;  ///< for meshes: one Embree primitive per triangle
 };
 
+Box pad(Box box) {
+  const double margin = 1e-3 + 1e-6 * std::max(box.lo.cwiseAbs().maxCoeff(), box.hi.cwiseAbs().maxCoeff());
+  box.lo -= Vec3::Constant(margin);
+  box.hi += Vec3::Constant(margin);
+  return box;
+}
+
 void bounds_callback(const RTCBoundsFunctionArguments* args) {
-  const Box* box = &static_cast<const Slot*>(args->geometryUserPtr)->box;
+  const Slot* slot = static_cast<const Slot*>(args->geometryUserPtr);
+  Box triangle;
+  if (slot->mesh) {
+    for (int v : slot->mesh->triangles[args->primID]) triangle.add(slot->mesh->vertices[v]);
+    triangle = pad(triangle);
+  }
+  const Box* box = slot->mesh ? &triangle : &slot->box;
   RTCBounds* b = args->bounds_o;
   b->lower_x = static_cast<float>(box->lo.x());
   b->lower_y = static_cast<float>(box->lo.y());
@@ -156,9 +197,12 @@ void bounds_callback(const RTCBoundsFunctionArguments* args) {
 }
 
 /// Tests primitive `index` against the query's double ray; true when it hits closer than t_best.
-bool test_primitive(Query& q, int index, double& t, Vec3& normal_in_hmd) {
+bool test_primitive(Query& q, int index, unsigned part, double& t, Vec3& normal_in_hmd) {
   if (index == q.skip) return false;
   const Primitive& p = (*q.primitives)[index];
+  if (const auto* mesh = std::get_if<MeshShape>(&p.shape))  // vertices in the HMD frame
+    return intersect_triangle(*mesh, static_cast<int>(part), q.ray, index == q.from ? kSelfHitMm : 0.0,
+                              q.t_best, t, normal_in_hmd);
   const Pose& local_from_hmd = (*q.local_from_hmd)[index];
   const Ray local = optics::transform(local_from_hmd, q.ray);
   Vec3 n;
@@ -178,7 +222,7 @@ bool callback_hit(const Arguments* args, Query*& q, int& index, double& t, Vec3&
   if (args->N != 1 || !args->valid[0]) return false;
   q = reinterpret_cast<Query*>(args->context);
   index = static_cast<const Slot*>(args->geometryUserPtr)->index;
-  return test_primitive(*q, index, t, normal);
+  return test_primitive(*q, index, args->primID, t, normal);
 }
 
 void intersect_callback(const RTCIntersectFunctionNArguments* args) {
@@ -376,6 +420,18 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     add(ball);
   }
 
+  // Eyelids and skin: fixed to the head (the eye's rest frame), both faces diffuse skin.
+  for (const TriangleMesh& m : eye.eyelids) {
+    Primitive p;
+    p.name = "eyelids_" + m.name;
+    MeshShape mesh;
+    for (const Vec3& v : m.positions) mesh.vertices.push_back(eye.hmd_from_orbit() * v);
+    mesh.triangles = m.triangles;
+    p.shape = std::move(mesh);
+    p.front = p.back = diffuse(m.albedo, MaskClass::kSkin);
+    add(p);
+  }
+
   // The lens and its holder.
   const optics::Chain lens = scene.lens.optics.chain(w);
   for (const optics::ChainSurface& c : lens) {
@@ -497,17 +553,17 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     const Primitive& p = primitives_[i];
     im.local_from_hmd[i] = p.hmd_from_local.inverse();
     const Box local = local_box(p.shape);
-    Box& world = im.slots[i].box;
+    Box world;
     for (int corner = 0; corner < 8; ++corner)
       world.add(p.hmd_from_local * Vec3(corner & 1 ? local.hi.x() : local.lo.x(),
                                         corner & 2 ? local.hi.y() : local.lo.y(),
                                         corner & 4 ? local.hi.z() : local.lo.z()));
-    const double pad = 1e-3 + 1e-6 * std::max(world.lo.cwiseAbs().maxCoeff(), world.hi.cwiseAbs().maxCoeff());
-    world.lo -= Vec3::Constant(pad);
-    world.hi += Vec3::Constant(pad);
+    im.slots[i].box = pad(world);
     im.slots[i].index = static_cast<int>(i);
+    im.slots[i].mesh = std::get_if<MeshShape>(&p.shape);
     RTCGeometry g = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_USER);
-    rtcSetGeometryUserPrimitiveCount(g, 1);
+    const size_t parts = im.slots[i].mesh ? im.slots[i].mesh->triangles.size() : 1;
+    rtcSetGeometryUserPrimitiveCount(g, static_cast<unsigned>(parts));
     rtcSetGeometryUserData(g, &im.slots[i]);
     rtcSetGeometryBoundsFunction(g, bounds_callback, nullptr);
     rtcSetGeometryIntersectFunction(g, intersect_callback);

@@ -26,6 +26,13 @@ Pose Eye::hmd_from_eye() const {
   return pose;
 }
 
+Pose Eye::hmd_from_orbit() const {
+  Pose pose = Pose::Identity();
+  pose.linear() = rot(Vec3::UnitY(), std::numbers::pi);
+  pose.translation() = center_in_hmd;
+  return pose;
+}
+
 Pose Eye::eye_from_system() const {
   // The system's +z runs into the eye (−z_E); its +y stays up: a half turn about y.
   Pose pose = Pose::Identity();

@@ -102,6 +102,22 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
   eye.optics.surfaces[eye.optics.stop_index()].surface.aperture = optics::CircularAperture{eye.pupil_radius};
   eye.iris_albedo = fraction(r, "iris_albedo", eye.iris_albedo);
   eye.sclera_albedo = fraction(r, "sclera_albedo", eye.sclera_albedo);
+  eye.eyelid_openness = fraction(r, "eyelid_openness", 1.0);
+  if (r.has("eyelids")) {
+    const std::string name = r.string("eyelids");
+    const std::filesystem::path base = std::filesystem::path(doc.file()).parent_path();
+    eye.eyelids_file = (base / name).lexically_normal().string();
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(eye.eyelids_file, ec))
+      r.fail("eyelids", "glTF file " + sim::quoted(eye.eyelids_file) + " does not exist");
+    // The lids close by their "closed" target and follow vertical gaze by "gaze_up_30" (per 30°).
+    eye.eyelids = load_gltf(
+        eye.eyelids_file, {{"closed", 1.0 - eye.eyelid_openness}, {"gaze_up_30", eye.pitch / (30.0 * kDeg)}});
+  }
+  if (r.has("skin_albedo")) {
+    const double skin_albedo = fraction(r, "skin_albedo", 0.5);
+    for (TriangleMesh& m : eye.eyelids) m.albedo = skin_albedo;
+  }
   if (!eye.limbus_radius())
     r.fail("apex_distance_mm",
            "the anterior cornea does not meet the eyeball sphere (apex " + format_number(eye.apex_distance) +

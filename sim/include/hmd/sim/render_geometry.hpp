@@ -4,6 +4,7 @@
 // query. Lengths mm.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -62,7 +63,13 @@ struct TubeShape {
   double radius = 1.0;
   double z_min = 0.0, z_max = 1.0;
 };
-using PrimitiveShape = std::variant<SagShape, BallShape, TubeShape>;
+/// Triangles with vertices already in the HMD frame (hmd_from_local is the identity); the normal of
+/// triangle (a, b, c) is (b − a) × (c − a).
+struct MeshShape {
+  std::vector<Vec3> vertices;
+  std::vector<std::array<int, 3>> triangles;
+};
+using PrimitiveShape = std::variant<SagShape, BallShape, TubeShape, MeshShape>;
 
 struct Primitive {
   std::string name;

@@ -10,6 +10,7 @@
 #include "hmd/optics/camera.hpp"
 #include "hmd/optics/coating.hpp"
 #include "hmd/optics/system.hpp"
+#include "hmd/sim/mesh.hpp"
 
 namespace hmd::sim {
 
@@ -29,6 +30,12 @@ struct Eye {
   double iris_radius = 6.0;                             ///< outer edge of the iris, mm
   double iris_albedo = 0.35;                            ///< Lambertian NIR reflectance of the iris
   double sclera_albedo = 0.6;  ///< Lambertian NIR reflectance of the sclera under its tear film
+  /// Eyelids and skin (a glTF file, morphed): in the eye's rest frame (the eye frame at zero gaze),
+  /// mm. Empty without eyelids.
+  std::string eyelids_file;
+  std::vector<TriangleMesh> eyelids;
+  double eyelid_openness = 1.0;  ///< 0 closed … 1 open
+  Pose hmd_from_orbit() const;   ///< the eye's rest frame (fixed to the head)
 
   /// The eye frame: origin at the rotation centre, +z the optical axis out of the eye, +y up at rest.
   Pose hmd_from_eye() const;

@@ -1,0 +1,350 @@
+#include "hmd/sim/mesh.hpp"
+
+#include <tiny_gltf.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <numbers>
+#include <sstream>
+
+#include "hmd/optics/error.hpp"
+#include "hmd/sim/output.hpp"
+
+namespace hmd::sim {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kMetresPerMm = 1e-3;
+
+/// The lid margins over the fissure, as elevation angles (rad) at azimuth u.
+struct Margins {
+  double upper, lower;
+};
+
+/// Eye half-open shapes (angles on the lid sphere, from a typical adult eye: fissure ≈ 30 mm wide,
+/// upper lid ≈ 1.5 mm over the iris top, lower lid at the lower limbus).
+constexpr double kFissureHalfWidth = 52.0 * kDeg;
+constexpr double kCanthus = -3.0 * kDeg;      // where the lids meet at the corners
+constexpr double kUpperOpen = 21.0 * kDeg;    // upper margin's apex, open
+constexpr double kLowerOpen = -23.0 * kDeg;   // lower margin's lowest point, open
+constexpr double kClosedDip = -9.0 * kDeg;    // the closed lids' meeting line, at the middle
+constexpr double kUpperFollow = 16.0 * kDeg;  // margin shift for 30° of upward gaze
+constexpr double kLowerFollow = 8.0 * kDeg;
+constexpr double kSheetAzimuth = 75.0 * kDeg;    // the sheet's horizontal half-extent
+constexpr double kSheetElevation = 62.0 * kDeg;  // its vertical half-extent
+
+/// 0 at the canthi, 1 mid-fissure.
+double opening_profile(double u) {
+  const double a = std::abs(u) / kFissureHalfWidth;
+  return a >= 1.0 ? 0.0 : std::pow(std::cos(0.5 * std::numbers::pi * a), 0.7);
+}
+
+Margins margins(double u, double closed, double gaze_up) {
+  const double s = opening_profile(u);
+  const double upper_open = kCanthus + (kUpperOpen - kCanthus) * s;
+  const double lower_open = kCanthus + (kLowerOpen - kCanthus) * s;
+  const double shut = kCanthus + (kClosedDip - kCanthus) * s;
+  return {upper_open + closed * (shut - upper_open) + gaze_up * kUpperFollow * s,
+          lower_open + closed * (shut - lower_open) + gaze_up * kLowerFollow * s};
+}
+
+Vec3 on_sphere(double radius, double u, double v) {
+  return radius * Vec3(std::sin(u) * std::cos(v), std::sin(v), std::cos(u) * std::cos(v));
+}
+
+/// Vertex positions for one morph state (closed, gaze_up as blend amounts).
+std::vector<Vec3> eyelid_positions(const EyelidOptions& o, double closed, double gaze_up) {
+  std::vector<Vec3> p;
+  for (int lid = 0; lid < 2; ++lid) {  // 0 upper, 1 lower
+    const double edge = lid == 0 ? kSheetElevation : -kSheetElevation;
+    for (int c = 0; c <= o.columns; ++c) {
+      const double u = -kSheetAzimuth + 2.0 * kSheetAzimuth * c / o.columns;
+      const Margins m = margins(u, closed, gaze_up);
+      const double margin = lid == 0 ? m.upper : m.lower;
+      p.push_back(on_sphere(o.margin_radius, u, margin));  // the ribbon's inner edge
+      for (int r = 0; r <= o.rows; ++r) {
+        const double f = std::pow(static_cast<double>(r) / o.rows, 1.6);  // rows dense at the margin
+        p.push_back(on_sphere(o.lid_radius, u, margin + (edge - margin) * f));
+      }
+    }
+  }
+  return p;
+}
+
+}  // namespace
+
+std::string EyelidOptions::validate() const {
+  if (!(margin_radius > 0.0 && lid_radius > margin_radius)) return "need 0 < margin_radius < lid_radius";
+  if (columns < 4 || columns > 4096 || rows < 2 || rows > 4096)
+    return "columns and rows must lie within 4..4096, 2..4096";
+  return {};
+}
+
+MorphMesh generate_eyelids(const EyelidOptions& o) {
+  MorphMesh mesh;
+  mesh.name = "eyelids";
+  mesh.material = "skin";
+  mesh.albedo = 0.5;
+  mesh.positions = eyelid_positions(o, 0.0, 0.0);
+  const std::vector<Vec3> closed = eyelid_positions(o, 1.0, 0.0), up = eyelid_positions(o, 0.0, 1.0);
+  mesh.target_names = {"closed", "gaze_up_30"};
+  mesh.targets.resize(2);
+  for (size_t i = 0; i < mesh.positions.size(); ++i) {
+    mesh.targets[0].push_back(closed[i] - mesh.positions[i]);
+    mesh.targets[1].push_back(up[i] - mesh.positions[i]);
+  }
+  // Each lid: columns × (rows + 1) quads, wound so the normals face outwards (+radial).
+  const int per_column = o.rows + 2;
+  for (int lid = 0; lid < 2; ++lid) {
+    const int base = lid * (o.columns + 1) * per_column;
+    for (int c = 0; c < o.columns; ++c)
+      for (int r = 0; r <= o.rows; ++r) {
+        const int a = base + c * per_column + r, b = a + per_column;
+        // Upper lid rows run upwards, lower lid rows downwards: flip the winding for the lower.
+        if (lid == 0) {
+          mesh.triangles.push_back({a, b, a + 1});
+          mesh.triangles.push_back({a + 1, b, b + 1});
+        } else {
+          mesh.triangles.push_back({a, a + 1, b});
+          mesh.triangles.push_back({a + 1, b + 1, b});
+        }
+      }
+  }
+  return mesh;
+}
+
+namespace {
+
+/// Appends 4-byte values to the buffer as a new buffer view and accessor; returns the accessor.
+template <class T>
+int add_accessor(tinygltf::Model& model, tinygltf::Buffer& buffer, const std::vector<T>& values, int target,
+                 int component, int type, size_t count) {
+  static_assert(sizeof(T) == 4);
+  const size_t offset = buffer.data.size();
+  buffer.data.resize(offset + 4 * values.size());
+  std::memcpy(buffer.data.data() + offset, values.data(), 4 * values.size());
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = offset;
+  view.byteLength = 4 * values.size();
+  view.target = target;
+  model.bufferViews.push_back(view);
+  tinygltf::Accessor acc;
+  acc.bufferView = static_cast<int>(model.bufferViews.size()) - 1;
+  acc.componentType = component;
+  acc.count = count;
+  acc.type = type;
+  model.accessors.push_back(acc);
+  return static_cast<int>(model.accessors.size()) - 1;
+}
+
+/// Positions (mm) as a float VEC3 accessor in metres, with the min/max glTF requires.
+int add_positions(tinygltf::Model& model, tinygltf::Buffer& buffer, const std::vector<Vec3>& points) {
+  std::vector<float> flat;
+  Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
+  for (const Vec3& p : points) {
+    const Vec3 m = p * kMetresPerMm;
+    lo = lo.cwiseMin(m);
+    hi = hi.cwiseMax(m);
+    for (int k = 0; k < 3; ++k) flat.push_back(static_cast<float>(m[k]));
+  }
+  const int index = add_accessor(model, buffer, flat, TINYGLTF_TARGET_ARRAY_BUFFER,
+                                 TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, points.size());
+  model.accessors[index].minValues = {lo.x(), lo.y(), lo.z()};
+  model.accessors[index].maxValues = {hi.x(), hi.y(), hi.z()};
+  return index;
+}
+
+}  // namespace
+
+void write_gltf(const MorphMesh& mesh, const std::string& path) {
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = "hmdsim";
+  tinygltf::Buffer buffer;
+  tinygltf::Primitive prim;
+  prim.mode = TINYGLTF_MODE_TRIANGLES;
+  prim.attributes["POSITION"] = add_positions(model, buffer, mesh.positions);
+  for (const auto& target : mesh.targets)
+    prim.targets.push_back({{"POSITION", add_positions(model, buffer, target)}});
+  std::vector<std::uint32_t> indices;
+  for (const auto& t : mesh.triangles)
+    for (int i : t) indices.push_back(static_cast<std::uint32_t>(i));
+  prim.indices = add_accessor(model, buffer, indices, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER,
+                              TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, indices.size());
+  model.buffers.push_back(buffer);
+  tinygltf::Material material;
+  material.name = mesh.material;
+  material.doubleSided = true;
+  material.pbrMetallicRoughness.baseColorFactor = {mesh.albedo, mesh.albedo, mesh.albedo, 1.0};
+  material.pbrMetallicRoughness.metallicFactor = 0.0;
+  model.materials.push_back(material);
+  prim.material = 0;
+  tinygltf::Mesh m;
+  m.name = mesh.name;
+  m.primitives.push_back(prim);
+  m.weights.assign(mesh.targets.size(), 0.0);
+  tinygltf::Value::Array names;
+  for (const std::string& n : mesh.target_names) names.emplace_back(n);
+  tinygltf::Value::Object extras;
+  extras["targetNames"] = tinygltf::Value(names);
+  m.extras = tinygltf::Value(extras);
+  model.meshes.push_back(m);
+  tinygltf::Node node;
+  node.name = mesh.name;
+  node.mesh = 0;
+  model.nodes.push_back(node);
+  tinygltf::Scene scene;
+  scene.nodes.push_back(0);
+  model.scenes.push_back(scene);
+  model.defaultScene = 0;
+  std::ostringstream out;
+  tinygltf::TinyGLTF writer;
+  if (!writer.WriteGltfSceneToStream(&model, out, true, false))
+    throw InputError(path + ": cannot encode the glTF document");
+  write_file_atomically(path, out.str());
+}
+
+namespace {
+
+/// An accessor's VEC3 float data (metres), or an error naming it.
+std::vector<Vec3> read_vec3s(const tinygltf::Model& model, int index, const std::string& path,
+                             const std::string& what) {
+  if (index < 0 || index >= static_cast<int>(model.accessors.size()))
+    throw InputError(path + ": " + what + ": no such accessor " + std::to_string(index));
+  const tinygltf::Accessor& a = model.accessors[index];
+  if (a.type != TINYGLTF_TYPE_VEC3 || a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT || a.sparse.isSparse)
+    throw InputError(path + ": " + what + ": expected a dense float VEC3 accessor");
+  const tinygltf::BufferView& view = model.bufferViews.at(a.bufferView);
+  const tinygltf::Buffer& buffer = model.buffers.at(view.buffer);
+  const size_t stride = view.byteStride ? view.byteStride : 12;
+  const size_t start = view.byteOffset + a.byteOffset;
+  if (a.count > 0 && start + stride * (a.count - 1) + 12 > buffer.data.size())
+    throw InputError(path + ": " + what + ": the accessor runs past the end of its buffer");
+  std::vector<Vec3> out(a.count);
+  for (size_t i = 0; i < a.count; ++i) {
+    float f[3];
+    std::memcpy(f, buffer.data.data() + start + i * stride, 12);
+    out[i] = Vec3(f[0], f[1], f[2]);  // metres
+    if (!out[i].allFinite()) throw InputError(path + ": " + what + ": a position is not finite");
+  }
+  return out;
+}
+
+std::vector<int> read_indices(const tinygltf::Model& model, int index, size_t vertices,
+                              const std::string& path) {
+  std::vector<int> out;
+  if (index < 0) {
+    for (size_t i = 0; i < vertices; ++i) out.push_back(static_cast<int>(i));
+    return out;
+  }
+  const tinygltf::Accessor& a = model.accessors.at(index);
+  const tinygltf::BufferView& view = model.bufferViews.at(a.bufferView);
+  const tinygltf::Buffer& buffer = model.buffers.at(view.buffer);
+  const int size = tinygltf::GetComponentSizeInBytes(static_cast<std::uint32_t>(a.componentType));
+  if (a.type != TINYGLTF_TYPE_SCALAR || size < 1 || size > 4 ||
+      a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT)
+    throw InputError(path + ": indices: expected unsigned integer scalars");
+  const size_t stride = view.byteStride ? view.byteStride : static_cast<size_t>(size);
+  const size_t start = view.byteOffset + a.byteOffset;
+  if (a.count > 0 && start + stride * (a.count - 1) + size > buffer.data.size())
+    throw InputError(path + ": indices: the accessor runs past the end of its buffer");
+  for (size_t i = 0; i < a.count; ++i) {
+    std::uint32_t v = 0;
+    std::memcpy(&v, buffer.data.data() + start + i * stride, static_cast<size_t>(size));
+    if (v >= vertices) throw InputError(path + ": indices: index " + std::to_string(v) + " ≥ vertex count");
+    out.push_back(static_cast<int>(v));
+  }
+  return out;
+}
+
+Eigen::Matrix4d node_matrix(const tinygltf::Node& n) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  if (n.matrix.size() == 16) {
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) m(r, c) = n.matrix[c * 4 + r];  // column-major
+    return m;
+  }
+  Eigen::Affine3d t = Eigen::Affine3d::Identity();
+  if (n.translation.size() == 3) t.translate(Vec3(n.translation[0], n.translation[1], n.translation[2]));
+  if (n.rotation.size() == 4)
+    t.rotate(Eigen::Quaterniond(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]).normalized());
+  if (n.scale.size() == 3) t.scale(Vec3(n.scale[0], n.scale[1], n.scale[2]));
+  return t.matrix();
+}
+
+}  // namespace
+
+std::vector<TriangleMesh> load_gltf(const std::string& path, const std::map<std::string, double>& weights) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw InputError(path + ": no such glTF file");
+  tinygltf::Model model;
+  tinygltf::TinyGLTF loader;
+  std::string err, warn;
+  const bool binary = std::filesystem::path(path).extension() == ".glb";
+  const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                         : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+  if (!ok) {
+    std::string message = err.empty() ? "not a valid glTF 2.0 file" : err;
+    std::replace(message.begin(), message.end(), '\n', ' ');
+    throw InputError(path + ": " + message);
+  }
+  std::vector<TriangleMesh> out;
+  const auto visit = [&](auto&& self, int node_index, const Eigen::Matrix4d& parent, int depth) -> void {
+    if (node_index < 0 || node_index >= static_cast<int>(model.nodes.size()) || depth > 64)
+      throw InputError(path + ": node " + std::to_string(node_index) + " does not exist or nests too deep");
+    const tinygltf::Node& node = model.nodes[node_index];
+    const Eigen::Matrix4d world = parent * node_matrix(node);
+    if (node.mesh >= 0) {
+      const tinygltf::Mesh& mesh = model.meshes.at(node.mesh);
+      std::vector<std::string> names;
+      if (mesh.extras.Has("targetNames"))
+        for (size_t i = 0; i < mesh.extras.Get("targetNames").ArrayLen(); ++i) {
+          const tinygltf::Value& name = mesh.extras.Get("targetNames").Get(static_cast<int>(i));
+          names.push_back(name.IsString() ? name.Get<std::string>() : std::string());
+        }
+      for (const tinygltf::Primitive& prim : mesh.primitives) {
+        if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1) continue;
+        if (!prim.attributes.count("POSITION"))
+          throw InputError(path + ": mesh " + mesh.name + " has no POSITION");
+        TriangleMesh t;
+        t.name = mesh.name.empty() ? node.name : mesh.name;
+        std::vector<Vec3> p = read_vec3s(model, prim.attributes.at("POSITION"), path, t.name + " POSITION");
+        for (size_t k = 0; k < prim.targets.size(); ++k) {
+          double w = k < mesh.weights.size() ? mesh.weights[k] : 0.0;
+          if (k < node.weights.size()) w = node.weights[k];
+          if (k < names.size() && weights.count(names[k])) w = weights.at(names[k]);
+          if (w == 0.0 || !prim.targets[k].count("POSITION")) continue;
+          const std::vector<Vec3> d =
+              read_vec3s(model, prim.targets[k].at("POSITION"), path, t.name + " target");
+          if (d.size() != p.size())
+            throw InputError(path + ": " + t.name + ": a morph target's size differs");
+          for (size_t i = 0; i < p.size(); ++i) p[i] += w * d[i];
+        }
+        for (Vec3& v : p) v = (world * v.homogeneous()).head<3>() / (world(3, 3) * kMetresPerMm);
+        const std::vector<int> idx = read_indices(model, prim.indices, p.size(), path);
+        if (idx.size() % 3 != 0)
+          throw InputError(path + ": " + t.name + ": index count is not a multiple of 3");
+        for (size_t i = 0; i < idx.size(); i += 3) t.triangles.push_back({idx[i], idx[i + 1], idx[i + 2]});
+        t.positions = std::move(p);
+        if (prim.material >= 0) {
+          const tinygltf::Material& m = model.materials.at(prim.material);
+          t.material = m.name;
+          const auto& c = m.pbrMetallicRoughness.baseColorFactor;
+          if (c.size() >= 3) t.albedo = std::clamp((c[0] + c[1] + c[2]) / 3.0, 0.0, 1.0);
+        }
+        out.push_back(std::move(t));
+      }
+    }
+    for (int child : node.children) self(self, child, world, depth + 1);
+  };
+  const int scene = model.defaultScene >= 0 ? model.defaultScene : 0;
+  if (model.scenes.empty()) throw InputError(path + ": the file has no scene");
+  for (int root : model.scenes.at(scene).nodes) visit(visit, root, Eigen::Matrix4d::Identity(), 0);
+  if (out.empty()) throw InputError(path + ": the file has no triangle mesh");
+  return out;
+}
+
+}  // namespace hmd::sim

@@ -1,0 +1,145 @@
+// Meshes: the generated eyelids round-trip through glTF, the committed asset is what the generator
+// makes, the lids close and follow gaze, and a closed eye hides pupil and glints in labels and pixels.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "hmd/optics/error.hpp"
+#include "hmd/sim/labels.hpp"
+#include "hmd/sim/mesh.hpp"
+#include "hmd/sim/render_geometry.hpp"
+#include "hmd/sim/renderer.hpp"
+#include "hmd/sim/scene_file.hpp"
+#include "test_support.hpp"
+
+namespace hmd::sim {
+namespace {
+
+const std::string kScene = test::source_path("scenes/stengel2015.json");
+
+/// glTF stores float32 metres: 14 mm is held to 14 mm × 2⁻²⁴ ≈ 1e-6 mm.
+constexpr double kFloatMm = 2e-6;
+
+void expect_same_positions(const std::vector<Vec3>& a, const std::vector<Vec3>& b, double tolerance) {
+  ASSERT_EQ(a.size(), b.size());
+  double worst = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, (a[i] - b[i]).norm());
+  EXPECT_LT(worst, tolerance);
+}
+
+TEST(Mesh, EyelidsRoundTripThroughGltfWithTheirMorphTargets) {
+  const MorphMesh mesh = generate_eyelids();
+  const std::string path = ::testing::TempDir() + "/lids.gltf";
+  write_gltf(mesh, path);
+  const std::vector<TriangleMesh> open = load_gltf(path);
+  ASSERT_EQ(open.size(), 1u);
+  EXPECT_EQ(open[0].triangles, mesh.triangles);
+  EXPECT_EQ(open[0].material, "skin");
+  EXPECT_NEAR(open[0].albedo, 0.5, 1e-12);
+  expect_same_positions(open[0].positions, mesh.positions, kFloatMm);
+  std::vector<Vec3> half = mesh.positions;
+  for (size_t i = 0; i < half.size(); ++i) half[i] += 0.5 * mesh.targets[0][i] - 0.25 * mesh.targets[1][i];
+  expect_same_positions(load_gltf(path, {{"closed", 0.5}, {"gaze_up_30", -0.25}})[0].positions, half,
+                        2 * kFloatMm);
+}
+
+TEST(Mesh, TheCommittedAssetIsWhatTheGeneratorMakes) {
+  // assets/eyelids.gltf is `hmdsim assets eyelids -o assets/eyelids.gltf`: regenerate it if this fails.
+  const std::vector<TriangleMesh> committed = load_gltf(test::source_path("assets/eyelids.gltf"));
+  const MorphMesh mesh = generate_eyelids();
+  ASSERT_EQ(committed.size(), 1u);
+  EXPECT_EQ(committed[0].triangles, mesh.triangles);
+  expect_same_positions(committed[0].positions, mesh.positions, kFloatMm);
+}
+
+TEST(Mesh, TrianglesFaceOutwardsAndLieOnTheLidSphere) {
+  const EyelidOptions o;
+  const MorphMesh mesh = generate_eyelids(o);
+  int sheet = 0;
+  for (const auto& t : mesh.triangles) {
+    const Vec3 &a = mesh.positions[t[0]], &b = mesh.positions[t[1]], &c = mesh.positions[t[2]];
+    const Vec3 n = (b - a).cross(c - a);
+    const Vec3 centre = (a + b + c) / 3.0;
+    if (std::abs(a.norm() - o.lid_radius) < 1e-9 && std::abs(b.norm() - o.lid_radius) < 1e-9 &&
+        std::abs(c.norm() - o.lid_radius) < 1e-9) {
+      ++sheet;
+      if (n.norm() > 1e-12) {
+        EXPECT_GT(n.dot(centre), 0.0);
+      }
+    }
+  }
+  EXPECT_GT(sheet, static_cast<int>(mesh.triangles.size()) / 2);
+}
+
+TEST(Mesh, LidsCloseAndFollowTheGazeUpwards) {
+  // The upper lid's mid-fissure margin: highest open, lower closed, higher again looking up.
+  const auto margin_height = [](const std::vector<std::string>& overrides) {
+    const Scene s = load_scene_file(kScene, overrides);
+    double highest_low = 1e9;  // the lowest point of the upper lid near the middle
+    for (const Vec3& v : s.eye.eyelids[0].positions)
+      if (std::abs(v.x()) < 0.5 && v.y() > -3.0 && v.z() > 0) highest_low = std::min(highest_low, v.y());
+    return highest_low;
+  };
+  const double open = margin_height({});
+  EXPECT_LT(margin_height({"eye.eyelid_openness=0.3"}), open - 2.0);
+  EXPECT_GT(margin_height({"eye.pitch_deg=20"}), open + 1.5);
+}
+
+TEST(Mesh, AClosedEyeHidesThePupilAndEveryGlint) {
+  const Scene s = load_scene_file(kScene, {"eye.eyelid_openness=0"});
+  const RenderGeometry geometry(s);
+  const Labels labels = compute_labels(s, {}, &geometry);
+  EXPECT_FALSE(labels.pupil_ellipse);
+  EXPECT_EQ(labels.pupil_edge_unsolved, 64);
+  for (const GlintLabel& g : labels.glints) {
+    EXPECT_TRUE(g.occluded);
+    EXPECT_EQ(g.status, "occluded by eyelids_eyelids");
+  }
+  RenderOptions o;
+  o.spp = 1;
+  o.window = {260, 160, 160, 160};
+  const RenderResult r = render(s, o);
+  int skin = 0;
+  for (int y = 160; y < 320; ++y)
+    for (int x = 260; x < 420; ++x) {
+      const auto m = static_cast<MaskClass>(r.mask[y * r.width + x]);
+      EXPECT_NE(m, MaskClass::kPupil);
+      EXPECT_NE(m, MaskClass::kIris);
+      skin += m == MaskClass::kSkin;
+    }
+  EXPECT_GT(skin, 160 * 160 / 2);
+  // Half open: part of the pupil edge is hidden, so no ellipse is made up.
+  const Scene half = load_scene_file(kScene, {"eye.eyelid_openness=0.35"});
+  const RenderGeometry half_geometry(half);
+  const Labels partial = compute_labels(half, {}, &half_geometry);
+  EXPECT_GT(partial.pupil_edge_unsolved, 0);
+  EXPECT_LT(partial.pupil_edge_unsolved, 64);
+  EXPECT_FALSE(partial.pupil_ellipse);
+}
+
+TEST(Mesh, BadGltfFilesAreErrorsNamingTheFile) {
+  const auto error = [](const std::string& path) {
+    try {
+      load_gltf(path);
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos);
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  test::expect_contains_all(error("/nonexistent/lids.gltf"), {"/nonexistent/lids.gltf", "no such glTF file"});
+  const std::string garbage = test::write_temp("garbage.gltf", "{\"asset\": 7, ");
+  test::expect_contains_all(error(garbage), {garbage.c_str()});
+  const std::string empty =
+      test::write_temp("empty.gltf", "{\"asset\": {\"version\": \"2.0\"}, \"scenes\": [{}]}");
+  test::expect_contains_all(error(empty), {empty.c_str(), "no triangle mesh"});
+  try {
+    load_scene_file(kScene, {"eye.eyelids=\"missing.gltf\""});
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    test::expect_contains_all(e.what(), {"/eye/eyelids", "missing.gltf", "does not exist"});
+  }
+}
+
+}  // namespace
+}  // namespace hmd::sim
