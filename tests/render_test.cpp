@@ -232,6 +232,53 @@ TEST(IrisLighting, ConservesTheFluxOfAnLedOnAnUnrefractedEye) {
   }
 }
 
+TEST(Render, TheRetinaReturnsLightOnlyTowardsTheLights) {
+  // The LEDs sit 18.5 mm off the lens axis, the camera looks along it: with a 2° retro lobe the pupil
+  // stays dark (a dark-pupil system); a 40° lobe lets the camera see the returned light (bright pupil).
+  RenderOptions o;
+  o.spp = 1;
+  o.window = {330, 230, 20, 20};
+  const auto pupil_radiance = [&](const std::vector<std::string>& overrides) {
+    const RenderResult r = render(load(overrides), o);
+    double sum = 0;
+    int n = 0;
+    for (size_t i = 0; i < r.radiance.size(); ++i)
+      if (r.mask[i] == static_cast<std::uint8_t>(MaskClass::kPupil)) {
+        sum += r.radiance[i];
+        ++n;
+      }
+    EXPECT_GT(n, 100);
+    return sum / n;
+  };
+  const double dark = pupil_radiance({});
+  const double narrow = pupil_radiance({"eye.retina_retroreflectance=0.1"});
+  const double wide = pupil_radiance({"eye.retina_retroreflectance=0.1", "eye.retro_lobe_deg=40"});
+  EXPECT_LT(narrow - dark, 1e-6);
+  EXPECT_GT(wide, dark + 0.1);  // W/(m²·sr); the iris is ≈ 13
+}
+
+TEST(Render, CorneaOverridesReshapeTheCornea) {
+  // A flatter cornea (8.5 mm, k = −0.1, 0.6 mm thick) is the one rendered and labelled: its apex
+  // curvature reaches the geometry and the glint ring widens (a convex mirror of longer focal length
+  // images the LED ring larger).
+  const Scene base = load(), flat = load({"eye.cornea_anterior_radius_mm=8.5", "eye.cornea_conic=-0.1",
+                                          "eye.cornea_thickness_mm=0.6"});
+  const auto& conic = std::get<optics::Conic>(flat.eye.optics.surfaces[0].surface.shape);
+  EXPECT_DOUBLE_EQ(1.0 / conic.curvature, 8.5);
+  EXPECT_DOUBLE_EQ(conic.conic, -0.1);
+  EXPECT_DOUBLE_EQ(flat.eye.optics.surfaces[0].thickness, 0.6);
+  const RenderGeometry geometry(flat);
+  const auto& shape = std::get<SagShape>(geometry.primitives()[geometry.find("eye_cornea_anterior")].shape);
+  EXPECT_DOUBLE_EQ(optics::vertex_curvature(shape.surface.shape), 1.0 / 8.5);
+  const auto ring_radius = [](const Labels& l) {
+    std::vector<optics::Vec2> ring;
+    for (const GlintLabel& g : l.glints)
+      if (g.position_px) ring.push_back(*g.position_px);
+    return optics::fit_ellipse(ring)->semi_major;
+  };
+  EXPECT_GT(ring_radius(compute_labels(flat)), 1.05 * ring_radius(compute_labels(base)));
+}
+
 TEST(Render, BadRenderScenesAndOptionsGetTheirOwnErrors) {
   const auto error = [](const std::vector<std::string>& overrides) {
     try {
@@ -258,6 +305,10 @@ TEST(Render, BadRenderScenesAndOptionsGetTheirOwnErrors) {
       {"/headset/display/size_mm"});
   test::expect_contains_all(error({"headset.led_ring.emission_half_angle_deg=89"}), {"within [1, 85]"});
   test::expect_contains_all(error({"eye.iris_albedo=1.5"}), {"/eye/iris_albedo", "within [0, 1]"});
+  test::expect_contains_all(error({"eye.cornea_thickness_mm=0.01", "eye.cornea_posterior_radius_mm=9"}),
+                            {"/eye/cornea_thickness_mm", "surfaces cross"});
+  test::expect_contains_all(error({"eye.cornea_anterior_radius_mm=0.5"}),
+                            {"/eye/cornea_anterior_radius_mm", "1 … 100"});
   test::expect_contains_all(error({"eye.apex_distance_mm=10.5"}),
                             {"/eye/apex_distance_mm", "does not meet the eyeball"});
   RenderOptions o;

@@ -64,6 +64,8 @@ IrisLighting::IrisLighting(const Scene& scene, const RenderGeometry& geometry,
   plane.n_before = plane.n_after = geometry.primitives()[posterior].n_front;
   in_ = {surface(anterior, false), surface(posterior, false), plane};
 
+  for (const Light& light : geometry.lights())
+    pupil_.push_back(incident(hmd_from_iris_ * Vec3::Zero(), light));
   grid_.assign(static_cast<size_t>(options_.radial) * options_.angular, 0.0);
   tbb::parallel_for(0, static_cast<int>(grid_.size()), [&](int k) {
     const int i = k / options_.angular, j = k % options_.angular;
@@ -74,42 +76,56 @@ IrisLighting::IrisLighting(const Scene& scene, const RenderGeometry& geometry,
 }
 
 double IrisLighting::irradiance_exact(const Vec3& x) const {
-  const optics::PathSolverOptions solver = solver_options();
   double total = 0.0;
-  for (const Light& light : geometry_.lights()) {
-    const optics::PathSolution s =
-        optics::solve_specular_path(out_, x, light.position, light.position - x, solver);
-    if (s.status != optics::PathStatus::kConverged) continue;
-    std::vector<optics::TraceEvent> events;
-    optics::trace_chain(out_, optics::Ray{x, s.direction}, &events);
-    const Vec3 exit = events.back().point;
-    const Vec3 emitted = (exit - light.position).normalized();
-    const double intensity = light.profile.intensity(emitted.dot(light.axis));
-    if (intensity <= 0.0) continue;
-    double transmittance = 1.0;
-    for (size_t k = 0; k < out_.size(); ++k) {
-      const optics::Fresnel f = optics::fresnel(events[k].cos_incidence, out_[k].n_before, out_[k].n_after);
-      transmittance *= f.T();
-    }
-    if (geometry_.occluded(exit, cornea_, light.position, light.primitive)) continue;
-    // dA/dω: where rays leaving the LED round `emitted` land on the iris plane.
-    Vec3 a, b;
-    optics::orthonormal_basis(emitted, a, b);
-    const auto land = [&](const Vec3& offset, Vec3& p) {
-      const optics::ChainTrace t =
-          optics::trace_chain(in_, optics::Ray{light.position, (emitted + offset).normalized()});
-      if (t.status != optics::TraceStatus::kOk) return false;
-      p = t.ray.origin;
-      return true;
-    };
-    Vec3 pa, ma, pb, mb;
-    const double h = kJacobianStep;
-    if (!land(h * a, pa) || !land(-h * a, ma) || !land(h * b, pb) || !land(-h * b, mb)) continue;
-    const double area_per_sr = ((pa - ma) / (2 * h)).cross((pb - mb) / (2 * h)).norm();
-    if (!(area_per_sr > 0.0)) continue;
-    total += intensity * transmittance / area_per_sr;
-  }
+  for (const Light& light : geometry_.lights()) total += incident(x, light).irradiance;
   return total;
+}
+
+IrisLighting::Incident IrisLighting::incident(const Vec3& x, const Light& light) const {
+  const optics::PathSolverOptions solver = solver_options();
+  const optics::PathSolution s =
+      optics::solve_specular_path(out_, x, light.position, light.position - x, solver);
+  if (s.status != optics::PathStatus::kConverged) return {};
+  std::vector<optics::TraceEvent> events;
+  optics::trace_chain(out_, optics::Ray{x, s.direction}, &events);
+  const Vec3 exit = events.back().point;
+  const Vec3 emitted = (exit - light.position).normalized();
+  const double intensity = light.profile.intensity(emitted.dot(light.axis));
+  if (intensity <= 0.0) return {};
+  double transmittance = 1.0;
+  for (size_t k = 0; k < out_.size(); ++k) {
+    const optics::Fresnel f = optics::fresnel(events[k].cos_incidence, out_[k].n_before, out_[k].n_after);
+    transmittance *= f.T();
+  }
+  if (geometry_.occluded(exit, cornea_, light.position, light.primitive)) return {};
+  // dA/dω: where rays leaving the LED round `emitted` land on the iris plane.
+  Vec3 a, b;
+  optics::orthonormal_basis(emitted, a, b);
+  const auto land = [&](const Vec3& offset, Vec3& p) {
+    const optics::ChainTrace t =
+        optics::trace_chain(in_, optics::Ray{light.position, (emitted + offset).normalized()});
+    if (t.status != optics::TraceStatus::kOk) return false;
+    p = t.ray.origin;
+    return true;
+  };
+  Vec3 pa, ma, pb, mb;
+  const double h = kJacobianStep;
+  if (!land(h * a, pa) || !land(-h * a, ma) || !land(h * b, pb) || !land(-h * b, mb)) return {};
+  const double area_per_sr = ((pa - ma) / (2 * h)).cross((pb - mb) / (2 * h)).norm();
+  if (!(area_per_sr > 0.0)) return {};
+  return {intensity * transmittance / area_per_sr, s.direction};
+}
+
+double IrisLighting::retro_radiance(const Vec3& towards_cornea, double reflectance, double lobe) const {
+  double l = 0.0;
+  for (const Incident& in : pupil_) {
+    if (in.irradiance <= 0.0) continue;
+    const double c = std::clamp(towards_cornea.dot(in.direction), -1.0, 1.0);
+    const double angle = std::acos(c);
+    l += reflectance * in.irradiance * std::exp(-0.5 * angle * angle / (lobe * lobe)) /
+         (2.0 * std::numbers::pi * lobe * lobe);
+  }
+  return l;
 }
 
 double IrisLighting::irradiance_straight(const Vec3& x) const {

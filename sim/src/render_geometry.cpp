@@ -403,7 +403,8 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     pupil.name = "eye_pupil";
     pupil.shape = SagShape{flat(optics::CircularAperture{eye.pupil_radius}), {}};
     pupil.hmd_from_local = hmd_from_stop;
-    pupil.front = pupil.back = black(MaskClass::kPupil);
+    pupil.front = black(MaskClass::kPupil);  // from inside the eye
+    pupil.back = Face{FaceKind::kRetina, eye.retina_retroreflectance, MaskClass::kPupil};
     add(pupil);
   }
   {

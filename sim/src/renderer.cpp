@@ -81,6 +81,11 @@ class Tracer {
         case FaceKind::kDiffuse:
           if (!mask_only) out.radiance += b.weight * face.albedo * kInvPi * direct(*hit, facing);
           break;
+        case FaceKind::kRetina:
+          if (!mask_only && face.albedo > 0.0)
+            out.radiance +=
+                b.weight * iris_.retro_radiance(-b.ray.direction, face.albedo, scene_.eye.retro_lobe);
+          break;
         case FaceKind::kIris:
           if (!mask_only) out.radiance += b.weight * face.albedo * kInvPi * iris_.irradiance(hit->point);
           break;

@@ -71,6 +71,51 @@ void override_medium(const JsonDocument& doc, ObjectReader& r, const std::string
     if (s.medium_after.name == original) s.medium_after = medium;
 }
 
+/// The cornea's shape from the scene: radii, the anterior conic constant and the central thickness
+/// replace the system's (either surface becomes a conic), then must not cross over the posterior
+/// surface's aperture.
+void override_cornea(ObjectReader& r, optics::System& system) {
+  optics::SystemSurface& front = system.surfaces[0];
+  optics::SystemSurface& back = system.surfaces[1];
+  const auto conic_of = [](const optics::Shape& shape) {
+    const auto* c = std::get_if<optics::Conic>(&shape);
+    return c ? c->conic : 0.0;
+  };
+  const auto radius = [&](const std::string& key, const optics::SystemSurface& surface) {
+    const double c = optics::vertex_curvature(surface.surface.shape);
+    const double value = r.number_or(key, c != 0.0 ? 1.0 / c : 0.0);
+    if (!(std::abs(value) >= 1.0 && std::abs(value) <= 100.0))
+      r.fail(key, key + " must lie within 1 … 100 mm");
+    return value;
+  };
+  if (r.has("cornea_anterior_radius_mm") || r.has("cornea_conic")) {
+    const double radius_mm = radius("cornea_anterior_radius_mm", front);
+    const double k = r.number_or("cornea_conic", conic_of(front.surface.shape));
+    if (!(k > -5.0 && k < 5.0)) r.fail("cornea_conic", "cornea_conic must lie within (−5, 5)");
+    front.surface.shape = optics::Conic{1.0 / radius_mm, k};
+    if (optics::sag_domain_radius(front.surface.shape) <=
+        optics::aperture_outer_radius(front.surface.aperture))
+      r.fail("cornea_conic", "the cornea's sag is undefined inside its aperture with this radius and conic");
+  }
+  if (r.has("cornea_posterior_radius_mm")) {
+    const double radius_mm = radius("cornea_posterior_radius_mm", back);
+    back.surface.shape = optics::Conic{1.0 / radius_mm, conic_of(back.surface.shape)};
+    if (optics::sag_domain_radius(back.surface.shape) <= optics::aperture_outer_radius(back.surface.aperture))
+      r.fail("cornea_posterior_radius_mm", "the posterior cornea's sag is undefined inside its aperture");
+  }
+  if (r.has("cornea_thickness_mm")) front.thickness = positive(r, "cornea_thickness_mm", front.thickness);
+  const double r_max = optics::aperture_outer_radius(back.surface.aperture);
+  for (int k = 0; k <= 64; ++k) {
+    const double rr = r_max * k / 64.0;
+    const double gap = front.thickness + optics::sag(back.surface.shape, rr * rr) -
+                       optics::sag(front.surface.shape, rr * rr);
+    if (!(gap > 0.0))
+      r.fail(r.has("cornea_thickness_mm") ? "cornea_thickness_mm" : "cornea_posterior_radius_mm",
+             "the cornea's surfaces cross at r = " + format_number(rr) + " mm (thickness " +
+                 format_number(gap) + " mm)");
+  }
+}
+
 Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
   ObjectReader r(doc, pointer);
   Eye eye;
@@ -98,11 +143,15 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
     r.fail("pupil_diameter_mm", "the pupil (" + format_number(pupil_diameter) +
                                     " mm) must be smaller than the iris (" +
                                     format_number(2 * eye.iris_radius) + " mm)");
+  override_cornea(r, eye.optics);
   // The pupil is the eye system's aperture stop.
   eye.optics.surfaces[eye.optics.stop_index()].surface.aperture = optics::CircularAperture{eye.pupil_radius};
   eye.iris_albedo = fraction(r, "iris_albedo", eye.iris_albedo);
   eye.sclera_albedo = fraction(r, "sclera_albedo", eye.sclera_albedo);
   eye.eyelid_openness = fraction(r, "eyelid_openness", 1.0);
+  eye.retina_retroreflectance = fraction(r, "retina_retroreflectance", 0.0);
+  eye.retro_lobe = angle_deg(r, "retro_lobe_deg", 2.0, 60.0);
+  if (!(eye.retro_lobe >= 0.1 * kDeg)) r.fail("retro_lobe_deg", "retro_lobe_deg must lie within [0.1, 60]");
   if (r.has("eyelids")) {
     const std::string name = r.string("eyelids");
     const std::filesystem::path base = std::filesystem::path(doc.file()).parent_path();

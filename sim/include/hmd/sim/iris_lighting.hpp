@@ -34,6 +34,13 @@ class IrisLighting {
   /// bending): the cheap estimate this replaces, for measuring its error.
   double irradiance_straight(const Vec3& point_in_hmd) const;
 
+  /// The bright-pupil term: the radiance (W/(mm²·sr)) leaving the pupil along `towards_cornea`
+  /// (unit, in the aqueous) when the retina returns `reflectance` of the light entering the pupil
+  /// into a Gaussian lobe of width `lobe` (rad) round each LED's direction: ρ·E·exp(−α²/2σ²)/(2πσ²)
+  /// (the lobe's projected solid angle is 1 for σ ≪ 1). Each LED's irradiance and direction at the
+  /// pupil centre stand for the whole pupil.
+  double retro_radiance(const Vec3& towards_cornea, double reflectance, double lobe) const;
+
   double inner_radius() const { return r0_; }  ///< mm
   double outer_radius() const { return r1_; }  ///< mm
   Pose hmd_from_iris() const { return hmd_from_iris_; }
@@ -47,6 +54,12 @@ class IrisLighting {
   optics::Chain out_, in_;  ///< iris → air through the cornea, and LED → iris plane
   int cornea_ = -1;         ///< the anterior cornea's primitive
   std::vector<double> grid_;
+  struct Incident {
+    double irradiance = 0.0;         ///< W/mm²
+    Vec3 direction = Vec3::UnitZ();  ///< from the point towards the cornea along the light's path
+  };
+  Incident incident(const Vec3& point_in_hmd, const Light& light) const;
+  std::vector<Incident> pupil_;  ///< per light, at the pupil centre
 };
 
 }  // namespace hmd::sim

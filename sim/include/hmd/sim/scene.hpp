@@ -35,7 +35,11 @@ struct Eye {
   std::string eyelids_file;
   std::vector<TriangleMesh> eyelids;
   double eyelid_openness = 1.0;  ///< 0 closed … 1 open
-  Pose hmd_from_orbit() const;   ///< the eye's rest frame (fixed to the head)
+  /// The bright-pupil term: the fraction of the light entering the pupil that the retina returns,
+  /// into a Gaussian lobe of this width round the direction it came from (IrisLighting).
+  double retina_retroreflectance = 0.0;
+  double retro_lobe = 0.035;    ///< rad (2°)
+  Pose hmd_from_orbit() const;  ///< the eye's rest frame (fixed to the head)
 
   /// The eye frame: origin at the rotation centre, +z the optical axis out of the eye, +y up at rest.
   Pose hmd_from_eye() const;
