@@ -12,6 +12,7 @@ add_library(hmd_sim
   src/scene.cpp
   src/scene_file.cpp
   src/sensor.cpp
+  src/surface_lighting.cpp
   src/system_file.cpp)
 add_library(hmd::sim ALIAS hmd_sim)
 target_include_directories(hmd_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -83,7 +83,7 @@ int circle_roots(double od, double oo, double a, double r, double& t0, double& t
 
 /// Möller–Trumbore in double; the normal is the triangle's geometric normal (its winding's).
 bool intersect_triangle(const MeshShape& mesh, int triangle, const Ray& ray, double t_min, double t_max,
-                        double& t, Vec3& normal) {
+                        Hit& out) {
   const auto& tri = mesh.triangles[triangle];
   const Vec3& a = mesh.vertices[tri[0]];
   const Vec3 e1 = mesh.vertices[tri[1]] - a, e2 = mesh.vertices[tri[2]] - a;
@@ -99,8 +99,11 @@ bool intersect_triangle(const MeshShape& mesh, int triangle, const Ray& ray, dou
   if (v < 0.0 || u + v > 1.0) return false;
   const double hit = e2.dot(q) * inv;
   if (hit <= t_min || hit >= t_max) return false;
-  t = hit;
-  normal = e1.cross(e2).normalized();
+  out.t = hit;
+  out.normal = e1.cross(e2).normalized();
+  out.part = triangle;
+  out.u = u;
+  out.v = v;
   return true;
 }
 
@@ -197,17 +200,18 @@ void bounds_callback(const RTCBoundsFunctionArguments* args) {
 }
 
 /// Tests primitive `index` against the query's double ray; true when it hits closer than t_best.
-bool test_primitive(Query& q, int index, unsigned part, double& t, Vec3& normal_in_hmd) {
+bool test_primitive(Query& q, int index, unsigned part, Hit& hit) {
   if (index == q.skip) return false;
   const Primitive& p = (*q.primitives)[index];
+  hit.primitive = index;
   if (const auto* mesh = std::get_if<MeshShape>(&p.shape))  // vertices in the HMD frame
     return intersect_triangle(*mesh, static_cast<int>(part), q.ray, index == q.from ? kSelfHitMm : 0.0,
-                              q.t_best, t, normal_in_hmd);
+                              q.t_best, hit);
   const Pose& local_from_hmd = (*q.local_from_hmd)[index];
   const Ray local = optics::transform(local_from_hmd, q.ray);
   Vec3 n;
-  if (!intersect_local(p, local, index == q.from ? kSelfHitMm : 0.0, q.t_best, t, n)) return false;
-  normal_in_hmd = p.hmd_from_local.linear() * n;
+  if (!intersect_local(p, local, index == q.from ? kSelfHitMm : 0.0, q.t_best, hit.t, n)) return false;
+  hit.normal = p.hmd_from_local.linear() * n;
   return true;
 }
 
@@ -218,33 +222,29 @@ float float_above(double t) {
 
 /// The shared start of both callbacks: the query and whether this primitive is hit closer.
 template <class Arguments>
-bool callback_hit(const Arguments* args, Query*& q, int& index, double& t, Vec3& normal) {
+bool callback_hit(const Arguments* args, Query*& q, Hit& hit) {
   if (args->N != 1 || !args->valid[0]) return false;
   q = reinterpret_cast<Query*>(args->context);
-  index = static_cast<const Slot*>(args->geometryUserPtr)->index;
-  return test_primitive(*q, index, args->primID, t, normal);
+  return test_primitive(*q, static_cast<const Slot*>(args->geometryUserPtr)->index, args->primID, hit);
 }
 
 void intersect_callback(const RTCIntersectFunctionNArguments* args) {
   Query* q = nullptr;
-  int index = -1;
-  double t = 0.0;
-  Vec3 normal;
-  if (!callback_hit(args, q, index, t, normal)) return;
-  q->t_best = t;
-  q->hit = Hit{index, t, q->ray.at(t), normal};
+  Hit hit;
+  if (!callback_hit(args, q, hit)) return;
+  q->t_best = hit.t;
+  hit.point = q->ray.at(hit.t);
+  q->hit = hit;
   auto* rayhit = reinterpret_cast<RTCRayHit*>(args->rayhit);
-  rayhit->ray.tfar = float_above(t);
+  rayhit->ray.tfar = float_above(hit.t);
   rayhit->hit.geomID = args->geomID;
   rayhit->hit.primID = args->primID;
 }
 
 void occluded_callback(const RTCOccludedFunctionNArguments* args) {
   Query* q = nullptr;
-  int index = -1;
-  double t = 0.0;
-  Vec3 normal;
-  if (!callback_hit(args, q, index, t, normal)) return;
+  Hit hit;
+  if (!callback_hit(args, q, hit)) return;
   q->occluded = true;
   reinterpret_cast<RTCRay*>(args->ray)->tfar = -std::numeric_limits<float>::infinity();
 }

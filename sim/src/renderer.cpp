@@ -10,6 +10,7 @@
 
 #include "hmd/optics/interaction.hpp"
 #include "hmd/sim/random.hpp"
+#include "hmd/sim/surface_lighting.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -41,14 +42,13 @@ bool is_specular(FaceKind kind) {
 class Tracer {
  public:
   Tracer(const Scene& scene, const RenderGeometry& geometry, const IrisLighting& iris,
-         const RenderOptions& options, std::uint64_t key)
+         const SurfaceLighting& surfaces, const RenderOptions& options, std::uint64_t key)
       : scene_(scene),
         geometry_(geometry),
         iris_(iris),
+        surfaces_(surfaces),
         options_(options),
-        rng_(options.seed, key),
-        mirror_(geometry.primitives()[geometry.mirror_front()]),
-        mirror_from_hmd_(mirror_.hmd_from_local.inverse()) {}
+        rng_(options.seed, key) {}
 
   RayRadiance run(const Ray& camera_ray, bool mask_only) {
     RayRadiance out;
@@ -79,7 +79,9 @@ class Tracer {
           }
           break;
         case FaceKind::kDiffuse:
-          if (!mask_only) out.radiance += b.weight * face.albedo * kInvPi * direct(*hit, facing);
+          if (!mask_only)
+            out.radiance += b.weight * face.albedo * kInvPi *
+                            surfaces_.irradiance(*hit, front, facing, stats.shadow_rays);
           break;
         case FaceKind::kRetina:
           if (!mask_only && face.albedo > 0.0)
@@ -91,7 +93,9 @@ class Tracer {
           break;
         case FaceKind::kWetDiffuse: {
           const double r = optics::fresnel(cos_i, n1, n2).R();
-          if (!mask_only) out.radiance += b.weight * (1.0 - r) * face.albedo * kInvPi * direct(*hit, facing);
+          if (!mask_only)
+            out.radiance += b.weight * (1.0 - r) * face.albedo * kInvPi *
+                            surfaces_.irradiance(*hit, front, facing, stats.shadow_rays);
           push(Ray{hit->point, reflected}, b.weight * r, hit->primitive, b.depth, false, mask_only);
           break;
         }
@@ -150,56 +154,13 @@ class Tracer {
     stack_[top_++] = Branch{ray, weight, from, depth + 1, main};
   }
 
-  /// Irradiance (W/mm²) at a diffuse point from every light, straight and by way of the hot
-  /// mirror's coated face (its plane mirror image; the camera-side LEDs light the reflective ring so).
-  /// A shadow segment that meets any surface, refracting ones included, is blocked.
-  double direct(const Hit& hit, const Vec3& normal) {
-    double e = 0.0;
-    const Vec3 mn = mirror_.hmd_from_local.linear().col(2), mo = mirror_.hmd_from_local.translation();
-    const double h = (hit.point - mo).dot(mn);
-    for (const Light& light : geometry_.lights()) {
-      const Vec3 v = light.position - hit.point;
-      const double d2 = v.squaredNorm();
-      const Vec3 w = v / std::sqrt(d2);
-      const double cos_s = w.dot(normal);
-      const double intensity = light.profile.intensity(-w.dot(light.axis));
-      if (cos_s > 0.0 && intensity > 0.0) {
-        ++stats.shadow_rays;
-        if (!geometry_.occluded(hit.point, hit.primitive, light.position, light.primitive))
-          e += intensity * cos_s / d2;
-      }
-      const double hl = (light.position - mo).dot(mn);
-      if (h <= 0.0 || hl <= 0.0) continue;
-      const Vec3 image = light.position - 2.0 * hl * mn;
-      const Vec3 v2 = image - hit.point;
-      const double d2m = v2.squaredNorm();
-      const Vec3 w2 = v2 / std::sqrt(d2m);
-      const double cos_m = -w2.dot(mn), cos_s2 = w2.dot(normal);
-      if (cos_m <= 0.0 || cos_s2 <= 0.0) continue;
-      const Vec3 m = hit.point + (h / cos_m) * w2;
-      const Vec3 m_local = mirror_from_hmd_ * m;
-      const optics::Surface& face = std::get<SagShape>(mirror_.shape).surface;
-      if (!optics::inside_aperture(face.aperture, m_local.x(), m_local.y())) continue;
-      const double intensity2 = light.profile.intensity((m - light.position).normalized().dot(light.axis));
-      if (intensity2 <= 0.0) continue;
-      const double r = mirror_.coating->reflectance(scene_.wavelength_nm, std::acos(std::min(1.0, cos_m)));
-      stats.shadow_rays += 2;
-      if (geometry_.occluded(hit.point, hit.primitive, m, geometry_.mirror_front()) ||
-          geometry_.occluded(m, geometry_.mirror_front(), light.position, light.primitive))
-        continue;
-      e += intensity2 * r * cos_s2 / d2m;
-    }
-    return e;
-  }
-
   static constexpr int kStack = 64;
   const Scene& scene_;
   const RenderGeometry& geometry_;
   const IrisLighting& iris_;
+  const SurfaceLighting& surfaces_;
   const RenderOptions& options_;
   Rng rng_;
-  const Primitive& mirror_;
-  Pose mirror_from_hmd_;
   Branch stack_[kStack];
   int top_ = 0;
 };
@@ -245,7 +206,11 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   const RenderGeometry geometry(scene);
   const auto t0 = Clock::now();
   std::optional<IrisLighting> iris;
-  arena.execute([&] { iris.emplace(scene, geometry); });
+  std::optional<SurfaceLighting> surfaces;
+  arena.execute([&] {
+    iris.emplace(scene, geometry);
+    surfaces.emplace(scene, geometry);
+  });
   const auto t1 = Clock::now();
   const int grid = static_cast<int>(std::lround(std::sqrt(options.spp)));
   const bool stratified = grid * grid == options.spp;
@@ -266,7 +231,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
         const std::uint64_t pixel = static_cast<std::uint64_t>(y) * cam.width + x;
         double sum = 0.0;
         for (int s = 0; s < options.spp; ++s) {
-          Tracer tracer(scene, geometry, *iris, options, pixel * kMaxSamples + s);
+          Tracer tracer(scene, geometry, *iris, *surfaces, options, pixel * kMaxSamples + s);
           Rng& rng = tracer.rng();
           double u = rng.uniform(), v = rng.uniform();
           if (stratified) {
@@ -282,7 +247,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
         }
         out.radiance[pixel] = static_cast<float>(1e6 * sum / options.spp);  // W/mm² → W/m²
         if (const std::optional<Ray> centre = camera_ray(scene, optics::Vec2(x, y), 0.0, 0.0)) {
-          Tracer tracer(scene, geometry, *iris, options, 0);
+          Tracer tracer(scene, geometry, *iris, *surfaces, options, 0);
           out.mask[pixel] = static_cast<std::uint8_t>(tracer.run(*centre, true).mask);
         }
       }

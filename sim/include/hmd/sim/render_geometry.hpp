@@ -97,6 +97,8 @@ struct Hit {
   double t = 0.0;
   Vec3 point = Vec3::Zero();
   Vec3 normal = Vec3::UnitZ();  ///< unit, HMD frame, pointing to the front face
+  int part = 0;                 ///< meshes: the triangle
+  double u = 0.0, v = 0.0;      ///< meshes: barycentric weights of the triangle's 2nd and 3rd vertex
 };
 
 /// The scene's primitives and an Embree BVH over them. Thread-safe for queries after construction.

@@ -1,0 +1,60 @@
+// Direct light on the diffuse surfaces outside the eye: next-event estimation to every light, each a
+// point at its disc's centre, straight and by way of the hot mirror's coated face (the light's
+// mirror image). A shadow segment that meets any surface, refracting ones included, is blocked
+// (docs/rendering.md says why that is exact here). Irradiance in W/mm².
+//
+// Per frame, the irradiance of the skin meshes (at every vertex, both faces) and of the sclera (on a
+// grid over the eyeball) is computed once, with which lights each node sees. A hit whose surrounding
+// nodes all see the same lights is interpolated (the irradiance is smooth there); one near a shadow
+// edge, where they differ, is computed exactly. The error is measured in tests/render_test.cpp.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "hmd/sim/render_geometry.hpp"
+
+namespace hmd::sim {
+
+/// The exact direct irradiance at a hit on a diffuse surface whose facing normal is `normal`.
+/// Counts its occlusion queries in `shadow_rays`; `visibility`, when given, receives a hash of which
+/// light paths reach the point.
+double direct_irradiance(const Scene& scene, const RenderGeometry& geometry, const Hit& hit,
+                         const Vec3& normal, std::uint64_t& shadow_rays, std::uint64_t* visibility = nullptr);
+
+struct SurfaceLightingOptions {
+  int sclera_polar = 48;       ///< grid rows from the limbus to 120° off the optical axis
+  int sclera_azimuthal = 128;  ///< grid columns round the eye
+  std::string validate() const;
+};
+
+class SurfaceLighting {
+ public:
+  /// Solves every cache node (in parallel, deterministically).
+  SurfaceLighting(const Scene& scene, const RenderGeometry& geometry,
+                  const SurfaceLightingOptions& options = {});
+  /// The interpolated irradiance at a hit on a cached surface (seen from side `front`); the exact
+  /// one (direct_irradiance) elsewhere.
+  double irradiance(const Hit& hit, bool front, const Vec3& normal, std::uint64_t& shadow_rays) const;
+  /// The normal a hit is shaded with on side `front`: on meshes the vertex normals (area-weighted
+  /// means of their faces') interpolated, so the skin shades smoothly; else the facing normal.
+  Vec3 shading_normal(const Hit& hit, bool front) const;
+
+ private:
+  const Scene& scene_;
+  const RenderGeometry& geometry_;
+  SurfaceLightingOptions options_;
+  int sclera_ = -1;
+  Pose eye_from_hmd_;
+  double theta0_ = 0.0, theta1_ = 0.0;  ///< the sclera grid's polar range, rad from the optical axis
+  struct Node {
+    double irradiance = 0.0;
+    std::uint64_t visibility = 0;
+  };
+  std::vector<Node> sclera_grid_;
+  /// Per primitive (empty unless a mesh): irradiance at each vertex for the front and back faces.
+  std::vector<std::vector<Node>> front_, back_;
+  std::vector<std::vector<Vec3>> normals_;  ///< per mesh primitive: unit vertex normals
+};
+
+}  // namespace hmd::sim
