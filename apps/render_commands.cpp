@@ -60,10 +60,12 @@ struct AssetFlags {
 
 void run_eyelid_asset(const AssetFlags& f) {
   if (const std::string problem = f.options.validate(); !problem.empty()) throw InputError(problem);
-  const sim::MorphMesh mesh = sim::generate_eyelids(f.options);
-  sim::write_gltf(mesh, f.output);
-  std::printf("wrote %s: %zu vertices, %zu triangles, morph targets closed, gaze_up_30\n", f.output.c_str(),
-              mesh.positions.size(), mesh.triangles.size());
+  const std::vector<sim::MorphMesh> meshes{sim::generate_eyelids(f.options), sim::generate_lashes(f.options)};
+  sim::write_gltf(meshes, f.output);
+  for (const sim::MorphMesh& m : meshes)
+    std::printf("%s: %zu vertices, %zu triangles, morph targets closed, gaze_up_30\n", m.name.c_str(),
+                m.positions.size(), m.triangles.size());
+  std::printf("wrote %s\n", f.output.c_str());
 }
 
 }  // namespace

@@ -30,9 +30,11 @@ void expect_same_positions(const std::vector<Vec3>& a, const std::vector<Vec3>& 
 TEST(Mesh, EyelidsRoundTripThroughGltfWithTheirMorphTargets) {
   const MorphMesh mesh = generate_eyelids();
   const std::string path = ::testing::TempDir() + "/lids.gltf";
-  write_gltf(mesh, path);
+  write_gltf({mesh, generate_lashes()}, path);
   const std::vector<TriangleMesh> open = load_gltf(path);
-  ASSERT_EQ(open.size(), 1u);
+  ASSERT_EQ(open.size(), 2u);
+  EXPECT_EQ(open[1].material, "lashes");
+  EXPECT_EQ(open[1].triangles, generate_lashes().triangles);
   EXPECT_EQ(open[0].triangles, mesh.triangles);
   EXPECT_EQ(open[0].material, "skin");
   EXPECT_NEAR(open[0].albedo, 0.5, 1e-12);
@@ -46,10 +48,12 @@ TEST(Mesh, EyelidsRoundTripThroughGltfWithTheirMorphTargets) {
 TEST(Mesh, TheCommittedAssetIsWhatTheGeneratorMakes) {
   // assets/eyelids.gltf is `hmdsim assets eyelids -o assets/eyelids.gltf`: regenerate it if this fails.
   const std::vector<TriangleMesh> committed = load_gltf(test::source_path("assets/eyelids.gltf"));
-  const MorphMesh mesh = generate_eyelids();
-  ASSERT_EQ(committed.size(), 1u);
+  const MorphMesh mesh = generate_eyelids(), lashes = generate_lashes();
+  ASSERT_EQ(committed.size(), 2u);
   EXPECT_EQ(committed[0].triangles, mesh.triangles);
   expect_same_positions(committed[0].positions, mesh.positions, kFloatMm);
+  EXPECT_EQ(committed[1].triangles, lashes.triangles);
+  expect_same_positions(committed[1].positions, lashes.positions, kFloatMm);
 }
 
 TEST(Mesh, TrianglesFaceOutwardsAndLieOnTheLidSphere) {

@@ -73,7 +73,65 @@ std::vector<Vec3> eyelid_positions(const EyelidOptions& o, double closed, double
   return p;
 }
 
+/// Lashes: curved, tapering ribbons rooted along each lid margin, curling away from the eye.
+constexpr int kUpperLashes = 64, kLowerLashes = 36, kLashSegments = 4;
+constexpr double kUpperLashMm = 8.0, kLowerLashMm = 5.0, kLashWidthMm = 0.12;
+
+std::vector<Vec3> lash_positions(const EyelidOptions& o, double closed, double gaze_up) {
+  std::vector<Vec3> p;
+  for (int lid = 0; lid < 2; ++lid) {
+    const int count = lid == 0 ? kUpperLashes : kLowerLashes;
+    const double length = lid == 0 ? kUpperLashMm : kLowerLashMm, up = lid == 0 ? 1.0 : -1.0;
+    for (int k = 0; k < count; ++k) {
+      const double u = 0.85 * kFissureHalfWidth * (2.0 * (k + 0.5) / count - 1.0);
+      const Margins m = margins(u, closed, gaze_up);
+      const double v = lid == 0 ? m.upper : m.lower;
+      const Vec3 radial = on_sphere(1.0, u, v);
+      const Vec3 across(std::cos(u), 0.0, -std::sin(u));
+      const Vec3 along(-std::sin(u) * std::sin(v), std::cos(v), -std::cos(u) * std::sin(v));
+      Vec3 point = on_sphere(o.lid_radius - 0.2, u, v);
+      for (int j = 0; j <= kLashSegments; ++j) {
+        const double s = static_cast<double>(j) / kLashSegments;
+        const double half_width = 0.5 * kLashWidthMm * (1.0 - 0.6 * s);
+        p.push_back(point - half_width * across);
+        p.push_back(point + half_width * across);
+        const double angle = (25.0 + 55.0 * s) * kDeg;  // from the radial towards the lid's "up"
+        point += (length / kLashSegments) * (std::cos(angle) * radial + up * std::sin(angle) * along);
+      }
+    }
+  }
+  return p;
+}
+
+/// The positions and morph targets of a mesh whose positions are a function of (closed, gaze_up).
+template <class Positions>
+void add_lid_targets(MorphMesh& mesh, const Positions& positions) {
+  mesh.positions = positions(0.0, 0.0);
+  const std::vector<Vec3> closed = positions(1.0, 0.0), up = positions(0.0, 1.0);
+  mesh.target_names = {"closed", "gaze_up_30"};
+  mesh.targets.assign(2, {});
+  for (size_t i = 0; i < mesh.positions.size(); ++i) {
+    mesh.targets[0].push_back(closed[i] - mesh.positions[i]);
+    mesh.targets[1].push_back(up[i] - mesh.positions[i]);
+  }
+}
+
 }  // namespace
+
+MorphMesh generate_lashes(const EyelidOptions& o) {
+  MorphMesh mesh;
+  mesh.name = "lashes";
+  mesh.material = "lashes";
+  mesh.albedo = 0.15;
+  add_lid_targets(mesh, [&](double closed, double up) { return lash_positions(o, closed, up); });
+  for (int lash = 0; lash < kUpperLashes + kLowerLashes; ++lash)
+    for (int j = 0; j < kLashSegments; ++j) {
+      const int a = lash * 2 * (kLashSegments + 1) + 2 * j;
+      mesh.triangles.push_back({a, a + 1, a + 2});
+      mesh.triangles.push_back({a + 1, a + 3, a + 2});
+    }
+  return mesh;
+}
 
 std::string EyelidOptions::validate() const {
   if (!(margin_radius > 0.0 && lid_radius > margin_radius)) return "need 0 < margin_radius < lid_radius";
@@ -87,14 +145,7 @@ MorphMesh generate_eyelids(const EyelidOptions& o) {
   mesh.name = "eyelids";
   mesh.material = "skin";
   mesh.albedo = 0.5;
-  mesh.positions = eyelid_positions(o, 0.0, 0.0);
-  const std::vector<Vec3> closed = eyelid_positions(o, 1.0, 0.0), up = eyelid_positions(o, 0.0, 1.0);
-  mesh.target_names = {"closed", "gaze_up_30"};
-  mesh.targets.resize(2);
-  for (size_t i = 0; i < mesh.positions.size(); ++i) {
-    mesh.targets[0].push_back(closed[i] - mesh.positions[i]);
-    mesh.targets[1].push_back(up[i] - mesh.positions[i]);
-  }
+  add_lid_targets(mesh, [&](double closed, double up) { return eyelid_positions(o, closed, up); });
   // Each lid: columns × (rows + 1) quads, wound so the normals face outwards (+radial).
   const int per_column = o.rows + 2;
   for (int lid = 0; lid < 2; ++lid) {
@@ -159,45 +210,47 @@ int add_positions(tinygltf::Model& model, tinygltf::Buffer& buffer, const std::v
 
 }  // namespace
 
-void write_gltf(const MorphMesh& mesh, const std::string& path) {
+void write_gltf(const std::vector<MorphMesh>& meshes, const std::string& path) {
   tinygltf::Model model;
   model.asset.version = "2.0";
   model.asset.generator = "hmdsim";
   tinygltf::Buffer buffer;
-  tinygltf::Primitive prim;
-  prim.mode = TINYGLTF_MODE_TRIANGLES;
-  prim.attributes["POSITION"] = add_positions(model, buffer, mesh.positions);
-  for (const auto& target : mesh.targets)
-    prim.targets.push_back({{"POSITION", add_positions(model, buffer, target)}});
-  std::vector<std::uint32_t> indices;
-  for (const auto& t : mesh.triangles)
-    for (int i : t) indices.push_back(static_cast<std::uint32_t>(i));
-  prim.indices = add_accessor(model, buffer, indices, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER,
-                              TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, indices.size());
-  model.buffers.push_back(buffer);
-  tinygltf::Material material;
-  material.name = mesh.material;
-  material.doubleSided = true;
-  material.pbrMetallicRoughness.baseColorFactor = {mesh.albedo, mesh.albedo, mesh.albedo, 1.0};
-  material.pbrMetallicRoughness.metallicFactor = 0.0;
-  model.materials.push_back(material);
-  prim.material = 0;
-  tinygltf::Mesh m;
-  m.name = mesh.name;
-  m.primitives.push_back(prim);
-  m.weights.assign(mesh.targets.size(), 0.0);
-  tinygltf::Value::Array names;
-  for (const std::string& n : mesh.target_names) names.emplace_back(n);
-  tinygltf::Value::Object extras;
-  extras["targetNames"] = tinygltf::Value(names);
-  m.extras = tinygltf::Value(extras);
-  model.meshes.push_back(m);
-  tinygltf::Node node;
-  node.name = mesh.name;
-  node.mesh = 0;
-  model.nodes.push_back(node);
   tinygltf::Scene scene;
-  scene.nodes.push_back(0);
+  for (const MorphMesh& mesh : meshes) {
+    tinygltf::Primitive prim;
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    prim.attributes["POSITION"] = add_positions(model, buffer, mesh.positions);
+    for (const auto& target : mesh.targets)
+      prim.targets.push_back({{"POSITION", add_positions(model, buffer, target)}});
+    std::vector<std::uint32_t> indices;
+    for (const auto& t : mesh.triangles)
+      for (int i : t) indices.push_back(static_cast<std::uint32_t>(i));
+    prim.indices = add_accessor(model, buffer, indices, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER,
+                                TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, indices.size());
+    tinygltf::Material material;
+    material.name = mesh.material;
+    material.doubleSided = true;
+    material.pbrMetallicRoughness.baseColorFactor = {mesh.albedo, mesh.albedo, mesh.albedo, 1.0};
+    material.pbrMetallicRoughness.metallicFactor = 0.0;
+    prim.material = static_cast<int>(model.materials.size());
+    model.materials.push_back(material);
+    tinygltf::Mesh m;
+    m.name = mesh.name;
+    m.primitives.push_back(prim);
+    m.weights.assign(mesh.targets.size(), 0.0);
+    tinygltf::Value::Array names;
+    for (const std::string& n : mesh.target_names) names.emplace_back(n);
+    tinygltf::Value::Object extras;
+    extras["targetNames"] = tinygltf::Value(names);
+    m.extras = tinygltf::Value(extras);
+    tinygltf::Node node;
+    node.name = mesh.name;
+    node.mesh = static_cast<int>(model.meshes.size());
+    model.meshes.push_back(m);
+    scene.nodes.push_back(static_cast<int>(model.nodes.size()));
+    model.nodes.push_back(node);
+  }
+  model.buffers.push_back(buffer);
   model.scenes.push_back(scene);
   model.defaultScene = 0;
   std::ostringstream out;

@@ -166,6 +166,7 @@ struct Query {
   double t_best = 0.0;
   Hit hit;
   bool occluded = false;
+  bool shadow = false;  ///< an occlusion query (shadow ray)
 };
 
 /// What each Embree geometry's user pointer points to.
@@ -203,6 +204,7 @@ void bounds_callback(const RTCBoundsFunctionArguments* args) {
 bool test_primitive(Query& q, int index, unsigned part, Hit& hit) {
   if (index == q.skip) return false;
   const Primitive& p = (*q.primitives)[index];
+  if (q.shadow && !p.casts_shadows) return false;
   hit.primitive = index;
   if (const auto* mesh = std::get_if<MeshShape>(&p.shape))  // vertices in the HMD frame
     return intersect_triangle(*mesh, static_cast<int>(part), q.ray, index == q.from ? kSelfHitMm : 0.0,
@@ -430,6 +432,7 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     mesh.triangles = m.triangles;
     p.shape = std::move(mesh);
     p.front = p.back = diffuse(m.albedo, MaskClass::kSkin);
+    p.casts_shadows = m.material != "lashes";
     add(p);
   }
 
@@ -611,6 +614,7 @@ bool RenderGeometry::occluded(const Vec3& from_point, int from, const Vec3& to_p
   q.ray = Ray{from_point, delta / distance};
   q.from = from;
   q.skip = to;
+  q.shadow = true;
   q.t_best = distance - kSelfHitMm;  // nothing at the end point itself counts
   RTCRay ray = embree_ray(q.ray, distance);
   rtcOccluded1(impl_->scene, &q.context, &ray);

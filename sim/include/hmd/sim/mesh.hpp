@@ -45,9 +45,12 @@ struct EyelidOptions {
   std::string validate() const;
 };
 MorphMesh generate_eyelids(const EyelidOptions& options = {});
+/// Eyelashes along both lid margins (64 upper, 8 mm; 36 lower, 5 mm; 0.12 mm wide, tapering,
+/// curling away from the eye), with the same morph targets so they follow the lids.
+MorphMesh generate_lashes(const EyelidOptions& options = {});
 
-/// Writes a single-file glTF 2.0 (.gltf, buffers embedded) in metres, atomically.
-void write_gltf(const MorphMesh& mesh, const std::string& path);
+/// Writes a single-file glTF 2.0 (.gltf, buffers embedded) in metres, one node per mesh, atomically.
+void write_gltf(const std::vector<MorphMesh>& meshes, const std::string& path);
 
 /// Loads every triangle primitive of a glTF file's default scene with node transforms applied,
 /// morph targets blended by name (`weights`; unnamed targets get the file's default weights).

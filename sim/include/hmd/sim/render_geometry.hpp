@@ -80,6 +80,9 @@ struct Primitive {
   double n_front = 1.0, n_back = 1.0;  ///< indices on either side (dielectrics and the mirror)
   const optics::HotMirrorCoating* coating = nullptr;
   int light = -1;  ///< for emitters: the light index
+  /// False for the eyelashes: shadow rays pass them (their thin shadows are left out, so the
+  /// lighting caches stay smooth under them); camera rays and label paths still meet them.
+  bool casts_shadows = true;
 };
 
 /// A light for next-event estimation: an LED treated as a point at its disc's centre (the disc is
