@@ -97,7 +97,7 @@ TEST(Mesh, AClosedEyeHidesThePupilAndEveryGlint) {
   EXPECT_EQ(labels.pupil_edge_unsolved, 64);
   for (const GlintLabel& g : labels.glints) {
     EXPECT_TRUE(g.occluded);
-    EXPECT_EQ(g.status, "occluded by eyelids_eyelids");
+    EXPECT_EQ(g.status.rfind("occluded by eyelids_", 0), 0u) << g.status;  // the lids or the lashes
   }
   RenderOptions o;
   o.spp = 1;
