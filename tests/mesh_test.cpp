@@ -121,6 +121,63 @@ TEST(Mesh, AClosedEyeHidesThePupilAndEveryGlint) {
   EXPECT_FALSE(partial.pupil_ellipse);
 }
 
+TEST(Mesh, ExtraSceneMeshesArePlacedRenderedAndOccludeLabels) {
+  // A 5 mm square plate (glTF, metres) placed by the scene between the lens and the cornea, 4×
+  // scaled and turned 90° about x so that it faces the lens: it hides the pupil in the mask and
+  // every glint in the labels.
+  MorphMesh plate;
+  plate.name = "plate";
+  plate.material = "plastic";
+  plate.positions = {Vec3(-2.5, -2.5, 0), Vec3(2.5, -2.5, 0), Vec3(2.5, 2.5, 0), Vec3(-2.5, 2.5, 0)};
+  for (Vec3& p : plate.positions) p = Vec3(p.x(), 0.0, p.y());  // in the xz plane: faces ±y
+  plate.triangles = {{0, 1, 2}, {0, 2, 3}};
+  const std::string dir = ::testing::TempDir();
+  write_gltf({plate}, dir + "/plate.gltf");
+  const std::string scene = test::write_temp(
+      "plate_scene.json",
+      std::string(R"({"format": "hmdsim.scene/1", "name": "plate", "eye": {"system": ")") +
+          test::source_path("scenes/eyes/navarro1985.json") + R"(", "center_mm": [32, 0, 78.5]},
+       "headset": {"lens": {"system": ")" +
+          test::source_path("scenes/lenses/dk1.json") +
+          R"(", "eye_side_vertex_mm": [32, 0, 52]},
+         "led_ring": {"center_mm": [32, 0, 49]}, "hot_mirror": {"center_mm": [40, 0, 20]},
+         "camera": {"resolution_px": [640, 480], "diagonal_fov_deg": 56, "position_mm": [70.225, 0, 46.2],
+                    "look_at_mm": [40, 0, 20]}},
+       "meshes": [{"file": ")" +
+          dir + R"(/plate.gltf", "position_mm": [32, 0, 60], "pitch_deg": 90, "scale": 4,
+                   "class": "skin", "albedo": 0.3}]})");
+  const Scene s = load_scene_file(scene);
+  ASSERT_EQ(s.meshes.size(), 1u);
+  double zmin = 1e9, zmax = -1e9;
+  for (const Vec3& v : s.meshes[0].mesh.positions) {
+    EXPECT_NEAR(v.z(), 60.0, 1e-4);  // turned into the plane z = 60
+    zmin = std::min(zmin, v.x());
+    zmax = std::max(zmax, v.x());
+  }
+  EXPECT_NEAR(zmax - zmin, 20.0, 1e-4);  // 5 mm × scale 4
+  const RenderGeometry geometry(s);
+  const Labels labels = compute_labels(s, {}, &geometry);
+  EXPECT_FALSE(labels.pupil_ellipse);
+  int hidden = 0;
+  for (const GlintLabel& g : labels.glints) {
+    EXPECT_TRUE(g.occluded);
+    hidden += g.status == "occluded by mesh_plate";
+  }
+  EXPECT_GT(hidden, 0);
+  RenderOptions o;
+  o.spp = 1;
+  o.window = {335, 235, 10, 10};
+  const RenderResult r = render(s, o);
+  EXPECT_EQ(r.mask[240 * r.width + 340], static_cast<std::uint8_t>(MaskClass::kSkin));
+  // A bad class is an error naming the field.
+  try {
+    load_scene_file(scene, {"meshes.0.class=\"eyebrow\""});
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    test::expect_contains_all(e.what(), {"/meshes/0/class", "skin"});
+  }
+}
+
 TEST(Mesh, BadGltfFilesAreErrorsNamingTheFile) {
   const auto error = [](const std::string& path) {
     try {

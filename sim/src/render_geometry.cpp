@@ -436,6 +436,19 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     add(p);
   }
 
+  // Extra meshes from the scene, diffuse on both faces.
+  for (const ExtraMesh& extra : scene.meshes) {
+    Primitive p;
+    p.name = "mesh_" + extra.mesh.name;
+    p.shape = MeshShape{extra.mesh.positions, extra.mesh.triangles};
+    const MaskClass mask = extra.mask_class == "skin"              ? MaskClass::kSkin
+                           : extra.mask_class == "lens_holder"     ? MaskClass::kLensHolder
+                           : extra.mask_class == "reflective_ring" ? MaskClass::kReflectiveRing
+                                                                   : MaskClass::kBackground;
+    p.front = p.back = diffuse(extra.mesh.albedo, mask);
+    add(p);
+  }
+
   // The lens and its holder.
   const optics::Chain lens = scene.lens.optics.chain(w);
   for (const optics::ChainSurface& c : lens) {

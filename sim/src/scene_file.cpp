@@ -1,5 +1,6 @@
 #include "hmd/sim/scene_file.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
@@ -400,6 +401,40 @@ void check_layout(const JsonDocument& doc, const Scene& s) {
                  " deg: the eye camera would not see the eye");
 }
 
+/// `meshes`: glTF files placed by position, yaw/pitch/roll (R = Ry·Rx·Rz) and scale.
+std::vector<ExtraMesh> read_meshes(const JsonDocument& doc, ObjectReader& parent) {
+  std::vector<ExtraMesh> out;
+  const nlohmann::json& list = parent.value("meshes");
+  if (!list.is_array()) parent.fail("meshes", "expected a list of mesh objects");
+  for (size_t i = 0; i < list.size(); ++i) {
+    ObjectReader r(doc, parent.child("meshes") + "/" + std::to_string(i));
+    const std::string name = r.string("file");
+    const std::filesystem::path base = std::filesystem::path(doc.file()).parent_path();
+    const std::string file = (base / name).lexically_normal().string();
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(file, ec))
+      r.fail("file", "glTF file " + sim::quoted(file) + " does not exist");
+    const Vec3 position = r.has("position_mm") ? read_vec3(r, "position_mm") : Vec3::Zero();
+    const double yaw = angle_deg(r, "yaw_deg", 0.0, 360.0), pitch = angle_deg(r, "pitch_deg", 0.0, 360.0),
+                 roll = angle_deg(r, "roll_deg", 0.0, 360.0);
+    const double scale = positive(r, "scale", 1.0);
+    const std::string mask = r.string_or("class", "background");
+    static const char* const kClasses[] = {"background", "skin", "lens_holder", "reflective_ring"};
+    if (std::find(std::begin(kClasses), std::end(kClasses), mask) == std::end(kClasses))
+      r.fail("class", "class must be background, skin, lens_holder or reflective_ring");
+    const bool has_albedo = r.has("albedo");
+    const double albedo = fraction(r, "albedo", 0.5);
+    r.finish();
+    const Pose hmd_from_mesh = optics::pose_from_yaw_pitch_roll(position, yaw, pitch, roll);
+    for (TriangleMesh& m : load_gltf(file)) {
+      for (Vec3& v : m.positions) v = hmd_from_mesh * (scale * v);
+      if (has_albedo) m.albedo = albedo;
+      out.push_back(ExtraMesh{file, std::move(m), mask});
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 Scene load_scene_file(const std::string& path, const std::vector<std::string>& overrides) {
@@ -457,6 +492,7 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
     scene.display = read_display(doc, h.child("display"));
   }
   h.finish();
+  if (r.has("meshes")) scene.meshes = read_meshes(doc, r);
   scene.wavelength_nm = scene.leds.wavelength_nm;
   check_layout(doc, scene);
   for (const optics::System* s : {&scene.eye.optics, &scene.lens.optics})

@@ -138,6 +138,13 @@ struct Display {
   double albedo = 0.04;  ///< NIR reflectance of the panel
 };
 
+/// An extra glTF mesh placed in the HMD frame (positions already transformed, mm).
+struct ExtraMesh {
+  std::string file;
+  TriangleMesh mesh;
+  std::string mask_class = "background";  ///< what the segmentation mask calls it
+};
+
 struct Scene {
   std::string file;
   std::string name;
@@ -150,6 +157,7 @@ struct Scene {
   LensHolder holder;
   RingLights ring_lights;
   Display display;
+  std::vector<ExtraMesh> meshes;
 };
 
 /// A camera pose looking from `position` at `target` with `up` (HMD frame) pointing up in the image.
