@@ -13,7 +13,9 @@
 namespace {
 
 const hmd::sim::Scene& scene() {
-  static const hmd::sim::Scene s = hmd::sim::load_scene_file(HMDSIM_SOURCE_DIR "/scenes/stengel2015.json");
+  // The iris texture off, so that the noise figure is measured on a flat iris (it costs nothing).
+  static const hmd::sim::Scene s = hmd::sim::load_scene_file(HMDSIM_SOURCE_DIR "/scenes/stengel2015.json",
+                                                             {"eye.iris_texture_contrast=0"});
   return s;
 }
 

@@ -273,6 +273,26 @@ TEST(SurfaceLighting, CachedSkinAndScleraLightingIsCloseToExactNextEventEstimati
   EXPECT_LT(error[1] / total[1], 0.02);
 }
 
+TEST(IrisLighting, ThePatternKeepsTheMeanReflectanceAndVanishesAtZeroContrast) {
+  // Averaged over the iris's area, the pattern's factor is 1 within 1 % (iris_albedo stays the mean
+  // reflectance); its fibres give it a real spread; contrast 0 is uniform; the seed changes it.
+  double sum = 0, sum2 = 0, area = 0;
+  for (int i = 0; i < 200; ++i)
+    for (int j = 0; j < 720; ++j) {
+      const double rho = (i + 0.5) / 200, phi = 2 * std::numbers::pi * (j + 0.5) / 720;
+      const double w = 2.0 + 4.0 * rho;  // area element ∝ radius (pupil 2 mm, root ≈ 6 mm)
+      const double f = iris_pattern(rho, phi, 0.3, 1);
+      sum += w * f;
+      sum2 += w * f * f;
+      area += w;
+    }
+  const double mean = sum / area;
+  EXPECT_NEAR(mean, 1.0, 0.01);
+  EXPECT_GT(std::sqrt(sum2 / area - mean * mean), 0.05);
+  EXPECT_EQ(iris_pattern(0.4, 1.0, 0.0, 1), 1.0);
+  EXPECT_NE(iris_pattern(0.4, 1.0, 0.3, 1), iris_pattern(0.4, 1.0, 0.3, 2));
+}
+
 TEST(IrisLighting, ConservesTheFluxOfAnLedOnAnUnrefractedEye) {
   // With cornea and aqueous set to air nothing refracts or reflects: the solved irradiance must equal
   // the inverse-square law I cos θ / d² exactly (the Jacobian by differences to 1e-6).

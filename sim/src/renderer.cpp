@@ -89,7 +89,13 @@ class Tracer {
                 b.weight * iris_.retro_radiance(-b.ray.direction, face.albedo, scene_.eye.retro_lobe);
           break;
         case FaceKind::kIris:
-          if (!mask_only) out.radiance += b.weight * face.albedo * kInvPi * iris_.irradiance(hit->point);
+          if (!mask_only) {
+            const auto [rho, phi] = iris_.polar(hit->point);
+            const double albedo =
+                std::min(1.0, face.albedo * iris_pattern(rho, phi, scene_.eye.iris_texture_contrast,
+                                                         scene_.eye.iris_pattern_seed));
+            out.radiance += b.weight * albedo * kInvPi * iris_.irradiance(hit->point);
+          }
           break;
         case FaceKind::kWetDiffuse: {
           const double r = optics::fresnel(cos_i, n1, n2).R();

@@ -148,6 +148,10 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
   // The pupil is the eye system's aperture stop.
   eye.optics.surfaces[eye.optics.stop_index()].surface.aperture = optics::CircularAperture{eye.pupil_radius};
   eye.iris_albedo = fraction(r, "iris_albedo", eye.iris_albedo);
+  eye.iris_texture_contrast = fraction(r, "iris_texture_contrast", eye.iris_texture_contrast);
+  const int pattern_seed = r.integer_or("iris_pattern_seed", 1);
+  if (pattern_seed < 0) r.fail("iris_pattern_seed", "iris_pattern_seed must be ≥ 0");
+  eye.iris_pattern_seed = static_cast<std::uint64_t>(pattern_seed);
   eye.sclera_albedo = fraction(r, "sclera_albedo", eye.sclera_albedo);
   eye.eyelid_openness = fraction(r, "eyelid_openness", 1.0);
   eye.retina_retroreflectance = fraction(r, "retina_retroreflectance", 0.0);

@@ -9,11 +9,20 @@
 // the interpolation error). Irradiance in W/mm².
 #pragma once
 
+#include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "hmd/sim/render_geometry.hpp"
 
 namespace hmd::sim {
+
+/// The procedural iris texture: a reflectance factor (mean ≈ 1) at normalised radius ρ (0 at the
+/// pupil edge, 1 at the iris root) and angle φ: radial fibres (sines of 29–113 cycles round the iris
+/// whose phase drifts with ρ), a darker collarette ring at ρ ≈ 0.3 and a darker limbal band, offset
+/// so that its area mean is 1; `seed`
+/// picks the phases. contrast 0 gives a uniform iris.
+double iris_pattern(double rho, double phi, double contrast, std::uint64_t seed);
 
 struct IrisLightingOptions {
   int radial = 16;   ///< grid nodes from the pupil edge to the iris root
@@ -40,6 +49,9 @@ class IrisLighting {
   /// (the lobe's projected solid angle is 1 for σ ≪ 1). Each LED's irradiance and direction at the
   /// pupil centre stand for the whole pupil.
   double retro_radiance(const Vec3& towards_cornea, double reflectance, double lobe) const;
+
+  /// (ρ, φ) of an iris-plane point (HMD frame) for iris_pattern.
+  std::pair<double, double> polar(const Vec3& point_in_hmd) const;
 
   double inner_radius() const { return r0_; }  ///< mm
   double outer_radius() const { return r1_; }  ///< mm

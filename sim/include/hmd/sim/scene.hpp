@@ -3,6 +3,7 @@
 // point; +z from the display towards the eye; +y up; +x the wearer's right). Lengths mm, angles rad.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -28,7 +29,9 @@ struct Eye {
   double pupil_radius = 2.0;                            ///< mm
   double eyeball_radius = 12.0;                         ///< mm
   double iris_radius = 6.0;                             ///< outer edge of the iris, mm
-  double iris_albedo = 0.35;                            ///< Lambertian NIR reflectance of the iris
+  double iris_texture_contrast = 0.3;                   ///< iris_pattern's contrast (0: a uniform iris)
+  std::uint64_t iris_pattern_seed = 1;
+  double iris_albedo = 0.35;   ///< Lambertian NIR reflectance of the iris
   double sclera_albedo = 0.6;  ///< Lambertian NIR reflectance of the sclera under its tear film
   /// Eyelids and skin (a glTF file, morphed): in the eye's rest frame (the eye frame at zero gaze),
   /// mm. Empty without eyelids.
