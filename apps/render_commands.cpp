@@ -20,12 +20,20 @@ struct RenderFlags {
   std::vector<std::string> overrides;
   std::string output = ".";
   sim::RenderOptions options;
+  std::string window;
   bool no_exr = false;
   bool json = false;
   bool quiet = false;
 };
 
-void run_render(const RenderFlags& f) {
+void run_render(RenderFlags f) {
+  if (!f.window.empty()) {
+    int x = 0, y = 0, w = 0, h = 0;
+    char tail = 0;
+    if (std::sscanf(f.window.c_str(), "%d,%d,%d,%d%c", &x, &y, &w, &h, &tail) != 4 || w < 1 || h < 1)
+      throw InputError("--window: expected x,y,width,height in pixels (width, height ≥ 1), got " + f.window);
+    f.options.window = {x, y, w, h};
+  }
   if (const std::string problem = f.options.validate(); !problem.empty()) throw InputError("--" + problem);
   const sim::Scene scene = sim::load_scene_file(f.scene, f.overrides);
   sim::RenderJob job;
@@ -102,6 +110,8 @@ void add_render_commands(CLI::App& app) {
   render->add_option("--threads", flags->options.threads, "Worker threads (0: every core)")
       ->capture_default_str();
   render->add_option("--set", flags->overrides, "Override a scene field: key.path=value (repeatable)");
+  render->add_option("--window", flags->window,
+                     "Render only this pixel rectangle x,y,width,height (the rest stays black / background)");
   render->add_flag("--no-exr", flags->no_exr, "Do not write radiance.exr");
   render->add_flag("--json", flags->json, "Print the label document on stdout");
   render->add_flag("-q,--quiet", flags->quiet, "No progress on the terminal");

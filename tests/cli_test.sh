@@ -67,7 +67,7 @@ check labels_no_output_on_error $? "an output file was written despite the error
 expect_error labels_no_dir 2 'does not exist' labels "$scene" -o "$tmp/missing/dir/l.json"
 # render: a frame with its mask and labels; errors before any work, and nothing written.
 mkdir -p "$tmp/frame"
-"$hmdsim" render "$scene" -o "$tmp/frame" --spp 1 --set eye.yaw_deg=10 -q >/dev/null 2>"$tmp/err"
+"$hmdsim" render "$scene" -o "$tmp/frame" --spp 1 --set eye.yaw_deg=10 --window 200,120,240,240 -q >/dev/null 2>"$tmp/err"
 check render_runs $? "render failed: $(cat "$tmp/err")"
 for f in image.png radiance.exr mask.png labels.json; do
   test -s "$tmp/frame/$f"; check "render_writes_$f" $? "$f missing"
@@ -77,6 +77,7 @@ check render_labels_content $? "labels.json lacks render, mask classes, gaze or 
 test -z "$(ls -A "$tmp/frame" | grep tmp)"; check render_no_temp_files $? "temporary files left behind"
 mkdir -p "$tmp/empty"
 expect_error render_bad_spp 2 '--spp must lie within' render "$scene" -o "$tmp/empty" --spp 0
+expect_error render_bad_window 2 '--window: expected x,y,width,height' render "$scene" -o "$tmp/empty" --window 1,2,3
 expect_error render_no_dir 2 'output directory does not exist' render "$scene" -o "$tmp/missing"
 expect_error render_bad_set 2 '/headset/camera/sensor/bits' render "$scene" -o "$tmp/empty" --set 'headset.camera.sensor={"bits": 9}'
 test -z "$(ls -A "$tmp/empty")"; check render_nothing_written_on_error $? "files written despite errors"
