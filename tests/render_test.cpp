@@ -431,6 +431,35 @@ TEST(Render, TheEyeIsSeenByWayOfTheHotMirrorsReflectanceAndLensGhosts) {
   }
 }
 
+TEST(Render, TheHotMirrorPassesTheDisplaysVisibleLightAndReflectsTheEyesInfrared) {
+  // A white display (100 W/(m²·sr), 400–700 nm) behind the mirror. At 550 nm the centre pixel sees
+  // it through the mirror: 100 × T_coating(550 nm, θ) × T_Fresnel(glass → air at the back face), to
+  // 1e-4 relative (the coating reflects < 1e-30 there, so no inter-reflections). At 830 nm the
+  // display emits nothing: the frame is bit-identical with the display off.
+  const std::vector<std::string> on{"headset.display.on=true"};
+  const Scene visible = load({"headset.display.on=true", "wavelength_nm=550"});
+  RenderOptions o;
+  o.spp = 1;
+  o.window = {317, 237, 5, 5};
+  const optics::Ray ray =
+      optics::transform(visible.camera.hmd_from_camera, *visible.camera.intrinsics.pixel_ray({319, 239}));
+  const Vec3 n = visible.mirror.hmd_from_mirror.linear().col(2);
+  const double cos_air = std::abs(ray.direction.dot(n));
+  const double n_glass = visible.mirror.glass.index(550.0);
+  const double sin_glass = std::sqrt(1 - cos_air * cos_air) / n_glass;
+  const double expected = 100.0 * visible.mirror.coating.transmittance(550.0, std::acos(cos_air)) *
+                          optics::fresnel(std::sqrt(1 - sin_glass * sin_glass), n_glass, 1.0).T();
+  // The pixel's jittered sample moves the ray by < 0.5 px: the white display is uniform, and the
+  // angle changes T by < 1e-5 over that.
+  const RenderResult r = render(visible, o);
+  EXPECT_NEAR(r.radiance[239 * r.width + 319] / expected, 1.0, 1e-4);
+  EXPECT_GT(expected, 90.0);
+  o.window = {290, 210, 60, 60};
+  const RenderResult ir_on = render(load(on), o), ir_off = render(load(), o);
+  EXPECT_EQ(
+      0, std::memcmp(ir_on.radiance.data(), ir_off.radiance.data(), ir_on.radiance.size() * sizeof(float)));
+}
+
 TEST(ImageIo, PngAndExrRoundTripExactly) {
   const std::string dir = ::testing::TempDir();
   std::vector<std::uint8_t> mask(6 * 4);

@@ -17,6 +17,7 @@ constexpr double kDeg = 180.0 / std::numbers::pi;
 
 /// Mirror image of a point in the hot mirror's coated plane: unfolds the reflection for initial guesses.
 Vec3 unfold(const Scene& scene, const Vec3& p) {
+  if (!scene.mirror.present) return p;
   const Vec3 n = scene.mirror.hmd_from_mirror.linear().col(2);
   const Vec3 o = scene.mirror.hmd_from_mirror.translation();
   return p - 2.0 * (p - o).dot(n) * n;
@@ -86,14 +87,16 @@ std::string LabelOptions::validate() const {
 Chain camera_to_eye_chain(const Scene& scene, bool glint) {
   const double w = scene.wavelength_nm;
   Chain chain;
-  ChainSurface mirror;
-  mirror.name = "hot_mirror";
-  mirror.surface = optics::Surface{
-      optics::Plane{}, optics::RectangularAperture{0.5 * scene.mirror.width, 0.5 * scene.mirror.height}};
-  mirror.frame_from_surface = scene.mirror.hmd_from_mirror;
-  mirror.interaction = optics::Interaction::kReflect;
-  mirror.medium_before = mirror.medium_after = "air";
-  chain.push_back(mirror);
+  if (scene.mirror.present) {
+    ChainSurface mirror;
+    mirror.name = "hot_mirror";
+    mirror.surface = optics::Surface{
+        optics::Plane{}, optics::RectangularAperture{0.5 * scene.mirror.width, 0.5 * scene.mirror.height}};
+    mirror.frame_from_surface = scene.mirror.hmd_from_mirror;
+    mirror.interaction = optics::Interaction::kReflect;
+    mirror.medium_before = mirror.medium_after = "air";
+    chain.push_back(mirror);
+  }
   // The lens file runs eye side first; the camera's rays meet the display side first.
   const Chain lens = scene.lens.optics.chain(w);
   for (auto it = lens.rbegin(); it != lens.rend(); ++it) {

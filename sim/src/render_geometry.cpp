@@ -523,7 +523,7 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
   }
 
   // The hot mirror: coated face (towards eye and camera), glass, uncoated back face.
-  {
+  if (scene.mirror.present) {
     const double n_glass = scene.mirror.glass.index(w);
     const optics::Aperture rect =
         optics::RectangularAperture{0.5 * scene.mirror.width, 0.5 * scene.mirror.height};
@@ -552,7 +552,7 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     display.shape = SagShape{
         flat(optics::RectangularAperture{0.5 * scene.display.width, 0.5 * scene.display.height}), {}};
     display.hmd_from_local = scene.display.hmd_from_display;
-    display.front = diffuse(scene.display.albedo, MaskClass::kBackground);
+    display.front = Face{FaceKind::kDisplay, scene.display.albedo, MaskClass::kBackground};
     display.back = black(MaskClass::kBackground);
     add(display);
   }

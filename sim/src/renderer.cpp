@@ -78,6 +78,15 @@ class Tracer {
             out.radiance += b.weight * light.profile.intensity(cos_i) / (area * cos_i);
           }
           break;
+        case FaceKind::kDisplay:
+          if (!mask_only) {
+            const Vec3 local = scene_.display.hmd_from_display.inverse() * hit->point;
+            out.radiance +=
+                b.weight * 1e-6 * scene_.display.emitted(local, scene_.wavelength_nm);  // W/m² → W/mm²
+            out.radiance += b.weight * face.albedo * kInvPi *
+                            surfaces_.irradiance(*hit, front, facing, stats.shadow_rays);
+          }
+          break;
         case FaceKind::kDiffuse:
           if (!mask_only)
             out.radiance += b.weight * face.albedo * kInvPi *

@@ -86,6 +86,18 @@ double LedProfile::intensity(double cos_theta) const {
   return cos_theta > 0.0 ? radiant_intensity_w_sr * std::pow(cos_theta, exponent()) : 0.0;
 }
 
+double Display::emitted(const Vec3& p, double wavelength_nm) const {
+  if (!on || wavelength_nm < band_lo_nm || wavelength_nm > band_hi_nm) return 0.0;
+  const double u = p.x() / width + 0.5, v = 0.5 - p.y() / height;  // 0…1 across, down
+  if (u < 0.0 || u > 1.0 || v < 0.0 || v > 1.0) return 0.0;
+  if (pattern == "checkerboard") {
+    const int i = std::min(static_cast<int>(u * checker_columns), checker_columns - 1);
+    const int j = std::min(static_cast<int>(v * checker_rows), checker_rows - 1);
+    return (i + j) % 2 == 0 ? radiance_w_m2_sr : 0.0;
+  }
+  return radiance_w_m2_sr;
+}
+
 Vec3 LedRing::led_position_in_hmd(int index) const {
   const double phi = first_led_angle + 2.0 * std::numbers::pi * index / count;
   return hmd_from_ring * Vec3(radius * std::cos(phi), radius * std::sin(phi), 0.0);

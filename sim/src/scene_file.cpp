@@ -284,6 +284,20 @@ Display read_display(const JsonDocument& doc, const std::string& pointer) {
   d.width_px = res[0];
   d.height_px = res[1];
   d.albedo = fraction(r, "albedo", d.albedo);
+  d.on = r.boolean_or("on", false);
+  d.pattern = r.string_or("pattern", "white");
+  if (d.pattern != "white" && d.pattern != "checkerboard")
+    r.fail("pattern", "pattern must be \"white\" or \"checkerboard\"");
+  if (r.has("checker_squares")) {
+    const std::vector<double> sq = r.numbers("checker_squares");
+    if (sq.size() != 2 || sq[0] < 1 || sq[1] < 1 || sq[0] > 1000 || sq[1] > 1000 ||
+        sq[0] != std::floor(sq[0]) || sq[1] != std::floor(sq[1]))
+      r.fail("checker_squares", "expected [columns, rows], whole numbers from 1 to 1000");
+    d.checker_columns = static_cast<int>(sq[0]);
+    d.checker_rows = static_cast<int>(sq[1]);
+  }
+  d.radiance_w_m2_sr = r.number_or("radiance_w_m2_sr", d.radiance_w_m2_sr);
+  if (!(d.radiance_w_m2_sr >= 0.0)) r.fail("radiance_w_m2_sr", "radiance_w_m2_sr must be ≥ 0");
   r.finish();
   return d;
 }
@@ -321,6 +335,7 @@ HotMirror read_mirror(const JsonDocument& doc, const std::string& pointer) {
   m.width = positive(r, "width_mm", 80.0);
   m.height = positive(r, "height_mm", 80.0);
   m.thickness = positive(r, "thickness_mm", 2.0);
+  m.present = r.boolean_or("present", true);
   m.glass = *optics::find_material("bk7");
   if (r.has("glass")) {
     r.value("glass");
@@ -390,17 +405,18 @@ void check_layout(const JsonDocument& doc, const Scene& s) {
     doc.fail("/headset/led_ring/center_mm",
              "the LED ring must lie in front of the eye (z below the corneal apex's " +
                  format_number(apex.z()) + " mm)");
+  if (!s.mirror.present) return;
   const Vec3 n = s.mirror.hmd_from_mirror.linear().col(2), m = s.mirror.hmd_from_mirror.translation();
   if ((s.camera.hmd_from_camera.translation() - m).dot(n) <= 0.0)
     doc.fail("/headset/camera/position_mm",
              "the camera must be on the hot mirror's coated side (towards the eye)");
   if ((apex - m).dot(n) <= 0.0) doc.fail("/eye/center_mm", "the eye must be on the hot mirror's coated side");
   const double incidence = std::acos(std::abs(n.z()));
-  if (s.mirror.coating.reflectance(s.wavelength_nm, incidence) < 0.5)
+  const double led = s.leds.wavelength_nm;
+  if (s.mirror.coating.reflectance(led, incidence) < 0.5)
     doc.fail("/headset/led_ring/wavelength_nm",
-             "the hot mirror reflects only " +
-                 format_number(s.mirror.coating.reflectance(s.wavelength_nm, incidence)) + " at " +
-                 format_number(s.wavelength_nm) + " nm and " +
+             "the hot mirror reflects only " + format_number(s.mirror.coating.reflectance(led, incidence)) +
+                 " at " + format_number(led) + " nm and " +
                  format_number(incidence * 180.0 / std::numbers::pi) +
                  " deg: the eye camera would not see the eye");
 }
@@ -497,15 +513,19 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
   }
   h.finish();
   if (r.has("meshes")) scene.meshes = read_meshes(doc, r);
+  // The rendering wavelength: the LED ring's unless the scene names one (a visible capture of the
+  // display, say).
   scene.wavelength_nm = scene.leds.wavelength_nm;
+  const std::string wavelength_field =
+      r.has("wavelength_nm") ? "/wavelength_nm" : h.child("led_ring") + "/wavelength_nm";
+  if (r.has("wavelength_nm")) scene.wavelength_nm = positive(r, "wavelength_nm", scene.wavelength_nm);
   check_layout(doc, scene);
   for (const optics::System* s : {&scene.eye.optics, &scene.lens.optics})
     if (const std::string problem = wavelength_problem(*s, scene.wavelength_nm); !problem.empty())
-      doc.fail(h.child("led_ring") + "/wavelength_nm", problem);
+      doc.fail(wavelength_field, problem);
   if (!scene.mirror.glass.valid_at(scene.wavelength_nm))
-    doc.fail(h.child("led_ring") + "/wavelength_nm",
-             "the hot mirror's glass " + sim::quoted(scene.mirror.glass.name) + " has no data at " +
-                 format_number(scene.wavelength_nm) + " nm");
+    doc.fail(wavelength_field, "the hot mirror's glass " + sim::quoted(scene.mirror.glass.name) +
+                                   " has no data at " + format_number(scene.wavelength_nm) + " nm");
   r.finish();
   return scene;
 }

@@ -16,7 +16,8 @@ double direct_irradiance(const Scene& scene, const RenderGeometry& geometry, con
   // mirror's aperture): where that set changes the irradiance jumps; where a light merely sets below
   // the point's horizon it falls smoothly to zero.
   std::uint64_t cut = 0;
-  const Primitive& mirror = geometry.primitives()[geometry.mirror_front()];
+  const bool has_mirror = geometry.mirror_front() >= 0;
+  const Primitive& mirror = geometry.primitives()[has_mirror ? geometry.mirror_front() : 0];
   double e = 0.0;
   const Vec3 mn = mirror.hmd_from_local.linear().col(2), mo = mirror.hmd_from_local.translation();
   const double h = (hit.point - mo).dot(mn);
@@ -35,7 +36,7 @@ double direct_irradiance(const Scene& scene, const RenderGeometry& geometry, con
         e += intensity * cos_s / d2;
     }
     const double hl = (light.position - mo).dot(mn);
-    if (h <= 0.0 || hl <= 0.0) continue;
+    if (!has_mirror || h <= 0.0 || hl <= 0.0) continue;
     const Vec3 image = light.position - 2.0 * hl * mn;
     const Vec3 v2 = image - hit.point;
     const double d2m = v2.squaredNorm();

@@ -41,6 +41,7 @@ enum class FaceKind {
   kDielectric,  ///< Fresnel reflection and Snell refraction between n_front and n_back
   kHotMirror,   ///< the dichroic coating: reflects / transmits as its curves say
   kEmitter,     ///< an LED's emitting disc
+  kDisplay,     ///< the display: its emitted image (Display::emitted) plus a diffuse reflection
 };
 
 struct Face {

@@ -109,6 +109,7 @@ struct HotMirror {
   double width = 80.0, height = 80.0, thickness = 2.0;  ///< mm
   optics::HotMirrorCoating coating;
   optics::Medium glass;  ///< the substrate (default BK7)
+  bool present = true;   ///< false: the mirror is taken out (the camera sees the display directly)
 };
 
 /// The eye camera's sensor: turns the radiance reaching each pixel into digital numbers.
@@ -139,6 +140,13 @@ struct Display {
   double width = 60.3, height = 75.4;        ///< mm (half of a 5.6" 16:10 panel)
   int width_px = 640, height_px = 800;
   double albedo = 0.04;  ///< NIR reflectance of the panel
+  bool on = false;
+  std::string pattern = "white";  ///< "white" or "checkerboard"
+  int checker_columns = 8, checker_rows = 10;
+  double radiance_w_m2_sr = 100.0;                ///< of a white pixel
+  double band_lo_nm = 400.0, band_hi_nm = 700.0;  ///< it emits inside this band only
+  /// Emitted radiance, W/(m²·sr), at a point of the panel (display frame, mm) and a wavelength.
+  double emitted(const Vec3& point_in_display, double wavelength_nm) const;
 };
 
 /// An extra glTF mesh placed in the HMD frame (positions already transformed, mm).
