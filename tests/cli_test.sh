@@ -75,6 +75,13 @@ done
 /usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["render"]["spp"] == 1 and d["mask_classes"]["1"] == "pupil" and d["gaze"]["yaw_deg"] == 10 and d["pupil"]["ellipse"]' "$tmp/frame/labels.json"
 check render_labels_content $? "labels.json lacks render, mask classes, gaze or the pupil ellipse"
 test -z "$(ls -A "$tmp/frame" | grep tmp)"; check render_no_temp_files $? "temporary files left behind"
+# Same scene and seed, 1 or 2 threads: the same bytes in every file.
+mkdir -p "$tmp/t1" "$tmp/t2"
+"$hmdsim" render "$scene" -o "$tmp/t1" --spp 2 --seed 9 --threads 1 --window 280,200,80,80 -q >/dev/null 2>&1
+"$hmdsim" render "$scene" -o "$tmp/t2" --spp 2 --seed 9 --threads 2 --window 280,200,80,80 -q >/dev/null 2>&1
+for f in image.png radiance.exr mask.png labels.json; do
+  cmp -s "$tmp/t1/$f" "$tmp/t2/$f"; check "render_deterministic_$f" $? "$f differs between 1 and 2 threads"
+done
 mkdir -p "$tmp/empty"
 expect_error render_bad_spp 2 '--spp must lie within' render "$scene" -o "$tmp/empty" --spp 0
 expect_error render_bad_window 2 '--window: expected x,y,width,height' render "$scene" -o "$tmp/empty" --window 1,2,3

@@ -4,6 +4,8 @@
 
 #include <fstream>
 
+#include <nlohmann/json.hpp>
+
 #include "hmd/optics/error.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/mesh.hpp"
@@ -194,6 +196,32 @@ TEST(Mesh, BadGltfFilesAreErrorsNamingTheFile) {
   const std::string empty =
       test::write_temp("empty.gltf", "{\"asset\": {\"version\": \"2.0\"}, \"scenes\": [{}]}");
   test::expect_contains_all(error(empty), {empty.c_str(), "no triangle mesh"});
+  // Damaged references inside a valid file: each its own message, never a crash.
+  MorphMesh tri;
+  tri.name = "tri";
+  tri.positions = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)};
+  tri.triangles = {{0, 1, 2}};
+  const std::string good = ::testing::TempDir() + "/tri.gltf";
+  write_gltf({tri}, good);
+  std::ifstream in(good);
+  const nlohmann::json doc = nlohmann::json::parse(in);
+  const auto damaged = [&](const std::string& name, const auto& edit) {
+    nlohmann::json d = doc;
+    edit(d);
+    return test::write_temp(name, d.dump());
+  };
+  const std::string huge = damaged("huge.gltf", [](nlohmann::json& d) {
+    d["accessors"][d["meshes"][0]["primitives"][0]["indices"].get<int>()]["count"] = 4611686018427387905ull;
+  });
+  test::expect_contains_all(error(huge), {huge.c_str(), "indices", "runs past the end"});
+  const std::string material =
+      damaged("material.gltf", [](nlohmann::json& d) { d["meshes"][0]["primitives"][0]["material"] = 7; });
+  test::expect_contains_all(error(material), {material.c_str(), "material"});
+  const std::string index = damaged("index.gltf", [](nlohmann::json& d) {
+    d["buffers"][0]["uri"] = "data:application/octet-stream;base64,AAAA";
+    d["buffers"][0]["byteLength"] = 3;
+  });
+  test::expect_contains_all(error(index), {index.c_str()});
   try {
     load_scene_file(kScene, {"eye.eyelids=\"missing.gltf\""});
     ADD_FAILURE() << "no error";

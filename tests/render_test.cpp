@@ -133,6 +133,37 @@ TEST(Render, EveryVisibleLabelGlintIsARenderedGlint) {
   EXPECT_EQ(checked, 8);
 }
 
+TEST(Render, GlintLabelsFollowTheRenderedCorneaAndTheLedsSwitch) {
+  // At 30° yaw some reflection points lie on the clear cornea beyond the eye file's 5.5 mm aperture
+  // (the renderer's cornea reaches the 6 mm limbus): they are rendered, so they are labelled; every
+  // visible label sits on a rendered bright blob. With the LEDs off, no glint is labelled visible.
+  const Scene s = load({"eye.yaw_deg=30"});
+  const RenderGeometry geometry(s);
+  const Labels labels = compute_labels(s, {}, &geometry);
+  int visible = 0;
+  for (const GlintLabel& g : labels.glints) {
+    EXPECT_NE(g.status, "no reflection path through the lens and on the cornea") << g.led;
+    if (g.occluded) continue;
+    ++visible;
+    RenderOptions o;
+    o.spp = 4;
+    o.window = {static_cast<int>(std::lround(g.position_px->x())) - 1,
+                static_cast<int>(std::lround(g.position_px->y())) - 1, 3, 3};
+    const RenderResult r = render(s, o);
+    float peak = 0;
+    for (float v : r.radiance) peak = std::max(peak, v);
+    EXPECT_GT(peak, 50.0f) << "LED " << g.led;  // glints ≈ 180 W/(m²·sr); the iris ≈ 8
+    if (visible == 6) break;
+  }
+  EXPECT_EQ(visible, 6);
+  const Scene off = load({"headset.led_ring.on=false"});
+  const RenderGeometry off_geometry(off);
+  for (const GlintLabel& g : compute_labels(off, {}, &off_geometry).glints) {
+    EXPECT_TRUE(g.occluded);
+    EXPECT_EQ(g.status, "LED off");
+  }
+}
+
 TEST(Render, SameSeedSameImageForAnyThreadCount) {
   const Scene s = load({"eye.yaw_deg=5"});
   RenderOptions o;
@@ -224,7 +255,7 @@ TEST(SurfaceLighting, CachedSkinAndScleraLightingIsCloseToExactNextEventEstimati
   // (skin: per vertex, interpolated; sclera: 48 × 128 grid) against next-event estimation at the hit
   // with the same shading normal.
   // Near a shadow edge (nodes that see different lights) the cache falls back to the exact value.
-  // Measured: mean error 0.5 % on the skin, 0.01 % on the sclera; tolerance 2 % (the renderer's noise
+  // Measured: mean error 0.06 % on the skin, 0.01 % on the sclera; tolerance 2 % (the renderer's noise
   // aim), both.
   const Scene s = load({"eye.yaw_deg=10", "eye.pitch_deg=-5"});
   const RenderGeometry geometry(s);
@@ -460,6 +491,58 @@ TEST(Render, TheHotMirrorPassesTheDisplaysVisibleLightAndReflectsTheEyesInfrared
       0, std::memcmp(ir_on.radiance.data(), ir_off.radiance.data(), ir_on.radiance.size() * sizeof(float)));
 }
 
+TEST(Render, AnIrisPixelIsTheProductAlongItsPathWithRadianceOverNSquaredConserved) {
+  // The pixel-centre ray (no jitter) of an iris pixel, followed by hand: mirror reflectance, Fresnel
+  // transmittance at the lens's and the cornea's four surfaces, and (n_air/n_aqueous)² (radiance/n²
+  // is invariant along a ray), times the iris's ρE/π in the aqueous. With max_depth 5 the render
+  // holds that path and a few side branches (the cornea's 2.5 % reflection landing on lit skin):
+  // measured 0.19–0.21 % more; tolerance +0.5 %. Without the n² factor the iris would be 1.78× too
+  // bright.
+  const Scene s = load({"eye.iris_texture_contrast=0"});
+  const RenderGeometry geometry(s);
+  const IrisLighting iris(s, geometry);
+  RenderOptions o;
+  o.spp = 1;
+  o.jitter = false;
+  o.max_depth = 5;
+  o.split_weight = 1e-9;
+  o.window = {300, 200, 6, 1};
+  const RenderResult r = render(s, o);
+  int checked = 0;
+  for (int x = 300; x < 306; ++x) {
+    optics::Ray ray = optics::transform(s.camera.hmd_from_camera, *s.camera.intrinsics.pixel_ray({x, 200}));
+    double weight = 1.0;
+    int from = -1;
+    for (int depth = 0; depth < 6; ++depth) {
+      const auto hit = geometry.intersect(ray, from);
+      ASSERT_TRUE(hit);
+      const Primitive& p = geometry.primitives()[hit->primitive];
+      const bool front = ray.direction.dot(hit->normal) < 0;
+      const Face& f = front ? p.front : p.back;
+      const Vec3 facing = front ? hit->normal : Vec3(-hit->normal);
+      const double cos_i = std::abs(ray.direction.dot(hit->normal));
+      if (f.kind == FaceKind::kHotMirror) {
+        weight *= p.coating->reflectance(s.wavelength_nm, std::acos(cos_i));
+        ray = optics::Ray{hit->point, optics::reflect(ray.direction, facing)};
+      } else if (f.kind == FaceKind::kDielectric) {
+        const double n1 = front ? p.n_front : p.n_back, n2 = front ? p.n_back : p.n_front;
+        weight *= (1.0 - optics::fresnel(cos_i, n1, n2).R()) * (n1 / n2) * (n1 / n2);
+        ray = optics::Ray{hit->point, *optics::refract(ray.direction, facing, n1, n2)};
+      } else {
+        ASSERT_EQ(f.kind, FaceKind::kIris) << p.name;
+        const double expected = 1e6 * weight * f.albedo / std::numbers::pi * iris.irradiance(hit->point);
+        const double ratio = r.radiance[200 * r.width + x] / expected;
+        EXPECT_GE(ratio, 1.0 - 1e-6) << x;  // float storage
+        EXPECT_LT(ratio, 1.005) << x;
+        ++checked;
+        break;
+      }
+      from = hit->primitive;
+    }
+  }
+  EXPECT_EQ(checked, 6);
+}
+
 TEST(ImageIo, PngAndExrRoundTripExactly) {
   const std::string dir = ::testing::TempDir();
   std::vector<std::uint8_t> mask(6 * 4);
@@ -498,9 +581,9 @@ TEST(Sensor, ElectronsFollowTheRadiometryAndNoiseHasPoissonVariance) {
   Sensor& sensor = s.camera.sensor;
   sensor.vignetting = false;
   sensor.read_noise_e = 0.0;
-  // QE·π/(4N²)·A·t·λ/(hc) by hand: 0.35·π/31.36·9e-12·2e-4·830e-9/(6.62607015e-34·299792458).
+  // QE·π/(4N²)·A·t·λ/(hc) by hand: 0.35·π/31.36·9e-12·3.5e-4·830e-9/(6.62607015e-34·299792458).
   const double expected =
-      0.35 * std::numbers::pi / 31.36 * 9e-12 * 2e-4 * 830e-9 / (6.62607015e-34 * 299792458.0);
+      0.35 * std::numbers::pi / 31.36 * 9e-12 * 3.5e-4 * 830e-9 / (6.62607015e-34 * 299792458.0);
   EXPECT_NEAR(electrons_per_radiance(sensor, 830.0), expected, 1e-9 * expected);
   const int n = s.camera.intrinsics.width * s.camera.intrinsics.height;
   const float radiance = static_cast<float>(2000.0 / expected);  // 2000 e- per pixel

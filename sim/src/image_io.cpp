@@ -26,7 +26,8 @@ void write_image(const std::string& path, int width, int height, oiio::TypeDesc 
                                .string();
   auto out = oiio::ImageOutput::create(temp);
   if (!out) throw InputError(path + ": no image writer for " + target.extension().string());
-  const oiio::ImageSpec spec(width, height, 1, type);
+  oiio::ImageSpec spec(width, height, 1, type);
+  spec.attribute("DateTime", "");  // no wall-clock stamp: the same render gives the same bytes
   bool ok = out->open(temp, spec) && out->write_image(type, data) && out->close();
   if (!ok) {
     const std::string message = out->geterror();

@@ -111,6 +111,9 @@ Chain camera_to_eye_chain(const Scene& scene, bool glint) {
   const Pose hmd_from_system = hmd_from_eye_system(scene);
   for (int i = 0; i < (glint ? 1 : 2); ++i) {
     ChainSurface c = eye[i];
+    // The cornea as the renderer draws it: clear out to the limbus, the posterior to the iris root.
+    c.surface.aperture =
+        optics::CircularAperture{i == 0 ? scene.eye.clear_cornea_radius() : scene.eye.iris_root_radius()};
     c.frame_from_surface = hmd_from_system * c.frame_from_surface;
     if (glint) {
       c.interaction = optics::Interaction::kReflect;
@@ -200,6 +203,8 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options, const Ren
         g.status = "behind the camera";
       } else if (!scene.camera.intrinsics.contains(*g.position_px)) {
         g.status = "outside the image";
+      } else if (!scene.leds.on) {
+        g.status = "LED off";
       } else if (cos_emission <= 0.0) {
         g.status = "outside the LED's emission cone";
       } else if (const std::string blocker =

@@ -63,7 +63,10 @@ std::vector<Vec3> eyelid_positions(const EyelidOptions& o, double closed, double
       const double u = -kSheetAzimuth + 2.0 * kSheetAzimuth * c / o.columns;
       const Margins m = margins(u, closed, gaze_up);
       const double margin = lid == 0 ? m.upper : m.lower;
-      p.push_back(on_sphere(o.margin_radius, u, margin));  // the ribbon's inner edge
+      // The ribbon (inner edge, outer edge) and the sheet keep separate vertices along the margin,
+      // so the 90° crease between them is not smoothed over by shared vertex normals.
+      p.push_back(on_sphere(o.margin_radius, u, margin));
+      p.push_back(on_sphere(o.lid_radius, u, margin));
       for (int r = 0; r <= o.rows; ++r) {
         const double f = std::pow(static_cast<double>(r) / o.rows, 1.6);  // rows dense at the margin
         p.push_back(on_sphere(o.lid_radius, u, margin + (edge - margin) * f));
@@ -146,12 +149,14 @@ MorphMesh generate_eyelids(const EyelidOptions& o) {
   mesh.material = "skin";
   mesh.albedo = 0.5;
   add_lid_targets(mesh, [&](double closed, double up) { return eyelid_positions(o, closed, up); });
-  // Each lid: columns × (rows + 1) quads, wound so the normals face outwards (+radial).
-  const int per_column = o.rows + 2;
+  // Each lid: columns × (rows + 1) quads (the margin ribbon, then the sheet), wound so that the
+  // normals face outwards (+radial) on the sheet.
+  const int per_column = o.rows + 3;  // ribbon inner, ribbon outer, sheet rows 0 … rows
   for (int lid = 0; lid < 2; ++lid) {
     const int base = lid * (o.columns + 1) * per_column;
     for (int c = 0; c < o.columns; ++c)
-      for (int r = 0; r <= o.rows; ++r) {
+      for (int r = 0; r <= o.rows + 1; ++r) {
+        if (r == 1) continue;  // the ribbon's outer edge and the sheet's first row coincide
         const int a = base + c * per_column + r, b = a + per_column;
         // Upper lid rows run upwards, lower lid rows downwards: flip the winding for the lower.
         if (lid == 0) {
@@ -263,25 +268,47 @@ void write_gltf(const std::vector<MorphMesh>& meshes, const std::string& path) {
 namespace {
 
 /// An accessor's VEC3 float data (metres), or an error naming it.
+/// An accessor's elements: a pointer to the first and the stride, after checking (without overflow)
+/// that every element of `element_size` bytes lies inside its buffer view and buffer.
+const unsigned char* accessor_data(const tinygltf::Model& model, const tinygltf::Accessor& a,
+                                   size_t element_size, const std::string& where, size_t& stride) {
+  if (a.bufferView < 0 || a.bufferView >= static_cast<int>(model.bufferViews.size()))
+    throw InputError(where + ": the accessor's buffer view " + std::to_string(a.bufferView) +
+                     " does not exist");
+  const tinygltf::BufferView& view = model.bufferViews[a.bufferView];
+  if (view.buffer < 0 || view.buffer >= static_cast<int>(model.buffers.size()))
+    throw InputError(where + ": the buffer view's buffer " + std::to_string(view.buffer) + " does not exist");
+  const std::vector<unsigned char>& data = model.buffers[view.buffer].data;
+  stride = view.byteStride ? view.byteStride : element_size;
+  const bool view_fits = view.byteOffset <= data.size() && view.byteLength <= data.size() - view.byteOffset;
+  const bool fits =
+      a.count == 0 || (a.byteOffset <= view.byteLength && element_size <= view.byteLength - a.byteOffset &&
+                       (a.count - 1) <= (view.byteLength - a.byteOffset - element_size) / stride);
+  if (!view_fits || !fits || stride < element_size)
+    throw InputError(where + ": the accessor runs past the end of its buffer");
+  return data.data() + view.byteOffset + a.byteOffset;
+}
+
+const tinygltf::Accessor& accessor(const tinygltf::Model& model, int index, const std::string& where) {
+  if (index < 0 || index >= static_cast<int>(model.accessors.size()))
+    throw InputError(where + ": no such accessor " + std::to_string(index));
+  return model.accessors[index];
+}
+
 std::vector<Vec3> read_vec3s(const tinygltf::Model& model, int index, const std::string& path,
                              const std::string& what) {
-  if (index < 0 || index >= static_cast<int>(model.accessors.size()))
-    throw InputError(path + ": " + what + ": no such accessor " + std::to_string(index));
-  const tinygltf::Accessor& a = model.accessors[index];
+  const std::string where = path + ": " + what;
+  const tinygltf::Accessor& a = accessor(model, index, where);
   if (a.type != TINYGLTF_TYPE_VEC3 || a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT || a.sparse.isSparse)
-    throw InputError(path + ": " + what + ": expected a dense float VEC3 accessor");
-  const tinygltf::BufferView& view = model.bufferViews.at(a.bufferView);
-  const tinygltf::Buffer& buffer = model.buffers.at(view.buffer);
-  const size_t stride = view.byteStride ? view.byteStride : 12;
-  const size_t start = view.byteOffset + a.byteOffset;
-  if (a.count > 0 && start + stride * (a.count - 1) + 12 > buffer.data.size())
-    throw InputError(path + ": " + what + ": the accessor runs past the end of its buffer");
+    throw InputError(where + ": expected a dense float VEC3 accessor");
+  size_t stride = 0;
+  const unsigned char* data = accessor_data(model, a, 12, where, stride);
   std::vector<Vec3> out(a.count);
   for (size_t i = 0; i < a.count; ++i) {
     float f[3];
-    std::memcpy(f, buffer.data.data() + start + i * stride, 12);
+    std::memcpy(f, data + i * stride, 12);
     out[i] = Vec3(f[0], f[1], f[2]);  // metres
-    if (!out[i].allFinite()) throw InputError(path + ": " + what + ": a position is not finite");
+    if (!out[i].allFinite()) throw InputError(where + ": a position is not finite");
   }
   return out;
 }
@@ -293,21 +320,18 @@ std::vector<int> read_indices(const tinygltf::Model& model, int index, size_t ve
     for (size_t i = 0; i < vertices; ++i) out.push_back(static_cast<int>(i));
     return out;
   }
-  const tinygltf::Accessor& a = model.accessors.at(index);
-  const tinygltf::BufferView& view = model.bufferViews.at(a.bufferView);
-  const tinygltf::Buffer& buffer = model.buffers.at(view.buffer);
+  const std::string where = path + ": indices";
+  const tinygltf::Accessor& a = accessor(model, index, where);
   const int size = tinygltf::GetComponentSizeInBytes(static_cast<std::uint32_t>(a.componentType));
   if (a.type != TINYGLTF_TYPE_SCALAR || size < 1 || size > 4 ||
       a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT)
-    throw InputError(path + ": indices: expected unsigned integer scalars");
-  const size_t stride = view.byteStride ? view.byteStride : static_cast<size_t>(size);
-  const size_t start = view.byteOffset + a.byteOffset;
-  if (a.count > 0 && start + stride * (a.count - 1) + size > buffer.data.size())
-    throw InputError(path + ": indices: the accessor runs past the end of its buffer");
+    throw InputError(where + ": expected unsigned integer scalars");
+  size_t stride = 0;
+  const unsigned char* data = accessor_data(model, a, static_cast<size_t>(size), where, stride);
   for (size_t i = 0; i < a.count; ++i) {
     std::uint32_t v = 0;
-    std::memcpy(&v, buffer.data.data() + start + i * stride, static_cast<size_t>(size));
-    if (v >= vertices) throw InputError(path + ": indices: index " + std::to_string(v) + " ≥ vertex count");
+    std::memcpy(&v, data + i * stride, static_cast<size_t>(size));
+    if (v >= vertices) throw InputError(where + ": index " + std::to_string(v) + " ≥ vertex count");
     out.push_back(static_cast<int>(v));
   }
   return out;
@@ -351,7 +375,10 @@ std::vector<TriangleMesh> load_gltf(const std::string& path, const std::map<std:
     const tinygltf::Node& node = model.nodes[node_index];
     const Eigen::Matrix4d world = parent * node_matrix(node);
     if (node.mesh >= 0) {
-      const tinygltf::Mesh& mesh = model.meshes.at(node.mesh);
+      if (node.mesh >= static_cast<int>(model.meshes.size()))
+        throw InputError(path + ": node " + std::to_string(node_index) + " names mesh " +
+                         std::to_string(node.mesh) + ", which does not exist");
+      const tinygltf::Mesh& mesh = model.meshes[node.mesh];
       std::vector<std::string> names;
       if (mesh.extras.Has("targetNames"))
         for (size_t i = 0; i < mesh.extras.Get("targetNames").ArrayLen(); ++i) {
@@ -383,7 +410,10 @@ std::vector<TriangleMesh> load_gltf(const std::string& path, const std::map<std:
         for (size_t i = 0; i < idx.size(); i += 3) t.triangles.push_back({idx[i], idx[i + 1], idx[i + 2]});
         t.positions = std::move(p);
         if (prim.material >= 0) {
-          const tinygltf::Material& m = model.materials.at(prim.material);
+          if (prim.material >= static_cast<int>(model.materials.size()))
+            throw InputError(path + ": mesh " + t.name + " names material " + std::to_string(prim.material) +
+                             ", which does not exist");
+          const tinygltf::Material& m = model.materials[prim.material];
           t.material = m.name;
           const auto& c = m.pbrMetallicRoughness.baseColorFactor;
           if (c.size() >= 3) t.albedo = std::clamp((c[0] + c[1] + c[2]) / 3.0, 0.0, 1.0);
@@ -395,7 +425,9 @@ std::vector<TriangleMesh> load_gltf(const std::string& path, const std::map<std:
   };
   const int scene = model.defaultScene >= 0 ? model.defaultScene : 0;
   if (model.scenes.empty()) throw InputError(path + ": the file has no scene");
-  for (int root : model.scenes.at(scene).nodes) visit(visit, root, Eigen::Matrix4d::Identity(), 0);
+  if (scene >= static_cast<int>(model.scenes.size()))
+    throw InputError(path + ": the default scene does not exist");
+  for (int root : model.scenes[scene].nodes) visit(visit, root, Eigen::Matrix4d::Identity(), 0);
   if (out.empty()) throw InputError(path + ": the file has no triangle mesh");
   return out;
 }

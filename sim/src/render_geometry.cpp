@@ -344,25 +344,13 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
   // in the stop plane, and the eyeball sphere (sclera outside, the dark interior inside).
   const Pose hmd_from_system = eye.hmd_from_eye() * eye.eye_from_system();
   const optics::Chain eye_chain = eye.optics.chain(w);
-  const std::optional<double> junction = eye.limbus_radius();
+  const std::optional<double> junction = eye.sclera_junction_radius();
   if (!junction)
     throw InputError(scene.file + ": /eye/apex_distance_mm: the cornea does not meet the eyeball");
-  const double limbus = std::min(eye.iris_radius, *junction);
+  const double limbus = eye.clear_cornea_radius(), root = eye.iris_root_radius();
   const double n_cornea = eye_chain[0].n_after;
   const int stop = eye.optics.stop_index();
   const double z_stop = eye.pupil_plane_z();
-  // The iris root: where the posterior cornea reaches the iris plane (the chamber angle), else its rim.
-  const optics::Shape& posterior = eye.optics.surfaces[1].surface.shape;
-  double root = optics::aperture_outer_radius(eye.optics.surfaces[1].surface.aperture);
-  const double t_cornea = eye.optics.vertex_z(1);
-  if (t_cornea + optics::sag(posterior, root * root) > z_stop) {
-    double lo = 0.0, hi = root;
-    for (int i = 0; i < 200; ++i) {
-      const double mid = 0.5 * (lo + hi);
-      (t_cornea + optics::sag(posterior, mid * mid) > z_stop ? hi : lo) = mid;
-    }
-    root = lo;
-  }
   for (int i = 0; i < 2; ++i) {
     const optics::ChainSurface& c = eye_chain[i];
     Primitive p;

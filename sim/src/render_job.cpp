@@ -49,8 +49,7 @@ RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const Ren
                    {"split_weight", job.options.split_weight},
                    {"max_depth", job.options.max_depth},
                    {"rays", out.render.stats.rays},
-                   {"shadow_rays", out.render.stats.shadow_rays},
-                   {"seconds", out.render.stats.seconds + out.render.stats.lighting_seconds}};
+                   {"shadow_rays", out.render.stats.shadow_rays}};
   doc["sensor"] = {{"bits", s.bits},
                    {"png_value_scale", 1 << (s.bits == 8 ? 0 : 16 - s.bits)},
                    {"exposure_ms", s.exposure_ms},

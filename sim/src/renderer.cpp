@@ -123,8 +123,11 @@ class Tracer {
           const double r = optics::fresnel(cos_i, n1, n2).R();
           push(Ray{hit->point, reflected}, b.weight * r, hit->primitive, b.depth, b.main && r > 0.5,
                mask_only);
-          push(Ray{hit->point, *refracted}, b.weight * (1.0 - r), hit->primitive, b.depth, b.main && r <= 0.5,
-               mask_only);
+          // Radiance over n² is what a ray conserves: a camera path entering a denser medium sees
+          // that medium's radiance scaled by (n1/n2)².
+          const double squeeze = (n1 / n2) * (n1 / n2);
+          push(Ray{hit->point, *refracted}, b.weight * (1.0 - r) * squeeze, hit->primitive, b.depth,
+               b.main && r <= 0.5, mask_only);
           break;
         }
         case FaceKind::kHotMirror: {
@@ -142,8 +145,8 @@ class Tracer {
           const double t = p.coating->transmittance(scene_.wavelength_nm, angle);
           push(Ray{hit->point, reflected}, b.weight * r, hit->primitive, b.depth, b.main && r >= t,
                mask_only);
-          push(Ray{hit->point, *refracted}, b.weight * t, hit->primitive, b.depth, b.main && r < t,
-               mask_only);
+          push(Ray{hit->point, *refracted}, b.weight * t * (n1 / n2) * (n1 / n2), hit->primitive, b.depth,
+               b.main && r < t, mask_only);
           break;
         }
       }
@@ -235,8 +238,8 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   if (options.window[2] > 0) {
     x0 = std::min(options.window[0], cam.width);
     y0 = std::min(options.window[1], cam.height);
-    x1 = std::min(x0 + options.window[2], cam.width);
-    y1 = std::min(y0 + options.window[3], cam.height);
+    x1 = x0 + std::min(options.window[2], cam.width - x0);
+    y1 = y0 + std::min(options.window[3], cam.height - y0);
   }
   const int rows = y1 - y0;
   arena.execute([&] {
@@ -249,6 +252,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
           Tracer tracer(scene, geometry, *iris, *surfaces, options, pixel * kMaxSamples + s);
           Rng& rng = tracer.rng();
           double u = rng.uniform(), v = rng.uniform();
+          if (!options.jitter) u = v = 0.5;
           if (stratified) {
             u = (s % grid + u) / grid;
             v = (s / grid + v) / grid;

@@ -41,7 +41,7 @@ Pose Eye::eye_from_system() const {
   return pose;
 }
 
-std::optional<double> Eye::limbus_radius() const {
+std::optional<double> Eye::sclera_junction_radius() const {
   // f(r) = |anterior-cornea point at r − rotation centre|² − R²: positive at the apex (it lies
   // outside the eyeball sphere), negative once the cornea dips inside it. Bisection.
   const optics::Shape& cornea = optics.surfaces.front().surface.shape;
@@ -58,6 +58,26 @@ std::optional<double> Eye::limbus_radius() const {
     (f(mid) > 0.0 ? lo : hi) = mid;
   }
   return 0.5 * (lo + hi);
+}
+
+double Eye::clear_cornea_radius() const {
+  const std::optional<double> junction = sclera_junction_radius();
+  return junction ? std::min(iris_radius, *junction) : iris_radius;
+}
+
+double Eye::iris_root_radius() const {
+  const optics::Shape& posterior = optics.surfaces[1].surface.shape;
+  double root = optics::aperture_outer_radius(optics.surfaces[1].surface.aperture);
+  const double t_cornea = optics.vertex_z(1), z_stop = pupil_plane_z();
+  if (t_cornea + optics::sag(posterior, root * root) > z_stop) {
+    double lo = 0.0, hi = root;  // bisection on the posterior surface's depth
+    for (int i = 0; i < 200; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (t_cornea + optics::sag(posterior, mid * mid) > z_stop ? hi : lo) = mid;
+    }
+    root = lo;
+  }
+  return root;
 }
 
 Vec3 Eye::optical_axis_in_hmd() const {

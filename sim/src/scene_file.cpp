@@ -170,9 +170,10 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
   }
   if (r.has("skin_albedo")) {
     const double skin_albedo = fraction(r, "skin_albedo", 0.5);
-    for (TriangleMesh& m : eye.eyelids) m.albedo = skin_albedo;
+    for (TriangleMesh& m : eye.eyelids)
+      if (m.material != "lashes") m.albedo = skin_albedo;
   }
-  if (!eye.limbus_radius())
+  if (!eye.sclera_junction_radius())
     r.fail("apex_distance_mm",
            "the anterior cornea does not meet the eyeball sphere (apex " + format_number(eye.apex_distance) +
                " mm from the centre, eyeball radius " + format_number(eye.eyeball_radius) +

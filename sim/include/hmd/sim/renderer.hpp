@@ -1,6 +1,7 @@
 // The eye-camera renderer: single-wavelength transport from the camera through the hot mirror, the
 // lens and the cornea (docs/rendering.md). Specular interfaces split the path into its Fresnel-
-// weighted reflected and transmitted branches; diffuse surfaces take direct light from every LED by
+// weighted reflected and transmitted branches (the transmitted one also by (n1/n2)², radiance/n²
+// being what a ray conserves); diffuse surfaces take direct light from every LED by
 // next-event estimation (the iris through the cornea by IrisLighting). Radiance in W/(m²·sr).
 #pragma once
 
@@ -21,6 +22,7 @@ struct RenderOptions {
   double split_weight = 0.01;  ///< branches at least this heavy are always traced, lighter ones by
                                ///< Russian roulette (survival weight / split_weight)
   int max_depth = 12;          ///< specular interactions per path
+  bool jitter = true;          ///< false: each sample at its grid cell's centre (spp 1: the pixel centre)
   int threads = 0;             ///< 0: every core
   /// Render only this pixel rectangle {x, y, width, height} (the rest stays 0 / background);
   /// width 0: the whole image.

@@ -51,9 +51,14 @@ struct Eye {
   Vec3 optical_axis_in_hmd() const;  ///< unit, pointing out of the eye
   Vec3 visual_axis_in_hmd() const;   ///< unit, pointing out of the eye
   double pupil_plane_z() const;      ///< of the system's stop surface, mm in the system frame
-  /// Radial distance (mm, system frame) at which the anterior cornea meets the eyeball sphere: the
-  /// limbus. Empty when they do not meet inside the cornea's sag domain.
-  std::optional<double> limbus_radius() const;
+  /// Radial distance (mm, system frame) at which the anterior cornea meets the eyeball sphere.
+  /// Empty when they do not meet inside the cornea's sag domain.
+  std::optional<double> sclera_junction_radius() const;
+  /// The clear cornea's radius (mm): out to the limbus (iris_radius) or the junction, if nearer.
+  double clear_cornea_radius() const;
+  /// The iris root (mm): where the posterior cornea reaches the iris plane (the chamber angle), or
+  /// the posterior cornea's rim if it does not.
+  double iris_root_radius() const;
 };
 
 struct Lens {
@@ -116,7 +121,7 @@ struct HotMirror {
 struct Sensor {
   double pixel_pitch_um = 3.0;
   double f_number = 2.8;
-  double exposure_ms = 0.2;
+  double exposure_ms = 0.35;
   double quantum_efficiency = 0.35;  ///< at the scene's wavelength
   double full_well_e = 10000.0;      ///< electrons at which the output saturates (gain 1)
   double read_noise_e = 3.0;         ///< rms, electrons
