@@ -165,7 +165,7 @@ class Tracer {
       return;
     }
     if (!(weight > 0.0)) return;
-    if (weight < options_.split_weight) {
+    if (weight < options_.split_weight && !main) {  // the main path is never cut (the mask follows it)
       if (rng_.uniform() * options_.split_weight >= weight) return;
       weight = options_.split_weight;
     }
@@ -232,6 +232,8 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   const auto t1 = Clock::now();
   const int grid = static_cast<int>(std::lround(std::sqrt(options.spp)));
   const bool stratified = grid * grid == options.spp;
+  // A single pinhole sample at the pixel centre already follows the mask's path.
+  const bool mask_from_sample = options.spp == 1 && scene.camera.sensor.focus_distance_mm == 0.0;
   std::atomic<std::uint64_t> rays{0}, shadow_rays{0};
   std::atomic<int> rows_done{0};
   int x0 = 0, y0 = 0, x1 = cam.width, y1 = cam.height;
@@ -252,7 +254,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
           Tracer tracer(scene, geometry, *iris, *surfaces, options, pixel * kMaxSamples + s);
           Rng& rng = tracer.rng();
           double u = rng.uniform(), v = rng.uniform();
-          if (!options.jitter) u = v = 0.5;
+          if (!options.jitter || options.spp == 1) u = v = 0.5;  // one sample: the pixel centre
           if (stratified) {
             u = (s % grid + u) / grid;
             v = (s / grid + v) / grid;
@@ -260,11 +262,14 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
           const double a = rng.uniform(), b = rng.uniform();
           const std::optional<Ray> ray = camera_ray(scene, optics::Vec2(x - 0.5 + u, y - 0.5 + v), a, b);
           if (!ray) continue;
-          sum += tracer.run(*ray, false).radiance;
+          const RayRadiance traced = tracer.run(*ray, false);
+          sum += traced.radiance;
+          if (mask_from_sample) out.mask[pixel] = static_cast<std::uint8_t>(traced.mask);
           row_rays += tracer.stats.rays;
           row_shadow += tracer.stats.shadow_rays;
         }
         out.radiance[pixel] = static_cast<float>(1e6 * sum / options.spp);  // W/mm² → W/m²
+        if (mask_from_sample) continue;
         if (const std::optional<Ray> centre = camera_ray(scene, optics::Vec2(x, y), 0.0, 0.0)) {
           Tracer tracer(scene, geometry, *iris, *surfaces, options, 0);
           out.mask[pixel] = static_cast<std::uint8_t>(tracer.run(*centre, true).mask);

@@ -17,12 +17,12 @@
 namespace hmd::sim {
 
 struct RenderOptions {
-  int spp = 4;  ///< samples per pixel: a jittered √spp × √spp grid when square
+  int spp = 4;  ///< samples per pixel: 1 at the pixel centre; else a jittered √spp × √spp grid when square
   std::uint64_t seed = 1;
   double split_weight = 0.01;  ///< branches at least this heavy are always traced, lighter ones by
                                ///< Russian roulette (survival weight / split_weight)
   int max_depth = 12;          ///< specular interactions per path
-  bool jitter = true;          ///< false: each sample at its grid cell's centre (spp 1: the pixel centre)
+  bool jitter = true;          ///< false: each of several samples at its grid cell's centre
   int threads = 0;             ///< 0: every core
   /// Render only this pixel rectangle {x, y, width, height} (the rest stays 0 / background);
   /// width 0: the whole image.
