@@ -7,7 +7,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <numbers>
+
+#include <nlohmann/json.hpp>
 
 #include "hmd/optics/error.hpp"
 #include "hmd/optics/interaction.hpp"
@@ -383,6 +386,52 @@ TEST(Render, CorneaOverridesReshapeTheCornea) {
     return optics::fit_ellipse(ring)->semi_major;
   };
   EXPECT_GT(ring_radius(compute_labels(flat)), 1.05 * ring_radius(compute_labels(base)));
+}
+
+TEST(Render, DefocusBlursThePupilEdge) {
+  // A thin lens of aperture f/2.8 focused at 20 mm (the eye is ~100 mm away along the folded path)
+  // against the pinhole, along a row across the pupil's left edge: the pixels between 20 % and 80 %
+  // of the iris-to-pupil step. Measured: 1 for the pinhole, about 10 defocused; bounds ≤ 2 and ≥ 5.
+  RenderOptions o;
+  o.spp = 64;
+  o.window = {290, 239, 60, 1};
+  const auto edge_width = [&](const std::vector<std::string>& overrides) {
+    const RenderResult r = render(load(overrides), o);
+    const float* row = &r.radiance[239 * r.width + 290];
+    double iris = 0, pupil = 0;
+    for (int k = 0; k < 8; ++k) {
+      iris += row[k] / 8.0;
+      pupil += row[52 + k] / 8.0;
+    }
+    int width = 0;
+    for (int k = 0; k < 60; ++k) {
+      const double f = (row[k] - pupil) / (iris - pupil);
+      width += f > 0.2 && f < 0.8;
+    }
+    return width;
+  };
+  EXPECT_LE(edge_width({"eye.iris_texture_contrast=0"}), 2);
+  EXPECT_GE(edge_width({"eye.iris_texture_contrast=0", "headset.camera.sensor.focus_distance_mm=20"}), 5);
+}
+
+TEST(Render, TheLabelDocumentCarriesTheResolvedSceneAndExplicitIntrinsicsLoad) {
+  std::ifstream in(kScene);
+  nlohmann::json doc = nlohmann::json::parse(in);
+  doc["headset"]["camera"].erase("diagonal_fov_deg");
+  doc["headset"]["camera"]["intrinsics"] = {{"fx", 700.0}, {"fy", 705.0}, {"cx", 320.5}, {"cy", 238.0}};
+  doc["eye"]["system"] = test::source_path("scenes/eyes/navarro1985.json");
+  doc["headset"]["lens"]["system"] = test::source_path("scenes/lenses/dk1.json");
+  doc["eye"]["eyelids"] = test::source_path("assets/eyelids.gltf");
+  const Scene s = load_scene_file(test::write_temp("intrinsics.json", doc.dump()));
+  EXPECT_EQ(s.camera.intrinsics.fy, 705.0);
+  const nlohmann::json labels = labels_to_json(s, compute_labels(s));
+  const nlohmann::json& p = labels["scene_parameters"];
+  EXPECT_EQ(p["camera"]["fx"], 700.0);
+  EXPECT_EQ(p["camera"]["cy"], 238.0);
+  EXPECT_EQ(p["led_ring"]["positions_mm"].size(), 25u);
+  EXPECT_NEAR(p["eye"]["surfaces"][0]["radius_mm"].get<double>(), 7.72, 1e-12);
+  EXPECT_NEAR(p["lens"]["hmd_from_lens"]["position_mm"][2].get<double>(), 52.0, 1e-12);
+  EXPECT_EQ(p["hot_mirror"]["coating"]["edge_nm"], 725.0);
 }
 
 TEST(Render, BadRenderScenesAndOptionsGetTheirOwnErrors) {

@@ -77,6 +77,130 @@ nlohmann::json vec(const Vec2& v) {
   return {v.x(), v.y()};
 }
 
+nlohmann::json pose(const Pose& p) {
+  const Eigen::Matrix3d& r = p.linear();
+  return {{"position_mm", vec(Vec3(p.translation()))},
+          {"rotation", {vec(Vec3(r.row(0))), vec(Vec3(r.row(1))), vec(Vec3(r.row(2)))}}};
+}
+
+nlohmann::json led_profile(const LedProfile& p) {
+  return {{"radiant_intensity_mw_sr", 1e3 * p.radiant_intensity_w_sr},
+          {"emission_half_angle_deg", p.half_angle * kDeg},
+          {"cos_exponent", p.exponent()},
+          {"led_diameter_mm", 2.0 * p.radius}};
+}
+
+nlohmann::json surfaces(const optics::System& s, double wavelength_nm) {
+  nlohmann::json out = nlohmann::json::array();
+  const optics::Chain chain = s.chain(wavelength_nm);
+  for (size_t i = 0; i < s.surfaces.size(); ++i) {
+    const double c = optics::vertex_curvature(s.surfaces[i].surface.shape);
+    const auto* conic = std::get_if<optics::Conic>(&s.surfaces[i].surface.shape);
+    out.push_back({{"name", s.surfaces[i].name},
+                   {"radius_mm", c != 0.0 ? nlohmann::json(1.0 / c) : nlohmann::json()},
+                   {"conic", conic ? conic->conic : 0.0},
+                   {"thickness_mm", s.surfaces[i].thickness},
+                   {"aperture_radius_mm", optics::aperture_outer_radius(s.surfaces[i].surface.aperture)},
+                   {"medium", s.surfaces[i].medium_after.name},
+                   {"n", chain[i].n_after}});
+  }
+  return out;
+}
+
+/// The resolved scene: every parameter the render used, after defaults and overrides.
+nlohmann::json scene_parameters(const Scene& s) {
+  const Eye& e = s.eye;
+  const optics::Camera& k = s.camera.intrinsics;
+  const Sensor& sensor = s.camera.sensor;
+  nlohmann::json leds = nlohmann::json::array();
+  for (int i = 0; i < s.leds.count; ++i) leds.push_back(vec(s.leds.led_position_in_hmd(i)));
+  nlohmann::json ring_lights = nlohmann::json::array();
+  for (const Vec3& p : s.ring_lights.positions_in_hmd) ring_lights.push_back(vec(p));
+  nlohmann::json meshes = nlohmann::json::array();
+  for (const ExtraMesh& m : s.meshes)
+    meshes.push_back({{"file", m.file}, {"mesh", m.mesh.name}, {"class", m.mask_class}});
+  return {{"wavelength_nm", s.wavelength_nm},
+          {"eye",
+           {{"system_file", e.system_file},
+            {"side", e.side},
+            {"hmd_from_eye", pose(e.hmd_from_eye())},
+            {"apex_distance_mm", e.apex_distance},
+            {"eyeball_radius_mm", e.eyeball_radius},
+            {"kappa_horizontal_deg", e.kappa_horizontal * kDeg},
+            {"kappa_vertical_deg", e.kappa_vertical * kDeg},
+            {"pupil_diameter_mm", 2.0 * e.pupil_radius},
+            {"iris_radius_mm", e.iris_radius},
+            {"iris_root_radius_mm", e.iris_root_radius()},
+            {"iris_albedo", e.iris_albedo},
+            {"iris_texture_contrast", e.iris_texture_contrast},
+            {"iris_pattern_seed", e.iris_pattern_seed},
+            {"sclera_albedo", e.sclera_albedo},
+            {"retina_retroreflectance", e.retina_retroreflectance},
+            {"retro_lobe_deg", e.retro_lobe * kDeg},
+            {"eyelids_file", e.eyelids_file},
+            {"eyelid_openness", e.eyelid_openness},
+            {"surfaces", surfaces(e.optics, s.wavelength_nm)}}},
+          {"lens",
+           {{"system_file", s.lens.system_file},
+            {"hmd_from_lens", pose(s.lens.hmd_from_lens)},
+            {"surfaces", surfaces(s.lens.optics, s.wavelength_nm)}}},
+          {"led_ring",
+           {{"on", s.leds.on},
+            {"wavelength_nm", s.leds.wavelength_nm},
+            {"axis", vec(s.leds.axis_in_hmd())},
+            {"positions_mm", leds},
+            {"profile", led_profile(s.leds.profile)}}},
+          {"lens_holder",
+           {{"inner_radius_mm", s.holder.inner_radius},
+            {"outer_radius_mm", s.holder.outer_radius},
+            {"eye_face_mm", s.holder.eye_face_z},
+            {"display_face_mm", s.holder.display_face_z},
+            {"albedo", s.holder.albedo},
+            {"ring_inner_radius_mm", s.holder.ring_inner_radius},
+            {"ring_outer_radius_mm", s.holder.ring_outer_radius},
+            {"ring_albedo", s.holder.ring_albedo}}},
+          {"ring_lights",
+           {{"on", s.ring_lights.on},
+            {"positions_mm", ring_lights},
+            {"aim_mm", vec(s.ring_lights.aim_in_hmd)},
+            {"profile", led_profile(s.ring_lights.profile)}}},
+          {"hot_mirror",
+           {{"present", s.mirror.present},
+            {"hmd_from_mirror", pose(s.mirror.hmd_from_mirror)},
+            {"width_mm", s.mirror.width},
+            {"height_mm", s.mirror.height},
+            {"thickness_mm", s.mirror.thickness},
+            {"glass", s.mirror.glass.name},
+            {"coating",
+             {{"edge_nm", s.mirror.coating.edge_nm},
+              {"edge_width_nm", s.mirror.coating.edge_width_nm},
+              {"effective_index", s.mirror.coating.effective_index},
+              {"max_reflectance", s.mirror.coating.max_reflectance},
+              {"max_transmittance", s.mirror.coating.max_transmittance}}}}},
+          {"camera",
+           {{"hmd_from_camera", pose(s.camera.hmd_from_camera)},
+            {"resolution_px", {k.width, k.height}},
+            {"fx", k.fx},
+            {"fy", k.fy},
+            {"cx", k.cx},
+            {"cy", k.cy},
+            {"distortion",
+             {{"k1", k.distortion.k1},
+              {"k2", k.distortion.k2},
+              {"k3", k.distortion.k3},
+              {"p1", k.distortion.p1},
+              {"p2", k.distortion.p2}}},
+            {"focus_distance_mm", sensor.focus_distance_mm}}},
+          {"display",
+           {{"hmd_from_display", pose(s.display.hmd_from_display)},
+            {"size_mm", {s.display.width, s.display.height}},
+            {"resolution_px", {s.display.width_px, s.display.height_px}},
+            {"on", s.display.on},
+            {"pattern", s.display.pattern},
+            {"radiance_w_m2_sr", s.display.radiance_w_m2_sr}}},
+          {"meshes", meshes}};
+}
+
 }  // namespace
 
 std::string LabelOptions::validate() const {
@@ -265,7 +389,8 @@ nlohmann::json labels_to_json(const Scene& scene, const Labels& labels) {
         {"pupil_center_mm", vec(labels.pupil_center_in_hmd)},
         {"pupil_radius_mm", labels.pupil_radius_mm}}},
       {"pupil", pupil},
-      {"glints", glints}};
+      {"glints", glints},
+      {"scene_parameters", scene_parameters(scene)}};
 }
 
 }  // namespace hmd::sim

@@ -362,9 +362,24 @@ EyeCamera read_camera(const JsonDocument& doc, const std::string& pointer) {
   ObjectReader r(doc, pointer);
   EyeCamera cam;
   const std::array<int, 2> res = read_resolution(r);
-  const double fov = r.number("diagonal_fov_deg");
-  if (!(fov > 0.0 && fov < 170.0)) r.fail("diagonal_fov_deg", "diagonal_fov_deg must lie within (0, 170)");
-  cam.intrinsics = optics::Camera::from_diagonal_fov(res[0], res[1], fov * kDeg);
+  // Either a diagonal field of view (square pixels, centred principal point) or explicit intrinsics.
+  if (r.has("intrinsics") == r.has("diagonal_fov_deg"))
+    r.fail("diagonal_fov_deg", "give exactly one of diagonal_fov_deg and intrinsics {fx, fy, cx, cy}");
+  if (r.has("intrinsics")) {
+    r.value("intrinsics");
+    ObjectReader k(doc, r.child("intrinsics"));
+    cam.intrinsics.width = res[0];
+    cam.intrinsics.height = res[1];
+    cam.intrinsics.fx = k.number("fx");
+    cam.intrinsics.fy = k.number("fy");
+    cam.intrinsics.cx = k.number("cx");
+    cam.intrinsics.cy = k.number("cy");
+    k.finish();
+  } else {
+    const double fov = r.number("diagonal_fov_deg");
+    if (!(fov > 0.0 && fov < 170.0)) r.fail("diagonal_fov_deg", "diagonal_fov_deg must lie within (0, 170)");
+    cam.intrinsics = optics::Camera::from_diagonal_fov(res[0], res[1], fov * kDeg);
+  }
   if (r.has("distortion")) {
     r.value("distortion");
     ObjectReader d(doc, r.child("distortion"));
