@@ -167,6 +167,20 @@ TEST(Render, GlintLabelsFollowTheRenderedCorneaAndTheLedsSwitch) {
   }
 }
 
+TEST(Render, EnergyNeverGrowsAlongAPath) {
+  // At every split of every path (Fresnel at dielectrics incl. TIR, the coating's R and T, the wet
+  // sclera's reflection plus its diffuse part) the children's throughput (weight × n²) stays within
+  // the parent's, and no branch carries more than the camera ray's 1. Three gazes, 4 spp.
+  for (const char* yaw : {"eye.yaw_deg=-25", "eye.yaw_deg=0", "eye.yaw_deg=25"}) {
+    RenderOptions o;
+    o.window = {250, 170, 140, 140};
+    const RenderResult r = render(load({yaw}), o);
+    EXPECT_EQ(r.stats.energy_gains, 0u) << yaw;
+    EXPECT_LE(r.stats.max_throughput, 1.0 + 1e-12) << yaw;
+    EXPECT_GT(r.stats.max_throughput, 0.5) << yaw;
+  }
+}
+
 TEST(Render, SameSeedSameImageForAnyThreadCount) {
   const Scene s = load({"eye.yaw_deg=5"});
   RenderOptions o;

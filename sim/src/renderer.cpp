@@ -111,6 +111,7 @@ class Tracer {
           if (!mask_only)
             out.radiance += b.weight * (1.0 - r) * face.albedo * kInvPi *
                             surfaces_.irradiance(*hit, front, facing, stats.shadow_rays);
+          check_energy(b.weight, n1, {{b.weight * r, n1}, {b.weight * (1.0 - r) * face.albedo, n1}});
           push(Ray{hit->point, reflected}, b.weight * r, hit->primitive, b.depth, false, mask_only);
           break;
         }
@@ -126,6 +127,7 @@ class Tracer {
           // Radiance over n² is what a ray conserves: a camera path entering a denser medium sees
           // that medium's radiance scaled by (n1/n2)².
           const double squeeze = (n1 / n2) * (n1 / n2);
+          check_energy(b.weight, n1, {{b.weight * r, n1}, {b.weight * (1.0 - r) * squeeze, n2}});
           push(Ray{hit->point, *refracted}, b.weight * (1.0 - r) * squeeze, hit->primitive, b.depth,
                b.main && r <= 0.5, mask_only);
           break;
@@ -143,6 +145,7 @@ class Tracer {
           const double angle = std::asin(sin_air);
           const double r = p.coating->reflectance(scene_.wavelength_nm, angle);
           const double t = p.coating->transmittance(scene_.wavelength_nm, angle);
+          check_energy(b.weight, n1, {{b.weight * r, n1}, {b.weight * t * (n1 / n2) * (n1 / n2), n2}});
           push(Ray{hit->point, reflected}, b.weight * r, hit->primitive, b.depth, b.main && r >= t,
                mask_only);
           push(Ray{hit->point, *refracted}, b.weight * t * (n1 / n2) * (n1 / n2), hit->primitive, b.depth,
@@ -158,6 +161,18 @@ class Tracer {
   RenderStats stats;
 
  private:
+  /// Energy bookkeeping at a split: a branch's throughput is its weight times n² of the medium it
+  /// travels in (the camera's air: 1); the children's throughputs (and a diffuse part) must not
+  /// exceed the parent's.
+  void check_energy(double weight, double n, std::initializer_list<std::pair<double, double>> children) {
+    double sum = 0.0;
+    for (const auto& [w, nc] : children) {
+      sum += w * nc * nc;
+      stats.max_throughput = std::max(stats.max_throughput, w * nc * nc);
+    }
+    if (sum > weight * n * n * (1.0 + 1e-12)) ++stats.energy_gains;
+  }
+
   void push(const Ray& ray, double weight, int from, int depth, bool main, bool mask_only) {
     if (depth + 1 > options_.max_depth || top_ >= kStack) return;
     if (mask_only) {
@@ -234,7 +249,8 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   const bool stratified = grid * grid == options.spp;
   // A single pinhole sample at the pixel centre already follows the mask's path.
   const bool mask_from_sample = options.spp == 1 && scene.camera.sensor.focus_distance_mm == 0.0;
-  std::atomic<std::uint64_t> rays{0}, shadow_rays{0};
+  std::atomic<std::uint64_t> rays{0}, shadow_rays{0}, gains{0};
+  std::atomic<double> max_throughput{0.0};
   std::atomic<int> rows_done{0};
   int x0 = 0, y0 = 0, x1 = cam.width, y1 = cam.height;
   if (options.window[2] > 0) {
@@ -246,7 +262,8 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   const int rows = y1 - y0;
   arena.execute([&] {
     tbb::parallel_for(y0, y1, [&](int y) {
-      std::uint64_t row_rays = 0, row_shadow = 0;
+      std::uint64_t row_rays = 0, row_shadow = 0, row_gains = 0;
+      double row_throughput = 0.0;
       for (int x = x0; x < x1; ++x) {
         const std::uint64_t pixel = static_cast<std::uint64_t>(y) * cam.width + x;
         double sum = 0.0;
@@ -267,6 +284,8 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
           if (mask_from_sample) out.mask[pixel] = static_cast<std::uint8_t>(traced.mask);
           row_rays += tracer.stats.rays;
           row_shadow += tracer.stats.shadow_rays;
+          row_gains += tracer.stats.energy_gains;
+          row_throughput = std::max(row_throughput, tracer.stats.max_throughput);
         }
         out.radiance[pixel] = static_cast<float>(1e6 * sum / options.spp);  // W/mm² → W/m²
         if (mask_from_sample) continue;
@@ -277,12 +296,18 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
       }
       rays += row_rays;
       shadow_rays += row_shadow;
+      gains += row_gains;
+      for (double seen = max_throughput.load();
+           row_throughput > seen && !max_throughput.compare_exchange_weak(seen, row_throughput);) {
+      }
       const int done = ++rows_done;
       if (progress) progress(done, rows);
     });
   });
   out.stats.rays = rays;
   out.stats.shadow_rays = shadow_rays;
+  out.stats.energy_gains = gains;
+  out.stats.max_throughput = max_throughput;
   out.stats.lighting_seconds = std::chrono::duration<double>(t1 - t0).count();
   out.stats.seconds = std::chrono::duration<double>(Clock::now() - t1).count();
   return out;

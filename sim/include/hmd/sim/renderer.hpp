@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <initializer_list>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,10 @@ struct RenderOptions {
 struct RenderStats {
   std::uint64_t rays = 0;         ///< intersection queries
   std::uint64_t shadow_rays = 0;  ///< occlusion queries
+  /// Energy bookkeeping: splits whose children carry more throughput (weight × n²) than their
+  /// parent (must stay 0), and the largest throughput of any branch (≤ 1: the camera ray's).
+  std::uint64_t energy_gains = 0;
+  double max_throughput = 0.0;
   double seconds = 0.0;           ///< wall time of the pixel loop
   double lighting_seconds = 0.0;  ///< wall time of the iris lighting grid
 };
