@@ -355,6 +355,27 @@ TEST(IrisLighting, ConservesTheFluxOfAnLedOnAnUnrefractedEye) {
   }
 }
 
+TEST(Render, TheCrystallineLensShowsPurkinjeImagesInThePupil) {
+  // Behind the pupil the camera's paths meet the crystalline lens; its two faces reflect the LEDs
+  // (Purkinje III and IV, R ≈ 1e-3 each): small spots in the otherwise black pupil, far dimmer than
+  // the corneal glints (≈ 180 W/(m²·sr)). Measured: brightest pupil pixel ≈ 0.5 W/(m²·sr)
+  // at 16 spp; bounds: above 0.05, below 20.
+  RenderOptions o;
+  o.spp = 16;
+  o.window = {320, 220, 40, 40};
+  const RenderResult r = render(load({"eye.iris_texture_contrast=0"}), o);
+  float brightest = 0;
+  int pupil = 0;
+  for (size_t i = 0; i < r.radiance.size(); ++i)
+    if (r.mask[i] == static_cast<std::uint8_t>(MaskClass::kPupil)) {
+      brightest = std::max(brightest, r.radiance[i]);
+      ++pupil;
+    }
+  EXPECT_GT(pupil, 400);
+  EXPECT_GT(brightest, 0.05f);
+  EXPECT_LT(brightest, 20.0f);
+}
+
 TEST(Render, TheRetinaReturnsLightOnlyTowardsTheLights) {
   // The LEDs sit 18.5 mm off the lens axis, the camera looks along it: with a 2° retro lobe the pupil
   // stays dark (a dark-pupil system); a 40° lobe lets the camera see the returned light (bright pupil).

@@ -393,9 +393,22 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     pupil.name = "eye_pupil";
     pupil.shape = SagShape{flat(optics::CircularAperture{eye.pupil_radius}), {}};
     pupil.hmd_from_local = hmd_from_stop;
-    pupil.front = black(MaskClass::kPupil);  // from inside the eye
-    pupil.back = Face{FaceKind::kRetina, eye.retina_retroreflectance, MaskClass::kPupil};
+    pupil.front = Face{FaceKind::kPupil, 0.0, MaskClass::kPupil};  // from inside the eye
+    pupil.back = Face{FaceKind::kPupil, eye.retina_retroreflectance, MaskClass::kPupil};
     add(pupil);
+  }
+  // Behind the pupil: the crystalline lens (Purkinje images III and IV) and the black retina.
+  for (size_t i = static_cast<size_t>(stop) + 1; i < eye_chain.size(); ++i) {
+    const optics::ChainSurface& c = eye_chain[i];
+    Primitive p;
+    p.name = "eye_" + c.name;
+    p.shape = SagShape{c.surface, c.band};
+    p.hmd_from_local = hmd_from_system * c.frame_from_surface;
+    const bool last = i + 1 == eye_chain.size();
+    p.front = p.back = last ? black(MaskClass::kPupil) : kGlass;
+    p.n_front = c.n_after;
+    p.n_back = c.n_before;
+    add(p);
   }
   {
     Primitive ball;

@@ -26,7 +26,12 @@ struct Branch {
   int from = -1;
   int depth = 0;
   bool main = true;
+  /// The path went through the pupil: its branches are traced without roulette down to
+  /// kFineWeight, so the Purkinje III/IV images (≈ 1e-3 of the light) come out without fireflies.
+  bool fine = false;
 };
+
+constexpr double kFineWeight = 1e-6;
 
 /// The radiance of one camera ray (W/(mm²·sr)) and the mask class of its main path.
 struct RayRadiance {
@@ -52,10 +57,12 @@ class Tracer {
 
   RayRadiance run(const Ray& camera_ray, bool mask_only) {
     RayRadiance out;
+    bool mask_locked = false;
     top_ = 0;
     stack_[top_++] = Branch{camera_ray, 1.0, -1, 0, true};
     while (top_ > 0) {
       const Branch b = stack_[--top_];
+      fine_ = b.fine;
       ++stats.rays;
       const std::optional<Hit> hit = geometry_.intersect(b.ray, b.from);
       if (!hit) continue;
@@ -66,7 +73,7 @@ class Tracer {
       const Vec3 facing = front ? hit->normal : Vec3(-hit->normal);
       const double cos_i = std::min(1.0, std::abs(dn));
       const double n1 = front ? p.n_front : p.n_back, n2 = front ? p.n_back : p.n_front;
-      if (b.main && !is_specular(face.kind)) out.mask = face.mask;
+      if (b.main && !mask_locked && !is_specular(face.kind)) out.mask = face.mask;
       const Vec3 reflected = optics::reflect(b.ray.direction, facing);
       switch (face.kind) {
         case FaceKind::kAbsorber:
@@ -92,10 +99,14 @@ class Tracer {
             out.radiance += b.weight * face.albedo * kInvPi *
                             surfaces_.irradiance(*hit, front, facing, stats.shadow_rays);
           break;
-        case FaceKind::kRetina:
+        case FaceKind::kPupil:
           if (!mask_only && face.albedo > 0.0)
             out.radiance +=
                 b.weight * iris_.retro_radiance(-b.ray.direction, face.albedo, scene_.eye.retro_lobe);
+          if (b.main) mask_locked = true;  // what lies behind the pupil is the pupil
+          if (b.depth < options_.max_depth && top_ < kStack)
+            stack_[top_++] =
+                Branch{Ray{hit->point, b.ray.direction}, b.weight, hit->primitive, b.depth, b.main, true};
           break;
         case FaceKind::kIris:
           if (!mask_only) {
@@ -180,11 +191,12 @@ class Tracer {
       return;
     }
     if (!(weight > 0.0)) return;
-    if (weight < options_.split_weight && !main) {  // the main path is never cut (the mask follows it)
-      if (rng_.uniform() * options_.split_weight >= weight) return;
-      weight = options_.split_weight;
+    const double split = fine_ ? kFineWeight : options_.split_weight;
+    if (weight < split && !main) {  // the main path is never cut (the mask follows it)
+      if (rng_.uniform() * split >= weight) return;
+      weight = split;
     }
-    stack_[top_++] = Branch{ray, weight, from, depth + 1, main};
+    stack_[top_++] = Branch{ray, weight, from, depth + 1, main, fine_};
   }
 
   static constexpr int kStack = 64;
@@ -196,6 +208,7 @@ class Tracer {
   Rng rng_;
   Branch stack_[kStack];
   int top_ = 0;
+  bool fine_ = false;  ///< the branch being expanded went through the pupil
 };
 
 /// The camera ray through image position `pixel` (HMD frame); with a focus distance, through a point

@@ -37,7 +37,8 @@ enum class FaceKind {
   kDiffuse,     ///< Lambertian, lit by next-event estimation to the lights
   kWetDiffuse,  ///< Lambertian under a tear film: Fresnel specular reflection on top (the sclera)
   kIris,        ///< Lambertian, lit through the cornea (IrisLighting)
-  kRetina,      ///< the pupil: black, or the retina's retro-reflection (albedo = its reflectance)
+  kPupil,       ///< the pupil: rays pass on to the crystalline lens; entering, they pick up the
+                ///< retina's retro-reflection (albedo = its reflectance)
   kDielectric,  ///< Fresnel reflection and Snell refraction between n_front and n_back
   kHotMirror,   ///< the dichroic coating: reflects / transmits as its curves say
   kEmitter,     ///< an LED's emitting disc
