@@ -495,6 +495,8 @@ TEST(Render, BadRenderScenesAndOptionsGetTheirOwnErrors) {
       {"/headset/display/size_mm"});
   test::expect_contains_all(error({"headset.led_ring.emission_half_angle_deg=89"}), {"within [1, 85]"});
   test::expect_contains_all(error({"eye.iris_albedo=1.5"}), {"/eye/iris_albedo", "within [0, 1]"});
+  test::expect_contains_all(error({"eye.system=\"eyes/stengel2015.json\"", "eye.lens_medium=\"pmma\""}),
+                            {"/eye/lens_medium", "no crystalline lens"});
   test::expect_contains_all(error({"eye.cornea_thickness_mm=0.01", "eye.cornea_posterior_radius_mm=9"}),
                             {"/eye/cornea_thickness_mm", "surfaces cross"});
   test::expect_contains_all(error({"eye.cornea_anterior_radius_mm=0.5"}),

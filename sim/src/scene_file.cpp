@@ -180,6 +180,15 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
                " mm): the apex must lie outside the sphere and the cornea curve back into it");
   override_medium(doc, r, "aqueous_medium", eye.optics, 1);
   override_medium(doc, r, "cornea_medium", eye.optics, 0);
+  // Behind the pupil: the crystalline lens (stop, lens front, lens back, retina) and the vitreous in
+  // front of the retina.
+  const size_t stop = static_cast<size_t>(eye.optics.stop_index());
+  if (r.has("lens_medium") && eye.optics.surfaces.size() < stop + 4)
+    r.fail("lens_medium",
+           "this eye has no crystalline lens (no two surfaces between the pupil and the retina)");
+  if (eye.optics.surfaces.size() >= stop + 4) override_medium(doc, r, "lens_medium", eye.optics, stop + 1);
+  if (eye.optics.surfaces.size() >= stop + 2)
+    override_medium(doc, r, "vitreous_medium", eye.optics, eye.optics.surfaces.size() - 2);
   r.finish();
   return eye;
 }
