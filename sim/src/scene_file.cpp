@@ -48,15 +48,21 @@ double angle_deg(ObjectReader& r, const std::string& key, double fallback_deg, d
   return x * kDeg;
 }
 
+/// The file `key` names, relative to the scene file; fails naming the field unless it exists.
+std::string relative_file(const JsonDocument& doc, ObjectReader& r, const std::string& key,
+                          const std::string& kind) {
+  const std::filesystem::path base = std::filesystem::path(doc.file()).parent_path();
+  const std::string file = (base / r.string(key)).lexically_normal().string();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(file, ec))
+    r.fail(key, kind + " " + sim::quoted(file) + " does not exist");
+  return file;
+}
+
 /// A system file named relative to the scene file.
 optics::System load_relative_system(const JsonDocument& doc, ObjectReader& r, const std::string& key,
                                     std::string& resolved) {
-  const std::string name = r.string(key);
-  const std::filesystem::path base = std::filesystem::path(doc.file()).parent_path();
-  resolved = (base / name).lexically_normal().string();
-  std::error_code ec;
-  if (!std::filesystem::exists(resolved, ec))
-    r.fail(key, "system file " + sim::quoted(resolved) + " does not exist");
+  resolved = relative_file(doc, r, key, "system file");
   return load_system_file(resolved);
 }
 
@@ -158,12 +164,7 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
   eye.retro_lobe = angle_deg(r, "retro_lobe_deg", 2.0, 60.0);
   if (!(eye.retro_lobe >= 0.1 * kDeg)) r.fail("retro_lobe_deg", "retro_lobe_deg must lie within [0.1, 60]");
   if (r.has("eyelids")) {
-    const std::string name = r.string("eyelids");
-    const std::filesystem::path base = std::filesystem::path(doc.file()).parent_path();
-    eye.eyelids_file = (base / name).lexically_normal().string();
-    std::error_code ec;
-    if (!std::filesystem::is_regular_file(eye.eyelids_file, ec))
-      r.fail("eyelids", "glTF file " + sim::quoted(eye.eyelids_file) + " does not exist");
+    eye.eyelids_file = relative_file(doc, r, "eyelids", "glTF file");
     // The lids close by their "closed" target and follow vertical gaze by "gaze_up_30" (per 30°).
     eye.eyelids = load_gltf(
         eye.eyelids_file, {{"closed", 1.0 - eye.eyelid_openness}, {"gaze_up_30", eye.pitch / (30.0 * kDeg)}});
@@ -453,12 +454,7 @@ std::vector<ExtraMesh> read_meshes(const JsonDocument& doc, ObjectReader& parent
   if (!list.is_array()) parent.fail("meshes", "expected a list of mesh objects");
   for (size_t i = 0; i < list.size(); ++i) {
     ObjectReader r(doc, parent.child("meshes") + "/" + std::to_string(i));
-    const std::string name = r.string("file");
-    const std::filesystem::path base = std::filesystem::path(doc.file()).parent_path();
-    const std::string file = (base / name).lexically_normal().string();
-    std::error_code ec;
-    if (!std::filesystem::is_regular_file(file, ec))
-      r.fail("file", "glTF file " + sim::quoted(file) + " does not exist");
+    const std::string file = relative_file(doc, r, "file", "glTF file");
     const Vec3 position = r.has("position_mm") ? read_vec3(r, "position_mm") : Vec3::Zero();
     const double yaw = angle_deg(r, "yaw_deg", 0.0, 360.0), pitch = angle_deg(r, "pitch_deg", 0.0, 360.0),
                  roll = angle_deg(r, "roll_deg", 0.0, 360.0);
