@@ -31,7 +31,7 @@ void expect_same_positions(const std::vector<Vec3>& a, const std::vector<Vec3>& 
 
 TEST(Mesh, EyelidsRoundTripThroughGltfWithTheirMorphTargets) {
   const MorphMesh mesh = generate_eyelids();
-  const std::string path = ::testing::TempDir() + "/lids.gltf";
+  const std::string path = test::private_temp_dir() + "lids.gltf";
   write_gltf({mesh, generate_lashes()}, path);
   const std::vector<TriangleMesh> open = load_gltf(path);
   ASSERT_EQ(open.size(), 2u);
@@ -95,8 +95,10 @@ TEST(Mesh, AClosedEyeHidesThePupilAndEveryGlint) {
   const Scene s = load_scene_file(kScene, {"eye.eyelid_openness=0"});
   const RenderGeometry geometry(s);
   const Labels labels = compute_labels(s, {}, &geometry);
-  EXPECT_FALSE(labels.pupil_ellipse);
-  EXPECT_EQ(labels.pupil_edge_unsolved, 64);
+  // The pupil is still there behind the lids: its ellipse is labelled, every edge point hidden.
+  EXPECT_TRUE(labels.pupil_ellipse);
+  EXPECT_EQ(labels.pupil_edge_unsolved, 0);
+  EXPECT_EQ(labels.pupil_edge_hidden, 64);
   for (const GlintLabel& g : labels.glints) {
     EXPECT_TRUE(g.occluded);
     EXPECT_EQ(g.status.rfind("occluded by eyelids_", 0), 0u) << g.status;  // the lids or the lashes
@@ -114,13 +116,19 @@ TEST(Mesh, AClosedEyeHidesThePupilAndEveryGlint) {
       skin += m == MaskClass::kSkin;
     }
   EXPECT_GT(skin, 160 * 160 / 2);
-  // Half open: part of the pupil edge is hidden, so no ellipse is made up.
+  // Half open: part of the pupil edge is hidden, and the ellipse is the whole pupil's, the same as
+  // without lids.
   const Scene half = load_scene_file(kScene, {"eye.eyelid_openness=0.35"});
   const RenderGeometry half_geometry(half);
   const Labels partial = compute_labels(half, {}, &half_geometry);
-  EXPECT_GT(partial.pupil_edge_unsolved, 0);
-  EXPECT_LT(partial.pupil_edge_unsolved, 64);
-  EXPECT_FALSE(partial.pupil_ellipse);
+  EXPECT_EQ(partial.pupil_edge_unsolved, 0);
+  EXPECT_GT(partial.pupil_edge_hidden, 0);
+  EXPECT_LT(partial.pupil_edge_hidden, 64);
+  ASSERT_TRUE(partial.pupil_ellipse);
+  const Labels bare = compute_labels(half);
+  ASSERT_TRUE(bare.pupil_ellipse);
+  EXPECT_LT((partial.pupil_ellipse->center - bare.pupil_ellipse->center).norm(), 1e-9);
+  EXPECT_EQ(bare.pupil_edge_hidden, 0);
 }
 
 TEST(Mesh, ExtraSceneMeshesArePlacedRenderedAndOccludeLabels) {
@@ -133,7 +141,7 @@ TEST(Mesh, ExtraSceneMeshesArePlacedRenderedAndOccludeLabels) {
   plate.positions = {Vec3(-2.5, -2.5, 0), Vec3(2.5, -2.5, 0), Vec3(2.5, 2.5, 0), Vec3(-2.5, 2.5, 0)};
   for (Vec3& p : plate.positions) p = Vec3(p.x(), 0.0, p.y());  // in the xz plane: faces ±y
   plate.triangles = {{0, 1, 2}, {0, 2, 3}};
-  const std::string dir = ::testing::TempDir();
+  const std::string dir = test::private_temp_dir();
   write_gltf({plate}, dir + "/plate.gltf");
   const std::string scene = test::write_temp(
       "plate_scene.json",
@@ -159,7 +167,7 @@ TEST(Mesh, ExtraSceneMeshesArePlacedRenderedAndOccludeLabels) {
   EXPECT_NEAR(zmax - zmin, 20.0, 1e-4);  // 5 mm × scale 4
   const RenderGeometry geometry(s);
   const Labels labels = compute_labels(s, {}, &geometry);
-  EXPECT_FALSE(labels.pupil_ellipse);
+  EXPECT_EQ(labels.pupil_edge_hidden, 64);
   int hidden = 0;
   for (const GlintLabel& g : labels.glints) {
     EXPECT_TRUE(g.occluded);
@@ -201,7 +209,7 @@ TEST(Mesh, BadGltfFilesAreErrorsNamingTheFile) {
   tri.name = "tri";
   tri.positions = {Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0)};
   tri.triangles = {{0, 1, 2}};
-  const std::string good = ::testing::TempDir() + "/tri.gltf";
+  const std::string good = test::private_temp_dir() + "tri.gltf";
   write_gltf({tri}, good);
   std::ifstream in(good);
   const nlohmann::json doc = nlohmann::json::parse(in);

@@ -630,7 +630,7 @@ TEST(Render, AnIrisPixelIsTheProductAlongItsPathWithRadianceOverNSquaredConserve
 }
 
 TEST(ImageIo, PngAndExrRoundTripExactly) {
-  const std::string dir = ::testing::TempDir();
+  const std::string dir = test::private_temp_dir();
   std::vector<std::uint8_t> mask(6 * 4);
   std::vector<std::uint16_t> deep(mask.size());
   std::vector<float> radiance(mask.size());

@@ -1,9 +1,12 @@
 // Shared test helpers: bundled file paths and temporary files.
 #pragma once
 
+#include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <string>
+
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
@@ -13,9 +16,21 @@ inline std::string source_path(const std::string& relative) {
   return std::string(HMDSIM_SOURCE_DIR) + "/" + relative;
 }
 
-/// Writes `text` to a fresh file in the test's temporary directory and returns its path.
+/// A directory private to this test process: ctest runs test cases as parallel processes, so fixed
+/// names directly under the shared temporary directory would race.
+inline std::string private_temp_dir() {
+  static const std::string dir = [] {
+    const std::filesystem::path path =
+        std::filesystem::path(::testing::TempDir()) / ("hmdsim-test-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(path);
+    return path.string() + "/";
+  }();
+  return dir;
+}
+
+/// Writes `text` to a fresh file in this process's temporary directory and returns its path.
 inline std::string write_temp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + name;
+  const std::string path = private_temp_dir() + name;
   std::ofstream(path, std::ios::binary) << text;
   return path;
 }

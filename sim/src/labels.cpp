@@ -282,13 +282,16 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options, const Ren
         hmd_from_system * Vec3(eye.pupil_radius * std::cos(phi), eye.pupil_radius * std::sin(phi), z_pupil);
     const Vec3 guess = anchor_solution + (unfolded_dir(p) - anchor);
     const optics::PathSolution s = optics::solve_specular_path(chain, camera, p, guess, solver);
-    const bool clear = s.status == optics::PathStatus::kConverged &&
-                       (!geometry || path_blocker(*geometry, chain, camera, s.direction, p, -1).empty());
-    const auto px = clear ? pixel_of(scene, s.direction) : std::nullopt;
+    const bool solved = s.status == optics::PathStatus::kConverged;
+    const auto px = solved ? pixel_of(scene, s.direction) : std::nullopt;
     out.pupil_edge_px.push_back(px);
+    const bool blocked =
+        px && geometry && !path_blocker(*geometry, chain, camera, s.direction, p, -1).empty();
+    out.pupil_edge_occluded.push_back(blocked);
     if (px) {
       edge.push_back(*px);
       out.pupil_in_image = out.pupil_in_image && scene.camera.intrinsics.contains(*px);
+      if (blocked) ++out.pupil_edge_hidden;
     } else {
       ++out.pupil_edge_unsolved;
       out.pupil_in_image = false;
@@ -362,6 +365,8 @@ nlohmann::json labels_to_json(const Scene& scene, const Labels& labels) {
   for (const auto& p : labels.pupil_edge_px) edge.push_back(p ? vec(*p) : nlohmann::json());
   pupil["edge_px"] = edge;
   pupil["edge_unsolved"] = labels.pupil_edge_unsolved;
+  pupil["edge_occluded"] = labels.pupil_edge_occluded;
+  pupil["edge_hidden"] = labels.pupil_edge_hidden;
   pupil["in_image"] = labels.pupil_in_image;
   nlohmann::json glints = nlohmann::json::array();
   for (const GlintLabel& g : labels.glints)

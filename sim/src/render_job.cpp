@@ -1,12 +1,33 @@
 #include "hmd/sim/render_job.hpp"
 
+#include <algorithm>
 #include <filesystem>
+#include <numbers>
 
 #include "hmd/optics/error.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/output.hpp"
 
 namespace hmd::sim {
+
+nlohmann::json pupil_visibility(const Labels& labels, const std::vector<std::uint8_t>& mask) {
+  const auto seen = std::count(mask.begin(), mask.end(), static_cast<std::uint8_t>(MaskClass::kPupil));
+  nlohmann::json v = {{"mask_pixels", seen}};
+  if (!labels.pupil_ellipse) {
+    v["ellipse_area_px"] = nullptr;
+    v["visible_fraction"] = nullptr;
+    v["state"] = nullptr;
+    return v;
+  }
+  const double area = std::numbers::pi * labels.pupil_ellipse->semi_major * labels.pupil_ellipse->semi_minor;
+  const double fraction = std::min(1.0, static_cast<double>(seen) / area);
+  v["ellipse_area_px"] = area;
+  v["visible_fraction"] = fraction;
+  v["state"] = fraction < kClosedBelow                                       ? "closed"
+               : fraction < kVisibleFrom || labels.pupil_edge_hidden > 0 ? "partially_occluded"
+                                                                          : "visible";
+  return v;
+}
 
 RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const RenderProgress& progress) {
   if (const std::string problem = job.options.validate(); !problem.empty()) throw InputError(problem);
@@ -60,6 +81,7 @@ RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const Ren
                    {"f_number", s.f_number},
                    {"pixel_pitch_um", s.pixel_pitch_um},
                    {"electrons_per_radiance", electrons_per_radiance(s, scene.wavelength_nm)}};
+  doc["pupil"]["visibility"] = pupil_visibility(out.labels, out.render.mask);
   doc["mask_classes"] = classes;
   doc["files"] = {{"image", "image.png"}, {"mask", "mask.png"}};
   if (job.write_exr) doc["files"]["radiance"] = "radiance.exr";

@@ -28,6 +28,14 @@ struct RenderOutputs {
   std::vector<std::string> files;
 };
 
+/// The ground-truth state of the pupil for tracker evaluation, from the label ellipse and the mask:
+/// the fraction of the ellipse's area the camera sees as pupil pixels; "closed" below kClosedBelow,
+/// "partially_occluded" below kVisibleFrom or when any labelled edge point is hidden, else "visible";
+/// null without a label ellipse (a pupil cut by the lens aperture).
+inline constexpr double kClosedBelow = 0.1;
+inline constexpr double kVisibleFrom = 0.9;
+nlohmann::json pupil_visibility(const Labels& labels, const std::vector<std::uint8_t>& mask);
+
 /// Renders, exposes and labels the scene, then writes the files. Throws InputError (before any long
 /// work) when the options are invalid or the output directory does not exist.
 RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const RenderProgress& progress = {});
