@@ -7,6 +7,7 @@
 #include "optics_commands.hpp"
 #include "render_commands.hpp"
 #include "scene_commands.hpp"
+#include "track_commands.hpp"
 
 int main(int argc, char** argv) {
   CLI::App app{"hmdsim: physically based simulation and calibration of eye-tracking VR headset optics"};
@@ -15,6 +16,7 @@ int main(int argc, char** argv) {
   hmd::app::add_optics_commands(app);
   hmd::app::add_scene_commands(app);
   hmd::app::add_render_commands(app);
+  hmd::app::add_track_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

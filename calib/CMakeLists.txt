@@ -1,5 +1,26 @@
-# hmd::calib (features, calibration steps, LUTs) starts with the pupil-tracking issue; until then it
-# is an interface target that fixes its place in the layering: calib -> sim -> optics.
-add_library(hmd_calib INTERFACE)
+# hmd::calib: image features (pupil, glints, lens mask, ellipse fits), the pupil trackers and their
+# evaluation; later the calibration steps and LUTs. OpenCV supplies filters, morphology, inpainting,
+# contours and hulls; the algorithms' logic is ours.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc photo)
+find_package(NLopt REQUIRED CONFIG)
+if(TARGET NLopt::nlopt_cxx)
+  set(HMD_NLOPT NLopt::nlopt_cxx)
+else()
+  set(HMD_NLOPT NLopt::nlopt)
+endif()
+
+add_library(hmd_calib
+  src/blobs.cpp
+  src/ellipse_fit.cpp
+  src/eye_image.cpp
+  src/glints.cpp
+  src/pupil.cpp
+  src/pupil_eval.cpp
+  src/starburst.cpp
+  src/stengel_tracker.cpp
+  src/threshold_tracker.cpp)
 add_library(hmd::calib ALIAS hmd_calib)
-target_link_libraries(hmd_calib INTERFACE hmd::sim)
+target_include_directories(hmd_calib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(hmd_calib SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(hmd_calib PUBLIC hmd::sim opencv_core opencv_imgproc
+                                PRIVATE opencv_photo ${HMD_NLOPT} hmd_warnings)

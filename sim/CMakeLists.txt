@@ -4,6 +4,7 @@ add_library(hmd_sim
   src/iris_lighting.cpp
   src/json_reader.cpp
   src/labels.cpp
+  src/lens_mask.cpp
   src/mesh.cpp
   src/output.cpp
   src/render_geometry.cpp

@@ -642,14 +642,15 @@ TEST(ImageIo, PngAndExrRoundTripExactly) {
   write_png8(dir + "/m.png", 6, 4, mask);
   write_png16(dir + "/d.png", 6, 4, deep);
   write_exr(dir + "/r.exr", 6, 4, radiance);
-  int w = 0, h = 0;
-  const std::vector<float> m = read_grey_image(dir + "/m.png", w, h);
-  EXPECT_EQ(w, 6);
-  EXPECT_EQ(h, 4);
-  for (size_t i = 0; i < mask.size(); ++i) EXPECT_EQ(m[i], mask[i]);
-  const std::vector<float> d = read_grey_image(dir + "/d.png", w, h);
-  for (size_t i = 0; i < deep.size(); ++i) EXPECT_EQ(d[i], deep[i]);
-  EXPECT_EQ(read_grey_image(dir + "/r.exr", w, h), radiance);
+  const GreyImage m = read_grey_image(dir + "/m.png");
+  EXPECT_EQ(m.width, 6);
+  EXPECT_EQ(m.height, 4);
+  EXPECT_EQ(m.full_scale, 255.0);
+  for (size_t i = 0; i < mask.size(); ++i) EXPECT_EQ(m.pixels[i], mask[i]);
+  const GreyImage d = read_grey_image(dir + "/d.png");
+  EXPECT_EQ(d.full_scale, 65535.0);
+  for (size_t i = 0; i < deep.size(); ++i) EXPECT_EQ(d.pixels[i], deep[i]);
+  EXPECT_EQ(read_grey_image(dir + "/r.exr").pixels, radiance);
   test::expect_contains_all(
       [&] {
         try {

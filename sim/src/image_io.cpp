@@ -13,7 +13,8 @@ namespace {
 
 namespace oiio = OIIO;
 
-void write_image(const std::string& path, int width, int height, oiio::TypeDesc type, const void* data) {
+void write_image(const std::string& path, int width, int height, int channels, oiio::TypeDesc type,
+                 const void* data) {
   const std::filesystem::path target(path);
   const std::filesystem::path dir =
       target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
@@ -26,7 +27,7 @@ void write_image(const std::string& path, int width, int height, oiio::TypeDesc 
                                .string();
   auto out = oiio::ImageOutput::create(temp);
   if (!out) throw InputError(path + ": no image writer for " + target.extension().string());
-  oiio::ImageSpec spec(width, height, 1, type);
+  oiio::ImageSpec spec(width, height, channels, type);
   spec.attribute("DateTime", "");  // no wall-clock stamp: the same render gives the same bytes
   bool ok = out->open(temp, spec) && out->write_image(type, data) && out->close();
   if (!ok) {
@@ -44,34 +45,41 @@ void write_image(const std::string& path, int width, int height, oiio::TypeDesc 
 }  // namespace
 
 void write_png8(const std::string& path, int width, int height, const std::vector<std::uint8_t>& pixels) {
-  write_image(path, width, height, oiio::TypeDesc::UINT8, pixels.data());
+  write_image(path, width, height, 1, oiio::TypeDesc::UINT8, pixels.data());
 }
 
 void write_png16(const std::string& path, int width, int height, const std::vector<std::uint16_t>& pixels) {
-  write_image(path, width, height, oiio::TypeDesc::UINT16, pixels.data());
+  write_image(path, width, height, 1, oiio::TypeDesc::UINT16, pixels.data());
+}
+
+void write_png_rgb8(const std::string& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
+  write_image(path, width, height, 3, oiio::TypeDesc::UINT8, rgb.data());
 }
 
 void write_exr(const std::string& path, int width, int height, const std::vector<float>& pixels) {
-  write_image(path, width, height, oiio::TypeDesc::FLOAT, pixels.data());
+  write_image(path, width, height, 1, oiio::TypeDesc::FLOAT, pixels.data());
 }
 
-std::vector<float> read_grey_image(const std::string& path, int& width, int& height) {
+GreyImage read_grey_image(const std::string& path) {
   auto in = oiio::ImageInput::open(path);
   if (!in) throw InputError(path + ": cannot read the image: " + oiio::geterror());
   const oiio::ImageSpec& spec = in->spec();
   if (spec.nchannels != 1)
-    throw InputError(path + ": expected one channel, found " + std::to_string(spec.nchannels));
-  width = spec.width;
-  height = spec.height;
-  std::vector<float> pixels(static_cast<size_t>(width) * height);
+    throw InputError(path + ": expected a grey image (one channel), found " + std::to_string(spec.nchannels) +
+                     " channels");
+  if (spec.width < 1 || spec.height < 1) throw InputError(path + ": the image is empty");
+  GreyImage image;
+  image.width = spec.width;
+  image.height = spec.height;
+  image.pixels.resize(static_cast<size_t>(image.width) * image.height);
   const bool integer =
       spec.format.basetype == oiio::TypeDesc::UINT8 || spec.format.basetype == oiio::TypeDesc::UINT16;
-  const double range = spec.format.basetype == oiio::TypeDesc::UINT8 ? 255.0 : 65535.0;
-  if (!in->read_image(0, 0, 0, 1, oiio::TypeDesc::FLOAT, pixels.data()))
+  if (integer) image.full_scale = spec.format.basetype == oiio::TypeDesc::UINT8 ? 255.0 : 65535.0;
+  if (!in->read_image(0, 0, 0, 1, oiio::TypeDesc::FLOAT, image.pixels.data()))
     throw InputError(path + ": cannot read the image: " + in->geterror());
   if (integer)
-    for (float& p : pixels) p = static_cast<float>(std::round(p * range));
-  return pixels;
+    for (float& p : image.pixels) p = static_cast<float>(std::round(p * image.full_scale));
+  return image;
 }
 
 }  // namespace hmd::sim

@@ -70,11 +70,13 @@ IrisLighting::IrisLighting(const Scene& scene, const RenderGeometry& geometry,
   grid_.assign(static_cast<size_t>(options_.radial) * options_.angular, 0.0);
   tbb::parallel_for(0, static_cast<int>(grid_.size()), [&](int k) {
     const int i = k / options_.angular, j = k % options_.angular;
-    const double r = r0_ + (r1_ - r0_) * i / (options_.radial - 1);
+    const double r = node_radius(i);
     const double phi = 2.0 * std::numbers::pi * j / options_.angular;
     grid_[k] = irradiance_exact(hmd_from_iris_ * Vec3(r * std::cos(phi), r * std::sin(phi), 0.0));
   });
 }
+
+double IrisLighting::node_radius(int i) const { return r0_ + (r1_ - r0_) * (i + 0.5) / options_.radial; }
 
 double IrisLighting::irradiance_exact(const Vec3& x) const {
   double total = 0.0;
@@ -183,7 +185,7 @@ double IrisLighting::irradiance(const Vec3& point_in_hmd) const {
   const double r = std::hypot(p.x(), p.y());
   double phi = std::atan2(p.y(), p.x());
   if (phi < 0.0) phi += 2.0 * std::numbers::pi;
-  const double u = std::clamp((r - r0_) / (r1_ - r0_), 0.0, 1.0) * (options_.radial - 1);
+  const double u = std::clamp((r - r0_) / (r1_ - r0_) * options_.radial - 0.5, 0.0, options_.radial - 1.0);
   const double v = phi / (2.0 * std::numbers::pi) * options_.angular;
   const int i = std::min(static_cast<int>(u), options_.radial - 2);
   const int j = static_cast<int>(v) % options_.angular;

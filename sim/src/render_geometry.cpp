@@ -389,6 +389,16 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     iris.back = Face{FaceKind::kIris, eye.iris_albedo, MaskClass::kIris};  // seen from the cornea
     iris.front = black(MaskClass::kIris);
     add(iris);
+    if (wall > iris_outer) {
+      // The iris root, from the posterior cornea's edge out to the eyeball wall: without it the
+      // camera saw into the dark interior through that gap (a black crescent round the iris).
+      // Approximation: it is shaded as the iris at its root (the MNEE grid's outer edge), since no
+      // LED path through both corneal surfaces reaches it.
+      Primitive ring = iris;
+      ring.name = "eye_iris_root";
+      ring.shape = SagShape{flat(optics::AnnularAperture{iris_outer, wall}), {}};
+      add(ring);
+    }
     Primitive pupil;
     pupil.name = "eye_pupil";
     pupil.shape = SagShape{flat(optics::CircularAperture{eye.pupil_radius}), {}};

@@ -25,7 +25,10 @@ namespace hmd::sim {
 double iris_pattern(double rho, double phi, double contrast, std::uint64_t seed);
 
 struct IrisLightingOptions {
-  int radial = 16;   ///< grid nodes from the pupil edge to the iris root
+  /// Grid rings at the centres of `radial` equal steps from the pupil edge to the iris root (not on
+  /// the two edges: at the root the iris touches the posterior cornea and no path is solvable, so a
+  /// node there would darken the iris's outer rim); beyond the outer ring the value is held.
+  int radial = 16;
   int angular = 64;  ///< grid nodes round the iris
   std::string validate() const;
 };
@@ -66,6 +69,7 @@ class IrisLighting {
   optics::Chain out_, in_;  ///< iris → air through the cornea, and LED → iris plane
   int cornea_ = -1;         ///< the anterior cornea's primitive
   std::vector<double> grid_;
+  double node_radius(int i) const;  ///< mm, ring i of the grid
   struct Incident {
     double irradiance = 0.0;         ///< W/mm²
     Vec3 direction = Vec3::UnitZ();  ///< from the point towards the cornea along the light's path

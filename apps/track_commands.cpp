@@ -1,0 +1,193 @@
+#include "track_commands.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "cli_util.hpp"
+#include "hmd/calib/eye_image.hpp"
+#include "hmd/calib/pupil.hpp"
+#include "hmd/calib/pupil_eval.hpp"
+#include "hmd/optics/error.hpp"
+#include "hmd/sim/image_io.hpp"
+#include "hmd/sim/lens_mask.hpp"
+#include "hmd/sim/output.hpp"
+#include "hmd/sim/scene_file.hpp"
+
+namespace hmd::app {
+namespace {
+namespace fs = std::filesystem;
+
+std::vector<std::uint8_t> bytes_of(const cv::Mat& m) {
+  const cv::Mat c = m.isContinuous() ? m : m.clone();
+  return std::vector<std::uint8_t>(c.datastart, c.dataend);
+}
+
+struct TrackFlags {
+  std::vector<std::string> images;
+  std::string lens_mask;
+  std::string method = "stengel";
+  std::string output;
+  std::string overlay;
+  std::string eye_center;
+};
+
+void run_track(const TrackFlags& f) {
+  calib::TrackerOptions options;
+  const std::optional<calib::TrackMethod> method = calib::parse_track_method(f.method);
+  if (!method) throw InputError("--method: expected stengel, starburst or threshold, got \"" + f.method + "\"");
+  options.method = *method;
+  if (!f.eye_center.empty()) {
+    double x = 0, y = 0;
+    char tail = 0;
+    if (std::sscanf(f.eye_center.c_str(), "%lf,%lf%c", &x, &y, &tail) != 2)
+      throw InputError("--eye-center: expected x,y in pixels, got " + f.eye_center);
+    options.eye_center_px = calib::Vec2(x, y);
+  }
+  std::error_code ec;
+  if (!f.overlay.empty() && !fs::is_directory(f.overlay, ec))
+    throw InputError("--overlay: " + f.overlay + " is not an existing directory");
+  if (!f.output.empty()) {
+    const fs::path parent = fs::path(f.output).has_parent_path() ? fs::path(f.output).parent_path() : ".";
+    if (!fs::is_directory(parent, ec)) throw InputError("-o: the directory " + parent.string() + " does not exist");
+  }
+  // Every frame is checked before any output is written: a bad file stops the run with nothing written.
+  const cv::Mat first = calib::load_eye_image(f.images.front());
+  for (size_t i = 1; i < f.images.size(); ++i) {
+    const cv::Mat m = calib::load_eye_image(f.images[i]);
+    if (m.size() != first.size())
+      throw InputError(f.images[i] + ": the frame is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+                       " px but " + f.images.front() + " is " + std::to_string(first.cols) + "x" +
+                       std::to_string(first.rows));
+  }
+  const cv::Mat mask = f.lens_mask.empty() ? calib::lens_mask_from_image(first)
+                                           : calib::load_lens_mask(f.lens_mask, first.size());
+  if (cv::countNonZero(mask) == 0)
+    throw InputError(f.images.front() + ": no lit lens region to take the lens mask from; give --lens-mask");
+  std::string lines;
+  std::vector<std::string> overlay_names;
+  for (const std::string& path : f.images) {
+    const cv::Mat frame = calib::load_eye_image(path);
+    const calib::PupilResult r = calib::track_pupil(frame, mask, options);
+    const std::string line = calib::to_json(r, path, options.method).dump();
+    if (f.output.empty())
+      std::printf("%s\n", line.c_str());
+    else
+      lines += line + "\n";
+    if (!f.overlay.empty()) {
+      const fs::path p(path);
+      const std::string parent = p.parent_path().filename().string();
+      const std::string name = (parent.empty() ? "" : parent + "_") + p.stem().string() + "_overlay.png";
+      const cv::Mat rgb = calib::draw_overlay(frame, r);
+      sim::write_png_rgb8((fs::path(f.overlay) / name).string(), rgb.cols, rgb.rows, bytes_of(rgb));
+    }
+  }
+  if (!f.output.empty()) {
+    sim::write_file_atomically(f.output, lines);
+    std::fprintf(stderr, "tracked %zu frames (%s); wrote %s\n", f.images.size(), f.method.c_str(), f.output.c_str());
+  }
+}
+
+struct MaskFlags {
+  std::string scene;
+  std::vector<std::string> overrides;
+  std::string from_image;
+  std::string output;
+  int margin_px = 3;
+};
+
+void run_lens_mask(const MaskFlags& f) {
+  if (f.scene.empty() == f.from_image.empty())
+    throw InputError("lens-mask: give either SCENE or --from-image IMAGE");
+  if (f.margin_px < 0 || f.margin_px > 100)
+    throw InputError("--margin: expected 0 … 100 px, got " + std::to_string(f.margin_px));
+  if (!f.scene.empty()) {
+    const sim::Scene scene = sim::load_scene_file(f.scene, f.overrides);
+    sim::write_png8(f.output, scene.camera.intrinsics.width, scene.camera.intrinsics.height,
+                    sim::compute_lens_mask(scene));
+  } else {
+    const cv::Mat mask = calib::lens_mask_from_image(calib::load_eye_image(f.from_image), f.margin_px);
+    if (cv::countNonZero(mask) == 0) throw InputError(f.from_image + ": no lit lens region in the image");
+    sim::write_png8(f.output, mask.cols, mask.rows, bytes_of(mask));
+  }
+  std::printf("wrote %s\n", f.output.c_str());
+}
+
+struct EvalFlags {
+  std::string results, labels;
+  bool json = false;
+};
+
+void run_eval(const EvalFlags& f) {
+  const calib::PupilEvaluation e = calib::evaluate_pupil_results(f.results, f.labels);
+  if (f.json)
+    print_json(calib::to_json(e));
+  else
+    std::printf("%s", calib::format_evaluation(e).c_str());
+}
+
+struct SetFlags {
+  std::string scene;
+  std::string output;
+  calib::EvalSetOptions options;
+  bool quiet = false;
+};
+
+void run_eval_set(const SetFlags& f) {
+  if (f.options.spp < 1) throw InputError("--spp: must be at least 1, got " + std::to_string(f.options.spp));
+  const bool show = !f.quiet && ::isatty(STDERR_FILENO);
+  calib::generate_pupil_eval_set(f.scene, f.output, f.options, [&](int done, int total) {
+    if (show) std::fprintf(stderr, "\rrendered %d/%d frames", done, total);
+    if (show && done == total) std::fprintf(stderr, "\n");
+  });
+  std::printf("wrote %d frames, lens_mask.png and plan.json into %s\n", f.options.frames, f.output.c_str());
+}
+
+}  // namespace
+
+void add_track_commands(CLI::App& app) {
+  auto track = std::make_shared<TrackFlags>();
+  CLI::App* t = app.add_subcommand("track", "Detect the pupil and glints in eye-camera frames (docs/tracking.md)");
+  t->add_option("IMAGE", track->images, "Grey frames (PNG, 8 or 16 bit)")->required();
+  t->add_option("--lens-mask", track->lens_mask,
+                "Lens mask M_L (nonzero = lens; hmdsim lens-mask makes one); default: from the first frame");
+  t->add_option("--method", track->method, "stengel, starburst or threshold")->capture_default_str();
+  t->add_option("-o,--output", track->output, "JSON-lines file to write (default: stdout)");
+  t->add_option("--overlay", track->overlay, "Existing directory for each frame with the result drawn on it");
+  t->add_option("--eye-center", track->eye_center,
+                "x,y: the image of the eyeball centre (p_E of Alg. 5); default: the lens mask's centroid");
+  t->callback([track] { run_track(*track); });
+
+  auto mask = std::make_shared<MaskFlags>();
+  CLI::App* m = app.add_subcommand("lens-mask", "The lens mask M_L from a scene or from a calibration frame");
+  m->add_option("SCENE", mask->scene, "Scene file: the pixels that see the eye through the lens");
+  m->add_option("--set", mask->overrides, "Override a scene field: key.path=value (repeatable)");
+  m->add_option("--from-image", mask->from_image, "A frame with the lens lit, instead of a scene");
+  m->add_option("--margin", mask->margin_px, "Erosion of the image-derived mask, px")->capture_default_str();
+  m->add_option("-o,--output", mask->output, "PNG to write")->required();
+  m->callback([mask] { run_lens_mask(*mask); });
+
+  CLI::App* eval = app.add_subcommand("eval", "Evaluate trackers against rendered labels");
+  eval->require_subcommand(1);
+  auto ev = std::make_shared<EvalFlags>();
+  CLI::App* pupil = eval->add_subcommand("pupil", "epsilon_Pos, epsilon_Size, detection rates, closed-eye accuracy");
+  pupil->add_option("--results", ev->results, "hmdsim track output (JSON lines)")->required();
+  pupil->add_option("--labels", ev->labels, "Directory of rendered frames: DIR/<id>/labels.json")->required();
+  pupil->add_flag("--json", ev->json, "Print the metrics as JSON");
+  pupil->callback([ev] { run_eval(*ev); });
+
+  auto set = std::make_shared<SetFlags>();
+  CLI::App* s = eval->add_subcommand("pupil-set", "Render the pupil-tracking evaluation set from a scene");
+  s->add_option("SCENE", set->scene, "Scene file (the bundled headset: scenes/stengel2015.json)")->required();
+  s->add_option("-o,--output", set->output, "Directory to fill (created; existing frames are kept)")->required();
+  s->add_option("--frames", set->options.frames, "Frames to render")->capture_default_str();
+  s->add_option("--seed", set->options.seed, "Seed of the frame plan")->capture_default_str();
+  s->add_option("--spp", set->options.spp, "Samples per pixel")->capture_default_str();
+  s->add_option("--threads", set->options.threads, "Worker threads (0: every core)")->capture_default_str();
+  s->add_flag("-q,--quiet", set->quiet, "No progress on the terminal");
+  s->callback([set] { run_eval_set(*set); });
+}
+
+}  // namespace hmd::app

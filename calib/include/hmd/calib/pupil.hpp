@@ -1,0 +1,108 @@
+// Pupil tracking in one eye-camera frame: the paper's tracker (Stengel et al. 2015 §5, Alg. 1–5;
+// stengel.hpp has its stages) and the two baselines of its Table 2, Starburst (Li et al. 2005, as
+// described in the COGAIN survey §3.1) and an auto-threshold/largest-blob detector.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "hmd/calib/ellipse_fit.hpp"
+#include "hmd/calib/glints.hpp"
+
+namespace hmd::calib {
+
+enum class EyeState { kClosed, kVisible, kPartiallyOccluded, kNoPupil };
+/// "closed", "visible", "partially_occluded", "no_pupil".
+const char* to_string(EyeState state);
+
+enum class TrackMethod { kStengel, kStarburst, kThreshold };
+const char* to_string(TrackMethod method);
+/// "stengel", "starburst" or "threshold"; nullopt otherwise.
+std::optional<TrackMethod> parse_track_method(const std::string& name);
+
+/// The paper's constants (§5) and the values it leaves open, named where chosen (docs/tracking.md).
+struct StengelConstants {
+  double gamma = 10.0;              ///< Alg. 2 weight exponent
+  int visibility_window_px = 70;    ///< Alg. 1: mean over this square around p̃ …
+  double t_visibility = 0.4;        ///< … above which the eye is closed
+  double t_glint = 0.9;             ///< Alg. 3: glint threshold t_G
+  int glint_dilate_px = 2;          ///< Alg. 3: the "slight" dilation of M_Glints (chosen)
+  int roi_radius_px = 35;           ///< Alg. 3: r (used for r1 and r2)
+  int k_minmax = 13;                ///< Alg. 3: opening kernel
+  double tonal_low = 0.4, tonal_high = 0.7;  ///< Alg. 3: tonal band of m2
+  double w1 = 1.0 / 3.0, w2 = 2.0 / 3.0;     ///< Alg. 3: θ = 0.5 (w1 m1 + w2 m2)
+  double t_occlude = 0.3;           ///< Alg. 1: θ below this is a visible pupil
+  int histogram_bins = 64;          ///< Alg. 4
+  int histogram_median = 2;         ///< Alg. 4: k_HistMedian, read as a radius (a 5-bin window)
+  double hull_fraction = 0.7;       ///< Alg. 4: t_b
+  /// Ours, not the paper's: the largest blob is chosen among those whose pixels fill at least this
+  /// fraction of their hull, so the thin dark crescents at the limbus and lashes never win over a
+  /// smaller but solid pupil (0 gives the paper's rule).
+  double min_solidity = 0.5;
+  double close_point_px = 5.0;      ///< Alg. 4: contour points closer than this are dropped
+  double colinear_deg = 2.0;        ///< Alg. 4: a point whose two segments turn less is dropped (chosen)
+  double ellipse_inlier_px = 1.0;   ///< Alg. 4/5 "Ellipse Fit": RANSAC inlier distance (chosen)
+  double unsharp_sigma_px = 4.0;    ///< Alg. 5: the Gaussian G of the unsharp mask (chosen)
+  int k_min = 21;                   ///< Alg. 5: minimum-filter kernel (and the mask's re-growth)
+  double t_pupil_base = 0.12;       ///< Alg. 5: t_Pupil = base + (‖p̃ − p_E‖ / diagonal)^0.5
+};
+
+struct StarburstOptions {
+  int rays = 18;                 ///< rays from the start point, evenly spaced
+  double edge_threshold = 0.08;  ///< derivative along a ray that marks a feature (normalised / px)
+  double secondary_spread_deg = 50.0;  ///< secondary rays return within ± this of the way back
+  int secondary_rays = 6;        ///< per feature point
+  double converge_px = 10.0;     ///< stop when the features' centre moves less than this
+  int max_iterations = 10;
+  double inlier_px = 1.5;        ///< RANSAC
+  bool refine = true;            ///< the model-based refinement (Nelder–Mead on the edge contrast)
+};
+
+struct TrackerOptions {
+  TrackMethod method = TrackMethod::kStengel;
+  StengelConstants stengel;
+  StarburstOptions starburst;
+  GlintOptions glints;
+  /// p_E of Alg. 5: the image of the eyeball centre; the lens mask's centroid when unset.
+  std::optional<Vec2> eye_center_px;
+  /// Every method's ellipse must have at least this ellipse_support, or the frame is "no pupil".
+  double min_confidence = 0.25;
+};
+
+struct PupilResult {
+  EyeState state = EyeState::kNoPupil;
+  std::optional<Ellipse> ellipse;  ///< set for kVisible and kPartiallyOccluded only
+  double confidence = 0.0;  ///< [0, 1]: the fraction of the ellipse that lies on a dark-to-bright edge
+  std::vector<Glint> glints;
+  std::optional<Ellipse> glint_ring;
+  std::optional<Vec2> approximate_px;  ///< Alg. 2's p̃ (Stengel) or the start point (Starburst)
+  std::optional<double> occlusion_score;  ///< Alg. 3's θ (Stengel, open eyes)
+  std::string note;  ///< why there is no pupil, when there is none
+  double seconds = 0.0;  ///< wall time of track_pupil
+};
+
+/// Tracks one frame (normalised CV_32FC1 [0, 1]) within the lens mask (CV_8UC1, nonzero = lens, the
+/// frame's size). The frame is gain-normalised first (normalise_exposure). Throws InputError when
+/// the sizes or types differ.
+PupilResult track_pupil(const cv::Mat& frame, const cv::Mat& lens_mask, const TrackerOptions& options = {});
+
+/// The fraction of 64 points round the ellipse where the frame, averaged at 0.85, 0.9 and 0.95 of
+/// the size, is darker than at 1.05, 1.1 and 1.15 by at least kSupportStep: how much of the fit the
+/// image supports. (The rendered pupil–iris step is about 0.3 after normalise_exposure; random
+/// texture of ±0.05 passes at fewer than 1 % of the points.)
+inline constexpr float kSupportStep = 0.1f;
+double ellipse_support(const cv::Mat& frame, const Ellipse& e);
+
+/// The frame (CV_32FC1 [0, 1]) as 8-bit RGB (CV_8UC3, R first) with the result drawn on it: the
+/// pupil ellipse and centre in red, glints in green, the glint ring in cyan, p̃ in yellow, the state.
+cv::Mat draw_overlay(const cv::Mat& frame, const PupilResult& result);
+
+/// One line of `hmdsim track` output (docs/tracking.md): image, method, state, ellipse, confidence,
+/// glints, glint ring, time.
+nlohmann::json to_json(const PupilResult& result, const std::string& image, TrackMethod method);
+
+}  // namespace hmd::calib

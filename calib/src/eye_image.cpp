@@ -1,0 +1,88 @@
+#include "hmd/calib/eye_image.hpp"
+
+#include <algorithm>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "hmd/optics/error.hpp"
+#include "hmd/sim/image_io.hpp"
+
+namespace hmd::calib {
+namespace {
+
+cv::Mat to_mat(const sim::GreyImage& image) {
+  cv::Mat m(image.height, image.width, CV_32FC1);
+  std::copy(image.pixels.begin(), image.pixels.end(), m.ptr<float>());
+  return m;
+}
+
+/// The q-quantile (0 … 1) of the frame's values inside the mask; 0 for an empty mask.
+float quantile_in(const cv::Mat& frame, const cv::Mat& mask, double q) {
+  std::vector<float> values;
+  values.reserve(static_cast<size_t>(frame.total()));
+  for (int y = 0; y < frame.rows; ++y) {
+    const float* f = frame.ptr<float>(y);
+    const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
+    for (int x = 0; x < frame.cols; ++x)
+      if (m[x]) values.push_back(f[x]);
+  }
+  if (values.empty()) return 0.0f;
+  const auto k = static_cast<std::ptrdiff_t>(q * static_cast<double>(values.size() - 1));
+  std::nth_element(values.begin(), values.begin() + k, values.end());
+  return values[static_cast<size_t>(k)];
+}
+
+}  // namespace
+
+cv::Mat load_eye_image(const std::string& path) {
+  const sim::GreyImage image = sim::read_grey_image(path);
+  cv::Mat m = to_mat(image);
+  if (image.full_scale != 1.0) m *= 1.0 / image.full_scale;
+  for (int y = 0; y < m.rows; ++y)
+    for (int x = 0; x < m.cols; ++x)
+      if (!std::isfinite(m.at<float>(y, x)))
+        throw InputError(path + ": pixel (" + std::to_string(x) + ", " + std::to_string(y) +
+                         ") is not a finite number");
+  return cv::min(cv::max(m, 0.0), 1.0);
+}
+
+cv::Mat load_lens_mask(const std::string& path, cv::Size expected) {
+  const sim::GreyImage image = sim::read_grey_image(path);
+  if (image.width != expected.width || image.height != expected.height)
+    throw InputError(path + ": the lens mask is " + std::to_string(image.width) + "x" +
+                     std::to_string(image.height) + " px but the frames are " +
+                     std::to_string(expected.width) + "x" + std::to_string(expected.height));
+  cv::Mat mask = to_mat(image) > 0.0f;
+  if (cv::countNonZero(mask) == 0) throw InputError(path + ": the lens mask has no lens pixel (all zero)");
+  return mask;
+}
+
+cv::Mat lens_mask_from_image(const cv::Mat& frame, int margin_px) {
+  const cv::Mat all(frame.size(), CV_8UC1, cv::Scalar(255));
+  const float lit = 0.1f * quantile_in(frame, all, 0.99);
+  if (lit <= 0.0f) return cv::Mat::zeros(frame.size(), CV_8UC1);
+  cv::Mat bright = frame > lit;
+  cv::morphologyEx(bright, bright, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, {15, 15}));
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(bright, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  cv::Mat mask = cv::Mat::zeros(frame.size(), CV_8UC1);
+  if (contours.empty()) return mask;
+  const auto largest = std::max_element(contours.begin(), contours.end(), [](const auto& a, const auto& b) {
+    return cv::contourArea(a) < cv::contourArea(b);
+  });
+  cv::drawContours(mask, contours, static_cast<int>(largest - contours.begin()), cv::Scalar(255), cv::FILLED);
+  if (margin_px > 0)
+    cv::erode(mask, mask,
+              cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * margin_px + 1, 2 * margin_px + 1}));
+  return mask;
+}
+
+cv::Mat normalise_exposure(const cv::Mat& frame, const cv::Mat& mask) {
+  const float top = quantile_in(frame, mask, 0.99);
+  if (top <= 0.0f) return frame.clone();
+  cv::Mat out = frame * (kReferenceLevel / top);
+  return cv::min(out, 1.0);
+}
+
+}  // namespace hmd::calib

@@ -1,0 +1,188 @@
+#include "hmd/calib/pupil.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <numbers>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/photo.hpp>
+
+#include "hmd/calib/eye_image.hpp"
+#include "hmd/optics/error.hpp"
+#include "pupil_methods.hpp"
+
+namespace hmd::calib {
+namespace {
+
+float at(const cv::Mat& f, const Vec2& p) {
+  const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+  if (x < 0 || y < 0 || x >= f.cols || y >= f.rows) return std::numeric_limits<float>::quiet_NaN();
+  return f.at<float>(y, x);
+}
+
+/// Why a detected ellipse cannot be a pupil, or empty.
+std::string implausible(const Ellipse& e, cv::Size size, double confidence, double min_confidence) {
+  if (!(e.semi_minor >= 2.0)) return "the fitted ellipse is narrower than 2 px";
+  if (e.semi_major > 0.5 * std::min(size.width, size.height)) return "the fitted ellipse is larger than the frame";
+  if (e.semi_minor < 0.2 * e.semi_major) return "the fitted ellipse is too elongated (axis ratio below 0.2)";
+  if (e.center.x() < -0.5 || e.center.y() < -0.5 || e.center.x() > size.width - 0.5 ||
+      e.center.y() > size.height - 0.5)
+    return "the fitted ellipse's centre is outside the frame";
+  if (confidence < min_confidence)
+    return "the image supports only " + std::to_string(static_cast<int>(std::lround(100 * confidence))) +
+           " % of the fitted ellipse";
+  return {};
+}
+
+nlohmann::json ellipse_json(const Ellipse& e) {
+  return {{"center_px", {e.center.x(), e.center.y()}},
+          {"semi_axes_px", {e.semi_major, e.semi_minor}},
+          {"angle_deg", e.angle * 180.0 / std::numbers::pi}};
+}
+
+}  // namespace
+
+const char* to_string(EyeState state) {
+  switch (state) {
+    case EyeState::kClosed: return "closed";
+    case EyeState::kVisible: return "visible";
+    case EyeState::kPartiallyOccluded: return "partially_occluded";
+    case EyeState::kNoPupil: break;
+  }
+  return "no_pupil";
+}
+
+const char* to_string(TrackMethod method) {
+  switch (method) {
+    case TrackMethod::kStarburst: return "starburst";
+    case TrackMethod::kThreshold: return "threshold";
+    case TrackMethod::kStengel: break;
+  }
+  return "stengel";
+}
+
+std::optional<TrackMethod> parse_track_method(const std::string& name) {
+  for (TrackMethod m : {TrackMethod::kStengel, TrackMethod::kStarburst, TrackMethod::kThreshold})
+    if (name == to_string(m)) return m;
+  return std::nullopt;
+}
+
+double ellipse_support(const cv::Mat& frame, const Ellipse& e) {
+  constexpr int kPoints = 64;
+  int supported = 0;
+  for (int k = 0; k < kPoints; ++k) {
+    const Vec2 p = e.point_at(2.0 * std::numbers::pi * k / kPoints) - e.center;
+    float inside = 0.0f, outside = 0.0f;
+    for (double s : {0.05, 0.1, 0.15}) {
+      inside += at(frame, e.center + (1.0 - s) * p);
+      outside += at(frame, e.center + (1.0 + s) * p);
+    }
+    if (outside - inside >= 3.0f * kSupportStep) ++supported;  // false for NaN (off the frame)
+  }
+  return static_cast<double>(supported) / kPoints;
+}
+
+namespace detail {
+
+cv::Mat remove_glints(const cv::Mat& frame, const cv::Mat& mask, double threshold) {
+  cv::Mat glints = (frame > threshold) & (mask > 0);
+  if (cv::countNonZero(glints) == 0) return frame.clone();
+  cv::dilate(glints, glints, cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
+  cv::Mat out;
+  cv::inpaint(frame, glints, out, 3.0, cv::INPAINT_TELEA);
+  return out;
+}
+
+}  // namespace detail
+
+PupilResult track_pupil(const cv::Mat& frame, const cv::Mat& lens_mask, const TrackerOptions& options) {
+  if (frame.type() != CV_32FC1 || frame.empty()) throw InputError("track_pupil: the frame must be CV_32FC1");
+  if (lens_mask.type() != CV_8UC1 || lens_mask.size() != frame.size())
+    throw InputError("track_pupil: the lens mask must be CV_8UC1 of the frame's size");
+  const auto t0 = std::chrono::steady_clock::now();
+  const cv::Mat f = normalise_exposure(frame, lens_mask);
+  PupilResult r;
+  switch (options.method) {
+    case TrackMethod::kStengel: {
+      Vec2 eye_center = Vec2::Zero();
+      if (options.eye_center_px) {
+        eye_center = *options.eye_center_px;
+      } else {
+        const cv::Moments m = cv::moments(lens_mask, true);
+        if (m.m00 > 0) eye_center = Vec2(m.m10 / m.m00, m.m01 / m.m00);
+      }
+      r = detail::track_stengel(f, lens_mask, eye_center, options.stengel);
+      break;
+    }
+    case TrackMethod::kStarburst:
+      r = detail::track_starburst(f, lens_mask, options.starburst, options.glints.threshold);
+      break;
+    case TrackMethod::kThreshold: r = detail::track_threshold(f, lens_mask); break;
+  }
+  if (r.ellipse) {
+    r.confidence = ellipse_support(f, *r.ellipse);
+    if (const std::string why = implausible(*r.ellipse, f.size(), r.confidence, options.min_confidence);
+        !why.empty()) {
+      r.note = why;
+      r.ellipse.reset();
+    }
+  }
+  if (!r.ellipse && r.state != EyeState::kClosed) r.state = EyeState::kNoPupil;
+  r.glints = detect_glints(f, lens_mask, options.glints);
+  r.glint_ring = glint_ring_ellipse(r.glints);
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+cv::Mat draw_overlay(const cv::Mat& frame, const PupilResult& r) {
+  cv::Mat grey, rgb;
+  frame.convertTo(grey, CV_8UC1, 255.0);
+  cv::cvtColor(grey, rgb, cv::COLOR_GRAY2RGB);
+  // Sub-pixel drawing: coordinates in 1/16 px.
+  constexpr int kShift = 4;
+  const auto fixed = [](const Vec2& p) {
+    return cv::Point(static_cast<int>(std::lround(p.x() * 16)), static_cast<int>(std::lround(p.y() * 16)));
+  };
+  const auto draw = [&](const Ellipse& e, const cv::Scalar& colour) {
+    cv::ellipse(rgb, fixed(e.center), cv::Size(static_cast<int>(std::lround(e.semi_major * 16)),
+                                               static_cast<int>(std::lround(e.semi_minor * 16))),
+                e.angle * 180.0 / std::numbers::pi, 0.0, 360.0, colour, 1, cv::LINE_AA, kShift);
+  };
+  const cv::Scalar red(255, 40, 40), green(40, 255, 40), cyan(40, 220, 255), yellow(255, 230, 0);
+  if (r.glint_ring) draw(*r.glint_ring, cyan);
+  for (const Glint& g : r.glints) cv::circle(rgb, fixed(g.center_px), 3 * 16, green, 1, cv::LINE_AA, kShift);
+  if (r.approximate_px)
+    cv::drawMarker(rgb, cv::Point(static_cast<int>(std::lround(r.approximate_px->x())),
+                                  static_cast<int>(std::lround(r.approximate_px->y()))),
+                   yellow, cv::MARKER_TILTED_CROSS, 9, 1);
+  if (r.ellipse) {
+    draw(*r.ellipse, red);
+    cv::drawMarker(rgb, cv::Point(static_cast<int>(std::lround(r.ellipse->center.x())),
+                                  static_cast<int>(std::lround(r.ellipse->center.y()))),
+                   red, cv::MARKER_CROSS, 11, 1);
+  }
+  std::string text = to_string(r.state);
+  if (r.ellipse) text += "  confidence " + std::to_string(r.confidence).substr(0, 4);
+  cv::putText(rgb, text, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, yellow, 1, cv::LINE_AA);
+  return rgb;
+}
+
+nlohmann::json to_json(const PupilResult& r, const std::string& image, TrackMethod method) {
+  nlohmann::json glints = nlohmann::json::array();
+  for (const Glint& g : r.glints)
+    glints.push_back({{"center_px", {g.center_px.x(), g.center_px.y()}}, {"area_px", g.area_px}, {"peak", g.peak}});
+  nlohmann::json j = {{"image", image},
+                      {"method", to_string(method)},
+                      {"state", to_string(r.state)},
+                      {"ellipse", r.ellipse ? ellipse_json(*r.ellipse) : nlohmann::json()},
+                      {"confidence", r.confidence},
+                      {"glints", glints},
+                      {"glint_ring", r.glint_ring ? ellipse_json(*r.glint_ring) : nlohmann::json()},
+                      {"time_ms", 1e3 * r.seconds}};
+  if (r.approximate_px) j["approximate_px"] = {r.approximate_px->x(), r.approximate_px->y()};
+  if (r.occlusion_score) j["occlusion_score"] = *r.occlusion_score;
+  if (!r.note.empty()) j["note"] = r.note;
+  return j;
+}
+
+}  // namespace hmd::calib

@@ -1,0 +1,20 @@
+// The three detectors behind track_pupil (internal header). Each gets the gain-normalised frame and
+// returns state, ellipse and note; track_pupil adds glints, confidence and time.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include "hmd/calib/pupil.hpp"
+
+namespace hmd::calib::detail {
+
+PupilResult track_stengel(const cv::Mat& frame, const cv::Mat& mask, const Vec2& eye_center_px,
+                          const StengelConstants& c);
+PupilResult track_starburst(const cv::Mat& frame, const cv::Mat& mask, const StarburstOptions& o,
+                            double glint_threshold);
+PupilResult track_threshold(const cv::Mat& frame, const cv::Mat& mask);
+
+/// The frame with every glint (above `threshold`, dilated by 2 px) inpainted (Telea).
+cv::Mat remove_glints(const cv::Mat& frame, const cv::Mat& mask, double threshold);
+
+}  // namespace hmd::calib::detail

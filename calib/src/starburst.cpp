@@ -1,0 +1,149 @@
+// Starburst (Li, Winfield & Parkhurst 2005), after the COGAIN survey §3.1: rays from a start point
+// stop at the first strong dark-to-bright step; secondary rays from each such feature return
+// towards the start; the start moves to the features' centre until it settles; a RANSAC ellipse
+// through the features; then the model-based refinement, which moves the ellipse (Nelder–Mead, NLopt)
+// to maximise the mean intensity step across its curve. Start point: Alg. 2's p̃ of Stengel et al.
+// (the original starts from the image centre or the last frame). Glints are inpainted first.
+#include <cmath>
+#include <numbers>
+
+#include <nlopt.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "hmd/calib/stengel.hpp"
+#include "pupil_methods.hpp"
+
+namespace hmd::calib::detail {
+namespace {
+
+float sample(const cv::Mat& f, const Vec2& p) {
+  const int x = static_cast<int>(std::floor(p.x())), y = static_cast<int>(std::floor(p.y()));
+  if (x < 0 || y < 0 || x + 1 >= f.cols || y + 1 >= f.rows) return 1.0f;
+  const float ax = static_cast<float>(p.x() - x), ay = static_cast<float>(p.y() - y);
+  const float* r0 = f.ptr<float>(y);
+  const float* r1 = f.ptr<float>(y + 1);
+  return (1 - ay) * ((1 - ax) * r0[x] + ax * r0[x + 1]) + ay * ((1 - ax) * r1[x] + ax * r1[x + 1]);
+}
+
+/// Marches from `from` along `direction` (unit) in 1 px steps, inside the mask, and returns the
+/// first point where the intensity rises by more than `threshold` per pixel.
+std::optional<Vec2> march(const cv::Mat& f, const cv::Mat& mask, const Vec2& from, const Vec2& direction,
+                          double threshold) {
+  const double reach = std::hypot(f.cols, f.rows);
+  float previous = sample(f, from);
+  for (double t = 1.0; t < reach; t += 1.0) {
+    const Vec2 p = from + t * direction;
+    const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+    if (x < 0 || y < 0 || x >= f.cols || y >= f.rows || !mask.at<std::uint8_t>(y, x)) return std::nullopt;
+    const float v = sample(f, p);
+    if (v - previous > threshold) return from + (t - 0.5) * direction;
+    previous = v;
+  }
+  return std::nullopt;
+}
+
+Vec2 unit(double angle) { return Vec2(std::cos(angle), std::sin(angle)); }
+
+/// The mean step in intensity from just inside to just outside the ellipse (±1 px along the radius).
+double edge_step(const cv::Mat& f, const Ellipse& e) {
+  double sum = 0.0;
+  constexpr int kPoints = 64;
+  for (int k = 0; k < kPoints; ++k) {
+    const double s = 2.0 * std::numbers::pi * k / kPoints;
+    const Vec2 p = e.point_at(s);
+    const Vec2 radial = (p - e.center).normalized();
+    sum += sample(f, p + radial) - sample(f, p - radial);
+  }
+  return sum / kPoints;
+}
+
+struct Refinement {
+  const cv::Mat* frame;
+};
+
+double refinement_objective(unsigned, const double* x, double*, void* data) {
+  const auto* r = static_cast<const Refinement*>(data);
+  Ellipse e;
+  e.center = Vec2(x[0], x[1]);
+  e.semi_major = x[2];
+  e.semi_minor = x[3];
+  e.angle = x[4];
+  return edge_step(*r->frame, e);
+}
+
+Ellipse refine(const cv::Mat& f, const Ellipse& start) {
+  nlopt::opt opt(nlopt::LN_NELDERMEAD, 5);
+  const double a = start.semi_major, b = start.semi_minor;
+  opt.set_lower_bounds({start.center.x() - 5, start.center.y() - 5, 0.8 * a, 0.8 * b, start.angle - 0.5});
+  opt.set_upper_bounds({start.center.x() + 5, start.center.y() + 5, 1.2 * a, 1.2 * b, start.angle + 0.5});
+  Refinement data{&f};
+  opt.set_max_objective(refinement_objective, &data);
+  opt.set_initial_step({0.5, 0.5, 0.5, 0.5, 0.05});
+  opt.set_xtol_abs(1e-3);
+  opt.set_maxeval(400);
+  std::vector<double> x{start.center.x(), start.center.y(), a, b, start.angle};
+  double best = 0.0;
+  try {
+    opt.optimize(x, best);
+  } catch (const std::exception&) {
+    return start;  // NLopt's roundoff-limited stop: keep the RANSAC ellipse
+  }
+  Ellipse e;
+  e.center = Vec2(x[0], x[1]);
+  e.semi_major = std::max(x[2], x[3]);
+  e.semi_minor = std::min(x[2], x[3]);
+  e.angle = x[2] >= x[3] ? x[4] : x[4] + 0.5 * std::numbers::pi;
+  e.angle = std::remainder(e.angle, std::numbers::pi);
+  return e;
+}
+
+}  // namespace
+
+PupilResult track_starburst(const cv::Mat& frame, const cv::Mat& mask, const StarburstOptions& o,
+                            double glint_threshold) {
+  PupilResult r;
+  cv::Mat f;
+  cv::GaussianBlur(remove_glints(frame, mask, glint_threshold), f, cv::Size(), 1.0);
+  std::optional<Vec2> start = approximate_pupil_position(f, mask, 10.0);
+  if (!start) {
+    r.note = "the lens mask is empty";
+    return r;
+  }
+  r.approximate_px = start;
+  std::vector<Vec2> features;
+  for (int it = 0; it < o.max_iterations; ++it) {
+    features.clear();
+    for (int k = 0; k < o.rays; ++k) {
+      const std::optional<Vec2> p =
+          march(f, mask, *start, unit(2.0 * std::numbers::pi * k / o.rays), o.edge_threshold);
+      if (!p) continue;
+      features.push_back(*p);
+      const Vec2 back = *start - *p;
+      const double heading = std::atan2(back.y(), back.x());
+      const double spread = o.secondary_spread_deg * std::numbers::pi / 180.0;
+      for (int j = 0; j < o.secondary_rays; ++j) {
+        const double a = heading - spread + 2.0 * spread * (j + 0.5) / o.secondary_rays;
+        if (const std::optional<Vec2> q = march(f, mask, *p, unit(a), o.edge_threshold)) features.push_back(*q);
+      }
+    }
+    if (features.empty()) break;
+    Vec2 centre = Vec2::Zero();
+    for (const Vec2& p : features) centre += p;
+    centre /= static_cast<double>(features.size());
+    const bool settled = (centre - *start).norm() < o.converge_px;
+    start = centre;
+    if (settled) break;
+  }
+  RansacOptions ransac;
+  ransac.inlier_px = o.inlier_px;
+  const EllipseFit fit = fit_ellipse_ransac(features, ransac);
+  if (!fit.ellipse) {
+    r.note = "no ellipse through the starburst features: " + fit.problem;
+    return r;
+  }
+  r.state = EyeState::kVisible;
+  r.ellipse = o.refine ? refine(f, *fit.ellipse) : *fit.ellipse;
+  return r;
+}
+
+}  // namespace hmd::calib::detail

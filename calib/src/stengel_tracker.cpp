@@ -1,0 +1,225 @@
+// The paper's tracker, Stengel et al. 2015 §5, Alg. 1–5. Where the paper leaves a detail open the
+// choice is named here and in docs/tracking.md.
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/photo.hpp>
+
+#include "blobs.hpp"
+#include "hmd/calib/stengel.hpp"
+#include "pupil_methods.hpp"
+
+namespace hmd::calib {
+namespace {
+
+cv::Mat disc(int diameter) { return cv::getStructuringElement(cv::MORPH_ELLIPSE, {diameter, diameter}); }
+
+/// The square of half-size `half` round p, clipped to the frame.
+cv::Rect window_round(const Vec2& p, int half, cv::Size size) {
+  const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+  return cv::Rect(x - half, y - half, 2 * half + 1, 2 * half + 1) & cv::Rect(0, 0, size.width, size.height);
+}
+
+/// The contour clean-up of Alg. 4 (lines 12–13) and the fit: RANSAC, so that the points the lid or
+/// lashes put on the hull (off the pupil's ellipse) do not bend it; the direct fit for a clean contour.
+std::optional<Ellipse> clean_and_fit(const std::vector<Vec2>& contour, const StengelConstants& c,
+                                     std::string& note) {
+  const std::vector<Vec2> kept =
+      remove_colinear_points(remove_close_points(contour, c.close_point_px), c.colinear_deg);
+  RansacOptions ransac;
+  ransac.inlier_px = c.ellipse_inlier_px;
+  const EllipseFit fit = fit_ellipse_ransac(kept, ransac);
+  if (!fit.ellipse) note = "the pupil contour gives no ellipse: " + fit.problem;
+  return fit.ellipse;
+}
+
+}  // namespace
+
+std::optional<Vec2> approximate_pupil_position(const cv::Mat& frame, const cv::Mat& mask, double gamma) {
+  double sx = 0.0, sy = 0.0, sw = 0.0;
+  for (int y = 0; y < frame.rows; ++y) {
+    const float* f = frame.ptr<float>(y);
+    const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
+    for (int x = 0; x < frame.cols; ++x) {
+      if (!m[x]) continue;
+      const double w = std::pow(1.0 - f[x], gamma);
+      sx += w * x;
+      sy += w * y;
+      sw += w;
+    }
+  }
+  if (sw <= 0.0) return std::nullopt;
+  return Vec2(sx / sw, sy / sw);
+}
+
+double window_mean(const cv::Mat& frame, const Vec2& p, int window_px) {
+  const cv::Rect r = window_round(p, window_px / 2, frame.size());
+  return r.area() > 0 ? cv::mean(frame(r))[0] : 1.0;
+}
+
+Occlusion pupil_occlusion(const cv::Mat& frame, const cv::Mat& mask, const Vec2& p, const StengelConstants& c) {
+  // Everything is local to the ROI: work on a crop wide enough for the filters' reach.
+  const cv::Rect crop = window_round(p, c.roi_radius_px + c.k_minmax + c.glint_dilate_px + 4, frame.size());
+  const cv::Mat image = frame(crop), lens = mask(crop);
+  cv::Mat glints = (image > c.t_glint) & (lens > 0);
+  if (c.glint_dilate_px > 0) cv::dilate(glints, glints, disc(2 * c.glint_dilate_px + 1));
+  cv::Mat no_glints;
+  if (cv::countNonZero(glints) > 0)
+    cv::inpaint(image, glints, no_glints, 3.0, cv::INPAINT_TELEA);
+  else
+    no_glints = image.clone();
+  // Lashes are dark, thin lines: the opening (minimum, then maximum) of the inverted image removes
+  // them, which is the closing of the image itself.
+  const cv::Mat square = cv::getStructuringElement(cv::MORPH_RECT, {c.k_minmax, c.k_minmax});
+  cv::Mat inverted = 1.0 - no_glints, opened;
+  cv::morphologyEx(inverted, opened, cv::MORPH_OPEN, square);
+  cv::Mat delta = cv::abs(opened - inverted);
+
+  cv::Mat roi = cv::Mat::zeros(image.size(), CV_8UC1);
+  cv::circle(roi, cv::Point(static_cast<int>(std::lround(p.x())) - crop.x,
+                            static_cast<int>(std::lround(p.y())) - crop.y),
+             c.roi_radius_px, cv::Scalar(255), cv::FILLED);
+  roi &= lens;
+  Occlusion o;
+  const int n = cv::countNonZero(roi);
+  if (n == 0) return o;
+  double top = 0.0;
+  cv::minMaxLoc(delta, nullptr, &top, nullptr, nullptr, roi);
+  if (top > 0.0) o.m1 = cv::mean(delta, roi)[0] / top;
+  cv::Mat band = (no_glints - c.tonal_low) * (1.0 / (c.tonal_high - c.tonal_low));
+  band = cv::min(cv::max(band, 0.0), 1.0);
+  o.m2 = cv::mean(band, roi)[0];
+  o.theta = 0.5 * (c.w1 * o.m1 + c.w2 * o.m2);
+  return o;
+}
+
+std::optional<double> brightest_local_minimum(const cv::Mat& bright_pupil, const cv::Mat& mask, int bins,
+                                              int median_radius) {
+  std::vector<double> h(static_cast<size_t>(bins), 0.0);
+  for (int y = 0; y < bright_pupil.rows; ++y) {
+    const float* f = bright_pupil.ptr<float>(y);
+    const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
+    for (int x = 0; x < bright_pupil.cols; ++x)
+      if (m[x]) h[std::clamp(static_cast<int>(static_cast<double>(f[x]) * bins), 0, bins - 1)] += 1.0;
+  }
+  std::vector<double> smooth(h.size());
+  std::vector<double> window;
+  for (int i = 0; i < bins; ++i) {
+    window.clear();
+    for (int k = -median_radius; k <= median_radius; ++k) window.push_back(h[std::clamp(i + k, 0, bins - 1)]);
+    std::nth_element(window.begin(), window.begin() + median_radius, window.end());
+    smooth[i] = window[median_radius];
+  }
+  // From the brightest occupied bin: climb the brightest peak, then descend into its valley.
+  int i = bins - 1;
+  while (i > 0 && smooth[i] == 0.0) --i;
+  while (i > 0 && smooth[i - 1] >= smooth[i]) --i;
+  while (i > 0 && smooth[i - 1] < smooth[i]) --i;  // a flat valley: its brightest bin
+  if (i == 0) return std::nullopt;
+  return (i + 0.5) / bins;
+}
+
+std::vector<Vec2> remove_close_points(const std::vector<Vec2>& contour, double min_distance_px) {
+  std::vector<Vec2> kept;
+  for (const Vec2& p : contour)
+    if (kept.empty() || (p - kept.back()).norm() >= min_distance_px) kept.push_back(p);
+  while (kept.size() > 1 && (kept.back() - kept.front()).norm() < min_distance_px) kept.pop_back();
+  return kept;
+}
+
+std::vector<Vec2> remove_colinear_points(const std::vector<Vec2>& contour, double colinear_deg) {
+  const size_t n = contour.size();
+  if (n < 3) return contour;
+  const double limit = colinear_deg * std::numbers::pi / 180.0;
+  std::vector<Vec2> kept;
+  for (size_t i = 0; i < n; ++i) {
+    const Vec2 a = contour[i] - contour[(i + n - 1) % n], b = contour[(i + 1) % n] - contour[i];
+    const double turn = std::atan2(std::abs(a.x() * b.y() - a.y() * b.x()), a.dot(b));
+    if (turn >= limit) kept.push_back(contour[i]);
+  }
+  return kept;
+}
+
+std::optional<Ellipse> detect_visible_pupil(const cv::Mat& frame, const cv::Mat& mask,
+                                            const StengelConstants& c, std::string& note) {
+  const cv::Mat bright = 1.0 - frame;
+  const std::optional<double> h = brightest_local_minimum(bright, mask, c.histogram_bins, c.histogram_median);
+  if (!h) {
+    note = "the histogram has no valley below its darkest peak";
+    return std::nullopt;
+  }
+  const cv::Mat segment = (bright > *h) & (mask > 0);
+  const std::vector<cv::Point> pupil = detail::largest_with_merge(detail::find_blobs(segment), c.hull_fraction, c.min_solidity);
+  if (pupil.empty()) {
+    note = "no pixel is darker than the histogram threshold";
+    return std::nullopt;
+  }
+  return clean_and_fit(detail::hull_points(pupil), c, note);
+}
+
+std::optional<Ellipse> detect_occluded_pupil(const cv::Mat& frame, const cv::Mat& mask, const Vec2& p,
+                                             const Vec2& eye_center_px, const StengelConstants& c,
+                                             std::string& note) {
+  cv::Mat bright = 1.0 - frame, blurred;
+  cv::GaussianBlur(bright, blurred, cv::Size(), c.unsharp_sigma_px);
+  cv::Mat sharp = 2.0 * bright - blurred, filtered;
+  cv::erode(sharp, filtered, disc(c.k_min));
+  double lo = 0.0, hi = 0.0;
+  cv::minMaxLoc(filtered, &lo, &hi, nullptr, nullptr, mask);
+  if (hi <= lo) {
+    note = "the filtered lens region is flat";
+    return std::nullopt;
+  }
+  const cv::Mat normalised = (filtered - lo) * (1.0 / (hi - lo));
+  // t_Pupil with the distance in units of the frame's diagonal, read as how far below the darkest
+  // value (1 in this bright-pupil image) a pupil pixel may be.
+  const double diagonal = std::hypot(frame.cols, frame.rows);
+  const double t = c.t_pupil_base + std::sqrt((p - eye_center_px).norm() / diagonal);
+  const cv::Mat segment = (normalised > 1.0 - t) & (mask > 0);
+  const std::vector<cv::Point> fragments =
+      detail::largest_with_merge(detail::find_blobs(segment), c.hull_fraction, c.min_solidity);
+  if (fragments.empty()) {
+    note = "no pupil fragment passes the position-dependent threshold";
+    return std::nullopt;
+  }
+  // The hull of the fragments, grown back by the minimum filter's kernel (the paper's erosion of
+  // the inverted image), then the vertices of its contour's hull (the region is convex, so these
+  // are its extreme pixels), cleaned as in Alg. 4.
+  std::vector<cv::Point> hull;
+  cv::convexHull(fragments, hull);
+  cv::Mat region = cv::Mat::zeros(frame.size(), CV_8UC1);
+  cv::fillConvexPoly(region, hull, cv::Scalar(255));
+  cv::dilate(region, region, disc(c.k_min));
+  return clean_and_fit(detail::hull_points(detail::outer_contour(region & (mask > 0))), c, note);
+}
+
+namespace detail {
+
+PupilResult track_stengel(const cv::Mat& frame, const cv::Mat& mask, const Vec2& eye_center_px,
+                          const StengelConstants& c) {
+  PupilResult r;
+  r.approximate_px = approximate_pupil_position(frame, mask, c.gamma);
+  if (!r.approximate_px) {
+    r.note = "the lens mask is empty";
+    return r;
+  }
+  if (window_mean(frame, *r.approximate_px, c.visibility_window_px) > c.t_visibility) {
+    r.state = EyeState::kClosed;
+    return r;
+  }
+  const Occlusion o = pupil_occlusion(frame, mask, *r.approximate_px, c);
+  r.occlusion_score = o.theta;
+  if (o.theta < c.t_occlude) {
+    r.state = EyeState::kVisible;
+    r.ellipse = detect_visible_pupil(frame, mask, c, r.note);
+  } else {
+    r.state = EyeState::kPartiallyOccluded;
+    r.ellipse = detect_occluded_pupil(frame, mask, *r.approximate_px, eye_center_px, c, r.note);
+  }
+  return r;
+}
+
+}  // namespace detail
+}  // namespace hmd::calib

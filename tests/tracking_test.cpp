@@ -1,0 +1,433 @@
+// The pupil trackers' stages on synthetic frames with known answers, the round trip on rendered
+// frames, the evaluation arithmetic and bad input.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "hmd/calib/eye_image.hpp"
+#include "hmd/calib/pupil.hpp"
+#include "hmd/calib/pupil_eval.hpp"
+#include "hmd/calib/stengel.hpp"
+#include "hmd/optics/error.hpp"
+#include "hmd/sim/image_io.hpp"
+#include "hmd/sim/lens_mask.hpp"
+#include "hmd/sim/render_job.hpp"
+#include "hmd/sim/scene_file.hpp"
+#include "test_support.hpp"
+
+namespace hmd::calib {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+/// A synthetic eye with the rendered frames' levels: skin 0.5, an iris disc 0.25 of radius 60 px
+/// round the pupil, the pupil ellipse 0.02, each pixel the mean of 8×8 sub-samples (area coverage, so
+/// the edge is at its true sub-pixel place).
+cv::Mat synthetic_eye(const Ellipse& pupil, cv::Size size = {320, 240}, double skin = 0.5, double iris = 0.25) {
+  cv::Mat f(size, CV_32FC1);
+  const double c = std::cos(pupil.angle), s = std::sin(pupil.angle);
+  const double iris_r = 60.0;
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x) {
+      double sum = 0.0;
+      for (int j = 0; j < 8; ++j)
+        for (int i = 0; i < 8; ++i) {
+          const Vec2 d = Vec2(x - 0.5 + (i + 0.5) / 8, y - 0.5 + (j + 0.5) / 8) - pupil.center;
+          const double u = (c * d.x() + s * d.y()) / pupil.semi_major, v = (-s * d.x() + c * d.y()) / pupil.semi_minor;
+          sum += u * u + v * v <= 1.0 ? 0.02 : d.norm() <= iris_r ? iris : skin;
+        }
+      f.at<float>(y, x) = static_cast<float>(sum / 64);
+    }
+  return f;
+}
+
+cv::Mat everywhere(cv::Size size = {320, 240}) { return cv::Mat(size, CV_8UC1, cv::Scalar(255)); }
+
+Ellipse make(double x, double y, double a, double b, double angle_deg) {
+  Ellipse e;
+  e.center = Vec2(x, y);
+  e.semi_major = a;
+  e.semi_minor = b;
+  e.angle = angle_deg * kPi / 180.0;
+  return e;
+}
+
+std::vector<Vec2> on_ellipse(const Ellipse& e, int n) {
+  std::vector<Vec2> p;
+  for (int k = 0; k < n; ++k) p.push_back(e.point_at(2 * kPi * k / n));
+  return p;
+}
+
+TEST(EllipseFit, DirectAndRansacRecoverTheEllipseAndDegenerateInputIsReported) {
+  const Ellipse truth = make(100.3, 80.7, 30, 18, 25);
+  std::vector<Vec2> points = on_ellipse(truth, 40);
+  const EllipseFit direct = fit_ellipse_direct(points);
+  ASSERT_TRUE(direct.ellipse) << direct.problem;
+  EXPECT_LT((direct.ellipse->center - truth.center).norm(), 1e-9);
+  EXPECT_LT(direct.rms_px, 1e-9);
+  // A third of the points are outliers (an eyelid line): RANSAC ignores them, the direct fit cannot.
+  for (int k = 0; k < 20; ++k) points.emplace_back(60.0 + 4.0 * k, 40.0);
+  const EllipseFit robust = fit_ellipse_ransac(points);
+  ASSERT_TRUE(robust.ellipse) << robust.problem;
+  EXPECT_LT((robust.ellipse->center - truth.center).norm(), 1e-6);
+  EXPECT_NEAR(robust.ellipse->semi_major, 30.0, 1e-6);
+  EXPECT_EQ(robust.inliers, 40);
+  EXPECT_GT((fit_ellipse_direct(points).ellipse->center - truth.center).norm(), 1.0);
+
+  EXPECT_EQ(fit_ellipse_direct({Vec2(0, 0), Vec2(1, 1), Vec2(2, 2)}).problem, "fewer than 5 points (3)");
+  std::vector<Vec2> line;
+  for (int k = 0; k < 10; ++k) line.emplace_back(k, 2.0 * k);
+  const EllipseFit collinear = fit_ellipse_direct(line);
+  EXPECT_FALSE(collinear.ellipse);
+  EXPECT_NE(collinear.problem.find("degenerate"), std::string::npos);
+  EXPECT_FALSE(fit_ellipse_ransac(line).ellipse);
+}
+
+TEST(EllipseFit, DistanceIsExactForCirclesAndCloseForEllipses) {
+  const Ellipse circle = make(5, 5, 10, 10, 0);
+  EXPECT_NEAR(ellipse_distance(circle, Vec2(5, 17)), 2.0, 1e-12);
+  EXPECT_NEAR(ellipse_distance(circle, Vec2(5 + 6 / std::sqrt(2.0), 5 + 6 / std::sqrt(2.0))), 4.0, 1e-12);
+  // Against the brute-force nearest point, for axis ratio 0.6 and points within 2 px of the curve
+  // (the inlier distances used): within 10 % of the distance.
+  const Ellipse e = make(0, 0, 30, 18, 30);
+  const std::vector<Vec2> curve = on_ellipse(e, 20000);
+  for (int k = 0; k < 36; ++k) {
+    const Vec2 on = e.point_at(2 * kPi * k / 36);
+    for (double off : {-2.0, -0.7, 0.5, 1.9}) {
+      const Vec2 p = e.center + (on - e.center) * (1.0 + off / (on - e.center).norm());
+      double best = 1e9;
+      for (const Vec2& q : curve) best = std::min(best, (p - q).norm());
+      EXPECT_NEAR(ellipse_distance(e, p), best, 0.1 * best + 1e-3) << k << " " << off;
+    }
+  }
+}
+
+TEST(Stengel, ApproximatePositionAndClosedEye) {
+  const Ellipse pupil = make(170.4, 110.6, 16, 16, 0);
+  const cv::Mat f = synthetic_eye(pupil);
+  const std::optional<Vec2> p = approximate_pupil_position(f, everywhere(), 10.0);
+  ASSERT_TRUE(p);
+  // (1 − I)^10: the pupil weighs 0.82, the iris 0.056, the skin 1e-3: within 2 px of the centre.
+  EXPECT_LT((*p - pupil.center).norm(), 2.0);
+  EXPECT_LT(window_mean(f, *p, 70), 0.4);
+  const cv::Mat lid(f.size(), CV_32FC1, cv::Scalar(0.6));
+  EXPECT_GT(window_mean(lid, Vec2(160, 120), 70), 0.4);
+  const PupilResult closed = track_pupil(lid, everywhere());
+  EXPECT_EQ(closed.state, EyeState::kClosed);
+  EXPECT_FALSE(closed.ellipse);
+  EXPECT_FALSE(approximate_pupil_position(f, cv::Mat::zeros(f.size(), CV_8UC1), 10.0));
+}
+
+TEST(Stengel, HistogramValleyBelowThePupilPeak) {
+  // Bright-pupil image with noise (σ 0.02): 900 pupil pixels at 0.95, 20000 iris at 0.6, 30000 skin
+  // at 0.3.
+  cv::Mat bp(250, 204, CV_32FC1, cv::Scalar(0.3));
+  bp.rowRange(0, 100).setTo(0.6);
+  bp(cv::Rect(0, 200, 30, 30)).setTo(0.95);
+  cv::Mat noise(bp.size(), CV_32FC1);
+  cv::RNG(3).fill(noise, cv::RNG::NORMAL, 0.0, 0.02);
+  bp += noise;
+  const std::optional<double> h = brightest_local_minimum(bp, everywhere(bp.size()), 64, 2);
+  ASSERT_TRUE(h);
+  EXPECT_GT(*h, 0.7);
+  EXPECT_LT(*h, 0.93);
+  const cv::Mat flat(100, 100, CV_32FC1, cv::Scalar(0.5));
+  EXPECT_FALSE(brightest_local_minimum(flat, everywhere(flat.size()), 64, 2));
+}
+
+TEST(Stengel, CloseAndColinearPointRemoval) {
+  // A square's outline sampled every 1 px: close-point removal keeps every 5th; colinear removal
+  // leaves the four corners.
+  std::vector<Vec2> square;
+  for (int i = 0; i < 40; ++i) square.emplace_back(i, 0);
+  for (int i = 0; i < 40; ++i) square.emplace_back(40, i);
+  for (int i = 0; i < 40; ++i) square.emplace_back(40 - i, 40);
+  for (int i = 0; i < 40; ++i) square.emplace_back(0, 40 - i);
+  const std::vector<Vec2> sparse = remove_close_points(square, 5.0);
+  EXPECT_EQ(sparse.size(), 32u);
+  for (size_t i = 1; i < sparse.size(); ++i) EXPECT_GE((sparse[i] - sparse[i - 1]).norm(), 5.0);
+  const std::vector<Vec2> corners = remove_colinear_points(sparse, 2.0);
+  ASSERT_EQ(corners.size(), 4u);
+  // A circle of radius 30 every 5 px turns 9.5° a point: nothing is colinear.
+  EXPECT_EQ(remove_colinear_points(on_ellipse(make(0, 0, 30, 30, 0), 38), 2.0).size(), 38u);
+}
+
+TEST(Stengel, VisiblePupilAtSubPixelPosition) {
+  for (const Ellipse& truth : {make(160.3, 118.7, 16, 16, 0), make(150.55, 125.2, 28, 21, 35),
+                               make(175.8, 110.1, 9, 8, 80)}) {
+    const cv::Mat f = synthetic_eye(truth);
+    const PupilResult r = track_pupil(f, everywhere());
+    ASSERT_EQ(r.state, EyeState::kVisible) << r.note;
+    ASSERT_TRUE(r.ellipse) << r.note;
+    // Hull vertices of the thresholded pixels: the centre within 0.25 px, the axes within 1 px.
+    EXPECT_LT((r.ellipse->center - truth.center).norm(), 0.25) << truth.semi_major;
+    EXPECT_NEAR(r.ellipse->semi_major, truth.semi_major, 1.0);
+    EXPECT_NEAR(r.ellipse->semi_minor, truth.semi_minor, 1.0);
+    EXPECT_GT(r.confidence, 0.95);
+    ASSERT_TRUE(r.occlusion_score);
+    EXPECT_LT(*r.occlusion_score, 0.3);
+  }
+}
+
+/// The synthetic eye with an upper lid (skin) down to `lid_y` and dark lashes hanging from it.
+cv::Mat lidded(const Ellipse& truth, int lid_y, bool lashes) {
+  cv::Mat f = synthetic_eye(truth);
+  f.rowRange(0, lid_y).setTo(0.62);
+  if (lashes)
+    for (int x = 100; x < 230; x += 6) cv::line(f, {x, lid_y - 25}, {x + 4, lid_y + 12}, cv::Scalar(0.05), 1);
+  return f;
+}
+
+TEST(Stengel, OcclusionScoreRisesWithLidAndLashes) {
+  const Ellipse truth = make(160.2, 120.4, 20, 20, 0);
+  const Occlusion clean = pupil_occlusion(synthetic_eye(truth), everywhere(), truth.center, StengelConstants{});
+  const Occlusion lid = pupil_occlusion(lidded(truth, 110, false), everywhere(), truth.center, StengelConstants{});
+  const Occlusion lashes = pupil_occlusion(lidded(truth, 110, true), everywhere(), truth.center, StengelConstants{});
+  EXPECT_LT(clean.theta, 0.3);
+  EXPECT_GT(lid.m2, clean.m2 + 0.1);
+  EXPECT_GT(lashes.m1, lid.m1);
+  EXPECT_GT(lashes.theta, clean.theta);
+}
+
+TEST(Stengel, AnEyelidLineThroughThePupil) {
+  // The lid hides the top 30 % of the pupil; the fit must follow the visible arc, not the lid line.
+  const Ellipse truth = make(160.4, 120.3, 22, 20, 10);
+  for (bool lashes : {false, true}) {
+    const PupilResult r = track_pupil(lidded(truth, 108, lashes), everywhere());
+    ASSERT_TRUE(r.ellipse) << r.note;
+    EXPECT_LT((r.ellipse->center - truth.center).norm(), 1.0) << lashes;
+    EXPECT_GT(r.confidence, 0.5);
+    EXPECT_LT(r.confidence, 0.95);  // the hidden part of the contour has no edge
+  }
+  // Alg. 5 on its own, on the same frame.
+  std::string note;
+  const std::optional<Ellipse> occluded =
+      detect_occluded_pupil(lidded(truth, 108, true), everywhere(), truth.center, Vec2(160, 120),
+                            StengelConstants{}, note);
+  ASSERT_TRUE(occluded) << note;
+  EXPECT_LT((occluded->center - truth.center).norm(), 2.0);
+}
+
+TEST(Glints, SubPixelCentroidsAndTheRing) {
+  cv::Mat f(240, 320, CV_32FC1, cv::Scalar(0.3));
+  const Ellipse ring = make(160.2, 119.7, 40, 34, 15);
+  std::vector<Vec2> truth;
+  for (int k = 0; k < 12; ++k) {
+    const Vec2 c = ring.point_at(2 * kPi * k / 12);
+    truth.push_back(c);
+    for (int y = -4; y <= 4; ++y)
+      for (int x = -4; x <= 4; ++x) {
+        const Vec2 p(std::floor(c.x()) + x, std::floor(c.y()) + y);
+        const double v = 0.3 + 0.7 * std::exp(-(p - c).squaredNorm() / (2 * 1.2 * 1.2));
+        f.at<float>(static_cast<int>(p.y()), static_cast<int>(p.x())) = static_cast<float>(v);
+      }
+  }
+  f(cv::Rect(10, 10, 3, 3)).setTo(1.0);  // a speck off the ring
+  const std::vector<Glint> glints = detect_glints(f, everywhere());
+  ASSERT_EQ(glints.size(), 13u);
+  for (const Vec2& t : truth) {
+    double best = 1e9;
+    for (const Glint& g : glints) best = std::min(best, (g.center_px - t).norm());
+    // Above-threshold weighting of a symmetric spot: the centroid within 0.1 px.
+    EXPECT_LT(best, 0.1);
+  }
+  const std::optional<Ellipse> fitted = glint_ring_ellipse(glints);
+  ASSERT_TRUE(fitted);
+  EXPECT_LT((fitted->center - ring.center).norm(), 0.1);
+  EXPECT_NEAR(fitted->semi_major, 40.0, 0.1);
+  EXPECT_FALSE(glint_ring_ellipse({glints.begin(), glints.begin() + 4}));
+}
+
+TEST(Tracker, AFrameWithNoPupilIsNoPupilForEveryMethod) {
+  // Grey texture with no dark blob: no method may make up an ellipse.
+  cv::Mat f(240, 320, CV_32FC1);
+  cv::RNG rng(7);
+  rng.fill(f, cv::RNG::UNIFORM, 0.3, 0.38);
+  for (TrackMethod m : {TrackMethod::kStengel, TrackMethod::kStarburst, TrackMethod::kThreshold}) {
+    TrackerOptions o;
+    o.method = m;
+    const PupilResult r = track_pupil(f, everywhere(), o);
+    EXPECT_FALSE(r.ellipse) << to_string(m);
+    EXPECT_LT(r.confidence, 0.25) << to_string(m);
+    if (m == TrackMethod::kStengel) {
+      EXPECT_EQ(r.state, EyeState::kClosed);  // Alg. 1: bright round p̃ (0.75 after normalisation)
+    } else {
+      EXPECT_EQ(r.state, EyeState::kNoPupil) << to_string(m);
+      EXPECT_FALSE(r.note.empty()) << to_string(m);
+    }
+  }
+}
+
+TEST(Tracker, BaselinesFindAClearPupil) {
+  const Ellipse truth = make(160.3, 118.7, 18, 16, 20);
+  for (TrackMethod m : {TrackMethod::kStarburst, TrackMethod::kThreshold}) {
+    TrackerOptions o;
+    o.method = m;
+    const PupilResult r = track_pupil(synthetic_eye(truth), everywhere(), o);
+    ASSERT_TRUE(r.ellipse) << to_string(m) << ": " << r.note;
+    EXPECT_LT((r.ellipse->center - truth.center).norm(), 0.5) << to_string(m);
+  }
+}
+
+TEST(Tracker, SizesAndTypesAreChecked) {
+  const cv::Mat f(240, 320, CV_32FC1, cv::Scalar(0.5));
+  EXPECT_THROW(track_pupil(f, everywhere({100, 100})), InputError);
+  EXPECT_THROW(track_pupil(cv::Mat(240, 320, CV_8UC1), everywhere()), InputError);
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(EyeImage, BadFilesGiveOneLineErrors) {
+  const std::string dir = test::private_temp_dir();
+  EXPECT_NE(error_of([&] { load_eye_image(dir + "missing.png"); }).find("missing.png: cannot read the image"),
+            std::string::npos);
+  const std::string junk = test::write_temp("junk.png", "not a png at all");
+  EXPECT_NE(error_of([&] { load_eye_image(junk); }).find("junk.png: cannot read the image"), std::string::npos);
+  const std::string empty = test::write_temp("empty.png", "");
+  EXPECT_NE(error_of([&] { load_eye_image(empty); }).find("empty.png"), std::string::npos);
+  const std::string rgb = dir + "rgb.png";
+  sim::write_png_rgb8(rgb, 4, 3, std::vector<std::uint8_t>(36, 9));
+  EXPECT_NE(error_of([&] { load_eye_image(rgb); }).find("rgb.png: expected a grey image (one channel), found 3"),
+            std::string::npos);
+  const std::string grey = dir + "grey16.png";
+  sim::write_png16(grey, 4, 3, std::vector<std::uint16_t>(12, 65535));
+  const cv::Mat g = load_eye_image(grey);
+  EXPECT_EQ(g.cols, 4);
+  EXPECT_FLOAT_EQ(g.at<float>(2, 3), 1.0f);
+  const std::string mask = dir + "mask.png";
+  sim::write_png8(mask, 4, 3, std::vector<std::uint8_t>(12, 0));
+  EXPECT_NE(error_of([&] { load_lens_mask(mask, {4, 3}); }).find("no lens pixel"), std::string::npos);
+  EXPECT_NE(error_of([&] { load_lens_mask(mask, {640, 480}); }).find("mask.png: the lens mask is 4x3 px but the frames are 640x480"),
+            std::string::npos);
+}
+
+TEST(PupilEval, PlanIsDeterministicAndCoversTheRanges) {
+  const std::vector<EvalFramePlan> a = plan_pupil_eval_set(300, 1), b = plan_pupil_eval_set(300, 1);
+  ASSERT_EQ(a.size(), 300u);
+  int closed = 0, partial = 0;
+  double max_ecc = 0.0, min_pupil = 9.0, max_pupil = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].overrides, b[i].overrides);
+    EXPECT_EQ(a[i].seed, b[i].seed);
+    double yaw = 0, pitch = 0, pupil = 0, open = 0;
+    std::sscanf(a[i].overrides[0].c_str(), "eye.yaw_deg=%lf", &yaw);
+    std::sscanf(a[i].overrides[1].c_str(), "eye.pitch_deg=%lf", &pitch);
+    std::sscanf(a[i].overrides[2].c_str(), "eye.pupil_diameter_mm=%lf", &pupil);
+    std::sscanf(a[i].overrides[3].c_str(), "eye.eyelid_openness=%lf", &open);
+    max_ecc = std::max(max_ecc, std::hypot(yaw, pitch));
+    min_pupil = std::min(min_pupil, pupil);
+    max_pupil = std::max(max_pupil, pupil);
+    closed += open <= 0.08;
+    partial += open >= 0.25 && open <= 0.6;
+  }
+  EXPECT_LE(max_ecc, 40.0 + 1e-3);
+  EXPECT_GT(max_ecc, 37.0);
+  EXPECT_LT(min_pupil, 2.1);
+  EXPECT_GT(max_pupil, 7.9);
+  EXPECT_NEAR(closed / 300.0, 0.15, 0.05);
+  EXPECT_NEAR(partial / 300.0, 0.25, 0.06);
+  EXPECT_NE(plan_pupil_eval_set(1, 2)[0].overrides, a[0].overrides);
+}
+
+void write_label(const std::filesystem::path& dir, const std::string& state, double x, double y) {
+  std::filesystem::create_directories(dir);
+  nlohmann::json j = {{"pupil",
+                       {{"ellipse", {{"center_px", {x, y}}, {"semi_axes_px", {20.0, 18.0}}, {"angle_deg", 0.0}}},
+                        {"visibility", {{"state", state}}}}}};
+  std::ofstream(dir / "labels.json") << j.dump();
+}
+
+std::string result_line(const std::string& id, const std::string& state, std::optional<Vec2> c, double ms) {
+  nlohmann::json e = c ? nlohmann::json{{"center_px", {c->x(), c->y()}}, {"semi_axes_px", {21.0, 18.5}},
+                                        {"angle_deg", 0.0}}
+                       : nlohmann::json();
+  return nlohmann::json{{"image", "set/" + id + "/image.png"}, {"method", "stengel"}, {"state", state},
+                        {"ellipse", e}, {"time_ms", ms}}
+             .dump();
+}
+
+TEST(PupilEval, MetricsAgainstHandComputedValues) {
+  const std::filesystem::path dir = test::private_temp_dir() + "evalset";
+  write_label(dir / "a", "visible", 100, 100);
+  write_label(dir / "b", "visible", 100, 100);
+  write_label(dir / "c", "partially_occluded", 50, 50);
+  write_label(dir / "d", "closed", 50, 50);
+  write_label(dir / "e", "closed", 50, 50);
+  const std::string results = test::write_temp(
+      "results.jsonl", result_line("a", "visible", Vec2(101, 100), 2.0) + "\n" +
+                           result_line("b", "visible", Vec2(103, 104), 4.0) + "\n" +
+                           result_line("c", "visible", std::nullopt, 3.0) + "\n" +
+                           result_line("d", "closed", std::nullopt, 1.0) + "\n" +
+                           result_line("e", "visible", Vec2(50, 58), 5.0) + "\n");
+  const PupilEvaluation e = evaluate_pupil_results(results, dir.string());
+  EXPECT_EQ(e.visible.frames, 2);
+  EXPECT_DOUBLE_EQ(e.visible.mean_position_px, 3.0);   // (1 + 5) / 2
+  EXPECT_DOUBLE_EQ(e.visible.mean_size_px, 1.5);       // |21 − 20| + |18.5 − 18|
+  EXPECT_DOUBLE_EQ(e.visible.detected_2px, 0.5);
+  EXPECT_DOUBLE_EQ(e.visible.detected_5px, 1.0);
+  EXPECT_EQ(e.occluded.frames, 1);
+  EXPECT_EQ(e.occluded.with_ellipse, 0);
+  EXPECT_DOUBLE_EQ(e.open.detected_5px, 2.0 / 3.0);
+  EXPECT_EQ(e.closed_frames, 2);
+  EXPECT_EQ(e.closed_detected, 1);
+  EXPECT_DOUBLE_EQ(e.mean_time_ms, 3.0);
+  EXPECT_DOUBLE_EQ(e.max_time_ms, 5.0);
+
+  const std::string bad = test::write_temp("bad.jsonl", result_line("a", "visible", Vec2(1, 1), 1) + "\n{\"image\": 3}\n");
+  EXPECT_NE(error_of([&] { evaluate_pupil_results(bad, dir.string()); }).find("bad.jsonl:2: not a tracker result"),
+            std::string::npos);
+  const std::string orphan = test::write_temp("orphan.jsonl", result_line("zz", "visible", Vec2(1, 1), 1) + "\n");
+  EXPECT_NE(error_of([&] { evaluate_pupil_results(orphan, dir.string()); }).find("zz/labels.json: cannot read"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] { evaluate_pupil_results(dir.string() + "/nope.jsonl", dir.string()); })
+                .find("nope.jsonl: cannot read the results file"),
+            std::string::npos);
+}
+
+const std::string kScene = test::source_path("scenes/stengel2015.json");
+
+TEST(RoundTrip, RenderedFramesTrackWithinOnePixelOfTheLabel) {
+  const sim::Scene base = sim::load_scene_file(kScene);
+  const std::vector<std::uint8_t> bytes = sim::compute_lens_mask(base);
+  const cv::Mat mask = cv::Mat(base.camera.intrinsics.height, base.camera.intrinsics.width, CV_8UC1,
+                               const_cast<std::uint8_t*>(bytes.data()))
+                           .clone();
+  const std::string dir = test::private_temp_dir();
+  const std::vector<std::vector<std::string>> cases{
+      {}, {"eye.yaw_deg=15", "eye.pitch_deg=-8"}, {"eye.pupil_diameter_mm=2.5", "eye.yaw_deg=-12"},
+      {"eye.pupil_diameter_mm=6", "eye.pitch_deg=5"}};
+  for (const auto& overrides : cases) {
+    sim::RenderJob job;
+    job.output_dir = dir;
+    job.options.spp = 1;
+    job.write_exr = false;
+    const sim::RenderOutputs out = sim::run_render_job(sim::load_scene_file(kScene, overrides), job);
+    ASSERT_TRUE(out.labels.pupil_ellipse);
+    const cv::Mat frame = load_eye_image(dir + "/image.png");
+    // The paper's tracker on every case; the Starburst baseline on the default frame (the
+    // evaluation set measures where it fails).
+    for (TrackMethod m : {TrackMethod::kStengel, TrackMethod::kStarburst}) {
+      if (m == TrackMethod::kStarburst && !overrides.empty()) continue;
+      TrackerOptions o;
+      o.method = m;
+      const PupilResult r = track_pupil(frame, mask, o);
+      ASSERT_TRUE(r.ellipse) << to_string(m) << " " << ::testing::PrintToString(overrides) << ": " << r.note;
+      EXPECT_LT((r.ellipse->center - out.labels.pupil_ellipse->center).norm(), 1.0)
+          << to_string(m) << " " << ::testing::PrintToString(overrides);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace hmd::calib
