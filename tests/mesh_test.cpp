@@ -116,6 +116,15 @@ TEST(Mesh, AClosedEyeHidesThePupilAndEveryGlint) {
       skin += m == MaskClass::kSkin;
     }
   EXPECT_GT(skin, 160 * 160 / 2);
+  // Looking up with the lids closed: the lids stay shut (they follow gaze only as far as they are
+  // open), so no eye pixel shows through the seam.
+  const Scene up = load_scene_file(kScene, {"eye.eyelid_openness=0", "eye.pitch_deg=30"});
+  const RenderResult ru = render(up, o);
+  for (int y = 160; y < 320; ++y)
+    for (int x = 260; x < 420; ++x) {
+      const auto m = static_cast<MaskClass>(ru.mask[y * ru.width + x]);
+      ASSERT_TRUE(m != MaskClass::kPupil && m != MaskClass::kIris && m != MaskClass::kSclera) << x << "," << y;
+    }
   // Half open: part of the pupil edge is hidden, and the ellipse is the whole pupil's, the same as
   // without lids.
   const Scene half = load_scene_file(kScene, {"eye.eyelid_openness=0.35"});

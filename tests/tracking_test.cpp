@@ -206,7 +206,7 @@ TEST(Stengel, AnEyelidLineThroughThePupil) {
   // Alg. 5 on its own, on the same frame.
   std::string note;
   const std::optional<Ellipse> occluded =
-      detect_occluded_pupil(lidded(truth, 108, true), everywhere(), truth.center, Vec2(160, 120),
+      detect_occluded_pupil(lidded(truth, 108, true), everywhere(), truth.center, Vec2(160, 120), 400.0,
                             StengelConstants{}, note);
   ASSERT_TRUE(occluded) << note;
   EXPECT_LT((occluded->center - truth.center).norm(), 2.0);
@@ -331,8 +331,8 @@ TEST(PupilEval, PlanIsDeterministicAndCoversTheRanges) {
     closed += open <= 0.08;
     partial += open >= 0.25 && open <= 0.6;
   }
-  EXPECT_LE(max_ecc, 40.0 + 1e-3);
-  EXPECT_GT(max_ecc, 37.0);
+  EXPECT_LE(max_ecc, 36.0 + 1e-3);
+  EXPECT_GT(max_ecc, 33.0);
   EXPECT_LT(min_pupil, 2.1);
   EXPECT_GT(max_pupil, 7.9);
   EXPECT_NEAR(closed / 300.0, 0.15, 0.05);

@@ -29,7 +29,8 @@ double ellipse_distance(const Ellipse& e, const Vec2& p) {
   const double u = (c * d.x() + s * d.y()) / e.semi_major, v = (-s * d.x() + c * d.y()) / e.semi_minor;
   const double f = u * u + v * v - 1.0;
   // Gradient of f with respect to the point: 2 (u / a, v / b) in the ellipse frame.
-  const double g = 2.0 * std::hypot(u / e.semi_major, v / e.semi_minor);
+  const double gu = u / e.semi_major, gv = v / e.semi_minor;
+  const double g = 2.0 * std::sqrt(gu * gu + gv * gv);
   if (g == 0.0) return std::min(e.semi_major, e.semi_minor);  // the centre
   // Sampson's first-order distance f/|∇f|, made exact along the radial direction for circles by
   // using the normalised radius: (√(f + 1) − 1) · |∇f|⁻¹ · 2√(f + 1).
@@ -62,7 +63,10 @@ EllipseFit fit_ellipse_ransac(const std::vector<Vec2>& points, const RansacOptio
   }
   sim::Rng rng(options.seed, points.size());
   std::vector<Vec2> sample(5);
-  for (int it = 0; it < options.iterations; ++it) {
+  // Adaptive stop: after enough samples that one of them was all inliers with 99.9 % probability,
+  // at the best inlier ratio so far.
+  int needed = options.iterations;
+  for (int it = 0; it < std::min(needed, options.iterations); ++it) {
     for (int k = 0; k < 5; ++k) sample[k] = points[rng.next() % points.size()];
     const std::optional<Ellipse> candidate = optics::fit_ellipse(sample);
     if (!candidate) continue;
@@ -71,6 +75,10 @@ EllipseFit fit_ellipse_ransac(const std::vector<Vec2>& points, const RansacOptio
       best.ellipse = candidate;
       best.inliers = n;
       best.rms_px = rms;
+      const double w = static_cast<double>(n) / static_cast<double>(points.size());
+      const double all_inliers = std::pow(w, 5);
+      if (all_inliers >= 1.0 - 1e-12) break;
+      needed = static_cast<int>(std::ceil(std::log(1e-3) / std::log(1.0 - all_inliers)));
     }
   }
   if (!best.ellipse || best.inliers < options.min_inlier_fraction * static_cast<double>(points.size())) {

@@ -17,20 +17,29 @@ cv::Mat to_mat(const sim::GreyImage& image) {
   return m;
 }
 
-/// The q-quantile (0 … 1) of the frame's values inside the mask; 0 for an empty mask.
+/// The q-quantile (0 … 1) of the frame's values (in [0, 1]) inside the mask, to 1/4096: from a
+/// histogram, in one pass. 0 for an empty mask.
 float quantile_in(const cv::Mat& frame, const cv::Mat& mask, double q) {
-  std::vector<float> values;
-  values.reserve(static_cast<size_t>(frame.total()));
+  constexpr int kBins = 4096;
+  std::vector<int> h(kBins, 0);
+  long n = 0;
   for (int y = 0; y < frame.rows; ++y) {
     const float* f = frame.ptr<float>(y);
     const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
     for (int x = 0; x < frame.cols; ++x)
-      if (m[x]) values.push_back(f[x]);
+      if (m[x]) {
+        ++h[std::clamp(static_cast<int>(f[x] * static_cast<float>(kBins)), 0, kBins - 1)];
+        ++n;
+      }
   }
-  if (values.empty()) return 0.0f;
-  const auto k = static_cast<std::ptrdiff_t>(q * static_cast<double>(values.size() - 1));
-  std::nth_element(values.begin(), values.begin() + k, values.end());
-  return values[static_cast<size_t>(k)];
+  if (n == 0) return 0.0f;
+  const auto rank = static_cast<long>(q * static_cast<double>(n - 1));
+  long seen = 0;
+  for (int i = 0; i < kBins; ++i) {
+    seen += h[i];
+    if (seen > rank) return static_cast<float>((i + 0.5) / kBins);
+  }
+  return 1.0f;
 }
 
 }  // namespace

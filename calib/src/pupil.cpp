@@ -100,8 +100,17 @@ PupilResult track_pupil(const cv::Mat& frame, const cv::Mat& lens_mask, const Tr
   if (lens_mask.type() != CV_8UC1 || lens_mask.size() != frame.size())
     throw InputError("track_pupil: the lens mask must be CV_8UC1 of the frame's size");
   const auto t0 = std::chrono::steady_clock::now();
-  const cv::Mat f = normalise_exposure(frame, lens_mask);
+  // Everything happens inside the lens mask's bounding box; positions are shifted back at the end.
+  const cv::Rect box = cv::boundingRect(lens_mask);
   PupilResult r;
+  if (box.area() == 0) {
+    r.note = "the lens mask is empty";
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  }
+  const Vec2 offset(box.x, box.y);
+  const cv::Mat mask = lens_mask(box);
+  const cv::Mat f = normalise_exposure(frame(box), mask);
   switch (options.method) {
     case TrackMethod::kStengel: {
       Vec2 eye_center = Vec2::Zero();
@@ -109,26 +118,29 @@ PupilResult track_pupil(const cv::Mat& frame, const cv::Mat& lens_mask, const Tr
         eye_center = *options.eye_center_px;
       } else {
         const cv::Moments m = cv::moments(lens_mask, true);
-        if (m.m00 > 0) eye_center = Vec2(m.m10 / m.m00, m.m01 / m.m00);
+        eye_center = Vec2(m.m10 / m.m00, m.m01 / m.m00);
       }
-      r = detail::track_stengel(f, lens_mask, eye_center, options.stengel);
+      r = detail::track_stengel(f, mask, eye_center - offset, std::hypot(frame.cols, frame.rows), options.stengel);
       break;
     }
     case TrackMethod::kStarburst:
-      r = detail::track_starburst(f, lens_mask, options.starburst, options.glints.threshold);
+      r = detail::track_starburst(f, mask, options.starburst, options.glints.threshold);
       break;
-    case TrackMethod::kThreshold: r = detail::track_threshold(f, lens_mask); break;
+    case TrackMethod::kThreshold: r = detail::track_threshold(f, mask); break;
   }
   if (r.ellipse) {
     r.confidence = ellipse_support(f, *r.ellipse);
-    if (const std::string why = implausible(*r.ellipse, f.size(), r.confidence, options.min_confidence);
+    r.ellipse->center += offset;
+    if (const std::string why = implausible(*r.ellipse, frame.size(), r.confidence, options.min_confidence);
         !why.empty()) {
       r.note = why;
       r.ellipse.reset();
     }
   }
   if (!r.ellipse && r.state != EyeState::kClosed) r.state = EyeState::kNoPupil;
-  r.glints = detect_glints(f, lens_mask, options.glints);
+  if (r.approximate_px) *r.approximate_px += offset;
+  r.glints = detect_glints(f, mask, options.glints);
+  for (Glint& g : r.glints) g.center_px += offset;
   r.glint_ring = glint_ring_ellipse(r.glints);
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;

@@ -114,8 +114,8 @@ std::vector<EvalFramePlan> plan_pupil_eval_set(int count, std::uint64_t seed) {
     std::snprintf(id, sizeof id, "frame_%04d", i);
     f.id = id;
     f.seed = rng.next();
-    // Gaze uniform over the disc of 40° eccentricity.
-    const double ecc = 40.0 * std::sqrt(rng.uniform()), azimuth = 2.0 * std::numbers::pi * rng.uniform();
+    // Gaze uniform over the disc of 36° eccentricity (beyond it the lens rim cuts the pupil).
+    const double ecc = 36.0 * std::sqrt(rng.uniform()), azimuth = 2.0 * std::numbers::pi * rng.uniform();
     const double pupil = 2.0 + 6.0 * rng.uniform();
     const double kind = rng.uniform(), u = rng.uniform();
     const double openness = kind < 0.15 ? 0.08 * u : kind < 0.40 ? 0.25 + 0.35 * u : 0.65 + 0.35 * u;

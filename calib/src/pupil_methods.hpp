@@ -9,7 +9,7 @@
 namespace hmd::calib::detail {
 
 PupilResult track_stengel(const cv::Mat& frame, const cv::Mat& mask, const Vec2& eye_center_px,
-                          const StengelConstants& c);
+                          double frame_diagonal_px, const StengelConstants& c);
 PupilResult track_starburst(const cv::Mat& frame, const cv::Mat& mask, const StarburstOptions& o,
                             double glint_threshold);
 PupilResult track_threshold(const cv::Mat& frame, const cv::Mat& mask);

@@ -38,13 +38,22 @@ std::optional<Ellipse> clean_and_fit(const std::vector<Vec2>& contour, const Ste
 }  // namespace
 
 std::optional<Vec2> approximate_pupil_position(const cv::Mat& frame, const cv::Mat& mask, double gamma) {
+  // γ = 10 (an integer) by repeated squaring: std::pow would be most of the tracker's time.
+  const bool integer = gamma == std::floor(gamma) && gamma >= 0.0 && gamma <= 64.0;
+  const auto power = [&](double b) {
+    if (!integer) return std::pow(b, gamma);
+    double result = 1.0;
+    for (auto e = static_cast<unsigned>(gamma); e > 0; e >>= 1, b *= b)
+      if (e & 1u) result *= b;
+    return result;
+  };
   double sx = 0.0, sy = 0.0, sw = 0.0;
   for (int y = 0; y < frame.rows; ++y) {
     const float* f = frame.ptr<float>(y);
     const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
     for (int x = 0; x < frame.cols; ++x) {
       if (!m[x]) continue;
-      const double w = std::pow(1.0 - f[x], gamma);
+      const double w = power(1.0 - f[x]);
       sx += w * x;
       sy += w * y;
       sw += w;
@@ -150,7 +159,11 @@ std::optional<Ellipse> detect_visible_pupil(const cv::Mat& frame, const cv::Mat&
     note = "the histogram has no valley below its darkest peak";
     return std::nullopt;
   }
-  const cv::Mat segment = (bright > *h) & (mask > 0);
+  cv::Mat segment = (bright > *h) & (mask > 0);
+  // Fig. 8 (c)–(d): the binarised pupil is cleaned morphologically before the blobs; an opening
+  // (size chosen: a 5 px disc) cuts the thin dark bridges (the limbus, lashes) that would join
+  // the pupil to other dark regions.
+  cv::morphologyEx(segment, segment, cv::MORPH_OPEN, disc(c.segment_open_px));
   const std::vector<cv::Point> pupil = detail::largest_with_merge(detail::find_blobs(segment), c.hull_fraction, c.min_solidity);
   if (pupil.empty()) {
     note = "no pixel is darker than the histogram threshold";
@@ -160,8 +173,8 @@ std::optional<Ellipse> detect_visible_pupil(const cv::Mat& frame, const cv::Mat&
 }
 
 std::optional<Ellipse> detect_occluded_pupil(const cv::Mat& frame, const cv::Mat& mask, const Vec2& p,
-                                             const Vec2& eye_center_px, const StengelConstants& c,
-                                             std::string& note) {
+                                             const Vec2& eye_center_px, double frame_diagonal_px,
+                                             const StengelConstants& c, std::string& note) {
   cv::Mat bright = 1.0 - frame, blurred;
   cv::GaussianBlur(bright, blurred, cv::Size(), c.unsharp_sigma_px);
   cv::Mat sharp = 2.0 * bright - blurred, filtered;
@@ -175,8 +188,7 @@ std::optional<Ellipse> detect_occluded_pupil(const cv::Mat& frame, const cv::Mat
   const cv::Mat normalised = (filtered - lo) * (1.0 / (hi - lo));
   // t_Pupil with the distance in units of the frame's diagonal, read as how far below the darkest
   // value (1 in this bright-pupil image) a pupil pixel may be.
-  const double diagonal = std::hypot(frame.cols, frame.rows);
-  const double t = c.t_pupil_base + std::sqrt((p - eye_center_px).norm() / diagonal);
+  const double t = c.t_pupil_base + std::sqrt((p - eye_center_px).norm() / frame_diagonal_px);
   const cv::Mat segment = (normalised > 1.0 - t) & (mask > 0);
   const std::vector<cv::Point> fragments =
       detail::largest_with_merge(detail::find_blobs(segment), c.hull_fraction, c.min_solidity);
@@ -198,7 +210,7 @@ std::optional<Ellipse> detect_occluded_pupil(const cv::Mat& frame, const cv::Mat
 namespace detail {
 
 PupilResult track_stengel(const cv::Mat& frame, const cv::Mat& mask, const Vec2& eye_center_px,
-                          const StengelConstants& c) {
+                          double frame_diagonal_px, const StengelConstants& c) {
   PupilResult r;
   r.approximate_px = approximate_pupil_position(frame, mask, c.gamma);
   if (!r.approximate_px) {
@@ -216,7 +228,8 @@ PupilResult track_stengel(const cv::Mat& frame, const cv::Mat& mask, const Vec2&
     r.ellipse = detect_visible_pupil(frame, mask, c, r.note);
   } else {
     r.state = EyeState::kPartiallyOccluded;
-    r.ellipse = detect_occluded_pupil(frame, mask, *r.approximate_px, eye_center_px, c, r.note);
+    r.ellipse =
+        detect_occluded_pupil(frame, mask, *r.approximate_px, eye_center_px, frame_diagonal_px, c, r.note);
   }
   return r;
 }

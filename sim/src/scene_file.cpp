@@ -165,9 +165,11 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
   if (!(eye.retro_lobe >= 0.1 * kDeg)) r.fail("retro_lobe_deg", "retro_lobe_deg must lie within [0.1, 60]");
   if (r.has("eyelids")) {
     eye.eyelids_file = relative_file(doc, r, "eyelids", "glTF file");
-    // The lids close by their "closed" target and follow vertical gaze by "gaze_up_30" (per 30°).
-    eye.eyelids = load_gltf(
-        eye.eyelids_file, {{"closed", 1.0 - eye.eyelid_openness}, {"gaze_up_30", eye.pitch / (30.0 * kDeg)}});
+    // The lids close by their "closed" target and follow vertical gaze by "gaze_up_30" (per 30°) in
+    // proportion to their openness: a closed lid stays closed whatever the gaze (with full follow,
+    // a closed lid and a raised gaze opened a gap in the lid seam).
+    eye.eyelids = load_gltf(eye.eyelids_file, {{"closed", 1.0 - eye.eyelid_openness},
+                                               {"gaze_up_30", eye.eyelid_openness * eye.pitch / (30.0 * kDeg)}});
   }
   if (r.has("skin_albedo")) {
     const double skin_albedo = fraction(r, "skin_albedo", 0.5);

@@ -26,7 +26,7 @@ struct EllipseFit {
 EllipseFit fit_ellipse_direct(const std::vector<Vec2>& points);
 
 struct RansacOptions {
-  int iterations = 200;
+  int iterations = 200;  ///< at most; fewer once a sample is all inliers with 99.9 % probability
   double inlier_px = 1.0;             ///< distance below which a point supports a candidate
   double min_inlier_fraction = 0.5;   ///< below this the fit is reported as failed
   std::uint64_t seed = 1;             ///< deterministic sampling

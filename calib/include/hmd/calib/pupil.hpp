@@ -38,6 +38,7 @@ struct StengelConstants {
   double t_occlude = 0.3;           ///< Alg. 1: θ below this is a visible pupil
   int histogram_bins = 64;          ///< Alg. 4
   int histogram_median = 2;         ///< Alg. 4: k_HistMedian, read as a radius (a 5-bin window)
+  int segment_open_px = 5;          ///< Alg. 4: opening of the binarised pupil (Fig. 8d; size chosen)
   double hull_fraction = 0.7;       ///< Alg. 4: t_b
   /// Ours, not the paper's: the largest blob is chosen among those whose pixels fill at least this
   /// fraction of their hull, so the thin dark crescents at the limbus and lashes never win over a

@@ -21,7 +21,7 @@ struct EvalFramePlan {
   std::uint64_t seed = 0;              ///< the render and sensor-noise seed
 };
 
-/// `count` frames drawn with a fixed seed: gaze uniform over a disc of 40° eccentricity, pupil
+/// `count` frames drawn with a fixed seed: gaze uniform over a disc of 36° eccentricity, pupil
 /// diameter 2–8 mm, eyelid openness 15 % closed (0–0.08), 25 % partly closed (0.25–0.6), 60 % open
 /// (0.65–1), exposure ×0.7–1.3, iris pattern per frame, and shot and read noise.
 std::vector<EvalFramePlan> plan_pupil_eval_set(int count, std::uint64_t seed);

@@ -39,8 +39,9 @@ std::vector<Vec2> remove_colinear_points(const std::vector<Vec2>& contour, doubl
 /// Alg. 4 and Alg. 5: the fitted pupil, or nullopt with `note` saying why not.
 std::optional<Ellipse> detect_visible_pupil(const cv::Mat& frame, const cv::Mat& mask,
                                             const StengelConstants& c, std::string& note);
+/// Alg. 5's t_Pupil takes ‖p̃ − p_E‖ in units of `frame_diagonal_px` (the whole frame's).
 std::optional<Ellipse> detect_occluded_pupil(const cv::Mat& frame, const cv::Mat& mask, const Vec2& p,
-                                             const Vec2& eye_center_px, const StengelConstants& c,
-                                             std::string& note);
+                                             const Vec2& eye_center_px, double frame_diagonal_px,
+                                             const StengelConstants& c, std::string& note);
 
 }  // namespace hmd::calib

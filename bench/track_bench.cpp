@@ -1,0 +1,61 @@
+// Pupil-tracker cost per 640×480 frame on one core, for the three methods, on frames the renderer
+// makes from the default headset: an open eye, a half-closed one and a closed one. Reported as
+// milliseconds a frame (the paper's whole pupil estimation took about 9 ms; the aim here is ≤ 3 ms
+// for its tracker).
+#include <benchmark/benchmark.h>
+
+#include <opencv2/core.hpp>
+
+#include "hmd/calib/pupil.hpp"
+#include "hmd/sim/lens_mask.hpp"
+#include "hmd/sim/renderer.hpp"
+#include "hmd/sim/scene_file.hpp"
+#include "hmd/sim/sensor.hpp"
+
+namespace {
+
+const char* const kScene = HMDSIM_SOURCE_DIR "/scenes/stengel2015.json";
+
+cv::Mat frame_of(const std::vector<std::string>& overrides) {
+  const hmd::sim::Scene s = hmd::sim::load_scene_file(kScene, overrides);
+  hmd::sim::RenderOptions o;
+  o.spp = 1;
+  const hmd::sim::RenderResult r = hmd::sim::render(s, o);
+  const hmd::sim::SensorImage dn = hmd::sim::expose(s, r.radiance, 1);
+  cv::Mat f(r.height, r.width, CV_32FC1);
+  const double full = (1 << dn.bits) - 1;
+  for (int i = 0; i < r.width * r.height; ++i) f.ptr<float>()[i] = static_cast<float>(dn.dn[i] / full);
+  return f;
+}
+
+const cv::Mat& mask() {
+  static const cv::Mat m = [] {
+    const hmd::sim::Scene s = hmd::sim::load_scene_file(kScene);
+    std::vector<std::uint8_t> bytes = hmd::sim::compute_lens_mask(s);
+    return cv::Mat(s.camera.intrinsics.height, s.camera.intrinsics.width, CV_8UC1, bytes.data()).clone();
+  }();
+  return m;
+}
+
+const cv::Mat& frame(int which) {
+  static const std::vector<cv::Mat> frames{frame_of({"eye.yaw_deg=8", "eye.pitch_deg=-5"}),
+                                           frame_of({"eye.eyelid_openness=0.4"}),
+                                           frame_of({"eye.eyelid_openness=0"})};
+  return frames[which];
+}
+
+void BM_Track(benchmark::State& state) {
+  hmd::calib::TrackerOptions o;
+  o.method = static_cast<hmd::calib::TrackMethod>(state.range(0));
+  const cv::Mat& f = frame(static_cast<int>(state.range(1)));
+  const cv::Mat& m = mask();
+  cv::setNumThreads(1);  // one core, as the aim says
+  for (auto _ : state) benchmark::DoNotOptimize(hmd::calib::track_pupil(f, m, o));
+  state.SetLabel(std::string(hmd::calib::to_string(o.method)) + " " +
+                 (state.range(1) == 0 ? "open" : state.range(1) == 1 ? "half-closed" : "closed"));
+}
+
+}  // namespace
+
+BENCHMARK(BM_Track)->ArgsProduct({{0, 1, 2}, {0, 1, 2}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_MAIN();
