@@ -213,6 +213,14 @@ TEST(Labels, OcclusionAndVignettingAreReportedNotInvented) {
   EXPECT_LT(side.pupil_edge_unsolved, 64);
   EXPECT_FALSE(side.pupil_ellipse);
   EXPECT_EQ(side.pupil_edge_px.size(), 64u);
+  // At 30° the rim hides a few edge points, which are solved through the widened lens: the label
+  // keeps the whole pupil, and those points (only those) are hidden.
+  const Labels rim = compute_labels(load({"eye.yaw_deg=30"}));
+  ASSERT_TRUE(rim.pupil_ellipse);
+  EXPECT_EQ(rim.pupil_edge_unsolved, 0);
+  EXPECT_GT(rim.pupil_edge_hidden, 0);
+  EXPECT_LT(rim.pupil_edge_hidden, 32);
+  EXPECT_EQ(compute_labels(load({"eye.yaw_deg=20"})).pupil_edge_hidden, 0);
 }
 
 TEST(Scene, ImpossibleLayoutsAreErrors) {

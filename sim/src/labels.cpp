@@ -274,6 +274,13 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options, const Ren
     out.pupil_center_px = pixel_of(scene, centre.direction);
     anchor_solution = centre.direction;
   }
+  // The same chain with the headset lens widened to 1.5× its aperture: an edge point whose path
+  // misses the real lens (cut off by its rim at extreme gaze) is solved through the lens surfaces'
+  // continuation, so the label keeps the whole pupil's ellipse and that point counts as hidden.
+  Chain widened = chain;
+  for (ChainSurface& c : widened)
+    if (c.name.starts_with("lens_"))
+      c.surface.aperture = optics::CircularAperture{1.5 * optics::aperture_outer_radius(c.surface.aperture)};
   std::vector<Vec2> edge;
   out.pupil_in_image = true;
   for (int k = 0; k < options.pupil_points; ++k) {
@@ -281,12 +288,17 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options, const Ren
     const Vec3 p =
         hmd_from_system * Vec3(eye.pupil_radius * std::cos(phi), eye.pupil_radius * std::sin(phi), z_pupil);
     const Vec3 guess = anchor_solution + (unfolded_dir(p) - anchor);
-    const optics::PathSolution s = optics::solve_specular_path(chain, camera, p, guess, solver);
+    optics::PathSolution s = optics::solve_specular_path(chain, camera, p, guess, solver);
+    bool beyond_rim = false;
+    if (s.status != optics::PathStatus::kConverged) {
+      s = optics::solve_specular_path(widened, camera, p, guess, solver);
+      beyond_rim = true;
+    }
     const bool solved = s.status == optics::PathStatus::kConverged;
     const auto px = solved ? pixel_of(scene, s.direction) : std::nullopt;
     out.pupil_edge_px.push_back(px);
     const bool blocked =
-        px && geometry && !path_blocker(*geometry, chain, camera, s.direction, p, -1).empty();
+        px && (beyond_rim || (geometry && !path_blocker(*geometry, chain, camera, s.direction, p, -1).empty()));
     out.pupil_edge_occluded.push_back(blocked);
     if (px) {
       edge.push_back(*px);

@@ -34,15 +34,16 @@ struct Labels {
   double pupil_radius_mm = 0.0;
   /// Edge point k (at angle 2πk/N round the pupil circle) as imaged; empty without a path.
   std::vector<std::optional<optics::Vec2>> pupil_edge_px;
-  int pupil_edge_unsolved = 0;  ///< edge points without a path (vignetted by the lens or mirror)
-  /// Entry k: edge point k has a path but another surface (eyelid, lashes' skin, lens holder) blocks
-  /// it, so the camera does not see it; only set when labelled with render geometry.
+  /// Edge points without a path, even through the lens widened to 1.5× its aperture.
+  int pupil_edge_unsolved = 0;
+  /// Entry k: edge point k has a path, but the camera does not see it: its path passes outside the
+  /// lens's aperture (solved through the widened lens: hidden by the rim), or, when labelled with
+  /// render geometry, another surface (eyelid, lashes, lens holder) blocks it.
   std::vector<bool> pupil_edge_occluded;
   int pupil_edge_hidden = 0;  ///< how many entries of pupil_edge_occluded are true
   bool pupil_in_image = false;  ///< every edge point solved and on the sensor
-  /// Fitted to the edge images only when every edge point has a path through the optics: a pupil
-  /// cut by the lens aperture is not an ellipse, and a fit to its arc would be a made-up label. Edge
-  /// points hidden behind an eyelid still have a path and count: this is the true pupil ellipse.
+  /// Fitted to the edge images when every edge point has a path (hidden ones included): the whole
+  /// pupil's apparent ellipse, also where the lid or the lens rim hides part of it.
   std::optional<optics::Ellipse> pupil_ellipse;
   std::optional<optics::Vec2> pupil_center_px;  ///< image of the 3D pupil centre through the optics
   std::vector<GlintLabel> glints;
