@@ -1,16 +1,21 @@
 #!/usr/bin/env bash
 # Fresh Debian 12, as root: install the dependencies, build, and run the current main job on the
-# bundled files: paraxial data of the schematic eye and the DK1-like lens, and eye-camera frames of
-# the default headset for three gaze directions, each with its mask and exact labels
-# (out/render-yaw*/image.png, radiance.exr, mask.png, labels.json).
+# bundled files: paraxial data of the schematic eye and the DK1-like lens; eye-camera frames of the
+# default headset for three gaze directions, each with its mask and exact labels
+# (out/render-yaw*/image.png, radiance.exr, mask.png, labels.json); the lens mask; and the paper's
+# pupil tracker on those frames (out/track.jsonl, overlays out/overlay/*.png) scored against their
+# labels.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/build.sh
 ./build/hmdsim optics paraxial scenes/eyes/navarro1985.json --wavelength-nm 830
 ./build/hmdsim optics paraxial scenes/lenses/dk1.json --wavelength-nm 830
-mkdir -p out
+mkdir -p out/overlay
 for yaw in -20 0 20; do
   mkdir -p out/render-yaw$yaw
   ./build/hmdsim render scenes/stengel2015.json --set eye.yaw_deg=$yaw -o out/render-yaw$yaw
 done
+./build/hmdsim lens-mask scenes/stengel2015.json -o out/lens_mask.png
+./build/hmdsim track out/render-yaw*/image.png --lens-mask out/lens_mask.png -o out/track.jsonl --overlay out/overlay
+./build/hmdsim eval pupil --results out/track.jsonl --labels out

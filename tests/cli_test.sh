@@ -90,6 +90,56 @@ expect_error render_bad_set 2 '/headset/camera/sensor/bits' render "$scene" -o "
 test -z "$(ls -A "$tmp/empty")"; check render_nothing_written_on_error $? "files written despite errors"
 expect_error labels_points 2 '--points: pupil_points must lie within' labels "$scene" --points 2
 
+# track / lens-mask / eval: a whole frame, its lens mask from the scene, the tracker's JSON line, the
+# overlay, the evaluation against the frame's own labels; bad input stops with nothing written.
+mkdir -p "$tmp/set/eye" "$tmp/overlay" "$tmp/none"
+"$hmdsim" render "$scene" -o "$tmp/set/eye" --spp 1 --no-exr -q >/dev/null 2>"$tmp/err"
+check track_render $? "render failed: $(cat "$tmp/err")"
+"$hmdsim" lens-mask "$scene" -o "$tmp/mask.png" >/dev/null 2>"$tmp/err"
+check lens_mask_scene $? "lens-mask failed: $(cat "$tmp/err")"
+"$hmdsim" lens-mask --from-image "$tmp/set/eye/image.png" -o "$tmp/mask_img.png" >/dev/null 2>"$tmp/err"
+check lens_mask_image $? "lens-mask --from-image failed: $(cat "$tmp/err")"
+for m in stengel starburst threshold; do
+  "$hmdsim" track "$tmp/set/eye/image.png" --lens-mask "$tmp/mask.png" --method $m -o "$tmp/r_$m.jsonl" 2>/dev/null
+  check "track_$m" $? "track --method $m failed"
+done
+/usr/bin/python3 -c '
+import json,sys
+r=json.loads(open(sys.argv[1]).read().splitlines()[0]); L=json.load(open(sys.argv[2]))["pupil"]["ellipse"]
+assert r["state"]=="visible" and r["method"]=="stengel" and r["image"].endswith("eye/image.png"), r
+c=r["ellipse"]["center_px"]; t=L["center_px"]
+assert ((c[0]-t[0])**2+(c[1]-t[1])**2)**.5 < 1.0, (c, t)
+assert len(r["ellipse"]["semi_axes_px"])==2 and "angle_deg" in r["ellipse"] and r["confidence"] > 0.9
+assert len(r["glints"]) >= 20 and r["glint_ring"] and r["time_ms"] > 0' "$tmp/r_stengel.jsonl" "$tmp/set/eye/labels.json"
+check track_result_content $? "the tracker's line lacks a field or misses the labelled pupil by 1 px or more"
+"$hmdsim" track "$tmp/set/eye/image.png" --lens-mask "$tmp/mask.png" --overlay "$tmp/overlay" >"$tmp/stdout.jsonl" 2>/dev/null
+test -s "$tmp/overlay/eye_image_overlay.png"; check track_overlay $? "no overlay written"
+/usr/bin/python3 -c 'import json,sys; [json.loads(l) for l in open(sys.argv[1])]' "$tmp/stdout.jsonl"
+check track_stdout_jsonl $? "stdout is not JSON lines"
+expect_ok eval_pupil '"detection_rate"' eval pupil --results "$tmp/r_stengel.jsonl" --labels "$tmp/set" --json
+"$hmdsim" eval pupil --results "$tmp/r_stengel.jsonl" --labels "$tmp/set" | grep -q "^visible  *1  *1 "
+check eval_pupil_table $? "the table does not show the one visible frame"
+expect_error track_missing 2 'nope.png: cannot read the image' track "$tmp/nope.png" -o "$tmp/none/r.jsonl"
+expect_error track_rgb 2 'expected a grey image \(one channel\), found 3' track "$tmp/overlay/eye_image_overlay.png" -o "$tmp/none/r.jsonl"
+/usr/bin/python3 -c '
+import struct,zlib,sys
+def chunk(t,d): return struct.pack(">I",len(d))+t+d+struct.pack(">I",zlib.crc32(t+d)&0xffffffff)
+raw=b"".join(b"\0"+bytes([255]*8) for _ in range(6))
+open(sys.argv[1],"wb").write(b"\x89PNG\r\n\x1a\n"+chunk(b"IHDR",struct.pack(">IIBBBBB",8,6,8,0,0,0,0))+chunk(b"IDAT",zlib.compress(raw))+chunk(b"IEND",b""))' "$tmp/small.png"
+expect_error track_mask_size 2 'small.png: the lens mask is 8x6 px but the frames are 640x480' track "$tmp/set/eye/image.png" --lens-mask "$tmp/small.png" -o "$tmp/none/r.jsonl"
+expect_error track_frame_size 2 'small.png: the frame is 8x6 px but .* is 640x480' track "$tmp/set/eye/image.png" "$tmp/small.png" -o "$tmp/none/r.jsonl"
+: >"$tmp/empty.png"
+expect_error track_empty 2 'empty.png: cannot read the image' track "$tmp/empty.png" -o "$tmp/none/r.jsonl"
+expect_error track_bad_method 2 '--method: expected stengel, starburst or threshold' track "$tmp/set/eye/image.png" --method hough
+expect_error track_bad_center 2 '--eye-center: expected x,y' track "$tmp/set/eye/image.png" --eye-center 3
+expect_error track_bad_overlay 2 '--overlay: .* is not an existing directory' track "$tmp/set/eye/image.png" --overlay "$tmp/missing"
+test -z "$(ls -A "$tmp/none")"; check track_nothing_written_on_error $? "files written despite errors"
+printf '{"image": "x"}\n' >"$tmp/bad.jsonl"
+expect_error eval_bad_line 2 'bad.jsonl:1: not a tracker result' eval pupil --results "$tmp/bad.jsonl" --labels "$tmp/set"
+expect_error eval_no_labels 2 'labels.json: cannot read the label file' eval pupil --results "$tmp/r_stengel.jsonl" --labels "$tmp/none"
+expect_error pupil_set_frames 2 '--frames: must be at least 1' eval pupil-set "$scene" -o "$tmp/none/set" --frames 0
+expect_error lens_mask_both 2 'give either SCENE or --from-image' lens-mask -o "$tmp/none/m.png"
+
 expect_error unknown_material 2 'unknown material "unobtainium"' optics ior unobtainium --wavelength-nm 830
 expect_error ior_range 2 'outside pmma' optics ior pmma --wavelength-nm 2000
 expect_error bad_vector 2 '^hmdsim: error: --dir: expected three' optics trace "$dk1" --dir 0,0

@@ -340,12 +340,18 @@ TEST(PupilEval, PlanIsDeterministicAndCoversTheRanges) {
   EXPECT_NE(plan_pupil_eval_set(1, 2)[0].overrides, a[0].overrides);
 }
 
-void write_label(const std::filesystem::path& dir, const std::string& state, double x, double y) {
+/// A rendered frame's label (ellipse 20 × 18 px: area 1131 px²) and a 64 × 64 mask with `pupil`
+/// pupil pixels and `iris` iris pixels.
+void write_label(const std::filesystem::path& dir, double x, double y, int pupil, int iris, int hidden = 0) {
   std::filesystem::create_directories(dir);
   nlohmann::json j = {{"pupil",
                        {{"ellipse", {{"center_px", {x, y}}, {"semi_axes_px", {20.0, 18.0}}, {"angle_deg", 0.0}}},
-                        {"visibility", {{"state", state}}}}}};
+                        {"edge_hidden", hidden}}}};
   std::ofstream(dir / "labels.json") << j.dump();
+  std::vector<std::uint8_t> mask(64 * 64, 4);
+  for (int i = 0; i < pupil; ++i) mask[i] = 1;
+  for (int i = pupil; i < pupil + iris; ++i) mask[i] = 2;
+  sim::write_png8((dir / "mask.png").string(), 64, 64, mask);
 }
 
 std::string result_line(const std::string& id, const std::string& state, std::optional<Vec2> c, double ms) {
@@ -359,17 +365,19 @@ std::string result_line(const std::string& id, const std::string& state, std::op
 
 TEST(PupilEval, MetricsAgainstHandComputedValues) {
   const std::filesystem::path dir = test::private_temp_dir() + "evalset";
-  write_label(dir / "a", "visible", 100, 100);
-  write_label(dir / "b", "visible", 100, 100);
-  write_label(dir / "c", "partially_occluded", 50, 50);
-  write_label(dir / "d", "closed", 50, 50);
-  write_label(dir / "e", "closed", 50, 50);
+  write_label(dir / "a", 100, 100, 1200, 500);     // visible: all 1131 px² seen
+  write_label(dir / "b", 100, 100, 1100, 500);     // visible: 97 %
+  write_label(dir / "c", 50, 50, 1100, 500, 3);    // partially occluded: three edge points hidden
+  write_label(dir / "d", 50, 50, 0, 100);          // closed: no pupil and little eye
+  write_label(dir / "e", 50, 50, 50, 0);           // closed: 4 % of the pupil
+  write_label(dir / "f", 50, 50, 0, 2000);         // pupil hidden under a lid of an open eye
   const std::string results = test::write_temp(
       "results.jsonl", result_line("a", "visible", Vec2(101, 100), 2.0) + "\n" +
                            result_line("b", "visible", Vec2(103, 104), 4.0) + "\n" +
                            result_line("c", "visible", std::nullopt, 3.0) + "\n" +
                            result_line("d", "closed", std::nullopt, 1.0) + "\n" +
-                           result_line("e", "visible", Vec2(50, 58), 5.0) + "\n");
+                           result_line("e", "visible", Vec2(50, 58), 5.0) + "\n" +
+                           result_line("f", "no_pupil", std::nullopt, 3.0) + "\n");
   const PupilEvaluation e = evaluate_pupil_results(results, dir.string());
   EXPECT_EQ(e.visible.frames, 2);
   EXPECT_DOUBLE_EQ(e.visible.mean_position_px, 3.0);   // (1 + 5) / 2
@@ -381,6 +389,8 @@ TEST(PupilEval, MetricsAgainstHandComputedValues) {
   EXPECT_DOUBLE_EQ(e.open.detected_5px, 2.0 / 3.0);
   EXPECT_EQ(e.closed_frames, 2);
   EXPECT_EQ(e.closed_detected, 1);
+  EXPECT_EQ(e.hidden_frames, 1);
+  EXPECT_EQ(e.hidden_without_ellipse, 1);
   EXPECT_DOUBLE_EQ(e.mean_time_ms, 3.0);
   EXPECT_DOUBLE_EQ(e.max_time_ms, 5.0);
 

@@ -69,7 +69,9 @@ EllipseFit fit_ellipse_ransac(const std::vector<Vec2>& points, const RansacOptio
   for (int it = 0; it < std::min(needed, options.iterations); ++it) {
     for (int k = 0; k < 5; ++k) sample[k] = points[rng.next() % points.size()];
     const std::optional<Ellipse> candidate = optics::fit_ellipse(sample);
-    if (!candidate) continue;
+    if (!candidate || candidate->semi_minor < options.min_axis_ratio * candidate->semi_major ||
+        candidate->semi_major > options.max_semi_major_px)
+      continue;
     const auto [n, rms] = support(*candidate, points, options.inlier_px);
     if (n > best.inliers || (n == best.inliers && rms < best.rms_px)) {
       best.ellipse = candidate;

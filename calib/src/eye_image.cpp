@@ -18,20 +18,19 @@ cv::Mat to_mat(const sim::GreyImage& image) {
 }
 
 /// The q-quantile (0 … 1) of the frame's values (in [0, 1]) inside the mask, to 1/4096: from a
-/// histogram, in one pass. 0 for an empty mask.
+/// histogram of every second pixel of every second row (a quarter of the pixels, ample for a
+/// percentile of ~10⁵ values). 0 for an empty mask.
 float quantile_in(const cv::Mat& frame, const cv::Mat& mask, double q) {
   constexpr int kBins = 4096;
-  std::vector<int> h(kBins, 0);
-  long n = 0;
-  for (int y = 0; y < frame.rows; ++y) {
+  std::vector<int> h(kBins + 1, 0);  // the last slot takes masked-out pixels
+  for (int y = 0; y < frame.rows; y += 2) {
     const float* f = frame.ptr<float>(y);
     const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
-    for (int x = 0; x < frame.cols; ++x)
-      if (m[x]) {
-        ++h[std::clamp(static_cast<int>(f[x] * static_cast<float>(kBins)), 0, kBins - 1)];
-        ++n;
-      }
+    for (int x = 0; x < frame.cols; x += 2)
+      ++h[m[x] ? static_cast<size_t>(std::clamp(f[x] * static_cast<float>(kBins), 0.0f, kBins - 1.0f)) : kBins];
   }
+  long n = 0;
+  for (int i = 0; i < kBins; ++i) n += h[i];
   if (n == 0) return 0.0f;
   const auto rank = static_cast<long>(q * static_cast<double>(n - 1));
   long seen = 0;

@@ -30,13 +30,15 @@ struct Truth {
   std::optional<Ellipse> ellipse;
 };
 
+/// The label ellipse from labels.json and the ground-truth state recomputed from it and mask.png
+/// beside it with sim::pupil_visibility (so sets rendered before a refinement of the states are
+/// scored by the current definition).
 Truth read_truth(const fs::path& file) {
   std::ifstream in(file);
   if (!in) throw InputError(file.string() + ": cannot read the label file");
-  nlohmann::json j;
+  sim::Labels labels;
   try {
-    j = nlohmann::json::parse(in);
-    Truth t;
+    const nlohmann::json j = nlohmann::json::parse(in);
     const nlohmann::json& pupil = j.at("pupil");
     const nlohmann::json& e = pupil.at("ellipse");
     if (!e.is_null()) {
@@ -45,15 +47,20 @@ Truth read_truth(const fs::path& file) {
       el.semi_major = e.at("semi_axes_px").at(0).get<double>();
       el.semi_minor = e.at("semi_axes_px").at(1).get<double>();
       el.angle = e.at("angle_deg").get<double>() * std::numbers::pi / 180.0;
-      t.ellipse = el;
+      labels.pupil_ellipse = el;
     }
-    const nlohmann::json& state = pupil.at("visibility").at("state");
-    if (!state.is_null()) t.state = state.get<std::string>();
-    return t;
+    labels.pupil_edge_hidden = pupil.at("edge_hidden").get<int>();
   } catch (const nlohmann::json::exception& ex) {
     throw InputError(file.string() + ": not a rendered label file (hmdsim render's labels.json with " +
-                     "pupil.ellipse and pupil.visibility): " + ex.what());
+                     "pupil.ellipse and pupil.edge_hidden): " + ex.what());
   }
+  const sim::GreyImage mask = sim::read_grey_image((file.parent_path() / "mask.png").string());
+  const std::vector<std::uint8_t> classes(mask.pixels.begin(), mask.pixels.end());
+  const nlohmann::json v = sim::pupil_visibility(labels, classes);
+  Truth t;
+  t.ellipse = labels.pupil_ellipse;
+  if (!v["state"].is_null()) t.state = v["state"].get<std::string>();
+  return t;
 }
 
 struct Accumulator {
@@ -200,6 +207,9 @@ PupilEvaluation evaluate_pupil_results(const std::string& results_file, const st
       } else if (*t.state == "closed") {
         ++ev.closed_frames;
         ev.closed_detected += state == "closed";
+      } else if (*t.state == "pupil_hidden") {
+        ++ev.hidden_frames;
+        ev.hidden_without_ellipse += r.at("ellipse").is_null();
       } else {
         (*t.state == "visible" ? visible : occluded).add(t, r, state);
         open.add(t, r, state);
@@ -225,6 +235,7 @@ nlohmann::json to_json(const PupilEvaluation& e) {
           {"closed", {{"frames", e.closed_frames},
                       {"classified_closed", e.closed_detected},
                       {"accuracy", e.closed_frames ? static_cast<double>(e.closed_detected) / e.closed_frames : 0.0}}},
+          {"pupil_hidden", {{"frames", e.hidden_frames}, {"without_ellipse", e.hidden_without_ellipse}}},
           {"open_called_closed", e.open_called_closed},
           {"unlabelled", e.unlabelled},
           {"time_ms", {{"mean", e.mean_time_ms}, {"max", e.max_time_ms}}}};
@@ -244,11 +255,12 @@ std::string format_evaluation(const PupilEvaluation& e) {
   row("partially_occluded", e.occluded);
   row("open (both)", e.open);
   std::snprintf(buffer, sizeof buffer,
-                "closed: %d of %d classified closed (%.1f%%); open frames called closed: %d; unlabelled: %d\n"
+                "closed: %d of %d classified closed (%.1f%%); open frames called closed: %d\n"
+                "pupil hidden by a lid (eye open): %d of %d without an ellipse; unlabelled: %d\n"
                 "time: mean %.2f ms, max %.2f ms a frame\n",
                 e.closed_detected, e.closed_frames,
                 e.closed_frames ? 100.0 * e.closed_detected / e.closed_frames : 0.0, e.open_called_closed,
-                e.unlabelled, e.mean_time_ms, e.max_time_ms);
+                e.hidden_without_ellipse, e.hidden_frames, e.unlabelled, e.mean_time_ms, e.max_time_ms);
   return out + buffer;
 }
 

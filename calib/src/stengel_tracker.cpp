@@ -22,42 +22,66 @@ cv::Rect window_round(const Vec2& p, int half, cv::Size size) {
   return cv::Rect(x - half, y - half, 2 * half + 1, 2 * half + 1) & cv::Rect(0, 0, size.width, size.height);
 }
 
-/// The contour clean-up of Alg. 4 (lines 12–13) and the fit: RANSAC, so that the points the lid or
-/// lashes put on the hull (off the pupil's ellipse) do not bend it; the direct fit for a clean contour.
-std::optional<Ellipse> clean_and_fit(const std::vector<Vec2>& contour, const StengelConstants& c,
+/// The contour clean-up of Alg. 4 (lines 12–13) and the fit. Ours: the fit is RANSAC on the cleaned
+/// points (candidates with axis ratio ≥ 0.45 and no larger than a quarter of the lens region), so the
+/// points a dark lid margin, lashes or the lid line put on the contour do not bend it, then the direct
+/// fit to every contour point within the inlier distance of the winner.
+std::optional<Ellipse> clean_and_fit(const std::vector<Vec2>& contour, cv::Size region, const StengelConstants& c,
                                      std::string& note) {
   const std::vector<Vec2> kept =
       remove_colinear_points(remove_close_points(contour, c.close_point_px), c.colinear_deg);
   RansacOptions ransac;
   ransac.inlier_px = c.ellipse_inlier_px;
+  ransac.iterations = 500;
+  ransac.min_axis_ratio = 0.45;
+  ransac.min_inlier_fraction = c.min_arc_fraction;
+  ransac.max_semi_major_px = 0.25 * std::min(region.width, region.height);
   const EllipseFit fit = fit_ellipse_ransac(kept, ransac);
-  if (!fit.ellipse) note = "the pupil contour gives no ellipse: " + fit.problem;
-  return fit.ellipse;
+  if (!fit.ellipse) {
+    note = "the pupil contour gives no ellipse: " + fit.problem;
+    return std::nullopt;
+  }
+  std::vector<Vec2> inliers;
+  for (const Vec2& p : contour)
+    if (ellipse_distance(*fit.ellipse, p) <= c.ellipse_inlier_px) inliers.push_back(p);
+  const EllipseFit refit = fit_ellipse_direct(inliers);
+  return refit.ellipse ? refit.ellipse : fit.ellipse;
+}
+
+/// The pixel centres of a region's outer contour.
+std::vector<Vec2> contour_points(const cv::Mat& region) {
+  std::vector<Vec2> out;
+  for (const cv::Point& p : detail::outer_contour(region)) out.emplace_back(p.x, p.y);
+  return out;
 }
 
 }  // namespace
 
 std::optional<Vec2> approximate_pupil_position(const cv::Mat& frame, const cv::Mat& mask, double gamma) {
-  // γ = 10 (an integer) by repeated squaring: std::pow would be most of the tracker's time.
+  // γ = 10 (an integer) by repeated squaring, in float and branch-free per row (vectorised): std::pow
+  // would be most of the tracker's time. Rows are summed in double.
   const bool integer = gamma == std::floor(gamma) && gamma >= 0.0 && gamma <= 64.0;
-  const auto power = [&](double b) {
-    if (!integer) return std::pow(b, gamma);
-    double result = 1.0;
-    for (auto e = static_cast<unsigned>(gamma); e > 0; e >>= 1, b *= b)
-      if (e & 1u) result *= b;
-    return result;
-  };
+  const auto exponent = static_cast<unsigned>(gamma);
   double sx = 0.0, sy = 0.0, sw = 0.0;
   for (int y = 0; y < frame.rows; ++y) {
     const float* f = frame.ptr<float>(y);
     const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
+    float row_w = 0.0f, row_x = 0.0f;
     for (int x = 0; x < frame.cols; ++x) {
-      if (!m[x]) continue;
-      const double w = power(1.0 - f[x]);
-      sx += w * x;
-      sy += w * y;
-      sw += w;
+      float b = 1.0f - f[x], w = 1.0f;
+      if (integer) {
+        for (unsigned e = exponent; e > 0; e >>= 1, b *= b)
+          if (e & 1u) w *= b;
+      } else {
+        w = static_cast<float>(std::pow(static_cast<double>(b), gamma));
+      }
+      w = m[x] ? w : 0.0f;
+      row_w += w;
+      row_x += w * static_cast<float>(x);
     }
+    sx += row_x;
+    sy += static_cast<double>(row_w) * y;
+    sw += row_w;
   }
   if (sw <= 0.0) return std::nullopt;
   return Vec2(sx / sw, sy / sw);
@@ -106,13 +130,15 @@ Occlusion pupil_occlusion(const cv::Mat& frame, const cv::Mat& mask, const Vec2&
 
 std::optional<double> brightest_local_minimum(const cv::Mat& bright_pupil, const cv::Mat& mask, int bins,
                                               int median_radius) {
-  std::vector<double> h(static_cast<size_t>(bins), 0.0);
+  std::vector<int> counts(static_cast<size_t>(bins) + 1, 0);  // the last slot takes masked-out pixels
+  const auto top = static_cast<float>(bins - 1), scale = static_cast<float>(bins);
   for (int y = 0; y < bright_pupil.rows; ++y) {
     const float* f = bright_pupil.ptr<float>(y);
     const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
     for (int x = 0; x < bright_pupil.cols; ++x)
-      if (m[x]) h[std::clamp(static_cast<int>(static_cast<double>(f[x]) * bins), 0, bins - 1)] += 1.0;
+      ++counts[m[x] ? static_cast<size_t>(std::clamp(f[x] * scale, 0.0f, top)) : static_cast<size_t>(bins)];
   }
+  const std::vector<double> h(counts.begin(), counts.end() - 1);
   std::vector<double> smooth(h.size());
   std::vector<double> window;
   for (int i = 0; i < bins; ++i) {
@@ -169,7 +195,11 @@ std::optional<Ellipse> detect_visible_pupil(const cv::Mat& frame, const cv::Mat&
     note = "no pixel is darker than the histogram threshold";
     return std::nullopt;
   }
-  return clean_and_fit(detail::hull_points(pupil), c, note);
+  // Ours: the merged blob's outer contour, not its convex hull: the hull of a pupil joined to a dark
+  // lid margin is mostly the margin's corners; the contour keeps the pupil's own arc for RANSAC.
+  cv::Mat region = cv::Mat::zeros(frame.size(), CV_8UC1);
+  for (const cv::Point& q : pupil) region.at<std::uint8_t>(q) = 255;
+  return clean_and_fit(contour_points(region), frame.size(), c, note);
 }
 
 std::optional<Ellipse> detect_occluded_pupil(const cv::Mat& frame, const cv::Mat& mask, const Vec2& p,
@@ -204,7 +234,7 @@ std::optional<Ellipse> detect_occluded_pupil(const cv::Mat& frame, const cv::Mat
   cv::Mat region = cv::Mat::zeros(frame.size(), CV_8UC1);
   cv::fillConvexPoly(region, hull, cv::Scalar(255));
   cv::dilate(region, region, disc(c.k_min));
-  return clean_and_fit(detail::hull_points(detail::outer_contour(region & (mask > 0))), c, note);
+  return clean_and_fit(contour_points(region & (mask > 0)), frame.size(), c, note);
 }
 
 namespace detail {

@@ -11,8 +11,10 @@
 namespace hmd::sim {
 
 nlohmann::json pupil_visibility(const Labels& labels, const std::vector<std::uint8_t>& mask) {
-  const auto seen = std::count(mask.begin(), mask.end(), static_cast<std::uint8_t>(MaskClass::kPupil));
-  nlohmann::json v = {{"mask_pixels", seen}};
+  const auto count = [&](MaskClass c) { return std::count(mask.begin(), mask.end(), static_cast<std::uint8_t>(c)); };
+  const auto seen = count(MaskClass::kPupil);
+  const auto eye = seen + count(MaskClass::kIris) + count(MaskClass::kSclera);
+  nlohmann::json v = {{"mask_pixels", seen}, {"eye_pixels", eye}};
   if (!labels.pupil_ellipse) {
     v["ellipse_area_px"] = nullptr;
     v["visible_fraction"] = nullptr;
@@ -23,9 +25,10 @@ nlohmann::json pupil_visibility(const Labels& labels, const std::vector<std::uin
   const double fraction = std::min(1.0, static_cast<double>(seen) / area);
   v["ellipse_area_px"] = area;
   v["visible_fraction"] = fraction;
-  v["state"] = fraction < kClosedBelow                                       ? "closed"
-               : fraction < kVisibleFrom || labels.pupil_edge_hidden > 0 ? "partially_occluded"
-                                                                          : "visible";
+  v["state"] = fraction >= kClosedBelow
+                   ? (fraction < kVisibleFrom || labels.pupil_edge_hidden > 0 ? "partially_occluded" : "visible")
+               : static_cast<double>(eye) < kEyeOpenFrom * area ? "closed"
+                                                                  : "pupil_hidden";
   return v;
 }
 

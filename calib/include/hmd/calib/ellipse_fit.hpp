@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -30,6 +31,9 @@ struct RansacOptions {
   double inlier_px = 1.0;             ///< distance below which a point supports a candidate
   double min_inlier_fraction = 0.5;   ///< below this the fit is reported as failed
   std::uint64_t seed = 1;             ///< deterministic sampling
+  /// Candidates outside these bounds are never chosen (a pupil seen at ≤ 60° is not a sliver).
+  double min_axis_ratio = 0.0;
+  double max_semi_major_px = std::numeric_limits<double>::infinity();
 };
 /// RANSAC on 5-point samples, then the direct fit to the best candidate's inliers.
 EllipseFit fit_ellipse_ransac(const std::vector<Vec2>& points, const RansacOptions& options = {});

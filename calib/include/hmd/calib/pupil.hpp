@@ -47,6 +47,9 @@ struct StengelConstants {
   double close_point_px = 5.0;      ///< Alg. 4: contour points closer than this are dropped
   double colinear_deg = 2.0;        ///< Alg. 4: a point whose two segments turn less is dropped (chosen)
   double ellipse_inlier_px = 1.0;   ///< Alg. 4/5 "Ellipse Fit": RANSAC inlier distance (chosen)
+  /// RANSAC needs this fraction of the contour on its ellipse (chosen: a pupil half hidden by a lid
+  /// joined to its dark margin leaves about a third of the contour on the pupil).
+  double min_arc_fraction = 0.25;
   double unsharp_sigma_px = 4.0;    ///< Alg. 5: the Gaussian G of the unsharp mask (chosen)
   int k_min = 21;                   ///< Alg. 5: minimum-filter kernel (and the mask's re-growth)
   double t_pupil_base = 0.12;       ///< Alg. 5: t_Pupil = base + (‖p̃ − p_E‖ / diagonal)^0.5

@@ -55,13 +55,15 @@ struct PupilEvaluation {
   StateMetrics visible, occluded, open;  ///< open = visible + occluded
   int closed_frames = 0, closed_detected = 0;  ///< closed frames and those the tracker called closed
   int open_called_closed = 0;
+  int hidden_frames = 0, hidden_without_ellipse = 0;  ///< pupil under a lid of an open eye; no ellipse is right
   int unlabelled = 0;  ///< frames without a label ellipse (pupil cut by the lens aperture): skipped
   double mean_time_ms = 0.0, max_time_ms = 0.0;
 };
 
 /// Reads `hmdsim track` output (one JSON object a line) and matches each `image` X/<id>/image.png to
-/// `labels_dir`/<id>/labels.json. Throws InputError naming the file and line for malformed input,
-/// a missing label file, or mixed methods.
+/// `labels_dir`/<id>/labels.json and mask.png; the ground-truth state is sim::pupil_visibility's.
+/// Throws InputError naming the file and line for malformed input, a missing label or mask file, or
+/// mixed methods.
 PupilEvaluation evaluate_pupil_results(const std::string& results_file, const std::string& labels_dir);
 
 nlohmann::json to_json(const PupilEvaluation& e);

@@ -29,11 +29,14 @@ struct RenderOutputs {
 };
 
 /// The ground-truth state of the pupil for tracker evaluation, from the label ellipse and the mask:
-/// the fraction of the ellipse's area the camera sees as pupil pixels; "closed" below kClosedBelow,
-/// "partially_occluded" below kVisibleFrom or when any labelled edge point is hidden, else "visible";
-/// null without a label ellipse (a pupil cut by the lens aperture).
+/// the fraction of the ellipse's area the camera sees as pupil pixels. From kClosedBelow up:
+/// "partially_occluded" below kVisibleFrom or when any labelled edge point is hidden, else "visible".
+/// Below it the pupil is out of sight: "closed" when the eye itself (pupil, iris and sclera pixels)
+/// covers less than kEyeOpenFrom of the ellipse's area, else "pupil_hidden" (a lid over the pupil of
+/// an open eye). Null without a label ellipse (a pupil cut by the lens aperture).
 inline constexpr double kClosedBelow = 0.1;
 inline constexpr double kVisibleFrom = 0.9;
+inline constexpr double kEyeOpenFrom = 0.5;
 nlohmann::json pupil_visibility(const Labels& labels, const std::vector<std::uint8_t>& mask);
 
 /// Renders, exposes and labels the scene, then writes the files. Throws InputError (before any long
