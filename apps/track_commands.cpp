@@ -37,7 +37,8 @@ struct TrackFlags {
 void run_track(const TrackFlags& f) {
   calib::TrackerOptions options;
   const std::optional<calib::TrackMethod> method = calib::parse_track_method(f.method);
-  if (!method) throw InputError("--method: expected stengel, starburst or threshold, got \"" + f.method + "\"");
+  if (!method)
+    throw InputError("--method: expected stengel, starburst or threshold, got \"" + f.method + "\"");
   options.method = *method;
   if (!f.eye_center.empty()) {
     double x = 0, y = 0;
@@ -51,16 +52,17 @@ void run_track(const TrackFlags& f) {
     throw InputError("--overlay: " + f.overlay + " is not an existing directory");
   if (!f.output.empty()) {
     const fs::path parent = fs::path(f.output).has_parent_path() ? fs::path(f.output).parent_path() : ".";
-    if (!fs::is_directory(parent, ec)) throw InputError("-o: the directory " + parent.string() + " does not exist");
+    if (!fs::is_directory(parent, ec))
+      throw InputError("-o: the directory " + parent.string() + " does not exist");
   }
   // Every frame is checked before any output is written: a bad file stops the run with nothing written.
   const cv::Mat first = calib::load_eye_image(f.images.front());
   for (size_t i = 1; i < f.images.size(); ++i) {
     const cv::Mat m = calib::load_eye_image(f.images[i]);
     if (m.size() != first.size())
-      throw InputError(f.images[i] + ": the frame is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
-                       " px but " + f.images.front() + " is " + std::to_string(first.cols) + "x" +
-                       std::to_string(first.rows));
+      throw InputError(f.images[i] + ": the frame is " + std::to_string(m.cols) + "x" +
+                       std::to_string(m.rows) + " px but " + f.images.front() + " is " +
+                       std::to_string(first.cols) + "x" + std::to_string(first.rows));
   }
   const cv::Mat mask = f.lens_mask.empty() ? calib::lens_mask_from_image(first)
                                            : calib::load_lens_mask(f.lens_mask, first.size());
@@ -86,7 +88,8 @@ void run_track(const TrackFlags& f) {
   }
   if (!f.output.empty()) {
     sim::write_file_atomically(f.output, lines);
-    std::fprintf(stderr, "tracked %zu frames (%s); wrote %s\n", f.images.size(), f.method.c_str(), f.output.c_str());
+    std::fprintf(stderr, "tracked %zu frames (%s); wrote %s\n", f.images.size(), f.method.c_str(),
+                 f.output.c_str());
   }
 }
 
@@ -149,7 +152,8 @@ void run_eval_set(const SetFlags& f) {
 
 void add_track_commands(CLI::App& app) {
   auto track = std::make_shared<TrackFlags>();
-  CLI::App* t = app.add_subcommand("track", "Detect the pupil and glints in eye-camera frames (docs/tracking.md)");
+  CLI::App* t =
+      app.add_subcommand("track", "Detect the pupil and glints in eye-camera frames (docs/tracking.md)");
   t->add_option("IMAGE", track->images, "Grey frames (PNG, 8 or 16 bit)")->required();
   t->add_option("--lens-mask", track->lens_mask,
                 "Lens mask M_L (nonzero = lens; hmdsim lens-mask makes one); default: from the first frame");
@@ -172,7 +176,8 @@ void add_track_commands(CLI::App& app) {
   CLI::App* eval = app.add_subcommand("eval", "Evaluate trackers against rendered labels");
   eval->require_subcommand(1);
   auto ev = std::make_shared<EvalFlags>();
-  CLI::App* pupil = eval->add_subcommand("pupil", "epsilon_Pos, epsilon_Size, detection rates, closed-eye accuracy");
+  CLI::App* pupil =
+      eval->add_subcommand("pupil", "epsilon_Pos, epsilon_Size, detection rates, closed-eye accuracy");
   pupil->add_option("--results", ev->results, "hmdsim track output (JSON lines)")->required();
   pupil->add_option("--labels", ev->labels, "Directory of rendered frames: DIR/<id>/labels.json")->required();
   pupil->add_flag("--json", ev->json, "Print the metrics as JSON");
@@ -181,7 +186,8 @@ void add_track_commands(CLI::App& app) {
   auto set = std::make_shared<SetFlags>();
   CLI::App* s = eval->add_subcommand("pupil-set", "Render the pupil-tracking evaluation set from a scene");
   s->add_option("SCENE", set->scene, "Scene file (the bundled headset: scenes/stengel2015.json)")->required();
-  s->add_option("-o,--output", set->output, "Directory to fill (created; existing frames are kept)")->required();
+  s->add_option("-o,--output", set->output, "Directory to fill (created; existing frames are kept)")
+      ->required();
   s->add_option("--frames", set->options.frames, "Frames to render")->capture_default_str();
   s->add_option("--seed", set->options.seed, "Seed of the frame plan")->capture_default_str();
   s->add_option("--spp", set->options.spp, "Samples per pixel")->capture_default_str();

@@ -52,7 +52,9 @@ void BM_Track(benchmark::State& state) {
   cv::setNumThreads(1);  // one core, as the aim says
   for (auto _ : state) benchmark::DoNotOptimize(hmd::calib::track_pupil(f, m, o));
   state.SetLabel(std::string(hmd::calib::to_string(o.method)) + " " +
-                 (state.range(1) == 0 ? "open" : state.range(1) == 1 ? "half-closed" : "closed"));
+                 (state.range(1) == 0   ? "open"
+                  : state.range(1) == 1 ? "half-closed"
+                                        : "closed"));
 }
 
 }  // namespace

@@ -123,7 +123,8 @@ TEST(Mesh, AClosedEyeHidesThePupilAndEveryGlint) {
   for (int y = 160; y < 320; ++y)
     for (int x = 260; x < 420; ++x) {
       const auto m = static_cast<MaskClass>(ru.mask[y * ru.width + x]);
-      ASSERT_TRUE(m != MaskClass::kPupil && m != MaskClass::kIris && m != MaskClass::kSclera) << x << "," << y;
+      ASSERT_TRUE(m != MaskClass::kPupil && m != MaskClass::kIris && m != MaskClass::kSclera)
+          << x << "," << y;
     }
   // Half open: part of the pupil edge is hidden, and the ellipse is the whole pupil's, the same as
   // without lids.

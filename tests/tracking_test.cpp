@@ -27,7 +27,8 @@ constexpr double kPi = std::numbers::pi;
 /// A synthetic eye with the rendered frames' levels: skin 0.5, an iris disc 0.25 of radius 60 px
 /// round the pupil, the pupil ellipse 0.02, each pixel the mean of 8×8 sub-samples (area coverage, so
 /// the edge is at its true sub-pixel place).
-cv::Mat synthetic_eye(const Ellipse& pupil, cv::Size size = {320, 240}, double skin = 0.5, double iris = 0.25) {
+cv::Mat synthetic_eye(const Ellipse& pupil, cv::Size size = {320, 240}, double skin = 0.5,
+                      double iris = 0.25) {
   cv::Mat f(size, CV_32FC1);
   const double c = std::cos(pupil.angle), s = std::sin(pupil.angle);
   const double iris_r = 60.0;
@@ -37,7 +38,8 @@ cv::Mat synthetic_eye(const Ellipse& pupil, cv::Size size = {320, 240}, double s
       for (int j = 0; j < 8; ++j)
         for (int i = 0; i < 8; ++i) {
           const Vec2 d = Vec2(x - 0.5 + (i + 0.5) / 8, y - 0.5 + (j + 0.5) / 8) - pupil.center;
-          const double u = (c * d.x() + s * d.y()) / pupil.semi_major, v = (-s * d.x() + c * d.y()) / pupil.semi_minor;
+          const double u = (c * d.x() + s * d.y()) / pupil.semi_major,
+                       v = (-s * d.x() + c * d.y()) / pupil.semi_minor;
           sum += u * u + v * v <= 1.0 ? 0.02 : d.norm() <= iris_r ? iris : skin;
         }
       f.at<float>(y, x) = static_cast<float>(sum / 64);
@@ -45,7 +47,9 @@ cv::Mat synthetic_eye(const Ellipse& pupil, cv::Size size = {320, 240}, double s
   return f;
 }
 
-cv::Mat everywhere(cv::Size size = {320, 240}) { return cv::Mat(size, CV_8UC1, cv::Scalar(255)); }
+cv::Mat everywhere(cv::Size size = {320, 240}) {
+  return cv::Mat(size, CV_8UC1, cv::Scalar(255));
+}
 
 Ellipse make(double x, double y, double a, double b, double angle_deg) {
   Ellipse e;
@@ -157,8 +161,8 @@ TEST(Stengel, CloseAndColinearPointRemoval) {
 }
 
 TEST(Stengel, VisiblePupilAtSubPixelPosition) {
-  for (const Ellipse& truth : {make(160.3, 118.7, 16, 16, 0), make(150.55, 125.2, 28, 21, 35),
-                               make(175.8, 110.1, 9, 8, 80)}) {
+  for (const Ellipse& truth :
+       {make(160.3, 118.7, 16, 16, 0), make(150.55, 125.2, 28, 21, 35), make(175.8, 110.1, 9, 8, 80)}) {
     const cv::Mat f = synthetic_eye(truth);
     const PupilResult r = track_pupil(f, everywhere());
     ASSERT_EQ(r.state, EyeState::kVisible) << r.note;
@@ -184,9 +188,12 @@ cv::Mat lidded(const Ellipse& truth, int lid_y, bool lashes) {
 
 TEST(Stengel, OcclusionScoreRisesWithLidAndLashes) {
   const Ellipse truth = make(160.2, 120.4, 20, 20, 0);
-  const Occlusion clean = pupil_occlusion(synthetic_eye(truth), everywhere(), truth.center, StengelConstants{});
-  const Occlusion lid = pupil_occlusion(lidded(truth, 110, false), everywhere(), truth.center, StengelConstants{});
-  const Occlusion lashes = pupil_occlusion(lidded(truth, 110, true), everywhere(), truth.center, StengelConstants{});
+  const Occlusion clean =
+      pupil_occlusion(synthetic_eye(truth), everywhere(), truth.center, StengelConstants{});
+  const Occlusion lid =
+      pupil_occlusion(lidded(truth, 110, false), everywhere(), truth.center, StengelConstants{});
+  const Occlusion lashes =
+      pupil_occlusion(lidded(truth, 110, true), everywhere(), truth.center, StengelConstants{});
   EXPECT_LT(clean.theta, 0.3);
   EXPECT_GT(lid.m2, clean.m2 + 0.1);
   EXPECT_GT(lashes.m1, lid.m1);
@@ -205,9 +212,8 @@ TEST(Stengel, AnEyelidLineThroughThePupil) {
   }
   // Alg. 5 on its own, on the same frame.
   std::string note;
-  const std::optional<Ellipse> occluded =
-      detect_occluded_pupil(lidded(truth, 108, true), everywhere(), truth.center, Vec2(160, 120), 400.0,
-                            StengelConstants{}, note);
+  const std::optional<Ellipse> occluded = detect_occluded_pupil(
+      lidded(truth, 108, true), everywhere(), truth.center, Vec2(160, 120), 400.0, StengelConstants{}, note);
   ASSERT_TRUE(occluded) << note;
   EXPECT_LT((occluded->center - truth.center).norm(), 2.0);
 }
@@ -293,13 +299,15 @@ TEST(EyeImage, BadFilesGiveOneLineErrors) {
   EXPECT_NE(error_of([&] { load_eye_image(dir + "missing.png"); }).find("missing.png: cannot read the image"),
             std::string::npos);
   const std::string junk = test::write_temp("junk.png", "not a png at all");
-  EXPECT_NE(error_of([&] { load_eye_image(junk); }).find("junk.png: cannot read the image"), std::string::npos);
+  EXPECT_NE(error_of([&] { load_eye_image(junk); }).find("junk.png: cannot read the image"),
+            std::string::npos);
   const std::string empty = test::write_temp("empty.png", "");
   EXPECT_NE(error_of([&] { load_eye_image(empty); }).find("empty.png"), std::string::npos);
   const std::string rgb = dir + "rgb.png";
   sim::write_png_rgb8(rgb, 4, 3, std::vector<std::uint8_t>(36, 9));
-  EXPECT_NE(error_of([&] { load_eye_image(rgb); }).find("rgb.png: expected a grey image (one channel), found 3"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of([&] { load_eye_image(rgb); }).find("rgb.png: expected a grey image (one channel), found 3"),
+      std::string::npos);
   const std::string grey = dir + "grey16.png";
   sim::write_png16(grey, 4, 3, std::vector<std::uint16_t>(12, 65535));
   const cv::Mat g = load_eye_image(grey);
@@ -308,7 +316,9 @@ TEST(EyeImage, BadFilesGiveOneLineErrors) {
   const std::string mask = dir + "mask.png";
   sim::write_png8(mask, 4, 3, std::vector<std::uint8_t>(12, 0));
   EXPECT_NE(error_of([&] { load_lens_mask(mask, {4, 3}); }).find("no lens pixel"), std::string::npos);
-  EXPECT_NE(error_of([&] { load_lens_mask(mask, {640, 480}); }).find("mask.png: the lens mask is 4x3 px but the frames are 640x480"),
+  EXPECT_NE(error_of([&] {
+              load_lens_mask(mask, {640, 480});
+            }).find("mask.png: the lens mask is 4x3 px but the frames are 640x480"),
             std::string::npos);
 }
 
@@ -344,9 +354,10 @@ TEST(PupilEval, PlanIsDeterministicAndCoversTheRanges) {
 /// pupil pixels and `iris` iris pixels.
 void write_label(const std::filesystem::path& dir, double x, double y, int pupil, int iris, int hidden = 0) {
   std::filesystem::create_directories(dir);
-  nlohmann::json j = {{"pupil",
-                       {{"ellipse", {{"center_px", {x, y}}, {"semi_axes_px", {20.0, 18.0}}, {"angle_deg", 0.0}}},
-                        {"edge_hidden", hidden}}}};
+  nlohmann::json j = {
+      {"pupil",
+       {{"ellipse", {{"center_px", {x, y}}, {"semi_axes_px", {20.0, 18.0}}, {"angle_deg", 0.0}}},
+        {"edge_hidden", hidden}}}};
   std::ofstream(dir / "labels.json") << j.dump();
   std::vector<std::uint8_t> mask(64 * 64, 4);
   for (int i = 0; i < pupil; ++i) mask[i] = 1;
@@ -355,33 +366,36 @@ void write_label(const std::filesystem::path& dir, double x, double y, int pupil
 }
 
 std::string result_line(const std::string& id, const std::string& state, std::optional<Vec2> c, double ms) {
-  nlohmann::json e = c ? nlohmann::json{{"center_px", {c->x(), c->y()}}, {"semi_axes_px", {21.0, 18.5}},
-                                        {"angle_deg", 0.0}}
-                       : nlohmann::json();
-  return nlohmann::json{{"image", "set/" + id + "/image.png"}, {"method", "stengel"}, {"state", state},
-                        {"ellipse", e}, {"time_ms", ms}}
-             .dump();
+  nlohmann::json e =
+      c ? nlohmann::json{{"center_px", {c->x(), c->y()}}, {"semi_axes_px", {21.0, 18.5}}, {"angle_deg", 0.0}}
+        : nlohmann::json();
+  return nlohmann::json{{"image", "set/" + id + "/image.png"},
+                        {"method", "stengel"},
+                        {"state", state},
+                        {"ellipse", e},
+                        {"time_ms", ms}}
+      .dump();
 }
 
 TEST(PupilEval, MetricsAgainstHandComputedValues) {
   const std::filesystem::path dir = test::private_temp_dir() + "evalset";
-  write_label(dir / "a", 100, 100, 1200, 500);     // visible: all 1131 px² seen
-  write_label(dir / "b", 100, 100, 1100, 500);     // visible: 97 %
-  write_label(dir / "c", 50, 50, 1100, 500, 3);    // partially occluded: three edge points hidden
-  write_label(dir / "d", 50, 50, 0, 100);          // closed: no pupil and little eye
-  write_label(dir / "e", 50, 50, 50, 0);           // closed: 4 % of the pupil
-  write_label(dir / "f", 50, 50, 0, 2000);         // pupil hidden under a lid of an open eye
-  const std::string results = test::write_temp(
-      "results.jsonl", result_line("a", "visible", Vec2(101, 100), 2.0) + "\n" +
-                           result_line("b", "visible", Vec2(103, 104), 4.0) + "\n" +
-                           result_line("c", "visible", std::nullopt, 3.0) + "\n" +
-                           result_line("d", "closed", std::nullopt, 1.0) + "\n" +
-                           result_line("e", "visible", Vec2(50, 58), 5.0) + "\n" +
-                           result_line("f", "no_pupil", std::nullopt, 3.0) + "\n");
+  write_label(dir / "a", 100, 100, 1200, 500);   // visible: all 1131 px² seen
+  write_label(dir / "b", 100, 100, 1100, 500);   // visible: 97 %
+  write_label(dir / "c", 50, 50, 1100, 500, 3);  // partially occluded: three edge points hidden
+  write_label(dir / "d", 50, 50, 0, 100);        // closed: no pupil and little eye
+  write_label(dir / "e", 50, 50, 50, 0);         // closed: 4 % of the pupil
+  write_label(dir / "f", 50, 50, 0, 2000);       // pupil hidden under a lid of an open eye
+  const std::string results =
+      test::write_temp("results.jsonl", result_line("a", "visible", Vec2(101, 100), 2.0) + "\n" +
+                                            result_line("b", "visible", Vec2(103, 104), 4.0) + "\n" +
+                                            result_line("c", "visible", std::nullopt, 3.0) + "\n" +
+                                            result_line("d", "closed", std::nullopt, 1.0) + "\n" +
+                                            result_line("e", "visible", Vec2(50, 58), 5.0) + "\n" +
+                                            result_line("f", "no_pupil", std::nullopt, 3.0) + "\n");
   const PupilEvaluation e = evaluate_pupil_results(results, dir.string());
   EXPECT_EQ(e.visible.frames, 2);
-  EXPECT_DOUBLE_EQ(e.visible.mean_position_px, 3.0);   // (1 + 5) / 2
-  EXPECT_DOUBLE_EQ(e.visible.mean_size_px, 1.5);       // |21 − 20| + |18.5 − 18|
+  EXPECT_DOUBLE_EQ(e.visible.mean_position_px, 3.0);  // (1 + 5) / 2
+  EXPECT_DOUBLE_EQ(e.visible.mean_size_px, 1.5);      // |21 − 20| + |18.5 − 18|
   EXPECT_DOUBLE_EQ(e.visible.detected_2px, 0.5);
   EXPECT_DOUBLE_EQ(e.visible.detected_5px, 1.0);
   EXPECT_EQ(e.occluded.frames, 1);
@@ -394,14 +408,19 @@ TEST(PupilEval, MetricsAgainstHandComputedValues) {
   EXPECT_DOUBLE_EQ(e.mean_time_ms, 3.0);
   EXPECT_DOUBLE_EQ(e.max_time_ms, 5.0);
 
-  const std::string bad = test::write_temp("bad.jsonl", result_line("a", "visible", Vec2(1, 1), 1) + "\n{\"image\": 3}\n");
-  EXPECT_NE(error_of([&] { evaluate_pupil_results(bad, dir.string()); }).find("bad.jsonl:2: not a tracker result"),
-            std::string::npos);
-  const std::string orphan = test::write_temp("orphan.jsonl", result_line("zz", "visible", Vec2(1, 1), 1) + "\n");
-  EXPECT_NE(error_of([&] { evaluate_pupil_results(orphan, dir.string()); }).find("zz/labels.json: cannot read"),
-            std::string::npos);
-  EXPECT_NE(error_of([&] { evaluate_pupil_results(dir.string() + "/nope.jsonl", dir.string()); })
-                .find("nope.jsonl: cannot read the results file"),
+  const std::string bad =
+      test::write_temp("bad.jsonl", result_line("a", "visible", Vec2(1, 1), 1) + "\n{\"image\": 3}\n");
+  EXPECT_NE(
+      error_of([&] { evaluate_pupil_results(bad, dir.string()); }).find("bad.jsonl:2: not a tracker result"),
+      std::string::npos);
+  const std::string orphan =
+      test::write_temp("orphan.jsonl", result_line("zz", "visible", Vec2(1, 1), 1) + "\n");
+  EXPECT_NE(
+      error_of([&] { evaluate_pupil_results(orphan, dir.string()); }).find("zz/labels.json: cannot read"),
+      std::string::npos);
+  EXPECT_NE(error_of([&] {
+              evaluate_pupil_results(dir.string() + "/nope.jsonl", dir.string());
+            }).find("nope.jsonl: cannot read the results file"),
             std::string::npos);
 }
 
@@ -414,9 +433,10 @@ TEST(RoundTrip, RenderedFramesTrackWithinOnePixelOfTheLabel) {
                                const_cast<std::uint8_t*>(bytes.data()))
                            .clone();
   const std::string dir = test::private_temp_dir();
-  const std::vector<std::vector<std::string>> cases{
-      {}, {"eye.yaw_deg=15", "eye.pitch_deg=-8"}, {"eye.pupil_diameter_mm=2.5", "eye.yaw_deg=-12"},
-      {"eye.pupil_diameter_mm=6", "eye.pitch_deg=5"}};
+  const std::vector<std::vector<std::string>> cases{{},
+                                                    {"eye.yaw_deg=15", "eye.pitch_deg=-8"},
+                                                    {"eye.pupil_diameter_mm=2.5", "eye.yaw_deg=-12"},
+                                                    {"eye.pupil_diameter_mm=6", "eye.pitch_deg=5"}};
   for (const auto& overrides : cases) {
     sim::RenderJob job;
     job.output_dir = dir;

@@ -52,14 +52,6 @@ std::vector<cv::Point> largest_with_merge(const std::vector<Blob>& blobs, double
   return pixels;
 }
 
-std::vector<Vec2> hull_points(const std::vector<cv::Point>& pixels) {
-  std::vector<cv::Point> hull;
-  if (!pixels.empty()) cv::convexHull(pixels, hull);
-  std::vector<Vec2> out;
-  for (const cv::Point& p : hull) out.emplace_back(p.x, p.y);
-  return out;
-}
-
 std::vector<cv::Point> outer_contour(const cv::Mat& region) {
   std::vector<std::vector<cv::Point>> contours;
   cv::findContours(region.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);

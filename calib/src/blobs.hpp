@@ -27,9 +27,6 @@ std::vector<Blob> find_blobs(const cv::Mat& binary, int min_pixels = 1);
 std::vector<cv::Point> largest_with_merge(const std::vector<Blob>& blobs, double hull_fraction,
                                           double min_solidity);
 
-/// The convex hull of pixel centres as a closed polygon of double points.
-std::vector<Vec2> hull_points(const std::vector<cv::Point>& pixels);
-
 /// The pixels of a CV_8UC1 region's longest outer contour (pixel centres).
 std::vector<cv::Point> outer_contour(const cv::Mat& region);
 

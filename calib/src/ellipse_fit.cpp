@@ -85,8 +85,8 @@ EllipseFit fit_ellipse_ransac(const std::vector<Vec2>& points, const RansacOptio
   }
   if (!best.ellipse || best.inliers < options.min_inlier_fraction * static_cast<double>(points.size())) {
     EllipseFit failed;
-    failed.problem = "no ellipse is supported by " + std::to_string(static_cast<int>(
-                                                         100.0 * options.min_inlier_fraction)) +
+    failed.problem = "no ellipse is supported by " +
+                     std::to_string(static_cast<int>(100.0 * options.min_inlier_fraction)) +
                      " % of the points within " + std::to_string(options.inlier_px) + " px";
     return failed;
   }

@@ -27,7 +27,8 @@ float quantile_in(const cv::Mat& frame, const cv::Mat& mask, double q) {
     const float* f = frame.ptr<float>(y);
     const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
     for (int x = 0; x < frame.cols; x += 2)
-      ++h[m[x] ? static_cast<size_t>(std::clamp(f[x] * static_cast<float>(kBins), 0.0f, kBins - 1.0f)) : kBins];
+      ++h[m[x] ? static_cast<size_t>(std::clamp(f[x] * static_cast<float>(kBins), 0.0f, kBins - 1.0f))
+               : kBins];
   }
   long n = 0;
   for (int i = 0; i < kBins; ++i) n += h[i];

@@ -15,9 +15,10 @@ std::vector<Glint> detect_glints(const cv::Mat& frame, const cv::Mat& mask, cons
     if (stats.at<int>(i, cv::CC_STAT_AREA) > options.max_area_px) continue;
     // Sub-pixel centroid over the component's box grown by 2 px (the glint's flanks below the
     // threshold count too), weighted by the excess over the box border's mean.
-    const cv::Rect box = cv::Rect(stats.at<int>(i, cv::CC_STAT_LEFT) - 2, stats.at<int>(i, cv::CC_STAT_TOP) - 2,
-                                  stats.at<int>(i, cv::CC_STAT_WIDTH) + 4, stats.at<int>(i, cv::CC_STAT_HEIGHT) + 4) &
-                         cv::Rect(0, 0, frame.cols, frame.rows);
+    const cv::Rect box =
+        cv::Rect(stats.at<int>(i, cv::CC_STAT_LEFT) - 2, stats.at<int>(i, cv::CC_STAT_TOP) - 2,
+                 stats.at<int>(i, cv::CC_STAT_WIDTH) + 4, stats.at<int>(i, cv::CC_STAT_HEIGHT) + 4) &
+        cv::Rect(0, 0, frame.cols, frame.rows);
     double border = 0.0;
     int border_n = 0;
     for (int y = box.y; y < box.y + box.height; ++y)

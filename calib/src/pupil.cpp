@@ -23,7 +23,8 @@ float at(const cv::Mat& f, const Vec2& p) {
 /// Why a detected ellipse cannot be a pupil, or empty.
 std::string implausible(const Ellipse& e, cv::Size size, double confidence, double min_confidence) {
   if (!(e.semi_minor >= 2.0)) return "the fitted ellipse is narrower than 2 px";
-  if (e.semi_major > 0.5 * std::min(size.width, size.height)) return "the fitted ellipse is larger than the frame";
+  if (e.semi_major > 0.5 * std::min(size.width, size.height))
+    return "the fitted ellipse is larger than the frame";
   if (e.semi_minor < 0.2 * e.semi_major) return "the fitted ellipse is too elongated (axis ratio below 0.2)";
   if (e.center.x() < -0.5 || e.center.y() < -0.5 || e.center.x() > size.width - 0.5 ||
       e.center.y() > size.height - 0.5)
@@ -44,19 +45,26 @@ nlohmann::json ellipse_json(const Ellipse& e) {
 
 const char* to_string(EyeState state) {
   switch (state) {
-    case EyeState::kClosed: return "closed";
-    case EyeState::kVisible: return "visible";
-    case EyeState::kPartiallyOccluded: return "partially_occluded";
-    case EyeState::kNoPupil: break;
+    case EyeState::kClosed:
+      return "closed";
+    case EyeState::kVisible:
+      return "visible";
+    case EyeState::kPartiallyOccluded:
+      return "partially_occluded";
+    case EyeState::kNoPupil:
+      break;
   }
   return "no_pupil";
 }
 
 const char* to_string(TrackMethod method) {
   switch (method) {
-    case TrackMethod::kStarburst: return "starburst";
-    case TrackMethod::kThreshold: return "threshold";
-    case TrackMethod::kStengel: break;
+    case TrackMethod::kStarburst:
+      return "starburst";
+    case TrackMethod::kThreshold:
+      return "threshold";
+    case TrackMethod::kStengel:
+      break;
   }
   return "stengel";
 }
@@ -120,13 +128,16 @@ PupilResult track_pupil(const cv::Mat& frame, const cv::Mat& lens_mask, const Tr
         const cv::Moments m = cv::moments(lens_mask, true);
         eye_center = Vec2(m.m10 / m.m00, m.m01 / m.m00);
       }
-      r = detail::track_stengel(f, mask, eye_center - offset, std::hypot(frame.cols, frame.rows), options.stengel);
+      r = detail::track_stengel(f, mask, eye_center - offset, std::hypot(frame.cols, frame.rows),
+                                options.stengel);
       break;
     }
     case TrackMethod::kStarburst:
       r = detail::track_starburst(f, mask, options.starburst, options.glints.threshold);
       break;
-    case TrackMethod::kThreshold: r = detail::track_threshold(f, mask); break;
+    case TrackMethod::kThreshold:
+      r = detail::track_threshold(f, mask);
+      break;
   }
   if (r.ellipse) {
     r.confidence = ellipse_support(f, *r.ellipse);
@@ -156,21 +167,24 @@ cv::Mat draw_overlay(const cv::Mat& frame, const PupilResult& r) {
     return cv::Point(static_cast<int>(std::lround(p.x() * 16)), static_cast<int>(std::lround(p.y() * 16)));
   };
   const auto draw = [&](const Ellipse& e, const cv::Scalar& colour) {
-    cv::ellipse(rgb, fixed(e.center), cv::Size(static_cast<int>(std::lround(e.semi_major * 16)),
-                                               static_cast<int>(std::lround(e.semi_minor * 16))),
+    cv::ellipse(rgb, fixed(e.center),
+                cv::Size(static_cast<int>(std::lround(e.semi_major * 16)),
+                         static_cast<int>(std::lround(e.semi_minor * 16))),
                 e.angle * 180.0 / std::numbers::pi, 0.0, 360.0, colour, 1, cv::LINE_AA, kShift);
   };
   const cv::Scalar red(255, 40, 40), green(40, 255, 40), cyan(40, 220, 255), yellow(255, 230, 0);
   if (r.glint_ring) draw(*r.glint_ring, cyan);
   for (const Glint& g : r.glints) cv::circle(rgb, fixed(g.center_px), 3 * 16, green, 1, cv::LINE_AA, kShift);
   if (r.approximate_px)
-    cv::drawMarker(rgb, cv::Point(static_cast<int>(std::lround(r.approximate_px->x())),
-                                  static_cast<int>(std::lround(r.approximate_px->y()))),
+    cv::drawMarker(rgb,
+                   cv::Point(static_cast<int>(std::lround(r.approximate_px->x())),
+                             static_cast<int>(std::lround(r.approximate_px->y()))),
                    yellow, cv::MARKER_TILTED_CROSS, 9, 1);
   if (r.ellipse) {
     draw(*r.ellipse, red);
-    cv::drawMarker(rgb, cv::Point(static_cast<int>(std::lround(r.ellipse->center.x())),
-                                  static_cast<int>(std::lround(r.ellipse->center.y()))),
+    cv::drawMarker(rgb,
+                   cv::Point(static_cast<int>(std::lround(r.ellipse->center.x())),
+                             static_cast<int>(std::lround(r.ellipse->center.y()))),
                    red, cv::MARKER_CROSS, 11, 1);
   }
   std::string text = to_string(r.state);
@@ -182,7 +196,8 @@ cv::Mat draw_overlay(const cv::Mat& frame, const PupilResult& r) {
 nlohmann::json to_json(const PupilResult& r, const std::string& image, TrackMethod method) {
   nlohmann::json glints = nlohmann::json::array();
   for (const Glint& g : r.glints)
-    glints.push_back({{"center_px", {g.center_px.x(), g.center_px.y()}}, {"area_px", g.area_px}, {"peak", g.peak}});
+    glints.push_back(
+        {{"center_px", {g.center_px.x(), g.center_px.y()}}, {"area_px", g.area_px}, {"peak", g.peak}});
   nlohmann::json j = {{"image", image},
                       {"method", to_string(method)},
                       {"state", to_string(r.state)},

@@ -138,9 +138,10 @@ std::vector<EvalFramePlan> plan_pupil_eval_set(int count, std::uint64_t seed) {
   return plan;
 }
 
-void generate_pupil_eval_set(const std::string& scene_file, const std::string& dir, const EvalSetOptions& options,
-                             const std::function<void(int, int)>& progress) {
-  if (options.frames < 1) throw InputError("--frames: must be at least 1, got " + std::to_string(options.frames));
+void generate_pupil_eval_set(const std::string& scene_file, const std::string& dir,
+                             const EvalSetOptions& options, const std::function<void(int, int)>& progress) {
+  if (options.frames < 1)
+    throw InputError("--frames: must be at least 1, got " + std::to_string(options.frames));
   const sim::Scene base = sim::load_scene_file(scene_file);
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -156,7 +157,8 @@ void generate_pupil_eval_set(const std::string& scene_file, const std::string& d
                         {"seed", options.seed},
                         {"spp", options.spp},
                         {"frames", nlohmann::json::array()}};
-  for (const EvalFramePlan& f : plan) doc["frames"].push_back({{"id", f.id}, {"seed", f.seed}, {"set", f.overrides}});
+  for (const EvalFramePlan& f : plan)
+    doc["frames"].push_back({{"id", f.id}, {"seed", f.seed}, {"set", f.overrides}});
   sim::write_file_atomically((fs::path(dir) / "plan.json").string(), doc.dump(2) + "\n");
   for (size_t i = 0; i < plan.size(); ++i) {
     const fs::path frame_dir = fs::path(dir) / plan[i].id;
@@ -232,9 +234,10 @@ nlohmann::json to_json(const PupilEvaluation& e) {
           {"visible", metrics_json(e.visible)},
           {"partially_occluded", metrics_json(e.occluded)},
           {"open", metrics_json(e.open)},
-          {"closed", {{"frames", e.closed_frames},
-                      {"classified_closed", e.closed_detected},
-                      {"accuracy", e.closed_frames ? static_cast<double>(e.closed_detected) / e.closed_frames : 0.0}}},
+          {"closed",
+           {{"frames", e.closed_frames},
+            {"classified_closed", e.closed_detected},
+            {"accuracy", e.closed_frames ? static_cast<double>(e.closed_detected) / e.closed_frames : 0.0}}},
           {"pupil_hidden", {{"frames", e.hidden_frames}, {"without_ellipse", e.hidden_without_ellipse}}},
           {"open_called_closed", e.open_called_closed},
           {"unlabelled", e.unlabelled},
@@ -246,8 +249,8 @@ std::string format_evaluation(const PupilEvaluation& e) {
   char buffer[256];
   out += "state               frames  ellipse  eps_pos  median  eps_size  det@2px  det@5px  det@10px\n";
   const auto row = [&](const char* name, const StateMetrics& m) {
-    std::snprintf(buffer, sizeof buffer, "%-18s  %6d  %7d  %7.2f  %6.2f  %8.2f  %6.1f%%  %6.1f%%  %7.1f%%\n", name,
-                  m.frames, m.with_ellipse, m.mean_position_px, m.median_position_px, m.mean_size_px,
+    std::snprintf(buffer, sizeof buffer, "%-18s  %6d  %7d  %7.2f  %6.2f  %8.2f  %6.1f%%  %6.1f%%  %7.1f%%\n",
+                  name, m.frames, m.with_ellipse, m.mean_position_px, m.median_position_px, m.mean_size_px,
                   100 * m.detected_2px, 100 * m.detected_5px, 100 * m.detected_10px);
     out += buffer;
   };

@@ -42,7 +42,9 @@ std::optional<Vec2> march(const cv::Mat& f, const cv::Mat& mask, const Vec2& fro
   return std::nullopt;
 }
 
-Vec2 unit(double angle) { return Vec2(std::cos(angle), std::sin(angle)); }
+Vec2 unit(double angle) {
+  return Vec2(std::cos(angle), std::sin(angle));
+}
 
 /// The mean step in intensity from just inside to just outside the ellipse (±1 px along the radius).
 double edge_step(const cv::Mat& f, const Ellipse& e) {
@@ -123,7 +125,8 @@ PupilResult track_starburst(const cv::Mat& frame, const cv::Mat& mask, const Sta
       const double spread = o.secondary_spread_deg * std::numbers::pi / 180.0;
       for (int j = 0; j < o.secondary_rays; ++j) {
         const double a = heading - spread + 2.0 * spread * (j + 0.5) / o.secondary_rays;
-        if (const std::optional<Vec2> q = march(f, mask, *p, unit(a), o.edge_threshold)) features.push_back(*q);
+        if (const std::optional<Vec2> q = march(f, mask, *p, unit(a), o.edge_threshold))
+          features.push_back(*q);
       }
     }
     if (features.empty()) break;

@@ -1,6 +1,7 @@
 // The paper's tracker, Stengel et al. 2015 §5, Alg. 1–5. Where the paper leaves a detail open the
 // choice is named here and in docs/tracking.md.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -14,7 +15,9 @@
 namespace hmd::calib {
 namespace {
 
-cv::Mat disc(int diameter) { return cv::getStructuringElement(cv::MORPH_ELLIPSE, {diameter, diameter}); }
+cv::Mat disc(int diameter) {
+  return cv::getStructuringElement(cv::MORPH_ELLIPSE, {diameter, diameter});
+}
 
 /// The square of half-size `half` round p, clipped to the frame.
 cv::Rect window_round(const Vec2& p, int half, cv::Size size) {
@@ -26,8 +29,8 @@ cv::Rect window_round(const Vec2& p, int half, cv::Size size) {
 /// points (candidates with axis ratio ≥ 0.45 and no larger than a quarter of the lens region), so the
 /// points a dark lid margin, lashes or the lid line put on the contour do not bend it, then the direct
 /// fit to every contour point within the inlier distance of the winner.
-std::optional<Ellipse> clean_and_fit(const std::vector<Vec2>& contour, cv::Size region, const StengelConstants& c,
-                                     std::string& note) {
+std::optional<Ellipse> clean_and_fit(const std::vector<Vec2>& contour, cv::Size region,
+                                     const StengelConstants& c, std::string& note) {
   const std::vector<Vec2> kept =
       remove_colinear_points(remove_close_points(contour, c.close_point_px), c.colinear_deg);
   RansacOptions ransac;
@@ -58,24 +61,21 @@ std::vector<Vec2> contour_points(const cv::Mat& region) {
 }  // namespace
 
 std::optional<Vec2> approximate_pupil_position(const cv::Mat& frame, const cv::Mat& mask, double gamma) {
-  // γ = 10 (an integer) by repeated squaring, in float and branch-free per row (vectorised): std::pow
-  // would be most of the tracker's time. Rows are summed in double.
-  const bool integer = gamma == std::floor(gamma) && gamma >= 0.0 && gamma <= 64.0;
-  const auto exponent = static_cast<unsigned>(gamma);
+  // (1 − I)^γ tabulated at 4097 levels of I (linear interpolation would change nothing that
+  // matters: the frames hold at most 2^16 grey levels and p̃ is only a first guess), so that the
+  // loop over the lens region vectorises; std::pow per pixel was most of the tracker's time.
+  constexpr int kLevels = 4096;
+  std::array<float, kLevels + 1> weight{};
+  for (int i = 0; i <= kLevels; ++i)
+    weight[i] = static_cast<float>(std::pow(1.0 - static_cast<double>(i) / kLevels, gamma));
   double sx = 0.0, sy = 0.0, sw = 0.0;
   for (int y = 0; y < frame.rows; ++y) {
     const float* f = frame.ptr<float>(y);
     const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
     float row_w = 0.0f, row_x = 0.0f;
     for (int x = 0; x < frame.cols; ++x) {
-      float b = 1.0f - f[x], w = 1.0f;
-      if (integer) {
-        for (unsigned e = exponent; e > 0; e >>= 1, b *= b)
-          if (e & 1u) w *= b;
-      } else {
-        w = static_cast<float>(std::pow(static_cast<double>(b), gamma));
-      }
-      w = m[x] ? w : 0.0f;
+      const float level = std::clamp(f[x], 0.0f, 1.0f) * static_cast<float>(kLevels) + 0.5f;
+      const float w = m[x] ? weight[static_cast<size_t>(level)] : 0.0f;
       row_w += w;
       row_x += w * static_cast<float>(x);
     }
@@ -92,7 +92,8 @@ double window_mean(const cv::Mat& frame, const Vec2& p, int window_px) {
   return r.area() > 0 ? cv::mean(frame(r))[0] : 1.0;
 }
 
-Occlusion pupil_occlusion(const cv::Mat& frame, const cv::Mat& mask, const Vec2& p, const StengelConstants& c) {
+Occlusion pupil_occlusion(const cv::Mat& frame, const cv::Mat& mask, const Vec2& p,
+                          const StengelConstants& c) {
   // Everything is local to the ROI: work on a crop wide enough for the filters' reach.
   const cv::Rect crop = window_round(p, c.roi_radius_px + c.k_minmax + c.glint_dilate_px + 4, frame.size());
   const cv::Mat image = frame(crop), lens = mask(crop);
@@ -111,9 +112,10 @@ Occlusion pupil_occlusion(const cv::Mat& frame, const cv::Mat& mask, const Vec2&
   cv::Mat delta = cv::abs(opened - inverted);
 
   cv::Mat roi = cv::Mat::zeros(image.size(), CV_8UC1);
-  cv::circle(roi, cv::Point(static_cast<int>(std::lround(p.x())) - crop.x,
-                            static_cast<int>(std::lround(p.y())) - crop.y),
-             c.roi_radius_px, cv::Scalar(255), cv::FILLED);
+  cv::circle(
+      roi,
+      cv::Point(static_cast<int>(std::lround(p.x())) - crop.x, static_cast<int>(std::lround(p.y())) - crop.y),
+      c.roi_radius_px, cv::Scalar(255), cv::FILLED);
   roi &= lens;
   Occlusion o;
   const int n = cv::countNonZero(roi);
@@ -190,7 +192,8 @@ std::optional<Ellipse> detect_visible_pupil(const cv::Mat& frame, const cv::Mat&
   // (size chosen: a 5 px disc) cuts the thin dark bridges (the limbus, lashes) that would join
   // the pupil to other dark regions.
   cv::morphologyEx(segment, segment, cv::MORPH_OPEN, disc(c.segment_open_px));
-  const std::vector<cv::Point> pupil = detail::largest_with_merge(detail::find_blobs(segment), c.hull_fraction, c.min_solidity);
+  const std::vector<cv::Point> pupil =
+      detail::largest_with_merge(detail::find_blobs(segment), c.hull_fraction, c.min_solidity);
   if (pupil.empty()) {
     note = "no pixel is darker than the histogram threshold";
     return std::nullopt;

@@ -76,7 +76,9 @@ IrisLighting::IrisLighting(const Scene& scene, const RenderGeometry& geometry,
   });
 }
 
-double IrisLighting::node_radius(int i) const { return r0_ + (r1_ - r0_) * (i + 0.5) / options_.radial; }
+double IrisLighting::node_radius(int i) const {
+  return r0_ + (r1_ - r0_) * (i + 0.5) / options_.radial;
+}
 
 double IrisLighting::irradiance_exact(const Vec3& x) const {
   double total = 0.0;

@@ -298,7 +298,8 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options, const Ren
     const auto px = solved ? pixel_of(scene, s.direction) : std::nullopt;
     out.pupil_edge_px.push_back(px);
     const bool blocked =
-        px && (beyond_rim || (geometry && !path_blocker(*geometry, chain, camera, s.direction, p, -1).empty()));
+        px &&
+        (beyond_rim || (geometry && !path_blocker(*geometry, chain, camera, s.direction, p, -1).empty()));
     out.pupil_edge_occluded.push_back(blocked);
     if (px) {
       edge.push_back(*px);

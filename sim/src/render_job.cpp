@@ -11,7 +11,9 @@
 namespace hmd::sim {
 
 nlohmann::json pupil_visibility(const Labels& labels, const std::vector<std::uint8_t>& mask) {
-  const auto count = [&](MaskClass c) { return std::count(mask.begin(), mask.end(), static_cast<std::uint8_t>(c)); };
+  const auto count = [&](MaskClass c) {
+    return std::count(mask.begin(), mask.end(), static_cast<std::uint8_t>(c));
+  };
   const auto seen = count(MaskClass::kPupil);
   const auto eye = seen + count(MaskClass::kIris) + count(MaskClass::kSclera);
   nlohmann::json v = {{"mask_pixels", seen}, {"eye_pixels", eye}};
@@ -25,10 +27,11 @@ nlohmann::json pupil_visibility(const Labels& labels, const std::vector<std::uin
   const double fraction = std::min(1.0, static_cast<double>(seen) / area);
   v["ellipse_area_px"] = area;
   v["visible_fraction"] = fraction;
-  v["state"] = fraction >= kClosedBelow
-                   ? (fraction < kVisibleFrom || labels.pupil_edge_hidden > 0 ? "partially_occluded" : "visible")
-               : static_cast<double>(eye) < kEyeOpenFrom * area ? "closed"
-                                                                  : "pupil_hidden";
+  v["state"] =
+      fraction >= kClosedBelow
+          ? (fraction < kVisibleFrom || labels.pupil_edge_hidden > 0 ? "partially_occluded" : "visible")
+      : static_cast<double>(eye) < kEyeOpenFrom * area ? "closed"
+                                                       : "pupil_hidden";
   return v;
 }
 

@@ -168,8 +168,9 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
     // The lids close by their "closed" target and follow vertical gaze by "gaze_up_30" (per 30°) in
     // proportion to their openness: a closed lid stays closed whatever the gaze (with full follow,
     // a closed lid and a raised gaze opened a gap in the lid seam).
-    eye.eyelids = load_gltf(eye.eyelids_file, {{"closed", 1.0 - eye.eyelid_openness},
-                                               {"gaze_up_30", eye.eyelid_openness * eye.pitch / (30.0 * kDeg)}});
+    eye.eyelids =
+        load_gltf(eye.eyelids_file, {{"closed", 1.0 - eye.eyelid_openness},
+                                     {"gaze_up_30", eye.eyelid_openness * eye.pitch / (30.0 * kDeg)}});
   }
   if (r.has("skin_albedo")) {
     const double skin_albedo = fraction(r, "skin_albedo", 0.5);

@@ -27,10 +27,10 @@ struct EllipseFit {
 EllipseFit fit_ellipse_direct(const std::vector<Vec2>& points);
 
 struct RansacOptions {
-  int iterations = 200;  ///< at most; fewer once a sample is all inliers with 99.9 % probability
-  double inlier_px = 1.0;             ///< distance below which a point supports a candidate
-  double min_inlier_fraction = 0.5;   ///< below this the fit is reported as failed
-  std::uint64_t seed = 1;             ///< deterministic sampling
+  int iterations = 200;              ///< at most; fewer once a sample is all inliers with 99.9 % probability
+  double inlier_px = 1.0;            ///< distance below which a point supports a candidate
+  double min_inlier_fraction = 0.5;  ///< below this the fit is reported as failed
+  std::uint64_t seed = 1;            ///< deterministic sampling
   /// Candidates outside these bounds are never chosen (a pupil seen at ≤ 60° is not a sliver).
   double min_axis_ratio = 0.0;
   double max_semi_major_px = std::numeric_limits<double>::infinity();

@@ -13,8 +13,8 @@ namespace hmd::calib {
 
 struct Glint {
   Vec2 center_px = Vec2::Zero();  ///< centroid of the excess over the local background (2 px round)
-  double area_px = 0.0;  ///< pixels above the threshold
-  double peak = 0.0;  ///< the brightest value, [0, 1]
+  double area_px = 0.0;           ///< pixels above the threshold
+  double peak = 0.0;              ///< the brightest value, [0, 1]
 };
 
 struct GlintOptions {

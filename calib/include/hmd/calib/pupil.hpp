@@ -26,44 +26,44 @@ std::optional<TrackMethod> parse_track_method(const std::string& name);
 
 /// The paper's constants (§5) and the values it leaves open, named where chosen (docs/tracking.md).
 struct StengelConstants {
-  double gamma = 10.0;              ///< Alg. 2 weight exponent
-  int visibility_window_px = 70;    ///< Alg. 1: mean over this square around p̃ …
-  double t_visibility = 0.4;        ///< … above which the eye is closed
-  double t_glint = 0.9;             ///< Alg. 3: glint threshold t_G
-  int glint_dilate_px = 2;          ///< Alg. 3: the "slight" dilation of M_Glints (chosen)
-  int roi_radius_px = 35;           ///< Alg. 3: r (used for r1 and r2)
-  int k_minmax = 13;                ///< Alg. 3: opening kernel
+  double gamma = 10.0;                       ///< Alg. 2 weight exponent
+  int visibility_window_px = 70;             ///< Alg. 1: mean over this square around p̃ …
+  double t_visibility = 0.4;                 ///< … above which the eye is closed
+  double t_glint = 0.9;                      ///< Alg. 3: glint threshold t_G
+  int glint_dilate_px = 2;                   ///< Alg. 3: the "slight" dilation of M_Glints (chosen)
+  int roi_radius_px = 35;                    ///< Alg. 3: r (used for r1 and r2)
+  int k_minmax = 13;                         ///< Alg. 3: opening kernel
   double tonal_low = 0.4, tonal_high = 0.7;  ///< Alg. 3: tonal band of m2
   double w1 = 1.0 / 3.0, w2 = 2.0 / 3.0;     ///< Alg. 3: θ = 0.5 (w1 m1 + w2 m2)
-  double t_occlude = 0.3;           ///< Alg. 1: θ below this is a visible pupil
-  int histogram_bins = 64;          ///< Alg. 4
-  int histogram_median = 2;         ///< Alg. 4: k_HistMedian, read as a radius (a 5-bin window)
-  int segment_open_px = 5;          ///< Alg. 4: opening of the binarised pupil (Fig. 8d; size chosen)
-  double hull_fraction = 0.7;       ///< Alg. 4: t_b
+  double t_occlude = 0.3;                    ///< Alg. 1: θ below this is a visible pupil
+  int histogram_bins = 64;                   ///< Alg. 4
+  int histogram_median = 2;                  ///< Alg. 4: k_HistMedian, read as a radius (a 5-bin window)
+  int segment_open_px = 5;     ///< Alg. 4: opening of the binarised pupil (Fig. 8d; size chosen)
+  double hull_fraction = 0.7;  ///< Alg. 4: t_b
   /// Ours, not the paper's: the largest blob is chosen among those whose pixels fill at least this
   /// fraction of their hull, so the thin dark crescents at the limbus and lashes never win over a
   /// smaller but solid pupil (0 gives the paper's rule).
   double min_solidity = 0.5;
-  double close_point_px = 5.0;      ///< Alg. 4: contour points closer than this are dropped
-  double colinear_deg = 2.0;        ///< Alg. 4: a point whose two segments turn less is dropped (chosen)
-  double ellipse_inlier_px = 1.0;   ///< Alg. 4/5 "Ellipse Fit": RANSAC inlier distance (chosen)
+  double close_point_px = 5.0;     ///< Alg. 4: contour points closer than this are dropped
+  double colinear_deg = 2.0;       ///< Alg. 4: a point whose two segments turn less is dropped (chosen)
+  double ellipse_inlier_px = 1.0;  ///< Alg. 4/5 "Ellipse Fit": RANSAC inlier distance (chosen)
   /// RANSAC needs this fraction of the contour on its ellipse (chosen: a pupil half hidden by a lid
   /// joined to its dark margin leaves about a third of the contour on the pupil).
   double min_arc_fraction = 0.25;
-  double unsharp_sigma_px = 4.0;    ///< Alg. 5: the Gaussian G of the unsharp mask (chosen)
-  int k_min = 21;                   ///< Alg. 5: minimum-filter kernel (and the mask's re-growth)
-  double t_pupil_base = 0.12;       ///< Alg. 5: t_Pupil = base + (‖p̃ − p_E‖ / diagonal)^0.5
+  double unsharp_sigma_px = 4.0;  ///< Alg. 5: the Gaussian G of the unsharp mask (chosen)
+  int k_min = 21;                 ///< Alg. 5: minimum-filter kernel (and the mask's re-growth)
+  double t_pupil_base = 0.12;     ///< Alg. 5: t_Pupil = base + (‖p̃ − p_E‖ / diagonal)^0.5
 };
 
 struct StarburstOptions {
-  int rays = 18;                 ///< rays from the start point, evenly spaced
-  double edge_threshold = 0.08;  ///< derivative along a ray that marks a feature (normalised / px)
+  int rays = 18;                       ///< rays from the start point, evenly spaced
+  double edge_threshold = 0.08;        ///< derivative along a ray that marks a feature (normalised / px)
   double secondary_spread_deg = 50.0;  ///< secondary rays return within ± this of the way back
-  int secondary_rays = 6;        ///< per feature point
-  double converge_px = 10.0;     ///< stop when the features' centre moves less than this
+  int secondary_rays = 6;              ///< per feature point
+  double converge_px = 10.0;           ///< stop when the features' centre moves less than this
   int max_iterations = 10;
-  double inlier_px = 1.5;        ///< RANSAC
-  bool refine = true;            ///< the model-based refinement (Nelder–Mead on the edge contrast)
+  double inlier_px = 1.5;  ///< RANSAC
+  bool refine = true;      ///< the model-based refinement (Nelder–Mead on the edge contrast)
 };
 
 struct TrackerOptions {
@@ -80,13 +80,13 @@ struct TrackerOptions {
 struct PupilResult {
   EyeState state = EyeState::kNoPupil;
   std::optional<Ellipse> ellipse;  ///< set for kVisible and kPartiallyOccluded only
-  double confidence = 0.0;  ///< [0, 1]: the fraction of the ellipse that lies on a dark-to-bright edge
+  double confidence = 0.0;         ///< [0, 1]: the fraction of the ellipse that lies on a dark-to-bright edge
   std::vector<Glint> glints;
   std::optional<Ellipse> glint_ring;
-  std::optional<Vec2> approximate_px;  ///< Alg. 2's p̃ (Stengel) or the start point (Starburst)
+  std::optional<Vec2> approximate_px;     ///< Alg. 2's p̃ (Stengel) or the start point (Starburst)
   std::optional<double> occlusion_score;  ///< Alg. 3's θ (Stengel, open eyes)
-  std::string note;  ///< why there is no pupil, when there is none
-  double seconds = 0.0;  ///< wall time of track_pupil
+  std::string note;                       ///< why there is no pupil, when there is none
+  double seconds = 0.0;                   ///< wall time of track_pupil
 };
 
 /// Tracks one frame (normalised CV_32FC1 [0, 1]) within the lens mask (CV_8UC1, nonzero = lens, the

@@ -36,26 +36,28 @@ struct EvalSetOptions {
 /// the EXR), the scene's lens mask into `dir`/lens_mask.png and the plan into `dir`/plan.json.
 /// Frames whose labels.json exists are kept (so an interrupted run resumes). Throws InputError for
 /// a bad scene, option or directory before rendering. `progress(done, total)` after each frame.
-void generate_pupil_eval_set(const std::string& scene_file, const std::string& dir, const EvalSetOptions& options,
+void generate_pupil_eval_set(const std::string& scene_file, const std::string& dir,
+                             const EvalSetOptions& options,
                              const std::function<void(int, int)>& progress = {});
 
 /// Metrics over one ground-truth state.
 struct StateMetrics {
   int frames = 0;
-  int with_ellipse = 0;             ///< the tracker gave an ellipse
-  double mean_position_px = 0.0;    ///< ε_Pos over frames with an ellipse
+  int with_ellipse = 0;           ///< the tracker gave an ellipse
+  double mean_position_px = 0.0;  ///< ε_Pos over frames with an ellipse
   double median_position_px = 0.0;
-  double mean_size_px = 0.0;        ///< ε_Size: |Δ semi-major| + |Δ semi-minor|, same frames
+  double mean_size_px = 0.0;  ///< ε_Size: |Δ semi-major| + |Δ semi-minor|, same frames
   double detected_2px = 0.0, detected_5px = 0.0, detected_10px = 0.0;  ///< fractions of `frames`
-  int state_agrees = 0;             ///< tracker state equal to the ground-truth state
+  int state_agrees = 0;  ///< tracker state equal to the ground-truth state
 };
 
 struct PupilEvaluation {
   std::string method;
-  StateMetrics visible, occluded, open;  ///< open = visible + occluded
+  StateMetrics visible, occluded, open;        ///< open = visible + occluded
   int closed_frames = 0, closed_detected = 0;  ///< closed frames and those the tracker called closed
   int open_called_closed = 0;
-  int hidden_frames = 0, hidden_without_ellipse = 0;  ///< pupil under a lid of an open eye; no ellipse is right
+  int hidden_frames = 0,
+      hidden_without_ellipse = 0;  ///< pupil under a lid of an open eye; no ellipse is right
   int unlabelled = 0;  ///< frames without a label ellipse (pupil cut by the lens aperture): skipped
   double mean_time_ms = 0.0, max_time_ms = 0.0;
 };

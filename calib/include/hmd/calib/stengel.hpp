@@ -23,7 +23,8 @@ struct Occlusion {
   double theta = 0.0;  ///< 0.5 (w1 m1 + w2 m2)
 };
 /// Alg. 3 around p̃.
-Occlusion pupil_occlusion(const cv::Mat& frame, const cv::Mat& mask, const Vec2& p, const StengelConstants& c);
+Occlusion pupil_occlusion(const cv::Mat& frame, const cv::Mat& mask, const Vec2& p,
+                          const StengelConstants& c);
 
 /// Alg. 4, lines 2–4: the histogram (bins over [0, 1]) of `bright_pupil` inside the mask, median
 /// filtered, and the grey value (a bin's lower edge) of its brightest local minimum: the valley below

@@ -40,7 +40,7 @@ struct Labels {
   /// lens's aperture (solved through the widened lens: hidden by the rim), or, when labelled with
   /// render geometry, another surface (eyelid, lashes, lens holder) blocks it.
   std::vector<bool> pupil_edge_occluded;
-  int pupil_edge_hidden = 0;  ///< how many entries of pupil_edge_occluded are true
+  int pupil_edge_hidden = 0;    ///< how many entries of pupil_edge_occluded are true
   bool pupil_in_image = false;  ///< every edge point solved and on the sensor
   /// Fitted to the edge images when every edge point has a path (hidden ones included): the whole
   /// pupil's apparent ellipse, also where the lid or the lens rim hides part of it.
