@@ -403,6 +403,9 @@ TEST(PupilEval, MetricsAgainstHandComputedValues) {
   EXPECT_DOUBLE_EQ(e.open.detected_5px, 2.0 / 3.0);
   EXPECT_EQ(e.closed_frames, 2);
   EXPECT_EQ(e.closed_detected, 1);
+  EXPECT_EQ(e.occluded_by_visibility[0].frames, 0);
+  EXPECT_EQ(e.occluded_by_visibility[2].frames, 1);  // 97 % visible: the 0.7–1.0 bin
+  EXPECT_DOUBLE_EQ(visibility_bin_edge(1), 0.4);
   EXPECT_EQ(e.hidden_frames, 1);
   EXPECT_EQ(e.hidden_without_ellipse, 1);
   EXPECT_DOUBLE_EQ(e.mean_time_ms, 3.0);

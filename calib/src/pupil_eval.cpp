@@ -1,6 +1,7 @@
 #include "hmd/calib/pupil_eval.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -28,6 +29,7 @@ std::string assign(const std::string& key, double value) {
 struct Truth {
   std::optional<std::string> state;
   std::optional<Ellipse> ellipse;
+  double visible_fraction = 0.0;
 };
 
 /// The label ellipse from labels.json and the ground-truth state recomputed from it and mask.png
@@ -59,7 +61,10 @@ Truth read_truth(const fs::path& file) {
   const nlohmann::json v = sim::pupil_visibility(labels, classes);
   Truth t;
   t.ellipse = labels.pupil_ellipse;
-  if (!v["state"].is_null()) t.state = v["state"].get<std::string>();
+  if (!v["state"].is_null()) {
+    t.state = v["state"].get<std::string>();
+    t.visible_fraction = v["visible_fraction"].get<double>();
+  }
   return t;
 }
 
@@ -111,6 +116,10 @@ nlohmann::json metrics_json(const StateMetrics& m) {
 }
 
 }  // namespace
+
+double visibility_bin_edge(int b) {
+  return sim::kClosedBelow + (1.0 - sim::kClosedBelow) * b / kVisibilityBins;
+}
 
 std::vector<EvalFramePlan> plan_pupil_eval_set(int count, std::uint64_t seed) {
   std::vector<EvalFramePlan> plan;
@@ -181,6 +190,7 @@ PupilEvaluation evaluate_pupil_results(const std::string& results_file, const st
   if (!in) throw InputError(results_file + ": cannot read the results file");
   PupilEvaluation ev;
   Accumulator visible, occluded, open;
+  std::array<Accumulator, kVisibilityBins> by_visibility;
   std::string line;
   int number = 0, timed = 0;
   double time_sum = 0.0;
@@ -214,6 +224,11 @@ PupilEvaluation evaluate_pupil_results(const std::string& results_file, const st
         ev.hidden_without_ellipse += r.at("ellipse").is_null();
       } else {
         (*t.state == "visible" ? visible : occluded).add(t, r, state);
+        if (*t.state == "partially_occluded") {
+          const double f = (t.visible_fraction - sim::kClosedBelow) / (1.0 - sim::kClosedBelow);
+          by_visibility[std::clamp(static_cast<int>(f * kVisibilityBins), 0, kVisibilityBins - 1)].add(t, r,
+                                                                                                       state);
+        }
         open.add(t, r, state);
         ev.open_called_closed += state == "closed";
       }
@@ -225,6 +240,7 @@ PupilEvaluation evaluate_pupil_results(const std::string& results_file, const st
   ev.visible = visible.finish();
   ev.occluded = occluded.finish();
   ev.open = open.finish();
+  for (int b = 0; b < kVisibilityBins; ++b) ev.occluded_by_visibility[b] = by_visibility[b].finish();
   ev.mean_time_ms = time_sum / timed;
   return ev;
 }
@@ -234,6 +250,16 @@ nlohmann::json to_json(const PupilEvaluation& e) {
           {"visible", metrics_json(e.visible)},
           {"partially_occluded", metrics_json(e.occluded)},
           {"open", metrics_json(e.open)},
+          {"partially_occluded_by_visible_fraction",
+           [&] {
+             nlohmann::json bins = nlohmann::json::array();
+             for (int b = 0; b < kVisibilityBins; ++b) {
+               nlohmann::json m = metrics_json(e.occluded_by_visibility[b]);
+               m["visible_fraction"] = {visibility_bin_edge(b), visibility_bin_edge(b + 1)};
+               bins.push_back(m);
+             }
+             return bins;
+           }()},
           {"closed",
            {{"frames", e.closed_frames},
             {"classified_closed", e.closed_detected},
@@ -257,6 +283,12 @@ std::string format_evaluation(const PupilEvaluation& e) {
   row("visible", e.visible);
   row("partially_occluded", e.occluded);
   row("open (both)", e.open);
+  for (int b = 0; b < kVisibilityBins; ++b) {
+    char name[48];
+    std::snprintf(name, sizeof name, "  occluded %.1f-%.1f", visibility_bin_edge(b),
+                  visibility_bin_edge(b + 1));
+    row(name, e.occluded_by_visibility[b]);
+  }
   std::snprintf(buffer, sizeof buffer,
                 "closed: %d of %d classified closed (%.1f%%); open frames called closed: %d\n"
                 "pupil hidden by a lid (eye open): %d of %d without an ellipse; unlabelled: %d\n"

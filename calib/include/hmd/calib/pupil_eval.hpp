@@ -2,6 +2,7 @@
 // metrics of Stengel et al. 2015 Table 2 computed from tracker output against those labels.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -51,9 +52,15 @@ struct StateMetrics {
   int state_agrees = 0;  ///< tracker state equal to the ground-truth state
 };
 
+/// Partially occluded frames are also split by visible fraction into this many equal bins over
+/// [sim::kClosedBelow, 1]; bin b spans visibility_bin_edge(b) … visibility_bin_edge(b + 1).
+inline constexpr int kVisibilityBins = 3;
+double visibility_bin_edge(int b);
+
 struct PupilEvaluation {
   std::string method;
-  StateMetrics visible, occluded, open;        ///< open = visible + occluded
+  StateMetrics visible, occluded, open;  ///< open = visible + occluded
+  std::array<StateMetrics, kVisibilityBins> occluded_by_visibility;
   int closed_frames = 0, closed_detected = 0;  ///< closed frames and those the tracker called closed
   int open_called_closed = 0;
   int hidden_frames = 0,
