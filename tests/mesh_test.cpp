@@ -91,6 +91,23 @@ TEST(Mesh, LidsCloseAndFollowTheGazeUpwards) {
   EXPECT_GT(margin_height({"eye.pitch_deg=20"}), open + 1.5);
 }
 
+TEST(Mesh, BlendedLidsStayOnTheirSphere) {
+  // Linear morph blending would pull the half-closed lids inside their sphere (and into the
+  // cornea); every vertex keeps its rest distance from the eye centre.
+  const Scene rest = load_scene_file(kScene);
+  const Scene blend = load_scene_file(kScene, {"eye.eyelid_openness=0.5", "eye.pitch_deg=25"});
+  ASSERT_EQ(rest.eye.eyelids.size(), blend.eye.eyelids.size());
+  double moved = 0.0;
+  for (size_t m = 0; m < rest.eye.eyelids.size(); ++m)
+    for (size_t i = 0; i < rest.eye.eyelids[m].positions.size(); ++i) {
+      const Vec3& a = rest.eye.eyelids[m].positions[i];
+      const Vec3& b = blend.eye.eyelids[m].positions[i];
+      EXPECT_NEAR(a.norm(), b.norm(), 1e-9);
+      moved = std::max(moved, (a - b).norm());
+    }
+  EXPECT_GT(moved, 2.0);  // the blend did move the lids
+}
+
 TEST(Mesh, AClosedEyeHidesThePupilAndEveryGlint) {
   const Scene s = load_scene_file(kScene, {"eye.eyelid_openness=0"});
   const RenderGeometry geometry(s);

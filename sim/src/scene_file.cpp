@@ -166,11 +166,21 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
   if (r.has("eyelids")) {
     eye.eyelids_file = relative_file(doc, r, "eyelids", "glTF file");
     // The lids close by their "closed" target and follow vertical gaze by "gaze_up_30" (per 30°) in
-    // proportion to their openness: a closed lid stays closed whatever the gaze (with full follow,
-    // a closed lid and a raised gaze opened a gap in the lid seam).
+    // proportion to their openness: a closed lid stays closed whatever the gaze.
     eye.eyelids =
         load_gltf(eye.eyelids_file, {{"closed", 1.0 - eye.eyelid_openness},
                                      {"gaze_up_30", eye.eyelid_openness * eye.pitch / (30.0 * kDeg)}});
+    // glTF blends morph targets linearly, which pulls a vertex on the lid sphere inside it along the
+    // chord (by about 0.5 mm half way between open and closed), so a half-closed lid dipped into the
+    // cornea, which showed through it above the margin. Every vertex goes back to its rest distance
+    // from the eye centre, so that blends move along the sphere.
+    const std::vector<TriangleMesh> rest =
+        load_gltf(eye.eyelids_file, {{"closed", 0.0}, {"gaze_up_30", 0.0}});
+    for (size_t m = 0; m < eye.eyelids.size() && m < rest.size(); ++m)
+      for (size_t i = 0; i < eye.eyelids[m].positions.size() && i < rest[m].positions.size(); ++i) {
+        Vec3& p = eye.eyelids[m].positions[i];
+        if (p.norm() > 0.0) p *= rest[m].positions[i].norm() / p.norm();
+      }
   }
   if (r.has("skin_albedo")) {
     const double skin_albedo = fraction(r, "skin_albedo", 0.5);
