@@ -52,12 +52,21 @@ std::vector<cv::Point> largest_with_merge(const std::vector<Blob>& blobs, double
   return pixels;
 }
 
-std::vector<cv::Point> outer_contour(const cv::Mat& region) {
+cv::Mat region_of(const std::vector<cv::Point>& pixels, cv::Size size) {
+  cv::Mat region = cv::Mat::zeros(size, CV_8UC1);
+  for (const cv::Point& p : pixels) region.at<std::uint8_t>(p) = 255;
+  return region;
+}
+
+std::vector<Vec2> outer_contour(const cv::Mat& region) {
   std::vector<std::vector<cv::Point>> contours;
   cv::findContours(region.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-  if (contours.empty()) return {};
-  return *std::max_element(contours.begin(), contours.end(),
-                           [](const auto& a, const auto& b) { return a.size() < b.size(); });
+  std::vector<Vec2> out;
+  if (contours.empty()) return out;
+  const auto longest = std::max_element(contours.begin(), contours.end(),
+                                        [](const auto& a, const auto& b) { return a.size() < b.size(); });
+  for (const cv::Point& p : *longest) out.emplace_back(p.x, p.y);
+  return out;
 }
 
 }  // namespace hmd::calib::detail

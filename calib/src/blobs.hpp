@@ -27,7 +27,10 @@ std::vector<Blob> find_blobs(const cv::Mat& binary, int min_pixels = 1);
 std::vector<cv::Point> largest_with_merge(const std::vector<Blob>& blobs, double hull_fraction,
                                           double min_solidity);
 
-/// The pixels of a CV_8UC1 region's longest outer contour (pixel centres).
-std::vector<cv::Point> outer_contour(const cv::Mat& region);
+/// A CV_8UC1 image of `size`, 255 at the given pixels.
+cv::Mat region_of(const std::vector<cv::Point>& pixels, cv::Size size);
+
+/// The pixel centres of a CV_8UC1 region's longest outer contour (its holes ignored).
+std::vector<Vec2> outer_contour(const cv::Mat& region);
 
 }  // namespace hmd::calib::detail

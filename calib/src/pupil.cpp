@@ -92,10 +92,12 @@ double ellipse_support(const cv::Mat& frame, const Ellipse& e) {
 
 namespace detail {
 
-cv::Mat remove_glints(const cv::Mat& frame, const cv::Mat& mask, double threshold) {
+cv::Mat remove_glints(const cv::Mat& frame, const cv::Mat& mask, double threshold, int dilate_px) {
   cv::Mat glints = (frame > threshold) & (mask > 0);
   if (cv::countNonZero(glints) == 0) return frame.clone();
-  cv::dilate(glints, glints, cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
+  if (dilate_px > 0)
+    cv::dilate(glints, glints,
+               cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * dilate_px + 1, 2 * dilate_px + 1}));
   cv::Mat out;
   cv::inpaint(frame, glints, out, 3.0, cv::INPAINT_TELEA);
   return out;

@@ -14,7 +14,8 @@ PupilResult track_starburst(const cv::Mat& frame, const cv::Mat& mask, const Sta
                             double glint_threshold);
 PupilResult track_threshold(const cv::Mat& frame, const cv::Mat& mask);
 
-/// The frame with every glint (above `threshold`, dilated by 2 px) inpainted (Telea).
-cv::Mat remove_glints(const cv::Mat& frame, const cv::Mat& mask, double threshold);
+/// The frame with every glint inside the mask (above `threshold`, dilated by a disc of radius
+/// `dilate_px`) inpainted (Telea, radius 3 px).
+cv::Mat remove_glints(const cv::Mat& frame, const cv::Mat& mask, double threshold, int dilate_px);
 
 }  // namespace hmd::calib::detail

@@ -105,7 +105,7 @@ PupilResult track_starburst(const cv::Mat& frame, const cv::Mat& mask, const Sta
                             double glint_threshold) {
   PupilResult r;
   cv::Mat f;
-  cv::GaussianBlur(remove_glints(frame, mask, glint_threshold), f, cv::Size(), 1.0);
+  cv::GaussianBlur(remove_glints(frame, mask, glint_threshold, 2), f, cv::Size(), 1.0);
   std::optional<Vec2> start = approximate_pupil_position(f, mask, 10.0);
   if (!start) {
     r.note = "the lens mask is empty";

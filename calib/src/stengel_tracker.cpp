@@ -51,13 +51,6 @@ std::optional<Ellipse> clean_and_fit(const std::vector<Vec2>& contour, cv::Size 
   return refit.ellipse ? refit.ellipse : fit.ellipse;
 }
 
-/// The pixel centres of a region's outer contour.
-std::vector<Vec2> contour_points(const cv::Mat& region) {
-  std::vector<Vec2> out;
-  for (const cv::Point& p : detail::outer_contour(region)) out.emplace_back(p.x, p.y);
-  return out;
-}
-
 }  // namespace
 
 std::optional<Vec2> approximate_pupil_position(const cv::Mat& frame, const cv::Mat& mask, double gamma) {
@@ -97,13 +90,7 @@ Occlusion pupil_occlusion(const cv::Mat& frame, const cv::Mat& mask, const Vec2&
   // Everything is local to the ROI: work on a crop wide enough for the filters' reach.
   const cv::Rect crop = window_round(p, c.roi_radius_px + c.k_minmax + c.glint_dilate_px + 4, frame.size());
   const cv::Mat image = frame(crop), lens = mask(crop);
-  cv::Mat glints = (image > c.t_glint) & (lens > 0);
-  if (c.glint_dilate_px > 0) cv::dilate(glints, glints, disc(2 * c.glint_dilate_px + 1));
-  cv::Mat no_glints;
-  if (cv::countNonZero(glints) > 0)
-    cv::inpaint(image, glints, no_glints, 3.0, cv::INPAINT_TELEA);
-  else
-    no_glints = image.clone();
+  const cv::Mat no_glints = detail::remove_glints(image, lens, c.t_glint, c.glint_dilate_px);
   // Lashes are dark, thin lines: the opening (minimum, then maximum) of the inverted image removes
   // them, which is the closing of the image itself.
   const cv::Mat square = cv::getStructuringElement(cv::MORPH_RECT, {c.k_minmax, c.k_minmax});
@@ -200,9 +187,7 @@ std::optional<Ellipse> detect_visible_pupil(const cv::Mat& frame, const cv::Mat&
   }
   // Ours: the merged blob's outer contour, not its convex hull: the hull of a pupil joined to a dark
   // lid margin is mostly the margin's corners; the contour keeps the pupil's own arc for RANSAC.
-  cv::Mat region = cv::Mat::zeros(frame.size(), CV_8UC1);
-  for (const cv::Point& q : pupil) region.at<std::uint8_t>(q) = 255;
-  return clean_and_fit(contour_points(region), frame.size(), c, note);
+  return clean_and_fit(detail::outer_contour(detail::region_of(pupil, frame.size())), frame.size(), c, note);
 }
 
 std::optional<Ellipse> detect_occluded_pupil(const cv::Mat& frame, const cv::Mat& mask, const Vec2& p,
@@ -230,14 +215,13 @@ std::optional<Ellipse> detect_occluded_pupil(const cv::Mat& frame, const cv::Mat
     return std::nullopt;
   }
   // The hull of the fragments, grown back by the minimum filter's kernel (the paper's erosion of
-  // the inverted image), then the vertices of its contour's hull (the region is convex, so these
-  // are its extreme pixels), cleaned as in Alg. 4.
+  // the inverted image), then its outer contour, cleaned and fitted as in Alg. 4.
   std::vector<cv::Point> hull;
   cv::convexHull(fragments, hull);
   cv::Mat region = cv::Mat::zeros(frame.size(), CV_8UC1);
   cv::fillConvexPoly(region, hull, cv::Scalar(255));
   cv::dilate(region, region, disc(c.k_min));
-  return clean_and_fit(contour_points(region & (mask > 0)), frame.size(), c, note);
+  return clean_and_fit(detail::outer_contour(region & (mask > 0)), frame.size(), c, note);
 }
 
 namespace detail {

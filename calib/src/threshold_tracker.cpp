@@ -60,11 +60,7 @@ PupilResult track_threshold(const cv::Mat& frame, const cv::Mat& mask) {
   const Blob& largest = *std::max_element(blobs.begin(), blobs.end(), [](const Blob& a, const Blob& b) {
     return a.pixels.size() < b.pixels.size();
   });
-  cv::Mat region = cv::Mat::zeros(frame.size(), CV_8UC1);
-  for (const cv::Point& p : largest.pixels) region.at<std::uint8_t>(p) = 255;
-  std::vector<Vec2> contour;
-  for (const cv::Point& p : outer_contour(region)) contour.emplace_back(p.x, p.y);
-  const EllipseFit fit = fit_ellipse_direct(contour);
+  const EllipseFit fit = fit_ellipse_direct(outer_contour(region_of(largest.pixels, frame.size())));
   r.ellipse = fit.ellipse;
   r.state = EyeState::kVisible;
   if (!fit.ellipse) r.note = "the largest dark blob gives no ellipse: " + fit.problem;
