@@ -68,6 +68,7 @@ void run_track(const TrackFlags& f) {
                                            : calib::load_lens_mask(f.lens_mask, first.size());
   if (cv::countNonZero(mask) == 0)
     throw InputError(f.images.front() + ": no lit lens region to take the lens mask from; give --lens-mask");
+  if (!options.eye_center_px) options.eye_center_px = calib::lens_mask_centroid(mask);
   std::string lines;
   std::vector<std::string> overlay_names;
   for (const std::string& path : f.images) {

@@ -6,6 +6,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "hmd/calib/eye_image.hpp"
 #include "hmd/calib/pupil.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/renderer.hpp"
@@ -49,7 +50,8 @@ void BM_Track(benchmark::State& state) {
   o.method = static_cast<hmd::calib::TrackMethod>(state.range(0));
   const cv::Mat& f = frame(static_cast<int>(state.range(1)));
   const cv::Mat& m = mask();
-  cv::setNumThreads(1);  // one core, as the aim says
+  o.eye_center_px = hmd::calib::lens_mask_centroid(m);  // once per mask, as `hmdsim track` does
+  cv::setNumThreads(1);                                 // one core, as the aim says
   for (auto _ : state) benchmark::DoNotOptimize(hmd::calib::track_pupil(f, m, o));
   state.SetLabel(std::string(hmd::calib::to_string(o.method)) + " " +
                  (state.range(1) == 0   ? "open"

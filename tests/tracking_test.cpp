@@ -1,5 +1,6 @@
 // The pupil trackers' stages on synthetic frames with known answers, the round trip on rendered
 // frames, the evaluation arithmetic and bad input.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -144,8 +145,7 @@ TEST(Stengel, HistogramValleyBelowThePupilPeak) {
 }
 
 TEST(Stengel, CloseAndColinearPointRemoval) {
-  // A square's outline sampled every 1 px: close-point removal keeps every 5th; colinear removal
-  // leaves the four corners.
+  // A square's outline sampled every 1 px: close-point removal keeps every 5th.
   std::vector<Vec2> square;
   for (int i = 0; i < 40; ++i) square.emplace_back(i, 0);
   for (int i = 0; i < 40; ++i) square.emplace_back(40, i);
@@ -154,10 +154,51 @@ TEST(Stengel, CloseAndColinearPointRemoval) {
   const std::vector<Vec2> sparse = remove_close_points(square, 5.0);
   EXPECT_EQ(sparse.size(), 32u);
   for (size_t i = 1; i < sparse.size(); ++i) EXPECT_GE((sparse[i] - sparse[i - 1]).norm(), 5.0);
-  const std::vector<Vec2> corners = remove_colinear_points(sparse, 2.0);
-  ASSERT_EQ(corners.size(), 4u);
-  // A circle of radius 30 every 5 px turns 9.5° a point: nothing is colinear.
-  EXPECT_EQ(remove_colinear_points(on_ellipse(make(0, 0, 30, 30, 0), 38), 2.0).size(), 38u);
+  // Colinear removal (3 points either side): an edge point whose neighbours both lie on its edge goes;
+  // the corners and the points within two places of them stay.
+  const std::vector<Vec2> bends = remove_colinear_points(sparse, 3, 2.5);
+  EXPECT_EQ(bends.size(), 20u);
+  for (const Vec2& p : bends) {
+    const double to_corner = std::min(std::abs(p.x() - 20.0), std::abs(p.y() - 20.0));
+    EXPECT_GE(to_corner, 10.0) << p.transpose();
+  }
+  // Every point of an ellipse of axis ratio 0.4 stays.
+  EXPECT_EQ(remove_colinear_points(on_ellipse(make(0, 0, 50, 20, 30), 60), 3, 2.5).size(), 60u);
+}
+
+TEST(Stengel, ColinearRemovalDropsTheLidLine) {
+  // The visible cap of a pupil (radius 40) above a lower lid, a 200 px arc through the corners: the
+  // contour of the dark region sampled every 5 px. The lid points go and the pupil's arc stays, so
+  // the fit sees only the arc.
+  const double r = 40.0, y_lid = 16.0, corner_x = std::sqrt(r * r - y_lid * y_lid);
+  const double lid_r = 200.0, lid_center_y = y_lid - std::sqrt(lid_r * lid_r - corner_x * corner_x);
+  // The points are rounded to whole pixels, as a traced contour's are.
+  const auto pixel = [](double x, double y) { return Vec2(std::round(x), std::round(y)); };
+  std::vector<Vec2> arc, lid;
+  const double start = std::atan2(y_lid, corner_x);  // the right corner, going the long way round
+  for (double t = start; t > start - (2.0 * std::numbers::pi - 2.0 * start); t -= 5.0 / r)
+    arc.push_back(pixel(r * std::cos(t), r * std::sin(t)));
+  for (double x = -corner_x; x < corner_x; x += 5.0)
+    lid.push_back(pixel(x, lid_center_y + std::sqrt(lid_r * lid_r - x * x)));
+  std::vector<Vec2> contour = arc;
+  contour.insert(contour.end(), lid.begin(), lid.end());
+  // Lid points whose neighbours 3 places away lie on the lid go, unless the pixel rounding bends
+  // them (up to 1 px over 30 px: a 113 px radius, inside the limit); those nearer a corner, whose
+  // circle reaches round it, may stay. RANSAC treats the few left as outliers.
+  const auto kept_by = [&](int span, const Vec2& p) {
+    const std::vector<Vec2> kept = remove_colinear_points(contour, span, 2.5);
+    return std::find(kept.begin(), kept.end(), p) != kept.end();
+  };
+  for (const Vec2& p : arc) EXPECT_TRUE(kept_by(3, p)) << p.transpose();
+  int middle = 0, dropped = 0;
+  for (const Vec2& p : lid)
+    if (std::abs(p.x()) < corner_x - 15.0) {
+      ++middle;
+      dropped += kept_by(3, p) ? 0 : 1;
+    }
+  EXPECT_GE(dropped, 0.6 * middle);
+  // On neighbouring points (span 1) the rounding makes parts of the arc look straight.
+  EXPECT_TRUE(std::any_of(arc.begin(), arc.end(), [&](const Vec2& p) { return !kept_by(1, p); }));
 }
 
 TEST(Stengel, VisiblePupilAtSubPixelPosition) {
@@ -283,6 +324,22 @@ TEST(Tracker, SizesAndTypesAreChecked) {
   const cv::Mat f(240, 320, CV_32FC1, cv::Scalar(0.5));
   EXPECT_THROW(track_pupil(f, everywhere({100, 100})), InputError);
   EXPECT_THROW(track_pupil(cv::Mat(240, 320, CV_8UC1), everywhere()), InputError);
+}
+
+TEST(Tracker, LensMaskCentroidAndTheDefaultEyeCentre) {
+  cv::Mat mask = cv::Mat::zeros(240, 320, CV_8UC1);
+  mask(cv::Rect(100, 50, 41, 21)).setTo(255);  // x 100…140, y 50…70
+  const Vec2 c = lens_mask_centroid(mask);
+  EXPECT_NEAR(c.x(), 120.0, 1e-9);
+  EXPECT_NEAR(c.y(), 60.0, 1e-9);
+  EXPECT_THROW(lens_mask_centroid(cv::Mat::zeros(240, 320, CV_8UC1)), InputError);
+  // track_pupil without eye_center_px uses the centroid: the same result as passing it.
+  const cv::Mat f = synthetic_eye(make(160.3, 118.7, 16, 16, 0));
+  TrackerOptions given;
+  given.eye_center_px = lens_mask_centroid(everywhere());
+  const PupilResult a = track_pupil(f, everywhere()), b = track_pupil(f, everywhere(), given);
+  ASSERT_TRUE(a.ellipse && b.ellipse);
+  EXPECT_EQ(a.ellipse->center, b.ellipse->center);
 }
 
 std::string error_of(const std::function<void()>& f) {

@@ -1,5 +1,6 @@
 #include "hmd/calib/ellipse_fit.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "hmd/sim/random.hpp"
@@ -7,12 +8,37 @@
 namespace hmd::calib {
 namespace {
 
+/// ellipse_distance with the ellipse's rotation worked out once, for loops over many points.
+class DistanceTo {
+ public:
+  explicit DistanceTo(const Ellipse& e) : e_(e), c_(std::cos(e.angle)), s_(std::sin(e.angle)) {}
+  double operator()(const Vec2& p) const {
+    const Vec2 d = p - e_.center;
+    const double u = (c_ * d.x() + s_ * d.y()) / e_.semi_major,
+                 v = (-s_ * d.x() + c_ * d.y()) / e_.semi_minor;
+    const double f = u * u + v * v - 1.0;
+    // Gradient of f with respect to the point: 2 (u / a, v / b) in the ellipse frame.
+    const double gu = u / e_.semi_major, gv = v / e_.semi_minor;
+    const double g = 2.0 * std::sqrt(gu * gu + gv * gv);
+    if (g == 0.0) return std::min(e_.semi_major, e_.semi_minor);  // the centre
+    // Sampson's first-order distance f/|∇f|, made exact along the radial direction for circles by
+    // using the normalised radius: (√(f + 1) − 1) · |∇f|⁻¹ · 2√(f + 1).
+    const double r = std::sqrt(f + 1.0);
+    return std::abs((r - 1.0) * 2.0 * r / g);
+  }
+
+ private:
+  const Ellipse& e_;
+  double c_, s_;
+};
+
 /// The RMS distance of the points within `limit` (all when infinite), and how many there are.
 std::pair<int, double> support(const Ellipse& e, const std::vector<Vec2>& points, double limit) {
+  const DistanceTo distance(e);
   int n = 0;
   double sum = 0.0;
   for (const Vec2& p : points) {
-    const double d = ellipse_distance(e, p);
+    const double d = distance(p);
     if (d <= limit) {
       ++n;
       sum += d * d;
@@ -24,18 +50,7 @@ std::pair<int, double> support(const Ellipse& e, const std::vector<Vec2>& points
 }  // namespace
 
 double ellipse_distance(const Ellipse& e, const Vec2& p) {
-  const double c = std::cos(e.angle), s = std::sin(e.angle);
-  const Vec2 d = p - e.center;
-  const double u = (c * d.x() + s * d.y()) / e.semi_major, v = (-s * d.x() + c * d.y()) / e.semi_minor;
-  const double f = u * u + v * v - 1.0;
-  // Gradient of f with respect to the point: 2 (u / a, v / b) in the ellipse frame.
-  const double gu = u / e.semi_major, gv = v / e.semi_minor;
-  const double g = 2.0 * std::sqrt(gu * gu + gv * gv);
-  if (g == 0.0) return std::min(e.semi_major, e.semi_minor);  // the centre
-  // Sampson's first-order distance f/|∇f|, made exact along the radial direction for circles by
-  // using the normalised radius: (√(f + 1) − 1) · |∇f|⁻¹ · 2√(f + 1).
-  const double r = std::sqrt(f + 1.0);
-  return std::abs((r - 1.0) * 2.0 * r / g);
+  return DistanceTo(e)(p);
 }
 
 EllipseFit fit_ellipse_direct(const std::vector<Vec2>& points) {
@@ -91,8 +106,9 @@ EllipseFit fit_ellipse_ransac(const std::vector<Vec2>& points, const RansacOptio
     return failed;
   }
   std::vector<Vec2> inliers;
+  const DistanceTo distance(*best.ellipse);
   for (const Vec2& p : points)
-    if (ellipse_distance(*best.ellipse, p) <= options.inlier_px) inliers.push_back(p);
+    if (distance(p) <= options.inlier_px) inliers.push_back(p);
   EllipseFit refit = fit_ellipse_direct(inliers);
   if (!refit.ellipse) return best;
   refit.inliers = support(*refit.ellipse, points, options.inlier_px).first;

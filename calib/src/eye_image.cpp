@@ -87,6 +87,12 @@ cv::Mat lens_mask_from_image(const cv::Mat& frame, int margin_px) {
   return mask;
 }
 
+Vec2 lens_mask_centroid(const cv::Mat& mask) {
+  const cv::Moments m = cv::moments(mask, true);
+  if (m.m00 <= 0.0) throw InputError("lens_mask_centroid: the lens mask is empty");
+  return Vec2(m.m10 / m.m00, m.m01 / m.m00);
+}
+
 cv::Mat normalise_exposure(const cv::Mat& frame, const cv::Mat& mask) {
   const float top = quantile_in(frame, mask, 0.99);
   if (top <= 0.0f) return frame.clone();

@@ -93,7 +93,7 @@ double ellipse_support(const cv::Mat& frame, const Ellipse& e) {
 namespace detail {
 
 cv::Mat remove_glints(const cv::Mat& frame, const cv::Mat& mask, double threshold, int dilate_px) {
-  cv::Mat glints = (frame > threshold) & (mask > 0);
+  cv::Mat glints = (frame > threshold) & mask;
   if (cv::countNonZero(glints) == 0) return frame.clone();
   if (dilate_px > 0)
     cv::dilate(glints, glints,
@@ -119,17 +119,12 @@ PupilResult track_pupil(const cv::Mat& frame, const cv::Mat& lens_mask, const Tr
     return r;
   }
   const Vec2 offset(box.x, box.y);
-  const cv::Mat mask = lens_mask(box);
+  // 0/255 from here on, so that the stages can AND with it directly.
+  const cv::Mat mask = lens_mask(box) != 0;
   const cv::Mat f = normalise_exposure(frame(box), mask);
   switch (options.method) {
     case TrackMethod::kStengel: {
-      Vec2 eye_center = Vec2::Zero();
-      if (options.eye_center_px) {
-        eye_center = *options.eye_center_px;
-      } else {
-        const cv::Moments m = cv::moments(lens_mask, true);
-        eye_center = Vec2(m.m10 / m.m00, m.m01 / m.m00);
-      }
+      const Vec2 eye_center = options.eye_center_px ? *options.eye_center_px : lens_mask_centroid(lens_mask);
       r = detail::track_stengel(f, mask, eye_center - offset, std::hypot(frame.cols, frame.rows),
                                 options.stengel);
       break;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
 
@@ -26,19 +27,21 @@ cv::Rect window_round(const Vec2& p, int half, cv::Size size) {
 }
 
 /// The contour clean-up of Alg. 4 (lines 12–13) and the fit. Ours: the fit is RANSAC on the cleaned
-/// points (candidates with axis ratio ≥ 0.45 and no larger than a quarter of the lens region), so the
+/// points (candidates with axis ratio ≥ 0.45 and a semi-major axis no longer than 0.3 of the lens
+/// region's smaller side: an 8 mm pupil spans about 0.2 of the eye region the lens shows, and the
+/// lens magnifies towards its rim), so the
 /// points a dark lid margin, lashes or the lid line put on the contour do not bend it, then the direct
 /// fit to every contour point within the inlier distance of the winner.
 std::optional<Ellipse> clean_and_fit(const std::vector<Vec2>& contour, cv::Size region,
                                      const StengelConstants& c, std::string& note) {
-  const std::vector<Vec2> kept =
-      remove_colinear_points(remove_close_points(contour, c.close_point_px), c.colinear_deg);
+  const std::vector<Vec2> kept = remove_colinear_points(remove_close_points(contour, c.close_point_px),
+                                                        c.colinear_span, c.colinear_radius);
   RansacOptions ransac;
   ransac.inlier_px = c.ellipse_inlier_px;
   ransac.iterations = 500;
   ransac.min_axis_ratio = 0.45;
   ransac.min_inlier_fraction = c.min_arc_fraction;
-  ransac.max_semi_major_px = 0.25 * std::min(region.width, region.height);
+  ransac.max_semi_major_px = 0.3 * std::min(region.width, region.height);
   const EllipseFit fit = fit_ellipse_ransac(kept, ransac);
   if (!fit.ellipse) {
     note = "the pupil contour gives no ellipse: " + fit.problem;
@@ -153,15 +156,21 @@ std::vector<Vec2> remove_close_points(const std::vector<Vec2>& contour, double m
   return kept;
 }
 
-std::vector<Vec2> remove_colinear_points(const std::vector<Vec2>& contour, double colinear_deg) {
+std::vector<Vec2> remove_colinear_points(const std::vector<Vec2>& contour, int span, double radius_factor) {
   const size_t n = contour.size();
-  if (n < 3) return contour;
-  const double limit = colinear_deg * std::numbers::pi / 180.0;
+  if (n < 3 || span < 1) return contour;
+  Eigen::AlignedBox2d box;
+  for (const Vec2& p : contour) box.extend(p);
+  const double limit = radius_factor * 0.5 * box.diagonal().norm();
+  const auto k = static_cast<size_t>(span) % n;
   std::vector<Vec2> kept;
   for (size_t i = 0; i < n; ++i) {
-    const Vec2 a = contour[i] - contour[(i + n - 1) % n], b = contour[(i + 1) % n] - contour[i];
-    const double turn = std::atan2(std::abs(a.x() * b.y() - a.y() * b.x()), a.dot(b));
-    if (turn >= limit) kept.push_back(contour[i]);
+    // The circle through the point and its neighbours `span` kept points away on either side:
+    // R = |a| |b| |c| / (2 |a × b|) for the triangle's sides.
+    const Vec2 before = contour[(i + n - k) % n], after = contour[(i + k) % n];
+    const Vec2 a = contour[i] - before, b = after - contour[i], c = after - before;
+    const double cross = std::abs(a.x() * b.y() - a.y() * b.x());
+    if (2.0 * cross * limit >= a.norm() * b.norm() * c.norm()) kept.push_back(contour[i]);
   }
   return kept;
 }
@@ -174,7 +183,7 @@ std::optional<Ellipse> detect_visible_pupil(const cv::Mat& frame, const cv::Mat&
     note = "the histogram has no valley below its darkest peak";
     return std::nullopt;
   }
-  cv::Mat segment = (bright > *h) & (mask > 0);
+  cv::Mat segment = (bright > *h) & mask;
   // Fig. 8 (c)–(d): the binarised pupil is cleaned morphologically before the blobs; an opening
   // (size chosen: a 5 px disc) cuts the thin dark bridges (the limbus, lashes) that would join
   // the pupil to other dark regions.
@@ -207,7 +216,7 @@ std::optional<Ellipse> detect_occluded_pupil(const cv::Mat& frame, const cv::Mat
   // t_Pupil with the distance in units of the frame's diagonal, read as how far below the darkest
   // value (1 in this bright-pupil image) a pupil pixel may be.
   const double t = c.t_pupil_base + std::sqrt((p - eye_center_px).norm() / frame_diagonal_px);
-  const cv::Mat segment = (normalised > 1.0 - t) & (mask > 0);
+  const cv::Mat segment = (normalised > 1.0 - t) & mask;
   const std::vector<cv::Point> fragments =
       detail::largest_with_merge(detail::find_blobs(segment), c.hull_fraction, c.min_solidity);
   if (fragments.empty()) {
@@ -221,7 +230,7 @@ std::optional<Ellipse> detect_occluded_pupil(const cv::Mat& frame, const cv::Mat
   cv::Mat region = cv::Mat::zeros(frame.size(), CV_8UC1);
   cv::fillConvexPoly(region, hull, cv::Scalar(255));
   cv::dilate(region, region, disc(c.k_min));
-  return clean_and_fit(detail::outer_contour(region & (mask > 0)), frame.size(), c, note);
+  return clean_and_fit(detail::outer_contour(region & mask), frame.size(), c, note);
 }
 
 namespace detail {

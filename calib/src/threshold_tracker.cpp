@@ -52,7 +52,7 @@ PupilResult track_threshold(const cv::Mat& frame, const cv::Mat& mask) {
     return r;
   }
   const double t = otsu(values);
-  const std::vector<Blob> blobs = find_blobs((smooth < t) & (mask > 0), 1);
+  const std::vector<Blob> blobs = find_blobs((smooth < t) & mask, 1);
   if (blobs.empty()) {
     r.note = "no pixel is below the automatic threshold";
     return r;

@@ -5,6 +5,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "hmd/calib/ellipse_fit.hpp"
+
 namespace hmd::calib {
 
 /// A grey frame (8/16-bit PNG or any single-channel image OpenImageIO reads) as CV_32FC1 in [0, 1]:
@@ -20,6 +22,11 @@ cv::Mat load_lens_mask(const std::string& path, cv::Size expected);
 /// pixels above 10 % of the frame's 99th percentile, closed over 15 px, the largest region with its
 /// holes filled, eroded by `margin_px` so the vignetted rim stays out. Empty when nothing is lit.
 cv::Mat lens_mask_from_image(const cv::Mat& frame, int margin_px = 3);
+
+/// The centroid (px) of the mask's nonzero pixels: the default p_E of Alg. 5. A caller tracking many
+/// frames against one mask computes it once (it costs as much as a third of a frame's tracking).
+/// Throws InputError when the mask is empty.
+Vec2 lens_mask_centroid(const cv::Mat& mask);
 
 /// The gain normalisation the trackers apply: scales the frame so that the 99th percentile of the
 /// pixels inside `mask` (the brightest skin and sclera) becomes kReferenceLevel, and clamps to

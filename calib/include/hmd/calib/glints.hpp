@@ -22,7 +22,7 @@ struct GlintOptions {
   int max_area_px = 150;   ///< larger bright regions (skin highlights, the sclera) are not glints
 };
 
-/// Glints inside `mask` (CV_8UC1, nonzero = search) of a normalised frame (CV_32FC1), sorted by x.
+/// Glints inside `mask` (CV_8UC1, 255 = search, 0 = not) of a normalised frame (CV_32FC1), sorted by x.
 std::vector<Glint> detect_glints(const cv::Mat& frame, const cv::Mat& mask, const GlintOptions& options = {});
 
 /// The ellipse through the glint ring: RANSAC over the centres (1.5 px), so that bright specks on the

@@ -44,8 +44,12 @@ struct StengelConstants {
   /// fraction of their hull, so the thin dark crescents at the limbus and lashes never win over a
   /// smaller but solid pupil (0 gives the paper's rule).
   double min_solidity = 0.5;
-  double close_point_px = 5.0;     ///< Alg. 4: contour points closer than this are dropped
-  double colinear_deg = 2.0;       ///< Alg. 4: a point whose two segments turn less is dropped (chosen)
+  double close_point_px = 5.0;  ///< Alg. 4: contour points closer than this are dropped
+  /// Alg. 4, colinear points (chosen; stengel.hpp): the circle through a point and the points this
+  /// many places away (15 px at the 5 px spacing, so that pixel steps do not look like bends) …
+  int colinear_span = 3;
+  /// … wider than this times the contour's half diagonal marks it colinear.
+  double colinear_radius = 2.5;
   double ellipse_inlier_px = 1.0;  ///< Alg. 4/5 "Ellipse Fit": RANSAC inlier distance (chosen)
   /// RANSAC needs this fraction of the contour on its ellipse (chosen: a pupil half hidden by a lid
   /// joined to its dark margin leaves about a third of the contour on the pupil).
@@ -71,7 +75,7 @@ struct TrackerOptions {
   StengelConstants stengel;
   StarburstOptions starburst;
   GlintOptions glints;
-  /// p_E of Alg. 5: the image of the eyeball centre; the lens mask's centroid when unset.
+  /// p_E of Alg. 5: the image of the eyeball centre; lens_mask_centroid() of the mask when unset.
   std::optional<Vec2> eye_center_px;
   /// Every method's ellipse must have at least this ellipse_support, or the frame is "no pupil".
   double min_confidence = 0.25;

@@ -1,5 +1,6 @@
 // The stages of the paper's pupil tracker (Stengel et al. 2015 §5), exposed for tests and tools.
-// Frames are normalised CV_32FC1 in [0, 1]; masks CV_8UC1 with nonzero = inside.
+// Frames are normalised CV_32FC1 in [0, 1]; masks CV_8UC1, 255 inside and 0 outside (as
+// load_lens_mask and track_pupil make them), so that the stages AND with them directly.
 #pragma once
 
 #include <optional>
@@ -32,10 +33,14 @@ Occlusion pupil_occlusion(const cv::Mat& frame, const cv::Mat& mask, const Vec2&
 std::optional<double> brightest_local_minimum(const cv::Mat& bright_pupil, const cv::Mat& mask, int bins,
                                               int median_radius);
 
-/// Alg. 4, lines 12–13: drops points closer than `min_distance_px` to the previous kept point, then
-/// points where the closed polygon turns by less than `colinear_deg`.
+/// Alg. 4, line 12: drops points closer than `min_distance_px` to the previous kept point.
 std::vector<Vec2> remove_close_points(const std::vector<Vec2>& contour, double min_distance_px);
-std::vector<Vec2> remove_colinear_points(const std::vector<Vec2>& contour, double colinear_deg);
+/// Alg. 4, line 13, our reading: a point of the closed contour is colinear when the circle through
+/// it and the points `span` places before and after it is wider than `radius_factor` times half the
+/// diagonal of the contour's bounding box. That half diagonal is √(a² + b²) for a whole ellipse, whose
+/// flattest curvature radius is a²/b, so a factor of 2.5 keeps every point of any ellipse with an
+/// axis ratio above 0.38, while lid lines and the lens rim (radii several times the pupil's) go.
+std::vector<Vec2> remove_colinear_points(const std::vector<Vec2>& contour, int span, double radius_factor);
 
 /// Alg. 4 and Alg. 5: the fitted pupil, or nullopt with `note` saying why not.
 std::optional<Ellipse> detect_visible_pupil(const cv::Mat& frame, const cv::Mat& mask,
