@@ -10,3 +10,6 @@ target_compile_definitions(render_bench PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOU
 add_executable(track_bench track_bench.cpp)
 target_link_libraries(track_bench PRIVATE hmd::calib benchmark::benchmark hmd_warnings)
 target_compile_definitions(track_bench PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(lut_bench lut_bench.cpp)
+target_link_libraries(lut_bench PRIVATE hmd::calib benchmark::benchmark hmd_warnings)

@@ -13,6 +13,7 @@ add_library(hmd_calib
   src/blobs.cpp
   src/ellipse_fit.cpp
   src/eye_image.cpp
+  src/gaze_lut.cpp
   src/glints.cpp
   src/pupil.cpp
   src/pupil_eval.cpp

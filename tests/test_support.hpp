@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <initializer_list>
 #include <string>
 
@@ -10,7 +11,19 @@
 
 #include <gtest/gtest.h>
 
+#include "hmd/optics/error.hpp"
+
 namespace hmd::test {
+
+/// The InputError message that `f` throws, or "" when it throws none.
+inline std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
 
 inline std::string source_path(const std::string& relative) {
   return std::string(HMDSIM_SOURCE_DIR) + "/" + relative;

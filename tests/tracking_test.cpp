@@ -342,14 +342,7 @@ TEST(Tracker, LensMaskCentroidAndTheDefaultEyeCentre) {
   EXPECT_EQ(a.ellipse->center, b.ellipse->center);
 }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using test::error_of;
 
 TEST(EyeImage, BadFilesGiveOneLineErrors) {
   const std::string dir = test::private_temp_dir();

@@ -1,0 +1,307 @@
+#include "hmd/calib/gaze_lut.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <map>
+#include <sstream>
+
+#include "hmd/optics/error.hpp"
+
+namespace hmd::calib {
+namespace {
+
+constexpr char kMagic[8] = {'H', 'M', 'D', 'G', 'L', 'U', 'T', '\0'};
+constexpr std::uint32_t kVersion = 1;
+constexpr std::size_t kFixedHeader = 64;  // magic … counts, before the sampling text
+constexpr std::size_t kSampleBytes = 7 * 8;
+constexpr std::size_t kTriangleBytes = 3 * 4;
+constexpr double kUnitTolerance = 1e-9;  // |view| − 1 allowed (the writer normalises in double)
+
+/// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320) of the bytes.
+std::uint32_t crc32(const char* data, std::size_t n) {
+  static const std::array<std::uint32_t, 256> table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < n; ++i) c = table[(c ^ static_cast<std::uint8_t>(data[i])) & 0xFFu] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+// Little-endian fields, whatever the host.
+template <typename T>
+void put(std::string& out, T value) {
+  std::uint64_t bits = 0;
+  std::memcpy(&bits, &value, sizeof(T));
+  for (std::size_t i = 0; i < sizeof(T); ++i) out.push_back(static_cast<char>((bits >> (8 * i)) & 0xFFu));
+}
+
+template <typename T>
+T get(const std::string& in, std::size_t at) {
+  std::uint64_t bits = 0;
+  for (std::size_t i = 0; i < sizeof(T); ++i)
+    bits |= static_cast<std::uint64_t>(static_cast<std::uint8_t>(in[at + i])) << (8 * i);
+  T value;
+  std::memcpy(&value, &bits, sizeof(T));
+  return value;
+}
+
+std::string hex(std::uint64_t v) {
+  std::ostringstream s;
+  s << std::hex << v;
+  return s.str();
+}
+
+/// The content checks shared by encoding and decoding; `source` prefixes the message.
+void check(const GazeLut& lut, const std::string& source) {
+  const auto fail = [&](const std::string& why) { throw InputError(source + ": " + why); };
+  if (lut.eye != LutEye::kLeft && lut.eye != LutEye::kRight) fail("eye must be 0 (left) or 1 (right)");
+  if (!(lut.wavelength_nm > 0.0) || !std::isfinite(lut.wavelength_nm))
+    fail("wavelength_nm must be a positive number");
+  if (lut.camera_px[0] == 0 || lut.camera_px[1] == 0 || lut.screen_px[0] == 0 || lut.screen_px[1] == 0)
+    fail("camera and screen sizes must be positive");
+  if (lut.samples.size() < 3)
+    fail("a table needs at least 3 samples, it has " + std::to_string(lut.samples.size()));
+  if (lut.triangles.empty()) fail("a table needs at least 1 triangle");
+  for (std::size_t i = 0; i < lut.samples.size(); ++i) {
+    const GazeLutSample& s = lut.samples[i];
+    if (!s.pupil_px.allFinite() || !s.screen_px.allFinite() || !s.view.allFinite())
+      fail("sample " + std::to_string(i) + " has a value that is not a finite number");
+    if (std::abs(s.view.norm() - 1.0) > kUnitTolerance)
+      fail("sample " + std::to_string(i) +
+           ": view is not a unit vector (|v| = " + std::to_string(s.view.norm()) + ")");
+  }
+  for (std::size_t t = 0; t < lut.triangles.size(); ++t) {
+    const auto& tri = lut.triangles[t];
+    for (std::uint32_t v : tri)
+      if (v >= lut.samples.size())
+        fail("triangle " + std::to_string(t) + " names sample " + std::to_string(v) + " of " +
+             std::to_string(lut.samples.size()));
+    const Eigen::Vector2d a = lut.samples[tri[1]].pupil_px - lut.samples[tri[0]].pupil_px,
+                          b = lut.samples[tri[2]].pupil_px - lut.samples[tri[0]].pupil_px;
+    if (a.x() * b.y() - a.y() * b.x() == 0.0) fail("triangle " + std::to_string(t) + " has no area");
+  }
+}
+
+}  // namespace
+
+std::uint64_t headset_file_hash(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot read the headset file");
+  std::uint64_t h = 14695981039346656037ull;
+  for (std::istreambuf_iterator<char> it(in), end; it != end; ++it) {
+    h ^= static_cast<std::uint8_t>(*it);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+std::string encode_gaze_lut(const GazeLut& lut) {
+  check(lut, "gaze LUT");
+  std::string out(kMagic, sizeof kMagic);
+  put<std::uint32_t>(out, kVersion);
+  put<std::uint32_t>(out, 0);  // the checksum, filled in below
+  put<std::uint8_t>(out, static_cast<std::uint8_t>(lut.eye));
+  for (int i = 0; i < 7; ++i) put<std::uint8_t>(out, 0);
+  put<std::uint64_t>(out, lut.headset_hash);
+  put<double>(out, lut.wavelength_nm);
+  for (std::uint32_t v : lut.camera_px) put<std::uint32_t>(out, v);
+  for (std::uint32_t v : lut.screen_px) put<std::uint32_t>(out, v);
+  put<std::uint32_t>(out, static_cast<std::uint32_t>(lut.samples.size()));
+  put<std::uint32_t>(out, static_cast<std::uint32_t>(lut.triangles.size()));
+  put<std::uint32_t>(out, static_cast<std::uint32_t>(lut.sampling.size()));
+  out += lut.sampling;
+  for (const GazeLutSample& s : lut.samples)
+    for (double v : {s.pupil_px.x(), s.pupil_px.y(), s.screen_px.x(), s.screen_px.y(), s.view.x(), s.view.y(),
+                     s.view.z()})
+      put<double>(out, v);
+  for (const auto& tri : lut.triangles)
+    for (std::uint32_t v : tri) put<std::uint32_t>(out, v);
+  const std::uint32_t sum = crc32(out.data() + 16, out.size() - 16);
+  for (int i = 0; i < 4; ++i)
+    out[12 + static_cast<std::size_t>(i)] = static_cast<char>((sum >> (8 * i)) & 0xFFu);
+  return out;
+}
+
+GazeLut decode_gaze_lut(const std::string& bytes, const std::string& source,
+                        std::optional<std::uint64_t> expected_headset_hash) {
+  const auto fail = [&](const std::string& why) { throw InputError(source + ": " + why); };
+  if (bytes.size() < 12 || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0) {
+    if (bytes.size() >= sizeof kMagic && std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
+      fail("not a gaze LUT file (its first 8 bytes are not \"HMDGLUT\\0\")");
+    fail("truncated: " + std::to_string(bytes.size()) + " bytes, shorter than the header");
+  }
+  const auto version = get<std::uint32_t>(bytes, 8);
+  if (version != kVersion)
+    fail("format version " + std::to_string(version) + ", this reader knows version " +
+         std::to_string(kVersion));
+  if (bytes.size() < kFixedHeader + 4)
+    fail("truncated: " + std::to_string(bytes.size()) + " bytes, shorter than the header");
+  const auto samples = get<std::uint32_t>(bytes, 56), triangles = get<std::uint32_t>(bytes, 60);
+  const auto text = get<std::uint32_t>(bytes, 64);
+  const std::size_t expected = kFixedHeader + 4 + static_cast<std::size_t>(text) + samples * kSampleBytes +
+                               static_cast<std::size_t>(triangles) * kTriangleBytes;
+  if (bytes.size() < expected)
+    fail("truncated: " + std::to_string(bytes.size()) + " bytes, the header's counts need " +
+         std::to_string(expected));
+  if (bytes.size() > expected)
+    fail(std::to_string(bytes.size() - expected) + " bytes after the end of the table");
+  if (get<std::uint32_t>(bytes, 12) != crc32(bytes.data() + 16, bytes.size() - 16))
+    fail("corrupt: the CRC-32 checksum does not match the contents");
+  GazeLut lut;
+  lut.eye = static_cast<LutEye>(get<std::uint8_t>(bytes, 16));
+  lut.headset_hash = get<std::uint64_t>(bytes, 24);
+  lut.wavelength_nm = get<double>(bytes, 32);
+  lut.camera_px = {get<std::uint32_t>(bytes, 40), get<std::uint32_t>(bytes, 44)};
+  lut.screen_px = {get<std::uint32_t>(bytes, 48), get<std::uint32_t>(bytes, 52)};
+  std::size_t at = kFixedHeader + 4;
+  lut.sampling = bytes.substr(at, text);
+  at += text;
+  lut.samples.resize(samples);
+  for (GazeLutSample& s : lut.samples) {
+    double v[7];
+    for (double& x : v) {
+      x = get<double>(bytes, at);
+      at += 8;
+    }
+    s.pupil_px = {v[0], v[1]};
+    s.screen_px = {v[2], v[3]};
+    s.view = {v[4], v[5], v[6]};
+  }
+  lut.triangles.resize(triangles);
+  for (auto& tri : lut.triangles)
+    for (std::uint32_t& v : tri) {
+      v = get<std::uint32_t>(bytes, at);
+      at += 4;
+    }
+  check(lut, source);
+  if (expected_headset_hash && *expected_headset_hash != lut.headset_hash)
+    fail("built for headset " + hex(lut.headset_hash) + ", not for this headset (" +
+         hex(*expected_headset_hash) + "); rebuild it with `hmdsim lut build`");
+  return lut;
+}
+
+GazeLut read_gaze_lut(const std::string& path, std::optional<std::uint64_t> expected_headset_hash) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open the gaze LUT file");
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return decode_gaze_lut(bytes, path, expected_headset_hash);
+}
+
+std::string gaze_lut_csv(const GazeLut& lut) {
+  std::ostringstream out;
+  out.precision(17);
+  out << "# hmdsim gaze LUT, format version " << kVersion << "; eye "
+      << (lut.eye == LutEye::kLeft ? "left" : "right") << "; headset " << hex(lut.headset_hash)
+      << "; wavelength_nm " << lut.wavelength_nm << "; camera " << lut.camera_px[0] << "x" << lut.camera_px[1]
+      << " px; screen " << lut.screen_px[0] << "x" << lut.screen_px[1] << " px; sampling: " << lut.sampling
+      << "\n";
+  out << "kind,index,pupil_x_px,pupil_y_px,screen_x_px,screen_y_px,view_x,view_y,view_z\n";
+  for (std::size_t i = 0; i < lut.samples.size(); ++i) {
+    const GazeLutSample& s = lut.samples[i];
+    out << "sample," << i << ',' << s.pupil_px.x() << ',' << s.pupil_px.y() << ',' << s.screen_px.x() << ','
+        << s.screen_px.y() << ',' << s.view.x() << ',' << s.view.y() << ',' << s.view.z() << "\n";
+  }
+  out << "kind,index,sample_a,sample_b,sample_c\n";
+  for (std::size_t t = 0; t < lut.triangles.size(); ++t)
+    out << "triangle," << t << ',' << lut.triangles[t][0] << ',' << lut.triangles[t][1] << ','
+        << lut.triangles[t][2] << "\n";
+  return out.str();
+}
+
+GazeLutIndex::GazeLutIndex(GazeLut lut) : lut_(std::move(lut)) {
+  check(lut_, "gaze LUT");
+  Eigen::Vector2d lo = lut_.samples[0].pupil_px, hi = lo;
+  for (const GazeLutSample& s : lut_.samples) {
+    lo = lo.cwiseMin(s.pupil_px);
+    hi = hi.cwiseMax(s.pupil_px);
+  }
+  // About two triangles a cell.
+  const Eigen::Vector2d extent = (hi - lo).cwiseMax(1e-9);
+  cell_px_ = std::sqrt(extent.x() * extent.y() * 2.0 / static_cast<double>(lut_.triangles.size()));
+  cell_px_ = std::max(cell_px_, 1e-6 * extent.maxCoeff());
+  origin_ = lo;
+  cols_ = static_cast<int>(std::floor(extent.x() / cell_px_)) + 1;
+  rows_ = static_cast<int>(std::floor(extent.y() / cell_px_)) + 1;
+  std::vector<std::vector<std::uint32_t>> cells(static_cast<std::size_t>(cols_) *
+                                                static_cast<std::size_t>(rows_));
+  std::map<std::pair<std::uint32_t, std::uint32_t>, int> edge_uses;
+  for (std::uint32_t t = 0; t < lut_.triangles.size(); ++t) {
+    const auto& tri = lut_.triangles[t];
+    Eigen::Vector2d a = lut_.samples[tri[0]].pupil_px, b = a;
+    for (std::uint32_t v : tri) {
+      a = a.cwiseMin(lut_.samples[v].pupil_px);
+      b = b.cwiseMax(lut_.samples[v].pupil_px);
+    }
+    const int x0 = static_cast<int>((a.x() - origin_.x()) / cell_px_),
+              x1 = static_cast<int>((b.x() - origin_.x()) / cell_px_);
+    const int y0 = static_cast<int>((a.y() - origin_.y()) / cell_px_),
+              y1 = static_cast<int>((b.y() - origin_.y()) / cell_px_);
+    for (int y = y0; y <= std::min(y1, rows_ - 1); ++y)
+      for (int x = x0; x <= std::min(x1, cols_ - 1); ++x)
+        cells[static_cast<std::size_t>(y) * static_cast<std::size_t>(cols_) + static_cast<std::size_t>(x)]
+            .push_back(t);
+    for (int k = 0; k < 3; ++k)
+      ++edge_uses[std::minmax(tri[static_cast<std::size_t>(k)], tri[static_cast<std::size_t>((k + 1) % 3)])];
+  }
+  cell_start_.push_back(0);
+  for (const auto& c : cells) {
+    cell_triangles_.insert(cell_triangles_.end(), c.begin(), c.end());
+    cell_start_.push_back(static_cast<std::uint32_t>(cell_triangles_.size()));
+  }
+  for (const auto& [edge, uses] : edge_uses)
+    if (uses == 1) boundary_.push_back({edge.first, edge.second});
+}
+
+GazeLutIndex::Result GazeLutIndex::query(const Eigen::Vector2d& p) const {
+  const Eigen::Vector2d cell = (p - origin_) / cell_px_;
+  if (!p.allFinite()) throw InputError("gaze LUT query: the pupil position is not a finite number");
+  if (cell.x() < 0.0 || cell.y() < 0.0 || cell.x() >= cols_ || cell.y() >= rows_) return at_boundary(p);
+  const std::size_t c = static_cast<std::size_t>(cell.y()) * static_cast<std::size_t>(cols_) +
+                        static_cast<std::size_t>(cell.x());
+  for (std::uint32_t i = cell_start_[c]; i < cell_start_[c + 1]; ++i) {
+    const auto& tri = lut_.triangles[cell_triangles_[i]];
+    const GazeLutSample &s0 = lut_.samples[tri[0]], &s1 = lut_.samples[tri[1]], &s2 = lut_.samples[tri[2]];
+    const Eigen::Vector2d e1 = s1.pupil_px - s0.pupil_px, e2 = s2.pupil_px - s0.pupil_px, d = p - s0.pupil_px;
+    const double det = e1.x() * e2.y() - e1.y() * e2.x();
+    const double u = (d.x() * e2.y() - d.y() * e2.x()) / det, v = (e1.x() * d.y() - e1.y() * d.x()) / det;
+    // A point on a shared edge is inside either triangle; the tolerance covers rounding there.
+    constexpr double kEdge = -1e-12;
+    if (u >= kEdge && v >= kEdge && u + v <= 1.0 - kEdge) {
+      const double w = 1.0 - u - v;
+      return {w * s0.screen_px + u * s1.screen_px + v * s2.screen_px,
+              (w * s0.view + u * s1.view + v * s2.view).normalized(), true};
+    }
+  }
+  return at_boundary(p);
+}
+
+GazeLutIndex::Result GazeLutIndex::at_boundary(const Eigen::Vector2d& p) const {
+  // The nearest point of the hull's edges, interpolated along that edge.
+  double best = std::numeric_limits<double>::infinity();
+  Result r;
+  for (const auto& [i, j] : boundary_) {
+    const GazeLutSample &a = lut_.samples[i], &b = lut_.samples[j];
+    const Eigen::Vector2d e = b.pupil_px - a.pupil_px;
+    const double t = std::clamp((p - a.pupil_px).dot(e) / e.squaredNorm(), 0.0, 1.0);
+    const double d = (a.pupil_px + t * e - p).squaredNorm();
+    if (d < best) {
+      best = d;
+      r.screen_px = (1.0 - t) * a.screen_px + t * b.screen_px;
+      r.view = ((1.0 - t) * a.view + t * b.view).normalized();
+    }
+  }
+  r.inside = false;
+  return r;
+}
+
+}  // namespace hmd::calib
