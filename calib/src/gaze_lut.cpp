@@ -16,7 +16,7 @@ namespace {
 
 constexpr char kMagic[8] = {'H', 'M', 'D', 'G', 'L', 'U', 'T', '\0'};
 constexpr std::uint32_t kVersion = 1;
-constexpr std::size_t kFixedHeader = 64;  // magic … counts, before the sampling text
+constexpr std::size_t kHeaderBytes = 68;  // magic … the sampling text's length (docs/lut-format.md)
 constexpr std::size_t kSampleBytes = 7 * 8;
 constexpr std::size_t kTriangleBytes = 3 * 4;
 constexpr double kUnitTolerance = 1e-9;  // |view| − 1 allowed (the writer normalises in double)
@@ -135,20 +135,21 @@ std::string encode_gaze_lut(const GazeLut& lut) {
 GazeLut decode_gaze_lut(const std::string& bytes, const std::string& source,
                         std::optional<std::uint64_t> expected_headset_hash) {
   const auto fail = [&](const std::string& why) { throw InputError(source + ": " + why); };
-  if (bytes.size() < 12 || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0) {
-    if (bytes.size() >= sizeof kMagic && std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
-      fail("not a gaze LUT file (its first 8 bytes are not \"HMDGLUT\\0\")");
+  const auto short_header = [&] {
     fail("truncated: " + std::to_string(bytes.size()) + " bytes, shorter than the header");
-  }
+  };
+  if (bytes.size() < sizeof kMagic) short_header();
+  if (std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
+    fail("not a gaze LUT file (its first 8 bytes are not \"HMDGLUT\\0\")");
+  if (bytes.size() < 12) short_header();
   const auto version = get<std::uint32_t>(bytes, 8);
   if (version != kVersion)
     fail("format version " + std::to_string(version) + ", this reader knows version " +
          std::to_string(kVersion));
-  if (bytes.size() < kFixedHeader + 4)
-    fail("truncated: " + std::to_string(bytes.size()) + " bytes, shorter than the header");
+  if (bytes.size() < kHeaderBytes) short_header();
   const auto samples = get<std::uint32_t>(bytes, 56), triangles = get<std::uint32_t>(bytes, 60);
   const auto text = get<std::uint32_t>(bytes, 64);
-  const std::size_t expected = kFixedHeader + 4 + static_cast<std::size_t>(text) + samples * kSampleBytes +
+  const std::size_t expected = kHeaderBytes + static_cast<std::size_t>(text) + samples * kSampleBytes +
                                static_cast<std::size_t>(triangles) * kTriangleBytes;
   if (bytes.size() < expected)
     fail("truncated: " + std::to_string(bytes.size()) + " bytes, the header's counts need " +
@@ -163,7 +164,7 @@ GazeLut decode_gaze_lut(const std::string& bytes, const std::string& source,
   lut.wavelength_nm = get<double>(bytes, 32);
   lut.camera_px = {get<std::uint32_t>(bytes, 40), get<std::uint32_t>(bytes, 44)};
   lut.screen_px = {get<std::uint32_t>(bytes, 48), get<std::uint32_t>(bytes, 52)};
-  std::size_t at = kFixedHeader + 4;
+  std::size_t at = kHeaderBytes;
   lut.sampling = bytes.substr(at, text);
   at += text;
   lut.samples.resize(samples);

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <numbers>
 
 #include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
@@ -27,11 +26,11 @@ cv::Rect window_round(const Vec2& p, int half, cv::Size size) {
 }
 
 /// The contour clean-up of Alg. 4 (lines 12–13) and the fit. Ours: the fit is RANSAC on the cleaned
-/// points (candidates with axis ratio ≥ 0.45 and a semi-major axis no longer than 0.3 of the lens
-/// region's smaller side: an 8 mm pupil spans about 0.2 of the eye region the lens shows, and the
-/// lens magnifies towards its rim), so the
-/// points a dark lid margin, lashes or the lid line put on the contour do not bend it, then the direct
-/// fit to every contour point within the inlier distance of the winner.
+/// points, so that the points a dark lid margin, lashes or the lid line put on the contour do not
+/// bend it, then the direct fit to every contour point within the inlier distance of the winner.
+/// Candidates need an axis ratio ≥ 0.45 and a semi-major axis no longer than 0.3 of the lens
+/// region's smaller side (an 8 mm pupil spans about 0.2 of the eye region the lens shows, and the
+/// lens magnifies towards its rim).
 std::optional<Ellipse> clean_and_fit(const std::vector<Vec2>& contour, cv::Size region,
                                      const StengelConstants& c, std::string& note) {
   const std::vector<Vec2> kept = remove_colinear_points(remove_close_points(contour, c.close_point_px),
