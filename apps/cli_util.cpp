@@ -9,11 +9,12 @@
 
 namespace hmd::app {
 
-Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag) {
-  const auto bad = [&] {
-    return InputError(flag + ": expected three finite comma-separated numbers x,y,z, got " +
-                      sim::quoted(text));
-  };
+namespace {
+
+/// `count` finite comma-separated numbers; `expected` words the message.
+Eigen::VectorXd parse_numbers(const std::string& text, const std::string& flag, int count,
+                              const std::string& expected) {
+  const auto bad = [&] { return InputError(flag + ": expected " + expected + ", got " + sim::quoted(text)); };
   std::vector<std::string> parts(1);
   for (char c : text) {
     if (c == ',')
@@ -21,9 +22,9 @@ Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag) {
     else
       parts.back() += c;
   }
-  if (parts.size() != 3) throw bad();
-  Eigen::Vector3d v;
-  for (int i = 0; i < 3; ++i) {
+  if (parts.size() != static_cast<size_t>(count)) throw bad();
+  Eigen::VectorXd v(count);
+  for (int i = 0; i < count; ++i) {
     size_t used = 0;
     try {
       v[i] = std::stod(parts[i], &used);
@@ -33,6 +34,16 @@ Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag) {
     if (used != parts[i].size() || !std::isfinite(v[i])) throw bad();
   }
   return v;
+}
+
+}  // namespace
+
+Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag) {
+  return parse_numbers(text, flag, 3, "three finite comma-separated numbers x,y,z");
+}
+
+Eigen::Vector2d parse_vec2(const std::string& text, const std::string& flag) {
+  return parse_numbers(text, flag, 2, "x,y (two finite comma-separated numbers)");
 }
 
 nlohmann::json to_json(const Eigen::Vector3d& v) {

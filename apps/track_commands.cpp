@@ -40,13 +40,7 @@ void run_track(const TrackFlags& f) {
   if (!method)
     throw InputError("--method: expected stengel, starburst or threshold, got \"" + f.method + "\"");
   options.method = *method;
-  if (!f.eye_center.empty()) {
-    double x = 0, y = 0;
-    char tail = 0;
-    if (std::sscanf(f.eye_center.c_str(), "%lf,%lf%c", &x, &y, &tail) != 2)
-      throw InputError("--eye-center: expected x,y in pixels, got " + f.eye_center);
-    options.eye_center_px = calib::Vec2(x, y);
-  }
+  if (!f.eye_center.empty()) options.eye_center_px = parse_vec2(f.eye_center, "--eye-center");
   std::error_code ec;
   if (!f.overlay.empty() && !fs::is_directory(f.overlay, ec))
     throw InputError("--overlay: " + f.overlay + " is not an existing directory");

@@ -13,3 +13,4 @@ target_compile_definitions(track_bench PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOUR
 
 add_executable(lut_bench lut_bench.cpp)
 target_link_libraries(lut_bench PRIVATE hmd::calib benchmark::benchmark hmd_warnings)
+target_compile_definitions(lut_bench PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

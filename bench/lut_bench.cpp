@@ -1,12 +1,15 @@
-// Gaze-LUT query cost (the aim is ≤ 1 µs a query): a 36 × 36 grid of samples (1296, about the
-// 1300 rotations a table holds) over a 240 × 240 px region, triangulated, queried at random points
-// inside it and at points outside its hull.
+// Gaze-LUT costs. Query (the aim is ≤ 1 µs): a 36 × 36 grid of samples (1296, about the 1300
+// rotations a table holds) over a 240 × 240 px region, triangulated, queried at random points inside
+// it and at points outside its hull. Build (the aim is ≤ 30 s): the default 1300 rotations on the
+// bundled headset, on every core.
 #include <benchmark/benchmark.h>
 
 #include <vector>
 
 #include "hmd/calib/gaze_lut.hpp"
+#include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/sim/random.hpp"
+#include "hmd/sim/scene_file.hpp"
 
 namespace {
 
@@ -47,7 +50,14 @@ void BM_LutQuery(benchmark::State& state) {
   state.SetLabel(outside ? "outside the hull" : "inside");
 }
 
+void BM_LutBuild(benchmark::State& state) {
+  const hmd::sim::Scene scene = hmd::sim::load_scene_file(HMDSIM_SOURCE_DIR "/scenes/stengel2015.json");
+  for (auto _ : state) benchmark::DoNotOptimize(hmd::calib::build_gaze_lut(scene, 0, {}));
+  state.SetLabel("1300 rotations");
+}
+
 }  // namespace
 
 BENCHMARK(BM_LutQuery)->Arg(0)->Arg(1)->Unit(benchmark::kNanosecond);
+BENCHMARK(BM_LutBuild)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_MAIN();

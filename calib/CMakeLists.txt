@@ -14,6 +14,7 @@ add_library(hmd_calib
   src/ellipse_fit.cpp
   src/eye_image.cpp
   src/gaze_lut.cpp
+  src/gaze_lut_build.cpp
   src/glints.cpp
   src/pupil.cpp
   src/pupil_eval.cpp
@@ -24,4 +25,4 @@ add_library(hmd::calib ALIAS hmd_calib)
 target_include_directories(hmd_calib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(hmd_calib SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(hmd_calib PUBLIC hmd::sim opencv_core opencv_imgproc
-                                PRIVATE opencv_photo ${HMD_NLOPT} hmd_warnings)
+                                PRIVATE opencv_photo ${HMD_NLOPT} TBB::tbb hmd_warnings)

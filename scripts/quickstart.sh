@@ -4,7 +4,8 @@
 # default headset for three gaze directions, each with its mask and exact labels
 # (out/render-yaw*/image.png, radiance.exr, mask.png, labels.json); the lens mask; and the paper's
 # pupil tracker on those frames (out/track.jsonl, overlays out/overlay/*.png) scored against their
-# labels.
+# labels; and the pupil-to-screen LUT (out/gaze.lut) with its picture and interpolation error
+# (out/lut.png).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -19,3 +20,5 @@ done
 ./build/hmdsim lens-mask scenes/stengel2015.json -o out/lens_mask.png
 ./build/hmdsim track out/render-yaw*/image.png --lens-mask out/lens_mask.png -o out/track.jsonl --overlay out/overlay
 ./build/hmdsim eval pupil --results out/track.jsonl --labels out
+./build/hmdsim lut build scenes/stengel2015.json -o out/gaze.lut
+./build/hmdsim lut inspect out/gaze.lut -o out/lut.png --headset scenes/stengel2015.json --check 400

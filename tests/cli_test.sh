@@ -168,5 +168,25 @@ printf '{"format": "hmdsim.system/1", "name": "x", "design_wavelength_nm": 589, 
 expect_error newline_in_name 2 'unknown medium "bk\\n8"' optics paraxial "$tmp/newline.json"
 expect_error bad_flag 2 'no-such-flag' optics paraxial "$gle" --no-such-flag
 
+# Gaze LUTs (docs/lut-format.md).
+headset=$src/scenes/stengel2015.json
+expect_ok lut_build '"samples": [0-9]+' lut build "$headset" -o "$tmp/gaze.lut" --samples 300 --csv "$tmp/gaze.csv" --json
+check lut_csv $(( $(grep -c '^sample,' "$tmp/gaze.csv") < 100 )) "the CSV export has too few samples"
+expect_ok lut_query '"inside": true' lut query "$tmp/gaze.lut" --pupil-px 342,239.5 --headset "$headset" --json
+expect_ok lut_query_outside '"inside": false' lut query "$tmp/gaze.lut" --pupil-px 5,5 --json
+expect_ok lut_inspect '"median_deg"' lut inspect "$tmp/gaze.lut" -o "$tmp/lut.png" --headset "$headset" --check 50 --json
+check lut_png $(( $(head -c 4 "$tmp/lut.png" | od -An -c | tr -d ' ' | grep -c PNG) != 1 )) "no PNG written"
+expect_error lut_wrong_eye 2 'models the right eye, not the left' lut build "$headset" -o "$tmp/x.lut" --eye left
+expect_error lut_few_samples 2 'samples must be at least 3' lut build "$headset" -o "$tmp/x.lut" --samples 2
+check lut_no_output $(( $(ls "$tmp"/x.lut* 2>/dev/null | wc -l) != 0 )) "a failed build left a file"
+expect_error lut_bad_pupil 2 '--pupil-px: expected x,y' lut query "$tmp/gaze.lut" --pupil-px 3
+expect_error lut_wrong_headset 2 'gaze.lut: built for headset .*not for this headset' lut query "$tmp/gaze.lut" --pupil-px 1,1 --headset "$gle"
+head -c 100 "$tmp/gaze.lut" >"$tmp/short.lut"
+expect_error lut_truncated 2 'short.lut: truncated' lut query "$tmp/short.lut" --pupil-px 1,1
+/usr/bin/python3 -c "import sys; b=bytearray(open(sys.argv[1],'rb').read()); b[-7]^=1; open(sys.argv[2],'wb').write(b)" "$tmp/gaze.lut" "$tmp/flip.lut"
+expect_error lut_corrupt 2 'flip.lut: corrupt: the CRC-32 checksum' lut query "$tmp/flip.lut" --pupil-px 1,1
+expect_error lut_not_lut 2 'not a gaze LUT file' lut query "$headset" --pupil-px 1,1
+expect_error lut_check_needs_headset 2 '--check: give --headset' lut inspect "$tmp/gaze.lut" -o "$tmp/y.png" --check 5
+
 echo "$passes passed, $failures failed"
 [ "$failures" -eq 0 ]

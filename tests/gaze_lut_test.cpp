@@ -10,8 +10,10 @@
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 
+#include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/optics/error.hpp"
 #include "hmd/sim/random.hpp"
+#include "hmd/sim/scene_file.hpp"
 #include "test_support.hpp"
 
 namespace hmd::calib {
@@ -192,6 +194,78 @@ TEST(GazeLut, EachKindOfDamageHasItsOwnMessage) {
   flat.triangles[0] = {0, 1, 2};  // three samples on the first row
   EXPECT_NE(error_of([&] { encode_gaze_lut(flat); }).find("triangle 0 has no area"), std::string::npos);
   EXPECT_NE(error_of([] { read_gaze_lut("/nonexistent/gaze.lut"); }).find("cannot open"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace hmd::calib
+
+namespace hmd::calib {
+namespace {
+
+const sim::Scene& bundled() {
+  static const sim::Scene s = sim::load_scene_file(test::source_path("scenes/stengel2015.json"));
+  return s;
+}
+
+TEST(GazeLutBuild, TheOnAxisEyeLooksAtTheDisplayCentre) {
+  // Eye centre, lens axis and display centre all lie on x = 32, y = 0 mm: without kappa, the eye
+  // looking straight ahead sees the display's central point, pixel (319.5, 399.5) of 640 × 800.
+  sim::Scene s = bundled();
+  s.eye.kappa_horizontal = s.eye.kappa_vertical = 0.0;
+  std::string why;
+  const std::optional<GazeLutSample> g = trace_gaze_sample(s, {}, why);
+  ASSERT_TRUE(g) << why;
+  EXPECT_NEAR(g->screen_px.x(), 319.5, 1e-9);
+  EXPECT_NEAR(g->screen_px.y(), 399.5, 1e-9);
+  EXPECT_NEAR(g->view.dot(Eigen::Vector3d(0, 0, -1)), 1.0, 1e-12);
+  // With kappa the visual axis turns, and the display point moves off the centre.
+  const std::optional<GazeLutSample> k = trace_gaze_sample(bundled(), {}, why);
+  ASSERT_TRUE(k) << why;
+  EXPECT_GT((k->screen_px - g->screen_px).norm(), 10.0);
+}
+
+TEST(GazeLutBuild, DelaunayTrianglesAreCounterClockwiseWithEmptyCircumcircles) {
+  std::vector<Eigen::Vector2d> points;
+  sim::Rng rng(11, 0);
+  for (int i = 0; i < 300; ++i) points.emplace_back(640.0 * rng.uniform(), 480.0 * rng.uniform());
+  const auto triangles = delaunay_triangles(points);
+  ASSERT_GT(triangles.size(), 500u);  // 2n − 2 − hull vertices for n points in general position
+  for (const auto& t : triangles) {
+    const Eigen::Vector2d a = points[t[0]], b = points[t[1]], c = points[t[2]];
+    const Eigen::Vector2d ab = b - a, ac = c - a;
+    ASSERT_GT(ab.x() * ac.y() - ab.y() * ac.x(), 0.0);
+    // The circumcircle holds no other point (to float rounding: Subdiv2D works in float).
+    const double d = 2.0 * (ab.x() * ac.y() - ab.y() * ac.x());
+    const Eigen::Vector2d centre =
+        a + Eigen::Vector2d(ac.y() * ab.squaredNorm() - ab.y() * ac.squaredNorm(),
+                            ab.x() * ac.squaredNorm() - ac.x() * ab.squaredNorm()) /
+                d;
+    const double r = (a - centre).norm();
+    for (const Eigen::Vector2d& p : points) EXPECT_GT((p - centre).norm(), r - 1e-3 * std::max(r, 1.0));
+  }
+}
+
+TEST(GazeLutBuild, TheBundledHeadsetMeetsTheInterpolationGoals) {
+  // 1300 rotations over the 40° disc; those whose visual axis misses the lens (the eye looks at
+  // the holder) are left out. Then 400 held-out rotations, queried at their exact pupil centres:
+  // the goals, median ≤ 0.05° and maximum ≤ 0.2°, over those inside the table.
+  LutBuildReport report;
+  const GazeLut lut = build_gaze_lut(bundled(), 7, {}, &report);
+  EXPECT_EQ(report.requested, 1300);
+  EXPECT_GT(report.kept, 600);
+  EXPECT_EQ(static_cast<int>(report.dropped.size()), report.requested - report.kept);
+  const GazeLutIndex index(lut);
+  // The round trip at the samples themselves is exact.
+  for (const GazeLutSample& s : lut.samples) {
+    const GazeLutIndex::Result r = index.query(s.pupil_px);
+    ASSERT_TRUE(r.inside);
+    ASSERT_LT((r.screen_px - s.screen_px).norm(), 1e-9);
+  }
+  const LutCheck check = check_gaze_lut(bundled(), index, {}, 400);
+  EXPECT_GT(check.points.size(), 150u);
+  EXPECT_LE(check.median_deg, 0.05);
+  EXPECT_LE(check.max_deg, 0.2);
+  EXPECT_GT(check.max_deg, 0.0);  // the held-out rotations are not samples
 }
 
 }  // namespace

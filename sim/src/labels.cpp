@@ -317,9 +317,10 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options, const Ren
   const Chain glint_chain = camera_to_eye_chain(scene, true);
   const double r_cornea = 1.0 / optics::vertex_curvature(eye.optics.surfaces[0].surface.shape);
   const Vec3 cornea_centre = hmd_from_system * Vec3(0.0, 0.0, r_cornea);
+  out.cornea_center_in_hmd = cornea_centre;
   const Vec3 virtual_camera = unfold(scene, camera);
   const Vec3 led_axis = scene.leds.axis_in_hmd();
-  for (int i = 0; i < scene.leds.count; ++i) {
+  for (int i = 0; i < (options.glints ? scene.leds.count : 0); ++i) {
     GlintLabel g;
     g.led = i;
     const Vec3 led = scene.leds.led_position_in_hmd(i);

@@ -17,6 +17,7 @@ namespace hmd::sim {
 
 struct LabelOptions {
   int pupil_points = 64;  ///< edge points solved on the pupil circle
+  bool glints = true;     ///< false: the pupil only (the gaze LUT needs no glints; most of the cost)
   std::string validate() const;
 };
 
@@ -31,6 +32,7 @@ struct GlintLabel {
 
 struct Labels {
   Vec3 eye_center_in_hmd, optical_axis, visual_axis, pupil_center_in_hmd;
+  Vec3 cornea_center_in_hmd;  ///< centre of curvature of the anterior cornea's vertex, mm
   double pupil_radius_mm = 0.0;
   /// Edge point k (at angle 2πk/N round the pupil circle) as imaged; empty without a path.
   std::vector<std::optional<optics::Vec2>> pupil_edge_px;

@@ -1,0 +1,178 @@
+#include "lut_commands.hpp"
+
+#include <cstdio>
+#include <memory>
+
+#include "cli_util.hpp"
+#include "hmd/calib/gaze_lut.hpp"
+#include "hmd/calib/gaze_lut_build.hpp"
+#include "hmd/optics/error.hpp"
+#include "hmd/sim/image_io.hpp"
+#include "hmd/sim/output.hpp"
+#include "hmd/sim/scene_file.hpp"
+
+namespace hmd::app {
+namespace {
+
+struct BuildFlags {
+  std::string headset, output, eye, csv;
+  std::vector<std::string> overrides;
+  calib::LutBuildOptions options;
+  bool json = false;
+};
+
+/// The headset scene with --eye checked against the eye it models.
+sim::Scene load_headset(const std::string& path, const std::vector<std::string>& overrides,
+                        const std::string& eye) {
+  sim::Scene scene = sim::load_scene_file(path, overrides);
+  if (!eye.empty() && eye != "left" && eye != "right")
+    throw InputError("--eye: expected left or right, got \"" + eye + "\"");
+  if (!eye.empty() && eye != scene.eye.side)
+    throw InputError(path + ": /eye/side: the headset models the " + scene.eye.side + " eye, not the " + eye +
+                     " (give a scene of that eye's side)");
+  return scene;
+}
+
+void run_build(const BuildFlags& f) {
+  if (const std::string why = f.options.validate(); !why.empty()) throw InputError("lut build: " + why);
+  const sim::Scene scene = load_headset(f.headset, f.overrides, f.eye);
+  calib::LutBuildReport report;
+  const calib::GazeLut lut =
+      calib::build_gaze_lut(scene, calib::headset_file_hash(f.headset), f.options, &report);
+  sim::write_file_atomically(f.output, calib::encode_gaze_lut(lut));
+  if (!f.csv.empty()) sim::write_file_atomically(f.csv, calib::gaze_lut_csv(lut));
+  if (f.json) {
+    print_json({{"output", f.output},
+                {"eye", scene.eye.side},
+                {"rotations", report.requested},
+                {"samples", report.kept},
+                {"triangles", lut.triangles.size()},
+                {"dropped", report.dropped},
+                {"seconds", report.seconds}});
+    return;
+  }
+  std::printf("wrote %s: %s eye, %d of %d rotations, %zu triangles, %.1f s\n", f.output.c_str(),
+              scene.eye.side.c_str(), report.kept, report.requested, lut.triangles.size(), report.seconds);
+  for (size_t i = 0; i < report.dropped.size() && i < 5; ++i)
+    std::printf("  left out: %s\n", report.dropped[i].c_str());
+  if (report.dropped.size() > 5)
+    std::printf("  … and %zu more (--json lists all)\n", report.dropped.size() - 5);
+}
+
+struct QueryFlags {
+  std::string lut, pupil, headset;
+  bool json = false;
+};
+
+void run_query(const QueryFlags& f) {
+  const Eigen::Vector2d p = parse_vec2(f.pupil, "--pupil-px");
+  std::optional<std::uint64_t> hash;
+  if (!f.headset.empty()) hash = calib::headset_file_hash(f.headset);
+  const calib::GazeLutIndex index(calib::read_gaze_lut(f.lut, hash));
+  const calib::GazeLutIndex::Result r = index.query(p);
+  if (f.json) {
+    print_json({{"pupil_px", {p.x(), p.y()}},
+                {"screen_px", {r.screen_px.x(), r.screen_px.y()}},
+                {"view", to_json(r.view)},
+                {"inside", r.inside}});
+    return;
+  }
+  std::printf("screen %.3f, %.3f px; view %.6f, %.6f, %.6f; %s\n", r.screen_px.x(), r.screen_px.y(),
+              r.view.x(), r.view.y(), r.view.z(),
+              r.inside ? "inside" : "outside the table (nearest edge value)");
+}
+
+struct InspectFlags {
+  std::string lut, output, headset;
+  std::vector<std::string> overrides;
+  calib::LutBuildOptions options;
+  int check = 0;
+  bool json = false;
+};
+
+void run_inspect(const InspectFlags& f) {
+  if (f.check > 0 && f.headset.empty())
+    throw InputError("--check: give --headset, the scene the table was built from");
+  std::optional<std::uint64_t> hash;
+  if (!f.headset.empty()) hash = calib::headset_file_hash(f.headset);
+  const calib::GazeLutIndex index(calib::read_gaze_lut(f.lut, hash));
+  std::optional<calib::LutCheck> check;
+  if (f.check > 0)
+    check = calib::check_gaze_lut(sim::load_scene_file(f.headset, f.overrides), index, f.options, f.check);
+  const cv::Mat rgb = calib::draw_gaze_lut(index.lut(), check ? &*check : nullptr);
+  const cv::Mat c = rgb.isContinuous() ? rgb : rgb.clone();
+  sim::write_png_rgb8(f.output, rgb.cols, rgb.rows, std::vector<std::uint8_t>(c.datastart, c.dataend));
+  nlohmann::json doc = {{"output", f.output},
+                        {"samples", index.lut().samples.size()},
+                        {"triangles", index.lut().triangles.size()},
+                        {"sampling", index.lut().sampling}};
+  if (check)
+    doc["check"] = {{"held_out", check->points.size()}, {"untraceable", check->untraceable},
+                    {"outside", check->outside},        {"median_deg", check->median_deg},
+                    {"p95_deg", check->p95_deg},        {"max_deg", check->max_deg},
+                    {"median_px", check->median_px},    {"max_px", check->max_px}};
+  if (f.json) {
+    print_json(doc);
+    return;
+  }
+  std::printf("wrote %s: %zu samples, %zu triangles\n", f.output.c_str(), index.lut().samples.size(),
+              index.lut().triangles.size());
+  if (check)
+    std::printf(
+        "held out %zu rotations (%d outside the table, %d untraceable): view error median %.4f, p95 %.4f, "
+        "max %.4f deg; screen error median %.3f, max %.3f px\n",
+        check->points.size(), check->outside, check->untraceable, check->median_deg, check->p95_deg,
+        check->max_deg, check->median_px, check->max_px);
+}
+
+}  // namespace
+
+void add_lut_commands(CLI::App& app) {
+  CLI::App* lut = app.add_subcommand("lut", "Pupil-to-screen lookup tables (docs/lut-format.md)");
+  lut->require_subcommand(1);
+
+  auto build = std::make_shared<BuildFlags>();
+  CLI::App* b = lut->add_subcommand("build", "Build a gaze LUT from a headset scene");
+  b->add_option("HEADSET", build->headset, "Headset scene (hmdsim.scene/1), e.g. a calibrated headset file")
+      ->required();
+  b->add_option("-o,--output", build->output, "LUT file to write")->required();
+  b->add_option("--eye", build->eye,
+                "left or right: must be the eye the headset scene models (default: that eye)");
+  b->add_option("--samples", build->options.samples, "Eye rotations to sample")->capture_default_str();
+  b->add_option("--max-eccentricity-deg", build->options.max_eccentricity_deg,
+                "Radius of the rotation disc (optical axis, deg)")
+      ->capture_default_str();
+  b->add_option("--display-wavelength-nm", build->options.display_wavelength_nm,
+                "Wavelength of the display light through the lens")
+      ->capture_default_str();
+  b->add_option("--set", build->overrides, "Override a scene field: key.path=value (repeatable)");
+  b->add_option("--csv", build->csv, "Also write the readable CSV export here");
+  b->add_flag("--json", build->json, "Print the build report as JSON");
+  b->callback([build] { run_build(*build); });
+
+  auto query = std::make_shared<QueryFlags>();
+  CLI::App* q = lut->add_subcommand("query", "Map a pupil centre to the screen through a LUT");
+  q->add_option("LUT", query->lut, "LUT file")->required();
+  q->add_option("--pupil-px", query->pupil, "x,y: the pupil centre in the eye-camera image")->required();
+  q->add_option("--headset", query->headset, "Refuse the table unless it was built from this headset file");
+  q->add_flag("--json", query->json, "Print the result as JSON");
+  q->callback([query] { run_query(*query); });
+
+  auto inspect = std::make_shared<InspectFlags>();
+  CLI::App* i =
+      lut->add_subcommand("inspect", "Draw a LUT's samples and triangles; measure its interpolation error");
+  i->add_option("LUT", inspect->lut, "LUT file")->required();
+  i->add_option("-o,--output", inspect->output, "PNG to write")->required();
+  i->add_option("--headset", inspect->headset, "The headset scene the table was built from");
+  i->add_option("--set", inspect->overrides, "The --set overrides the table was built with");
+  i->add_option("--check", inspect->check, "Held-out rotations to trace and compare (needs --headset)");
+  i->add_option("--max-eccentricity-deg", inspect->options.max_eccentricity_deg,
+                "Disc of the held-out rotations (as built)")
+      ->capture_default_str();
+  i->add_option("--display-wavelength-nm", inspect->options.display_wavelength_nm, "As built")
+      ->capture_default_str();
+  i->add_flag("--json", inspect->json, "Print the summary as JSON");
+  i->callback([inspect] { run_inspect(*inspect); });
+}
+
+}  // namespace hmd::app
