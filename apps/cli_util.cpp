@@ -46,6 +46,11 @@ Eigen::Vector2d parse_vec2(const std::string& text, const std::string& flag) {
   return parse_numbers(text, flag, 2, "x,y (two finite comma-separated numbers)");
 }
 
+std::vector<std::uint8_t> bytes_of(const cv::Mat& image) {
+  const cv::Mat c = image.isContinuous() ? image : image.clone();
+  return std::vector<std::uint8_t>(c.datastart, c.dataend);
+}
+
 nlohmann::json to_json(const Eigen::Vector3d& v) {
   return nlohmann::json::array({v.x(), v.y(), v.z()});
 }

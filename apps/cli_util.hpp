@@ -1,10 +1,13 @@
 // Helpers shared by the hmdsim subcommands: flag parsing and output. No physics here.
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 namespace hmd::app {
 
@@ -13,6 +16,8 @@ Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag);
 /// Parses "x,y" the same way.
 Eigen::Vector2d parse_vec2(const std::string& text, const std::string& flag);
 nlohmann::json to_json(const Eigen::Vector3d& v);
+/// An 8-bit OpenCV image's pixels, row-major and interleaved, for the PNG writers.
+std::vector<std::uint8_t> bytes_of(const cv::Mat& image);
 /// Prints a JSON document (pretty, newline-terminated) on stdout.
 void print_json(const nlohmann::json& doc);
 

@@ -1,9 +1,13 @@
 #include "lut_commands.hpp"
 
+#include <unistd.h>
+
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "cli_util.hpp"
+#include "hmd/calib/gaze_eval.hpp"
 #include "hmd/calib/gaze_lut.hpp"
 #include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/optics/error.hpp"
@@ -100,8 +104,7 @@ void run_inspect(const InspectFlags& f) {
   if (f.check > 0)
     check = calib::check_gaze_lut(sim::load_scene_file(f.headset, f.overrides), index, f.options, f.check);
   const cv::Mat rgb = calib::draw_gaze_lut(index.lut(), check ? &*check : nullptr);
-  const cv::Mat c = rgb.isContinuous() ? rgb : rgb.clone();
-  sim::write_png_rgb8(f.output, rgb.cols, rgb.rows, std::vector<std::uint8_t>(c.datastart, c.dataend));
+  sim::write_png_rgb8(f.output, rgb.cols, rgb.rows, bytes_of(rgb));
   nlohmann::json doc = {{"output", f.output},
                         {"samples", index.lut().samples.size()},
                         {"triangles", index.lut().triangles.size()},
@@ -123,6 +126,72 @@ void run_inspect(const InspectFlags& f) {
         "max %.4f deg; screen error median %.3f, max %.3f px\n",
         check->points.size(), check->outside, check->untraceable, check->median_deg, check->p95_deg,
         check->max_deg, check->median_px, check->max_px);
+}
+
+struct GazeFlags {
+  std::string headset, lut, output;
+  std::vector<std::string> overrides;
+  calib::GazeEvalOptions options;
+  bool json = false, quiet = false;
+};
+
+nlohmann::json vec2(const Eigen::Vector2d& v) {
+  return {v.x(), v.y()};
+}
+
+void run_eval_gaze(const GazeFlags& f) {
+  if (const std::string why = f.options.validate(); !why.empty()) throw InputError("eval gaze: " + why);
+  const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);
+  const calib::GazeLutIndex lut(calib::read_gaze_lut(f.lut, calib::headset_file_hash(f.headset)));
+  const bool show = !f.quiet && ::isatty(STDERR_FILENO);
+  const calib::GazeEvaluation e = calib::evaluate_gaze(scene, lut, f.options, [&](int done, int total) {
+    if (show) std::fprintf(stderr, "\rtarget %d/%d", done, total);
+    if (show && done == total) std::fprintf(stderr, "\n");
+  });
+  nlohmann::json targets = nlohmann::json::array();
+  const calib::GazeTarget* worst = nullptr;
+  for (const calib::GazeTarget& t : e.targets) {
+    nlohmann::json j = {{"target_px", vec2(t.target_px)},
+                        {"yaw_deg", t.rotation.yaw_deg},
+                        {"pitch_deg", t.rotation.pitch_deg},
+                        {"state", t.state},
+                        {"pupil_px", t.pupil_px ? vec2(*t.pupil_px) : nlohmann::json()},
+                        {"screen_px", t.screen_px ? vec2(*t.screen_px) : nlohmann::json()},
+                        {"inside", t.inside}};
+    if (t.screen_px) {
+      j["screen_error_px"] = t.screen_error_px;
+      j["angle_error_deg"] = t.angle_error_deg;
+      if (!worst || t.angle_error_deg > worst->angle_error_deg) worst = &t;
+    }
+    targets.push_back(j);
+  }
+  const nlohmann::json summary = {
+      {"targets", e.targets.size()},     {"unreachable", e.unreachable}, {"lost", e.lost},
+      {"median_deg", e.median_deg},      {"p95_deg", e.p95_deg},         {"max_deg", e.max_deg},
+      {"median_screen_px", e.median_px}, {"max_screen_px", e.max_px}};
+  const nlohmann::json doc = {{"summary", summary}, {"per_target", targets}};
+  if (!f.output.empty()) {
+    std::filesystem::create_directories(f.output);
+    const std::string dir = f.output + "/";
+    sim::write_file_atomically(dir + "gaze_eval.json", doc.dump(2) + "\n");
+    const cv::Mat rgb = calib::draw_gaze_errors(e, static_cast<int>(lut.lut().screen_px[0]),
+                                                static_cast<int>(lut.lut().screen_px[1]));
+    sim::write_png_rgb8(dir + "gaze_error.png", rgb.cols, rgb.rows, bytes_of(rgb));
+  }
+  if (f.json) {
+    print_json(doc);
+    return;
+  }
+  std::printf(
+      "%zu targets (%d unreachable through the lens, %d without a pupil): angular error median %.3f, p95 "
+      "%.3f, max %.3f deg; screen error median %.2f, max %.2f px\n",
+      e.targets.size(), e.unreachable, e.lost, e.median_deg, e.p95_deg, e.max_deg, e.median_px, e.max_px);
+  if (worst)
+    std::printf("largest at target (%.1f, %.1f) px, eye yaw %.2f, pitch %.2f deg: %.3f deg\n",
+                worst->target_px.x(), worst->target_px.y(), worst->rotation.yaw_deg,
+                worst->rotation.pitch_deg, worst->angle_error_deg);
+  if (!f.output.empty())
+    std::printf("wrote %s/gaze_eval.json and %s/gaze_error.png\n", f.output.c_str(), f.output.c_str());
 }
 
 }  // namespace
@@ -173,6 +242,25 @@ void add_lut_commands(CLI::App& app) {
       ->capture_default_str();
   i->add_flag("--json", inspect->json, "Print the summary as JSON");
   i->callback([inspect] { run_inspect(*inspect); });
+
+  // `hmdsim eval gaze` joins the `eval` group of the tracking commands.
+  CLI::App* eval = app.get_subcommand("eval");
+  auto gaze = std::make_shared<GazeFlags>();
+  CLI::App* g = eval->add_subcommand(
+      "gaze", "End-to-end gaze accuracy: render held-out targets, track, map through a LUT");
+  g->add_option("HEADSET", gaze->headset, "Headset scene the LUT was built from")->required();
+  g->add_option("--lut", gaze->lut, "LUT file (hmdsim lut build)")->required();
+  g->add_option("--targets", gaze->options.targets, "At least this many display targets")
+      ->capture_default_str();
+  g->add_option("-o,--output", gaze->output,
+                "Directory for gaze_eval.json and the error heat map gaze_error.png");
+  g->add_option("--set", gaze->overrides, "The --set overrides the table was built with");
+  g->add_option("--spp", gaze->options.spp, "Samples per pixel of each render")->capture_default_str();
+  g->add_option("--seed", gaze->options.seed, "Seed of the renders and sensor noise")->capture_default_str();
+  g->add_option("--threads", gaze->options.threads, "Render threads (0: every core)")->capture_default_str();
+  g->add_flag("--json", gaze->json, "Print the summary and every target as JSON");
+  g->add_flag("-q,--quiet", gaze->quiet, "No progress on the terminal");
+  g->callback([gaze] { run_eval_gaze(*gaze); });
 }
 
 }  // namespace hmd::app

@@ -20,11 +20,6 @@ namespace hmd::app {
 namespace {
 namespace fs = std::filesystem;
 
-std::vector<std::uint8_t> bytes_of(const cv::Mat& m) {
-  const cv::Mat c = m.isContinuous() ? m : m.clone();
-  return std::vector<std::uint8_t>(c.datastart, c.dataend);
-}
-
 struct TrackFlags {
   std::vector<std::string> images;
   std::string lens_mask;

@@ -7,6 +7,7 @@
 #include <opencv2/core.hpp>
 
 #include "hmd/calib/eye_image.hpp"
+#include "hmd/calib/gaze_eval.hpp"
 #include "hmd/calib/pupil.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/renderer.hpp"
@@ -22,11 +23,7 @@ cv::Mat frame_of(const std::vector<std::string>& overrides) {
   hmd::sim::RenderOptions o;
   o.spp = 1;
   const hmd::sim::RenderResult r = hmd::sim::render(s, o);
-  const hmd::sim::SensorImage dn = hmd::sim::expose(s, r.radiance, 1);
-  cv::Mat f(r.height, r.width, CV_32FC1);
-  const double full = (1 << dn.bits) - 1;
-  for (int i = 0; i < r.width * r.height; ++i) f.ptr<float>()[i] = static_cast<float>(dn.dn[i] / full);
-  return f;
+  return hmd::calib::frame_from_sensor(hmd::sim::expose(s, r.radiance, 1));
 }
 
 const cv::Mat& mask() {

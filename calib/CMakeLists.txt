@@ -14,6 +14,7 @@ add_library(hmd_calib
   src/ellipse_fit.cpp
   src/eye_image.cpp
   src/gaze_lut.cpp
+  src/gaze_eval.cpp
   src/gaze_lut_build.cpp
   src/glints.cpp
   src/pupil.cpp

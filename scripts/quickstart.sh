@@ -5,7 +5,7 @@
 # (out/render-yaw*/image.png, radiance.exr, mask.png, labels.json); the lens mask; and the paper's
 # pupil tracker on those frames (out/track.jsonl, overlays out/overlay/*.png) scored against their
 # labels; and the pupil-to-screen LUT (out/gaze.lut) with its picture and interpolation error
-# (out/lut.png).
+# (out/lut.png); and the end-to-end gaze error on rendered targets (out/gaze_eval/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -22,3 +22,4 @@ done
 ./build/hmdsim eval pupil --results out/track.jsonl --labels out
 ./build/hmdsim lut build scenes/stengel2015.json -o out/gaze.lut
 ./build/hmdsim lut inspect out/gaze.lut -o out/lut.png --headset scenes/stengel2015.json --check 400
+./build/hmdsim eval gaze scenes/stengel2015.json --lut out/gaze.lut -o out/gaze_eval

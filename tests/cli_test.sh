@@ -186,6 +186,10 @@ expect_error lut_truncated 2 'short.lut: truncated' lut query "$tmp/short.lut" -
 /usr/bin/python3 -c "import sys; b=bytearray(open(sys.argv[1],'rb').read()); b[-7]^=1; open(sys.argv[2],'wb').write(b)" "$tmp/gaze.lut" "$tmp/flip.lut"
 expect_error lut_corrupt 2 'flip.lut: corrupt: the CRC-32 checksum' lut query "$tmp/flip.lut" --pupil-px 1,1
 expect_error lut_not_lut 2 'not a gaze LUT file' lut query "$headset" --pupil-px 1,1
+expect_ok eval_gaze '"median_deg"' eval gaze "$headset" --lut "$tmp/gaze.lut" --targets 4 -o "$tmp/gaze_eval" --json -q
+check eval_gaze_files $(( $(ls "$tmp/gaze_eval/gaze_eval.json" "$tmp/gaze_eval/gaze_error.png" 2>/dev/null | wc -l) != 2 )) "gaze_eval.json or gaze_error.png missing"
+expect_error eval_gaze_targets 2 'eval gaze: targets must be at least 1' eval gaze "$headset" --lut "$tmp/gaze.lut" --targets 0
+expect_error eval_gaze_bad_lut 2 'short.lut: truncated' eval gaze "$headset" --lut "$tmp/short.lut"
 expect_error lut_check_needs_headset 2 '--check: give --headset' lut inspect "$tmp/gaze.lut" -o "$tmp/y.png" --check 5
 
 echo "$passes passed, $failures failed"

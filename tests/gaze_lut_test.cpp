@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 
+#include "hmd/calib/gaze_eval.hpp"
 #include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/optics/error.hpp"
 #include "hmd/sim/random.hpp"
@@ -266,6 +267,47 @@ TEST(GazeLutBuild, TheBundledHeadsetMeetsTheInterpolationGoals) {
   EXPECT_LE(check.median_deg, 0.05);
   EXPECT_LE(check.max_deg, 0.2);
   EXPECT_GT(check.max_deg, 0.0);  // the held-out rotations are not samples
+}
+
+}  // namespace
+}  // namespace hmd::calib
+
+namespace hmd::calib {
+namespace {
+
+TEST(GazeEval, TheSolvedRotationLooksAtTheTarget) {
+  const LutBuildOptions o;
+  for (const Eigen::Vector2d& target : {Eigen::Vector2d(319.5, 399.5), Eigen::Vector2d(250.0, 300.0)}) {
+    const std::optional<Rotation> r = rotation_for_target(bundled(), target, o);
+    ASSERT_TRUE(r) << target.transpose();
+    std::string why;
+    const std::optional<GazeLutSample> s = trace_gaze_sample(posed(bundled(), *r), o, why);
+    ASSERT_TRUE(s) << why;
+    EXPECT_LT((s->screen_px - target).norm(), 1e-3);
+  }
+  // A point of the panel the eye cannot see through the lens (its corner) is not reached.
+  EXPECT_FALSE(rotation_for_target(bundled(), {0.0, 0.0}, o));
+}
+
+TEST(GazeEval, RenderedTargetsTrackThroughTheTableToTheScreen) {
+  // A few targets end to end (1 spp renders with sensor noise): each frame's pupil is found, and the
+  // issue's median goal (≤ 0.3°) holds on these central ones.
+  LutBuildOptions lo;
+  lo.samples = 400;
+  const GazeLutIndex lut(build_gaze_lut(bundled(), 1, lo));
+  GazeEvalOptions o;
+  o.targets = 4;
+  o.lut = lo;
+  const GazeEvaluation e = evaluate_gaze(bundled(), lut, o);
+  ASSERT_GE(e.targets.size(), 4u);
+  EXPECT_EQ(e.lost, 0);
+  EXPECT_LE(e.median_deg, 0.3);
+  for (const GazeTarget& t : e.targets) {
+    ASSERT_TRUE(t.screen_px);
+    EXPECT_NEAR(t.screen_error_px, (*t.screen_px - t.target_px).norm(), 1e-12);
+  }
+  const cv::Mat heat = draw_gaze_errors(e, 640, 800);
+  EXPECT_EQ(heat.size(), cv::Size(640, 800));
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "hmd/optics/chain.hpp"
 #include "hmd/optics/error.hpp"
 #include "hmd/sim/labels.hpp"
+#include "statistics.hpp"
 
 namespace hmd::calib {
 
@@ -24,17 +25,12 @@ std::string LutBuildOptions::validate() const {
   return {};
 }
 
-namespace {
-
-/// The scene with its eye turned to `r`.
 sim::Scene posed(const sim::Scene& scene, const Rotation& r) {
   sim::Scene s = scene;
   s.eye.yaw = r.yaw_deg * std::numbers::pi / 180.0;
   s.eye.pitch = r.pitch_deg * std::numbers::pi / 180.0;
   return s;
 }
-
-}  // namespace
 
 Rotation lut_rotation(int i, int n, double max_eccentricity_deg, double phase) {
   // Vogel: radius ∝ √((i + ½) / n), angle i times the golden angle.
@@ -217,16 +213,13 @@ LutCheck check_gaze_lut(const sim::Scene& scene, const GazeLutIndex& lut, const 
     deg.push_back(p->view_error_deg);
     px.push_back(p->screen_error_px);
   }
-  const auto quantile = [](std::vector<double> v, double q) {
-    if (v.empty()) return 0.0;
-    std::sort(v.begin(), v.end());
-    return v[static_cast<std::size_t>(std::lround(q * static_cast<double>(v.size() - 1)))];
-  };
-  c.median_deg = quantile(deg, 0.5);
-  c.p95_deg = quantile(deg, 0.95);
-  c.max_deg = quantile(deg, 1.0);
-  c.median_px = quantile(px, 0.5);
-  c.max_px = quantile(px, 1.0);
+  std::sort(deg.begin(), deg.end());
+  std::sort(px.begin(), px.end());
+  c.median_deg = detail::rank_quantile(deg, 0.5);
+  c.p95_deg = detail::rank_quantile(deg, 0.95);
+  c.max_deg = detail::rank_quantile(deg, 1.0);
+  c.median_px = detail::rank_quantile(px, 0.5);
+  c.max_px = detail::rank_quantile(px, 1.0);
   return c;
 }
 

@@ -30,6 +30,8 @@ struct Rotation {
   double yaw_deg = 0.0, pitch_deg = 0.0;
 };
 Rotation lut_rotation(int i, int n, double max_eccentricity_deg, double phase = 0.0);
+/// The scene with its eye turned to `r` (yaw and pitch replaced).
+sim::Scene posed(const sim::Scene& scene, const Rotation& r);
 
 /// The table's sample for the scene's eye as posed, or nullopt with `why` when the pupil ellipse
 /// cannot be solved through the lens or the visual axis misses the lens or the display plane.

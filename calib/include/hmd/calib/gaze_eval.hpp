@@ -1,0 +1,68 @@
+// End-to-end gaze accuracy (Stengel et al. §7 T2): the eye is posed to look at held-out display
+// targets, its eye-camera frame is rendered with sensor noise, the paper's tracker finds the pupil,
+// the gaze LUT maps it to the screen, and the result is compared with the target.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "hmd/calib/gaze_lut.hpp"
+#include "hmd/calib/gaze_lut_build.hpp"
+#include "hmd/sim/scene.hpp"
+#include "hmd/sim/sensor.hpp"
+
+namespace hmd::calib {
+
+/// A rendered frame (sensor digital numbers) as the trackers' CV_32FC1 in [0, 1]: DN over full scale.
+cv::Mat frame_from_sensor(const sim::SensorImage& image);
+
+/// The optical-axis rotation whose visual axis reaches `target_px` on the display: Newton on
+/// trace_gaze_sample with a finite-difference Jacobian, from straight ahead, to 1e-3 px. nullopt
+/// when it does not converge (the target is not visible through the lens).
+std::optional<Rotation> rotation_for_target(const sim::Scene& scene, const Eigen::Vector2d& target_px,
+                                            const LutBuildOptions& options);
+
+struct GazeEvalOptions {
+  int targets = 30;  ///< display targets, on a grid over the part of the screen the table covers
+  int spp = 1;       ///< samples per pixel of each render
+  std::uint64_t seed = 1;
+  int threads = 0;      ///< render threads (0: every core)
+  LutBuildOptions lut;  ///< as the table was built (display wavelength, pupil points)
+  std::string validate() const;
+};
+
+struct GazeTarget {
+  Eigen::Vector2d target_px = Eigen::Vector2d::Zero();  ///< on the display
+  Rotation rotation;                                    ///< the eye's, solved
+  std::string state;                                    ///< the tracker's
+  std::optional<Eigen::Vector2d> pupil_px;              ///< tracked pupil centre
+  std::optional<Eigen::Vector2d> screen_px;             ///< through the LUT
+  bool inside = false;                                  ///< the pupil centre lies inside the table
+  double screen_error_px = 0.0;                         ///< ε_Screen
+  /// ε_Ang: the angle between the eye's true visual axis and the LUT's view vector at the tracked
+  /// pupil centre. The LUT's views come from rays traced through the lens, so this is the screen
+  /// error seen from the eye, with the eye-to-screen geometry found by ray tracing.
+  double angle_error_deg = 0.0;
+};
+
+struct GazeEvaluation {
+  std::vector<GazeTarget> targets;
+  int unreachable = 0;  ///< grid points no rotation reaches (outside the lens's view)
+  int lost = 0;         ///< frames in which the tracker found no pupil
+  double median_deg = 0.0, p95_deg = 0.0, max_deg = 0.0, median_px = 0.0, max_px = 0.0;  ///< tracked ones
+};
+
+/// `progress(done, total)` after each frame.
+GazeEvaluation evaluate_gaze(const sim::Scene& scene, const GazeLutIndex& lut, const GazeEvalOptions& options,
+                             const std::function<void(int, int)>& progress = {});
+
+/// The error over the display (the display's size, 8-bit RGB): each pixel coloured by the angular
+/// error of its nearest tracked target (green 0° → red at 1° and above), targets marked, lost ones
+/// in blue, the rest of the screen dark (like Stengel et al. Fig. 12).
+cv::Mat draw_gaze_errors(const GazeEvaluation& evaluation, int width_px, int height_px);
+
+}  // namespace hmd::calib

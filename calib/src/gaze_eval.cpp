@@ -1,0 +1,199 @@
+#include "hmd/calib/gaze_eval.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include <opencv2/imgproc.hpp>
+
+#include "hmd/calib/eye_image.hpp"
+#include "hmd/calib/pupil.hpp"
+#include "hmd/optics/error.hpp"
+#include "hmd/sim/lens_mask.hpp"
+#include "hmd/sim/renderer.hpp"
+#include "statistics.hpp"
+
+namespace hmd::calib {
+namespace {
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+/// Display targets: the smallest k × k grid over the bounding box of the table's screen points
+/// (clipped to the panel, 5 % in from each side) with at least `count` points inside the hull of
+/// those screen points; all of its points inside the hull.
+std::vector<Eigen::Vector2d> target_grid(const GazeLut& lut, int count) {
+  std::vector<cv::Point2f> screen;
+  for (const GazeLutSample& s : lut.samples)
+    screen.emplace_back(static_cast<float>(s.screen_px.x()), static_cast<float>(s.screen_px.y()));
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(screen, hull);
+  const cv::Rect2f box = cv::boundingRect(hull);
+  const double x0 = std::max(0.0, static_cast<double>(box.x)), y0 = std::max(0.0, static_cast<double>(box.y));
+  const double x1 = std::min(lut.screen_px[0] - 1.0, static_cast<double>(box.x + box.width));
+  const double y1 = std::min(lut.screen_px[1] - 1.0, static_cast<double>(box.y + box.height));
+  const double mx = 0.05 * (x1 - x0), my = 0.05 * (y1 - y0);
+  for (int k = std::max(2, static_cast<int>(std::sqrt(count))); k < 200; ++k) {
+    std::vector<Eigen::Vector2d> inside;
+    for (int j = 0; j < k; ++j)
+      for (int i = 0; i < k; ++i) {
+        const Eigen::Vector2d p(x0 + mx + (x1 - x0 - 2 * mx) * i / (k - 1),
+                                y0 + my + (y1 - y0 - 2 * my) * j / (k - 1));
+        if (cv::pointPolygonTest(hull, cv::Point2f(static_cast<float>(p.x()), static_cast<float>(p.y())),
+                                 false) > 0)
+          inside.push_back(p);
+      }
+    if (static_cast<int>(inside.size()) >= count) return inside;
+  }
+  return {};
+}
+
+}  // namespace
+
+cv::Mat frame_from_sensor(const sim::SensorImage& image) {
+  cv::Mat f(image.height, image.width, CV_32FC1);
+  const double full = (1 << image.bits) - 1;
+  for (int i = 0; i < image.width * image.height; ++i)
+    f.ptr<float>()[i] = static_cast<float>(image.dn[static_cast<std::size_t>(i)] / full);
+  return f;
+}
+
+std::optional<Rotation> rotation_for_target(const sim::Scene& scene, const Eigen::Vector2d& target_px,
+                                            const LutBuildOptions& options) {
+  const auto screen = [&](const Eigen::Vector2d& q) -> std::optional<Eigen::Vector2d> {
+    std::string why;
+    const auto s = trace_gaze_sample(posed(scene, {q.x(), q.y()}), options, why);
+    return s ? std::optional<Eigen::Vector2d>(s->screen_px) : std::nullopt;
+  };
+  Eigen::Vector2d q = Eigen::Vector2d::Zero();  // yaw, pitch in degrees
+  for (int iteration = 0; iteration < 30; ++iteration) {
+    const std::optional<Eigen::Vector2d> s = screen(q);
+    if (!s) return std::nullopt;
+    const Eigen::Vector2d residual = *s - target_px;
+    if (residual.norm() < 1e-3) return Rotation{q.x(), q.y()};
+    constexpr double kStep = 1e-3;  // deg
+    Eigen::Matrix2d jacobian;
+    for (int k = 0; k < 2; ++k) {
+      Eigen::Vector2d dq = q;
+      dq[k] += kStep;
+      const std::optional<Eigen::Vector2d> sk = screen(dq);
+      if (!sk) return std::nullopt;
+      jacobian.col(k) = (*sk - *s) / kStep;
+    }
+    Eigen::Vector2d step = -jacobian.fullPivLu().solve(residual);
+    if (!step.allFinite()) return std::nullopt;
+    if (step.norm() > 5.0) step *= 5.0 / step.norm();  // stay near where the map was linearised
+    q += step;
+  }
+  return std::nullopt;
+}
+
+std::string GazeEvalOptions::validate() const {
+  if (targets < 1) return "targets must be at least 1";
+  if (spp < 1) return "spp must be at least 1";
+  if (threads < 0) return "threads must be 0 (every core) or more";
+  return lut.validate();
+}
+
+GazeEvaluation evaluate_gaze(const sim::Scene& scene, const GazeLutIndex& lut, const GazeEvalOptions& options,
+                             const std::function<void(int, int)>& progress) {
+  if (const std::string why = options.validate(); !why.empty()) throw InputError("eval gaze: " + why);
+  const std::vector<Eigen::Vector2d> grid = target_grid(lut.lut(), options.targets);
+  if (grid.empty()) throw InputError("eval gaze: the table's screen points span no area to put targets in");
+  std::vector<std::uint8_t> mask_bytes = sim::compute_lens_mask(scene);
+  const cv::Mat mask =
+      cv::Mat(scene.camera.intrinsics.height, scene.camera.intrinsics.width, CV_8UC1, mask_bytes.data()) != 0;
+  TrackerOptions tracker;
+  tracker.eye_center_px = lens_mask_centroid(mask);
+  GazeEvaluation out;
+  std::vector<double> deg, px;
+  for (std::size_t i = 0; i < grid.size(); ++i) {
+    const std::optional<Rotation> r = rotation_for_target(scene, grid[i], options.lut);
+    if (!r) {
+      ++out.unreachable;
+      if (progress) progress(static_cast<int>(i) + 1, static_cast<int>(grid.size()));
+      continue;
+    }
+    const sim::Scene s = posed(scene, *r);
+    sim::RenderOptions ro;
+    ro.spp = options.spp;
+    ro.seed = options.seed + i;
+    ro.threads = options.threads;
+    const sim::RenderResult rendered = sim::render(s, ro);
+    const cv::Mat frame = frame_from_sensor(sim::expose(s, rendered.radiance, options.seed + i));
+    const PupilResult tracked = track_pupil(frame, mask, tracker);
+    GazeTarget t;
+    t.target_px = grid[i];
+    t.rotation = *r;
+    t.state = to_string(tracked.state);
+    if (tracked.ellipse) {
+      t.pupil_px = tracked.ellipse->center;
+      const GazeLutIndex::Result q = lut.query(*t.pupil_px);
+      t.screen_px = q.screen_px;
+      t.inside = q.inside;
+      t.screen_error_px = (q.screen_px - grid[i]).norm();
+      const Eigen::Vector3d truth = s.eye.visual_axis_in_hmd();
+      t.angle_error_deg = std::atan2(q.view.cross(truth).norm(), q.view.dot(truth)) * kDeg;
+      deg.push_back(t.angle_error_deg);
+      px.push_back(t.screen_error_px);
+    } else {
+      ++out.lost;
+    }
+    out.targets.push_back(t);
+    if (progress) progress(static_cast<int>(i) + 1, static_cast<int>(grid.size()));
+  }
+  std::sort(deg.begin(), deg.end());
+  std::sort(px.begin(), px.end());
+  out.median_deg = detail::rank_quantile(deg, 0.5);
+  out.p95_deg = detail::rank_quantile(deg, 0.95);
+  out.max_deg = detail::rank_quantile(deg, 1.0);
+  out.median_px = detail::rank_quantile(px, 0.5);
+  out.max_px = detail::rank_quantile(px, 1.0);
+  return out;
+}
+
+cv::Mat draw_gaze_errors(const GazeEvaluation& e, int width_px, int height_px) {
+  cv::Mat rgb(height_px, width_px, CV_8UC3, cv::Scalar(20, 20, 20));
+  std::vector<const GazeTarget*> tracked;
+  for (const GazeTarget& t : e.targets)
+    if (t.screen_px) tracked.push_back(&t);
+  const auto colour = [](double deg) {
+    const double f = std::min(deg / 1.0, 1.0);
+    return cv::Vec3b(static_cast<std::uint8_t>(255 * f), static_cast<std::uint8_t>(255 * (1 - f)), 0);
+  };
+  if (!tracked.empty()) {
+    // Nearest-target colouring within the targets' grid spacing of some target.
+    double spacing = std::numeric_limits<double>::infinity();
+    for (const GazeTarget* a : tracked)
+      for (const GazeTarget* b : tracked)
+        if (a != b) spacing = std::min(spacing, (a->target_px - b->target_px).norm());
+    if (!std::isfinite(spacing)) spacing = 0.1 * std::min(width_px, height_px);
+    for (int y = 0; y < height_px; ++y)
+      for (int x = 0; x < width_px; ++x) {
+        const Eigen::Vector2d p(x, y);
+        const GazeTarget* best = nullptr;
+        double d = std::numeric_limits<double>::infinity();
+        for (const GazeTarget* t : tracked)
+          if (const double dt = (t->target_px - p).norm(); dt < d) {
+            d = dt;
+            best = t;
+          }
+        if (d <= spacing) rgb.at<cv::Vec3b>(y, x) = colour(best->angle_error_deg);
+      }
+  }
+  for (const GazeTarget& t : e.targets) {
+    const cv::Point c(static_cast<int>(std::lround(t.target_px.x())),
+                      static_cast<int>(std::lround(t.target_px.y())));
+    if (!t.screen_px) {
+      cv::circle(rgb, c, 6, cv::Scalar(40, 80, 255), -1, cv::LINE_AA);
+      continue;
+    }
+    cv::drawMarker(rgb, c, cv::Scalar(255, 255, 255), cv::MARKER_CROSS, 9, 1, cv::LINE_AA);
+    const cv::Point m(static_cast<int>(std::lround(t.screen_px->x())),
+                      static_cast<int>(std::lround(t.screen_px->y())));
+    cv::line(rgb, c, m, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  }
+  return rgb;
+}
+
+}  // namespace hmd::calib
