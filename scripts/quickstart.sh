@@ -4,7 +4,8 @@
 # default headset for three gaze directions, each with its mask and exact labels
 # (out/render-yaw*/image.png, radiance.exr, mask.png, labels.json); the lens mask; and the paper's
 # pupil tracker on those frames (out/track.jsonl, overlays out/overlay/*.png) scored against their
-# labels; and the pupil-to-screen LUT (out/gaze.lut) with its picture and interpolation error
+# labels; the pupil-to-screen LUTs of both eyes (out/gaze.lut, out/gaze_left.lut), the right one
+# with its picture and interpolation error
 # (out/lut.png); and the end-to-end gaze error on rendered targets (out/gaze_eval/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,3 +24,4 @@ done
 ./build/hmdsim lut build scenes/stengel2015.json -o out/gaze.lut
 ./build/hmdsim lut inspect out/gaze.lut -o out/lut.png --headset scenes/stengel2015.json --check 400
 ./build/hmdsim eval gaze scenes/stengel2015.json --lut out/gaze.lut -o out/gaze_eval
+./build/hmdsim lut build scenes/stengel2015-left.json -o out/gaze_left.lut

@@ -176,6 +176,7 @@ expect_ok lut_query '"inside": true' lut query "$tmp/gaze.lut" --pupil-px 342,23
 expect_ok lut_query_outside '"inside": false' lut query "$tmp/gaze.lut" --pupil-px 5,5 --json
 expect_ok lut_inspect '"median_deg"' lut inspect "$tmp/gaze.lut" -o "$tmp/lut.png" --headset "$headset" --check 50 --json
 check lut_png $(( $(head -c 4 "$tmp/lut.png" | od -An -c | tr -d ' ' | grep -c PNG) != 1 )) "no PNG written"
+expect_ok lut_build_left '"eye": "left"' lut build "$src/scenes/stengel2015-left.json" --eye left -o "$tmp/left.lut" --samples 100 --json
 expect_error lut_wrong_eye 2 'models the right eye, not the left' lut build "$headset" -o "$tmp/x.lut" --eye left
 expect_error lut_few_samples 2 'samples must be at least 3' lut build "$headset" -o "$tmp/x.lut" --samples 2
 check lut_no_output $(( $(ls "$tmp"/x.lut* 2>/dev/null | wc -l) != 0 )) "a failed build left a file"

@@ -312,3 +312,29 @@ TEST(GazeEval, RenderedTargetsTrackThroughTheTableToTheScreen) {
 
 }  // namespace
 }  // namespace hmd::calib
+
+namespace hmd::calib {
+namespace {
+
+TEST(GazeLutBuild, TheLeftEyeSceneIsTheRightOneMirrored) {
+  // scenes/stengel2015-left.json mirrors the headset in x = 0. An eye turned by (yaw, pitch) on the
+  // right maps to (−yaw, pitch) on the left, kappa (nasal) included: the camera image and the display
+  // point mirror about the images' vertical centre lines, x → (W − 1) − x (pixel centres at integers).
+  const sim::Scene left = sim::load_scene_file(test::source_path("scenes/stengel2015-left.json"));
+  const LutBuildOptions o;
+  for (const Rotation& r : {Rotation{0.0, 0.0}, Rotation{12.0, -7.0}, Rotation{-15.0, 10.0}}) {
+    std::string why;
+    const auto a = trace_gaze_sample(posed(bundled(), r), o, why);
+    const auto b = trace_gaze_sample(posed(left, {-r.yaw_deg, r.pitch_deg}), o, why);
+    ASSERT_TRUE(a && b) << why;
+    EXPECT_NEAR(b->pupil_px.x(), 639.0 - a->pupil_px.x(), 1e-6);
+    EXPECT_NEAR(b->pupil_px.y(), a->pupil_px.y(), 1e-6);
+    EXPECT_NEAR(b->screen_px.x(), 639.0 - a->screen_px.x(), 1e-6);
+    EXPECT_NEAR(b->screen_px.y(), a->screen_px.y(), 1e-6);
+    EXPECT_NEAR(b->view.x(), -a->view.x(), 1e-12);
+  }
+  EXPECT_EQ(build_gaze_lut(left, 0, {}).eye, LutEye::kLeft);
+}
+
+}  // namespace
+}  // namespace hmd::calib
