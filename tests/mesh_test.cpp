@@ -108,6 +108,28 @@ TEST(Mesh, BlendedLidsStayOnTheirSphere) {
   EXPECT_GT(moved, 2.0);  // the blend did move the lids
 }
 
+TEST(Mesh, SetGazeMovesTheLidsAsLoadingAtThatGazeDoes) {
+  // sim::set_gaze on a loaded scene gives the lids (and albedos) that loading with the gaze gives.
+  Scene turned = load_scene_file(kScene, {"eye.eyelid_openness=0.7", "eye.skin_albedo=0.4"});
+  set_gaze(turned, 0.2, -0.3);
+  const Scene loaded = load_scene_file(
+      kScene, {"eye.eyelid_openness=0.7", "eye.skin_albedo=0.4", "eye.yaw_deg=11.459155902616465",
+               "eye.pitch_deg=-17.188733853924695"});  // 0.2 and −0.3 rad
+  EXPECT_NEAR(turned.eye.yaw, loaded.eye.yaw, 1e-15);
+  EXPECT_NEAR(turned.eye.pitch, loaded.eye.pitch, 1e-15);
+  ASSERT_EQ(turned.eye.eyelids.size(), loaded.eye.eyelids.size());
+  double moved = 0.0;
+  const Scene rest = load_scene_file(kScene, {"eye.eyelid_openness=0.7"});
+  for (size_t m = 0; m < loaded.eye.eyelids.size(); ++m) {
+    EXPECT_EQ(turned.eye.eyelids[m].albedo, loaded.eye.eyelids[m].albedo);
+    for (size_t i = 0; i < loaded.eye.eyelids[m].positions.size(); ++i) {
+      EXPECT_LT((turned.eye.eyelids[m].positions[i] - loaded.eye.eyelids[m].positions[i]).norm(), 1e-12);
+      moved = std::max(moved, (turned.eye.eyelids[m].positions[i] - rest.eye.eyelids[m].positions[i]).norm());
+    }
+  }
+  EXPECT_GT(moved, 1.0);  // the lids did follow the gaze down
+}
+
 TEST(Mesh, AClosedEyeHidesThePupilAndEveryGlint) {
   const Scene s = load_scene_file(kScene, {"eye.eyelid_openness=0"});
   const RenderGeometry geometry(s);

@@ -60,9 +60,10 @@ cv::Mat frame_from_sensor(const sim::SensorImage& image) {
 
 std::optional<Rotation> rotation_for_target(const sim::Scene& scene, const Eigen::Vector2d& target_px,
                                             const LutBuildOptions& options) {
+  const sim::Scene optics = without_eyelids(scene);
   const auto screen = [&](const Eigen::Vector2d& q) -> std::optional<Eigen::Vector2d> {
     std::string why;
-    const auto s = trace_gaze_sample(posed(scene, {q.x(), q.y()}), options, why);
+    const auto s = trace_gaze_sample(posed(optics, {q.x(), q.y()}), options, why);
     return s ? std::optional<Eigen::Vector2d>(s->screen_px) : std::nullopt;
   };
   Eigen::Vector2d q = Eigen::Vector2d::Zero();  // yaw, pitch in degrees

@@ -12,6 +12,7 @@
 #include "hmd/optics/chain.hpp"
 #include "hmd/optics/error.hpp"
 #include "hmd/sim/labels.hpp"
+#include "hmd/sim/scene_file.hpp"
 #include "statistics.hpp"
 
 namespace hmd::calib {
@@ -27,8 +28,14 @@ std::string LutBuildOptions::validate() const {
 
 sim::Scene posed(const sim::Scene& scene, const Rotation& r) {
   sim::Scene s = scene;
-  s.eye.yaw = r.yaw_deg * std::numbers::pi / 180.0;
-  s.eye.pitch = r.pitch_deg * std::numbers::pi / 180.0;
+  sim::set_gaze(s, r.yaw_deg * std::numbers::pi / 180.0, r.pitch_deg * std::numbers::pi / 180.0);
+  return s;
+}
+
+sim::Scene without_eyelids(const sim::Scene& scene) {
+  sim::Scene s = scene;
+  s.eye.eyelids.clear();
+  s.eye.eyelids_file.clear();
   return s;
 }
 
@@ -132,11 +139,12 @@ GazeLut build_gaze_lut(const sim::Scene& scene, std::uint64_t headset_hash, cons
   if (const std::string why = options.validate(); !why.empty()) throw InputError("lut build: " + why);
   const auto t0 = std::chrono::steady_clock::now();
   const int n = options.samples;
+  const sim::Scene optics = without_eyelids(scene);
   std::vector<std::optional<GazeLutSample>> traced(static_cast<std::size_t>(n));
   std::vector<std::string> why(static_cast<std::size_t>(n));
   tbb::parallel_for(0, n, [&](int i) {
     traced[static_cast<std::size_t>(i)] =
-        trace_gaze_sample(posed(scene, lut_rotation(i, n, options.max_eccentricity_deg)), options,
+        trace_gaze_sample(posed(optics, lut_rotation(i, n, options.max_eccentricity_deg)), options,
                           why[static_cast<std::size_t>(i)]);
   });
   GazeLut lut;
@@ -182,11 +190,12 @@ LutCheck check_gaze_lut(const sim::Scene& scene, const GazeLutIndex& lut, const 
                         int count) {
   if (const std::string why = options.validate(); !why.empty()) throw InputError("lut check: " + why);
   if (count < 1) throw InputError("lut check: the number of held-out rotations must be at least 1");
+  const sim::Scene optics = without_eyelids(scene);
   std::vector<std::optional<LutCheckPoint>> traced(static_cast<std::size_t>(count));
   tbb::parallel_for(0, count, [&](int i) {
     const Rotation r = lut_rotation(i, count, options.max_eccentricity_deg, 1.0);
     std::string why;
-    const std::optional<GazeLutSample> truth = trace_gaze_sample(posed(scene, r), options, why);
+    const std::optional<GazeLutSample> truth = trace_gaze_sample(posed(optics, r), options, why);
     if (!truth) return;
     const GazeLutIndex::Result q = lut.query(truth->pupil_px);
     LutCheckPoint p;

@@ -15,6 +15,26 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
+/// The eye's lid meshes at its openness and pitch: closed by the "closed" morph target, following
+/// vertical gaze by "gaze_up_30" (per 30°) in proportion to the openness (a closed lid stays closed
+/// whatever the gaze).
+std::vector<TriangleMesh> blended_eyelids(const Eye& eye) {
+  std::vector<TriangleMesh> lids =
+      load_gltf(eye.eyelids_file, {{"closed", 1.0 - eye.eyelid_openness},
+                                   {"gaze_up_30", eye.eyelid_openness * eye.pitch / (30.0 * kDeg)}});
+  // glTF blends morph targets linearly, which pulls a vertex on the lid sphere inside it along the
+  // chord (by about 0.5 mm half way between open and closed), so a half-closed lid dipped into the
+  // cornea, which showed through it above the margin. Every vertex goes back to its rest distance
+  // from the eye centre, so that blends move along the sphere.
+  const std::vector<TriangleMesh> rest = load_gltf(eye.eyelids_file, {{"closed", 0.0}, {"gaze_up_30", 0.0}});
+  for (size_t m = 0; m < lids.size() && m < rest.size(); ++m)
+    for (size_t i = 0; i < lids[m].positions.size() && i < rest[m].positions.size(); ++i) {
+      Vec3& p = lids[m].positions[i];
+      if (p.norm() > 0.0) p *= rest[m].positions[i].norm() / p.norm();
+    }
+  return lids;
+}
+
 Vec3 read_vec3(ObjectReader& r, const std::string& key) {
   const std::vector<double> v = r.numbers(key);
   if (v.size() != 3) r.fail(key, "expected 3 numbers [x, y, z]");
@@ -165,22 +185,7 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
   if (!(eye.retro_lobe >= 0.1 * kDeg)) r.fail("retro_lobe_deg", "retro_lobe_deg must lie within [0.1, 60]");
   if (r.has("eyelids")) {
     eye.eyelids_file = relative_file(doc, r, "eyelids", "glTF file");
-    // The lids close by their "closed" target and follow vertical gaze by "gaze_up_30" (per 30°) in
-    // proportion to their openness: a closed lid stays closed whatever the gaze.
-    eye.eyelids =
-        load_gltf(eye.eyelids_file, {{"closed", 1.0 - eye.eyelid_openness},
-                                     {"gaze_up_30", eye.eyelid_openness * eye.pitch / (30.0 * kDeg)}});
-    // glTF blends morph targets linearly, which pulls a vertex on the lid sphere inside it along the
-    // chord (by about 0.5 mm half way between open and closed), so a half-closed lid dipped into the
-    // cornea, which showed through it above the margin. Every vertex goes back to its rest distance
-    // from the eye centre, so that blends move along the sphere.
-    const std::vector<TriangleMesh> rest =
-        load_gltf(eye.eyelids_file, {{"closed", 0.0}, {"gaze_up_30", 0.0}});
-    for (size_t m = 0; m < eye.eyelids.size() && m < rest.size(); ++m)
-      for (size_t i = 0; i < eye.eyelids[m].positions.size() && i < rest[m].positions.size(); ++i) {
-        Vec3& p = eye.eyelids[m].positions[i];
-        if (p.norm() > 0.0) p *= rest[m].positions[i].norm() / p.norm();
-      }
+    eye.eyelids = blended_eyelids(eye);
   }
   if (r.has("skin_albedo")) {
     const double skin_albedo = fraction(r, "skin_albedo", 0.5);
@@ -490,6 +495,16 @@ std::vector<ExtraMesh> read_meshes(const JsonDocument& doc, ObjectReader& parent
 }
 
 }  // namespace
+
+void set_gaze(Scene& scene, double yaw, double pitch) {
+  Eye& eye = scene.eye;
+  eye.yaw = yaw;
+  eye.pitch = pitch;
+  if (eye.eyelids_file.empty()) return;
+  std::vector<TriangleMesh> lids = blended_eyelids(eye);
+  for (size_t m = 0; m < lids.size() && m < eye.eyelids.size(); ++m) lids[m].albedo = eye.eyelids[m].albedo;
+  eye.eyelids = std::move(lids);
+}
 
 Scene load_scene_file(const std::string& path, const std::vector<std::string>& overrides) {
   JsonDocument doc = JsonDocument::from_file(path);

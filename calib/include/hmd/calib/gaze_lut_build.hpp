@@ -30,8 +30,11 @@ struct Rotation {
   double yaw_deg = 0.0, pitch_deg = 0.0;
 };
 Rotation lut_rotation(int i, int n, double max_eccentricity_deg, double phase = 0.0);
-/// The scene with its eye turned to `r` (yaw and pitch replaced).
+/// The scene with its eye turned to `r` and the eyelids following (sim::set_gaze).
 sim::Scene posed(const sim::Scene& scene, const Rotation& r);
+/// The scene without its eyelids: what trace_gaze_sample needs (the table's optics do not involve
+/// the lids), and posing it is cheap (no lid mesh to blend again).
+sim::Scene without_eyelids(const sim::Scene& scene);
 
 /// The table's sample for the scene's eye as posed, or nullopt with `why` when the pupil ellipse
 /// cannot be solved through the lens or the visual axis misses the lens or the display plane.

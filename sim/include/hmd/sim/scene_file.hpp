@@ -15,4 +15,9 @@ inline constexpr const char* kSceneFormat = "hmdsim.scene/1";
 /// validation, so an override error names the override, not the file.
 Scene load_scene_file(const std::string& path, const std::vector<std::string>& overrides = {});
 
+/// Turns the scene's eye to (yaw, pitch) (rad) with its eyelids following the gaze, as loading the
+/// scene with those values would (the eyelid mesh is blended again from its glTF file). Loops that
+/// pose one scene many times use this instead of reloading it.
+void set_gaze(Scene& scene, double yaw, double pitch);
+
 }  // namespace hmd::sim
