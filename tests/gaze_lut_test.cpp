@@ -61,6 +61,24 @@ GazeLut grid_lut(int n) {
 
 using test::error_of;
 
+/// CRC-32 (IEEE) bit by bit, independent of the reader's table-driven one.
+std::uint32_t crc32_bitwise(const std::string& bytes, std::size_t from) {
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = from; i < bytes.size(); ++i) {
+    c ^= static_cast<std::uint8_t>(bytes[i]);
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+  }
+  return ~c;
+}
+
+/// The bytes with their CRC field (offset 12) recomputed, to forge valid-checksum damage.
+std::string with_crc(std::string bytes) {
+  const std::uint32_t sum = crc32_bitwise(bytes, 16);
+  for (int i = 0; i < 4; ++i)
+    bytes[12 + static_cast<std::size_t>(i)] = static_cast<char>((sum >> (8 * i)) & 0xFFu);
+  return bytes;
+}
+
 TEST(GazeLut, BarycentricInterpolationReproducesAnAffineMapExactly) {
   const GazeLutIndex index(grid_lut(12));
   sim::Rng rng(3, 1);
@@ -179,6 +197,14 @@ TEST(GazeLut, EachKindOfDamageHasItsOwnMessage) {
   EXPECT_TRUE(has(message(corrupt), "checksum"));
   EXPECT_TRUE(has(message(good + "xyz"), "3 bytes after the end"));
   EXPECT_TRUE(has(message(good, 42), "not for this headset"));
+  // The stored checksum is the CRC-32 of everything after it (the bitwise reference gives the
+  // standard check value CBF43926 for "123456789").
+  EXPECT_EQ(crc32_bitwise("123456789", 0), 0xCBF43926u);
+  EXPECT_EQ(good.substr(12, 4), with_crc(good).substr(12, 4));
+  // Other units, with a valid checksum: refused by name.
+  std::string units = good;
+  units[72] = 'Q';  // the first byte of the units text
+  EXPECT_TRUE(has(message(with_crc(units)), "its units are \"Qupil_px")) << message(with_crc(units));
   // Bad contents are refused when writing, with the same checks as reading.
   GazeLut bad_index = lut;
   bad_index.triangles[0][2] = 99;

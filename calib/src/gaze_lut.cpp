@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <string_view>
 
 #include "hmd/optics/error.hpp"
 
@@ -16,7 +17,11 @@ namespace {
 
 constexpr char kMagic[8] = {'H', 'M', 'D', 'G', 'L', 'U', 'T', '\0'};
 constexpr std::uint32_t kVersion = 1;
-constexpr std::size_t kHeaderBytes = 68;  // magic … the sampling text's length (docs/lut-format.md)
+constexpr std::size_t kHeaderBytes = 72;  // magic … the two texts' lengths (docs/lut-format.md)
+/// The units of version 1, recorded in every file and checked on reading.
+constexpr std::string_view kUnits =
+    "pupil_px: eye-camera px, centres at integers; screen_px: display px, centres at integers, y down; "
+    "view: unit vector, HMD frame; wavelength: nm";
 constexpr std::size_t kSampleBytes = 7 * 8;
 constexpr std::size_t kTriangleBytes = 3 * 4;
 constexpr double kUnitTolerance = 1e-9;  // |view| − 1 allowed (the writer normalises in double)
@@ -118,7 +123,9 @@ std::string encode_gaze_lut(const GazeLut& lut) {
   for (std::uint32_t v : lut.screen_px) put<std::uint32_t>(out, v);
   put<std::uint32_t>(out, static_cast<std::uint32_t>(lut.samples.size()));
   put<std::uint32_t>(out, static_cast<std::uint32_t>(lut.triangles.size()));
+  put<std::uint32_t>(out, static_cast<std::uint32_t>(kUnits.size()));
   put<std::uint32_t>(out, static_cast<std::uint32_t>(lut.sampling.size()));
+  out += kUnits;
   out += lut.sampling;
   for (const GazeLutSample& s : lut.samples)
     for (double v : {s.pupil_px.x(), s.pupil_px.y(), s.screen_px.x(), s.screen_px.y(), s.view.x(), s.view.y(),
@@ -148,8 +155,9 @@ GazeLut decode_gaze_lut(const std::string& bytes, const std::string& source,
          std::to_string(kVersion));
   if (bytes.size() < kHeaderBytes) short_header();
   const auto samples = get<std::uint32_t>(bytes, 56), triangles = get<std::uint32_t>(bytes, 60);
-  const auto text = get<std::uint32_t>(bytes, 64);
-  const std::size_t expected = kHeaderBytes + static_cast<std::size_t>(text) + samples * kSampleBytes +
+  const auto units = get<std::uint32_t>(bytes, 64), text = get<std::uint32_t>(bytes, 68);
+  const std::size_t expected = kHeaderBytes + static_cast<std::size_t>(units) +
+                               static_cast<std::size_t>(text) + samples * kSampleBytes +
                                static_cast<std::size_t>(triangles) * kTriangleBytes;
   if (bytes.size() < expected)
     fail("truncated: " + std::to_string(bytes.size()) + " bytes, the header's counts need " +
@@ -165,6 +173,10 @@ GazeLut decode_gaze_lut(const std::string& bytes, const std::string& source,
   lut.camera_px = {get<std::uint32_t>(bytes, 40), get<std::uint32_t>(bytes, 44)};
   lut.screen_px = {get<std::uint32_t>(bytes, 48), get<std::uint32_t>(bytes, 52)};
   std::size_t at = kHeaderBytes;
+  if (const std::string u = bytes.substr(at, units); u != kUnits)
+    fail("its units are \"" + u + "\"; version " + std::to_string(kVersion) + " means \"" +
+         std::string(kUnits) + "\"");
+  at += units;
   lut.sampling = bytes.substr(at, text);
   at += text;
   lut.samples.resize(samples);
@@ -201,7 +213,7 @@ GazeLut read_gaze_lut(const std::string& path, std::optional<std::uint64_t> expe
 std::string gaze_lut_csv(const GazeLut& lut) {
   std::ostringstream out;
   out.precision(17);
-  out << "# hmdsim gaze LUT, format version " << kVersion << "; eye "
+  out << "# hmdsim gaze LUT, format version " << kVersion << " (" << kUnits << "); eye "
       << (lut.eye == LutEye::kLeft ? "left" : "right") << "; headset " << hex(lut.headset_hash)
       << "; wavelength_nm " << lut.wavelength_nm << "; camera " << lut.camera_px[0] << "x" << lut.camera_px[1]
       << " px; screen " << lut.screen_px[0] << "x" << lut.screen_px[1] << " px; sampling: " << lut.sampling
