@@ -1,5 +1,5 @@
 add_executable(hmdsim main.cpp cli_util.cpp optics_commands.cpp render_commands.cpp scene_commands.cpp
-                      track_commands.cpp lut_commands.cpp)
+                      track_commands.cpp lut_commands.cpp calibrate_commands.cpp)
 target_link_libraries(hmdsim PRIVATE hmd::optics hmd::sim hmd::calib CLI11::CLI11 hmd_warnings)
 target_compile_definitions(hmdsim PRIVATE HMDSIM_VERSION="${PROJECT_VERSION}")
 # The executable sits at the top of the build tree: ./build/hmdsim.

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include "hmd/optics/error.hpp"
+#include "calibrate_commands.hpp"
 #include "lut_commands.hpp"
 #include "optics_commands.hpp"
 #include "render_commands.hpp"
@@ -19,6 +20,7 @@ int main(int argc, char** argv) {
   hmd::app::add_render_commands(app);
   hmd::app::add_track_commands(app);
   hmd::app::add_lut_commands(app);
+  hmd::app::add_calibrate_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

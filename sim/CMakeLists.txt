@@ -1,5 +1,6 @@
 # hmd::sim: file formats and (from the renderer issue on) the scene, Embree renderer and sensor.
 add_library(hmd_sim
+  src/capture_set.cpp
   src/image_io.cpp
   src/iris_lighting.cpp
   src/json_reader.cpp
@@ -7,6 +8,7 @@ add_library(hmd_sim
   src/lens_mask.cpp
   src/mesh.cpp
   src/output.cpp
+  src/point_cloud.cpp
   src/render_geometry.cpp
   src/render_job.cpp
   src/renderer.cpp
@@ -14,7 +16,8 @@ add_library(hmd_sim
   src/scene_file.cpp
   src/sensor.cpp
   src/surface_lighting.cpp
-  src/system_file.cpp)
+  src/system_file.cpp
+  src/target_capture.cpp)
 add_library(hmd::sim ALIAS hmd_sim)
 target_include_directories(hmd_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hmd_sim PUBLIC hmd::optics nlohmann_json::nlohmann_json

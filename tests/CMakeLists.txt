@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(Ceres 2 REQUIRED)  # the calibration tests check Ceres cost functions directly
 include(GoogleTest)
 
 add_executable(hmd_tests
@@ -14,8 +15,9 @@ add_executable(hmd_tests
   render_test.cpp
   mesh_test.cpp
   tracking_test.cpp
-  gaze_lut_test.cpp)
-target_link_libraries(hmd_tests PRIVATE hmd::optics hmd::sim hmd::calib GTest::gtest_main hmd_warnings)
+  gaze_lut_test.cpp
+  calibration_test.cpp)
+target_link_libraries(hmd_tests PRIVATE hmd::optics hmd::sim hmd::calib Ceres::ceres GTest::gtest_main hmd_warnings)
 target_compile_definitions(hmd_tests PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(hmd_tests DISCOVERY_TIMEOUT 60)
 

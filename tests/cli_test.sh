@@ -193,5 +193,37 @@ expect_error eval_gaze_targets 2 'eval gaze: targets must be at least 1' eval ga
 expect_error eval_gaze_bad_lut 2 'short.lut: truncated' eval gaze "$headset" --lut "$tmp/short.lut"
 expect_error lut_check_needs_headset 2 '--check: give --headset' lut inspect "$tmp/gaze.lut" -o "$tmp/y.png" --check 5
 
+# Calibration step 1: the eye camera (docs/calibration.md).
+"$hmdsim" capture camera "$headset" -o "$tmp/cap" --views 6 -q \
+  --set 'headset.camera.distortion={"k1":-0.1,"p1":0.001}' >/dev/null 2>"$tmp/err"
+check capture_camera $? "capture camera failed: $(cat "$tmp/err")"
+check capture_camera_files $(( $(ls "$tmp"/cap/view_*.png | wc -l) != 6 )) "want 6 views"
+expect_ok calibrate_camera '"error_vs_truth"' calibrate camera "$tmp/cap" -o "$tmp/camera.json" --overlay "$tmp/cap_overlay" --json
+check calibrate_camera_file $(( $(grep -c '"fx"' "$tmp/camera.json") < 1 )) "camera.json has no intrinsics"
+check calibrate_camera_overlay $(( $(ls "$tmp"/cap_overlay/view_*.png | wc -l) < 3 )) "overlays missing"
+expect_ok calibrate_camera_images '"rms_px"' calibrate camera "$tmp"/cap/view_0[0-5].png --pattern circles --grid 11x8 --pitch-mm 3.5 --json
+oiiotool --create 640x480 1 -d uint8 -o "$tmp/black.png" && cp "$tmp/black.png" "$tmp/black2.png" && cp "$tmp/black.png" "$tmp/black3.png"
+expect_error calibrate_camera_black 2 'the 11x8 circle grid was found in 0 of 3 images' calibrate camera "$tmp"/black*.png -o "$tmp/none.json"
+oiiotool --create 320x240 1 -d uint8 -o "$tmp/small.png"
+expect_error calibrate_camera_size 2 'small.png: 320x240 px, but the first image is 640x480' calibrate camera "$tmp/cap/view_00.png" "$tmp/small.png" -o "$tmp/none.json"
+expect_error calibrate_camera_grid 2 '--grid: expected COLUMNSxROWS' calibrate camera "$tmp/cap/view_00.png" --grid 9by6
+expect_error calibrate_camera_set_flags 2 'capture.json gives the target' calibrate camera "$tmp/cap" --grid 9x6
+expect_error calibrate_camera_parity 2 'one odd and one even' calibrate camera "$tmp/cap/view_00.png" --pattern checkerboard --grid 8x6
+expect_error calibrate_camera_missing 2 'nothing.png' calibrate camera "$tmp/nothing.png" "$tmp/cap/view_00.png" "$tmp/cap/view_01.png"
+check calibrate_camera_no_output $(( $(ls "$tmp"/none.json* 2>/dev/null | wc -l) != 0 )) "a failed calibration left a file"
+
+# Calibration step 3: the lens profile from a point cloud.
+"$hmdsim" capture lens-scan "$headset" -o "$tmp/lens.ply" --points 6000 --set 'headset.lens.yaw_deg=1.5' >/dev/null 2>"$tmp/err"
+check capture_lens_scan $? "capture lens-scan failed: $(cat "$tmp/err")"
+expect_ok calibrate_lens_profile '"eye_side_rms_um": [0-4]\.' calibrate lens-profile "$tmp/lens.ply" -o "$tmp/fitted_lens.json" --truth "$headset" --set 'headset.lens.yaw_deg=1.5' --json
+expect_ok fitted_lens_loads '"power_D": 2[23]\.' optics paraxial "$tmp/fitted_lens.json" --wavelength-nm 560 --json
+printf '1 2 3\n4 5\n' >"$tmp/bad.xyz"
+expect_error lens_profile_bad_xyz 2 'bad.xyz:2: expected three numbers' calibrate lens-profile "$tmp/bad.xyz" -o "$tmp/none_lens.json"
+printf '1 2 3\n4 5 6\n7 8 9\n' >"$tmp/few.xyz"
+expect_error lens_profile_few 2 '3 points; at least 200 are needed' calibrate lens-profile "$tmp/few.xyz" -o "$tmp/none_lens.json"
+expect_error lens_profile_medium 2 'unknown medium "unobtainium"' calibrate lens-profile "$tmp/lens.ply" --medium unobtainium -o "$tmp/none_lens.json"
+expect_error lens_scan_points 2 'points must lie within' capture lens-scan "$headset" -o "$tmp/none_lens.ply" --points 5
+check lens_profile_no_output $(( $(ls "$tmp"/none_lens* 2>/dev/null | wc -l) != 0 )) "a failed lens step left a file"
+
 echo "$passes passed, $failures failed"
 [ "$failures" -eq 0 ]

@@ -1,0 +1,11 @@
+// `hmdsim capture STEP` (render a calibration capture set from a headset scene) and
+// `hmdsim calibrate STEP` (recover the headset's parameters from captures; docs/calibration.md).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace hmd::app {
+
+void add_calibrate_commands(CLI::App& app);
+
+}  // namespace hmd::app
