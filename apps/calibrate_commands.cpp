@@ -13,6 +13,7 @@
 #include "cli_util.hpp"
 #include "hmd/calib/camera_calibration.hpp"
 #include "hmd/calib/eye_image.hpp"
+#include "hmd/calib/headset_pose.hpp"
 #include "hmd/calib/lens_profile.hpp"
 #include "hmd/optics/error.hpp"
 #include "hmd/sim/capture_set.hpp"
@@ -27,31 +28,45 @@ namespace {
 
 namespace fs = std::filesystem;
 
-/// The target flags shared by `capture camera` and `calibrate camera`.
+/// The target flags of the capture and calibrate commands. A pitch or radius of 0 takes the step's
+/// default: 3.5 mm and 1 mm for the camera step; for camera-pose and mirror, a pitch that makes the
+/// board span half the image, and a radius of 0.28 pitch.
 struct TargetFlags {
   std::string pattern = "circles", grid = "11x8";
-  double pitch_mm = 3.5, circle_radius_mm = 1.0;
+  double pitch_mm = 0.0, circle_radius_mm = 0.0;
 
   void add(CLI::App* c) {
     c->add_option("--pattern", pattern, "checkerboard or circles (a symmetric grid of dark dots)")
         ->capture_default_str();
     c->add_option("--grid", grid, "COLUMNSxROWS: inner corners or circles along x and y")
         ->capture_default_str();
-    c->add_option("--pitch-mm", pitch_mm, "Spacing of corners or circle centres, mm")->capture_default_str();
-    c->add_option("--circle-radius-mm", circle_radius_mm, "Circle radius (circles only), mm")
-        ->capture_default_str();
+    c->add_option("--pitch-mm", pitch_mm,
+                  "Spacing of corners or circle centres, mm (default: 3.5 for camera, fitted to the view for "
+                  "camera-pose and mirror)");
+    c->add_option(
+        "--circle-radius-mm", circle_radius_mm,
+        "Circle radius (circles only), mm (default: 1 for camera at 3.5 mm pitch, else 0.28 pitch)");
   }
-  sim::PlanarTarget target() const {
+  /// `placed`: for camera-pose and mirror, where 0 stays 0 for the capture to choose.
+  sim::PlanarTarget target(bool placed = false) const {
     sim::PlanarTarget t;
     t.kind = sim::PlanarTarget::parse_kind(pattern);
     int columns = 0, rows = 0;
     char x = 0, extra = 0;
     if (std::sscanf(grid.c_str(), "%d%c%d%c", &columns, &x, &rows, &extra) != 3 || x != 'x')
       throw InputError("--grid: expected COLUMNSxROWS such as 9x6, got " + sim::quoted(grid));
+    if (pitch_mm < 0.0 || circle_radius_mm < 0.0)
+      throw InputError("--pitch-mm/--circle-radius-mm: must be > 0");
     t.columns = columns;
     t.rows = rows;
     t.pitch = pitch_mm;
     t.circle_radius = circle_radius_mm;
+    if (placed && t.pitch == 0.0) return t;
+    if (t.pitch == 0.0) {
+      t.pitch = 3.5;
+      if (t.circle_radius == 0.0) t.circle_radius = 1.0;
+    }
+    if (t.circle_radius == 0.0) t.circle_radius = 0.28 * t.pitch;
     if (const std::string why = t.validate(); !why.empty()) throw InputError("--grid/--pitch-mm: " + why);
     return t;
   }
@@ -116,6 +131,47 @@ void draw_view(const cv::Mat& grey, const std::vector<calib::Vec2>& found,
   sim::write_png_rgb8(path, rgb.cols, rgb.rows, bytes_of(rgb));
 }
 
+/// The target's features in each image that shows all of it; the rest are listed with the reason.
+struct Detections {
+  std::vector<std::vector<calib::Vec2>> views;
+  std::vector<std::string> used;
+  std::vector<cv::Mat> greys;
+  nlohmann::json rejected = nlohmann::json::array();
+  cv::Size size;
+};
+
+Detections detect_in_images(const std::vector<std::string>& images, const sim::PlanarTarget& target,
+                            std::optional<cv::Size> expected = std::nullopt) {
+  Detections d;
+  for (const std::string& path : images) {
+    const cv::Mat frame = calib::load_eye_image(path);
+    if (d.size.width == 0) d.size = expected.value_or(frame.size());
+    if (frame.size() != d.size)
+      throw InputError(path + ": " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
+                       " px, but " + (expected ? "the calibrated camera's" : "the first image's") +
+                       " resolution is " + std::to_string(d.size.width) + "x" +
+                       std::to_string(d.size.height));
+    cv::Mat grey;
+    frame.convertTo(grey, CV_8U, 255.0);
+    if (std::optional<std::vector<calib::Vec2>> found = calib::detect_target(grey, target)) {
+      d.views.push_back(std::move(*found));
+      d.used.push_back(path);
+      d.greys.push_back(grey);
+    } else {
+      d.rejected.push_back(
+          {{"image", path}, {"reason", "the whole " + target.describe() + " was not found"}});
+    }
+  }
+  return d;
+}
+
+/// A capture set of the given step (camera-pose or mirror), checked.
+sim::CaptureManifest placed_set(const std::string& dir, const std::string& step) {
+  const sim::CaptureManifest m = sim::read_capture_manifest(dir);
+  if (m.step != step) throw InputError(m.file + ": /step: a " + m.step + " set, not a " + step + " set");
+  return m;
+}
+
 void run_calibrate_camera(const CameraFlags& f) {
   // A capture set (a directory with capture.json) or images with the target flags.
   std::vector<std::string> images = f.inputs;
@@ -133,32 +189,16 @@ void run_calibrate_camera(const CameraFlags& f) {
   } else {
     target = f.target.target();
   }
-  std::vector<std::vector<calib::Vec2>> views;
-  std::vector<std::string> used;
-  std::vector<cv::Mat> greys;
-  nlohmann::json rejected = nlohmann::json::array();
-  cv::Size size;
-  for (const std::string& path : images) {
-    const cv::Mat frame = calib::load_eye_image(path);
-    if (size.width == 0) size = frame.size();
-    if (frame.size() != size)
-      throw InputError(path + ": " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
-                       " px, but the first image is " + std::to_string(size.width) + "x" +
-                       std::to_string(size.height) + " (one camera, one resolution)");
-    cv::Mat grey;
-    frame.convertTo(grey, CV_8U, 255.0);
-    if (std::optional<std::vector<calib::Vec2>> found = calib::detect_target(grey, target)) {
-      views.push_back(std::move(*found));
-      used.push_back(path);
-      greys.push_back(grey);
-    } else {
-      rejected.push_back({{"image", path}, {"reason", "the whole " + target.describe() + " was not found"}});
-    }
-  }
-  if (views.size() < 3)
+  const Detections det = detect_in_images(images, target);
+  if (det.views.size() < 3)
     throw InputError("calibrate camera: the " + target.describe() + " was found in " +
-                     std::to_string(views.size()) + " of " + std::to_string(images.size()) +
+                     std::to_string(det.views.size()) + " of " + std::to_string(images.size()) +
                      " images; at least 3 are needed (check --pattern and --grid)");
+  const std::vector<std::vector<calib::Vec2>>& views = det.views;
+  const std::vector<std::string>& used = det.used;
+  const std::vector<cv::Mat>& greys = det.greys;
+  const nlohmann::json& rejected = det.rejected;
+  const cv::Size size = det.size;
   calib::CameraCalibrationOptions options;
   options.tangential = !f.no_tangential;
   options.k3 = !f.no_k3;
@@ -173,6 +213,7 @@ void run_calibrate_camera(const CameraFlags& f) {
   nlohmann::json doc = sim::camera_json(c.camera);
   doc["format"] = "hmdsim.camera-calibration/1";
   doc["stddev"] = stddev;
+  doc["covariance"] = std::vector<double>(c.covariance.data(), c.covariance.data() + 81);  // symmetric
   doc["rms_px"] = c.rms_px;
   doc["target"] = sim::target_json(target);
   doc["views"] = per_view;
@@ -295,6 +336,136 @@ void run_calibrate_lens_profile(const ProfileFlags& f) {
   if (!f.output.empty()) std::printf("wrote %s\n", f.output.c_str());
 }
 
+struct PlacedCaptureFlags {
+  std::string headset, output;
+  std::vector<std::string> overrides;
+  TargetFlags target;
+  int frames = 3;
+  std::uint64_t seed = 1;
+};
+
+void run_capture_placed(const PlacedCaptureFlags& f, const std::string& step) {
+  const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);
+  const sim::CaptureManifest m =
+      sim::write_placed_target_captures(scene, f.target.target(true), step, f.frames, f.seed, f.output);
+  std::printf("wrote %zu frames of a %s (%.3g mm pitch) on the %s and %s\n", m.images.size(),
+              m.target.describe().c_str(), m.target.pitch, step == "mirror" ? "mirror" : "display",
+              m.file.c_str());
+}
+
+struct PoseFlags {
+  std::string capture, camera, camera_pose, output;
+  bool json = false;
+};
+
+nlohmann::json vec_json(const optics::Vec3& v) {
+  return to_json(v);
+}
+
+/// Rotation angle (deg) between two rotations.
+double angle_between_deg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  return Eigen::AngleAxisd(a.transpose() * b).angle() * 180.0 / std::numbers::pi;
+}
+
+void run_calibrate_camera_pose(const PoseFlags& f) {
+  calib::Mat9 intrinsics_cov;
+  const optics::Camera camera = sim::read_camera_calibration(f.camera, &intrinsics_cov);
+  const sim::CaptureManifest m = placed_set(f.capture, "camera-pose");
+  const Detections det = detect_in_images(m.images, m.target, cv::Size(camera.width, camera.height));
+  if (det.views.empty())
+    throw InputError("calibrate camera-pose: the " + m.target.describe() + " was found in none of the " +
+                     std::to_string(m.images.size()) + " frames");
+  const calib::CameraPose pose =
+      calib::camera_pose_from_display(camera, det.views, m.target, m.target_placement, intrinsics_cov);
+  const optics::Pose& p = pose.hmd_from_camera;
+  std::vector<double> cov(pose.covariance.data(), pose.covariance.data() + 36);  // symmetric: either order
+  // The scene's camera keys: look 40 mm along the axis; up is the image's −y.
+  nlohmann::json doc = {{"format", "hmdsim.camera-pose/1"},
+                        {"hmd_from_camera", sim::pose_json(p)},
+                        {"covariance", cov},
+                        {"position_sd_mm", vec_json(pose.position_sd_mm)},
+                        {"rotation_sd_deg", vec_json(pose.rotation_sd_deg)},
+                        {"scene_camera",
+                         {{"position_mm", vec_json(p.translation())},
+                          {"look_at_mm", vec_json(p.translation() + 40.0 * p.linear().col(2))},
+                          {"up", vec_json(-p.linear().col(1))}}},
+                        {"rms_px", pose.fit.rms_px},
+                        {"frames_used", det.views.size()},
+                        {"rejected", det.rejected}};
+  if (!m.truth.is_null()) {
+    const sim::JsonDocument truth_doc = sim::JsonDocument::from_text(m.truth.dump(), m.file + " (truth)");
+    const optics::Pose t = sim::read_pose(truth_doc, "/hmd_from_camera");
+    doc["error_vs_truth"] = {{"position_mm", (p.translation() - t.translation()).norm()},
+                             {"rotation_deg", angle_between_deg(p.linear(), t.linear())}};
+  }
+  if (!f.output.empty()) sim::write_file_atomically(f.output, doc.dump(2) + "\n");
+  if (f.json) {
+    print_json(doc);
+    return;
+  }
+  std::printf(
+      "camera at %.4f, %.4f, %.4f mm (1σ %.4f, %.4f, %.4f), axis %.5f, %.5f, %.5f; RMS %.4f px over %zu "
+      "frames\n",
+      p.translation().x(), p.translation().y(), p.translation().z(), pose.position_sd_mm.x(),
+      pose.position_sd_mm.y(), pose.position_sd_mm.z(), p.linear()(0, 2), p.linear()(1, 2), p.linear()(2, 2),
+      pose.fit.rms_px, det.views.size());
+  if (doc.contains("error_vs_truth"))
+    std::printf("vs truth: position %.4f mm, rotation %.4f deg\n",
+                doc["error_vs_truth"]["position_mm"].get<double>(),
+                doc["error_vs_truth"]["rotation_deg"].get<double>());
+  if (!f.output.empty()) std::printf("wrote %s\n", f.output.c_str());
+}
+
+void run_calibrate_mirror(const PoseFlags& f) {
+  calib::Mat9 intrinsics_cov;
+  const optics::Camera camera = sim::read_camera_calibration(f.camera, &intrinsics_cov);
+  const auto [hmd_from_camera, camera_cov] = sim::read_camera_pose(f.camera_pose);
+  const sim::CaptureManifest m = placed_set(f.capture, "mirror");
+  const Detections det = detect_in_images(m.images, m.target, cv::Size(camera.width, camera.height));
+  if (det.views.empty())
+    throw InputError("calibrate mirror: the " + m.target.describe() + " was found in none of the " +
+                     std::to_string(m.images.size()) + " frames");
+  const calib::MirrorPose mirror = calib::mirror_pose_from_target(
+      camera, hmd_from_camera, camera_cov, det.views, m.target, m.target_placement, intrinsics_cov);
+  const optics::Vec3 c = mirror.hmd_from_mirror.translation();
+  nlohmann::json doc = {{"format", "hmdsim.mirror-pose/1"},
+                        {"hmd_from_mirror", sim::pose_json(mirror.hmd_from_mirror)},
+                        {"scene_hot_mirror", {{"center_mm", vec_json(c)}, {"tilt_deg", mirror.tilt_deg}}},
+                        {"roll_deg", mirror.roll_deg},
+                        {"center_sd_mm", vec_json(mirror.center_sd_mm)},
+                        {"tilt_sd_deg", mirror.tilt_sd_deg},
+                        {"roll_sd_deg", mirror.roll_sd_deg},
+                        {"rms_px", mirror.fit.rms_px},
+                        {"frames_used", det.views.size()},
+                        {"rejected", det.rejected}};
+  if (!m.truth.is_null()) {
+    const sim::JsonDocument truth_doc = sim::JsonDocument::from_text(m.truth.dump(), m.file + " (truth)");
+    const optics::Pose t = sim::read_pose(truth_doc, "/hmd_from_mirror");
+    const optics::Vec3 n = t.linear().col(2);
+    doc["error_vs_truth"] = {
+        {"center_mm", (c - t.translation()).norm()},
+        {"tilt_deg", mirror.tilt_deg - std::atan2(n.x(), n.z()) * 180.0 / std::numbers::pi},
+        {"normal_deg", std::acos(std::clamp(n.dot(mirror.hmd_from_mirror.linear().col(2)), -1.0, 1.0)) *
+                           180.0 / std::numbers::pi}};
+  }
+  if (!f.output.empty()) sim::write_file_atomically(f.output, doc.dump(2) + "\n");
+  if (f.json) {
+    print_json(doc);
+    return;
+  }
+  std::printf(
+      "mirror centre %.4f, %.4f, %.4f mm (1σ %.4f, %.4f, %.4f), tilt %.4f° (1σ %.4f), roll %.4f° (1σ %.4f); "
+      "RMS %.4f px\n",
+      c.x(), c.y(), c.z(), mirror.center_sd_mm.x(), mirror.center_sd_mm.y(), mirror.center_sd_mm.z(),
+      mirror.tilt_deg, mirror.tilt_sd_deg, mirror.roll_deg, mirror.roll_sd_deg, mirror.fit.rms_px);
+  if (doc.contains("error_vs_truth"))
+    std::printf("vs truth: centre %.4f mm, tilt %+.4f deg, normal %.4f deg\n",
+                doc["error_vs_truth"]["center_mm"].get<double>(),
+                doc["error_vs_truth"]["tilt_deg"].get<double>(),
+                doc["error_vs_truth"]["normal_deg"].get<double>());
+  if (!f.output.empty()) std::printf("wrote %s\n", f.output.c_str());
+}
+
 }  // namespace
 
 void add_calibrate_commands(CLI::App& app) {
@@ -312,6 +483,24 @@ void add_calibrate_commands(CLI::App& app) {
   cap->target.add(cc);
   cc->add_flag("-q,--quiet", cap->quiet, "No progress on the terminal");
   cc->callback([cap] { run_capture_camera(*cap); });
+
+  for (const std::string step : {"camera-pose", "mirror"}) {
+    auto placed = std::make_shared<PlacedCaptureFlags>();
+    CLI::App* pc = capture->add_subcommand(
+        step, step == "mirror"
+                  ? "The calibrated camera's view of a pattern fixed on the hot mirror's coated face"
+                  : "The camera's view of a pattern fixed on the display, the hot mirror taken out");
+    pc->add_option("HEADSET", placed->headset, "Headset scene (its true camera and mirror poses)")
+        ->required();
+    pc->add_option("-o,--output", placed->output, "Directory for frame_NN.png and capture.json (created)")
+        ->required();
+    pc->add_option("--set", placed->overrides, "Override a scene field: key.path=value (repeatable)");
+    pc->add_option("--frames", placed->frames, "Frames of the static view (each with its own noise)")
+        ->capture_default_str();
+    pc->add_option("--seed", placed->seed, "Seed of the sensor noise")->capture_default_str();
+    placed->target.add(pc);
+    pc->callback([placed, step] { run_capture_placed(*placed, step); });
+  }
 
   auto scan = std::make_shared<ScanFlags>();
   CLI::App* ls = capture->add_subcommand(
@@ -345,6 +534,30 @@ void add_calibrate_commands(CLI::App& app) {
   c->add_option("--overlay", cam->overlay,
                 "Directory for each view with found (green) and fitted (red) features");
   c->add_flag("--json", cam->json, "Print the result as JSON");
+  auto cpose = std::make_shared<PoseFlags>();
+  CLI::App* cp = calibrate->add_subcommand("camera-pose",
+                                           "The eye camera's pose in the HMD frame from the display pattern");
+  cp->add_option("CAPTURES", cpose->capture, "A camera-pose capture set (directory with capture.json)")
+      ->required();
+  cp->add_option("--camera", cpose->camera, "The camera's intrinsics (hmdsim calibrate camera -o)")
+      ->required();
+  cp->add_option("-o,--output", cpose->output, "Camera-pose JSON to write");
+  cp->add_flag("--json", cpose->json, "Print the result as JSON");
+  cp->callback([cpose] { run_calibrate_camera_pose(*cpose); });
+
+  auto mpose = std::make_shared<PoseFlags>();
+  CLI::App* mp =
+      calibrate->add_subcommand("mirror", "The hot mirror's pose from the pattern on its coated face");
+  mp->add_option("CAPTURES", mpose->capture, "A mirror capture set (directory with capture.json)")
+      ->required();
+  mp->add_option("--camera", mpose->camera, "The camera's intrinsics (hmdsim calibrate camera -o)")
+      ->required();
+  mp->add_option("--camera-pose", mpose->camera_pose, "The camera's pose (hmdsim calibrate camera-pose -o)")
+      ->required();
+  mp->add_option("-o,--output", mpose->output, "Mirror-pose JSON to write");
+  mp->add_flag("--json", mpose->json, "Print the result as JSON");
+  mp->callback([mpose] { run_calibrate_mirror(*mpose); });
+
   auto profile = std::make_shared<ProfileFlags>();
   CLI::App* lp = calibrate->add_subcommand(
       "lens-profile", "A rotationally symmetric lens and its pose from a point cloud of its two surfaces");

@@ -6,7 +6,9 @@
 # pupil tracker on those frames (out/track.jsonl, overlays out/overlay/*.png) scored against their
 # labels; the pupil-to-screen LUTs of both eyes (out/gaze.lut, out/gaze_left.lut), the right one
 # with its picture and interpolation error
-# (out/lut.png); and the end-to-end gaze error on rendered targets (out/gaze_eval/).
+# (out/lut.png); the end-to-end gaze error on rendered targets (out/gaze_eval/); and the headset
+# calibration steps built so far on captures rendered from the headset (out/calibration/: camera
+# intrinsics, camera pose, mirror pose, lens profile; docs/calibration.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -25,3 +27,12 @@ done
 ./build/hmdsim lut inspect out/gaze.lut -o out/lut.png --headset scenes/stengel2015.json --check 400
 ./build/hmdsim eval gaze scenes/stengel2015.json --lut out/gaze.lut -o out/gaze_eval
 ./build/hmdsim lut build scenes/stengel2015-left.json -o out/gaze_left.lut
+c=out/calibration
+./build/hmdsim capture camera scenes/stengel2015.json -o $c/camera_set
+./build/hmdsim calibrate camera $c/camera_set -o $c/camera.json --overlay $c/camera_overlay
+./build/hmdsim capture camera-pose scenes/stengel2015.json -o $c/pose_set
+./build/hmdsim calibrate camera-pose $c/pose_set --camera $c/camera.json -o $c/pose.json
+./build/hmdsim capture mirror scenes/stengel2015.json -o $c/mirror_set
+./build/hmdsim calibrate mirror $c/mirror_set --camera $c/camera.json --camera-pose $c/pose.json -o $c/mirror.json
+./build/hmdsim capture lens-scan scenes/stengel2015.json -o $c/lens_scan.ply
+./build/hmdsim calibrate lens-profile $c/lens_scan.ply -o $c/lens.json --truth scenes/stengel2015.json

@@ -10,10 +10,13 @@
 
 #include "../calib/src/camera_model.hpp"
 #include "hmd/calib/camera_calibration.hpp"
+#include "hmd/calib/eye_image.hpp"
+#include "hmd/calib/headset_pose.hpp"
 #include "hmd/calib/lens_profile.hpp"
 #include "hmd/sim/capture_set.hpp"
 #include "hmd/sim/point_cloud.hpp"
 #include "hmd/sim/random.hpp"
+#include "hmd/sim/scene_file.hpp"
 #include "hmd/sim/system_file.hpp"
 #include "test_support.hpp"
 
@@ -126,8 +129,8 @@ TEST(CameraCalibration, ExactFeaturesGiveTheExactCamera) {
   // Without distortion in the data, Zhang's closed form alone is exact.
   sim::EyeCamera pinhole = cam;
   pinhole.intrinsics.distortion = {};
-  views = exact_views(pinhole.intrinsics, target, 5, 4);
-  const calib::CameraCalibration p = calib::calibrate_camera(views, target, 640, 480, options);
+  views = exact_views(pinhole.intrinsics, checkerboard(), 5, 4);  // corners: dot centroids fit no homography
+  const calib::CameraCalibration p = calib::calibrate_camera(views, checkerboard(), 640, 480, options);
   EXPECT_NEAR(p.initial_fx, pinhole.intrinsics.fx, 1e-6 * pinhole.intrinsics.fx);
   EXPECT_NEAR(p.initial_fy, pinhole.intrinsics.fy, 1e-6 * pinhole.intrinsics.fy);
 }
@@ -376,6 +379,101 @@ TEST(PointCloud, PlyAndXyzRoundTripAndBadFilesAreNamed) {
   test::expect_contains_all(
       test::error_of([] { sim::read_point_cloud(test::private_temp_dir() + "missing.ply"); }),
       {"missing.ply", "cannot open"});
+}
+
+}  // namespace
+}  // namespace hmd
+
+namespace hmd {
+namespace {
+
+/// The bundled headset with the camera and mirror moved off their CAD poses, and a distorted camera.
+sim::Scene perturbed_headset() {
+  sim::Scene scene = sim::load_scene_file(
+      test::source_path("scenes/stengel2015.json"),
+      {"headset.camera.position_mm=[70.6,0.3,45.7]", "headset.camera.look_at_mm=[40.3,-0.2,20.1]",
+       "headset.hot_mirror.tilt_deg=19.8", "headset.hot_mirror.center_mm=[40.2,0.1,19.7]"});
+  scene.camera.intrinsics = perturbed_camera().intrinsics;
+  return scene;
+}
+
+std::vector<std::vector<Vec2>> detect_all(const sim::CaptureManifest& m) {
+  std::vector<std::vector<Vec2>> out;
+  for (const std::string& path : m.images) {
+    cv::Mat grey;
+    calib::load_eye_image(path).convertTo(grey, CV_8U, 255.0);
+    if (auto f = calib::detect_target(grey, m.target)) out.push_back(*f);
+  }
+  return out;
+}
+
+TEST(HeadsetPose, CameraAndMirrorFromTheirPatterns) {
+  const sim::Scene scene = perturbed_headset();
+  const std::string dir = test::private_temp_dir();
+  sim::PlanarTarget auto_target;  // pitch and radius fitted to the view
+  auto_target.pitch = 0.0;
+  auto_target.circle_radius = 0.0;
+  const sim::CaptureManifest display =
+      sim::write_placed_target_captures(scene, auto_target, "camera-pose", 3, 5, dir + "pose");
+  const std::vector<std::vector<Vec2>> display_frames = detect_all(display);
+  ASSERT_EQ(display_frames.size(), 3u);
+  // With the true intrinsics. The covariance describes image noise only: the dot detector's own bias
+  // (about 0.01 px) is not in it, and here leaves 8 µm against a 1σ of 2 µm (docs/calibration.md).
+  // Asserted: 10 µm and 0.01°, a tenth of the mirror's goals that this pose feeds.
+  const calib::CameraPose pose = calib::camera_pose_from_display(scene.camera.intrinsics, display_frames,
+                                                                 display.target, display.target_placement);
+  const optics::Pose& truth = scene.camera.hmd_from_camera;
+  const optics::Vec3 position_error = pose.hmd_from_camera.translation() - truth.translation();
+  EXPECT_LT(position_error.norm(), 0.01);
+  const double rotation_error =
+      Eigen::AngleAxisd(pose.hmd_from_camera.linear().transpose() * truth.linear()).angle() * 180 /
+      std::numbers::pi;
+  EXPECT_LT(rotation_error, 0.01);
+
+  const sim::CaptureManifest mirror =
+      sim::write_placed_target_captures(scene, auto_target, "mirror", 3, 6, dir + "mirror");
+  const calib::MirrorPose m =
+      calib::mirror_pose_from_target(scene.camera.intrinsics, pose.hmd_from_camera, pose.covariance,
+                                     detect_all(mirror), mirror.target, mirror.target_placement);
+  // The goals: tilt within 0.05°, position within 0.1 mm; and the errors within 4σ.
+  EXPECT_NEAR(m.tilt_deg, 19.8, 0.05);
+  EXPECT_NEAR(m.tilt_deg, 19.8, 4 * m.tilt_sd_deg + 1e-4);
+  EXPECT_NEAR(m.roll_deg, 0.0, 4 * m.roll_sd_deg + 1e-4);
+  const optics::Vec3 centre_error =
+      m.hmd_from_mirror.translation() - scene.mirror.hmd_from_mirror.translation();
+  EXPECT_LT(centre_error.norm(), 0.1);
+  for (int i = 0; i < 3; ++i) EXPECT_LT(std::abs(centre_error(i)), 4 * m.center_sd_mm(i) + 1e-4) << i;
+}
+
+TEST(HeadsetPose, TheIntrinsicsErrorIsInTheCovariance) {
+  // With step 1's intrinsics instead of the true ones, their error dominates the camera pose's, and
+  // the covariance carried from step 1 must cover it: each error within 4σ.
+  const sim::Scene scene = perturbed_headset();
+  int used = 0;
+  const calib::CameraCalibration cal = calibrate_rendered(scene.camera, sim::PlanarTarget{}, 20, 11, &used);
+  sim::PlanarTarget auto_target;
+  auto_target.pitch = 0.0;
+  auto_target.circle_radius = 0.0;
+  const sim::CaptureManifest display = sim::write_placed_target_captures(scene, auto_target, "camera-pose", 1, 5,
+                                                                         test::private_temp_dir() + "pose_cal");
+  const calib::CameraPose noise_only =
+      calib::camera_pose_from_display(cal.camera, detect_all(display), display.target, display.target_placement);
+  const calib::CameraPose pose = calib::camera_pose_from_display(cal.camera, detect_all(display), display.target,
+                                                                 display.target_placement, cal.covariance);
+  EXPECT_GT(pose.position_sd_mm.norm(), 2.0 * noise_only.position_sd_mm.norm());
+  const optics::Vec3 error = pose.hmd_from_camera.translation() - scene.camera.hmd_from_camera.translation();
+  for (int i = 0; i < 3; ++i) EXPECT_LT(std::abs(error(i)), 4 * pose.position_sd_mm(i)) << i;
+}
+
+TEST(HeadsetPose, APatternTooBigForTheViewIsReported) {
+  sim::PlanarTarget big;
+  big.pitch = 9.0;
+  big.circle_radius = 2.0;
+  test::expect_contains_all(test::error_of([&] {
+                              sim::write_placed_target_captures(perturbed_headset(), big, "mirror", 1, 1,
+                                                                test::private_temp_dir() + "big");
+                            }),
+                            {"11x8 circle grid at 9 mm pitch does not fit in the camera's view"});
 }
 
 }  // namespace

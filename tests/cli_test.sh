@@ -205,12 +205,25 @@ expect_ok calibrate_camera_images '"rms_px"' calibrate camera "$tmp"/cap/view_0[
 oiiotool --create 640x480 1 -d uint8 -o "$tmp/black.png" && cp "$tmp/black.png" "$tmp/black2.png" && cp "$tmp/black.png" "$tmp/black3.png"
 expect_error calibrate_camera_black 2 'the 11x8 circle grid was found in 0 of 3 images' calibrate camera "$tmp"/black*.png -o "$tmp/none.json"
 oiiotool --create 320x240 1 -d uint8 -o "$tmp/small.png"
-expect_error calibrate_camera_size 2 'small.png: 320x240 px, but the first image is 640x480' calibrate camera "$tmp/cap/view_00.png" "$tmp/small.png" -o "$tmp/none.json"
+expect_error calibrate_camera_size 2 'small.png: 320x240 px, but the first image.s resolution is 640x480' calibrate camera "$tmp/cap/view_00.png" "$tmp/small.png" -o "$tmp/none.json"
 expect_error calibrate_camera_grid 2 '--grid: expected COLUMNSxROWS' calibrate camera "$tmp/cap/view_00.png" --grid 9by6
 expect_error calibrate_camera_set_flags 2 'capture.json gives the target' calibrate camera "$tmp/cap" --grid 9x6
 expect_error calibrate_camera_parity 2 'one odd and one even' calibrate camera "$tmp/cap/view_00.png" --pattern checkerboard --grid 8x6
 expect_error calibrate_camera_missing 2 'nothing.png' calibrate camera "$tmp/nothing.png" "$tmp/cap/view_00.png" "$tmp/cap/view_01.png"
 check calibrate_camera_no_output $(( $(ls "$tmp"/none.json* 2>/dev/null | wc -l) != 0 )) "a failed calibration left a file"
+
+# Calibration step 2: the camera's pose from the display pattern, then the mirror's.
+"$hmdsim" capture camera-pose "$headset" -o "$tmp/pose_set" --frames 1 --set 'headset.hot_mirror.tilt_deg=19.7' >/dev/null 2>"$tmp/err"
+check capture_camera_pose $? "capture camera-pose failed: $(cat "$tmp/err")"
+"$hmdsim" capture mirror "$headset" -o "$tmp/mirror_set" --frames 1 --set 'headset.hot_mirror.tilt_deg=19.7' >/dev/null 2>"$tmp/err"
+check capture_mirror $? "capture mirror failed: $(cat "$tmp/err")"
+expect_ok calibrate_camera_pose '"error_vs_truth"' calibrate camera-pose "$tmp/pose_set" --camera "$tmp/camera.json" -o "$tmp/pose.json" --json
+expect_ok calibrate_mirror '"tilt_deg": 19\.[67]' calibrate mirror "$tmp/mirror_set" --camera "$tmp/camera.json" --camera-pose "$tmp/pose.json" -o "$tmp/mirror.json" --json
+expect_error calibrate_mirror_wrong_set 2 'pose_set/capture.json: /step: a camera-pose set, not a mirror set' calibrate mirror "$tmp/pose_set" --camera "$tmp/camera.json" --camera-pose "$tmp/pose.json" -o "$tmp/none_mirror.json"
+expect_error calibrate_mirror_wrong_file 2 'camera.json:.*/format: expected "hmdsim.camera-pose/1"' calibrate mirror "$tmp/mirror_set" --camera "$tmp/camera.json" --camera-pose "$tmp/camera.json" -o "$tmp/none_mirror.json"
+expect_error calibrate_pose_no_camera 2 'nothing.json' calibrate camera-pose "$tmp/pose_set" --camera "$tmp/nothing.json" -o "$tmp/none_mirror.json"
+expect_error capture_mirror_too_big 2 'does not fit in the camera.s view' capture mirror "$headset" -o "$tmp/none_mirror_set" --pitch-mm 9
+check calibrate_pose_no_output $(( $(ls -d "$tmp"/none_mirror* 2>/dev/null | wc -l) != 0 )) "a failed pose step left a file"
 
 # Calibration step 3: the lens profile from a point cloud.
 "$hmdsim" capture lens-scan "$headset" -o "$tmp/lens.ply" --points 6000 --set 'headset.lens.yaw_deg=1.5' >/dev/null 2>"$tmp/err"

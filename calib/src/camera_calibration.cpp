@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <numbers>
 
 #include <ceres/ceres.h>
 #include <Eigen/SVD>
@@ -123,6 +124,58 @@ optics::Pose pose_of(const std::array<double, 6>& q) {
   return pose;
 }
 
+/// Under perspective (and distortion) a dot's image centroid, which the detector measures, is not
+/// the image of its centre: the shift (centroid − image of the centre, px), from the area centroid of
+/// its rim's 64-gon in the image (its error against the true curve is O(1/64²) of the shift).
+Vec2 centroid_shift(const optics::Camera& camera, const optics::Pose& camera_from_target,
+                    const optics::Vec3& centre, double radius) {
+  constexpr int kSides = 64;
+  std::array<Vec2, kSides> rim;
+  for (int k = 0; k < kSides; ++k) {
+    const double phi = 2.0 * std::numbers::pi * k / kSides;
+    const std::optional<Vec2> p = camera.project(
+        camera_from_target * (centre + radius * optics::Vec3(std::cos(phi), std::sin(phi), 0.0)));
+    if (!p) return Vec2::Zero();
+    rim[k] = *p;
+  }
+  double area = 0.0;
+  Vec2 sum = Vec2::Zero();
+  for (int k = 0; k < kSides; ++k) {
+    const Vec2& a = rim[k];
+    const Vec2& b = rim[(k + 1) % kSides];
+    const double cross = a.x() * b.y() - b.x() * a.y();
+    area += cross;
+    sum += cross * (a + b);
+  }
+  const std::optional<Vec2> c = camera.project(camera_from_target * centre);
+  return c && area != 0.0 ? Vec2(sum / (3.0 * area) - *c) : Vec2::Zero();
+}
+
+/// The observations with each dot's centroid shift taken out (circle grids; checkerboard corners are
+/// points and have none).
+std::vector<Vec2> without_centroid_shift(const std::vector<Vec2>& observed, const optics::Camera& camera,
+                                         const optics::Pose& camera_from_target,
+                                         const sim::PlanarTarget& target) {
+  if (target.kind != sim::PlanarTarget::Kind::circles) return observed;
+  const std::vector<optics::Vec3> features = target.features();
+  std::vector<Vec2> out = observed;
+  for (size_t f = 0; f < features.size(); ++f)
+    out[f] -= centroid_shift(camera, camera_from_target, features[f], target.circle_radius);
+  return out;
+}
+
+optics::Camera camera_of(const std::array<double, 9>& q, int width, int height) {
+  optics::Camera c;
+  c.width = width;
+  c.height = height;
+  c.fx = q[0];
+  c.fy = q[1];
+  c.cx = q[2];
+  c.cy = q[3];
+  c.distortion = {q[4], q[5], q[6], q[7], q[8]};
+  return c;
+}
+
 }  // namespace
 
 std::optional<std::vector<Vec2>> detect_target(const cv::Mat& grey, const sim::PlanarTarget& target) {
@@ -163,6 +216,92 @@ std::vector<Vec2> reproject(const optics::Camera& camera, const optics::Pose& ca
   for (const optics::Vec3& f : target.features()) {
     const std::optional<Vec2> px = camera.project(camera_from_target * f);
     out.push_back(px ? *px : Vec2::Constant(std::nan("")));
+    if (target.kind == sim::PlanarTarget::Kind::circles)
+      out.back() += centroid_shift(camera, camera_from_target, f, target.circle_radius);
+  }
+  return out;
+}
+
+TargetPose estimate_target_pose(const optics::Camera& camera, const std::vector<std::vector<Vec2>>& frames,
+                                const sim::PlanarTarget& target, const Mat9& intrinsics_covariance) {
+  const std::vector<optics::Vec3> features = target.features();
+  if (frames.empty()) throw InputError("the target was found in no frame");
+  std::vector<cv::Point3d> object;
+  std::vector<cv::Point2d> image;
+  for (const optics::Vec3& f : features) object.emplace_back(f.x(), f.y(), f.z());
+  for (const Vec2& p : frames[0]) image.emplace_back(p.x(), p.y());
+  const cv::Matx33d k(camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
+  const optics::Distortion& d = camera.distortion;
+  const std::vector<double> dist = {d.k1, d.k2, d.p1, d.p2, d.k3};  // OpenCV's order
+  cv::Vec3d rvec, tvec;
+  if (!cv::solvePnP(object, image, k, dist, rvec, tvec, false, cv::SOLVEPNP_IPPE))
+    throw InputError("the target's pose cannot be solved from its features");
+  std::array<double, 9> intrinsics = {camera.fx, camera.fy, camera.cx, camera.cy, d.k1,
+                                      d.k2,      d.k3,      d.p1,      d.p2};
+  std::array<double, 6> pose = {rvec[0], rvec[1], rvec[2], tvec[0], tvec[1], tvec[2]};
+  ceres::Problem problem;
+  std::vector<ReprojectionResidual*> residuals;
+  for (const std::vector<Vec2>& frame : frames)
+    for (size_t f = 0; f < features.size(); ++f) {
+      residuals.push_back(new ReprojectionResidual{{features[f].x(), features[f].y(), features[f].z()},
+                                                   {frame[f].x(), frame[f].y()}});
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 9, 6>(residuals.back()), nullptr,
+          intrinsics.data(), pose.data());
+    }
+  problem.SetParameterBlockConstant(intrinsics.data());
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.function_tolerance = options.parameter_tolerance = options.gradient_tolerance = 1e-14;
+  ceres::Solver::Summary summary;
+  // Three times for circle grids: then with each dot's centroid shift at the last pose taken out.
+  for (int pass = 0; pass < (target.kind == sim::PlanarTarget::Kind::circles ? 3 : 1); ++pass) {
+    if (pass > 0) {
+      size_t next = 0;
+      for (const std::vector<Vec2>& frame : frames)
+        for (const Vec2& p : without_centroid_shift(frame, camera, pose_of(pose), target)) {
+          residuals[next]->observed[0] = p.x();
+          residuals[next++]->observed[1] = p.y();
+        }
+    }
+    ceres::Solve(options, &problem, &summary);
+    if (!summary.IsSolutionUsable())
+      throw InputError("the target's pose did not converge (" + summary.message + ")");
+  }
+  TargetPose out;
+  out.camera_from_target = pose_of(pose);
+  out.features = static_cast<int>(frames.size() * features.size());
+  out.rms_px = std::sqrt(2.0 * summary.final_cost / out.features);
+  ceres::Covariance::Options cov_options;
+  cov_options.algorithm_type = ceres::DENSE_SVD;
+  ceres::Covariance covariance(cov_options);
+  const std::vector<std::pair<const double*, const double*>> blocks = {{pose.data(), pose.data()}};
+  if (covariance.Compute(blocks, &problem)) {
+    Eigen::Matrix<double, 6, 6, Eigen::RowMajor> c;
+    covariance.GetCovarianceBlock(pose.data(), pose.data(), c.data());
+    // Frames of one static view repeat its rendering and geometry errors, so only their noise averages
+    // out: the covariance is taken for one frame's worth of features (conservative by up to √frames).
+    out.covariance = static_cast<double>(frames.size()) *
+                     (2.0 * summary.final_cost / std::max(1, 2 * out.features - 6)) * c;
+  }
+  if (!intrinsics_covariance.isZero()) {
+    // The pose's sensitivity to the intrinsics at the solution: −(JₚᵀJₚ)⁻¹ JₚᵀJₖ, Jacobians of every
+    // residual with respect to the pose (p) and the intrinsics (k).
+    Eigen::Matrix<double, 6, 6> jtj_p = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 9> jtj_k = Eigen::Matrix<double, 6, 9>::Zero();
+    for (ReprojectionResidual* r : residuals) {
+      const ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 9, 6> cost(new ReprojectionResidual(*r));
+      const double* params[2] = {intrinsics.data(), pose.data()};
+      double e[2];
+      Eigen::Matrix<double, 2, 9, Eigen::RowMajor> jk;
+      Eigen::Matrix<double, 2, 6, Eigen::RowMajor> jp;
+      double* jacobians[2] = {jk.data(), jp.data()};
+      cost.Evaluate(params, e, jacobians);
+      jtj_p += jp.transpose() * jp;
+      jtj_k += jp.transpose() * jk;
+    }
+    const Eigen::Matrix<double, 6, 9> a = -jtj_p.ldlt().solve(jtj_k);
+    out.covariance += a * intrinsics_covariance * a.transpose();
   }
   return out;
 }
@@ -191,12 +330,14 @@ CameraCalibration calibrate_camera(const std::vector<std::vector<Vec2>>& views,
   for (const Mat3& h : homographies) poses.push_back(pose_parameters(pose_from_homography(k, h)));
 
   ceres::Problem problem;
+  std::vector<std::vector<ReprojectionResidual*>> residuals(views.size());
   for (size_t v = 0; v < views.size(); ++v) {
     for (size_t f = 0; f < features.size(); ++f) {
-      auto* residual = new ReprojectionResidual{{features[f].x(), features[f].y(), features[f].z()},
-                                                {views[v][f].x(), views[v][f].y()}};
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 9, 6>(residual),
-                               nullptr, intrinsics.data(), poses[v].data());
+      residuals[v].push_back(new ReprojectionResidual{{features[f].x(), features[f].y(), features[f].z()},
+                                                      {views[v][f].x(), views[v][f].y()}});
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 9, 6>(residuals[v].back()), nullptr,
+          intrinsics.data(), poses[v].data());
     }
   }
   std::vector<int> fixed;
@@ -212,18 +353,26 @@ CameraCalibration calibrate_camera(const std::vector<std::vector<Vec2>>& views,
   solver.gradient_tolerance = 1e-12;
   solver.num_threads = 1;
   ceres::Solver::Summary summary;
-  ceres::Solve(solver, &problem, &summary);
-  if (!summary.IsSolutionUsable() || summary.termination_type == ceres::NO_CONVERGENCE)
-    throw InputError("calibrate camera: the solve did not converge (" + summary.message + ")");
-  out.iterations = static_cast<int>(summary.iterations.size());
+  // Three times for circle grids: then with each dot's centroid shift at the last solution taken out
+  // of its observation (the shift is second order in the parameters' error, so two rounds settle it).
+  std::vector<std::vector<Vec2>> observed = views;
+  for (int pass = 0; pass < (target.kind == sim::PlanarTarget::Kind::circles ? 3 : 1); ++pass) {
+    if (pass > 0)
+      for (size_t v = 0; v < views.size(); ++v) {
+        observed[v] =
+            without_centroid_shift(views[v], camera_of(intrinsics, width, height), pose_of(poses[v]), target);
+        for (size_t f = 0; f < features.size(); ++f) {
+          residuals[v][f]->observed[0] = observed[v][f].x();
+          residuals[v][f]->observed[1] = observed[v][f].y();
+        }
+      }
+    ceres::Solve(solver, &problem, &summary);
+    if (!summary.IsSolutionUsable() || summary.termination_type == ceres::NO_CONVERGENCE)
+      throw InputError("calibrate camera: the solve did not converge (" + summary.message + ")");
+    out.iterations += static_cast<int>(summary.iterations.size());
+  }
 
-  out.camera.width = width;
-  out.camera.height = height;
-  out.camera.fx = intrinsics[0];
-  out.camera.fy = intrinsics[1];
-  out.camera.cx = intrinsics[2];
-  out.camera.cy = intrinsics[3];
-  out.camera.distortion = {intrinsics[4], intrinsics[5], intrinsics[6], intrinsics[7], intrinsics[8]};
+  out.camera = camera_of(intrinsics, width, height);
 
   double total = 0.0;
   for (size_t v = 0; v < views.size(); ++v) {
@@ -232,7 +381,7 @@ CameraCalibration calibrate_camera(const std::vector<std::vector<Vec2>>& views,
     for (size_t f = 0; f < features.size(); ++f) {
       double pixel[2];
       project_target_point(intrinsics.data(), poses[v].data(), features[f].data(), pixel);
-      sum += (Vec2(pixel[0], pixel[1]) - views[v][f]).squaredNorm();
+      sum += (Vec2(pixel[0], pixel[1]) - observed[v][f]).squaredNorm();
     }
     total += sum;
     out.view_rms_px.push_back(std::sqrt(sum / static_cast<double>(features.size())));

@@ -45,7 +45,19 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   CaptureManifest m;
   m.file = file.string();
   m.step = r.string("step");
-  if (m.step != "camera") r.fail("step", "unknown step \"" + m.step + "\" (known: camera)");
+  if (m.step != "camera" && m.step != "camera-pose" && m.step != "mirror")
+    r.fail("step", "unknown step \"" + m.step + "\" (known: camera, camera-pose, mirror)");
+  if (m.step != "camera") {
+    r.value("target_placement");
+    ObjectReader placement(doc, r.child("target_placement"));
+    const std::string frame = placement.string("frame");
+    const std::string want = m.step == "mirror" ? "mirror" : "hmd";
+    if (frame != want)
+      placement.fail("frame", "a " + m.step + " set places its target in the " + want + " frame");
+    m.target_placement = read_pose(doc, r.child("target_placement"));
+    for (const char* key : {"rotation", "translation_mm"}) placement.value(key);
+    placement.finish();
+  }
   r.value("target");
   ObjectReader t(doc, r.child("target"));
   const std::string pattern = t.string("pattern");
@@ -74,34 +86,116 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   return m;
 }
 
+Pose read_pose(const JsonDocument& doc, const std::string& pointer) {
+  const nlohmann::json& j = doc.root().at(nlohmann::json::json_pointer(pointer));
+  const auto numbers = [&](const nlohmann::json& v, const std::string& key) {
+    if (!v.is_array() || v.size() != 3) doc.fail(pointer + "/" + key, "expected 3 numbers");
+    Vec3 out;
+    for (int i = 0; i < 3; ++i) {
+      if (!v[i].is_number() || !std::isfinite(v[i].get<double>()))
+        doc.fail(pointer + "/" + key, "expected 3 finite numbers");
+      out[i] = v[i].get<double>();
+    }
+    return out;
+  };
+  if (!j.is_object() || !j.contains("rotation") || !j.contains("translation_mm"))
+    doc.fail(pointer, "expected a pose {\"rotation\": [3 rows], \"translation_mm\": [x, y, z]}");
+  const nlohmann::json& rows = j["rotation"];
+  if (!rows.is_array() || rows.size() != 3) doc.fail(pointer + "/rotation", "expected 3 rows of 3 numbers");
+  Pose pose = Pose::Identity();
+  for (int i = 0; i < 3; ++i)
+    pose.linear().row(i) = numbers(rows[i], "rotation/" + std::to_string(i)).transpose();
+  if ((pose.linear().transpose() * pose.linear() - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+      pose.linear().determinant() < 0)
+    doc.fail(pointer + "/rotation", "not a rotation (orthonormal rows, determinant +1)");
+  pose.translation() = numbers(j["translation_mm"], "translation_mm");
+  return pose;
+}
+
+optics::Camera read_camera_calibration(const std::string& path, Eigen::Matrix<double, 9, 9>* covariance) {
+  const JsonDocument doc = JsonDocument::from_file(path);
+  ObjectReader r(doc, "");
+  if (r.string("format") != "hmdsim.camera-calibration/1")
+    r.fail("format", "expected \"hmdsim.camera-calibration/1\" (the output of hmdsim calibrate camera -o)");
+  const std::vector<double> res = r.numbers("resolution_px");
+  if (res.size() != 2 || !(res[0] >= 1 && res[1] >= 1)) r.fail("resolution_px", "expected [width, height]");
+  optics::Camera c;
+  c.width = static_cast<int>(res[0]);
+  c.height = static_cast<int>(res[1]);
+  r.value("intrinsics");
+  ObjectReader in(doc, r.child("intrinsics"));
+  c.fx = in.number("fx");
+  c.fy = in.number("fy");
+  c.cx = in.number("cx");
+  c.cy = in.number("cy");
+  in.finish();
+  r.value("distortion");
+  ObjectReader d(doc, r.child("distortion"));
+  c.distortion = {d.number("k1"), d.number("k2"), d.number("k3"), d.number("p1"), d.number("p2")};
+  d.finish();
+  if (const std::string why = c.validate(); !why.empty()) r.fail("intrinsics", why);
+  if (covariance) {
+    const std::vector<double> v = r.numbers("covariance");
+    if (v.size() != 81) r.fail("covariance", "expected 81 numbers (a 9x9 matrix, row-major)");
+    for (int i = 0; i < 81; ++i) (*covariance)(i / 9, i % 9) = v[i];
+  }
+  return c;
+}
+
+std::pair<Pose, Eigen::Matrix<double, 6, 6>> read_camera_pose(const std::string& path) {
+  const JsonDocument doc = JsonDocument::from_file(path);
+  ObjectReader r(doc, "");
+  if (r.string("format") != "hmdsim.camera-pose/1")
+    r.fail("format", "expected \"hmdsim.camera-pose/1\" (the output of hmdsim calibrate camera-pose -o)");
+  r.value("hmd_from_camera");
+  const Pose pose = read_pose(doc, r.child("hmd_from_camera"));
+  const std::vector<double> cov = r.numbers("covariance");
+  if (cov.size() != 36) r.fail("covariance", "expected 36 numbers (a 6x6 matrix, row-major)");
+  Eigen::Matrix<double, 6, 6> c;
+  for (int i = 0; i < 36; ++i) c(i / 6, i % 6) = cov[i];
+  return {pose, c};
+}
+
+namespace {
+
+/// Writes a sensor image as an 8-bit PNG, or 16-bit with the value scaled to full range.
+void write_sensor_png(const std::string& path, const SensorImage& img) {
+  if (img.bits == 8) {
+    write_png8(path, img.width, img.height, std::vector<std::uint8_t>(img.dn.begin(), img.dn.end()));
+  } else {
+    std::vector<std::uint16_t> scaled(img.dn);
+    for (std::uint16_t& x : scaled) x = static_cast<std::uint16_t>(x << (16 - img.bits));
+    write_png16(path, img.width, img.height, scaled);
+  }
+}
+
+void make_directory(const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError(dir + ": cannot create the capture directory (" + ec.message() + ")");
+}
+
+}  // namespace
+
 CaptureManifest write_camera_captures(const Scene& scene, const PlanarTarget& target, int views,
                                       std::uint64_t seed, const std::string& dir,
                                       const std::function<void(int, int)>& progress) {
   if (const std::string why = target.validate(); !why.empty()) throw InputError("capture camera: " + why);
   if (views < 3 || views > 1000) throw InputError("--views: expected 3 to 1000 views");
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw InputError(dir + ": cannot create the capture directory (" + ec.message() + ")");
+  make_directory(dir);
   const std::vector<Pose> poses = calibration_views(scene.camera.intrinsics, target, views, seed);
   CaptureManifest m;
   m.file = (fs::path(dir) / "capture.json").string();
   m.step = "camera";
   m.target = target;
   nlohmann::json names = nlohmann::json::array(), truth_poses = nlohmann::json::array();
-  const int bits = scene.camera.sensor.bits;
   for (int v = 0; v < views; ++v) {
     char name[32];
     std::snprintf(name, sizeof name, "view_%02d.png", v);
     const SensorImage img = capture_target(scene.camera, scene.wavelength_nm, target, poses[v],
                                            seed * 7919u + static_cast<std::uint64_t>(v));
     const std::string path = (fs::path(dir) / name).string();
-    if (bits == 8) {
-      write_png8(path, img.width, img.height, std::vector<std::uint8_t>(img.dn.begin(), img.dn.end()));
-    } else {
-      std::vector<std::uint16_t> scaled(img.dn);
-      for (std::uint16_t& x : scaled) x = static_cast<std::uint16_t>(x << (16 - bits));
-      write_png16(path, img.width, img.height, scaled);
-    }
+    write_sensor_png(path, img);
     m.images.push_back(path);
     names.push_back(name);
     truth_poses.push_back(pose_json(poses[v]));
@@ -111,6 +205,78 @@ CaptureManifest write_camera_captures(const Scene& scene, const PlanarTarget& ta
   const nlohmann::json doc = {
       {"format", kCaptureFormat},      {"step", "camera"}, {"headset", scene.file}, {"seed", seed},
       {"target", target_json(target)}, {"images", names},  {"truth", m.truth}};
+  write_file_atomically(m.file, doc.dump(2) + "\n");
+  return m;
+}
+
+CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget target, const std::string& step,
+                                             int frames, std::uint64_t seed, const std::string& dir) {
+  if (step != "camera-pose" && step != "mirror")
+    throw InputError("unknown placed-target step " + quoted(step));
+  if (frames < 1 || frames > 100) throw InputError("--frames: expected 1 to 100 frames");
+  // The surface the target is fixed to, and the target's frame on it: x along the surface's x, z into
+  // the surface (the camera sees the printed side from −z), so y = z × x.
+  const Pose hmd_from_surface =
+      step == "mirror" ? scene.mirror.hmd_from_mirror : scene.display.hmd_from_display;
+  const Pose& hmd_from_camera = scene.camera.hmd_from_camera;
+  const Vec3 n = hmd_from_surface.linear().col(2), origin = hmd_from_camera.translation();
+  const Vec3 axis = hmd_from_camera.linear().col(2);
+  const double along = (hmd_from_surface.translation() - origin).dot(n) / axis.dot(n);
+  if (!(along > 0.0))
+    throw InputError("capture " + step + ": the camera does not look at the " +
+                     (step == "mirror" ? "mirror" : "display"));
+  const Vec3 hit = origin + along * axis;
+  const optics::Camera& cam = scene.camera.intrinsics;
+  // The board's width in pitches (PlanarTarget::extent): squares and border round the corners.
+  const int pitches = target.columns + (target.kind == PlanarTarget::Kind::checkerboard ? 3 : 1);
+  if (target.pitch <= 0.0)
+    target.pitch = std::max(0.05, std::round(0.5 * cam.width * along / (cam.fx * pitches) / 0.05) * 0.05);
+  if (target.circle_radius <= 0.0) target.circle_radius = 0.28 * target.pitch;
+  if (const std::string why = target.validate(); !why.empty())
+    throw InputError("capture " + step + ": " + why);
+  Pose hmd_from_target = Pose::Identity();
+  const Vec3 x = hmd_from_surface.linear().col(0), z = -n;
+  hmd_from_target.linear() << x, z.cross(x), z;
+  const std::array<double, 4> e = target.extent();
+  hmd_from_target.translation() =
+      hit - hmd_from_target.linear() * Vec3(0.5 * (e[0] + e[1]), 0.5 * (e[2] + e[3]), 0.0);
+  const Pose camera_from_target = hmd_from_camera.inverse() * hmd_from_target;
+  for (const double px : {e[0], e[1]})
+    for (const double py : {e[2], e[3]}) {
+      const std::optional<optics::Vec2> q = cam.project(camera_from_target * Vec3(px, py, 0.0));
+      if (!q || !cam.contains(*q))
+        throw InputError("capture " + step + ": the " + target.describe() + " at " +
+                         format_number(target.pitch) +
+                         " mm pitch does not fit in the camera's view (use a smaller --pitch-mm or --grid)");
+    }
+  make_directory(dir);
+  CaptureManifest m;
+  m.file = (fs::path(dir) / "capture.json").string();
+  m.step = step;
+  m.target = target;
+  m.target_placement = step == "mirror" ? hmd_from_surface.inverse() * hmd_from_target : hmd_from_target;
+  nlohmann::json names = nlohmann::json::array();
+  for (int f = 0; f < frames; ++f) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%02d.png", f);
+    const std::string path = (fs::path(dir) / name).string();
+    write_sensor_png(path, capture_target(scene.camera, scene.wavelength_nm, target, camera_from_target,
+                                          seed * 7919u + static_cast<std::uint64_t>(f)));
+    m.images.push_back(path);
+    names.push_back(name);
+  }
+  m.truth = {{"camera", camera_json(cam)}, {"hmd_from_camera", pose_json(hmd_from_camera)}};
+  if (step == "mirror") m.truth["hmd_from_mirror"] = pose_json(scene.mirror.hmd_from_mirror);
+  nlohmann::json placement = pose_json(m.target_placement);
+  placement["frame"] = step == "mirror" ? "mirror" : "hmd";
+  const nlohmann::json doc = {{"format", kCaptureFormat},
+                              {"step", step},
+                              {"headset", scene.file},
+                              {"seed", seed},
+                              {"target", target_json(target)},
+                              {"target_placement", placement},
+                              {"images", names},
+                              {"truth", m.truth}};
   write_file_atomically(m.file, doc.dump(2) + "\n");
   return m;
 }

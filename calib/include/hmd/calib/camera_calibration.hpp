@@ -18,6 +18,7 @@
 namespace hmd::calib {
 
 using optics::Vec2;
+using Mat9 = Eigen::Matrix<double, 9, 9>;
 
 /// The target's features in an 8-bit grey image, in PlanarTarget::features() order (sub-pixel, px);
 /// empty when the whole pattern is not found.
@@ -53,7 +54,24 @@ CameraCalibration calibrate_camera(const std::vector<std::vector<Vec2>>& views,
                                    const sim::PlanarTarget& target, int width, int height,
                                    const CameraCalibrationOptions& options = {});
 
-/// Each view's features reprojected with a camera and pose (for residuals and overlays).
+/// A target's pose seen by a calibrated camera (PnP): OpenCV's planar solution, refined by Ceres over
+/// every frame's features (all frames of one static view), with its covariance.
+struct TargetPose {
+  optics::Pose camera_from_target;
+  /// Of (angle-axis rad, translation mm) of camera_from_target, scaled by the residual variance.
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  double rms_px = 0.0;
+  int features = 0;
+};
+/// `intrinsics_covariance` (kIntrinsicNames order, from calibrate_camera) adds the intrinsics' error:
+/// the pose's change with them, −(JₚᵀJₚ)⁻¹JₚᵀJₖ, carries it to first order.
+TargetPose estimate_target_pose(const optics::Camera& camera, const std::vector<std::vector<Vec2>>& frames,
+                                const sim::PlanarTarget& target,
+                                const Mat9& intrinsics_covariance = Mat9::Zero());
+
+/// The features a detector would find for a camera and pose: corner images, or the centroids of the
+/// dots' images (not the images of their centres: perspective and distortion shift them). For
+/// residuals, overlays and noise-free tests. Circle-grid solves take that shift out of the observations.
 std::vector<Vec2> reproject(const optics::Camera& camera, const optics::Pose& camera_from_target,
                             const sim::PlanarTarget& target);
 

@@ -1,15 +1,18 @@
 // Calibration capture sets: a directory of images with a manifest, capture.json ("format":
 // "hmdsim.capture/1", docs/calibration.md) naming the step, the target and the images, and, for
-// sets the simulator made, the truth (kept for comparison; the solvers never read it).
+// sets the simulator made, the truth (kept for comparison; the solvers never read it). Also the
+// readers of the calibration steps' output files that later steps take as input.
 #pragma once
 
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "hmd/sim/json_reader.hpp"
 #include "hmd/sim/scene.hpp"
 #include "hmd/sim/target_capture.hpp"
 
@@ -19,8 +22,12 @@ inline constexpr const char* kCaptureFormat = "hmdsim.capture/1";
 
 struct CaptureManifest {
   std::string file;  ///< the manifest's path
-  std::string step;  ///< "camera"
+  std::string step;  ///< "camera", "camera-pose" or "mirror"
   PlanarTarget target;
+  /// Where the target is fixed, known from the CAD model (not a calibration unknown): for camera-pose
+  /// hmd_from_target (the pattern on the display), for mirror mirror_from_target (on the mirror's
+  /// coated face); identity for the camera step.
+  Pose target_placement = Pose::Identity();
   std::vector<std::string> images;  ///< paths, resolved against the manifest's directory
   nlohmann::json truth;             ///< null when the set does not come from the simulator
 };
@@ -35,6 +42,16 @@ nlohmann::json target_json(const PlanarTarget& target);
 nlohmann::json camera_json(const optics::Camera& camera);
 /// A pose as {"rotation": 3 rows, "translation_mm"}.
 nlohmann::json pose_json(const Pose& pose);
+/// Reads pose_json's form at `pointer`; the rotation must be orthonormal with determinant +1 (1e-6).
+Pose read_pose(const JsonDocument& doc, const std::string& pointer);
+
+/// The intrinsics and distortion of a camera-calibration file (`hmdsim calibrate camera -o`), and
+/// into `covariance`, when given, their 9×9 covariance (fx, fy, cx, cy, k1, k2, k3, p1, p2).
+optics::Camera read_camera_calibration(const std::string& path,
+                                       Eigen::Matrix<double, 9, 9>* covariance = nullptr);
+/// hmd_from_camera and its 6×6 covariance (angle-axis rad, translation mm, of camera_from_hmd's
+/// parameters) from a camera-pose file (`hmdsim calibrate camera-pose -o`).
+std::pair<Pose, Eigen::Matrix<double, 6, 6>> read_camera_pose(const std::string& path);
 
 /// Renders the camera-intrinsics set: `views` poses of `target` (calibration_views) in front of the
 /// scene's eye camera, written as DIR/view_NN.png, then capture.json with the truth. Each file is
@@ -43,5 +60,14 @@ nlohmann::json pose_json(const Pose& pose);
 CaptureManifest write_camera_captures(const Scene& scene, const PlanarTarget& target, int views,
                                       std::uint64_t seed, const std::string& dir,
                                       const std::function<void(int, int)>& progress = {});
+
+/// Renders the camera-pose set (the target on the display, the mirror taken out) or the mirror set
+/// (the target on the mirror's coated face): `frames` images of the one static view, each with its
+/// own noise. The target is centred where the camera's axis meets that surface, its x along the
+/// surface's x, printed side towards the camera. A pitch of 0 picks one so the board spans half the
+/// image width (0.05 mm steps); a circle radius of 0 is 0.28 of the pitch. Throws InputError when the
+/// board does not fit in the view.
+CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget target, const std::string& step,
+                                             int frames, std::uint64_t seed, const std::string& dir);
 
 }  // namespace hmd::sim
