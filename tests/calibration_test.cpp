@@ -454,12 +454,12 @@ TEST(HeadsetPose, TheIntrinsicsErrorIsInTheCovariance) {
   sim::PlanarTarget auto_target;
   auto_target.pitch = 0.0;
   auto_target.circle_radius = 0.0;
-  const sim::CaptureManifest display = sim::write_placed_target_captures(scene, auto_target, "camera-pose", 1, 5,
-                                                                         test::private_temp_dir() + "pose_cal");
-  const calib::CameraPose noise_only =
-      calib::camera_pose_from_display(cal.camera, detect_all(display), display.target, display.target_placement);
-  const calib::CameraPose pose = calib::camera_pose_from_display(cal.camera, detect_all(display), display.target,
-                                                                 display.target_placement, cal.covariance);
+  const sim::CaptureManifest display = sim::write_placed_target_captures(
+      scene, auto_target, "camera-pose", 1, 5, test::private_temp_dir() + "pose_cal");
+  const calib::CameraPose noise_only = calib::camera_pose_from_display(
+      cal.camera, detect_all(display), display.target, display.target_placement);
+  const calib::CameraPose pose = calib::camera_pose_from_display(
+      cal.camera, detect_all(display), display.target, display.target_placement, cal.covariance);
   EXPECT_GT(pose.position_sd_mm.norm(), 2.0 * noise_only.position_sd_mm.norm());
   const optics::Vec3 error = pose.hmd_from_camera.translation() - scene.camera.hmd_from_camera.translation();
   for (int i = 0; i < 3; ++i) EXPECT_LT(std::abs(error(i)), 4 * pose.position_sd_mm(i)) << i;
