@@ -14,6 +14,7 @@
 #include "hmd/calib/camera_calibration.hpp"
 #include "hmd/calib/eye_image.hpp"
 #include "hmd/calib/headset_pose.hpp"
+#include "hmd/calib/lens_ior.hpp"
 #include "hmd/calib/lens_profile.hpp"
 #include "hmd/optics/error.hpp"
 #include "hmd/sim/capture_set.hpp"
@@ -22,6 +23,7 @@
 #include "hmd/sim/output.hpp"
 #include "hmd/sim/point_cloud.hpp"
 #include "hmd/sim/scene_file.hpp"
+#include "hmd/sim/system_file.hpp"
 
 namespace hmd::app {
 namespace {
@@ -466,6 +468,104 @@ void run_calibrate_mirror(const PoseFlags& f) {
   if (!f.output.empty()) std::printf("wrote %s\n", f.output.c_str());
 }
 
+struct IorCaptureFlags {
+  std::string headset, output, distances = "20,35,50";
+  std::vector<std::string> overrides;
+  double wavelength_nm = 830.0, camera_distance_mm = 60.0;
+  std::uint64_t seed = 1;
+};
+
+std::vector<double> parse_list(const std::string& text, const std::string& flag) {
+  std::vector<double> out;
+  std::string part;
+  for (size_t i = 0; i <= text.size(); ++i) {
+    if (i == text.size() || text[i] == ',') {
+      size_t used = 0;
+      double v = 0;
+      try {
+        v = std::stod(part, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (part.empty() || used != part.size() || !std::isfinite(v) || v <= 0)
+        throw InputError(flag + ": expected positive comma-separated numbers, got " + sim::quoted(text));
+      out.push_back(v);
+      part.clear();
+    } else {
+      part += text[i];
+    }
+  }
+  return out;
+}
+
+void run_capture_ior(const IorCaptureFlags& f) {
+  const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);
+  const sim::CaptureManifest m =
+      sim::write_ior_captures(scene, f.wavelength_nm, parse_list(f.distances, "--distances-mm"),
+                              f.camera_distance_mm, f.seed, f.output);
+  std::printf("wrote %zu views of the 50 mm ring pattern through the lens at %.4g nm and %s\n",
+              m.images.size(), f.wavelength_nm, m.file.c_str());
+}
+
+struct IorFlags {
+  std::string capture, camera, lens, output;
+  calib::IorFitOptions options;
+  bool json = false;
+};
+
+void run_calibrate_ior(const IorFlags& f) {
+  if (const std::string why = f.options.validate(); !why.empty()) throw InputError("calibrate ior: " + why);
+  const optics::Camera camera = sim::read_camera_calibration(f.camera);
+  const optics::System lens = sim::load_system_file(f.lens);
+  if (lens.surfaces.size() != 2)
+    throw InputError(f.lens + ": the IOR step fits a singlet (two surfaces); this lens has " +
+                     std::to_string(lens.surfaces.size()));
+  const sim::CaptureManifest m = sim::read_capture_manifest(f.capture);
+  if (m.step != "ior") throw InputError(m.file + ": /step: a " + m.step + " set, not an ior set");
+  std::vector<calib::IorView> views;
+  nlohmann::json per_view = nlohmann::json::array();
+  for (size_t k = 0; k < m.images.size(); ++k) {
+    const cv::Mat frame = calib::load_eye_image(m.images[k]);
+    if (frame.cols != camera.width || frame.rows != camera.height)
+      throw InputError(m.images[k] + ": " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
+                       " px, but the calibrated camera's resolution is " + std::to_string(camera.width) +
+                       "x" + std::to_string(camera.height));
+    cv::Mat grey;
+    frame.convertTo(grey, CV_8U, 255.0);
+    calib::IorView v;
+    v.bench.camera = camera;
+    v.bench.camera_distance = m.camera_distance;
+    v.bench.ring_radii = m.ring_radii;
+    v.bench.pattern_distance = m.pattern_distances[k];
+    v.measured_px = calib::measure_ring_radii(grey, camera);
+    per_view.push_back({{"image", m.images[k]},
+                        {"pattern_distance_mm", m.pattern_distances[k]},
+                        {"edges_px", v.measured_px}});
+    views.push_back(v);
+  }
+  const calib::IorFit fit = calib::fit_lens_ior(views, lens, m.wavelength_nm, f.options);
+  nlohmann::json doc = {{"format", "hmdsim.lens-ior/1"},
+                        {"wavelength_nm", m.wavelength_nm},
+                        {"ior", fit.ior},
+                        {"ior_sd", fit.stddev},
+                        {"medium", {{"model", "constant"}, {"n", fit.ior}}},
+                        {"rms_px", fit.rms_px},
+                        {"edges_matched", fit.edges},
+                        {"evaluations", fit.evaluations},
+                        {"seconds", fit.seconds},
+                        {"views", per_view}};
+  if (!m.truth.is_null()) doc["error_vs_truth"] = fit.ior - m.truth.at("lens_ior").get<double>();
+  if (!f.output.empty()) sim::write_file_atomically(f.output, doc.dump(2) + "\n");
+  if (f.json) {
+    print_json(doc);
+    return;
+  }
+  std::printf("IOR %.5f ± %.5f at %.4g nm; %d ring edges, RMS %.4f px; %d evaluations, %.2f s\n", fit.ior,
+              fit.stddev, m.wavelength_nm, fit.edges, fit.rms_px, fit.evaluations, fit.seconds);
+  if (doc.contains("error_vs_truth")) std::printf("vs truth: %+.5f\n", doc["error_vs_truth"].get<double>());
+  if (!f.output.empty()) std::printf("wrote %s\n", f.output.c_str());
+}
+
 }  // namespace
 
 void add_calibrate_commands(CLI::App& app) {
@@ -501,6 +601,24 @@ void add_calibrate_commands(CLI::App& app) {
     placed->target.add(pc);
     pc->callback([placed, step] { run_capture_placed(*placed, step); });
   }
+
+  auto ior_cap = std::make_shared<IorCaptureFlags>();
+  CLI::App* ic = capture->add_subcommand(
+      "ior", "Views of a 50 mm ring pattern through the headset's lens at known distances (IOR step)");
+  ic->add_option("HEADSET", ior_cap->headset, "Headset scene: its lens (with its true medium) and eye camera")
+      ->required();
+  ic->add_option("-o,--output", ior_cap->output, "Directory for distance_NN.png and capture.json (created)")
+      ->required();
+  ic->add_option("--set", ior_cap->overrides, "Override a scene field: key.path=value (repeatable)");
+  ic->add_option("--wavelength-nm", ior_cap->wavelength_nm, "Wavelength of the light and camera")
+      ->capture_default_str();
+  ic->add_option("--distances-mm", ior_cap->distances, "Pattern distances behind the lens, comma-separated")
+      ->capture_default_str();
+  ic->add_option("--camera-distance-mm", ior_cap->camera_distance_mm,
+                 "Camera centre to the lens's first vertex")
+      ->capture_default_str();
+  ic->add_option("--seed", ior_cap->seed, "Seed of the sensor noise")->capture_default_str();
+  ic->callback([ior_cap] { run_capture_ior(*ior_cap); });
 
   auto scan = std::make_shared<ScanFlags>();
   CLI::App* ls = capture->add_subcommand(
@@ -557,6 +675,22 @@ void add_calibrate_commands(CLI::App& app) {
   mp->add_option("-o,--output", mpose->output, "Mirror-pose JSON to write");
   mp->add_flag("--json", mpose->json, "Print the result as JSON");
   mp->callback([mpose] { run_calibrate_mirror(*mpose); });
+
+  auto ior = std::make_shared<IorFlags>();
+  CLI::App* io =
+      calibrate->add_subcommand("ior", "The lens's IOR at the captures' wavelength (analysis-by-synthesis)");
+  io->add_option("CAPTURES", ior->capture, "An ior capture set (directory with capture.json)")->required();
+  io->add_option("--camera", ior->camera, "The bench camera's intrinsics (hmdsim calibrate camera -o)")
+      ->required();
+  io->add_option("--lens", ior->lens,
+                 "The lens's geometry (hmdsim calibrate lens-profile -o, or a system file)")
+      ->required();
+  io->add_option("--min-ior", ior->options.min_ior, "Lower bound")->capture_default_str();
+  io->add_option("--max-ior", ior->options.max_ior, "Upper bound")->capture_default_str();
+  io->add_option("-o,--output", ior->output,
+                 "IOR JSON to write (its medium fits a scene's headset.lens.medium)");
+  io->add_flag("--json", ior->json, "Print the result as JSON");
+  io->callback([ior] { run_calibrate_ior(*ior); });
 
   auto profile = std::make_shared<ProfileFlags>();
   CLI::App* lp = calibrate->add_subcommand(

@@ -8,7 +8,7 @@
 # with its picture and interpolation error
 # (out/lut.png); the end-to-end gaze error on rendered targets (out/gaze_eval/); and the headset
 # calibration steps built so far on captures rendered from the headset (out/calibration/: camera
-# intrinsics, camera pose, mirror pose, lens profile; docs/calibration.md).
+# intrinsics, camera pose, mirror pose, lens profile, lens IOR; docs/calibration.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -36,3 +36,5 @@ c=out/calibration
 ./build/hmdsim calibrate mirror $c/mirror_set --camera $c/camera.json --camera-pose $c/pose.json -o $c/mirror.json
 ./build/hmdsim capture lens-scan scenes/stengel2015.json -o $c/lens_scan.ply
 ./build/hmdsim calibrate lens-profile $c/lens_scan.ply -o $c/lens.json --truth scenes/stengel2015.json
+./build/hmdsim capture ior scenes/stengel2015.json -o $c/ior_set --wavelength-nm 830
+./build/hmdsim calibrate ior $c/ior_set --camera $c/camera.json --lens $c/lens.json -o $c/ior.json

@@ -2,6 +2,7 @@
 add_library(hmd_sim
   src/capture_set.cpp
   src/image_io.cpp
+  src/ior_bench.cpp
   src/iris_lighting.cpp
   src/json_reader.cpp
   src/labels.cpp

@@ -12,6 +12,7 @@
 #include "hmd/calib/camera_calibration.hpp"
 #include "hmd/calib/eye_image.hpp"
 #include "hmd/calib/headset_pose.hpp"
+#include "hmd/calib/lens_ior.hpp"
 #include "hmd/calib/lens_profile.hpp"
 #include "hmd/sim/capture_set.hpp"
 #include "hmd/sim/point_cloud.hpp"
@@ -474,6 +475,53 @@ TEST(HeadsetPose, APatternTooBigForTheViewIsReported) {
                                                                 test::private_temp_dir() + "big");
                             }),
                             {"11x8 circle grid at 9 mm pitch does not fit in the camera's view"});
+}
+
+}  // namespace
+}  // namespace hmd
+
+namespace hmd {
+namespace {
+
+TEST(LensIor, RenderedRingsGiveTheIorAtBothWavelengths) {
+  // The paper's fitted values as the truth (constant media), through the bundled lens geometry.
+  const optics::System lens = sim::load_system_file(test::source_path("scenes/lenses/dk1.json"));
+  const sim::EyeCamera cam = perturbed_camera();
+  for (const auto& [wavelength, truth] : {std::pair{560.0, 1.515}, std::pair{950.0, 1.472}}) {
+    std::vector<calib::IorView> views;
+    for (const double distance : {20.0, 35.0, 50.0}) {
+      calib::IorView v;
+      v.bench.camera = cam.intrinsics;
+      v.bench.pattern_distance = distance;
+      const cv::Mat grey = grey8(sim::capture_ior_view(
+          v.bench, lens, sim::bench_lens(lens, wavelength, truth), cam.sensor, wavelength, 3));
+      v.measured_px = calib::measure_ring_radii(grey, cam.intrinsics);
+      // Every edge inside the rim is measured where the ray trace puts it: 0.05 px is 5× the RMS seen.
+      const optics::Chain chain = sim::bench_lens(lens, wavelength, truth);
+      for (size_t e = 0; e + 1 < v.measured_px.size(); ++e) {
+        const std::optional<double> model =
+            calib::model_ring_radius(v.bench, lens, chain, static_cast<int>(e));
+        ASSERT_TRUE(model);
+        EXPECT_NEAR(v.measured_px[e], *model, 0.05) << wavelength << " nm, " << distance << " mm, edge " << e;
+      }
+      views.push_back(v);
+    }
+    const calib::IorFit fit = calib::fit_lens_ior(views, lens, wavelength);
+    // The goal is ±0.002; measured errors are near 1e-5, so a tenth of the goal is asserted.
+    EXPECT_NEAR(fit.ior, truth, 2e-4) << wavelength;
+    EXPECT_NEAR(fit.ior, truth, 4 * fit.stddev + 1e-5) << wavelength;
+    EXPECT_GE(fit.edges, 6);
+  }
+}
+
+TEST(LensIor, NoRingsIsReported) {
+  const optics::System lens = sim::load_system_file(test::source_path("scenes/lenses/dk1.json"));
+  calib::IorView v;
+  v.bench.camera = perturbed_camera().intrinsics;
+  v.measured_px = calib::measure_ring_radii(cv::Mat::zeros(480, 640, CV_8UC1), v.bench.camera);
+  EXPECT_TRUE(v.measured_px.empty());
+  EXPECT_NE(test::error_of([&] { calib::fit_lens_ior({v}, lens, 830.0); }).find("no ring edge"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -225,6 +225,18 @@ expect_error calibrate_pose_no_camera 2 'nothing.json' calibrate camera-pose "$t
 expect_error capture_mirror_too_big 2 'does not fit in the camera.s view' capture mirror "$headset" -o "$tmp/none_mirror_set" --pitch-mm 9
 check calibrate_pose_no_output $(( $(ls -d "$tmp"/none_mirror* 2>/dev/null | wc -l) != 0 )) "a failed pose step left a file"
 
+# Calibration step 4: the lens IOR.
+"$hmdsim" capture ior "$headset" -o "$tmp/ior_set" --wavelength-nm 560 --distances-mm 20,40 \
+  --set 'headset.lens.medium={"model":"constant","n":1.515}' \
+  --set 'headset.camera.distortion={"k1":-0.1,"p1":0.001}' >/dev/null 2>"$tmp/err"  # the camera of camera.json
+check capture_ior $? "capture ior failed: $(cat "$tmp/err")"
+expect_ok calibrate_ior '"ior": 1\.51[45]' calibrate ior "$tmp/ior_set" --camera "$tmp/camera.json" --lens "$dk1" -o "$tmp/ior.json" --json
+expect_error calibrate_ior_not_singlet 2 'gullstrand-legrand.json: the IOR step fits a singlet' calibrate ior "$tmp/ior_set" --camera "$tmp/camera.json" --lens "$gle" -o "$tmp/none_ior.json"
+expect_error calibrate_ior_wrong_set 2 'a camera-pose set, not an ior set' calibrate ior "$tmp/pose_set" --camera "$tmp/camera.json" --lens "$dk1" -o "$tmp/none_ior.json"
+expect_error calibrate_ior_bounds 2 'need 1 <= min IOR < max IOR' calibrate ior "$tmp/ior_set" --camera "$tmp/camera.json" --lens "$dk1" --min-ior 1.6 --max-ior 1.5 -o "$tmp/none_ior.json"
+expect_error capture_ior_distances 2 '--distances-mm: expected positive comma-separated numbers' capture ior "$headset" -o "$tmp/none_ior_set" --distances-mm 20,x
+check calibrate_ior_no_output $(( $(ls -d "$tmp"/none_ior* 2>/dev/null | wc -l) != 0 )) "a failed IOR step left a file"
+
 # Calibration step 3: the lens profile from a point cloud.
 "$hmdsim" capture lens-scan "$headset" -o "$tmp/lens.ply" --points 6000 --set 'headset.lens.yaw_deg=1.5' >/dev/null 2>"$tmp/err"
 check capture_lens_scan $? "capture lens-scan failed: $(cat "$tmp/err")"

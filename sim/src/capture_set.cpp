@@ -7,6 +7,7 @@
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/json_reader.hpp"
 #include "hmd/sim/output.hpp"
+#include "hmd/sim/system_file.hpp"
 
 namespace hmd::sim {
 
@@ -32,32 +33,10 @@ nlohmann::json pose_json(const Pose& pose) {
   return {{"rotation", rows}, {"translation_mm", {t.x(), t.y(), t.z()}}};
 }
 
-CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
-  const fs::path file =
-      fs::is_directory(dir_or_file) ? fs::path(dir_or_file) / "capture.json" : fs::path(dir_or_file);
-  if (!fs::exists(file))
-    throw InputError(file.string() +
-                     ": no capture manifest (a capture set is a directory with capture.json)");
-  const JsonDocument doc = JsonDocument::from_file(file.string());
-  ObjectReader r(doc, "");
-  if (r.string("format") != kCaptureFormat)
-    r.fail("format", std::string("expected \"") + kCaptureFormat + "\"");
-  CaptureManifest m;
-  m.file = file.string();
-  m.step = r.string("step");
-  if (m.step != "camera" && m.step != "camera-pose" && m.step != "mirror")
-    r.fail("step", "unknown step \"" + m.step + "\" (known: camera, camera-pose, mirror)");
-  if (m.step != "camera") {
-    r.value("target_placement");
-    ObjectReader placement(doc, r.child("target_placement"));
-    const std::string frame = placement.string("frame");
-    const std::string want = m.step == "mirror" ? "mirror" : "hmd";
-    if (frame != want)
-      placement.fail("frame", "a " + m.step + " set places its target in the " + want + " frame");
-    m.target_placement = read_pose(doc, r.child("target_placement"));
-    for (const char* key : {"rotation", "translation_mm"}) placement.value(key);
-    placement.finish();
-  }
+namespace {
+
+/// The target (and for the placed steps its placement) of a manifest.
+void read_target(const JsonDocument& doc, ObjectReader& r, CaptureManifest& m) {
   r.value("target");
   ObjectReader t(doc, r.child("target"));
   const std::string pattern = t.string("pattern");
@@ -73,12 +52,63 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   if (m.target.kind == PlanarTarget::Kind::circles) m.target.circle_radius = t.number("circle_radius_mm");
   if (const std::string why = m.target.validate(); !why.empty()) t.fail("grid", why);
   t.finish();
+}
+
+}  // namespace
+
+CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
+  const fs::path file =
+      fs::is_directory(dir_or_file) ? fs::path(dir_or_file) / "capture.json" : fs::path(dir_or_file);
+  if (!fs::exists(file))
+    throw InputError(file.string() +
+                     ": no capture manifest (a capture set is a directory with capture.json)");
+  const JsonDocument doc = JsonDocument::from_file(file.string());
+  ObjectReader r(doc, "");
+  if (r.string("format") != kCaptureFormat)
+    r.fail("format", std::string("expected \"") + kCaptureFormat + "\"");
+  CaptureManifest m;
+  m.file = file.string();
+  m.step = r.string("step");
+  if (m.step != "camera" && m.step != "camera-pose" && m.step != "mirror" && m.step != "ior")
+    r.fail("step", "unknown step \"" + m.step + "\" (known: camera, camera-pose, mirror, ior)");
+  if (m.step == "ior") {
+    r.value("bench");
+    ObjectReader b(doc, r.child("bench"));
+    m.wavelength_nm = b.number("wavelength_nm");
+    m.camera_distance = b.number("camera_distance_mm");
+    m.ring_radii = b.numbers("ring_radii_mm");
+    m.pattern_distances = b.numbers("pattern_distances_mm");
+    b.finish();
+    IorBench check;
+    check.camera_distance = m.camera_distance;
+    check.ring_radii = m.ring_radii;
+    check.camera = optics::Camera::from_diagonal_fov(640, 480, 1.0);
+    for (const double d : m.pattern_distances) {
+      check.pattern_distance = d;
+      if (const std::string why = check.validate(); !why.empty()) b.fail("ring_radii_mm", why);
+    }
+    if (!(m.wavelength_nm > 0.0)) b.fail("wavelength_nm", "must be > 0");
+  }
+  if (m.step == "camera-pose" || m.step == "mirror") {
+    r.value("target_placement");
+    ObjectReader placement(doc, r.child("target_placement"));
+    const std::string frame = placement.string("frame");
+    const std::string want = m.step == "mirror" ? "mirror" : "hmd";
+    if (frame != want)
+      placement.fail("frame", "a " + m.step + " set places its target in the " + want + " frame");
+    m.target_placement = read_pose(doc, r.child("target_placement"));
+    for (const char* key : {"rotation", "translation_mm"}) placement.value(key);
+    placement.finish();
+  }
+  if (m.step != "ior") read_target(doc, r, m);
   const nlohmann::json& images = r.value("images");
   if (!images.is_array() || images.empty()) r.fail("images", "expected a non-empty array of file names");
   for (size_t i = 0; i < images.size(); ++i) {
     if (!images[i].is_string()) r.fail("images", "entry " + std::to_string(i) + " is not a file name");
     m.images.push_back((file.parent_path() / images[i].get<std::string>()).string());
   }
+  if (m.step == "ior" && m.pattern_distances.size() != m.images.size())
+    r.fail("images", "expected one image per entry of /bench/pattern_distances_mm");
   if (r.has("truth")) m.truth = r.value("truth");
   for (const std::string key : {"headset", "overrides", "seed"})
     if (r.has(key)) r.value(key);
@@ -275,6 +305,56 @@ CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget ta
                               {"seed", seed},
                               {"target", target_json(target)},
                               {"target_placement", placement},
+                              {"images", names},
+                              {"truth", m.truth}};
+  write_file_atomically(m.file, doc.dump(2) + "\n");
+  return m;
+}
+
+CaptureManifest write_ior_captures(const Scene& scene, double wavelength_nm,
+                                   const std::vector<double>& distances, double camera_distance,
+                                   std::uint64_t seed, const std::string& dir) {
+  if (distances.empty()) throw InputError("--distances-mm: give at least one pattern distance");
+  if (const std::string why = wavelength_problem(scene.lens.optics, wavelength_nm); !why.empty())
+    throw InputError("--wavelength-nm: " + why);
+  CaptureManifest m;
+  m.step = "ior";
+  m.wavelength_nm = wavelength_nm;
+  m.camera_distance = camera_distance;
+  m.pattern_distances = distances;
+  IorBench bench;
+  bench.camera = scene.camera.intrinsics;
+  bench.camera_distance = camera_distance;
+  m.ring_radii = bench.ring_radii;
+  for (const double d : distances) {
+    bench.pattern_distance = d;
+    if (const std::string why = bench.validate(); !why.empty()) throw InputError("capture ior: " + why);
+  }
+  make_directory(dir);
+  m.file = (fs::path(dir) / "capture.json").string();
+  const optics::Chain chain = bench_lens(scene.lens.optics, wavelength_nm);
+  nlohmann::json names = nlohmann::json::array();
+  for (size_t k = 0; k < distances.size(); ++k) {
+    bench.pattern_distance = distances[k];
+    char name[32];
+    std::snprintf(name, sizeof name, "distance_%02d.png", static_cast<int>(k));
+    const std::string path = (fs::path(dir) / name).string();
+    write_sensor_png(path, capture_ior_view(bench, scene.lens.optics, chain, scene.camera.sensor,
+                                            wavelength_nm, seed * 7919u + k));
+    m.images.push_back(path);
+    names.push_back(name);
+  }
+  const double truth_n = scene.lens.optics.surfaces[0].medium_after.index(wavelength_nm);
+  m.truth = {{"lens_ior", truth_n}, {"camera", camera_json(scene.camera.intrinsics)}};
+  const nlohmann::json doc = {{"format", kCaptureFormat},
+                              {"step", "ior"},
+                              {"headset", scene.file},
+                              {"seed", seed},
+                              {"bench",
+                               {{"wavelength_nm", wavelength_nm},
+                                {"camera_distance_mm", camera_distance},
+                                {"ring_radii_mm", m.ring_radii},
+                                {"pattern_distances_mm", distances}}},
                               {"images", names},
                               {"truth", m.truth}};
   write_file_atomically(m.file, doc.dump(2) + "\n");

@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "hmd/sim/ior_bench.hpp"
 #include "hmd/sim/json_reader.hpp"
 #include "hmd/sim/scene.hpp"
 #include "hmd/sim/target_capture.hpp"
@@ -22,12 +23,16 @@ inline constexpr const char* kCaptureFormat = "hmdsim.capture/1";
 
 struct CaptureManifest {
   std::string file;  ///< the manifest's path
-  std::string step;  ///< "camera", "camera-pose" or "mirror"
+  std::string step;  ///< "camera", "camera-pose", "mirror" or "ior"
   PlanarTarget target;
   /// Where the target is fixed, known from the CAD model (not a calibration unknown): for camera-pose
   /// hmd_from_target (the pattern on the display), for mirror mirror_from_target (on the mirror's
   /// coated face); identity for the camera step.
   Pose target_placement = Pose::Identity();
+  /// The IOR bench (step "ior"): its wavelength (nm), camera-to-lens distance and ring edges (mm),
+  /// and each image's pattern distance (mm, from the lens's last vertex).
+  double wavelength_nm = 0.0, camera_distance = 0.0;
+  std::vector<double> ring_radii, pattern_distances;
   std::vector<std::string> images;  ///< paths, resolved against the manifest's directory
   nlohmann::json truth;             ///< null when the set does not come from the simulator
 };
@@ -69,5 +74,12 @@ CaptureManifest write_camera_captures(const Scene& scene, const PlanarTarget& ta
 /// board does not fit in the view.
 CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget target, const std::string& step,
                                              int frames, std::uint64_t seed, const std::string& dir);
+
+/// Renders the IOR set at `wavelength_nm`: the scene's lens (its own medium: the truth) on the bench
+/// with the scene's eye camera `camera_distance` mm before it, one image per pattern distance
+/// (IorBench's 50 mm bullseye). The truth records the lens's IOR at that wavelength.
+CaptureManifest write_ior_captures(const Scene& scene, double wavelength_nm,
+                                   const std::vector<double>& distances, double camera_distance,
+                                   std::uint64_t seed, const std::string& dir);
 
 }  // namespace hmd::sim
