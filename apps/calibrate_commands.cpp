@@ -17,6 +17,7 @@
 #include "hmd/calib/lens_ior.hpp"
 #include "hmd/calib/lens_profile.hpp"
 #include "hmd/optics/error.hpp"
+#include "hmd/sim/calibrated_scene.hpp"
 #include "hmd/sim/capture_set.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/json_reader.hpp"
@@ -268,7 +269,7 @@ void run_capture_lens_scan(const ScanFlags& f) {
 }
 
 struct ProfileFlags {
-  std::string cloud, output, truth;
+  std::string cloud, output, truth, report;
   std::vector<std::string> overrides;
   calib::LensProfileOptions options;
   bool json = false;
@@ -291,7 +292,9 @@ void run_calibrate_lens_profile(const ProfileFlags& f) {
     throw InputError("calibrate lens-profile: " + why);
   const calib::LensProfileFit fit = calib::fit_lens_profile(sim::read_point_cloud(f.cloud), f.options);
   const optics::Vec3 vertex = fit.hmd_from_lens.translation(), axis = fit.hmd_from_lens.linear().col(2);
-  nlohmann::json doc = {{"cloud", f.cloud},
+  nlohmann::json doc = {{"format", "hmdsim.lens-profile/1"},
+                        {"cloud", f.cloud},
+                        {"hmd_from_lens", sim::pose_json(fit.hmd_from_lens)},
                         {"centroid_mm", to_json(fit.centroid_in_hmd)},
                         {"pca_axis", to_json(fit.pca_axis_in_hmd)},
                         {"eye_side_vertex_mm", to_json(vertex)},
@@ -315,6 +318,13 @@ void run_calibrate_lens_profile(const ProfileFlags& f) {
     sim::write_file_atomically(
         f.output, calib::lens_system_json(fit, "lens fitted to " + fs::path(f.cloud).filename().string()));
     doc["output"] = f.output;
+  }
+  if (!f.report.empty()) {
+    if (f.output.empty()) throw InputError("--report: give -o too (the report names the lens system file)");
+    // The system file as seen from the report's directory, so the pair can move together.
+    doc["system_file"] =
+        fs::relative(fs::absolute(f.output), fs::absolute(fs::path(f.report).parent_path())).generic_string();
+    sim::write_file_atomically(f.report, doc.dump(2) + "\n");
   }
   if (f.json) {
     print_json(doc);
@@ -566,6 +576,44 @@ void run_calibrate_ior(const IorFlags& f) {
   if (!f.output.empty()) std::printf("wrote %s\n", f.output.c_str());
 }
 
+struct HeadsetFlags {
+  std::string nominal, output, camera, camera_pose, mirror, lens_profile;
+  std::vector<std::string> ior;
+};
+
+/// A pose at `pointer` of a step's output file, checking its format.
+optics::Pose pose_from(const std::string& path, const std::string& format, const std::string& pointer) {
+  const sim::JsonDocument doc = sim::JsonDocument::from_file(path);
+  if (!doc.root().is_object() || doc.root().value("format", "") != format)
+    doc.fail("/format", "expected \"" + format + "\"");
+  if (!doc.root().contains(pointer.substr(1))) doc.fail(pointer, "missing");
+  return sim::read_pose(doc, pointer);
+}
+
+void run_calibrate_headset(const HeadsetFlags& f) {
+  sim::HeadsetCalibration c;
+  if (!f.camera.empty()) c.camera = sim::read_camera_calibration(f.camera);
+  if (!f.camera_pose.empty()) c.hmd_from_camera = sim::read_camera_pose(f.camera_pose).first;
+  if (!f.mirror.empty()) c.hmd_from_mirror = pose_from(f.mirror, "hmdsim.mirror-pose/1", "/hmd_from_mirror");
+  if (!f.lens_profile.empty()) {
+    c.hmd_from_lens = pose_from(f.lens_profile, "hmdsim.lens-profile/1", "/hmd_from_lens");
+    const sim::JsonDocument doc = sim::JsonDocument::from_file(f.lens_profile);
+    if (!doc.root().contains("system_file") || !doc.root()["system_file"].is_string())
+      doc.fail("/system_file", "the report names no lens system file (run calibrate lens-profile with -o)");
+    c.lens_system_file =
+        (fs::path(f.lens_profile).parent_path() / doc.root()["system_file"].get<std::string>()).string();
+  }
+  if (f.ior.size() > 2) throw InputError("--ior: give one or two IOR files (two wavelengths)");
+  for (const std::string& path : f.ior) {
+    const sim::JsonDocument doc = sim::JsonDocument::from_file(path);
+    sim::ObjectReader r(doc, "");
+    if (r.string("format") != "hmdsim.lens-ior/1") r.fail("format", "expected \"hmdsim.lens-ior/1\"");
+    c.lens_ior.emplace_back(r.number("wavelength_nm"), r.number("ior"));
+  }
+  sim::write_calibrated_scene(f.nominal, c, f.output);
+  std::printf("wrote %s\n", f.output.c_str());
+}
+
 }  // namespace
 
 void add_calibrate_commands(CLI::App& app) {
@@ -692,6 +740,18 @@ void add_calibrate_commands(CLI::App& app) {
   io->add_flag("--json", ior->json, "Print the result as JSON");
   io->callback([ior] { run_calibrate_ior(*ior); });
 
+  auto headset = std::make_shared<HeadsetFlags>();
+  CLI::App* hs = calibrate->add_subcommand(
+      "headset", "Write the calibrated headset file: the nominal scene with the steps' results put in");
+  hs->add_option("NOMINAL", headset->nominal, "The headset's nominal (CAD) scene")->required();
+  hs->add_option("-o,--output", headset->output, "Calibrated headset scene to write")->required();
+  hs->add_option("--camera", headset->camera, "Step 1: calibrate camera -o");
+  hs->add_option("--camera-pose", headset->camera_pose, "Step 2: calibrate camera-pose -o");
+  hs->add_option("--mirror", headset->mirror, "Step 2: calibrate mirror -o");
+  hs->add_option("--lens-profile", headset->lens_profile, "Step 3: calibrate lens-profile --report");
+  hs->add_option("--ior", headset->ior, "Step 4: calibrate ior -o, at one or two wavelengths (repeat)");
+  hs->callback([headset] { run_calibrate_headset(*headset); });
+
   auto profile = std::make_shared<ProfileFlags>();
   CLI::App* lp = calibrate->add_subcommand(
       "lens-profile", "A rotationally symmetric lens and its pose from a point cloud of its two surfaces");
@@ -705,6 +765,8 @@ void add_calibrate_commands(CLI::App& app) {
       ->capture_default_str();
   lp->add_option("--medium", profile->options.medium, "Lens material for the system file")
       ->capture_default_str();
+  lp->add_option("--report", profile->report,
+                 "Report JSON to write (with hmd_from_lens and the system file: calibrate headset reads it)");
   lp->add_option("--truth", profile->truth, "Headset scene with the true lens: report the surface error");
   lp->add_option("--set", profile->overrides, "Overrides of the --truth scene");
   lp->add_flag("--json", profile->json, "Print the result as JSON");

@@ -3,8 +3,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "hmd/optics/error.hpp"
 #include "calibrate_commands.hpp"
+#include "hmd/optics/error.hpp"
 #include "lut_commands.hpp"
 #include "optics_commands.hpp"
 #include "render_commands.hpp"

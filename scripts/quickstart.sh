@@ -8,7 +8,8 @@
 # with its picture and interpolation error
 # (out/lut.png); the end-to-end gaze error on rendered targets (out/gaze_eval/); and the headset
 # calibration steps built so far on captures rendered from the headset (out/calibration/: camera
-# intrinsics, camera pose, mirror pose, lens profile, lens IOR; docs/calibration.md).
+# intrinsics, camera pose, mirror pose, lens profile, lens IOR at 830 and 560 nm), merged into a
+# calibrated headset file (out/calibration/calibrated.json) and its gaze LUT; docs/calibration.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -35,6 +36,11 @@ c=out/calibration
 ./build/hmdsim capture mirror scenes/stengel2015.json -o $c/mirror_set
 ./build/hmdsim calibrate mirror $c/mirror_set --camera $c/camera.json --camera-pose $c/pose.json -o $c/mirror.json
 ./build/hmdsim capture lens-scan scenes/stengel2015.json -o $c/lens_scan.ply
-./build/hmdsim calibrate lens-profile $c/lens_scan.ply -o $c/lens.json --truth scenes/stengel2015.json
-./build/hmdsim capture ior scenes/stengel2015.json -o $c/ior_set --wavelength-nm 830
-./build/hmdsim calibrate ior $c/ior_set --camera $c/camera.json --lens $c/lens.json -o $c/ior.json
+./build/hmdsim calibrate lens-profile $c/lens_scan.ply -o $c/lens.json --report $c/lens_report.json --truth scenes/stengel2015.json
+for wl in 830 560; do
+  ./build/hmdsim capture ior scenes/stengel2015.json -o $c/ior_set_$wl --wavelength-nm $wl
+  ./build/hmdsim calibrate ior $c/ior_set_$wl --camera $c/camera.json --lens $c/lens.json -o $c/ior_$wl.json
+done
+./build/hmdsim calibrate headset scenes/stengel2015.json -o $c/calibrated.json --camera $c/camera.json \
+  --camera-pose $c/pose.json --mirror $c/mirror.json --lens-profile $c/lens_report.json --ior $c/ior_830.json --ior $c/ior_560.json
+./build/hmdsim lut build $c/calibrated.json -o $c/gaze_calibrated.lut

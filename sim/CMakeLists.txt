@@ -1,5 +1,6 @@
 # hmd::sim: file formats and (from the renderer issue on) the scene, Embree renderer and sensor.
 add_library(hmd_sim
+  src/calibrated_scene.cpp
   src/capture_set.cpp
   src/image_io.cpp
   src/ior_bench.cpp

@@ -14,6 +14,7 @@
 #include "hmd/calib/headset_pose.hpp"
 #include "hmd/calib/lens_ior.hpp"
 #include "hmd/calib/lens_profile.hpp"
+#include "hmd/sim/calibrated_scene.hpp"
 #include "hmd/sim/capture_set.hpp"
 #include "hmd/sim/point_cloud.hpp"
 #include "hmd/sim/random.hpp"
@@ -522,6 +523,40 @@ TEST(LensIor, NoRingsIsReported) {
   EXPECT_TRUE(v.measured_px.empty());
   EXPECT_NE(test::error_of([&] { calib::fit_lens_ior({v}, lens, 830.0); }).find("no ring edge"),
             std::string::npos);
+}
+
+}  // namespace
+}  // namespace hmd
+
+namespace hmd {
+namespace {
+
+TEST(CalibratedHeadset, TheStepsResultsLoadBackFromTheSceneFile) {
+  const std::string nominal = test::source_path("scenes/stengel2015.json");
+  const sim::Scene truth = perturbed_headset();
+  sim::HeadsetCalibration c;
+  c.camera = truth.camera.intrinsics;
+  c.hmd_from_camera = truth.camera.hmd_from_camera;
+  c.hmd_from_mirror = truth.mirror.hmd_from_mirror;
+  c.lens_system_file = test::source_path("scenes/lenses/dk1.json");
+  c.hmd_from_lens = perturbed_lens().hmd_from_lens;
+  c.lens_ior = {{560.0, 1.515}, {950.0, 1.472}};
+  const std::string out = test::private_temp_dir() + "calibrated/headset.json";
+  std::filesystem::create_directories(std::filesystem::path(out).parent_path());
+  sim::write_calibrated_scene(nominal, c, out);
+  const sim::Scene back = sim::load_scene_file(out);
+  EXPECT_NEAR(back.camera.intrinsics.cx, truth.camera.intrinsics.cx, 1e-9);
+  EXPECT_NEAR(back.camera.intrinsics.distortion.p2, truth.camera.intrinsics.distortion.p2, 1e-12);
+  EXPECT_LT((back.camera.hmd_from_camera.matrix() - truth.camera.hmd_from_camera.matrix()).norm(), 1e-9);
+  EXPECT_LT((back.mirror.hmd_from_mirror.matrix() - truth.mirror.hmd_from_mirror.matrix()).norm(), 1e-9);
+  // The lens's pose through the scene's yaw/pitch form (its roll about the axis is immaterial).
+  EXPECT_LT((back.lens.hmd_from_lens.translation() - c.hmd_from_lens->translation()).norm(), 1e-9);
+  EXPECT_LT(back.lens.hmd_from_lens.linear().col(2).cross(c.hmd_from_lens->linear().col(2)).norm(), 1e-9);
+  // The Cauchy medium passes through both measured IORs.
+  EXPECT_NEAR(back.lens.optics.surfaces[0].medium_after.index(560.0), 1.515, 1e-12);
+  EXPECT_NEAR(back.lens.optics.surfaces[0].medium_after.index(950.0), 1.472, 1e-12);
+  // The eye's files still resolve from the new place.
+  EXPECT_EQ(back.eye.optics.surfaces.size(), truth.eye.optics.surfaces.size());
 }
 
 }  // namespace

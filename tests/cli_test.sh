@@ -248,6 +248,13 @@ printf '1 2 3\n4 5 6\n7 8 9\n' >"$tmp/few.xyz"
 expect_error lens_profile_few 2 '3 points; at least 200 are needed' calibrate lens-profile "$tmp/few.xyz" -o "$tmp/none_lens.json"
 expect_error lens_profile_medium 2 'unknown medium "unobtainium"' calibrate lens-profile "$tmp/lens.ply" --medium unobtainium -o "$tmp/none_lens.json"
 expect_error lens_scan_points 2 'points must lie within' capture lens-scan "$headset" -o "$tmp/none_lens.ply" --points 5
+"$hmdsim" calibrate lens-profile "$tmp/lens.ply" -o "$tmp/fitted_lens.json" --report "$tmp/lens_report.json" >/dev/null 2>"$tmp/err"
+check lens_profile_report $? "lens-profile --report failed: $(cat "$tmp/err")"
+"$hmdsim" calibrate headset "$headset" -o "$tmp/calibrated.json" --camera "$tmp/camera.json" --camera-pose "$tmp/pose.json" \
+  --mirror "$tmp/mirror.json" --lens-profile "$tmp/lens_report.json" --ior "$tmp/ior.json" >/dev/null 2>"$tmp/err"
+check calibrate_headset $? "calibrate headset failed: $(cat "$tmp/err")"
+expect_ok calibrated_headset_loads '"semi_axes_px"' labels "$tmp/calibrated.json" --json
+expect_error calibrate_headset_wrong_file 2 'pose.json:.*/format: expected "hmdsim.mirror-pose/1"' calibrate headset "$headset" -o "$tmp/none_lens_headset.json" --mirror "$tmp/pose.json"
 check lens_profile_no_output $(( $(ls "$tmp"/none_lens* 2>/dev/null | wc -l) != 0 )) "a failed lens step left a file"
 
 echo "$passes passed, $failures failed"

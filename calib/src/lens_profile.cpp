@@ -244,8 +244,18 @@ LensProfileFit fit_lens_profile(const std::vector<Vec3>& points_in_hmd, const Le
     double sum = 0.0;
     for (const int i : side[s]) {
       sum += std::pow(residual_of(pts[i], frame, surf[s], rho, o.asphere_terms), 2);
-      ps.clear_radius = std::max(ps.clear_radius, pts[i].r);
+      // The radius in the refined frame (the PCA axis is off the lens's when holes bias μ).
+      const Vec3 shifted = pts[i].q - Vec3(frame[2], frame[3], 0.0);
+      const Vec3 local =
+          Eigen::AngleAxisd(std::hypot(frame[0], frame[1]) > 0 ? -std::hypot(frame[0], frame[1]) : 0.0,
+                            std::hypot(frame[0], frame[1]) > 0 ? Vec3(frame[0], frame[1], 0.0).normalized()
+                                                               : Vec3::UnitX()) *
+          shifted;
+      ps.clear_radius = std::max(ps.clear_radius, std::hypot(local.x(), local.y()));
     }
+    // The scan's outermost points only bound the clear aperture: rounded down to 0.1 mm, so that scan
+    // noise (a few µm) cannot make the lens wider than its mount.
+    ps.clear_radius = std::floor(ps.clear_radius * 10.0) / 10.0;
     ps.points = static_cast<int>(side[s].size());
     ps.rms_um = 1e3 * std::sqrt(sum / ps.points);
     ps.vertex_z = surf[s][0];

@@ -32,7 +32,7 @@ struct ProfileSurface {
   double radius = 0.0, conic = 0.0;  ///< vertex radius (mm; > 0: centre towards the display), k
   std::vector<double> coefficients;  ///< A4, A6, … (mm^(1−n))
   double rms_um = 0.0;               ///< orthogonal residual RMS of the refined surface
-  double clear_radius = 0.0;         ///< the largest r of its points, mm
+  double clear_radius = 0.0;         ///< the largest r of its points, rounded down to 0.1 mm
   int points = 0;
 };
 

@@ -1,0 +1,113 @@
+#include "hmd/sim/calibrated_scene.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+
+#include "hmd/optics/error.hpp"
+#include "hmd/sim/capture_set.hpp"
+#include "hmd/sim/json_reader.hpp"
+#include "hmd/sim/output.hpp"
+#include "hmd/sim/scene_file.hpp"
+
+namespace hmd::sim {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+nlohmann::json vec(const Vec3& v) {
+  return {v.x(), v.y(), v.z()};
+}
+
+/// `path` (relative to `from_dir`, or absolute) as a path relative to `to_dir`.
+std::string rebased(const std::string& path, const fs::path& from_dir, const fs::path& to_dir) {
+  const fs::path absolute = fs::absolute(from_dir / path).lexically_normal();
+  return fs::relative(absolute, fs::absolute(to_dir)).generic_string();
+}
+
+}  // namespace
+
+nlohmann::json lens_medium_json(const std::vector<std::pair<double, double>>& ior) {
+  if (ior.size() == 1) return {{"model", "constant"}, {"n", ior[0].second}};
+  if (ior.size() != 2 || ior[0].first == ior[1].first)
+    throw InputError("the lens medium needs the IOR at one wavelength or at two different ones");
+  const double x0 = std::pow(ior[0].first * 1e-3, -2), x1 = std::pow(ior[1].first * 1e-3, -2);
+  const double b = (ior[0].second - ior[1].second) / (x0 - x1);
+  return {{"model", "cauchy"}, {"A", ior[0].second - b * x0}, {"B_um2", b}, {"C_um4", 0.0}};
+}
+
+void write_calibrated_scene(const std::string& nominal, const HeadsetCalibration& c,
+                            const std::string& output) {
+  const JsonDocument doc = JsonDocument::from_file(nominal);
+  nlohmann::json s = doc.root();
+  const fs::path from = fs::path(nominal).parent_path(), to = fs::path(output).parent_path();
+  // Files named relative to the nominal scene, now relative to the calibrated one.
+  if (s.contains("eye")) {
+    for (const char* key : {"system", "eyelids"})
+      if (s["eye"].contains(key)) s["eye"][key] = rebased(s["eye"][key].get<std::string>(), from, to);
+  }
+  if (s["headset"].contains("lens"))
+    s["headset"]["lens"]["system"] = rebased(s["headset"]["lens"]["system"], from, to);
+  if (s.contains("meshes"))
+    for (nlohmann::json& m : s["meshes"]) m["file"] = rebased(m["file"].get<std::string>(), from, to);
+
+  std::vector<std::string> done;
+  nlohmann::json& h = s["headset"];
+  if (c.camera) {
+    const nlohmann::json cam = camera_json(*c.camera);
+    h["camera"].erase("diagonal_fov_deg");
+    for (const char* key : {"resolution_px", "intrinsics", "distortion"}) h["camera"][key] = cam[key];
+    done.push_back("camera intrinsics");
+  }
+  if (c.hmd_from_camera) {
+    const Pose& p = *c.hmd_from_camera;
+    h["camera"]["position_mm"] = vec(p.translation());
+    h["camera"]["look_at_mm"] = vec(p.translation() + 40.0 * p.linear().col(2));
+    h["camera"]["up"] = vec(-p.linear().col(1));
+    done.push_back("camera pose");
+  }
+  if (c.hmd_from_mirror) {
+    const Vec3 n = c.hmd_from_mirror->linear().col(2);
+    h["hot_mirror"]["center_mm"] = vec(c.hmd_from_mirror->translation());
+    h["hot_mirror"]["tilt_deg"] = std::atan2(n.x(), n.z()) * kDeg;
+    done.push_back("mirror pose");
+  }
+  if (c.lens_system_file) {
+    h["lens"]["system"] = rebased(*c.lens_system_file, fs::current_path(), to);
+    done.push_back("lens profile");
+  }
+  if (c.hmd_from_lens) {
+    // The scene places the lens by R = Ry(180° + yaw)·Rx(pitch): its axis is
+    // (−sin yaw cos pitch, −sin pitch, −cos yaw cos pitch).
+    const Vec3 a = c.hmd_from_lens->linear().col(2);
+    h["lens"]["eye_side_vertex_mm"] = vec(c.hmd_from_lens->translation());
+    h["lens"]["yaw_deg"] = std::atan2(-a.x(), -a.z()) * kDeg;
+    h["lens"]["pitch_deg"] = std::asin(std::clamp(-a.y(), -1.0, 1.0)) * kDeg;
+    done.push_back("lens pose");
+  }
+  if (!c.lens_ior.empty()) {
+    h["lens"]["medium"] = lens_medium_json(c.lens_ior);
+    done.push_back("lens IOR");
+  }
+  std::string what;
+  for (size_t i = 0; i < done.size(); ++i) what += (i ? ", " : "") + done[i];
+  s["name"] = s["name"].get<std::string>() + " (calibrated)";
+  s["description"] = "Calibrated by hmdsim from " + fs::path(nominal).filename().string() + ": " +
+                     (what.empty() ? "nothing" : what) + " recovered from captures (docs/calibration.md).";
+  const std::string text = s.dump(2) + "\n";
+  // Validate before writing: a temporary beside the output, loaded as a scene, then renamed by the
+  // atomic writer (the check's file is removed either way).
+  const std::string check = output + ".check.json";
+  write_file_atomically(check, text);
+  try {
+    load_scene_file(check);
+  } catch (...) {
+    fs::remove(check);
+    throw;
+  }
+  fs::remove(check);
+  write_file_atomically(output, text);
+}
+
+}  // namespace hmd::sim
