@@ -614,6 +614,106 @@ void run_calibrate_headset(const HeadsetFlags& f) {
   std::printf("wrote %s\n", f.output.c_str());
 }
 
+// `capture all` and `calibrate all`: the steps in order over one directory (docs/calibration.md,
+// "All steps"). Orchestration only: each stage is the single-step command's own code.
+struct AllCaptureFlags {
+  std::string headset, output;
+  std::vector<std::string> overrides;
+  std::uint64_t seed = 1;
+  double visible_nm = 560.0;
+};
+
+void stage(const std::string& name) {
+  std::printf("== %s\n", name.c_str());
+}
+
+void run_capture_all(const AllCaptureFlags& f) {
+  const fs::path dir = f.output;
+  const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);  // checks the scene once, first
+  CaptureFlags camera{f.headset, (dir / "camera").string(), f.overrides, {}, 30, f.seed, true};
+  stage("camera intrinsics");
+  run_capture_camera(camera);
+  for (const std::string step : {"camera-pose", "mirror"}) {
+    stage(step);
+    run_capture_placed({f.headset, (dir / step).string(), f.overrides, {}, 3, f.seed}, step);
+  }
+  stage("lens scan");
+  ScanFlags scan{f.headset, (dir / "lens-scan.ply").string(), f.overrides, {}};
+  scan.options.seed = f.seed;
+  run_capture_lens_scan(scan);
+  for (const double wl : {scene.wavelength_nm, f.visible_nm}) {
+    stage("lens IOR at " + sim::format_number(wl) + " nm");
+    IorCaptureFlags ior{
+        f.headset, (dir / ("ior-" + sim::format_number(wl))).string(), "20,35,50", f.overrides, wl, 60.0,
+        f.seed};
+    run_capture_ior(ior);
+  }
+}
+
+struct AllFlags {
+  std::string captures, nominal, output;
+};
+
+void run_calibrate_all(const AllFlags& f) {
+  const fs::path in = f.captures, out = fs::path(f.output).parent_path();
+  if (!fs::is_directory(in)) throw InputError(f.captures + ": not a directory of capture sets");
+  if (!fs::exists(in / "camera" / "capture.json"))
+    throw InputError(f.captures + ": no camera/capture.json (the camera intrinsics set comes first)");
+  if (!out.empty()) fs::create_directories(out);
+  const auto at = [&](const std::string& name) { return (out / name).string(); };
+  HeadsetFlags headset;
+  headset.nominal = f.nominal;
+  headset.output = f.output;
+
+  stage("1 camera intrinsics");
+  CameraFlags camera;
+  camera.inputs = {(in / "camera").string()};
+  camera.output = headset.camera = at("camera.json");
+  camera.overlay = at("camera_overlay");
+  run_calibrate_camera(camera);
+  if (fs::exists(in / "camera-pose" / "capture.json")) {
+    stage("2 camera pose");
+    run_calibrate_camera_pose(
+        {(in / "camera-pose").string(), camera.output, "", headset.camera_pose = at("pose.json")});
+    if (fs::exists(in / "mirror" / "capture.json")) {
+      stage("2 mirror");
+      run_calibrate_mirror(
+          {(in / "mirror").string(), camera.output, headset.camera_pose, headset.mirror = at("mirror.json")});
+    }
+  }
+  std::string lens;
+  for (const char* cloud : {"lens-scan.ply", "lens-scan.xyz"}) {
+    if (!fs::exists(in / cloud)) continue;
+    stage("3 lens profile");
+    ProfileFlags profile;
+    profile.cloud = (in / cloud).string();
+    profile.output = lens = at("lens.json");
+    profile.report = headset.lens_profile = at("lens_report.json");
+    run_calibrate_lens_profile(profile);
+    break;
+  }
+  std::vector<fs::path> ior_sets;
+  for (const fs::directory_entry& e : fs::directory_iterator(in))
+    if (e.is_directory() && e.path().filename().string().rfind("ior-", 0) == 0 &&
+        fs::exists(e.path() / "capture.json"))
+      ior_sets.push_back(e.path());
+  std::sort(ior_sets.begin(), ior_sets.end());
+  if (!ior_sets.empty() && lens.empty())
+    throw InputError(f.captures + ": the IOR sets need the lens scan (lens-scan.ply) for the lens geometry");
+  for (const fs::path& set : ior_sets) {
+    stage("4 lens IOR (" + set.filename().string() + ")");
+    IorFlags ior;
+    ior.capture = set.string();
+    ior.camera = camera.output;
+    ior.lens = lens;
+    ior.output = at(set.filename().string() + ".json");
+    run_calibrate_ior(ior);
+    headset.ior.push_back(ior.output);
+  }
+  stage("calibrated headset");
+  run_calibrate_headset(headset);
+}
+
 }  // namespace
 
 void add_calibrate_commands(CLI::App& app) {
@@ -649,6 +749,17 @@ void add_calibrate_commands(CLI::App& app) {
     placed->target.add(pc);
     pc->callback([placed, step] { run_capture_placed(*placed, step); });
   }
+
+  auto all_cap = std::make_shared<AllCaptureFlags>();
+  CLI::App* ac =
+      capture->add_subcommand("all", "Every calibration capture set of a headset, in calibrate all's layout");
+  ac->add_option("HEADSET", all_cap->headset, "Headset scene (the truth)")->required();
+  ac->add_option("-o,--output", all_cap->output, "Directory to fill")->required();
+  ac->add_option("--set", all_cap->overrides, "Override a scene field: key.path=value (repeatable)");
+  ac->add_option("--seed", all_cap->seed, "Seed of every capture")->capture_default_str();
+  ac->add_option("--visible-nm", all_cap->visible_nm, "The second IOR wavelength (the first is the scene's)")
+      ->capture_default_str();
+  ac->callback([all_cap] { run_capture_all(*all_cap); });
 
   auto ior_cap = std::make_shared<IorCaptureFlags>();
   CLI::App* ic = capture->add_subcommand(
@@ -739,6 +850,19 @@ void add_calibrate_commands(CLI::App& app) {
                  "IOR JSON to write (its medium fits a scene's headset.lens.medium)");
   io->add_flag("--json", ior->json, "Print the result as JSON");
   io->callback([ior] { run_calibrate_ior(*ior); });
+
+  auto all = std::make_shared<AllFlags>();
+  CLI::App* al = calibrate->add_subcommand("all",
+                                           "Run every step on a directory of capture sets (as capture all "
+                                           "writes it) and write the calibrated headset");
+  al->add_option("CAPTURES", all->captures,
+                 "camera/, camera-pose/, mirror/, lens-scan.ply, ior-*/ (docs/calibration.md)")
+      ->required();
+  al->add_option("--nominal", all->nominal, "The headset's nominal (CAD) scene, which the results update")
+      ->required();
+  al->add_option("-o,--output", all->output, "Calibrated headset to write; the steps' files go beside it")
+      ->required();
+  al->callback([all] { run_calibrate_all(*all); });
 
   auto headset = std::make_shared<HeadsetFlags>();
   CLI::App* hs = calibrate->add_subcommand(

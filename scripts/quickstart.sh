@@ -29,18 +29,6 @@ done
 ./build/hmdsim eval gaze scenes/stengel2015.json --lut out/gaze.lut -o out/gaze_eval
 ./build/hmdsim lut build scenes/stengel2015-left.json -o out/gaze_left.lut
 c=out/calibration
-./build/hmdsim capture camera scenes/stengel2015.json -o $c/camera_set
-./build/hmdsim calibrate camera $c/camera_set -o $c/camera.json --overlay $c/camera_overlay
-./build/hmdsim capture camera-pose scenes/stengel2015.json -o $c/pose_set
-./build/hmdsim calibrate camera-pose $c/pose_set --camera $c/camera.json -o $c/pose.json
-./build/hmdsim capture mirror scenes/stengel2015.json -o $c/mirror_set
-./build/hmdsim calibrate mirror $c/mirror_set --camera $c/camera.json --camera-pose $c/pose.json -o $c/mirror.json
-./build/hmdsim capture lens-scan scenes/stengel2015.json -o $c/lens_scan.ply
-./build/hmdsim calibrate lens-profile $c/lens_scan.ply -o $c/lens.json --report $c/lens_report.json --truth scenes/stengel2015.json
-for wl in 830 560; do
-  ./build/hmdsim capture ior scenes/stengel2015.json -o $c/ior_set_$wl --wavelength-nm $wl
-  ./build/hmdsim calibrate ior $c/ior_set_$wl --camera $c/camera.json --lens $c/lens.json -o $c/ior_$wl.json
-done
-./build/hmdsim calibrate headset scenes/stengel2015.json -o $c/calibrated.json --camera $c/camera.json \
-  --camera-pose $c/pose.json --mirror $c/mirror.json --lens-profile $c/lens_report.json --ior $c/ior_830.json --ior $c/ior_560.json
+./build/hmdsim capture all scenes/stengel2015.json -o $c/captures
+./build/hmdsim calibrate all $c/captures --nominal scenes/stengel2015.json -o $c/calibrated.json
 ./build/hmdsim lut build $c/calibrated.json -o $c/gaze_calibrated.lut

@@ -255,6 +255,12 @@ check lens_profile_report $? "lens-profile --report failed: $(cat "$tmp/err")"
 check calibrate_headset $? "calibrate headset failed: $(cat "$tmp/err")"
 expect_ok calibrated_headset_loads '"semi_axes_px"' labels "$tmp/calibrated.json" --json
 expect_error calibrate_headset_wrong_file 2 'pose.json:.*/format: expected "hmdsim.mirror-pose/1"' calibrate headset "$headset" -o "$tmp/none_lens_headset.json" --mirror "$tmp/pose.json"
+mkdir -p "$tmp/all/camera" && cp -r "$tmp/cap/." "$tmp/all/camera/" && cp -r "$tmp/pose_set" "$tmp/all/camera-pose" && cp -r "$tmp/mirror_set" "$tmp/all/mirror"
+cp "$tmp/lens.ply" "$tmp/all/lens-scan.ply" && cp -r "$tmp/ior_set" "$tmp/all/ior-560"
+"$hmdsim" calibrate all "$tmp/all" --nominal "$headset" -o "$tmp/all_out/calibrated.json" >"$tmp/out" 2>"$tmp/err"
+check calibrate_all $? "calibrate all failed: $(cat "$tmp/err")"
+check calibrate_all_files $(( $(ls "$tmp"/all_out/{camera,pose,mirror,lens,lens_report,ior-560,calibrated}.json 2>/dev/null | wc -l) != 7 )) "calibrate all did not write every step's file"
+expect_error calibrate_all_no_camera 2 'no camera/capture.json' calibrate all "$tmp/cap_overlay" --nominal "$headset" -o "$tmp/none_lens_all.json"
 check lens_profile_no_output $(( $(ls "$tmp"/none_lens* 2>/dev/null | wc -l) != 0 )) "a failed lens step left a file"
 
 echo "$passes passed, $failures failed"

@@ -44,7 +44,7 @@ SensorImage capture_target(const EyeCamera& camera, double wavelength_nm, const 
                            double white_level = 0.75);
 
 /// `count` target poses for an intrinsics calibration, from `seed` alone: the board spans 40–75 % of
-/// the image width (as if square-on), tilted up to 45° about a random axis (more often strongly: the
+/// the image width (as if square-on), tilted up to 55° about a random axis (more often strongly: the
 /// tilt's square is uniform) and turned up to ±20° in its plane, its centre anywhere in the middle
 /// 70 % of the image; the whole board, border included, lies 2 px inside the sensor.
 std::vector<Pose> calibration_views(const optics::Camera& camera, const PlanarTarget& target, int count,
