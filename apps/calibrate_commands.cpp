@@ -366,9 +366,18 @@ void run_capture_placed(const PlacedCaptureFlags& f, const std::string& step) {
 }
 
 struct PoseFlags {
-  std::string capture, camera, camera_pose, output;
+  std::string capture, camera, camera_pose, output, overlay;
   bool json = false;
 };
+
+/// The first used frame with its found (green) and fitted (red) features, in `dir`.
+void draw_pose_fit(const std::string& dir, const Detections& det, const optics::Camera& camera,
+                   const calib::TargetPose& fit, const sim::PlanarTarget& target) {
+  if (dir.empty()) return;
+  fs::create_directories(dir);
+  draw_view(det.greys[0], det.views[0], calib::reproject(camera, fit.camera_from_target, target),
+            (fs::path(dir) / fs::path(det.used[0]).filename()).string());
+}
 
 nlohmann::json vec_json(const optics::Vec3& v) {
   return to_json(v);
@@ -389,6 +398,7 @@ void run_calibrate_camera_pose(const PoseFlags& f) {
                      std::to_string(m.images.size()) + " frames");
   const calib::CameraPose pose =
       calib::camera_pose_from_display(camera, det.views, m.target, m.target_placement, intrinsics_cov);
+  draw_pose_fit(f.overlay, det, camera, pose.fit, m.target);
   const optics::Pose& p = pose.hmd_from_camera;
   std::vector<double> cov(pose.covariance.data(), pose.covariance.data() + 36);  // symmetric: either order
   // The scene's camera keys: look 40 mm along the axis; up is the image's −y.
@@ -439,6 +449,7 @@ void run_calibrate_mirror(const PoseFlags& f) {
                      std::to_string(m.images.size()) + " frames");
   const calib::MirrorPose mirror = calib::mirror_pose_from_target(
       camera, hmd_from_camera, camera_cov, det.views, m.target, m.target_placement, intrinsics_cov);
+  draw_pose_fit(f.overlay, det, camera, mirror.fit, m.target);
   const optics::Vec3 c = mirror.hmd_from_mirror.translation();
   nlohmann::json doc = {{"format", "hmdsim.mirror-pose/1"},
                         {"hmd_from_mirror", sim::pose_json(mirror.hmd_from_mirror)},
@@ -518,7 +529,7 @@ void run_capture_ior(const IorCaptureFlags& f) {
 }
 
 struct IorFlags {
-  std::string capture, camera, lens, output;
+  std::string capture, camera, lens, output, overlay;
   calib::IorFitOptions options;
   bool json = false;
 };
@@ -554,6 +565,29 @@ void run_calibrate_ior(const IorFlags& f) {
     views.push_back(v);
   }
   const calib::IorFit fit = calib::fit_lens_ior(views, lens, m.wavelength_nm, f.options);
+  if (!f.overlay.empty()) {
+    // Each view with its measured ring edges (green) and those the fitted IOR synthesises (red, drawn
+    // 2 px further out so both show), about the principal point.
+    fs::create_directories(f.overlay);
+    const optics::Chain chain = sim::bench_lens(lens, m.wavelength_nm, fit.ior);
+    for (size_t k = 0; k < views.size(); ++k) {
+      cv::Mat grey, rgb;
+      calib::load_eye_image(m.images[k]).convertTo(grey, CV_8U, 255.0);
+      cv::cvtColor(grey, rgb, cv::COLOR_GRAY2RGB);
+      const cv::Point centre(static_cast<int>(std::lround(camera.cx * 16)),
+                             static_cast<int>(std::lround(camera.cy * 16)));
+      for (size_t e = 0; e < views[k].measured_px.size(); ++e) {
+        cv::circle(rgb, centre, static_cast<int>(std::lround(views[k].measured_px[e] * 16)), {0, 255, 0}, 1,
+                   cv::LINE_AA, 4);
+        if (const std::optional<double> r =
+                calib::model_ring_radius(views[k].bench, lens, chain, static_cast<int>(e)))
+          cv::circle(rgb, centre, static_cast<int>(std::lround((*r + 2.0) * 16)), {255, 0, 0}, 1, cv::LINE_AA,
+                     4);
+      }
+      const std::string path = (fs::path(f.overlay) / fs::path(m.images[k]).filename()).string();
+      sim::write_png_rgb8(path, rgb.cols, rgb.rows, bytes_of(rgb));
+    }
+  }
   nlohmann::json doc = {{"format", "hmdsim.lens-ior/1"},
                         {"wavelength_nm", m.wavelength_nm},
                         {"ior", fit.ior},
@@ -673,12 +707,12 @@ void run_calibrate_all(const AllFlags& f) {
   run_calibrate_camera(camera);
   if (fs::exists(in / "camera-pose" / "capture.json")) {
     stage("2 camera pose");
-    run_calibrate_camera_pose(
-        {(in / "camera-pose").string(), camera.output, "", headset.camera_pose = at("pose.json")});
+    run_calibrate_camera_pose({(in / "camera-pose").string(), camera.output, "",
+                               headset.camera_pose = at("pose.json"), at("pose_overlay")});
     if (fs::exists(in / "mirror" / "capture.json")) {
       stage("2 mirror");
-      run_calibrate_mirror(
-          {(in / "mirror").string(), camera.output, headset.camera_pose, headset.mirror = at("mirror.json")});
+      run_calibrate_mirror({(in / "mirror").string(), camera.output, headset.camera_pose,
+                            headset.mirror = at("mirror.json"), at("mirror_overlay")});
     }
   }
   std::string lens;
@@ -707,11 +741,25 @@ void run_calibrate_all(const AllFlags& f) {
     ior.camera = camera.output;
     ior.lens = lens;
     ior.output = at(set.filename().string() + ".json");
+    ior.overlay = at(set.filename().string() + "_overlay");
     run_calibrate_ior(ior);
     headset.ior.push_back(ior.output);
   }
   stage("calibrated headset");
   run_calibrate_headset(headset);
+  // The report: every step's document (values, residuals, 1σ, errors against a simulated truth).
+  nlohmann::json report = {
+      {"format", "hmdsim.calibration-report/1"}, {"captures", f.captures}, {"calibrated_headset", f.output}};
+  const std::vector<std::pair<std::string, std::string>> steps = {{"camera", headset.camera},
+                                                                  {"camera_pose", headset.camera_pose},
+                                                                  {"mirror", headset.mirror},
+                                                                  {"lens_profile", headset.lens_profile}};
+  for (const auto& [key, file] : steps)
+    if (!file.empty()) report[key] = sim::JsonDocument::from_file(file).root();
+  for (const std::string& file : headset.ior)
+    report["ior"].push_back(sim::JsonDocument::from_file(file).root());
+  sim::write_file_atomically(at("report.json"), report.dump(2) + "\n");
+  std::printf("wrote %s\n", at("report.json").c_str());
 }
 
 }  // namespace
@@ -819,6 +867,8 @@ void add_calibrate_commands(CLI::App& app) {
   cp->add_option("--camera", cpose->camera, "The camera's intrinsics (hmdsim calibrate camera -o)")
       ->required();
   cp->add_option("-o,--output", cpose->output, "Camera-pose JSON to write");
+  cp->add_option("--overlay", cpose->overlay,
+                 "Directory for the frame with found (green) and fitted (red) features");
   cp->add_flag("--json", cpose->json, "Print the result as JSON");
   cp->callback([cpose] { run_calibrate_camera_pose(*cpose); });
 
@@ -832,6 +882,8 @@ void add_calibrate_commands(CLI::App& app) {
   mp->add_option("--camera-pose", mpose->camera_pose, "The camera's pose (hmdsim calibrate camera-pose -o)")
       ->required();
   mp->add_option("-o,--output", mpose->output, "Mirror-pose JSON to write");
+  mp->add_option("--overlay", mpose->overlay,
+                 "Directory for the frame with found (green) and fitted (red) features");
   mp->add_flag("--json", mpose->json, "Print the result as JSON");
   mp->callback([mpose] { run_calibrate_mirror(*mpose); });
 
@@ -848,6 +900,9 @@ void add_calibrate_commands(CLI::App& app) {
   io->add_option("--max-ior", ior->options.max_ior, "Upper bound")->capture_default_str();
   io->add_option("-o,--output", ior->output,
                  "IOR JSON to write (its medium fits a scene's headset.lens.medium)");
+  io->add_option(
+      "--overlay", ior->overlay,
+      "Directory for each view with its measured (green) and synthesised (red, drawn 2 px out) ring edges");
   io->add_flag("--json", ior->json, "Print the result as JSON");
   io->callback([ior] { run_calibrate_ior(*ior); });
 

@@ -259,7 +259,8 @@ mkdir -p "$tmp/all/camera" && cp -r "$tmp/cap/." "$tmp/all/camera/" && cp -r "$t
 cp "$tmp/lens.ply" "$tmp/all/lens-scan.ply" && cp -r "$tmp/ior_set" "$tmp/all/ior-560"
 "$hmdsim" calibrate all "$tmp/all" --nominal "$headset" -o "$tmp/all_out/calibrated.json" >"$tmp/out" 2>"$tmp/err"
 check calibrate_all $? "calibrate all failed: $(cat "$tmp/err")"
-check calibrate_all_files $(( $(ls "$tmp"/all_out/{camera,pose,mirror,lens,lens_report,ior-560,calibrated}.json 2>/dev/null | wc -l) != 7 )) "calibrate all did not write every step's file"
+check calibrate_all_files $(( $(ls "$tmp"/all_out/{camera,pose,mirror,lens,lens_report,ior-560,calibrated,report}.json 2>/dev/null | wc -l) != 8 )) "calibrate all did not write every step's file"
+check calibrate_all_overlays $(( $(ls "$tmp"/all_out/{camera,pose,mirror,ior-560}_overlay/*.png 2>/dev/null | wc -l) < 5 )) "calibrate all did not draw every fit"
 expect_error calibrate_all_no_camera 2 'no camera/capture.json' calibrate all "$tmp/cap_overlay" --nominal "$headset" -o "$tmp/none_lens_all.json"
 check lens_profile_no_output $(( $(ls "$tmp"/none_lens* 2>/dev/null | wc -l) != 0 )) "a failed lens step left a file"
 
