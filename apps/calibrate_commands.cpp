@@ -379,10 +379,6 @@ void draw_pose_fit(const std::string& dir, const Detections& det, const optics::
             (fs::path(dir) / fs::path(det.used[0]).filename()).string());
 }
 
-nlohmann::json vec_json(const optics::Vec3& v) {
-  return to_json(v);
-}
-
 /// Rotation angle (deg) between two rotations.
 double angle_between_deg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   return Eigen::AngleAxisd(a.transpose() * b).angle() * 180.0 / std::numbers::pi;
@@ -405,12 +401,12 @@ void run_calibrate_camera_pose(const PoseFlags& f) {
   nlohmann::json doc = {{"format", "hmdsim.camera-pose/1"},
                         {"hmd_from_camera", sim::pose_json(p)},
                         {"covariance", cov},
-                        {"position_sd_mm", vec_json(pose.position_sd_mm)},
-                        {"rotation_sd_deg", vec_json(pose.rotation_sd_deg)},
+                        {"position_sd_mm", to_json(pose.position_sd_mm)},
+                        {"rotation_sd_deg", to_json(pose.rotation_sd_deg)},
                         {"scene_camera",
-                         {{"position_mm", vec_json(p.translation())},
-                          {"look_at_mm", vec_json(p.translation() + 40.0 * p.linear().col(2))},
-                          {"up", vec_json(-p.linear().col(1))}}},
+                         {{"position_mm", to_json(p.translation())},
+                          {"look_at_mm", to_json(p.translation() + 40.0 * p.linear().col(2))},
+                          {"up", to_json(-p.linear().col(1))}}},
                         {"rms_px", pose.fit.rms_px},
                         {"frames_used", det.views.size()},
                         {"rejected", det.rejected}};
@@ -453,9 +449,9 @@ void run_calibrate_mirror(const PoseFlags& f) {
   const optics::Vec3 c = mirror.hmd_from_mirror.translation();
   nlohmann::json doc = {{"format", "hmdsim.mirror-pose/1"},
                         {"hmd_from_mirror", sim::pose_json(mirror.hmd_from_mirror)},
-                        {"scene_hot_mirror", {{"center_mm", vec_json(c)}, {"tilt_deg", mirror.tilt_deg}}},
+                        {"scene_hot_mirror", {{"center_mm", to_json(c)}, {"tilt_deg", mirror.tilt_deg}}},
                         {"roll_deg", mirror.roll_deg},
-                        {"center_sd_mm", vec_json(mirror.center_sd_mm)},
+                        {"center_sd_mm", to_json(mirror.center_sd_mm)},
                         {"tilt_sd_deg", mirror.tilt_sd_deg},
                         {"roll_sd_deg", mirror.roll_sd_deg},
                         {"rms_px", mirror.fit.rms_px},
@@ -496,33 +492,10 @@ struct IorCaptureFlags {
   std::uint64_t seed = 1;
 };
 
-std::vector<double> parse_list(const std::string& text, const std::string& flag) {
-  std::vector<double> out;
-  std::string part;
-  for (size_t i = 0; i <= text.size(); ++i) {
-    if (i == text.size() || text[i] == ',') {
-      size_t used = 0;
-      double v = 0;
-      try {
-        v = std::stod(part, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (part.empty() || used != part.size() || !std::isfinite(v) || v <= 0)
-        throw InputError(flag + ": expected positive comma-separated numbers, got " + sim::quoted(text));
-      out.push_back(v);
-      part.clear();
-    } else {
-      part += text[i];
-    }
-  }
-  return out;
-}
-
 void run_capture_ior(const IorCaptureFlags& f) {
   const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);
   const sim::CaptureManifest m =
-      sim::write_ior_captures(scene, f.wavelength_nm, parse_list(f.distances, "--distances-mm"),
+      sim::write_ior_captures(scene, f.wavelength_nm, parse_positive_list(f.distances, "--distances-mm"),
                               f.camera_distance_mm, f.seed, f.output);
   std::printf("wrote %zu views of the 50 mm ring pattern through the lens at %.4g nm and %s\n",
               m.images.size(), f.wavelength_nm, m.file.c_str());

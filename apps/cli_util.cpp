@@ -11,7 +11,7 @@ namespace hmd::app {
 
 namespace {
 
-/// `count` finite comma-separated numbers; `expected` words the message.
+/// `count` (any number when negative) finite comma-separated numbers; `expected` words the message.
 Eigen::VectorXd parse_numbers(const std::string& text, const std::string& flag, int count,
                               const std::string& expected) {
   const auto bad = [&] { return InputError(flag + ": expected " + expected + ", got " + sim::quoted(text)); };
@@ -22,6 +22,7 @@ Eigen::VectorXd parse_numbers(const std::string& text, const std::string& flag, 
     else
       parts.back() += c;
   }
+  if (count < 0) count = static_cast<int>(parts.size());
   if (parts.size() != static_cast<size_t>(count)) throw bad();
   Eigen::VectorXd v(count);
   for (int i = 0; i < count; ++i) {
@@ -40,6 +41,14 @@ Eigen::VectorXd parse_numbers(const std::string& text, const std::string& flag, 
 
 Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag) {
   return parse_numbers(text, flag, 3, "three finite comma-separated numbers x,y,z");
+}
+
+std::vector<double> parse_positive_list(const std::string& text, const std::string& flag) {
+  const std::string expected = "positive comma-separated numbers";
+  const Eigen::VectorXd v = parse_numbers(text, flag, -1, expected);
+  if ((v.array() <= 0.0).any())
+    throw InputError(flag + ": expected " + expected + ", got " + sim::quoted(text));
+  return std::vector<double>(v.data(), v.data() + v.size());
 }
 
 Eigen::Vector2d parse_vec2(const std::string& text, const std::string& flag) {

@@ -13,6 +13,8 @@ namespace hmd::app {
 
 /// Parses "x,y,z" given to `flag`; throws hmd::InputError naming the flag otherwise.
 Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag);
+/// Parses "a,b,c,…" (one or more numbers, each finite and > 0) the same way.
+std::vector<double> parse_positive_list(const std::string& text, const std::string& flag);
 /// Parses "x,y" the same way.
 Eigen::Vector2d parse_vec2(const std::string& text, const std::string& flag);
 nlohmann::json to_json(const Eigen::Vector3d& v);

@@ -11,6 +11,7 @@
 
 #include "camera_model.hpp"
 #include "hmd/optics/error.hpp"
+#include "pose_parameters.hpp"
 
 namespace hmd::calib {
 namespace {
@@ -110,18 +111,12 @@ optics::Pose pose_from_homography(const Mat3& k, const Mat3& h) {
 
 std::array<double, 6> pose_parameters(const optics::Pose& pose) {
   std::array<double, 6> out{};
-  const Eigen::AngleAxisd aa(pose.linear());
-  const optics::Vec3 w = aa.angle() * aa.axis();
-  out = {w.x(), w.y(), w.z(), pose.translation().x(), pose.translation().y(), pose.translation().z()};
+  PoseParameters::Map(out.data()) = parameters_of(pose);
   return out;
 }
 
 optics::Pose pose_of(const std::array<double, 6>& q) {
-  const optics::Vec3 w(q[0], q[1], q[2]);
-  optics::Pose pose = optics::Pose::Identity();
-  if (w.norm() > 0) pose.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
-  pose.translation() = optics::Vec3(q[3], q[4], q[5]);
-  return pose;
+  return pose_from_parameters(PoseParameters(q.data()));
 }
 
 /// Under perspective (and distortion) a dot's image centroid, which the detector measures, is not

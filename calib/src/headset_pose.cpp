@@ -6,27 +6,13 @@
 
 #include <Eigen/Geometry>
 
+#include "pose_parameters.hpp"
+
 namespace hmd::calib {
 namespace {
 
-using Vec6 = Eigen::Matrix<double, 6, 1>;
+using Vec6 = PoseParameters;
 constexpr double kDeg = 180.0 / std::numbers::pi;
-
-/// A pose from (rotation vector rad, translation mm): the parameters the PnP covariance is of.
-optics::Pose exp_pose(const Vec6& d) {
-  optics::Pose p = optics::Pose::Identity();
-  const Vec3 w = d.head<3>();
-  if (w.norm() > 0) p.linear() = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
-  p.translation() = d.tail<3>();
-  return p;
-}
-
-Vec6 log_pose(const optics::Pose& p) {
-  const Eigen::AngleAxisd aa(p.linear());
-  Vec6 out;
-  out << aa.angle() * aa.axis(), p.translation();
-  return out;
-}
 
 /// Central-difference Jacobian of f at x0; steps of 1e-7 (rad or mm), where f is smooth and of order
 /// one, so truncation and rounding both stay near 1e-8 relative.
@@ -52,9 +38,10 @@ CameraPose camera_pose_from_display(const optics::Camera& camera,
   out.fit = estimate_target_pose(camera, frames, target, intrinsics_covariance);
   out.hmd_from_camera = hmd_from_target * out.fit.camera_from_target.inverse();
   const std::function<Vec6(const Vec6&)> delta = [&](const Vec6& theta) {
-    return log_pose(out.hmd_from_camera.inverse() * hmd_from_target * exp_pose(theta).inverse());
+    return parameters_of(out.hmd_from_camera.inverse() * hmd_from_target *
+                         pose_from_parameters(theta).inverse());
   };
-  const Mat6 j = jacobian<6>(delta, log_pose(out.fit.camera_from_target));
+  const Mat6 j = jacobian<6>(delta, parameters_of(out.fit.camera_from_target));
   out.covariance = j * out.fit.covariance * j.transpose();
   for (int i = 0; i < 3; ++i) out.rotation_sd_deg(i) = std::sqrt(out.covariance(i, i)) * kDeg;
   // The centre moves by R δt in the HMD frame for a camera-frame δt.
@@ -75,13 +62,14 @@ MirrorPose mirror_pose_from_target(const optics::Camera& camera, const optics::P
   const optics::Pose target_from_mirror = mirror_from_target.inverse();
   // The reported values (centre mm, tilt and roll deg) of a camera perturbation δ and PnP parameters θ.
   const auto values = [&](const Vec6& camera_delta, const Vec6& theta) {
-    const optics::Pose m = hmd_from_camera * exp_pose(camera_delta) * exp_pose(theta) * target_from_mirror;
+    const optics::Pose m = hmd_from_camera * pose_from_parameters(camera_delta) *
+                           pose_from_parameters(theta) * target_from_mirror;
     const Vec3 n = m.linear().col(2);
     Vec5 v;
     v << m.translation(), std::atan2(n.x(), n.z()) * kDeg, std::asin(std::clamp(n.y(), -1.0, 1.0)) * kDeg;
     return v;
   };
-  const Vec6 theta = log_pose(out.fit.camera_from_target);
+  const Vec6 theta = parameters_of(out.fit.camera_from_target);
   const Vec5 v = values(Vec6::Zero(), theta);
   out.hmd_from_mirror = hmd_from_camera * out.fit.camera_from_target * target_from_mirror;
   out.tilt_deg = v(3);
