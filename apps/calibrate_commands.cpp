@@ -14,6 +14,7 @@
 #include "hmd/calib/camera_calibration.hpp"
 #include "hmd/calib/eye_image.hpp"
 #include "hmd/calib/headset_pose.hpp"
+#include "hmd/calib/lens_holder.hpp"
 #include "hmd/calib/lens_ior.hpp"
 #include "hmd/calib/lens_profile.hpp"
 #include "hmd/optics/error.hpp"
@@ -583,11 +584,6 @@ void run_calibrate_ior(const IorFlags& f) {
   if (!f.output.empty()) std::printf("wrote %s\n", f.output.c_str());
 }
 
-struct HeadsetFlags {
-  std::string nominal, output, camera, camera_pose, mirror, lens_profile;
-  std::vector<std::string> ior;
-};
-
 /// A pose at `pointer` of a step's output file, checking its format.
 optics::Pose pose_from(const std::string& path, const std::string& format, const std::string& pointer) {
   const sim::JsonDocument doc = sim::JsonDocument::from_file(path);
@@ -596,6 +592,150 @@ optics::Pose pose_from(const std::string& path, const std::string& format, const
   if (!doc.root().contains(pointer.substr(1))) doc.fail(pointer, "missing");
   return sim::read_pose(doc, pointer);
 }
+
+struct HolderCaptureFlags {
+  std::string headset, output;
+  std::vector<std::string> overrides;
+  int frames = 1, spp = 16;
+  std::uint64_t seed = 1;
+};
+
+void run_capture_lens_holder(const HolderCaptureFlags& f) {
+  const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);
+  const sim::CaptureManifest m = sim::write_lens_holder_captures(scene, f.frames, f.spp, f.seed, f.output);
+  std::printf("wrote %zu frames of the lens holder's reflective ring (ring lights only) and %s\n",
+              m.images.size(), m.file.c_str());
+}
+
+struct HolderFlags {
+  std::string capture, nominal, camera, camera_pose, mirror, output, overlay;
+  std::vector<std::string> overrides;
+  bool json = false;
+};
+
+nlohmann::json ellipse_json(const calib::EllipseFit& fit) {
+  if (!fit.ellipse) return {{"problem", fit.problem}};
+  const calib::Ellipse& e = *fit.ellipse;
+  return {{"center_px", {e.center.x(), e.center.y()}},
+          {"semi_axes_px", {e.semi_major, e.semi_minor}},
+          {"angle_deg", e.angle * 180.0 / std::numbers::pi},
+          {"eccentricity", std::sqrt(1.0 - (e.semi_minor * e.semi_minor) / (e.semi_major * e.semi_major))}};
+}
+
+void run_calibrate_lens_holder(const HolderFlags& f) {
+  calib::HolderView view;
+  view.camera = sim::read_camera_calibration(f.camera);
+  view.hmd_from_camera = sim::read_camera_pose(f.camera_pose).first;
+  view.hmd_from_mirror = pose_from(f.mirror, "hmdsim.mirror-pose/1", "/hmd_from_mirror");
+  const sim::Scene nominal = sim::load_scene_file(f.nominal, f.overrides);
+  view.face_z = nominal.holder.display_face_z;
+  view.inner_radius = nominal.holder.ring_inner_radius;
+  view.outer_radius = nominal.holder.ring_outer_radius;
+  const sim::CaptureManifest m = sim::read_capture_manifest(f.capture);
+  if (m.step != "lens-holder")
+    throw InputError(m.file + ": /step: a " + m.step + " set, not a lens-holder set");
+  std::vector<calib::EdgePoint> edges;
+  cv::Mat first;
+  for (const std::string& image : m.images) {
+    const cv::Mat frame = calib::load_eye_image(image);
+    if (frame.cols != view.camera.width || frame.rows != view.camera.height)
+      throw InputError(image + ": " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
+                       " px, but the calibrated camera's resolution is " + std::to_string(view.camera.width) +
+                       "x" + std::to_string(view.camera.height));
+    cv::Mat grey;
+    frame.convertTo(grey, CV_8U, 255.0);
+    const std::vector<calib::EdgePoint> found = calib::ring_edge_points(grey);
+    if (found.empty())
+      throw InputError(image +
+                       ": no bright region of 500 px or more: the reflective ring is not in the image");
+    edges.insert(edges.end(), found.begin(), found.end());
+    if (first.empty()) first = grey;
+  }
+  const calib::LensHolderFit fit =
+      calib::fit_lens_holder(edges, view, calib::LensPlacement::from_pose(nominal.lens.hmd_from_lens));
+  if (!f.overlay.empty()) {
+    // The first frame with the edge points used (green) and the fitted ring's circles (red).
+    fs::create_directories(f.overlay);
+    cv::Mat rgb;
+    cv::cvtColor(first, rgb, cv::COLOR_GRAY2RGB);
+    for (const std::vector<calib::EdgePoint>* points : {&fit.inner, &fit.outer})
+      for (const calib::EdgePoint& e : *points)
+        cv::circle(rgb,
+                   cv::Point(static_cast<int>(std::lround(e.pixel.x() * 16)),
+                             static_cast<int>(std::lround(e.pixel.y() * 16))),
+                   16, {0, 255, 0}, 1, cv::LINE_AA, 4);
+    for (const double radius : {view.inner_radius, view.outer_radius}) {
+      std::vector<cv::Point> curve;
+      for (const calib::Vec2& p : calib::project_ring(view, fit.lens, radius, 720))
+        curve.emplace_back(static_cast<int>(std::lround(p.x() * 16)),
+                           static_cast<int>(std::lround(p.y() * 16)));
+      cv::polylines(rgb, curve, true, {255, 0, 0}, 1, cv::LINE_AA, 4);
+    }
+    const std::string path = (fs::path(f.overlay) / fs::path(m.images[0]).filename()).string();
+    sim::write_png_rgb8(path, rgb.cols, rgb.rows, bytes_of(rgb));
+  }
+  constexpr double kDeg = 180.0 / std::numbers::pi;
+  const optics::Vec3 centre = fit.lens.ring_center(view.face_z);
+  nlohmann::json ellipses;
+  for (int c = 0; c < 2; ++c)
+    ellipses[c == 0 ? "inner" : "outer"] = {{"measured", ellipse_json(fit.ellipses[c].measured)},
+                                            {"synthesised", ellipse_json(fit.ellipses[c].synthesised)}};
+  nlohmann::json doc = {
+      {"format", "hmdsim.lens-holder/1"},
+      {"hmd_from_lens", sim::pose_json(fit.lens.hmd_from_lens())},
+      {"scene_lens",
+       {{"eye_side_vertex_mm", to_json(fit.lens.vertex)},
+        {"yaw_deg", fit.lens.yaw * kDeg},
+        {"pitch_deg", fit.lens.pitch * kDeg}}},
+      {"ring_center_mm", to_json(centre)},
+      {"ring_axis", to_json(fit.lens.axis())},
+      {"ring_center_sd_mm", to_json(fit.ring_center_sd_mm)},
+      {"vertex_sd_mm", to_json(fit.vertex_sd_mm)},
+      {"yaw_sd_deg", fit.yaw_sd_deg},
+      {"pitch_sd_deg", fit.pitch_sd_deg},
+      {"rms_px", fit.rms_px},
+      {"edge_points",
+       {{"inner", fit.inner_points}, {"outer", fit.outer_points}, {"rejected", fit.rejected_points}}},
+      {"ellipses", ellipses},
+      {"syntheses", fit.syntheses},
+      {"seconds", fit.seconds},
+      {"frames", m.images.size()}};
+  if (!m.truth.is_null()) {
+    const sim::JsonDocument truth_doc = sim::JsonDocument::from_text(m.truth.dump(), m.file + " (truth)");
+    const calib::LensPlacement t =
+        calib::LensPlacement::from_pose(sim::read_pose(truth_doc, "/hmd_from_lens"));
+    doc["error_vs_truth"] = {
+        {"ring_center_mm", (centre - t.ring_center(view.face_z)).norm()},
+        {"vertex_mm", (fit.lens.vertex - t.vertex).norm()},
+        {"tilt_deg", std::acos(std::clamp(fit.lens.axis().dot(t.axis()), -1.0, 1.0)) * kDeg},
+        {"yaw_deg", (fit.lens.yaw - t.yaw) * kDeg},
+        {"pitch_deg", (fit.lens.pitch - t.pitch) * kDeg}};
+  }
+  if (!f.output.empty()) sim::write_file_atomically(f.output, doc.dump(2) + "\n");
+  if (f.json) {
+    print_json(doc);
+    return;
+  }
+  std::printf(
+      "lens holder: ring centre %.4f, %.4f, %.4f mm (1σ %.4f, %.4f, %.4f), yaw %.4f° (1σ %.4f), pitch %.4f° "
+      "(1σ %.4f); lens vertex %.4f, %.4f, %.4f mm; RMS %.3f px over %d + %d edge points (%d rejected), %.2f "
+      "s\n",
+      centre.x(), centre.y(), centre.z(), fit.ring_center_sd_mm.x(), fit.ring_center_sd_mm.y(),
+      fit.ring_center_sd_mm.z(), fit.lens.yaw * kDeg, fit.yaw_sd_deg, fit.lens.pitch * kDeg, fit.pitch_sd_deg,
+      fit.lens.vertex.x(), fit.lens.vertex.y(), fit.lens.vertex.z(), fit.rms_px, fit.inner_points,
+      fit.outer_points, fit.rejected_points, fit.seconds);
+  if (doc.contains("error_vs_truth"))
+    std::printf("vs truth: ring centre %.4f mm, tilt %.4f deg, lens vertex %.4f mm\n",
+                doc["error_vs_truth"]["ring_center_mm"].get<double>(),
+                doc["error_vs_truth"]["tilt_deg"].get<double>(),
+                doc["error_vs_truth"]["vertex_mm"].get<double>());
+  if (!f.output.empty()) std::printf("wrote %s\n", f.output.c_str());
+}
+
+struct HeadsetFlags {
+  std::string nominal, output, camera, camera_pose, mirror, lens_profile, lens_holder;
+  std::vector<std::string> ior;
+};
 
 void run_calibrate_headset(const HeadsetFlags& f) {
   sim::HeadsetCalibration c;
@@ -610,6 +750,9 @@ void run_calibrate_headset(const HeadsetFlags& f) {
     c.lens_system_file =
         (fs::path(f.lens_profile).parent_path() / doc.root()["system_file"].get<std::string>()).string();
   }
+  // The holder's pose is the lens's as the user set it: it replaces the scan's (step 3).
+  if (!f.lens_holder.empty())
+    c.hmd_from_lens = pose_from(f.lens_holder, "hmdsim.lens-holder/1", "/hmd_from_lens");
   if (f.ior.size() > 2) throw InputError("--ior: give one or two IOR files (two wavelengths)");
   for (const std::string& path : f.ior) {
     const sim::JsonDocument doc = sim::JsonDocument::from_file(path);
@@ -655,6 +798,8 @@ void run_capture_all(const AllCaptureFlags& f) {
         f.seed};
     run_capture_ior(ior);
   }
+  stage("lens holder");
+  run_capture_lens_holder({f.headset, (dir / "lens-holder").string(), f.overrides, 1, 16, f.seed});
 }
 
 struct AllFlags {
@@ -718,6 +863,21 @@ void run_calibrate_all(const AllFlags& f) {
     run_calibrate_ior(ior);
     headset.ior.push_back(ior.output);
   }
+  if (fs::exists(in / "lens-holder" / "capture.json")) {
+    if (headset.mirror.empty())
+      throw InputError(f.captures +
+                       ": the lens-holder set needs the camera-pose and mirror sets (camera-pose/, mirror/)");
+    stage("5 lens holder");
+    HolderFlags holder;
+    holder.capture = (in / "lens-holder").string();
+    holder.nominal = f.nominal;
+    holder.camera = camera.output;
+    holder.camera_pose = headset.camera_pose;
+    holder.mirror = headset.mirror;
+    holder.output = headset.lens_holder = at("lens_holder.json");
+    holder.overlay = at("lens_holder_overlay");
+    run_calibrate_lens_holder(holder);
+  }
   stage("calibrated headset");
   run_calibrate_headset(headset);
   // The report: every step's document (values, residuals, 1σ, errors against a simulated truth).
@@ -726,7 +886,8 @@ void run_calibrate_all(const AllFlags& f) {
   const std::vector<std::pair<std::string, std::string>> steps = {{"camera", headset.camera},
                                                                   {"camera_pose", headset.camera_pose},
                                                                   {"mirror", headset.mirror},
-                                                                  {"lens_profile", headset.lens_profile}};
+                                                                  {"lens_profile", headset.lens_profile},
+                                                                  {"lens_holder", headset.lens_holder}};
   for (const auto& [key, file] : steps)
     if (!file.empty()) report[key] = sim::JsonDocument::from_file(file).root();
   for (const std::string& file : headset.ior)
@@ -799,6 +960,19 @@ void add_calibrate_commands(CLI::App& app) {
       ->capture_default_str();
   ic->add_option("--seed", ior_cap->seed, "Seed of the sensor noise")->capture_default_str();
   ic->callback([ior_cap] { run_capture_ior(*ior_cap); });
+
+  auto holder_cap = std::make_shared<HolderCaptureFlags>();
+  CLI::App* hc = capture->add_subcommand(
+      "lens-holder", "The eye camera's view of the lens holder's reflective ring, only the ring lights on");
+  hc->add_option("HEADSET", holder_cap->headset, "Headset scene (its true lens pose)")->required();
+  hc->add_option("-o,--output", holder_cap->output, "Directory for frame_NN.png and capture.json (created)")
+      ->required();
+  hc->add_option("--set", holder_cap->overrides, "Override a scene field: key.path=value (repeatable)");
+  hc->add_option("--frames", holder_cap->frames, "Frames (each with its own noise)")->capture_default_str();
+  hc->add_option("--spp", holder_cap->spp, "Samples per pixel of the render")->capture_default_str();
+  hc->add_option("--seed", holder_cap->seed, "Seed of the sampling and the sensor noise")
+      ->capture_default_str();
+  hc->callback([holder_cap] { run_capture_lens_holder(*holder_cap); });
 
   auto scan = std::make_shared<ScanFlags>();
   CLI::App* ls = capture->add_subcommand(
@@ -879,12 +1053,34 @@ void add_calibrate_commands(CLI::App& app) {
   io->add_flag("--json", ior->json, "Print the result as JSON");
   io->callback([ior] { run_calibrate_ior(*ior); });
 
+  auto holder = std::make_shared<HolderFlags>();
+  CLI::App* lh = calibrate->add_subcommand(
+      "lens-holder", "The lens holder's (and lens's) pose from its reflective ring (analysis-by-synthesis)");
+  lh->add_option("CAPTURES", holder->capture, "A lens-holder capture set (directory with capture.json)")
+      ->required();
+  lh->add_option(
+        "--nominal", holder->nominal,
+        "The headset's nominal scene: the ring's CAD geometry and the lens's nominal pose (the start)")
+      ->required();
+  lh->add_option("--set", holder->overrides, "Overrides of the --nominal scene");
+  lh->add_option("--camera", holder->camera, "The camera's intrinsics (hmdsim calibrate camera -o)")
+      ->required();
+  lh->add_option("--camera-pose", holder->camera_pose, "The camera's pose (hmdsim calibrate camera-pose -o)")
+      ->required();
+  lh->add_option("--mirror", holder->mirror, "The mirror's pose (hmdsim calibrate mirror -o)")->required();
+  lh->add_option("-o,--output", holder->output,
+                 "Lens-holder JSON to write (calibrate headset --lens-holder)");
+  lh->add_option("--overlay", holder->overlay,
+                 "Directory for the first frame with the edge points used (green) and the fitted ring (red)");
+  lh->add_flag("--json", holder->json, "Print the result as JSON");
+  lh->callback([holder] { run_calibrate_lens_holder(*holder); });
+
   auto all = std::make_shared<AllFlags>();
   CLI::App* al = calibrate->add_subcommand("all",
                                            "Run every step on a directory of capture sets (as capture all "
                                            "writes it) and write the calibrated headset");
   al->add_option("CAPTURES", all->captures,
-                 "camera/, camera-pose/, mirror/, lens-scan.ply, ior-*/ (docs/calibration.md)")
+                 "camera/, camera-pose/, mirror/, lens-scan.ply, ior-*/, lens-holder/ (docs/calibration.md)")
       ->required();
   al->add_option("--nominal", all->nominal, "The headset's nominal (CAD) scene, which the results update")
       ->required();
@@ -902,6 +1098,8 @@ void add_calibrate_commands(CLI::App& app) {
   hs->add_option("--mirror", headset->mirror, "Step 2: calibrate mirror -o");
   hs->add_option("--lens-profile", headset->lens_profile, "Step 3: calibrate lens-profile --report");
   hs->add_option("--ior", headset->ior, "Step 4: calibrate ior -o, at one or two wavelengths (repeat)");
+  hs->add_option("--lens-holder", headset->lens_holder,
+                 "Step 5: calibrate lens-holder -o (its lens pose replaces the lens profile's)");
   hs->callback([headset] { run_calibrate_headset(*headset); });
 
   auto profile = std::make_shared<ProfileFlags>();

@@ -20,6 +20,7 @@ add_library(hmd_calib
   src/gaze_lut_build.cpp
   src/glints.cpp
   src/headset_pose.cpp
+  src/lens_holder.cpp
   src/lens_ior.cpp
   src/lens_profile.cpp
   src/pupil.cpp

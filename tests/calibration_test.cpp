@@ -9,9 +9,11 @@
 #include <opencv2/core.hpp>
 
 #include "../calib/src/camera_model.hpp"
+#include "../calib/src/holder_model.hpp"
 #include "hmd/calib/camera_calibration.hpp"
 #include "hmd/calib/eye_image.hpp"
 #include "hmd/calib/headset_pose.hpp"
+#include "hmd/calib/lens_holder.hpp"
 #include "hmd/calib/lens_ior.hpp"
 #include "hmd/calib/lens_profile.hpp"
 #include "hmd/sim/calibrated_scene.hpp"
@@ -513,6 +515,135 @@ TEST(LensIor, RenderedRingsGiveTheIorAtBothWavelengths) {
     EXPECT_NEAR(fit.ior, truth, 4 * fit.stddev + 1e-5) << wavelength;
     EXPECT_GE(fit.edges, 6);
   }
+}
+
+/// Step 5's headset: perturbed_headset with the lens moved and tilted off its CAD placement.
+sim::Scene holder_headset() {
+  sim::Scene scene = perturbed_headset();
+  calib::LensPlacement lens;
+  lens.vertex = optics::Vec3(33.2, -0.7, 53.1);
+  lens.yaw = 2.0 * std::numbers::pi / 180.0;
+  lens.pitch = -1.5 * std::numbers::pi / 180.0;
+  scene.lens.hmd_from_lens = lens.hmd_from_lens();
+  return scene;
+}
+
+calib::HolderView holder_view(const sim::Scene& scene) {
+  calib::HolderView v;
+  v.camera = scene.camera.intrinsics;
+  v.hmd_from_camera = scene.camera.hmd_from_camera;
+  v.hmd_from_mirror = scene.mirror.hmd_from_mirror;
+  v.face_z = scene.holder.display_face_z;
+  v.inner_radius = scene.holder.ring_inner_radius;
+  v.outer_radius = scene.holder.ring_outer_radius;
+  return v;
+}
+
+constexpr double kRad = std::numbers::pi / 180.0;
+
+TEST(LensHolder, AutomaticDerivativesMatchFiniteDifferences) {
+  const sim::Scene scene = holder_headset();
+  const calib::HolderView view = holder_view(scene);
+  const calib::ViewConstants k(view);
+  const std::optional<calib::MirroredRay> ray = calib::mirrored_ray(view, Vec2(520.0, 250.0));
+  ASSERT_TRUE(ray);
+  calib::RingEdgeResidual residual{&k, *ray, Vec2(520.0, 250.0), Vec2(0.8, 0.6), 19.5, 12.0};
+  ceres::AutoDiffCostFunction<calib::RingEdgeResidual, 1, 3, 2> cost(new calib::RingEdgeResidual(residual));
+  double vertex[3] = {32.5, -0.4, 52.6}, angles[2] = {0.03, -0.02};
+  double* params[2] = {vertex, angles};
+  double r = 0.0, j0[3], j1[2];
+  double* jacobians[2] = {j0, j1};
+  ASSERT_TRUE(cost.Evaluate(params, &r, jacobians));
+  // Central differences with h = 1e-6 mm or rad: truncation O(h²) and rounding O(ε/h) stay far below
+  // the tolerance, 1e-5 of the derivative's scale (px per mm or per rad).
+  for (int block = 0; block < 2; ++block)
+    for (int i = 0; i < (block == 0 ? 3 : 2); ++i) {
+      double* x = params[block];
+      const double keep = x[i], h = 1e-6;
+      double rp = 0.0, rm = 0.0;
+      x[i] = keep + h;
+      ASSERT_TRUE(residual(vertex, angles, &rp));
+      x[i] = keep - h;
+      ASSERT_TRUE(residual(vertex, angles, &rm));
+      x[i] = keep;
+      const double fd = (rp - rm) / (2 * h), ad = block == 0 ? j0[i] : j1[i];
+      EXPECT_NEAR(ad, fd, 1e-5 * std::max(1.0, std::abs(fd))) << "block " << block << " param " << i;
+    }
+}
+
+TEST(LensHolder, ExactEdgesGiveTheExactPlacementFromMillimetresAway) {
+  const sim::Scene scene = holder_headset();
+  const calib::HolderView view = holder_view(scene);
+  const calib::LensPlacement truth = calib::LensPlacement::from_pose(scene.lens.hmd_from_lens);
+  // Both circles' exact images over the sensor, each point's gradient along the image of the radius
+  // (outwards on the inner circle, inwards on the outer: the ring is between them).
+  std::vector<calib::EdgePoint> edges;
+  for (const bool inner : {true, false}) {
+    const double radius = inner ? view.inner_radius : view.outer_radius;
+    const std::vector<Vec2> on = calib::project_ring(view, truth, radius, 720);
+    const std::vector<Vec2> out = calib::project_ring(view, truth, radius + 0.01, 720);
+    ASSERT_EQ(on.size(), out.size());
+    for (size_t i = 0; i < on.size(); ++i)
+      if (view.camera.contains(on[i]))
+        edges.push_back({on[i], (inner ? 1.0 : -1.0) * (out[i] - on[i]).normalized()});
+  }
+  ASSERT_GT(edges.size(), 200u);
+  calib::LensPlacement start = calib::LensPlacement::from_pose(
+      sim::load_scene_file(test::source_path("scenes/stengel2015.json")).lens.hmd_from_lens);
+  start.vertex += optics::Vec3(2.4, -1.7, 1.2);  // the coarse search's grid does not contain the truth
+  const calib::LensHolderFit fit = calib::fit_lens_holder(edges, view, start);
+  EXPECT_LT((fit.lens.vertex - truth.vertex).norm(), 1e-6);
+  EXPECT_LT(std::acos(std::min(1.0, fit.lens.axis().dot(truth.axis()))), 1e-6 * kRad);
+  EXPECT_LT(fit.rms_px, 1e-6);
+  EXPECT_EQ(fit.rejected_points, 0);
+  // The synthesised ellipses are the measured ones.
+  for (const calib::RingEllipses& e : fit.ellipses) {
+    ASSERT_TRUE(e.measured.ellipse && e.synthesised.ellipse);
+    EXPECT_LT((e.measured.ellipse->center - e.synthesised.ellipse->center).norm(), 1e-4);
+  }
+}
+
+TEST(LensHolder, RenderedRingMeetsTheGoals) {
+  const sim::Scene scene = holder_headset();
+  const calib::HolderView view = holder_view(scene);
+  const sim::CaptureManifest m =
+      sim::write_lens_holder_captures(scene, 1, 16, 3, test::private_temp_dir() + "holder_set");
+  cv::Mat grey;
+  calib::load_eye_image(m.images[0]).convertTo(grey, CV_8U, 255.0);
+  const std::vector<calib::EdgePoint> edges = calib::ring_edge_points(grey);
+  const calib::LensPlacement start = calib::LensPlacement::from_pose(
+      sim::load_scene_file(test::source_path("scenes/stengel2015.json")).lens.hmd_from_lens);
+  const calib::LensHolderFit fit = calib::fit_lens_holder(edges, view, start);
+  const calib::LensPlacement truth = calib::LensPlacement::from_pose(scene.lens.hmd_from_lens);
+  // The goals: the holder (ring centre) within 0.1 mm, its tilt within 0.2°; the edges within 0.3 px
+  // RMS (the sensor noise and the render's anti-aliasing). The true camera and mirror are used, so
+  // the errors must also lie within 4σ of the solver's own uncertainty.
+  const optics::Vec3 error = fit.lens.ring_center(view.face_z) - truth.ring_center(view.face_z);
+  EXPECT_LT(error.norm(), 0.1);
+  EXPECT_LT(std::acos(std::min(1.0, fit.lens.axis().dot(truth.axis()))) / kRad, 0.2);
+  EXPECT_LT(fit.rms_px, 0.3);
+  EXPECT_GT(fit.inner_points, 100);
+  EXPECT_GT(fit.outer_points, 100);
+  for (int i = 0; i < 3; ++i) EXPECT_LT(std::abs(error[i]), 4.0 * fit.ring_center_sd_mm[i]) << "axis " << i;
+  EXPECT_LT(std::abs(fit.lens.yaw - truth.yaw) / kRad, 4.0 * fit.yaw_sd_deg);
+  EXPECT_LT(std::abs(fit.lens.pitch - truth.pitch) / kRad, 4.0 * fit.pitch_sd_deg);
+}
+
+TEST(LensHolder, NoRingIsReported) {
+  EXPECT_TRUE(calib::ring_edge_points(cv::Mat::zeros(480, 640, CV_8UC1)).empty());
+  const sim::Scene scene = holder_headset();
+  EXPECT_NE(test::error_of([&] {
+              calib::fit_lens_holder({}, holder_view(scene),
+                                     calib::LensPlacement::from_pose(scene.lens.hmd_from_lens));
+            }).find("the reflective ring's edges were not found"),
+            std::string::npos);
+  sim::Scene dark = scene;
+  dark.ring_lights.positions_in_hmd.clear();
+  EXPECT_NE(test::error_of([&] {
+              sim::write_lens_holder_captures(dark, 1, 1, 1, test::private_temp_dir() + "no_holder_set");
+            }).find("no LEDs to light the reflective ring"),
+            std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(test::private_temp_dir() + "no_holder_set"));
 }
 
 TEST(LensIor, NoRingsIsReported) {

@@ -213,9 +213,11 @@ expect_error calibrate_camera_missing 2 'nothing.png' calibrate camera "$tmp/not
 check calibrate_camera_no_output $(( $(ls "$tmp"/none.json* 2>/dev/null | wc -l) != 0 )) "a failed calibration left a file"
 
 # Calibration step 2: the camera's pose from the display pattern, then the mirror's.
-"$hmdsim" capture camera-pose "$headset" -o "$tmp/pose_set" --frames 1 --set 'headset.hot_mirror.tilt_deg=19.7' >/dev/null 2>"$tmp/err"
+# The camera of camera.json in every capture from here on.
+distorted='headset.camera.distortion={"k1":-0.1,"p1":0.001}'
+"$hmdsim" capture camera-pose "$headset" -o "$tmp/pose_set" --frames 1 --set 'headset.hot_mirror.tilt_deg=19.7' --set "$distorted" >/dev/null 2>"$tmp/err"
 check capture_camera_pose $? "capture camera-pose failed: $(cat "$tmp/err")"
-"$hmdsim" capture mirror "$headset" -o "$tmp/mirror_set" --frames 1 --set 'headset.hot_mirror.tilt_deg=19.7' >/dev/null 2>"$tmp/err"
+"$hmdsim" capture mirror "$headset" -o "$tmp/mirror_set" --frames 1 --set 'headset.hot_mirror.tilt_deg=19.7' --set "$distorted" >/dev/null 2>"$tmp/err"
 check capture_mirror $? "capture mirror failed: $(cat "$tmp/err")"
 expect_ok calibrate_camera_pose '"error_vs_truth"' calibrate camera-pose "$tmp/pose_set" --camera "$tmp/camera.json" -o "$tmp/pose.json" --json
 expect_ok calibrate_mirror '"tilt_deg": 19\.[67]' calibrate mirror "$tmp/mirror_set" --camera "$tmp/camera.json" --camera-pose "$tmp/pose.json" -o "$tmp/mirror.json" --json
@@ -225,10 +227,26 @@ expect_error calibrate_pose_no_camera 2 'nothing.json' calibrate camera-pose "$t
 expect_error capture_mirror_too_big 2 'does not fit in the camera.s view' capture mirror "$headset" -o "$tmp/none_mirror_set" --pitch-mm 9
 check calibrate_pose_no_output $(( $(ls -d "$tmp"/none_mirror* 2>/dev/null | wc -l) != 0 )) "a failed pose step left a file"
 
+# Calibration step 5: the lens holder's pose from its reflective ring (the camera and mirror of step 2).
+"$hmdsim" capture lens-holder "$headset" -o "$tmp/holder_set" --spp 4 --set 'headset.hot_mirror.tilt_deg=19.7' --set "$distorted" \
+  --set 'headset.lens.eye_side_vertex_mm=[33.0,-0.5,52.5]' --set 'headset.lens.yaw_deg=1.0' >/dev/null 2>"$tmp/err"
+check capture_lens_holder $? "capture lens-holder failed: $(cat "$tmp/err")"
+holder_flags=(--nominal "$headset" --camera "$tmp/camera.json" --camera-pose "$tmp/pose.json" --mirror "$tmp/mirror.json")
+expect_ok calibrate_lens_holder '"ring_center_mm": 0\.0' calibrate lens-holder "$tmp/holder_set" "${holder_flags[@]}" -o "$tmp/holder.json" --overlay "$tmp/holder_overlay" --json
+check calibrate_lens_holder_overlay $(( $(ls "$tmp"/holder_overlay/frame_00.png 2>/dev/null | wc -l) != 1 )) "no lens-holder overlay"
+expect_error calibrate_lens_holder_wrong_set 2 'pose_set/capture.json: /step: a camera-pose set, not a lens-holder set' calibrate lens-holder "$tmp/pose_set" "${holder_flags[@]}" -o "$tmp/none_holder.json"
+mkdir -p "$tmp/black_holder_set"
+cp "$tmp/holder_set/capture.json" "$tmp/black_holder_set/" && cp "$tmp/black.png" "$tmp/black_holder_set/frame_00.png"
+expect_error calibrate_lens_holder_black 2 'black_holder_set/frame_00.png: no bright region of 500 px or more' calibrate lens-holder "$tmp/black_holder_set" "${holder_flags[@]}" -o "$tmp/none_holder.json"
+mkdir -p "$tmp/small_holder_set" && cp "$tmp/holder_set/capture.json" "$tmp/small_holder_set/" && cp "$tmp/small.png" "$tmp/small_holder_set/frame_00.png"
+expect_error calibrate_lens_holder_size 2 'frame_00.png: 320x240 px, but the calibrated camera.s resolution is 640x480' calibrate lens-holder "$tmp/small_holder_set" "${holder_flags[@]}" -o "$tmp/none_holder.json"
+expect_error calibrate_lens_holder_wrong_mirror 2 'pose.json:.*/format: expected "hmdsim.mirror-pose/1"' calibrate lens-holder "$tmp/holder_set" --nominal "$headset" --camera "$tmp/camera.json" --camera-pose "$tmp/pose.json" --mirror "$tmp/pose.json" -o "$tmp/none_holder.json"
+expect_error capture_lens_holder_no_lights 2 'ring_lights/positions_mm.*expected a list of 1 to 64' capture lens-holder "$headset" -o "$tmp/none_holder_set" --set 'headset.ring_lights.positions_mm=[]'
+check calibrate_lens_holder_no_output $(( $(ls -d "$tmp"/none_holder* 2>/dev/null | wc -l) != 0 )) "a failed lens-holder step left a file"
+
 # Calibration step 4: the lens IOR.
 "$hmdsim" capture ior "$headset" -o "$tmp/ior_set" --wavelength-nm 560 --distances-mm 20,40 \
-  --set 'headset.lens.medium={"model":"constant","n":1.515}' \
-  --set 'headset.camera.distortion={"k1":-0.1,"p1":0.001}' >/dev/null 2>"$tmp/err"  # the camera of camera.json
+  --set 'headset.lens.medium={"model":"constant","n":1.515}' --set "$distorted" >/dev/null 2>"$tmp/err"
 check capture_ior $? "capture ior failed: $(cat "$tmp/err")"
 expect_ok calibrate_ior '"ior": 1\.51[45]' calibrate ior "$tmp/ior_set" --camera "$tmp/camera.json" --lens "$dk1" -o "$tmp/ior.json" --json
 expect_error calibrate_ior_not_singlet 2 'gullstrand-legrand.json: the IOR step fits a singlet' calibrate ior "$tmp/ior_set" --camera "$tmp/camera.json" --lens "$gle" -o "$tmp/none_ior.json"
@@ -251,16 +269,16 @@ expect_error lens_scan_points 2 'points must lie within' capture lens-scan "$hea
 "$hmdsim" calibrate lens-profile "$tmp/lens.ply" -o "$tmp/fitted_lens.json" --report "$tmp/lens_report.json" >/dev/null 2>"$tmp/err"
 check lens_profile_report $? "lens-profile --report failed: $(cat "$tmp/err")"
 "$hmdsim" calibrate headset "$headset" -o "$tmp/calibrated.json" --camera "$tmp/camera.json" --camera-pose "$tmp/pose.json" \
-  --mirror "$tmp/mirror.json" --lens-profile "$tmp/lens_report.json" --ior "$tmp/ior.json" >/dev/null 2>"$tmp/err"
+  --mirror "$tmp/mirror.json" --lens-profile "$tmp/lens_report.json" --ior "$tmp/ior.json" --lens-holder "$tmp/holder.json" >/dev/null 2>"$tmp/err"
 check calibrate_headset $? "calibrate headset failed: $(cat "$tmp/err")"
 expect_ok calibrated_headset_loads '"semi_axes_px"' labels "$tmp/calibrated.json" --json
 expect_error calibrate_headset_wrong_file 2 'pose.json:.*/format: expected "hmdsim.mirror-pose/1"' calibrate headset "$headset" -o "$tmp/none_lens_headset.json" --mirror "$tmp/pose.json"
 mkdir -p "$tmp/all/camera" && cp -r "$tmp/cap/." "$tmp/all/camera/" && cp -r "$tmp/pose_set" "$tmp/all/camera-pose" && cp -r "$tmp/mirror_set" "$tmp/all/mirror"
-cp "$tmp/lens.ply" "$tmp/all/lens-scan.ply" && cp -r "$tmp/ior_set" "$tmp/all/ior-560"
+cp "$tmp/lens.ply" "$tmp/all/lens-scan.ply" && cp -r "$tmp/ior_set" "$tmp/all/ior-560" && cp -r "$tmp/holder_set" "$tmp/all/lens-holder"
 "$hmdsim" calibrate all "$tmp/all" --nominal "$headset" -o "$tmp/all_out/calibrated.json" >"$tmp/out" 2>"$tmp/err"
 check calibrate_all $? "calibrate all failed: $(cat "$tmp/err")"
-check calibrate_all_files $(( $(ls "$tmp"/all_out/{camera,pose,mirror,lens,lens_report,ior-560,calibrated,report}.json 2>/dev/null | wc -l) != 8 )) "calibrate all did not write every step's file"
-check calibrate_all_overlays $(( $(ls "$tmp"/all_out/{camera,pose,mirror,ior-560}_overlay/*.png 2>/dev/null | wc -l) < 5 )) "calibrate all did not draw every fit"
+check calibrate_all_files $(( $(ls "$tmp"/all_out/{camera,pose,mirror,lens,lens_report,ior-560,lens_holder,calibrated,report}.json 2>/dev/null | wc -l) != 9 )) "calibrate all did not write every step's file"
+check calibrate_all_overlays $(( $(ls "$tmp"/all_out/{camera,pose,mirror,ior-560,lens_holder}_overlay/*.png 2>/dev/null | wc -l) < 6 )) "calibrate all did not draw every fit"
 expect_error calibrate_all_no_camera 2 'no camera/capture.json' calibrate all "$tmp/cap_overlay" --nominal "$headset" -o "$tmp/none_lens_all.json"
 check lens_profile_no_output $(( $(ls "$tmp"/none_lens* 2>/dev/null | wc -l) != 0 )) "a failed lens step left a file"
 

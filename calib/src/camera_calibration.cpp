@@ -231,8 +231,7 @@ TargetPose estimate_target_pose(const optics::Camera& camera, const std::vector<
   cv::Vec3d rvec, tvec;
   if (!cv::solvePnP(object, image, k, dist, rvec, tvec, false, cv::SOLVEPNP_IPPE))
     throw InputError("the target's pose cannot be solved from its features");
-  std::array<double, 9> intrinsics = {camera.fx, camera.fy, camera.cx, camera.cy, d.k1,
-                                      d.k2,      d.k3,      d.p1,      d.p2};
+  std::array<double, 9> intrinsics = intrinsics_array(camera);
   std::array<double, 6> pose = {rvec[0], rvec[1], rvec[2], tvec[0], tvec[1], tvec[2]};
   ceres::Problem problem;
   std::vector<ReprojectionResidual*> residuals;

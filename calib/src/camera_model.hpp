@@ -2,14 +2,25 @@
 // derivatives. The same model as optics::Camera::project (tests hold them equal).
 #pragma once
 
+#include <array>
+
 #include <ceres/rotation.h>
+
+#include "hmd/optics/camera.hpp"
 
 namespace hmd::calib {
 
-/// The 9 intrinsics (fx, fy, cx, cy, k1, k2, k3, p1, p2) and a pose (angle-axis, translation mm, camera
-/// from target) project a target point (mm) to a pixel; false when the point is not in front of the camera.
-template <typename T>
-bool project_target_point(const T* intrinsics, const T* pose, const double* point, T* pixel) {
+/// A camera's 9 intrinsics in the solvers' order: fx, fy, cx, cy (px), k1, k2, k3, p1, p2.
+inline std::array<double, 9> intrinsics_array(const optics::Camera& c) {
+  const optics::Distortion& d = c.distortion;
+  return {c.fx, c.fy, c.cx, c.cy, d.k1, d.k2, d.k3, d.p1, d.p2};
+}
+
+/// The 9 intrinsics (intrinsics_array's order) and a pose (angle-axis, translation mm, camera from
+/// target) project a target point (mm) to a pixel; false when the point is not in front of the camera.
+/// The point may be of the scalar type or plain doubles.
+template <typename T, typename P>
+bool project_target_point(const T* intrinsics, const T* pose, const P* point, T* pixel) {
   const T p_in_target[3] = {T(point[0]), T(point[1]), T(point[2])};
   T p[3];
   ceres::AngleAxisRotatePoint(pose, p_in_target, p);

@@ -11,6 +11,7 @@
 
 #include "hmd/calib/ellipse_fit.hpp"
 #include "hmd/optics/error.hpp"
+#include "image_sampling.hpp"
 
 namespace hmd::calib {
 namespace {
@@ -18,16 +19,6 @@ namespace {
 constexpr int kAzimuths = 360;         // radial profiles measured
 constexpr int kModelAzimuths = 8;      // radii synthesised per edge
 constexpr double kProfileStep = 0.25;  // px
-
-float bilinear(const cv::Mat& img, double x, double y) {
-  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-  if (x0 < 0 || y0 < 0 || x0 + 1 >= img.cols || y0 + 1 >= img.rows) return std::nanf("");
-  const double fx = x - x0, fy = y - y0;
-  const float* r0 = img.ptr<float>(y0);
-  const float* r1 = img.ptr<float>(y0 + 1);
-  return static_cast<float>((1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
-                            fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]));
-}
 
 /// The centre of the rings: the mean centre of the closed contours of the thresholded image that are
 /// round (axis ratio > 0.9) and centred within 20 px of the principal point.

@@ -1,5 +1,6 @@
 #include "hmd/sim/capture_set.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 
@@ -7,6 +8,8 @@
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/json_reader.hpp"
 #include "hmd/sim/output.hpp"
+#include "hmd/sim/renderer.hpp"
+#include "hmd/sim/sensor.hpp"
 #include "hmd/sim/system_file.hpp"
 
 namespace hmd::sim {
@@ -69,8 +72,9 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   CaptureManifest m;
   m.file = file.string();
   m.step = r.string("step");
-  if (m.step != "camera" && m.step != "camera-pose" && m.step != "mirror" && m.step != "ior")
-    r.fail("step", "unknown step \"" + m.step + "\" (known: camera, camera-pose, mirror, ior)");
+  if (m.step != "camera" && m.step != "camera-pose" && m.step != "mirror" && m.step != "ior" &&
+      m.step != "lens-holder")
+    r.fail("step", "unknown step \"" + m.step + "\" (known: camera, camera-pose, mirror, ior, lens-holder)");
   if (m.step == "ior") {
     r.value("bench");
     ObjectReader b(doc, r.child("bench"));
@@ -100,7 +104,7 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
     for (const char* key : {"rotation", "translation_mm"}) placement.value(key);
     placement.finish();
   }
-  if (m.step != "ior") read_target(doc, r, m);
+  if (m.step != "ior" && m.step != "lens-holder") read_target(doc, r, m);
   const nlohmann::json& images = r.value("images");
   if (!images.is_array() || images.empty()) r.fail("images", "expected a non-empty array of file names");
   for (size_t i = 0; i < images.size(); ++i) {
@@ -110,7 +114,7 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   if (m.step == "ior" && m.pattern_distances.size() != m.images.size())
     r.fail("images", "expected one image per entry of /bench/pattern_distances_mm");
   if (r.has("truth")) m.truth = r.value("truth");
-  for (const std::string key : {"headset", "overrides", "seed"})
+  for (const std::string key : {"headset", "overrides", "seed", "exposure_ms"})
     if (r.has(key)) r.value(key);
   r.finish();
   return m;
@@ -305,6 +309,54 @@ CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget ta
                               {"seed", seed},
                               {"target", target_json(target)},
                               {"target_placement", placement},
+                              {"images", names},
+                              {"truth", m.truth}};
+  write_file_atomically(m.file, doc.dump(2) + "\n");
+  return m;
+}
+
+CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int spp, std::uint64_t seed,
+                                           const std::string& dir) {
+  if (frames < 1 || frames > 100) throw InputError("--frames: expected 1 to 100 frames");
+  if (scene.ring_lights.positions_in_hmd.empty())
+    throw InputError(scene.file +
+                     ": headset.ring_lights: the headset has no LEDs to light the reflective ring");
+  Scene lit = scene;
+  lit.ring_lights.on = true;
+  lit.leds.on = false;
+  lit.display.on = false;
+  RenderOptions options;
+  options.spp = spp;
+  options.seed = seed;
+  if (const std::string why = options.validate(); !why.empty()) throw InputError("--spp: " + why);
+  make_directory(dir);
+  const RenderResult r = render(lit, options);
+  std::vector<float> sorted(r.radiance);
+  const size_t at = static_cast<size_t>(0.995 * static_cast<double>(sorted.size() - 1));
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(at), sorted.end());
+  const double full_scale_e = lit.camera.sensor.full_well_e / lit.camera.sensor.gain;
+  const double e_now = sorted[at] * electrons_per_radiance(lit.camera.sensor, lit.wavelength_nm);
+  if (!(e_now > 0.0)) throw InputError("capture lens-holder: the ring lights light nothing the camera sees");
+  lit.camera.sensor.exposure_ms *= 0.75 * full_scale_e / e_now;
+  CaptureManifest m;
+  m.file = (fs::path(dir) / "capture.json").string();
+  m.step = "lens-holder";
+  nlohmann::json names = nlohmann::json::array();
+  for (int f = 0; f < frames; ++f) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%02d.png", f);
+    const std::string path = (fs::path(dir) / name).string();
+    write_sensor_png(path, expose(lit, r.radiance, seed * 7919u + static_cast<std::uint64_t>(f)));
+    m.images.push_back(path);
+    names.push_back(name);
+  }
+  m.truth = {{"hmd_from_lens", pose_json(scene.lens.hmd_from_lens)},
+             {"camera", camera_json(scene.camera.intrinsics)}};
+  const nlohmann::json doc = {{"format", kCaptureFormat},
+                              {"step", "lens-holder"},
+                              {"headset", scene.file},
+                              {"seed", seed},
+                              {"exposure_ms", lit.camera.sensor.exposure_ms},
                               {"images", names},
                               {"truth", m.truth}};
   write_file_atomically(m.file, doc.dump(2) + "\n");

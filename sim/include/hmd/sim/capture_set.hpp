@@ -23,7 +23,7 @@ inline constexpr const char* kCaptureFormat = "hmdsim.capture/1";
 
 struct CaptureManifest {
   std::string file;  ///< the manifest's path
-  std::string step;  ///< "camera", "camera-pose", "mirror" or "ior"
+  std::string step;  ///< "camera", "camera-pose", "mirror", "ior" or "lens-holder"
   PlanarTarget target;
   /// Where the target is fixed, known from the CAD model (not a calibration unknown): for camera-pose
   /// hmd_from_target (the pattern on the display), for mirror mirror_from_target (on the mirror's
@@ -74,6 +74,14 @@ CaptureManifest write_camera_captures(const Scene& scene, const PlanarTarget& ta
 /// board does not fit in the view.
 CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget target, const std::string& step,
                                              int frames, std::uint64_t seed, const std::string& dir);
+
+/// Renders the lens-holder set (step 5): the headset as the eye camera sees it with only the ring
+/// lights on (the LED ring and display off), `frames` images each with its own noise, at `spp`
+/// samples per pixel. The exposure is set as an auto-exposure would: the 99.5th percentile of the
+/// radiance at 75 % of full scale. The truth records hmd_from_lens. Throws InputError when the scene
+/// has no ring lights.
+CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int spp, std::uint64_t seed,
+                                           const std::string& dir);
 
 /// Renders the IOR set at `wavelength_nm`: the scene's lens (its own medium: the truth) on the bench
 /// with the scene's eye camera `camera_distance` mm before it, one image per pattern distance
