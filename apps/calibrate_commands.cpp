@@ -13,6 +13,9 @@
 #include "cli_util.hpp"
 #include "hmd/calib/camera_calibration.hpp"
 #include "hmd/calib/eye_image.hpp"
+#include "hmd/calib/eye_position.hpp"
+#include "hmd/calib/gaze_eval.hpp"
+#include "hmd/calib/gaze_lut.hpp"
 #include "hmd/calib/headset_pose.hpp"
 #include "hmd/calib/lens_holder.hpp"
 #include "hmd/calib/lens_ior.hpp"
@@ -732,8 +735,153 @@ void run_calibrate_lens_holder(const HolderFlags& f) {
   if (!f.output.empty()) std::printf("wrote %s\n", f.output.c_str());
 }
 
+struct EyeCaptureFlags {
+  std::string headset, output, model;
+  std::vector<std::string> overrides;
+  calib::RegistrationOptions registration;
+  int spp = 4;
+  std::uint64_t seed = 1;
+  bool quiet = false;
+};
+
+nlohmann::json features_json(const calib::GlintFeatures& g) {
+  return {{"glint_center_px", {g.glint_center_px.x(), g.glint_center_px.y()}},
+          {"glint_diameter_px", g.glint_diameter_px},
+          {"pupil_center_px", {g.pupil_center_px.x(), g.pupil_center_px.y()}},
+          {"glints", g.glints}};
+}
+
+void run_capture_eye(const EyeCaptureFlags& f) {
+  // The simulated user is the headset with the overrides (the truth); the loop's controller knows
+  // only the model: --model, or the headset file as it is. The tracker's lens mask comes from the
+  // first frame (as `hmdsim track` takes it).
+  const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);
+  const sim::Scene model = sim::load_scene_file(f.model.empty() ? f.headset : f.model);
+  if (const std::string why = f.registration.validate(); !why.empty())
+    throw InputError("capture eye: " + why);
+  const Eigen::Matrix2d step = calib::display_from_image_step(model);
+  cv::Mat mask;
+  const calib::TrackerOptions tracker;
+  std::vector<sim::SensorImage> frames;
+  nlohmann::json rotations = nlohmann::json::array();
+  const bool show = !f.quiet && isatty(STDERR_FILENO);
+  const auto look = [&](const calib::Vec2& marker, int k) -> std::optional<calib::GlintFeatures> {
+    const std::optional<calib::LookingAt> seen =
+        calib::render_looking_at(scene, marker, {}, f.spp, f.seed * 7919u + static_cast<std::uint64_t>(k));
+    if (!seen) return std::nullopt;
+    frames.push_back(seen->image);
+    rotations.push_back({seen->rotation.yaw_deg, seen->rotation.pitch_deg});
+    const cv::Mat frame = calib::frame_from_sensor(seen->image);
+    if (mask.empty()) mask = calib::lens_mask_from_image(frame);
+    const calib::PupilResult tracked = calib::track_pupil(frame, mask, tracker);
+    const std::optional<calib::GlintFeatures> g =
+        tracked.ellipse ? calib::frame_glint_features(frame, *tracked.ellipse) : std::nullopt;
+    if (show)
+      std::fprintf(stderr, "\rcapture eye: step %d, |c_g - c_p| = %.3f px   ", k + 1,
+                   g ? (g->glint_center_px - g->pupil_center_px).norm() : -1.0);
+    return g;
+  };
+  const calib::Vec2 centre(0.5 * model.display.width_px - 0.5, 0.5 * model.display.height_px - 0.5);
+  const calib::Registration reg = calib::register_eye(look, step, centre, f.registration);
+  if (show) std::fprintf(stderr, "\n");
+  if (frames.empty())
+    throw InputError("capture eye: the eye cannot look at the display's centre through the lens");
+  nlohmann::json steps = nlohmann::json::array();
+  for (const calib::RegistrationStep& st : reg.steps) {
+    nlohmann::json j = {{"marker_px", {st.marker_px.x(), st.marker_px.y()}}};
+    if (st.features) j.update(features_json(*st.features));
+    steps.push_back(j);
+  }
+  const nlohmann::json truth = {
+      {"eye_center_mm", to_json(scene.eye.center_in_hmd)},
+      {"eye_to_lens_mm", calib::eye_to_lens_distance(scene, scene.eye.center_in_hmd)},
+      {"rotations_deg", rotations}};
+  const sim::CaptureManifest m =
+      sim::write_eye_captures(scene, frames, steps, reg.converged, truth, f.seed, f.output);
+  std::printf("wrote %zu registration frames (%s) and %s\n", m.images.size(),
+              reg.converged ? "converged" : "did not converge", m.file.c_str());
+  if (!reg.converged)
+    throw InputError("capture eye: the registration did not converge in " + std::to_string(reg.steps.size()) +
+                     " steps (the set is written for inspection)");
+}
+
+struct EyeFlags {
+  std::string capture, headset, glint_lut, output, overlay;
+  double max_miss_px = 1.0;
+  bool json = false;
+};
+
+void run_calibrate_eye(const EyeFlags& f) {
+  const sim::Scene headset = sim::load_scene_file(f.headset);
+  const calib::GlintLut lut = calib::read_glint_lut(f.glint_lut, calib::headset_file_hash(f.headset));
+  const sim::CaptureManifest m = sim::read_capture_manifest(f.capture);
+  if (m.step != "eye") throw InputError(m.file + ": /step: a " + m.step + " set, not an eye set");
+  const std::string& image = m.images.back();
+  const cv::Mat frame = calib::load_eye_image(image);
+  const optics::Camera& cam = headset.camera.intrinsics;
+  if (frame.cols != cam.width || frame.rows != cam.height)
+    throw InputError(image + ": " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
+                     " px, but the headset's camera is " + std::to_string(cam.width) + "x" +
+                     std::to_string(cam.height));
+  const cv::Mat mask = calib::lens_mask_from_image(calib::load_eye_image(m.images.front()));
+  if (cv::countNonZero(mask) == 0)
+    throw InputError(m.images.front() + ": no lit lens region to take the lens mask from");
+  const calib::TrackerOptions tracker;
+  const calib::PupilResult tracked = calib::track_pupil(frame, mask, tracker);
+  const std::optional<calib::GlintFeatures> g =
+      tracked.ellipse ? calib::frame_glint_features(frame, *tracked.ellipse) : std::nullopt;
+  if (!g)
+    throw InputError(image + ": no " +
+                     std::string(tracked.ellipse ? "glint ring (five or more glints)" : "pupil") +
+                     " in the registered frame");
+  const double miss = (g->glint_center_px - g->pupil_center_px).norm();
+  if (miss > f.max_miss_px)
+    throw InputError(image + ": not registered: the glint ring's centre is " + sim::format_number(miss) +
+                     " px from the pupil centre (at most " + sim::format_number(f.max_miss_px) +
+                     "; run the registration until it converges)");
+  const calib::EyeLocation loc = calib::locate_eye(lut, *g, headset);
+  if (!f.overlay.empty()) {
+    fs::create_directories(f.overlay);
+    const cv::Mat rgb = calib::draw_overlay(frame, tracked);
+    sim::write_png_rgb8((fs::path(f.overlay) / fs::path(image).filename()).string(), rgb.cols, rgb.rows,
+                        bytes_of(rgb));
+  }
+  nlohmann::json doc = {{"format", "hmdsim.eye-position/1"},
+                        {"eye_center_mm", to_json(loc.eye_center_mm)},
+                        {"eye_to_lens_mm", loc.eye_to_lens_mm},
+                        {"features", features_json(*g)},
+                        {"feature_residual_px", loc.feature_residual_px},
+                        {"lut_polynomial_rms_px", loc.model_rms_px},
+                        {"inside_lut", loc.inside},
+                        {"registration_steps", m.images.size()},
+                        {"registered_miss_px", miss}};
+  if (!m.truth.is_null()) {
+    const std::vector<double> t = m.truth.at("eye_center_mm").get<std::vector<double>>();
+    const optics::Vec3 truth(t[0], t[1], t[2]);
+    doc["error_vs_truth"] = {
+        {"eye_center_mm", (loc.eye_center_mm - truth).norm()},
+        {"eye_center_xyz_mm", to_json(loc.eye_center_mm - truth)},
+        {"eye_to_lens_mm", loc.eye_to_lens_mm - m.truth.at("eye_to_lens_mm").get<double>()}};
+  }
+  if (!f.output.empty()) sim::write_file_atomically(f.output, doc.dump(2) + "\n");
+  if (f.json) {
+    print_json(doc);
+    return;
+  }
+  std::printf(
+      "eye centre %.4f, %.4f, %.4f mm, %.4f mm from the lens; glint ring %.3f px across, %.3f px from the "
+      "pupil centre; LUT residual %.4f px%s\n",
+      loc.eye_center_mm.x(), loc.eye_center_mm.y(), loc.eye_center_mm.z(), loc.eye_to_lens_mm,
+      g->glint_diameter_px, miss, loc.feature_residual_px, loc.inside ? "" : " (outside the LUT's grid)");
+  if (doc.contains("error_vs_truth"))
+    std::printf("vs truth: eye centre %.4f mm, eye-to-lens %+.4f mm\n",
+                doc["error_vs_truth"]["eye_center_mm"].get<double>(),
+                doc["error_vs_truth"]["eye_to_lens_mm"].get<double>());
+  if (!f.output.empty()) std::printf("wrote %s\n", f.output.c_str());
+}
+
 struct HeadsetFlags {
-  std::string nominal, output, camera, camera_pose, mirror, lens_profile, lens_holder;
+  std::string nominal, output, camera, camera_pose, mirror, lens_profile, lens_holder, eye;
   std::vector<std::string> ior;
 };
 
@@ -753,6 +901,14 @@ void run_calibrate_headset(const HeadsetFlags& f) {
   // The holder's pose is the lens's as the user set it: it replaces the scan's (step 3).
   if (!f.lens_holder.empty())
     c.hmd_from_lens = pose_from(f.lens_holder, "hmdsim.lens-holder/1", "/hmd_from_lens");
+  if (!f.eye.empty()) {
+    const sim::JsonDocument doc = sim::JsonDocument::from_file(f.eye);
+    sim::ObjectReader r(doc, "");
+    if (r.string("format") != "hmdsim.eye-position/1") r.fail("format", "expected \"hmdsim.eye-position/1\"");
+    const std::vector<double> v = r.numbers("eye_center_mm");
+    if (v.size() != 3) r.fail("eye_center_mm", "expected 3 numbers");
+    c.eye_center = optics::Vec3(v[0], v[1], v[2]);
+  }
   if (f.ior.size() > 2) throw InputError("--ior: give one or two IOR files (two wavelengths)");
   for (const std::string& path : f.ior) {
     const sim::JsonDocument doc = sim::JsonDocument::from_file(path);
@@ -800,10 +956,18 @@ void run_capture_all(const AllCaptureFlags& f) {
   }
   stage("lens holder");
   run_capture_lens_holder({f.headset, (dir / "lens-holder").string(), f.overrides, 1, 16, f.seed});
+  stage("eye registration");
+  EyeCaptureFlags eye;
+  eye.headset = f.headset;
+  eye.output = (dir / "eye").string();
+  eye.overrides = f.overrides;
+  eye.seed = f.seed;
+  run_capture_eye(eye);
 }
 
 struct AllFlags {
   std::string captures, nominal, output;
+  int glint_render_spp = calib::GlintLutOptions{}.render_spp;
 };
 
 void run_calibrate_all(const AllFlags& f) {
@@ -878,16 +1042,39 @@ void run_calibrate_all(const AllFlags& f) {
     holder.overlay = at("lens_holder_overlay");
     run_calibrate_lens_holder(holder);
   }
+  if (fs::exists(in / "eye" / "capture.json")) {
+    // Step 6 needs the calibrated optics: the headset of steps 1–5 first (optics.json), its glint
+    // LUT, then the eye; the calibrated headset then has all six.
+    stage("calibrated optics (steps 1-5)");
+    HeadsetFlags optics = headset;
+    optics.output = at("optics.json");
+    run_calibrate_headset(optics);
+    stage("6 glint LUT");
+    const sim::Scene calibrated = sim::load_scene_file(optics.output);
+    calib::GlintLutOptions grid;
+    grid.render_spp = f.glint_render_spp;
+    const calib::GlintLut lut =
+        calib::build_glint_lut(calibrated, calib::headset_file_hash(optics.output), grid);
+    sim::write_file_atomically(at("glint_lut.json"), calib::encode_glint_lut(lut));
+    std::printf("wrote %s: %zu eye positions\n", at("glint_lut.json").c_str(), lut.nodes.size());
+    stage("6 eye");
+    EyeFlags eye;
+    eye.capture = (in / "eye").string();
+    eye.headset = optics.output;
+    eye.glint_lut = at("glint_lut.json");
+    eye.output = headset.eye = at("eye.json");
+    eye.overlay = at("eye_overlay");
+    run_calibrate_eye(eye);
+  }
   stage("calibrated headset");
   run_calibrate_headset(headset);
   // The report: every step's document (values, residuals, 1σ, errors against a simulated truth).
   nlohmann::json report = {
       {"format", "hmdsim.calibration-report/1"}, {"captures", f.captures}, {"calibrated_headset", f.output}};
-  const std::vector<std::pair<std::string, std::string>> steps = {{"camera", headset.camera},
-                                                                  {"camera_pose", headset.camera_pose},
-                                                                  {"mirror", headset.mirror},
-                                                                  {"lens_profile", headset.lens_profile},
-                                                                  {"lens_holder", headset.lens_holder}};
+  const std::vector<std::pair<std::string, std::string>> steps = {
+      {"camera", headset.camera},           {"camera_pose", headset.camera_pose},
+      {"mirror", headset.mirror},           {"lens_profile", headset.lens_profile},
+      {"lens_holder", headset.lens_holder}, {"eye", headset.eye}};
   for (const auto& [key, file] : steps)
     if (!file.empty()) report[key] = sim::JsonDocument::from_file(file).root();
   for (const std::string& file : headset.ior)
@@ -973,6 +1160,30 @@ void add_calibrate_commands(CLI::App& app) {
   hc->add_option("--seed", holder_cap->seed, "Seed of the sampling and the sensor noise")
       ->capture_default_str();
   hc->callback([holder_cap] { run_capture_lens_holder(*holder_cap); });
+
+  auto eye_cap = std::make_shared<EyeCaptureFlags>();
+  CLI::App* ec = capture->add_subcommand(
+      "eye",
+      "The glint-guided registration loop of step 6, simulated: rendered frames of the eye following "
+      "the marker");
+  ec->add_option("HEADSET", eye_cap->headset, "Headset scene (the truth: its eye position)")->required();
+  ec->add_option("-o,--output", eye_cap->output, "Directory for step_NN.png and capture.json (created)")
+      ->required();
+  ec->add_option("--set", eye_cap->overrides,
+                 "Override a scene field of the truth: key.path=value (repeatable)");
+  ec->add_option("--model", eye_cap->model,
+                 "The headset model the loop's controller uses (marker step, lens mask); default: HEADSET "
+                 "without the --set overrides");
+  ec->add_option("--alpha", eye_cap->registration.alpha, "α of the marker step")->capture_default_str();
+  ec->add_option("--tolerance-px", eye_cap->registration.tolerance_px,
+                 "Converged when |c_g − c_p| is below this")
+      ->capture_default_str();
+  ec->add_option("--max-iterations", eye_cap->registration.max_iterations, "Frames at most")
+      ->capture_default_str();
+  ec->add_option("--spp", eye_cap->spp, "Samples per pixel of each render")->capture_default_str();
+  ec->add_option("--seed", eye_cap->seed, "Seed of the sampling and the sensor noise")->capture_default_str();
+  ec->add_flag("-q,--quiet", eye_cap->quiet, "No progress on the terminal");
+  ec->callback([eye_cap] { run_capture_eye(*eye_cap); });
 
   auto scan = std::make_shared<ScanFlags>();
   CLI::App* ls = capture->add_subcommand(
@@ -1075,17 +1286,38 @@ void add_calibrate_commands(CLI::App& app) {
   lh->add_flag("--json", holder->json, "Print the result as JSON");
   lh->callback([holder] { run_calibrate_lens_holder(*holder); });
 
+  auto eye = std::make_shared<EyeFlags>();
+  CLI::App* ey = calibrate->add_subcommand(
+      "eye",
+      "The eye's position and its distance to the lens from the registered frame's glints (glint LUT)");
+  ey->add_option("CAPTURES", eye->capture, "An eye capture set (hmdsim capture eye)")->required();
+  ey->add_option("--headset", eye->headset, "The calibrated headset the glint LUT was built from")
+      ->required();
+  ey->add_option("--glint-lut", eye->glint_lut, "Glint LUT (hmdsim lut glint)")->required();
+  ey->add_option("--max-miss-px", eye->max_miss_px,
+                 "Refuse a frame whose glint-ring centre is farther than this from the pupil centre")
+      ->capture_default_str();
+  ey->add_option("-o,--output", eye->output, "Eye-position JSON to write (calibrate headset --eye)");
+  ey->add_option("--overlay", eye->overlay, "Directory for the registered frame with pupil and glints drawn");
+  ey->add_flag("--json", eye->json, "Print the result as JSON");
+  ey->callback([eye] { run_calibrate_eye(*eye); });
+
   auto all = std::make_shared<AllFlags>();
   CLI::App* al = calibrate->add_subcommand("all",
                                            "Run every step on a directory of capture sets (as capture all "
                                            "writes it) and write the calibrated headset");
-  al->add_option("CAPTURES", all->captures,
-                 "camera/, camera-pose/, mirror/, lens-scan.ply, ior-*/, lens-holder/ (docs/calibration.md)")
+  al->add_option(
+        "CAPTURES", all->captures,
+        "camera/, camera-pose/, mirror/, lens-scan.ply, ior-*/, lens-holder/, eye/ (docs/calibration.md)")
       ->required();
   al->add_option("--nominal", all->nominal, "The headset's nominal (CAD) scene, which the results update")
       ->required();
   al->add_option("-o,--output", all->output, "Calibrated headset to write; the steps' files go beside it")
       ->required();
+  al->add_option("--glint-render-spp", all->glint_render_spp,
+                 "The glint LUT's renders (samples per pixel; 0: exact labels, faster, biased by the glint "
+                 "centroids)")
+      ->capture_default_str();
   al->callback([all] { run_calibrate_all(*all); });
 
   auto headset = std::make_shared<HeadsetFlags>();
@@ -1098,6 +1330,7 @@ void add_calibrate_commands(CLI::App& app) {
   hs->add_option("--mirror", headset->mirror, "Step 2: calibrate mirror -o");
   hs->add_option("--lens-profile", headset->lens_profile, "Step 3: calibrate lens-profile --report");
   hs->add_option("--ior", headset->ior, "Step 4: calibrate ior -o, at one or two wavelengths (repeat)");
+  hs->add_option("--eye", headset->eye, "Step 6: calibrate eye -o (the eye's centre)");
   hs->add_option("--lens-holder", headset->lens_holder,
                  "Step 5: calibrate lens-holder -o (its lens pose replaces the lens profile's)");
   hs->callback([headset] { run_calibrate_headset(*headset); });

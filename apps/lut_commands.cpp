@@ -2,11 +2,13 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 
 #include "cli_util.hpp"
+#include "hmd/calib/eye_position.hpp"
 #include "hmd/calib/gaze_eval.hpp"
 #include "hmd/calib/gaze_lut.hpp"
 #include "hmd/calib/gaze_lut_build.hpp"
@@ -61,6 +63,52 @@ void run_build(const BuildFlags& f) {
     std::printf("  left out: %s\n", report.dropped[i].c_str());
   if (report.dropped.size() > 5)
     std::printf("  … and %zu more (--json lists all)\n", report.dropped.size() - 5);
+}
+
+struct GlintFlags {
+  std::string headset, output;
+  std::vector<std::string> overrides;
+  calib::GlintLutOptions options;
+  int check = 0;
+  bool json = false, quiet = false;
+};
+
+void run_glint(const GlintFlags& f) {
+  if (const std::string why = f.options.validate(); !why.empty()) throw InputError("lut glint: " + why);
+  const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);
+  const bool show = !f.quiet && isatty(STDERR_FILENO);
+  const auto t0 = std::chrono::steady_clock::now();
+  const calib::GlintLut lut =
+      calib::build_glint_lut(scene, calib::headset_file_hash(f.headset), f.options, [&](int done, int total) {
+        if (show) std::fprintf(stderr, "\rlut glint: %d/%d eye positions", done, total);
+      });
+  if (show) std::fprintf(stderr, "\n");
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  sim::write_file_atomically(f.output, calib::encode_glint_lut(lut));
+  const calib::EyeLocation centre = calib::locate_eye(lut, lut.nodes[lut.nodes.size() / 2].features, scene);
+  nlohmann::json doc = {{"output", f.output},
+                        {"nodes", lut.nodes.size()},
+                        {"dropped", lut.dropped},
+                        {"polynomial_rms_px", centre.model_rms_px},
+                        {"seconds", seconds}};
+  if (f.check > 0) {
+    const calib::GlintLutCheck c = calib::check_glint_lut(scene, lut, f.check);
+    doc["check"] = {{"checked", c.checked},
+                    {"untraceable", c.untraceable},
+                    {"median_mm", c.median_mm},
+                    {"max_mm", c.max_mm},
+                    {"max_z_mm", c.max_z_mm}};
+  }
+  if (f.json) {
+    print_json(doc);
+    return;
+  }
+  std::printf("wrote %s: %zu eye positions (%zu left out), polynomial misfit %.4f px RMS, %.1f s\n",
+              f.output.c_str(), lut.nodes.size(), lut.dropped.size(), centre.model_rms_px, seconds);
+  if (f.check > 0)
+    std::printf("held out: %d eye positions, error median %.4f mm, max %.4f mm (z %.4f mm)\n",
+                doc["check"]["checked"].get<int>(), doc["check"]["median_mm"].get<double>(),
+                doc["check"]["max_mm"].get<double>(), doc["check"]["max_z_mm"].get<double>());
 }
 
 struct QueryFlags {
@@ -218,6 +266,30 @@ void add_lut_commands(CLI::App& app) {
   b->add_option("--csv", build->csv, "Also write the readable CSV export here");
   b->add_flag("--json", build->json, "Print the build report as JSON");
   b->callback([build] { run_build(*build); });
+
+  auto glint = std::make_shared<GlintFlags>();
+  CLI::App* gl = lut->add_subcommand(
+      "glint", "Build the glint LUT of calibration step 6: glint-ring centre and size over eye positions");
+  gl->add_option("HEADSET", glint->headset, "Headset scene, e.g. a calibrated headset file")->required();
+  gl->add_option("-o,--output", glint->output, "Glint LUT to write (hmdsim.glint-lut/1, JSON)")->required();
+  gl->add_option("--half-range-xy-mm", glint->options.half_range_xy_mm,
+                 "Eye-centre offsets in x and y: ±this")
+      ->capture_default_str();
+  gl->add_option("--half-range-z-mm", glint->options.half_range_z_mm, "Eye-centre offsets in z: ±this")
+      ->capture_default_str();
+  gl->add_option("--step-xy-mm", glint->options.step_xy_mm, "Grid step in x and y")->capture_default_str();
+  gl->add_option("--step-z-mm", glint->options.step_z_mm, "Grid step in z")->capture_default_str();
+  gl->add_option(
+        "--render-spp", glint->options.render_spp,
+        "Measure each node's glints on a render at this many samples per pixel (0: the exact labels)")
+      ->capture_default_str();
+  gl->add_option("--set", glint->overrides, "Override a scene field: key.path=value (repeatable)");
+  gl->add_option("--check", glint->check,
+                 "Also locate this many held-out eye positions, solved exactly, and report the errors")
+      ->capture_default_str();
+  gl->add_flag("--json", glint->json, "Print the build report as JSON");
+  gl->add_flag("-q,--quiet", glint->quiet, "No progress on the terminal");
+  gl->callback([glint] { run_glint(*glint); });
 
   auto query = std::make_shared<QueryFlags>();
   CLI::App* q = lut->add_subcommand("query", "Map a pupil centre to the screen through a LUT");

@@ -15,6 +15,7 @@ add_library(hmd_calib
   src/camera_calibration.cpp
   src/ellipse_fit.cpp
   src/eye_image.cpp
+  src/eye_position.cpp
   src/gaze_lut.cpp
   src/gaze_eval.cpp
   src/gaze_lut_build.cpp

@@ -8,7 +8,7 @@
 # with its picture and interpolation error
 # (out/lut.png); the end-to-end gaze error on rendered targets (out/gaze_eval/); and the headset
 # calibration steps built so far on captures rendered from the headset (out/calibration/: camera
-# intrinsics, camera pose, mirror pose, lens profile, lens IOR at 830 and 560 nm, lens holder), merged into a
+# intrinsics, camera pose, mirror pose, lens profile, lens IOR at 830 and 560 nm, lens holder, eye position), merged into a
 # calibrated headset file (out/calibration/calibrated.json) and its gaze LUT; docs/calibration.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -16,7 +16,8 @@ add_executable(hmd_tests
   mesh_test.cpp
   tracking_test.cpp
   gaze_lut_test.cpp
-  calibration_test.cpp)
+  calibration_test.cpp
+  eye_position_test.cpp)
 target_link_libraries(hmd_tests PRIVATE hmd::optics hmd::sim hmd::calib Ceres::ceres GTest::gtest_main hmd_warnings)
 target_compile_definitions(hmd_tests PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(hmd_tests DISCOVERY_TIMEOUT 60)

@@ -244,6 +244,23 @@ expect_error calibrate_lens_holder_wrong_mirror 2 'pose.json:.*/format: expected
 expect_error capture_lens_holder_no_lights 2 'ring_lights/positions_mm.*expected a list of 1 to 64' capture lens-holder "$headset" -o "$tmp/none_holder_set" --set 'headset.ring_lights.positions_mm=[]'
 check calibrate_lens_holder_no_output $(( $(ls -d "$tmp"/none_holder* 2>/dev/null | wc -l) != 0 )) "a failed lens-holder step left a file"
 
+# Calibration step 6: the eye, from the registration loop's frames and a glint LUT.
+"$hmdsim" capture eye "$headset" -o "$tmp/eye_set" --spp 1 -q --set 'eye.center_mm=[32.5,0.3,79.0]' >/dev/null 2>"$tmp/err"
+check capture_eye $? "capture eye failed: $(cat "$tmp/err")"
+small_lut=(--render-spp 0 --half-range-xy-mm 1 --step-xy-mm 1 --half-range-z-mm 1 --step-z-mm 1 -q)
+expect_ok lut_glint '"nodes": 27' lut glint "$headset" -o "$tmp/glint.json" "${small_lut[@]}" --check 3 --json
+expect_ok calibrate_eye '"eye_to_lens_mm": -?0\.[01]' calibrate eye "$tmp/eye_set" --headset "$headset" --glint-lut "$tmp/glint.json" -o "$tmp/eye.json" --overlay "$tmp/eye_overlay" --json
+check calibrate_eye_overlay $(( $(ls "$tmp"/eye_overlay/*.png 2>/dev/null | wc -l) != 1 )) "no eye overlay"
+expect_error calibrate_eye_wrong_set 2 'a camera-pose set, not an eye set' calibrate eye "$tmp/pose_set" --headset "$headset" --glint-lut "$tmp/glint.json" -o "$tmp/none_eye.json"
+expect_error calibrate_eye_other_headset 2 'glint.json:.*/headset_hash: built for headset .*, not for this headset' calibrate eye "$tmp/eye_set" --headset "$src/scenes/stengel2015-left.json" --glint-lut "$tmp/glint.json" -o "$tmp/none_eye.json"
+mkdir -p "$tmp/black_eye_set" && cp "$tmp/eye_set/capture.json" "$tmp/black_eye_set/"
+for f in "$tmp"/eye_set/step_*.png; do cp "$tmp/black.png" "$tmp/black_eye_set/$(basename "$f")"; done
+expect_error calibrate_eye_black 2 'no lit lens region to take the lens mask from' calibrate eye "$tmp/black_eye_set" --headset "$headset" --glint-lut "$tmp/glint.json" -o "$tmp/none_eye.json"
+expect_error calibrate_eye_not_lut 2 'pose.json:.*/format: expected "hmdsim.glint-lut/1"' calibrate eye "$tmp/eye_set" --headset "$headset" --glint-lut "$tmp/pose.json" -o "$tmp/none_eye.json"
+expect_error lut_glint_grid 2 'each range must be a whole number of steps' lut glint "$headset" -o "$tmp/none_eye_lut.json" --step-xy-mm 0.7
+expect_error capture_eye_alpha 2 'alpha must lie in' capture eye "$headset" -o "$tmp/none_eye_set" --alpha 0
+check calibrate_eye_no_output $(( $(ls -d "$tmp"/none_eye* 2>/dev/null | wc -l) != 0 )) "a failed eye step left a file"
+
 # Calibration step 4: the lens IOR.
 "$hmdsim" capture ior "$headset" -o "$tmp/ior_set" --wavelength-nm 560 --distances-mm 20,40 \
   --set 'headset.lens.medium={"model":"constant","n":1.515}' --set "$distorted" >/dev/null 2>"$tmp/err"
@@ -269,16 +286,16 @@ expect_error lens_scan_points 2 'points must lie within' capture lens-scan "$hea
 "$hmdsim" calibrate lens-profile "$tmp/lens.ply" -o "$tmp/fitted_lens.json" --report "$tmp/lens_report.json" >/dev/null 2>"$tmp/err"
 check lens_profile_report $? "lens-profile --report failed: $(cat "$tmp/err")"
 "$hmdsim" calibrate headset "$headset" -o "$tmp/calibrated.json" --camera "$tmp/camera.json" --camera-pose "$tmp/pose.json" \
-  --mirror "$tmp/mirror.json" --lens-profile "$tmp/lens_report.json" --ior "$tmp/ior.json" --lens-holder "$tmp/holder.json" >/dev/null 2>"$tmp/err"
+  --mirror "$tmp/mirror.json" --lens-profile "$tmp/lens_report.json" --ior "$tmp/ior.json" --lens-holder "$tmp/holder.json" --eye "$tmp/eye.json" >/dev/null 2>"$tmp/err"
 check calibrate_headset $? "calibrate headset failed: $(cat "$tmp/err")"
 expect_ok calibrated_headset_loads '"semi_axes_px"' labels "$tmp/calibrated.json" --json
 expect_error calibrate_headset_wrong_file 2 'pose.json:.*/format: expected "hmdsim.mirror-pose/1"' calibrate headset "$headset" -o "$tmp/none_lens_headset.json" --mirror "$tmp/pose.json"
 mkdir -p "$tmp/all/camera" && cp -r "$tmp/cap/." "$tmp/all/camera/" && cp -r "$tmp/pose_set" "$tmp/all/camera-pose" && cp -r "$tmp/mirror_set" "$tmp/all/mirror"
-cp "$tmp/lens.ply" "$tmp/all/lens-scan.ply" && cp -r "$tmp/ior_set" "$tmp/all/ior-560" && cp -r "$tmp/holder_set" "$tmp/all/lens-holder"
-"$hmdsim" calibrate all "$tmp/all" --nominal "$headset" -o "$tmp/all_out/calibrated.json" >"$tmp/out" 2>"$tmp/err"
+cp "$tmp/lens.ply" "$tmp/all/lens-scan.ply" && cp -r "$tmp/ior_set" "$tmp/all/ior-560" && cp -r "$tmp/holder_set" "$tmp/all/lens-holder" && cp -r "$tmp/eye_set" "$tmp/all/eye"
+"$hmdsim" calibrate all "$tmp/all" --nominal "$headset" -o "$tmp/all_out/calibrated.json" --glint-render-spp 0 >"$tmp/out" 2>"$tmp/err"
 check calibrate_all $? "calibrate all failed: $(cat "$tmp/err")"
-check calibrate_all_files $(( $(ls "$tmp"/all_out/{camera,pose,mirror,lens,lens_report,ior-560,lens_holder,calibrated,report}.json 2>/dev/null | wc -l) != 9 )) "calibrate all did not write every step's file"
-check calibrate_all_overlays $(( $(ls "$tmp"/all_out/{camera,pose,mirror,ior-560,lens_holder}_overlay/*.png 2>/dev/null | wc -l) < 6 )) "calibrate all did not draw every fit"
+check calibrate_all_files $(( $(ls "$tmp"/all_out/{camera,pose,mirror,lens,lens_report,ior-560,lens_holder,optics,glint_lut,eye,calibrated,report}.json 2>/dev/null | wc -l) != 12 )) "calibrate all did not write every step's file"
+check calibrate_all_overlays $(( $(ls "$tmp"/all_out/{camera,pose,mirror,ior-560,lens_holder,eye}_overlay/*.png 2>/dev/null | wc -l) < 7 )) "calibrate all did not draw every fit"
 expect_error calibrate_all_no_camera 2 'no camera/capture.json' calibrate all "$tmp/cap_overlay" --nominal "$headset" -o "$tmp/none_lens_all.json"
 check lens_profile_no_output $(( $(ls "$tmp"/none_lens* 2>/dev/null | wc -l) != 0 )) "a failed lens step left a file"
 

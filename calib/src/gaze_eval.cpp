@@ -12,6 +12,7 @@
 #include "hmd/optics/error.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/renderer.hpp"
+#include "newton2d.hpp"
 #include "statistics.hpp"
 
 namespace hmd::calib {
@@ -66,27 +67,29 @@ std::optional<Rotation> rotation_for_target(const sim::Scene& scene, const Eigen
     const auto s = trace_gaze_sample(posed(optics, {q.x(), q.y()}), options, why);
     return s ? std::optional<Eigen::Vector2d>(s->screen_px) : std::nullopt;
   };
-  Eigen::Vector2d q = Eigen::Vector2d::Zero();  // yaw, pitch in degrees
-  for (int iteration = 0; iteration < 30; ++iteration) {
-    const std::optional<Eigen::Vector2d> s = screen(q);
-    if (!s) return std::nullopt;
-    const Eigen::Vector2d residual = *s - target_px;
-    if (residual.norm() < 1e-3) return Rotation{q.x(), q.y()};
-    constexpr double kStep = 1e-3;  // deg
-    Eigen::Matrix2d jacobian;
-    for (int k = 0; k < 2; ++k) {
-      Eigen::Vector2d dq = q;
-      dq[k] += kStep;
-      const std::optional<Eigen::Vector2d> sk = screen(dq);
-      if (!sk) return std::nullopt;
-      jacobian.col(k) = (*sk - *s) / kStep;
-    }
-    Eigen::Vector2d step = -jacobian.fullPivLu().solve(residual);
-    if (!step.allFinite()) return std::nullopt;
-    if (step.norm() > 5.0) step *= 5.0 / step.norm();  // stay near where the map was linearised
-    q += step;
-  }
-  return std::nullopt;
+  // Yaw and pitch in degrees, from straight ahead; steps of at most 5°.
+  const std::optional<Eigen::Vector2d> q = newton_2d(
+      [&](const Eigen::Vector2d& at) -> std::optional<Eigen::Vector2d> {
+        const std::optional<Eigen::Vector2d> s = screen(at);
+        return s ? std::optional<Eigen::Vector2d>(*s - target_px) : std::nullopt;
+      },
+      Eigen::Vector2d::Zero(), 1e-3, 1e-3, 5.0);
+  if (!q) return std::nullopt;
+  return Rotation{q->x(), q->y()};
+}
+
+std::optional<LookingAt> render_looking_at(const sim::Scene& scene, const Eigen::Vector2d& target_px,
+                                           const LutBuildOptions& options, int spp, std::uint64_t seed,
+                                           int threads) {
+  const std::optional<Rotation> r = rotation_for_target(scene, target_px, options);
+  if (!r) return std::nullopt;
+  const sim::Scene s = posed(scene, *r);
+  sim::RenderOptions ro;
+  ro.spp = spp;
+  ro.seed = seed;
+  ro.threads = threads;
+  const sim::RenderResult rendered = sim::render(s, ro);
+  return LookingAt{*r, sim::expose(s, rendered.radiance, seed)};
 }
 
 std::string GazeEvalOptions::validate() const {
@@ -109,23 +112,18 @@ GazeEvaluation evaluate_gaze(const sim::Scene& scene, const GazeLutIndex& lut, c
   GazeEvaluation out;
   std::vector<double> deg, px;
   for (std::size_t i = 0; i < grid.size(); ++i) {
-    const std::optional<Rotation> r = rotation_for_target(scene, grid[i], options.lut);
-    if (!r) {
+    const std::optional<LookingAt> looking =
+        render_looking_at(scene, grid[i], options.lut, options.spp, options.seed + i, options.threads);
+    if (!looking) {
       ++out.unreachable;
       if (progress) progress(static_cast<int>(i) + 1, static_cast<int>(grid.size()));
       continue;
     }
-    const sim::Scene s = posed(scene, *r);
-    sim::RenderOptions ro;
-    ro.spp = options.spp;
-    ro.seed = options.seed + i;
-    ro.threads = options.threads;
-    const sim::RenderResult rendered = sim::render(s, ro);
-    const cv::Mat frame = frame_from_sensor(sim::expose(s, rendered.radiance, options.seed + i));
+    const cv::Mat frame = frame_from_sensor(looking->image);
     const PupilResult tracked = track_pupil(frame, mask, tracker);
     GazeTarget t;
     t.target_px = grid[i];
-    t.rotation = *r;
+    t.rotation = looking->rotation;
     t.state = to_string(tracked.state);
     if (tracked.ellipse) {
       t.pupil_px = tracked.ellipse->center;
@@ -133,7 +131,7 @@ GazeEvaluation evaluate_gaze(const sim::Scene& scene, const GazeLutIndex& lut, c
       t.screen_px = q.screen_px;
       t.inside = q.inside;
       t.screen_error_px = (q.screen_px - grid[i]).norm();
-      const Eigen::Vector3d truth = s.eye.visual_axis_in_hmd();
+      const Eigen::Vector3d truth = posed(without_eyelids(scene), looking->rotation).eye.visual_axis_in_hmd();
       t.angle_error_deg = std::atan2(q.view.cross(truth).norm(), q.view.dot(truth)) * kDeg;
       deg.push_back(t.angle_error_deg);
       px.push_back(t.screen_error_px);

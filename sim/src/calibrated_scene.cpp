@@ -90,6 +90,10 @@ void write_calibrated_scene(const std::string& nominal, const HeadsetCalibration
     h["lens"]["medium"] = lens_medium_json(c.lens_ior);
     done.push_back("lens IOR");
   }
+  if (c.eye_center) {
+    s["eye"]["center_mm"] = vec(*c.eye_center);
+    done.push_back("eye position");
+  }
   std::string what;
   for (size_t i = 0; i < done.size(); ++i) what += (i ? ", " : "") + done[i];
   s["name"] = s["name"].get<std::string>() + " (calibrated)";

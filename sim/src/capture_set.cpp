@@ -73,8 +73,16 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   m.file = file.string();
   m.step = r.string("step");
   if (m.step != "camera" && m.step != "camera-pose" && m.step != "mirror" && m.step != "ior" &&
-      m.step != "lens-holder")
-    r.fail("step", "unknown step \"" + m.step + "\" (known: camera, camera-pose, mirror, ior, lens-holder)");
+      m.step != "lens-holder" && m.step != "eye")
+    r.fail("step",
+           "unknown step \"" + m.step + "\" (known: camera, camera-pose, mirror, ior, lens-holder, eye)");
+  if (m.step == "eye") {
+    m.registration = r.value("registration");
+    if (!m.registration.is_array()) r.fail("registration", "expected an array of steps");
+    const nlohmann::json& converged = r.value("converged");
+    if (!converged.is_boolean()) r.fail("converged", "expected true or false");
+    m.converged = converged.get<bool>();
+  }
   if (m.step == "ior") {
     r.value("bench");
     ObjectReader b(doc, r.child("bench"));
@@ -104,7 +112,7 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
     for (const char* key : {"rotation", "translation_mm"}) placement.value(key);
     placement.finish();
   }
-  if (m.step != "ior" && m.step != "lens-holder") read_target(doc, r, m);
+  if (m.step != "ior" && m.step != "lens-holder" && m.step != "eye") read_target(doc, r, m);
   const nlohmann::json& images = r.value("images");
   if (!images.is_array() || images.empty()) r.fail("images", "expected a non-empty array of file names");
   for (size_t i = 0; i < images.size(); ++i) {
@@ -359,6 +367,34 @@ CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int s
                               {"exposure_ms", lit.camera.sensor.exposure_ms},
                               {"images", names},
                               {"truth", m.truth}};
+  write_file_atomically(m.file, doc.dump(2) + "\n");
+  return m;
+}
+
+CaptureManifest write_eye_captures(const Scene& scene, const std::vector<SensorImage>& frames,
+                                   const nlohmann::json& registration, bool converged,
+                                   const nlohmann::json& truth, std::uint64_t seed, const std::string& dir) {
+  if (frames.empty()) throw InputError("capture eye: the registration produced no frame");
+  make_directory(dir);
+  CaptureManifest m;
+  m.file = (fs::path(dir) / "capture.json").string();
+  m.step = "eye";
+  m.registration = registration;
+  m.converged = converged;
+  m.truth = truth;
+  nlohmann::json names = nlohmann::json::array();
+  for (size_t k = 0; k < frames.size(); ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "step_%02d.png", static_cast<int>(k));
+    const std::string path = (fs::path(dir) / name).string();
+    write_sensor_png(path, frames[k]);
+    m.images.push_back(path);
+    names.push_back(name);
+  }
+  const nlohmann::json doc = {{"format", kCaptureFormat}, {"step", "eye"},
+                              {"headset", scene.file},    {"seed", seed},
+                              {"images", names},          {"registration", registration},
+                              {"converged", converged},   {"truth", truth}};
   write_file_atomically(m.file, doc.dump(2) + "\n");
   return m;
 }

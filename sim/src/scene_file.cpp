@@ -234,15 +234,28 @@ LedProfile read_led_profile(ObjectReader& r, LedProfile p) {
   return p;
 }
 
-LedRing read_leds(const JsonDocument& doc, const std::string& pointer) {
+LedRing read_leds(const JsonDocument& doc, const std::string& pointer, const Lens& lens) {
   ObjectReader r(doc, pointer);
   LedRing ring;
   ring.count = r.integer_or("count", 25);
   if (ring.count < 1 || ring.count > 1000) r.fail("count", "count must lie within 1..1000");
   ring.radius = 0.5 * positive(r, "diameter_mm", 37.0);
-  // The ring faces the eye: its local +z (emission axis) is the HMD's +z.
-  ring.hmd_from_ring = Pose::Identity();
-  ring.hmd_from_ring.translation() = read_vec3(r, "center_mm");
+  if (r.has("center_mm") == r.has("holder_z_mm"))
+    r.fail(r.has("center_mm") ? "holder_z_mm" : "center_mm",
+           "give either center_mm (fixed in the HMD frame) or holder_z_mm (on the lens holder), not both");
+  if (r.has("center_mm")) {
+    // Fixed in the headset, facing the eye: its local +z (emission axis) is the HMD's +z.
+    ring.hmd_from_ring = Pose::Identity();
+    ring.hmd_from_ring.translation() = read_vec3(r, "center_mm");
+  } else {
+    // On the holder, so it moves with the lens: centred on the lens axis at this lens-frame z, turned
+    // by 180° about the lens's y so that it emits towards the eye (for an untilted lens the ring
+    // frame is the HMD's, as with center_mm).
+    const double z = r.number("holder_z_mm");
+    ring.hmd_from_ring = lens.hmd_from_lens;
+    ring.hmd_from_ring.translate(Vec3(0.0, 0.0, z));
+    ring.hmd_from_ring.rotate(Eigen::AngleAxisd(std::numbers::pi, Vec3::UnitY()));
+  }
   ring.first_led_angle = angle_deg(r, "first_led_angle_deg", 90.0, 360.0);
   ring.wavelength_nm = positive(r, "wavelength_nm", 830.0);
   ring.profile = read_led_profile(r, ring.profile);
@@ -541,7 +554,7 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
   h.value("lens");
   scene.lens = read_lens(doc, h.child("lens"));
   h.value("led_ring");
-  scene.leds = read_leds(doc, h.child("led_ring"));
+  scene.leds = read_leds(doc, h.child("led_ring"), scene.lens);
   h.value("hot_mirror");
   scene.mirror = read_mirror(doc, h.child("hot_mirror"));
   h.value("camera");

@@ -26,6 +26,16 @@ cv::Mat frame_from_sensor(const sim::SensorImage& image);
 std::optional<Rotation> rotation_for_target(const sim::Scene& scene, const Eigen::Vector2d& target_px,
                                             const LutBuildOptions& options);
 
+/// The simulated user looking at a display point: the eye turned by rotation_for_target (eyelids
+/// following), its frame rendered at `spp` and exposed with sensor noise (`seed` for both).
+struct LookingAt {
+  Rotation rotation;
+  sim::SensorImage image;
+};
+std::optional<LookingAt> render_looking_at(const sim::Scene& scene, const Eigen::Vector2d& target_px,
+                                           const LutBuildOptions& options, int spp, std::uint64_t seed,
+                                           int threads = 0);
+
 struct GazeEvalOptions {
   int targets = 30;  ///< display targets, on a grid over the part of the screen the table covers
   int spp = 1;       ///< samples per pixel of each render

@@ -21,6 +21,7 @@ struct HeadsetCalibration {
   std::optional<std::string> lens_system_file;      ///< step 3: the fitted lens (hmdsim.system/1)
   std::optional<Pose> hmd_from_lens;                ///< step 3
   std::vector<std::pair<double, double>> lens_ior;  ///< step 4: (wavelength nm, n), one or two
+  std::optional<Vec3> eye_center;                   ///< step 6: the eye's rotation centre, HMD mm
 };
 
 /// The lens medium the IORs describe: a constant for one, a Cauchy curve n = A + B/λ² through two

@@ -15,6 +15,7 @@
 #include "hmd/sim/ior_bench.hpp"
 #include "hmd/sim/json_reader.hpp"
 #include "hmd/sim/scene.hpp"
+#include "hmd/sim/sensor.hpp"
 #include "hmd/sim/target_capture.hpp"
 
 namespace hmd::sim {
@@ -23,7 +24,7 @@ inline constexpr const char* kCaptureFormat = "hmdsim.capture/1";
 
 struct CaptureManifest {
   std::string file;  ///< the manifest's path
-  std::string step;  ///< "camera", "camera-pose", "mirror", "ior" or "lens-holder"
+  std::string step;  ///< "camera", "camera-pose", "mirror", "ior", "lens-holder" or "eye"
   PlanarTarget target;
   /// Where the target is fixed, known from the CAD model (not a calibration unknown): for camera-pose
   /// hmd_from_target (the pattern on the display), for mirror mirror_from_target (on the mirror's
@@ -33,6 +34,10 @@ struct CaptureManifest {
   /// and each image's pattern distance (mm, from the lens's last vertex).
   double wavelength_nm = 0.0, camera_distance = 0.0;
   std::vector<double> ring_radii, pattern_distances;
+  /// The eye set (step "eye"): each registration step's marker and features, and whether the loop
+  /// converged; its last image is the registered frame.
+  nlohmann::json registration;
+  bool converged = false;
   std::vector<std::string> images;  ///< paths, resolved against the manifest's directory
   nlohmann::json truth;             ///< null when the set does not come from the simulator
 };
@@ -82,6 +87,12 @@ CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget ta
 /// has no ring lights.
 CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int spp, std::uint64_t seed,
                                            const std::string& dir);
+
+/// Writes the eye set (step 6) of a registration run: frame k as DIR/step_NN.png, then the manifest
+/// with `registration` (one object a step), `converged` and the truth.
+CaptureManifest write_eye_captures(const Scene& scene, const std::vector<SensorImage>& frames,
+                                   const nlohmann::json& registration, bool converged,
+                                   const nlohmann::json& truth, std::uint64_t seed, const std::string& dir);
 
 /// Renders the IOR set at `wavelength_nm`: the scene's lens (its own medium: the truth) on the bench
 /// with the scene's eye camera `camera_distance` mm before it, one image per pattern distance
