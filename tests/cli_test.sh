@@ -256,6 +256,9 @@ expect_error calibrate_eye_other_headset 2 'glint.json:.*/headset_hash: built fo
 mkdir -p "$tmp/black_eye_set" && cp "$tmp/eye_set/capture.json" "$tmp/black_eye_set/"
 for f in "$tmp"/eye_set/step_*.png; do cp "$tmp/black.png" "$tmp/black_eye_set/$(basename "$f")"; done
 expect_error calibrate_eye_black 2 'no lit lens region to take the lens mask from' calibrate eye "$tmp/black_eye_set" --headset "$headset" --glint-lut "$tmp/glint.json" -o "$tmp/none_eye.json"
+mkdir -p "$tmp/small_eye_set" && cp "$tmp/eye_set/capture.json" "$tmp/small_eye_set/"
+for f in "$tmp"/eye_set/step_*.png; do cp "$tmp/small.png" "$tmp/small_eye_set/$(basename "$f")"; done
+expect_error calibrate_eye_size 2 'step_0[0-9].png: 320x240 px, but the headset.s camera is 640x480' calibrate eye "$tmp/small_eye_set" --headset "$headset" --glint-lut "$tmp/glint.json" -o "$tmp/none_eye.json"
 expect_error calibrate_eye_not_lut 2 'pose.json:.*/format: expected "hmdsim.glint-lut/1"' calibrate eye "$tmp/eye_set" --headset "$headset" --glint-lut "$tmp/pose.json" -o "$tmp/none_eye.json"
 expect_error lut_glint_grid 2 'each range must be a whole number of steps' lut glint "$headset" -o "$tmp/none_eye_lut.json" --step-xy-mm 0.7
 expect_error capture_eye_alpha 2 'alpha must lie in' capture eye "$headset" -o "$tmp/none_eye_set" --alpha 0
