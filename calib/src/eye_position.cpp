@@ -109,6 +109,36 @@ std::optional<GlintFeatures> label_glint_features(const sim::Scene& scene) {
                        labels.pupil_ellipse->center, static_cast<int>(glints.size())};
 }
 
+namespace {
+
+/// A glint's centre for step 6: the centroid of the excess over the brightest pixel of the border of
+/// a 7 × 7 window round it, twice. A fixed window and a level at the border's top make the estimate
+/// vary smoothly as the spot moves over the pixel grid (the tracker's component box changes size in
+/// steps), and keep the iris and pupil round the glint out of it.
+Vec2 refined_glint_center(const cv::Mat& frame, Vec2 c) {
+  for (int pass = 0; pass < 2; ++pass) {
+    const int cx = static_cast<int>(std::lround(c.x())), cy = static_cast<int>(std::lround(c.y()));
+    if (cx < 3 || cy < 3 || cx + 3 >= frame.cols || cy + 3 >= frame.rows) return c;
+    float level = 0.0f;
+    for (int d = -3; d <= 3; ++d)
+      level = std::max({level, frame.at<float>(cy - 3, cx + d), frame.at<float>(cy + 3, cx + d),
+                        frame.at<float>(cy + d, cx - 3), frame.at<float>(cy + d, cx + 3)});
+    Vec2 sum = Vec2::Zero();
+    double weight = 0.0;
+    for (int y = cy - 2; y <= cy + 2; ++y)
+      for (int x = cx - 2; x <= cx + 2; ++x) {
+        const double w = std::max(0.0f, frame.at<float>(y, x) - level);
+        sum += w * Vec2(x, y);
+        weight += w;
+      }
+    if (!(weight > 0.0)) return c;
+    c = sum / weight;
+  }
+  return c;
+}
+
+}  // namespace
+
 std::optional<GlintFeatures> frame_glint_features(const cv::Mat& frame, const Ellipse& pupil) {
   CV_Assert(frame.type() == CV_32FC1);
   // The LED ring's glints lie round the pupil; specks on the skin and lashes farther out would
@@ -119,7 +149,8 @@ std::optional<GlintFeatures> frame_glint_features(const cv::Mat& frame, const El
              cv::Point(static_cast<int>(std::lround(pupil.center.x())),
                        static_cast<int>(std::lround(pupil.center.y()))),
              static_cast<int>(std::lround(reach)), 255, cv::FILLED);
-  const std::vector<Glint> glints = detect_glints(frame, near);
+  std::vector<Glint> glints = detect_glints(frame, near);
+  for (Glint& g : glints) g.center_px = refined_glint_center(frame, g.center_px);
   const std::optional<Ellipse> ring = glint_ring_ellipse(glints);
   if (!ring) return std::nullopt;
   return GlintFeatures{ring->center, ring->semi_major + ring->semi_minor, pupil.center,

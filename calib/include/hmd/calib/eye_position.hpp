@@ -41,7 +41,8 @@ std::optional<GlintFeatures> label_glint_features(const sim::Scene& scene);
 /// From a frame as the sensor gave it (CV_32FC1, DN over full scale, not gain-normalised, so that a
 /// table's rendered windows and a whole captured frame are measured alike) and its pupil ellipse:
 /// the ring (glint_ring_ellipse) through the glints (detect_glints, t_G = 0.9) within 2.5 pupil
-/// radii, at least 60 px, of the pupil centre. nullopt without a ring.
+/// radii, at least 60 px, of the pupil centre, each centre refined on a fixed 7 × 7 window
+/// (docs/calibration.md). nullopt without a ring.
 std::optional<GlintFeatures> frame_glint_features(const cv::Mat& frame, const Ellipse& pupil);
 /// The scene's glint ring as frame_glint_features measures it on a noise-free render (`spp`) of the
 /// window round its label glints, with the label pupil ellipse.
