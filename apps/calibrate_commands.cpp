@@ -842,7 +842,13 @@ void run_calibrate_eye(const EyeFlags& f) {
   const calib::EyeLocation loc = calib::locate_eye(lut, *g, headset);
   if (!f.overlay.empty()) {
     fs::create_directories(f.overlay);
+    // The tracker's drawing, and the glint ring step 6 measured (its mean circle and centre, magenta).
     const cv::Mat rgb = calib::draw_overlay(frame, tracked);
+    const cv::Point centre(static_cast<int>(std::lround(g->glint_center_px.x() * 16)),
+                           static_cast<int>(std::lround(g->glint_center_px.y() * 16)));
+    cv::circle(rgb, centre, static_cast<int>(std::lround(g->glint_diameter_px * 8)), {255, 0, 255}, 1,
+               cv::LINE_AA, 4);
+    cv::drawMarker(rgb, cv::Point(centre.x / 16, centre.y / 16), {255, 0, 255}, cv::MARKER_TILTED_CROSS, 7);
     sim::write_png_rgb8((fs::path(f.overlay) / fs::path(image).filename()).string(), rgb.cols, rgb.rows,
                         bytes_of(rgb));
   }

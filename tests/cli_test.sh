@@ -251,6 +251,9 @@ small_lut=(--render-spp 0 --half-range-xy-mm 1 --step-xy-mm 1 --half-range-z-mm 
 expect_ok lut_glint '"nodes": 27' lut glint "$headset" -o "$tmp/glint.json" "${small_lut[@]}" --check 3 --json
 expect_ok calibrate_eye '"eye_to_lens_mm": -?0\.[01]' calibrate eye "$tmp/eye_set" --headset "$headset" --glint-lut "$tmp/glint.json" -o "$tmp/eye.json" --overlay "$tmp/eye_overlay" --json
 check calibrate_eye_overlay $(( $(ls "$tmp"/eye_overlay/*.png 2>/dev/null | wc -l) != 1 )) "no eye overlay"
+mkdir -p "$tmp/real_eye_set" && cp "$(ls "$tmp"/eye_set/step_*.png | tail -1)" "$tmp/real_eye_set/registered.png"
+printf '{"format": "hmdsim.capture/1", "step": "eye", "images": ["registered.png"]}\n' >"$tmp/real_eye_set/capture.json"
+expect_ok calibrate_eye_real_set '"registration_steps": 1' calibrate eye "$tmp/real_eye_set" --headset "$headset" --glint-lut "$tmp/glint.json" --json
 expect_error calibrate_eye_wrong_set 2 'a camera-pose set, not an eye set' calibrate eye "$tmp/pose_set" --headset "$headset" --glint-lut "$tmp/glint.json" -o "$tmp/none_eye.json"
 expect_error calibrate_eye_other_headset 2 'glint.json:.*/headset_hash: built for headset .*, not for this headset' calibrate eye "$tmp/eye_set" --headset "$src/scenes/stengel2015-left.json" --glint-lut "$tmp/glint.json" -o "$tmp/none_eye.json"
 mkdir -p "$tmp/black_eye_set" && cp "$tmp/eye_set/capture.json" "$tmp/black_eye_set/"

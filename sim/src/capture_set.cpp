@@ -77,11 +77,14 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
     r.fail("step",
            "unknown step \"" + m.step + "\" (known: camera, camera-pose, mirror, ior, lens-holder, eye)");
   if (m.step == "eye") {
-    m.registration = r.value("registration");
+    // Optional for real sets: their loop may not record its steps.
+    m.registration = r.has("registration") ? r.value("registration") : nlohmann::json::array();
     if (!m.registration.is_array()) r.fail("registration", "expected an array of steps");
-    const nlohmann::json& converged = r.value("converged");
-    if (!converged.is_boolean()) r.fail("converged", "expected true or false");
-    m.converged = converged.get<bool>();
+    if (r.has("converged")) {
+      const nlohmann::json& converged = r.value("converged");
+      if (!converged.is_boolean()) r.fail("converged", "expected true or false");
+      m.converged = converged.get<bool>();
+    }
   }
   if (m.step == "ior") {
     r.value("bench");

@@ -35,7 +35,8 @@ struct CaptureManifest {
   double wavelength_nm = 0.0, camera_distance = 0.0;
   std::vector<double> ring_radii, pattern_distances;
   /// The eye set (step "eye"): each registration step's marker and features, and whether the loop
-  /// converged; its last image is the registered frame.
+  /// converged (both optional: a real set may hold only the registered frame); its last image is
+  /// the registered frame.
   nlohmann::json registration;
   bool converged = false;
   std::vector<std::string> images;  ///< paths, resolved against the manifest's directory
