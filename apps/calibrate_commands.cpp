@@ -748,7 +748,9 @@ nlohmann::json features_json(const calib::GlintFeatures& g) {
   return {{"glint_center_px", {g.glint_center_px.x(), g.glint_center_px.y()}},
           {"glint_diameter_px", g.glint_diameter_px},
           {"pupil_center_px", {g.pupil_center_px.x(), g.pupil_center_px.y()}},
-          {"glints", g.glints}};
+          {"glints", g.glints},
+          {"ring_rms_px", g.ring_rms_px},
+          {"ring_glints", g.ring_glints}};
 }
 
 void run_capture_eye(const EyeCaptureFlags& f) {
@@ -855,6 +857,8 @@ void run_calibrate_eye(const EyeFlags& f) {
   nlohmann::json doc = {{"format", "hmdsim.eye-position/1"},
                         {"eye_center_mm", to_json(loc.eye_center_mm)},
                         {"eye_to_lens_mm", loc.eye_to_lens_mm},
+                        {"eye_center_sd_mm", to_json(loc.eye_center_sd_mm)},
+                        {"eye_to_lens_sd_mm", loc.eye_to_lens_sd_mm},
                         {"features", features_json(*g)},
                         {"feature_residual_px", loc.feature_residual_px},
                         {"lut_polynomial_rms_px", loc.model_rms_px},
@@ -875,9 +879,11 @@ void run_calibrate_eye(const EyeFlags& f) {
     return;
   }
   std::printf(
-      "eye centre %.4f, %.4f, %.4f mm, %.4f mm from the lens; glint ring %.3f px across, %.3f px from the "
-      "pupil centre; LUT residual %.4f px%s\n",
-      loc.eye_center_mm.x(), loc.eye_center_mm.y(), loc.eye_center_mm.z(), loc.eye_to_lens_mm,
+      "eye centre %.4f, %.4f, %.4f mm (1σ %.4f, %.4f, %.4f), %.4f mm from the lens (1σ %.4f); glint ring "
+      "%.3f "
+      "px across, %.3f px from the pupil centre; LUT residual %.4f px%s\n",
+      loc.eye_center_mm.x(), loc.eye_center_mm.y(), loc.eye_center_mm.z(), loc.eye_center_sd_mm.x(),
+      loc.eye_center_sd_mm.y(), loc.eye_center_sd_mm.z(), loc.eye_to_lens_mm, loc.eye_to_lens_sd_mm,
       g->glint_diameter_px, miss, loc.feature_residual_px, loc.inside ? "" : " (outside the LUT's grid)");
   if (doc.contains("error_vs_truth"))
     std::printf("vs truth: eye centre %.4f mm, eye-to-lens %+.4f mm\n",

@@ -162,8 +162,11 @@ TEST(EyePosition, ARegisteredRenderedEyeMeetsTheGoals) {
   EXPECT_TRUE(loc.inside);
   // The goals: position within 0.3 mm, eye-to-lens distance within 0.2 mm.
   EXPECT_LT((loc.eye_center_mm - truth.eye.center_in_hmd).norm(), 0.3);
-  EXPECT_LT(std::abs(loc.eye_to_lens_mm - calib::eye_to_lens_distance(nominal, truth.eye.center_in_hmd)),
-            0.2);
+  const double along = loc.eye_to_lens_mm - calib::eye_to_lens_distance(nominal, truth.eye.center_in_hmd);
+  EXPECT_LT(std::abs(along), 0.2);
+  // The first-order 1σ is there and covers the error (within 4σ).
+  EXPECT_GT(loc.eye_to_lens_sd_mm, 0.0);
+  EXPECT_LT(std::abs(along), 4.0 * loc.eye_to_lens_sd_mm);
 }
 
 }  // namespace

@@ -153,8 +153,16 @@ std::optional<GlintFeatures> frame_glint_features(const cv::Mat& frame, const El
   for (Glint& g : glints) g.center_px = refined_glint_center(frame, g.center_px);
   const std::optional<Ellipse> ring = glint_ring_ellipse(glints);
   if (!ring) return std::nullopt;
-  return GlintFeatures{ring->center, ring->semi_major + ring->semi_minor, pupil.center,
-                       static_cast<int>(glints.size())};
+  GlintFeatures f{ring->center, ring->semi_major + ring->semi_minor, pupil.center,
+                  static_cast<int>(glints.size())};
+  double sum = 0.0;
+  for (const Glint& g : glints)
+    if (const double d = ellipse_distance(*ring, g.center_px); d <= 1.5) {
+      sum += d * d;
+      ++f.ring_glints;
+    }
+  f.ring_rms_px = std::sqrt(sum / f.ring_glints);
+  return f;
 }
 
 std::optional<GlintFeatures> rendered_glint_features(const sim::Scene& scene, int spp) {
@@ -463,6 +471,20 @@ EyeLocation locate_eye(const GlintLut& lut, const GlintFeatures& measured, const
     if (step.norm() < 1e-9) break;
   }
   EyeLocation out;
+  Eigen::Matrix3d j;
+  for (int k = 0; k < 3; ++k) {
+    Vec3 h = Vec3::Zero();
+    h[k] = 1e-3;
+    j.col(k) = (model(x + h) - model(x - h)) / 2e-3;
+  }
+  const double n = std::max(1, measured.ring_glints);
+  const double sc = measured.ring_rms_px * std::sqrt(2.0 / n), sd = 2.0 * measured.ring_rms_px / std::sqrt(n);
+  const Vec3 var = Vec3(sc * sc, sc * sc, sd * sd) + Vec3::Constant(model.rms_px * model.rms_px);
+  const Eigen::Matrix3d inverse = j.inverse();
+  const Eigen::Matrix3d cov = inverse * var.asDiagonal() * inverse.transpose();
+  out.eye_center_sd_mm = cov.diagonal().cwiseSqrt();
+  const Vec3 axis = headset.lens.hmd_from_lens.linear().col(2);
+  out.eye_to_lens_sd_mm = std::sqrt(axis.dot(cov * axis));
   out.eye_center_mm = lut.nominal_eye_center_mm + x;
   out.eye_to_lens_mm = eye_to_lens_distance(headset, out.eye_center_mm);
   out.feature_residual_px = (model(x) - want).norm();

@@ -33,6 +33,10 @@ struct GlintFeatures {
   double glint_diameter_px = 0.0;
   Vec2 pupil_center_px = Vec2::Zero();
   int glints = 0;
+  /// The glints' RMS distance from the ring ellipse and how many lie on it (within 1.5 px); 0 for
+  /// exact labels.
+  double ring_rms_px = 0.0;
+  int ring_glints = 0;
 };
 
 /// From exact labels: the ellipse through the visible glints and the apparent pupil ellipse's centre.
@@ -130,6 +134,10 @@ struct EyeLocation {
   double feature_residual_px = 0.0;  ///< |model(centre) − measured| over centre x, y and diameter
   double model_rms_px = 0.0;         ///< the polynomial's RMS misfit over the table's nodes
   bool inside = false;               ///< within the table's grid
+  /// 1σ, to first order through the table's inverse: the ring's centre and diameter uncertain by
+  /// ring_rms·√(2/n) and 2·ring_rms/√n (a circle fit to n points), plus the table's misfit on each.
+  Vec3 eye_center_sd_mm = Vec3::Zero();
+  double eye_to_lens_sd_mm = 0.0;
 };
 
 /// Inverts the table at the measured features of a registered frame (Gauss–Newton on a least-squares
