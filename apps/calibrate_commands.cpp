@@ -511,6 +511,17 @@ struct IorFlags {
   bool json = false;
 };
 
+/// A capture's frame (CV_32FC1 in [0, 1]), refused unless it has `camera`'s size; `camera_is` names
+/// that camera in the message ("the headset's camera is").
+cv::Mat load_frame_for(const std::string& path, const optics::Camera& camera, const std::string& camera_is) {
+  const cv::Mat frame = calib::load_eye_image(path);
+  if (frame.cols != camera.width || frame.rows != camera.height)
+    throw InputError(path + ": " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
+                     " px, but " + camera_is + " " + std::to_string(camera.width) + "x" +
+                     std::to_string(camera.height));
+  return frame;
+}
+
 void run_calibrate_ior(const IorFlags& f) {
   if (const std::string why = f.options.validate(); !why.empty()) throw InputError("calibrate ior: " + why);
   const optics::Camera camera = sim::read_camera_calibration(f.camera);
@@ -523,11 +534,7 @@ void run_calibrate_ior(const IorFlags& f) {
   std::vector<calib::IorView> views;
   nlohmann::json per_view = nlohmann::json::array();
   for (size_t k = 0; k < m.images.size(); ++k) {
-    const cv::Mat frame = calib::load_eye_image(m.images[k]);
-    if (frame.cols != camera.width || frame.rows != camera.height)
-      throw InputError(m.images[k] + ": " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
-                       " px, but the calibrated camera's resolution is " + std::to_string(camera.width) +
-                       "x" + std::to_string(camera.height));
+    const cv::Mat frame = load_frame_for(m.images[k], camera, "the calibrated camera's resolution is");
     cv::Mat grey;
     frame.convertTo(grey, CV_8U, 255.0);
     calib::IorView v;
@@ -640,11 +647,7 @@ void run_calibrate_lens_holder(const HolderFlags& f) {
   std::vector<calib::EdgePoint> edges;
   cv::Mat first;
   for (const std::string& image : m.images) {
-    const cv::Mat frame = calib::load_eye_image(image);
-    if (frame.cols != view.camera.width || frame.rows != view.camera.height)
-      throw InputError(image + ": " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
-                       " px, but the calibrated camera's resolution is " + std::to_string(view.camera.width) +
-                       "x" + std::to_string(view.camera.height));
+    const cv::Mat frame = load_frame_for(image, view.camera, "the calibrated camera's resolution is");
     cv::Mat grey;
     frame.convertTo(grey, CV_8U, 255.0);
     const std::vector<calib::EdgePoint> found = calib::ring_edge_points(grey);
@@ -819,12 +822,7 @@ void run_calibrate_eye(const EyeFlags& f) {
   const sim::CaptureManifest m = sim::read_capture_manifest(f.capture);
   if (m.step != "eye") throw InputError(m.file + ": /step: a " + m.step + " set, not an eye set");
   const std::string& image = m.images.back();
-  const cv::Mat frame = calib::load_eye_image(image);
-  const optics::Camera& cam = headset.camera.intrinsics;
-  if (frame.cols != cam.width || frame.rows != cam.height)
-    throw InputError(image + ": " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
-                     " px, but the headset's camera is " + std::to_string(cam.width) + "x" +
-                     std::to_string(cam.height));
+  const cv::Mat frame = load_frame_for(image, headset.camera.intrinsics, "the headset's camera is");
   const cv::Mat mask = calib::lens_mask_from_image(calib::load_eye_image(m.images.front()));
   if (cv::countNonZero(mask) == 0)
     throw InputError(m.images.front() + ": no lit lens region to take the lens mask from");

@@ -64,6 +64,16 @@ struct PolynomialModel {
   Vec3 operator()(const Vec3& offset) const {
     return coefficients.transpose() * monomials(offset.cwiseQuotient(scale), degree);
   }
+  /// d features / d offset (px per mm), central differences of 1 µm.
+  Eigen::Matrix3d jacobian(const Vec3& offset) const {
+    Eigen::Matrix3d j;
+    for (int k = 0; k < 3; ++k) {
+      Vec3 h = Vec3::Zero();
+      h[k] = 1e-3;
+      j.col(k) = ((*this)(offset + h) - (*this)(offset - h)) / 2e-3;
+    }
+    return j;
+  }
 };
 
 /// Too few nodes to fit: InputError naming `where`.
@@ -458,25 +468,14 @@ EyeLocation locate_eye(const GlintLut& lut, const GlintFeatures& measured, const
   const double max_step = std::min(lut.grid.step_xy_mm, lut.grid.step_z_mm);
   for (int iteration = 0; iteration < 100; ++iteration) {
     const Vec3 r = model(x) - want;
-    Eigen::Matrix3d j;
-    for (int k = 0; k < 3; ++k) {
-      Vec3 h = Vec3::Zero();
-      h[k] = 1e-3;
-      j.col(k) = (model(x + h) - model(x - h)) / 2e-3;
-    }
-    Vec3 step = -j.fullPivLu().solve(r);
+    Vec3 step = -model.jacobian(x).fullPivLu().solve(r);
     if (!step.allFinite()) throw InputError("glint LUT: its features do not determine the eye position");
     if (step.norm() > max_step) step *= max_step / step.norm();
     x = (x + step).cwiseMax(-bound).cwiseMin(bound);
     if (step.norm() < 1e-9) break;
   }
   EyeLocation out;
-  Eigen::Matrix3d j;
-  for (int k = 0; k < 3; ++k) {
-    Vec3 h = Vec3::Zero();
-    h[k] = 1e-3;
-    j.col(k) = (model(x + h) - model(x - h)) / 2e-3;
-  }
+  const Eigen::Matrix3d j = model.jacobian(x);
   const double n = std::max(1, measured.ring_glints);
   const double sc = measured.ring_rms_px * std::sqrt(2.0 / n), sd = 2.0 * measured.ring_rms_px / std::sqrt(n);
   const Vec3 var = Vec3(sc * sc, sc * sc, sd * sd) + Vec3::Constant(model.rms_px * model.rms_px);
