@@ -908,16 +908,11 @@ void run_calibrate_headset(const HeadsetFlags& f) {
 
 // `capture all` and `calibrate all`: the steps in order over one directory (docs/calibration.md,
 // "All steps"). Orchestration only: each stage is the single-step command's own code.
-struct AllCaptureFlags {
-  std::string headset, output;
-  std::vector<std::string> overrides;
-  std::uint64_t seed = 1;
-  double visible_nm = 560.0;
-};
-
 void stage(const std::string& name) {
   std::printf("== %s\n", name.c_str());
 }
+
+}  // namespace
 
 void run_capture_all(const AllCaptureFlags& f) {
   const fs::path dir = f.output;
@@ -950,11 +945,6 @@ void run_capture_all(const AllCaptureFlags& f) {
   eye.seed = f.seed;
   run_capture_eye(eye);
 }
-
-struct AllFlags {
-  std::string captures, nominal, output;
-  int glint_render_spp = calib::GlintLutOptions{}.render_spp;
-};
 
 void run_calibrate_all(const AllFlags& f) {
   const fs::path in = f.captures, out = fs::path(f.output).parent_path();
@@ -1068,8 +1058,6 @@ void run_calibrate_all(const AllFlags& f) {
   sim::write_file_atomically(at("report.json"), report.dump(2) + "\n");
   std::printf("wrote %s\n", at("report.json").c_str());
 }
-
-}  // namespace
 
 void add_calibrate_commands(CLI::App& app) {
   CLI::App* capture = app.add_subcommand("capture", "Render a calibration capture set from a headset scene");

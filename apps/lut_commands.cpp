@@ -20,13 +20,6 @@
 namespace hmd::app {
 namespace {
 
-struct BuildFlags {
-  std::string headset, output, eye, csv;
-  std::vector<std::string> overrides;
-  calib::LutBuildOptions options;
-  bool json = false;
-};
-
 /// The headset scene with --eye checked against the eye it models.
 sim::Scene load_headset(const std::string& path, const std::vector<std::string>& overrides,
                         const std::string& eye) {
@@ -39,7 +32,9 @@ sim::Scene load_headset(const std::string& path, const std::vector<std::string>&
   return scene;
 }
 
-void run_build(const BuildFlags& f) {
+}  // namespace
+
+void run_lut_build(const LutBuildFlags& f) {
   if (const std::string why = f.options.validate(); !why.empty()) throw InputError("lut build: " + why);
   const sim::Scene scene = load_headset(f.headset, f.overrides, f.eye);
   calib::LutBuildReport report;
@@ -64,6 +59,8 @@ void run_build(const BuildFlags& f) {
   if (report.dropped.size() > 5)
     std::printf("  … and %zu more (--json lists all)\n", report.dropped.size() - 5);
 }
+
+namespace {
 
 struct GlintFlags {
   std::string headset, output;
@@ -134,15 +131,9 @@ void run_query(const QueryFlags& f) {
               r.inside ? "inside" : "outside the table (nearest edge value)");
 }
 
-struct InspectFlags {
-  std::string lut, output, headset;
-  std::vector<std::string> overrides;
-  calib::LutBuildOptions options;
-  int check = 0;
-  bool json = false;
-};
+}  // namespace
 
-void run_inspect(const InspectFlags& f) {
+void run_lut_inspect(const LutInspectFlags& f) {
   if (f.check > 0 && f.headset.empty())
     throw InputError("--check: give --headset, the scene the table was built from");
   std::optional<std::uint64_t> hash;
@@ -176,26 +167,43 @@ void run_inspect(const InspectFlags& f) {
         check->max_deg, check->median_px, check->max_px);
 }
 
-struct GazeFlags {
-  std::string headset, lut, output;
-  std::vector<std::string> overrides;
-  calib::GazeEvalOptions options;
-  bool json = false, quiet = false;
-};
+namespace {
 
 nlohmann::json vec2(const Eigen::Vector2d& v) {
   return {v.x(), v.y()};
 }
 
+/// A table and the headset file it must have been built from.
+calib::GazeLutIndex read_lut_for(const std::string& lut, const std::string& headset) {
+  return calib::GazeLutIndex(calib::read_gaze_lut(lut, calib::headset_file_hash(headset)));
+}
+
+nlohmann::json summary_json(const calib::GazeEvaluation& e) {
+  return {{"targets", e.targets.size()},     {"unreachable", e.unreachable}, {"lost", e.lost},
+          {"median_deg", e.median_deg},      {"p95_deg", e.p95_deg},         {"max_deg", e.max_deg},
+          {"median_screen_px", e.median_px}, {"max_screen_px", e.max_px}};
+}
+
+}  // namespace
+
 void run_eval_gaze(const GazeFlags& f) {
   if (const std::string why = f.options.validate(); !why.empty()) throw InputError("eval gaze: " + why);
+  if (f.baseline_lut.empty() != f.baseline_headset.empty())
+    throw InputError(
+        "--baseline-lut and --baseline-headset go together: the second table and its headset file");
   const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);
-  const calib::GazeLutIndex lut(calib::read_gaze_lut(f.lut, calib::headset_file_hash(f.headset)));
+  const calib::GazeLutIndex lut = read_lut_for(f.lut, f.lut_headset.empty() ? f.headset : f.lut_headset);
+  std::vector<const calib::GazeLutIndex*> tables = {&lut};
+  std::optional<calib::GazeLutIndex> baseline;
+  if (!f.baseline_lut.empty())
+    tables.push_back(&baseline.emplace(read_lut_for(f.baseline_lut, f.baseline_headset)));
   const bool show = !f.quiet && ::isatty(STDERR_FILENO);
-  const calib::GazeEvaluation e = calib::evaluate_gaze(scene, lut, f.options, [&](int done, int total) {
-    if (show) std::fprintf(stderr, "\rtarget %d/%d", done, total);
-    if (show && done == total) std::fprintf(stderr, "\n");
-  });
+  const std::vector<calib::GazeEvaluation> all =
+      calib::evaluate_gaze(scene, tables, f.options, [&](int done, int total) {
+        if (show) std::fprintf(stderr, "\rtarget %d/%d", done, total);
+        if (show && done == total) std::fprintf(stderr, "\n");
+      });
+  const calib::GazeEvaluation& e = all.front();
   nlohmann::json targets = nlohmann::json::array();
   const calib::GazeTarget* worst = nullptr;
   for (const calib::GazeTarget& t : e.targets) {
@@ -213,11 +221,8 @@ void run_eval_gaze(const GazeFlags& f) {
     }
     targets.push_back(j);
   }
-  const nlohmann::json summary = {
-      {"targets", e.targets.size()},     {"unreachable", e.unreachable}, {"lost", e.lost},
-      {"median_deg", e.median_deg},      {"p95_deg", e.p95_deg},         {"max_deg", e.max_deg},
-      {"median_screen_px", e.median_px}, {"max_screen_px", e.max_px}};
-  const nlohmann::json doc = {{"summary", summary}, {"per_target", targets}};
+  nlohmann::json doc = {{"summary", summary_json(e)}, {"per_target", targets}};
+  if (baseline) doc["baseline"] = {{"lut", f.baseline_lut}, {"summary", summary_json(all[1])}};
   if (!f.output.empty()) {
     std::filesystem::create_directories(f.output);
     const std::string dir = f.output + "/";
@@ -238,17 +243,18 @@ void run_eval_gaze(const GazeFlags& f) {
     std::printf("largest at target (%.1f, %.1f) px, eye yaw %.2f, pitch %.2f deg: %.3f deg\n",
                 worst->target_px.x(), worst->target_px.y(), worst->rotation.yaw_deg,
                 worst->rotation.pitch_deg, worst->angle_error_deg);
+  if (baseline)
+    std::printf("baseline %s on the same frames: median %.3f, p95 %.3f, max %.3f deg\n",
+                f.baseline_lut.c_str(), all[1].median_deg, all[1].p95_deg, all[1].max_deg);
   if (!f.output.empty())
     std::printf("wrote %s/gaze_eval.json and %s/gaze_error.png\n", f.output.c_str(), f.output.c_str());
 }
-
-}  // namespace
 
 void add_lut_commands(CLI::App& app) {
   CLI::App* lut = app.add_subcommand("lut", "Pupil-to-screen lookup tables (docs/lut-format.md)");
   lut->require_subcommand(1);
 
-  auto build = std::make_shared<BuildFlags>();
+  auto build = std::make_shared<LutBuildFlags>();
   CLI::App* b = lut->add_subcommand("build", "Build a gaze LUT from a headset scene");
   b->add_option("HEADSET", build->headset, "Headset scene (hmdsim.scene/1), e.g. a calibrated headset file")
       ->required();
@@ -265,7 +271,7 @@ void add_lut_commands(CLI::App& app) {
   b->add_option("--set", build->overrides, "Override a scene field: key.path=value (repeatable)");
   b->add_option("--csv", build->csv, "Also write the readable CSV export here");
   b->add_flag("--json", build->json, "Print the build report as JSON");
-  b->callback([build] { run_build(*build); });
+  b->callback([build] { run_lut_build(*build); });
 
   auto glint = std::make_shared<GlintFlags>();
   CLI::App* gl = lut->add_subcommand(
@@ -299,7 +305,7 @@ void add_lut_commands(CLI::App& app) {
   q->add_flag("--json", query->json, "Print the result as JSON");
   q->callback([query] { run_query(*query); });
 
-  auto inspect = std::make_shared<InspectFlags>();
+  auto inspect = std::make_shared<LutInspectFlags>();
   CLI::App* i =
       lut->add_subcommand("inspect", "Draw a LUT's samples and triangles; measure its interpolation error");
   i->add_option("LUT", inspect->lut, "LUT file")->required();
@@ -313,7 +319,7 @@ void add_lut_commands(CLI::App& app) {
   i->add_option("--display-wavelength-nm", inspect->options.display_wavelength_nm, "As built")
       ->capture_default_str();
   i->add_flag("--json", inspect->json, "Print the summary as JSON");
-  i->callback([inspect] { run_inspect(*inspect); });
+  i->callback([inspect] { run_lut_inspect(*inspect); });
 
   // `hmdsim eval gaze` joins the `eval` group of the tracking commands.
   CLI::App* eval = app.get_subcommand("eval");
@@ -326,7 +332,14 @@ void add_lut_commands(CLI::App& app) {
       ->capture_default_str();
   g->add_option("-o,--output", gaze->output,
                 "Directory for gaze_eval.json and the error heat map gaze_error.png");
-  g->add_option("--set", gaze->overrides, "The --set overrides the table was built with");
+  g->add_option("--set", gaze->overrides, "Override a HEADSET field: key.path=value (repeatable)");
+  g->add_option("--lut-headset", gaze->lut_headset,
+                "The headset file the table was built from, when it is not HEADSET (e.g. a calibrated "
+                "headset's table evaluated on the true headset)");
+  g->add_option("--baseline-lut", gaze->baseline_lut,
+                "A second table evaluated on the same frames (e.g. the nominal headset's)");
+  g->add_option("--baseline-headset", gaze->baseline_headset,
+                "The headset file the second table was built from");
   g->add_option("--spp", gaze->options.spp, "Samples per pixel of each render")->capture_default_str();
   g->add_option("--seed", gaze->options.seed, "Seed of the renders and sensor noise")->capture_default_str();
   g->add_option("--threads", gaze->options.threads, "Render threads (0: every core)")->capture_default_str();

@@ -7,6 +7,7 @@
 #include "hmd/optics/error.hpp"
 #include "lut_commands.hpp"
 #include "optics_commands.hpp"
+#include "pipeline_commands.hpp"
 #include "render_commands.hpp"
 #include "scene_commands.hpp"
 #include "track_commands.hpp"
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
   hmd::app::add_track_commands(app);
   hmd::app::add_lut_commands(app);
   hmd::app::add_calibrate_commands(app);
+  hmd::app::add_pipeline_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

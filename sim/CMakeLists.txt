@@ -1,7 +1,9 @@
 # hmd::sim: file formats and (from the renderer issue on) the scene, Embree renderer and sensor.
 add_library(hmd_sim
+  src/built_headset.cpp
   src/calibrated_scene.cpp
   src/capture_set.cpp
+  src/html_page.cpp
   src/image_io.cpp
   src/ior_bench.cpp
   src/iris_lighting.cpp

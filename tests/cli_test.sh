@@ -212,6 +212,23 @@ expect_error eval_gaze_targets 2 'eval gaze: targets must be at least 1' eval ga
 expect_error eval_gaze_bad_lut 2 'short.lut: truncated' eval gaze "$headset" --lut "$tmp/short.lut"
 expect_error lut_check_needs_headset 2 '--check: give --headset' lut inspect "$tmp/gaze.lut" -o "$tmp/y.png" --check 5
 
+# eval gaze with a table from another headset file (as the pipeline evaluates a calibrated LUT on
+# the true headset), and a baseline table on the same frames.
+expect_ok eval_gaze_baseline '"baseline"' eval gaze "$headset" --lut "$tmp/gaze.lut" --baseline-lut "$tmp/gaze.lut" --baseline-headset "$headset" --targets 2 --json -q
+/usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); sys.exit(d["baseline"]["summary"] != d["summary"])' "$tmp/out"
+check eval_gaze_baseline_same $? "the same table as baseline scored differently on the same frames"
+expect_error eval_gaze_lut_headset 2 'gaze.lut: built for headset .*not for this headset' eval gaze "$headset" --lut "$tmp/gaze.lut" --lut-headset "$gle" --targets 2
+expect_error eval_gaze_baseline_alone 2 '--baseline-lut and --baseline-headset go together' eval gaze "$headset" --lut "$tmp/gaze.lut" --baseline-lut "$tmp/gaze.lut"
+
+# The pipeline (docs/pipeline.md): every input is checked before any work, and nothing is written.
+expect_error pipeline_three 2 'give one headset scene per eye \(one or two files\), got 3' pipeline "$headset" "$headset" "$headset" -o "$tmp/pl"
+expect_error pipeline_same_eye 2 'stengel2015.json: /eye/side: .* is the right eye already' pipeline "$headset" "$headset" -o "$tmp/pl"
+expect_error pipeline_missing 2 'nothing.json' pipeline "$tmp/nothing.json" -o "$tmp/pl"
+echo '{"format": "hmdsim.tolerances/1", "tolerances": {"lens_ior": -0.1}}' >"$tmp/tol.json"
+expect_error pipeline_tolerance 2 'tol.json:1:[0-9]+: /tolerances/lens_ior: lens_ior is a 1-sigma tolerance' pipeline -o "$tmp/pl" --tolerances "$tmp/tol.json"
+expect_error pipeline_targets 2 '--targets: targets must be at least 1' pipeline -o "$tmp/pl" --targets 0
+check pipeline_nothing_written $(( $(ls -d "$tmp/pl" 2>/dev/null | wc -l) != 0 )) "a refused pipeline created its output directory"
+
 # Calibration step 1: the eye camera (docs/calibration.md).
 "$hmdsim" capture camera "$headset" -o "$tmp/cap" --views 6 -q \
   --set 'headset.camera.distortion={"k1":-0.1,"p1":0.001}' >/dev/null 2>"$tmp/err"

@@ -99,56 +99,68 @@ std::string GazeEvalOptions::validate() const {
   return lut.validate();
 }
 
-GazeEvaluation evaluate_gaze(const sim::Scene& scene, const GazeLutIndex& lut, const GazeEvalOptions& options,
-                             const std::function<void(int, int)>& progress) {
+std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
+                                          const std::vector<const GazeLutIndex*>& luts,
+                                          const GazeEvalOptions& options,
+                                          const std::function<void(int, int)>& progress) {
   if (const std::string why = options.validate(); !why.empty()) throw InputError("eval gaze: " + why);
-  const std::vector<Eigen::Vector2d> grid = target_grid(lut.lut(), options.targets);
+  if (luts.empty()) throw InputError("eval gaze: no table to evaluate");
+  const std::vector<Eigen::Vector2d> grid = target_grid(luts[0]->lut(), options.targets);
   if (grid.empty()) throw InputError("eval gaze: the table's screen points span no area to put targets in");
   std::vector<std::uint8_t> mask_bytes = sim::compute_lens_mask(scene);
   const cv::Mat mask =
       cv::Mat(scene.camera.intrinsics.height, scene.camera.intrinsics.width, CV_8UC1, mask_bytes.data()) != 0;
   TrackerOptions tracker;
   tracker.eye_center_px = lens_mask_centroid(mask);
-  GazeEvaluation out;
-  std::vector<double> deg, px;
+  std::vector<GazeEvaluation> out(luts.size());
+  std::vector<std::vector<double>> deg(luts.size()), px(luts.size());
   for (std::size_t i = 0; i < grid.size(); ++i) {
     const std::optional<LookingAt> looking =
         render_looking_at(scene, grid[i], options.lut, options.spp, options.seed + i, options.threads);
     if (!looking) {
-      ++out.unreachable;
+      for (GazeEvaluation& e : out) ++e.unreachable;
       if (progress) progress(static_cast<int>(i) + 1, static_cast<int>(grid.size()));
       continue;
     }
     const cv::Mat frame = frame_from_sensor(looking->image);
     const PupilResult tracked = track_pupil(frame, mask, tracker);
-    GazeTarget t;
-    t.target_px = grid[i];
-    t.rotation = looking->rotation;
-    t.state = to_string(tracked.state);
-    if (tracked.ellipse) {
-      t.pupil_px = tracked.ellipse->center;
-      const GazeLutIndex::Result q = lut.query(*t.pupil_px);
-      t.screen_px = q.screen_px;
-      t.inside = q.inside;
-      t.screen_error_px = (q.screen_px - grid[i]).norm();
-      const Eigen::Vector3d truth = posed(without_eyelids(scene), looking->rotation).eye.visual_axis_in_hmd();
-      t.angle_error_deg = std::atan2(q.view.cross(truth).norm(), q.view.dot(truth)) * kDeg;
-      deg.push_back(t.angle_error_deg);
-      px.push_back(t.screen_error_px);
-    } else {
-      ++out.lost;
+    const Eigen::Vector3d truth = posed(without_eyelids(scene), looking->rotation).eye.visual_axis_in_hmd();
+    for (std::size_t l = 0; l < luts.size(); ++l) {
+      GazeTarget t;
+      t.target_px = grid[i];
+      t.rotation = looking->rotation;
+      t.state = to_string(tracked.state);
+      if (tracked.ellipse) {
+        t.pupil_px = tracked.ellipse->center;
+        const GazeLutIndex::Result q = luts[l]->query(*t.pupil_px);
+        t.screen_px = q.screen_px;
+        t.inside = q.inside;
+        t.screen_error_px = (q.screen_px - grid[i]).norm();
+        t.angle_error_deg = std::atan2(q.view.cross(truth).norm(), q.view.dot(truth)) * kDeg;
+        deg[l].push_back(t.angle_error_deg);
+        px[l].push_back(t.screen_error_px);
+      } else {
+        ++out[l].lost;
+      }
+      out[l].targets.push_back(t);
     }
-    out.targets.push_back(t);
     if (progress) progress(static_cast<int>(i) + 1, static_cast<int>(grid.size()));
   }
-  std::sort(deg.begin(), deg.end());
-  std::sort(px.begin(), px.end());
-  out.median_deg = detail::rank_quantile(deg, 0.5);
-  out.p95_deg = detail::rank_quantile(deg, 0.95);
-  out.max_deg = detail::rank_quantile(deg, 1.0);
-  out.median_px = detail::rank_quantile(px, 0.5);
-  out.max_px = detail::rank_quantile(px, 1.0);
+  for (std::size_t l = 0; l < luts.size(); ++l) {
+    std::sort(deg[l].begin(), deg[l].end());
+    std::sort(px[l].begin(), px[l].end());
+    out[l].median_deg = detail::rank_quantile(deg[l], 0.5);
+    out[l].p95_deg = detail::rank_quantile(deg[l], 0.95);
+    out[l].max_deg = detail::rank_quantile(deg[l], 1.0);
+    out[l].median_px = detail::rank_quantile(px[l], 0.5);
+    out[l].max_px = detail::rank_quantile(px[l], 1.0);
+  }
   return out;
+}
+
+GazeEvaluation evaluate_gaze(const sim::Scene& scene, const GazeLutIndex& lut, const GazeEvalOptions& options,
+                             const std::function<void(int, int)>& progress) {
+  return evaluate_gaze(scene, std::vector<const GazeLutIndex*>{&lut}, options, progress).front();
 }
 
 cv::Mat draw_gaze_errors(const GazeEvaluation& e, int width_px, int height_px) {

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include <opencv2/imgproc.hpp>
@@ -166,39 +167,67 @@ PupilResult track_pupil(const cv::Mat& frame, const cv::Mat& lens_mask, const Tr
   return r;
 }
 
-cv::Mat draw_overlay(const cv::Mat& frame, const PupilResult& r) {
+namespace {
+
+/// Sub-pixel drawing: coordinates in 1/16 px.
+constexpr int kShift = 4;
+cv::Point fixed_point(const Vec2& p) {
+  return cv::Point(static_cast<int>(std::lround(p.x() * 16)), static_cast<int>(std::lround(p.y() * 16)));
+}
+void draw_ellipse(cv::Mat& rgb, const Ellipse& e, const cv::Scalar& colour) {
+  cv::ellipse(rgb, fixed_point(e.center),
+              cv::Size(static_cast<int>(std::lround(e.semi_major * 16)),
+                       static_cast<int>(std::lround(e.semi_minor * 16))),
+              e.angle * 180.0 / std::numbers::pi, 0.0, 360.0, colour, 1, cv::LINE_AA, kShift);
+}
+void draw_cross(cv::Mat& rgb, const Vec2& p, const cv::Scalar& colour, int marker, int size) {
+  cv::drawMarker(rgb, cv::Point(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y()))),
+                 colour, marker, size, 1);
+}
+cv::Mat rgb_of(const cv::Mat& frame) {
   cv::Mat grey, rgb;
   frame.convertTo(grey, CV_8UC1, 255.0);
   cv::cvtColor(grey, rgb, cv::COLOR_GRAY2RGB);
-  // Sub-pixel drawing: coordinates in 1/16 px.
-  constexpr int kShift = 4;
-  const auto fixed = [](const Vec2& p) {
-    return cv::Point(static_cast<int>(std::lround(p.x() * 16)), static_cast<int>(std::lround(p.y() * 16)));
-  };
-  const auto draw = [&](const Ellipse& e, const cv::Scalar& colour) {
-    cv::ellipse(rgb, fixed(e.center),
-                cv::Size(static_cast<int>(std::lround(e.semi_major * 16)),
-                         static_cast<int>(std::lround(e.semi_minor * 16))),
-                e.angle * 180.0 / std::numbers::pi, 0.0, 360.0, colour, 1, cv::LINE_AA, kShift);
-  };
-  const cv::Scalar red(255, 40, 40), green(40, 255, 40), cyan(40, 220, 255), yellow(255, 230, 0);
-  if (r.glint_ring) draw(*r.glint_ring, cyan);
-  for (const Glint& g : r.glints) cv::circle(rgb, fixed(g.center_px), 3 * 16, green, 1, cv::LINE_AA, kShift);
-  if (r.approximate_px)
-    cv::drawMarker(rgb,
-                   cv::Point(static_cast<int>(std::lround(r.approximate_px->x())),
-                             static_cast<int>(std::lround(r.approximate_px->y()))),
-                   yellow, cv::MARKER_TILTED_CROSS, 9, 1);
+  return rgb;
+}
+const cv::Scalar kRed(255, 40, 40), kGreen(40, 255, 40), kCyan(40, 220, 255), kYellow(255, 230, 0);
+
+}  // namespace
+
+cv::Mat draw_overlay(const cv::Mat& frame, const PupilResult& r) {
+  cv::Mat rgb = rgb_of(frame);
+  if (r.glint_ring) draw_ellipse(rgb, *r.glint_ring, kCyan);
+  for (const Glint& g : r.glints)
+    cv::circle(rgb, fixed_point(g.center_px), 3 * 16, kGreen, 1, cv::LINE_AA, kShift);
+  if (r.approximate_px) draw_cross(rgb, *r.approximate_px, kYellow, cv::MARKER_TILTED_CROSS, 9);
   if (r.ellipse) {
-    draw(*r.ellipse, red);
-    cv::drawMarker(rgb,
-                   cv::Point(static_cast<int>(std::lround(r.ellipse->center.x())),
-                             static_cast<int>(std::lround(r.ellipse->center.y()))),
-                   red, cv::MARKER_CROSS, 11, 1);
+    draw_ellipse(rgb, *r.ellipse, kRed);
+    draw_cross(rgb, r.ellipse->center, kRed, cv::MARKER_CROSS, 11);
   }
   std::string text = to_string(r.state);
   if (r.ellipse) text += "  confidence " + std::to_string(r.confidence).substr(0, 4);
-  cv::putText(rgb, text, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, yellow, 1, cv::LINE_AA);
+  cv::putText(rgb, text, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, kYellow, 1, cv::LINE_AA);
+  return rgb;
+}
+
+cv::Mat draw_labels(const cv::Mat& frame, const sim::Labels& labels) {
+  cv::Mat rgb = rgb_of(frame);
+  for (std::size_t k = 0; k < labels.pupil_edge_px.size(); ++k)
+    if (labels.pupil_edge_px[k])
+      cv::circle(rgb, fixed_point(*labels.pupil_edge_px[k]), 16,
+                 k < labels.pupil_edge_occluded.size() && labels.pupil_edge_occluded[k] ? kRed : kYellow, -1,
+                 cv::LINE_AA, kShift);
+  if (labels.pupil_ellipse) draw_ellipse(rgb, *labels.pupil_ellipse, kGreen);
+  if (labels.pupil_center_px) draw_cross(rgb, *labels.pupil_center_px, kGreen, cv::MARKER_CROSS, 11);
+  int glints = 0;
+  for (const sim::GlintLabel& g : labels.glints)
+    if (g.position_px && !g.occluded) {
+      cv::circle(rgb, fixed_point(*g.position_px), 4 * 16, kCyan, 1, cv::LINE_AA, kShift);
+      ++glints;
+    }
+  char text[96];
+  std::snprintf(text, sizeof text, "labels: pupil %.2f mm, %d glints", 2.0 * labels.pupil_radius_mm, glints);
+  cv::putText(rgb, text, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.5, kYellow, 1, cv::LINE_AA);
   return rgb;
 }
 

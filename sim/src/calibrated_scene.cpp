@@ -20,12 +20,6 @@ nlohmann::json vec(const Vec3& v) {
   return {v.x(), v.y(), v.z()};
 }
 
-/// `path` (relative to `from_dir`, or absolute) as a path relative to `to_dir`.
-std::string rebased(const std::string& path, const fs::path& from_dir, const fs::path& to_dir) {
-  const fs::path absolute = fs::absolute(from_dir / path).lexically_normal();
-  return fs::relative(absolute, fs::absolute(to_dir)).generic_string();
-}
-
 }  // namespace
 
 nlohmann::json lens_medium_json(const std::vector<std::pair<double, double>>& ior) {
@@ -39,19 +33,8 @@ nlohmann::json lens_medium_json(const std::vector<std::pair<double, double>>& io
 
 void write_calibrated_scene(const std::string& nominal, const HeadsetCalibration& c,
                             const std::string& output) {
-  const JsonDocument doc = JsonDocument::from_file(nominal);
-  nlohmann::json s = doc.root();
-  const fs::path from = fs::path(nominal).parent_path(), to = fs::path(output).parent_path();
-  // Files named relative to the nominal scene, now relative to the calibrated one.
-  if (s.contains("eye")) {
-    for (const char* key : {"system", "eyelids"})
-      if (s["eye"].contains(key)) s["eye"][key] = rebased(s["eye"][key].get<std::string>(), from, to);
-  }
-  if (s["headset"].contains("lens"))
-    s["headset"]["lens"]["system"] = rebased(s["headset"]["lens"]["system"], from, to);
-  if (s.contains("meshes"))
-    for (nlohmann::json& m : s["meshes"]) m["file"] = rebased(m["file"].get<std::string>(), from, to);
-
+  nlohmann::json s = JsonDocument::from_file(nominal).root();
+  const fs::path from = fs::path(nominal).parent_path();
   std::vector<std::string> done;
   nlohmann::json& h = s["headset"];
   if (c.camera) {
@@ -74,7 +57,9 @@ void write_calibrated_scene(const std::string& nominal, const HeadsetCalibration
     done.push_back("mirror pose");
   }
   if (c.lens_system_file) {
-    h["lens"]["system"] = rebased(*c.lens_system_file, fs::current_path(), to);
+    // Relative to the nominal's folder, as every other file the document names until it is written.
+    h["lens"]["system"] =
+        fs::relative(fs::absolute(*c.lens_system_file), fs::absolute(from)).generic_string();
     done.push_back("lens profile");
   }
   if (c.hmd_from_lens) {
@@ -88,6 +73,7 @@ void write_calibrated_scene(const std::string& nominal, const HeadsetCalibration
   }
   if (!c.lens_ior.empty()) {
     h["lens"]["medium"] = lens_medium_json(c.lens_ior);
+    h["lens"].erase("ior_offset");  // the measured medium replaces the glass and its batch offset
     done.push_back("lens IOR");
   }
   if (c.eye_center) {
@@ -99,19 +85,7 @@ void write_calibrated_scene(const std::string& nominal, const HeadsetCalibration
   s["name"] = s["name"].get<std::string>() + " (calibrated)";
   s["description"] = "Calibrated by hmdsim from " + fs::path(nominal).filename().string() + ": " +
                      (what.empty() ? "nothing" : what) + " recovered from captures (docs/calibration.md).";
-  const std::string text = s.dump(2) + "\n";
-  // Validate before writing: a temporary beside the output, loaded as a scene, then renamed by the
-  // atomic writer (the check's file is removed either way).
-  const std::string check = output + ".check.json";
-  write_file_atomically(check, text);
-  try {
-    load_scene_file(check);
-  } catch (...) {
-    fs::remove(check);
-    throw;
-  }
-  fs::remove(check);
-  write_file_atomically(output, text);
+  write_scene_file(s, nominal, output);
 }
 
 }  // namespace hmd::sim

@@ -91,6 +91,7 @@ RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const Ren
   doc["mask_classes"] = classes;
   doc["files"] = {{"image", "image.png"}, {"mask", "mask.png"}};
   if (job.write_exr) doc["files"]["radiance"] = "radiance.exr";
+  for (const auto& [key, value] : job.annotations.items()) doc[key] = value;
   out.document = doc;
   const std::string labels = (dir / "labels.json").string();
   write_file_atomically(labels, doc.dump(2) + "\n");

@@ -8,10 +8,13 @@
 #include <sstream>
 
 #include "hmd/sim/json_reader.hpp"
+#include "hmd/sim/output.hpp"
 #include "hmd/sim/system_file.hpp"
 
 namespace hmd::sim {
 namespace {
+
+namespace fs = std::filesystem;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
@@ -221,6 +224,12 @@ Lens read_lens(const JsonDocument& doc, const std::string& pointer) {
   const double yaw = angle_deg(r, "yaw_deg", 0.0, 30.0), pitch = angle_deg(r, "pitch_deg", 0.0, 30.0);
   lens.hmd_from_lens = optics::pose_from_yaw_pitch_roll(vertex, std::numbers::pi + yaw, pitch, 0.0);
   override_medium(doc, r, "medium", lens.optics, 0);
+  // A glass batch's deviation from its data: added to the glass's index at every wavelength.
+  const double ior_offset = r.number_or("ior_offset", 0.0);
+  if (!(std::abs(ior_offset) <= 0.05)) r.fail("ior_offset", "ior_offset must lie within [-0.05, 0.05]");
+  const std::string glass = lens.optics.surfaces.at(0).medium_after.name;
+  for (optics::SystemSurface& s : lens.optics.surfaces)
+    if (s.medium_after.name == glass) s.medium_after.offset += ior_offset;
   r.finish();
   return lens;
 }
@@ -590,6 +599,44 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
                                    " has no data at " + format_number(scene.wavelength_nm) + " nm");
   r.finish();
   return scene;
+}
+
+namespace {
+
+/// `path` (relative to `from_dir`, or absolute) as a path relative to `to_dir`.
+std::string rebased(const std::string& path, const fs::path& from_dir, const fs::path& to_dir) {
+  const fs::path absolute = fs::absolute(from_dir / path).lexically_normal();
+  return fs::relative(absolute, fs::absolute(to_dir)).generic_string();
+}
+
+}  // namespace
+
+void write_scene_file(nlohmann::json s, const std::string& source, const std::string& output) {
+  const fs::path from = fs::path(source).parent_path(), to = fs::path(output).parent_path();
+  const auto rebase = [&](nlohmann::json& name) {
+    if (name.is_string()) name = rebased(name.get<std::string>(), from, to);
+  };
+  if (s.contains("eye"))
+    for (const char* key : {"system", "eyelids"})
+      if (s["eye"].contains(key)) rebase(s["eye"][key]);
+  if (s.contains("headset") && s["headset"].contains("lens") && s["headset"]["lens"].contains("system"))
+    rebase(s["headset"]["lens"]["system"]);
+  if (s.contains("meshes"))
+    for (nlohmann::json& m : s["meshes"])
+      if (m.contains("file")) rebase(m["file"]);
+  const std::string text = s.dump(2) + "\n";
+  // Validate before writing: a temporary beside the output, loaded as a scene, then renamed by the
+  // atomic writer (the check's file is removed either way).
+  const std::string check = output + ".check.json";
+  write_file_atomically(check, text);
+  try {
+    load_scene_file(check);
+  } catch (...) {
+    fs::remove(check);
+    throw;
+  }
+  fs::remove(check);
+  write_file_atomically(output, text);
 }
 
 }  // namespace hmd::sim

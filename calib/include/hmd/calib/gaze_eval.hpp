@@ -66,9 +66,16 @@ struct GazeEvaluation {
   double median_deg = 0.0, p95_deg = 0.0, max_deg = 0.0, median_px = 0.0, max_px = 0.0;  ///< tracked ones
 };
 
-/// `progress(done, total)` after each frame.
+/// `progress(done, total)` after each frame. The frames are rendered from `scene`, the truth; the
+/// table may come from another headset file (a calibrated one, evaluated on the headset it models).
 GazeEvaluation evaluate_gaze(const sim::Scene& scene, const GazeLutIndex& lut, const GazeEvalOptions& options,
                              const std::function<void(int, int)>& progress = {});
+/// Several tables on the same rendered and tracked frames (the targets from the first): e.g. the
+/// calibrated headset's table against the nominal one's.
+std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
+                                          const std::vector<const GazeLutIndex*>& luts,
+                                          const GazeEvalOptions& options,
+                                          const std::function<void(int, int)>& progress = {});
 
 /// The error over the display (the display's size, 8-bit RGB): each pixel coloured by the angular
 /// error of its nearest tracked target (green 0° → red at 1° and above), targets marked, lost ones

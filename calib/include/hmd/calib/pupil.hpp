@@ -14,6 +14,7 @@
 #include "hmd/calib/ellipse_fit.hpp"
 #include "hmd/calib/glints.hpp"
 #include "hmd/calib/pupil_shape.hpp"
+#include "hmd/sim/labels.hpp"
 
 namespace hmd::calib {
 
@@ -124,6 +125,11 @@ double ellipse_support(const cv::Mat& frame, const Ellipse& e);
 /// The frame (CV_32FC1 [0, 1]) as 8-bit RGB (CV_8UC3, R first) with the result drawn on it: the
 /// pupil ellipse and centre in red, glints in green, the glint ring in cyan, p̃ in yellow, the state.
 cv::Mat draw_overlay(const cv::Mat& frame, const PupilResult& result);
+
+/// The frame (CV_32FC1 [0, 1]) as 8-bit RGB with its exact labels drawn on it: the apparent pupil
+/// ellipse and the image of the pupil centre in green, the edge points in yellow (red where hidden),
+/// the visible glints in cyan.
+cv::Mat draw_labels(const cv::Mat& frame, const sim::Labels& labels);
 
 /// One line of `hmdsim track` output (docs/tracking.md): image, method, state, ellipse, confidence,
 /// glints, glint ring, time.

@@ -18,6 +18,7 @@ struct RenderJob {
   std::string output_dir = ".";
   RenderOptions options;
   bool write_exr = true;
+  nlohmann::json annotations = nlohmann::json::object();  ///< members added to labels.json (e.g. "sample")
 };
 
 struct RenderOutputs {

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# End to end (ctest label "slow", about 3 minutes on 2 cores): `hmdsim pipeline` on the right eye of
+# the bundled headset, built with seed 5, 8 gaze targets. Checks that every output is there, that the
+# report is self-contained, that the truth stays aside, and that the calibration recovered the built
+# headset. Usage: pipeline_e2e.sh HMDSIM SOURCE_DIR
+set -euo pipefail
+hmdsim=$1
+src=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+out=$tmp/pipeline
+
+"$hmdsim" pipeline "$src/scenes/stengel2015.json" -o "$out" --seed 5 --targets 8 >"$tmp/log" 2>&1 || {
+  tail -20 "$tmp/log"; echo "FAIL: pipeline exited non-zero"; exit 1; }
+grep -q '=== \[6/7\] right eye: eval gaze' "$tmp/log" || { echo "FAIL: no per-stage progress"; exit 1; }
+
+/usr/bin/python3 - "$out" <<'EOF'
+import csv, json, os, re, sys
+out = sys.argv[1]
+fails = []
+def need(cond, what):
+    if not cond: fails.append(what)
+
+for f in ["report.html", "true_vs_recovered.csv", "pipeline.json", "right/calibrated.json", "right/gaze.lut",
+          "right/gaze_nominal.lut", "right/lut.png", "right/gaze_eval/gaze_error.png", "right/report.json",
+          "truth/right/headset.json", "truth/right/deviations.json", "right/samples/ahead/labels.png"]:
+    need(os.path.isfile(os.path.join(out, f)), "missing " + f)
+
+html = open(os.path.join(out, "report.html")).read()
+# Self-contained: 3 samples + 7 fits + LUT + heat map, every one inlined, nothing fetched.
+need(html.count("src=\"data:image/png;base64,") >= 12, "report.html inlines fewer than 12 images")
+need(re.search(r"(src|href)=\"(?!data:)", html) is None, "report.html refers to an outside file")
+
+# The truth stays aside: the calibration never read the built headset.
+need("truth" not in open(os.path.join(out, "right/calibrated.json")).read(), "calibrated.json names the truth")
+
+rows = {r["quantity"]: r for r in csv.DictReader(open(os.path.join(out, "true_vs_recovered.csv")))}
+def err(name): return abs(float(rows[name]["error"]))
+def dev(name): return abs(float(rows[name]["nominal_error"]))
+# Bounds: 3-7x what the steps reached on the default built headset (seed 1, `hmdsim pipeline -o out`:
+# eye 0.03 mm, lens vertex 0.01 mm, mirror tilt 0.006 deg, camera centre 0.007 mm and 0.017 deg,
+# IOR 4e-5), and below the drawn deviations' 1-sigma (0.05-1.2 mm, 0.15-1 deg, 0.001).
+bounds = {"eye centre x": 0.2, "eye centre y": 0.2, "eye centre z": 0.2,
+          "lens vertex x": 0.05, "lens vertex y": 0.05, "lens vertex z": 0.05,
+          "mirror tilt": 0.03, "camera centre x": 0.03, "camera centre y": 0.03, "camera centre z": 0.03,
+          "camera view yaw": 0.05, "camera view pitch": 0.05,
+          "lens IOR at 830 nm": 2e-4, "lens IOR at 560 nm": 2e-4}
+for name, bound in bounds.items():
+    need(name in rows, "no row " + name)
+    if name in rows: need(err(name) < bound, "%s: recovered - true = %g, bound %g" % (name, err(name), bound))
+# The built headset really differs from the design (so the bounds above test a recovery).
+need(dev("eye centre z") > 0.05 or dev("eye centre x") > 0.05, "the drawn eye offset is too small to test")
+
+p = json.load(open(os.path.join(out, "pipeline.json")))
+g, b = p["eyes"]["right"]["gaze"], p["eyes"]["right"]["gaze_nominal_lut"]
+# The calibrated LUT on the built headset: median within 0.3 deg (Stengel et al. report 0.5-1 deg on
+# people), and it has to beat the nominal design's LUT on the same frames by a factor of 5.
+need(g["median_deg"] < 0.3, "calibrated gaze median %.3f deg" % g["median_deg"])
+need(g["median_deg"] * 5 < b["median_deg"], "calibrated %.3f vs nominal %.3f deg" % (g["median_deg"], b["median_deg"]))
+need(g["lost"] == 0, "%d frames without a pupil" % g["lost"])
+for f in fails: print("FAIL:", f)
+print("%d checks failed" % len(fails))
+sys.exit(1 if fails else 0)
+EOF
