@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include "calibrate_commands.hpp"
+#include "dataset_commands.hpp"
 #include "hmd/optics/error.hpp"
 #include "lut_commands.hpp"
 #include "optics_commands.hpp"
@@ -23,6 +24,7 @@ int main(int argc, char** argv) {
   hmd::app::add_lut_commands(app);
   hmd::app::add_calibrate_commands(app);
   hmd::app::add_pipeline_commands(app);
+  hmd::app::add_dataset_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,5 +1,6 @@
 #include "pipeline_commands.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -280,8 +281,13 @@ void write_report(const std::vector<EyeRun>& eyes, const PipelineFlags& f, const
         {(d / "ior-830_overlay" / "distance_00.png").string(), "4 lens IOR at 830 nm"},
         {(d / "lens_holder_overlay" / "frame_00.png").string(),
          "5 lens holder: edge points (green) and the fitted ring (red)"}};
-    for (const fs::directory_entry& entry : fs::directory_iterator(d / "eye_overlay"))
-      fits.emplace_back(entry.path().string(), "6 eye: the registered frame, pupil and glints");
+    std::vector<fs::path> eye_frames;
+    std::error_code ec;
+    for (const fs::directory_entry& entry : fs::directory_iterator(d / "eye_overlay", ec))
+      eye_frames.push_back(entry.path());
+    std::sort(eye_frames.begin(), eye_frames.end());
+    for (const fs::path& frame : eye_frames)
+      fits.emplace_back(frame.string(), "6 eye: the registered frame, pupil and glints");
     page.images(fits);
     page.heading("Gaze LUT and gaze error", 3);
     page.images({{(d / "lut.png").string(), "The calibrated headset's pupil-to-screen LUT"},
@@ -347,7 +353,16 @@ void run_pipeline(const PipelineFlags& f) {
     e.dir = fs::path(f.output) / e.side;
     eyes.push_back(e);
   }
-  fs::create_directories(f.output);
+  // An earlier pipeline's output is replaced (its eyes' folders and the truth); any other
+  // non-empty folder is refused rather than mixed with.
+  const fs::path out = f.output;
+  if (fs::exists(out) && !fs::is_empty(out)) {
+    if (!fs::exists(out / "pipeline.json"))
+      throw InputError(f.output + ": not empty and not an earlier pipeline's output (give a new folder)");
+    for (const EyeRun& e : eyes) fs::remove_all(e.dir);
+    fs::remove_all(out / "truth");
+  }
+  fs::create_directories(out);
   Stages stages(6 * static_cast<int>(eyes.size()) + 1);
   for (EyeRun& e : eyes) run_eye(e, f, tolerances, stages);
   stages.begin("report");

@@ -3,6 +3,7 @@ add_library(hmd_sim
   src/built_headset.cpp
   src/calibrated_scene.cpp
   src/capture_set.cpp
+  src/dataset.cpp
   src/html_page.cpp
   src/image_io.cpp
   src/ior_bench.cpp

@@ -18,13 +18,17 @@ add_executable(hmd_tests
   gaze_lut_test.cpp
   calibration_test.cpp
   eye_position_test.cpp
-  pipeline_test.cpp)
+  pipeline_test.cpp
+  dataset_test.cpp)
 target_link_libraries(hmd_tests PRIVATE hmd::optics hmd::sim hmd::calib Ceres::ceres GTest::gtest_main hmd_warnings)
 target_compile_definitions(hmd_tests PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(hmd_tests DISCOVERY_TIMEOUT 60)
 
 # The CLI as a user drives it: exit codes, --json documents, one-line errors.
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})
+
+# Datasets end to end: shards as processes, merge, kill -9 and --resume (docs/dataset.md).
+add_test(NAME dataset COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dataset_test.sh $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})
 
 # The main job end to end (docs/pipeline.md): about 3 minutes, label "slow".
 add_test(NAME pipeline_end_to_end

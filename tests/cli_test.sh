@@ -228,6 +228,8 @@ echo '{"format": "hmdsim.tolerances/1", "tolerances": {"lens_ior": -0.1}}' >"$tm
 expect_error pipeline_tolerance 2 'tol.json:1:[0-9]+: /tolerances/lens_ior: lens_ior is a 1-sigma tolerance' pipeline -o "$tmp/pl" --tolerances "$tmp/tol.json"
 expect_error pipeline_targets 2 '--targets: targets must be at least 1' pipeline -o "$tmp/pl" --targets 0
 check pipeline_nothing_written $(( $(ls -d "$tmp/pl" 2>/dev/null | wc -l) != 0 )) "a refused pipeline created its output directory"
+mkdir -p "$tmp/busy"; echo x >"$tmp/busy/notes.txt"
+expect_error pipeline_busy_folder 2 'busy: not empty and not an earlier pipeline.s output' pipeline -o "$tmp/busy"
 
 # Calibration step 1: the eye camera (docs/calibration.md).
 "$hmdsim" capture camera "$headset" -o "$tmp/cap" --views 6 -q \

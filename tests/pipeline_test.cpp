@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "hmd/sim/built_headset.hpp"
 #include "hmd/sim/html_page.hpp"
@@ -90,6 +91,12 @@ TEST(BuiltHeadset, TheDrawnDeviationsAreTheBuiltHeadsetsOwn) {
                   v1 = built.camera.hmd_from_camera.linear().col(2);
   EXPECT_NEAR(std::acos(std::clamp(v0.dot(v1), -1.0, 1.0)) * 180.0 / std::numbers::pi, std::hypot(ax, ay),
               1e-4);
+  // … about the nominal camera's own x and then y axes, in that order and sense.
+  const Eigen::Matrix3d& axes = nominal.camera.hmd_from_camera.linear();
+  const double k = std::numbers::pi / 180.0;
+  const sim::Vec3 turned =
+      (Eigen::AngleAxisd(ax * k, axes.col(0)) * Eigen::AngleAxisd(ay * k, axes.col(1))) * v0;
+  EXPECT_LT((turned - v1).norm(), 1e-9);
 }
 
 // Over many headsets each deviation has the truncated normal's spread: for truncation at ±2.5σ the

@@ -1,0 +1,139 @@
+// Dataset SPECs and per-sample parameters (docs/dataset.md); the rendering, sharding, resume and
+// merge are tested end to end by dataset_test.sh.
+#include <cmath>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "hmd/sim/dataset.hpp"
+#include "test_support.hpp"
+
+namespace hmd {
+namespace {
+
+using test::error_of;
+using test::private_temp_dir;
+using test::source_path;
+
+/// A SPEC file naming the bundled headset by its absolute path.
+std::string spec_file(const std::string& name, const std::string& body) {
+  const std::string path = private_temp_dir() + name;
+  std::ofstream(path) << "{\"format\": \"hmdsim.dataset/1\", \"name\": \"t\", \"headset\": \"" +
+                             source_path("scenes/stengel2015.json") + "\", \"samples\": 20" + body + "}";
+  return path;
+}
+
+TEST(DatasetSpec, TheExampleLoads) {
+  const sim::DatasetSpec s = sim::load_dataset_spec(source_path("scenes/datasets/stengel2015-tracking.json"));
+  EXPECT_EQ(s.samples, 1000);
+  EXPECT_EQ(s.fields.size(), 11u);
+  EXPECT_TRUE(s.tolerances.has_value());
+  EXPECT_DOUBLE_EQ(s.blink_probability, 0.08);
+}
+
+TEST(DatasetSpec, BadSpecsNameTheFileAndField) {
+  const auto error = [](const std::string& name, const std::string& body) {
+    return error_of([&] { sim::load_dataset_spec(spec_file(name, body)); });
+  };
+  EXPECT_NE(error("key.json", ", \"eye\": {\"pupil_diamter_mm\": 3}").find("key.json:1:"), std::string::npos);
+  EXPECT_NE(error("key.json", ", \"eye\": {\"pupil_diamter_mm\": 3}").find("/eye/pupil_diamter_mm"),
+            std::string::npos);
+  EXPECT_NE(error("u.json", ", \"gaze\": {\"yaw_deg\": {\"uniform\": [5, 1]}}")
+                .find("/gaze/yaw_deg/uniform: uniform: low must be below high"),
+            std::string::npos);
+  EXPECT_NE(error("n.json", ", \"gaze\": {\"yaw_deg\": {\"normal\": [0, -1]}}")
+                .find("the standard deviation must be > 0"),
+            std::string::npos);
+  EXPECT_NE(error("both.json", ", \"gaze\": {\"yaw_deg\": {\"normal\": [0, 1], \"uniform\": [0, 1]}}")
+                .find("/gaze/yaw_deg: expected a number or a distribution"),
+            std::string::npos);
+  EXPECT_NE(error("str.json", ", \"gaze\": {\"yaw_deg\": \"10\"}").find("found a string"), std::string::npos);
+  // A value the scene refuses, reported against the SPEC field with the scene's reason.
+  const std::string pupil = error("pupil.json", ", \"eye\": {\"pupil_diameter_mm\": {\"uniform\": [2, 14]}}");
+  EXPECT_NE(pupil.find("/eye/pupil_diameter_mm: its highest value 14 is not a valid scene value"),
+            std::string::npos);
+  EXPECT_NE(error("far.json", ", \"gaze\": {\"yaw_deg\": {\"normal\": [0, 1], \"min\": 3, \"max\": 9}}")
+                .find("/gaze/yaw_deg/min: [min, max] holds less than 1 % of the normal's probability"),
+            std::string::npos);
+  EXPECT_NE(error("thin.json", ", \"gaze\": {\"yaw_deg\": {\"normal\": [0, 1], \"min\": 0, \"max\": 1e-12}}")
+                .find("holds less than 1 %"),
+            std::string::npos);
+  EXPECT_NE(
+      error("blink.json", ", \"eyelids\": {\"blink_probability\": 1.5}").find("/eyelids/blink_probability"),
+      std::string::npos);
+  EXPECT_NE(
+      error("tol.json", ", \"headset_tolerances\": {\"lens_ior\": -1}").find("/headset_tolerances/lens_ior"),
+      std::string::npos);
+  const std::string path = private_temp_dir() + "zero.json";
+  std::ofstream(path) << "{\"format\": \"hmdsim.dataset/1\", \"name\": \"t\", \"headset\": \"" +
+                             source_path("scenes/stengel2015.json") + "\", \"samples\": 0}";
+  EXPECT_NE(error_of([&] { sim::load_dataset_spec(path); }).find("/samples: samples must be a whole number"),
+            std::string::npos);
+}
+
+// Sample k's values are a function of (seed, k): the same in any order, different for another k
+// or seed, and unchanged by adding another quantity to the SPEC.
+TEST(DatasetSpec, SampleParametersDependOnSeedAndIndexAlone) {
+  const sim::DatasetSpec one =
+      sim::load_dataset_spec(spec_file("one.json", ", \"gaze\": {\"yaw_deg\": {\"uniform\": [-20, 20]}}"));
+  const sim::DatasetSpec two = sim::load_dataset_spec(
+      spec_file("two.json",
+                ", \"eye\": {\"pupil_diameter_mm\": {\"uniform\": [2, 7]}}, \"gaze\": {\"yaw_deg\": "
+                "{\"uniform\": [-20, 20]}}"));
+  const std::optional<sim::HeadsetBuilder> none;
+  const nlohmann::json a7 = sim::sample_parameters(one, none, 7).values;
+  sim::sample_parameters(one, none, 3);
+  EXPECT_EQ(sim::sample_parameters(one, none, 7).values, a7);
+  EXPECT_NE(sim::sample_parameters(one, none, 8).values["gaze.yaw_deg"], a7["gaze.yaw_deg"]);
+  EXPECT_EQ(sim::sample_parameters(two, none, 7).values["gaze.yaw_deg"], a7["gaze.yaw_deg"]);
+  EXPECT_EQ(sim::sample_parameters(two, none, 7).render_seed,
+            sim::sample_parameters(one, none, 7).render_seed);
+  sim::DatasetSpec other = one;
+  other.seed = 2;
+  EXPECT_NE(sim::sample_parameters(other, none, 7).values["gaze.yaw_deg"], a7["gaze.yaw_deg"]);
+}
+
+// Over 4000 samples: a uniform's mean and range, a truncated normal inside its bounds, and the
+// blink fraction (binomial sd 0.0043 at p = 0.1; tolerance 0.015).
+TEST(DatasetSpec, DrawsFollowTheirDistributions) {
+  const sim::DatasetSpec s = sim::load_dataset_spec(
+      spec_file("dist.json",
+                ", \"gaze\": {\"yaw_deg\": {\"uniform\": [-20, 10]}, \"pitch_deg\": {\"normal\": [2, 3], "
+                "\"min\": 0, \"max\": 4}}, \"eyelids\": {\"openness\": 0.9, \"blink_probability\": 0.1}"));
+  const std::optional<sim::HeadsetBuilder> none;
+  double sum = 0.0, lo = 1e9, hi = -1e9, plo = 1e9, phi = -1e9;
+  int blinks = 0;
+  constexpr int kN = 4000;
+  for (int i = 0; i < kN; ++i) {
+    const nlohmann::json v = sim::sample_parameters(s, none, i).values;
+    const double yaw = v["gaze.yaw_deg"].get<double>(), pitch = v["gaze.pitch_deg"].get<double>();
+    sum += yaw;
+    lo = std::min(lo, yaw);
+    hi = std::max(hi, yaw);
+    plo = std::min(plo, pitch);
+    phi = std::max(phi, pitch);
+    if (v["eyelids.blink"].get<bool>()) {
+      ++blinks;
+      EXPECT_LE(v["eyelids.openness"].get<double>(), 0.2);
+    } else {
+      EXPECT_EQ(v["eyelids.openness"].get<double>(), 0.9);
+    }
+  }
+  EXPECT_NEAR(sum / kN, -5.0, 0.4);  // sd of the mean: 30/sqrt(12·4000) = 0.14
+  EXPECT_GE(lo, -20.0);
+  EXPECT_LT(hi, 10.0);
+  EXPECT_GE(plo, 0.0);
+  EXPECT_LE(phi, 4.0);
+  EXPECT_NEAR(static_cast<double>(blinks) / kN, 0.1, 0.015);
+}
+
+TEST(DatasetSpec, Shards) {
+  EXPECT_EQ(sim::parse_shard("3/8").index, 3);
+  EXPECT_EQ(sim::parse_shard("3/8").count, 8);
+  for (const char* bad : {"8/8", "-1/4", "1", "a/b", "1/0", "1/2x", "1/ 2"})
+    EXPECT_NE(error_of([&] { sim::parse_shard(bad); }).find("--shard"), std::string::npos) << bad;
+}
+
+}  // namespace
+}  // namespace hmd
