@@ -43,7 +43,7 @@ check unsharded $? "exit non-zero: $(cat "$tmp/err")"
 check unsharded_count $(( $(wc -l <"$tmp/A/manifest.jsonl") != 8 )) "manifest has $(wc -l <"$tmp/A/manifest.jsonl") lines"
 grep -q '"rendered": 8' "$tmp/a.json"; check unsharded_summary $? "$(cat "$tmp/a.json")"
 grep -q '"images_per_s"' "$tmp/a.json"; check unsharded_rate $? "no images/s in the summary"
-check labels_have_sample $(( $(grep -c '"sample"' "$tmp/A/samples/000000/labels.json") != 1 )) "labels.json lacks the sample's parameters"
+check labels_have_sample $(( $(grep -c '"sample"' "$tmp/A/samples/0000/0000000/labels.json") != 1 )) "labels.json lacks the sample's parameters"
 
 # The same dataset whatever the SPEC's spelling and the working directory.
 (cd "$tmp" && "$hmdsim" dataset ./spec.json -o A2 -q >/dev/null 2>"$tmp/err"); check relative_spec $? "$(cat "$tmp/err")"
@@ -52,7 +52,7 @@ same spelling_does_not_matter "$tmp/A" "$tmp/A2"
 # Three shards as three processes at once, each into its own folder, then merged.
 for i in 0 1 2; do "$hmdsim" dataset "$spec" -o "$tmp/B$i" --shard "$i/3" --threads 1 -q >/dev/null 2>"$tmp/err$i" & done
 wait
-for i in 0 1 2; do check "shard_$i" $(( $(ls "$tmp/B$i/samples" | wc -l) == 0 )) "$(cat "$tmp/err$i")"; done
+for i in 0 1 2; do check "shard_$i" $(( $(ls "$tmp/B$i/samples/0000" | wc -l) == 0 )) "$(cat "$tmp/err$i")"; done
 "$hmdsim" dataset merge "$tmp/B0" "$tmp/B1" "$tmp/B2" -o "$tmp/M" >/dev/null 2>"$tmp/err"
 check merge $? "$(cat "$tmp/err")"
 same merged_equals_unsharded "$tmp/A" "$tmp/M"
@@ -67,15 +67,15 @@ same shared_folder_equals_unsharded "$tmp/A" "$tmp/S"
 # kill -9 in the middle, then --resume: the same dataset as the uninterrupted run.
 "$hmdsim" dataset "$spec" -o "$tmp/K" --threads 1 -q >/dev/null 2>&1 &
 pid=$!
-for _ in $(seq 1 600); do [ -d "$tmp/K/samples/000002" ] && break; sleep 0.05; done
+for _ in $(seq 1 600); do [ -d "$tmp/K/samples/0000/0000002" ] && break; sleep 0.05; done
 kill -9 "$pid" 2>/dev/null; wait "$pid" 2>/dev/null
-done_before=$(ls -d "$tmp/K/samples"/0000?? 2>/dev/null | wc -l)
+done_before=$(ls -d "$tmp/K/samples/0000"/000000? 2>/dev/null | wc -l)
 check killed_midway $(( done_before < 1 || done_before >= 8 )) "$done_before samples finished before the kill"
 check no_manifest_yet $(( $(ls "$tmp/K"/manifest*.jsonl 2>/dev/null | wc -l) != 0 )) "a killed run left a manifest"
 expect_error needs_resume 'samples of this shard exist already; give --resume' dataset "$spec" -o "$tmp/K"
 "$hmdsim" dataset "$spec" -o "$tmp/K" --resume --json >"$tmp/k.json" 2>"$tmp/err"; check resume $? "$(cat "$tmp/err")"
 grep -q "\"kept\": $done_before" "$tmp/k.json"; check resume_kept $? "$(cat "$tmp/k.json")"
-check no_partial_left $(( $(ls -a "$tmp/K/samples" | grep -c partial) != 0 )) "a partial folder is left"
+check no_partial_left $(( $(ls -a "$tmp/K/samples/0000" | grep -c partial) != 0 )) "a partial folder is left"
 same resumed_equals_unsharded "$tmp/A" "$tmp/K"
 
 # A combination of drawn values the scene refuses fails that sample alone, with its reason.
@@ -87,7 +87,13 @@ EOF
 grep -Eq 'sample [0-9]+ failed: .*/eye/pupil_diameter_mm: the pupil .* must be smaller than the iris' "$tmp/f.txt"
 check failure_reason $? "$(cat "$tmp/f.txt")"
 n_failed=$(grep -c '"status":"failed"' "$tmp/F/manifest.jsonl")
-check failure_in_manifest $(( n_failed < 1 || n_failed != $(ls "$tmp/F/samples" | grep -c 'failed.json$') )) "$n_failed failed lines"
+check failure_in_manifest $(( n_failed < 1 || n_failed != $(ls "$tmp/F/samples/0000" | grep -c 'failed.json$') )) "$n_failed failed lines"
+
+# Samples live in folders of a thousand: index 1001 is samples/0001/0001001.
+sed 's/"samples": 8/"samples": 1002/' "$spec" >"$tmp/big_spec.json"
+"$hmdsim" dataset "$tmp/big_spec.json" -o "$tmp/T" --shard 1001/1002 -q >/dev/null 2>"$tmp/err"; check bucket_run $? "$(cat "$tmp/err")"
+grep -q '"image":"samples/0001/0001001/image.png"' "$tmp/T/manifest-01001-of-01002.jsonl"
+check bucket_layout $? "$(ls -R "$tmp/T/samples" | head -5)"
 
 # Refusals.
 expect_error too_many_threads 'dataset: threads' dataset "$spec" -o "$tmp/X" --threads 5000

@@ -148,8 +148,18 @@ void check_value(const DatasetSpec& spec, const JsonDocument& doc, const Sampled
 
 std::string sample_id(int index) {
   char id[16];
-  std::snprintf(id, sizeof id, "%06d", index);
+  std::snprintf(id, sizeof id, "%07d", index);
   return id;
+}
+
+/// The samples are kept in folders of a thousand: samples/BBBB/NNNNNNN (BBBB = index / 1000).
+std::string bucket_name(int index) {
+  char name[16];
+  std::snprintf(name, sizeof name, "%04d", index / 1000);
+  return name;
+}
+fs::path bucket(const fs::path& dir, int index) {
+  return dir / "samples" / bucket_name(index);
 }
 
 std::string manifest_name(const Shard& s) {
@@ -201,14 +211,14 @@ nlohmann::json read_json(const fs::path& path) {
 /// one, its reason.
 std::string manifest_line(const fs::path& dir, int index, std::string* reason) {
   const std::string id = sample_id(index);
-  const fs::path failed = dir / "samples" / (id + ".failed.json");
+  const fs::path failed = bucket(dir, index) / (id + ".failed.json");
   try {
     if (fs::exists(failed)) {
       *reason = read_json(failed).at("reason").get<std::string>();
       return nlohmann::json({{"index", index}, {"id", id}, {"status", "failed"}, {"reason", *reason}}).dump();
     }
-    const std::string prefix = "samples/" + id + "/";
-    const nlohmann::json labels = read_json(dir / "samples" / id / "labels.json");
+    const std::string prefix = "samples/" + bucket_name(index) + "/" + id + "/";
+    const nlohmann::json labels = read_json(bucket(dir, index) / id / "labels.json");
     nlohmann::json files = nlohmann::json::object();
     for (const auto& [key, name] : labels.at("files").items()) files[key] = prefix + name.get<std::string>();
     files["labels"] = prefix + "labels.json";
@@ -216,7 +226,7 @@ std::string manifest_line(const fs::path& dir, int index, std::string* reason) {
                {{"index", index}, {"id", id}, {"status", "ok"}, {"files", files}, {"labels", labels}})
         .dump();
   } catch (const nlohmann::json::exception& e) {
-    throw InputError((dir / "samples" / id).string() + ": a damaged sample (" + e.what() +
+    throw InputError((bucket(dir, index) / id).string() + ": a damaged sample (" + e.what() +
                      "): delete it and run with --resume");
   }
 }
@@ -422,7 +432,8 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
   for (int i = o.shard.index; i < spec.samples; i += o.shard.count) indices.push_back(i);
   const auto done = [&](int i) {
     const std::string id = sample_id(i);
-    return fs::exists(samples / id / "labels.json") || fs::exists(samples / (id + ".failed.json"));
+    return fs::exists(bucket(dir, i) / id / "labels.json") ||
+           fs::exists(bucket(dir, i) / (id + ".failed.json"));
   };
   // The folder: new, or this dataset's (the same SPEC and headset files); finished samples only
   // with --resume. dataset.json is written once: shards sharing the folder then only read it.
@@ -441,12 +452,15 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
   fs::create_directories(samples);
   if (!fs::exists(dir / "dataset.json")) write_file_atomically((dir / "dataset.json").string(), info);
   // Partial folders of this shard's samples are left by a killed run (one process per shard).
-  for (const fs::directory_entry& e : fs::directory_iterator(samples)) {
-    const std::string name = e.path().filename().string();
-    int index = -1;
-    if (name.size() > 8 && name[0] == '.' && name.find(".partial") == 7 &&
-        std::sscanf(name.c_str() + 1, "%6d", &index) == 1 && index % o.shard.count == o.shard.index)
-      fs::remove_all(e.path());
+  for (const fs::directory_entry& b : fs::directory_iterator(samples)) {
+    if (!b.is_directory()) continue;
+    for (const fs::directory_entry& e : fs::directory_iterator(b.path())) {
+      const std::string name = e.path().filename().string();
+      int index = -1;
+      if (name.size() > 9 && name[0] == '.' && name.find(".partial") == 8 &&
+          std::sscanf(name.c_str() + 1, "%7d", &index) == 1 && index % o.shard.count == o.shard.index)
+        fs::remove_all(e.path());
+    }
   }
   const fs::path headset_folder = fs::path(spec.headset).parent_path();
 
@@ -467,7 +481,8 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
       // combination): the sample fails, with its reason, and the run goes on. Otherwise a file has
       // gone or changed (the error stops the run; --resume continues it).
       load_scene_file(spec.headset);
-      write_file_atomically((samples / (id + ".failed.json")).string(),
+      fs::create_directories(bucket(dir, i));
+      write_file_atomically((bucket(dir, i) / (id + ".failed.json")).string(),
                             nlohmann::json({{"sample", sample}, {"reason", e.what()}}).dump(2) + "\n");
       if (progress)
         progress(finished + summary.rendered + static_cast<int>(++summary.failed_now), summary.planned);
@@ -475,7 +490,7 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
     }
     name_files_from(*scene, headset_folder);
     // Rendered into a partial folder of its own, renamed when every file is complete.
-    const fs::path partial = samples / ("." + id + ".partial" + unique_suffix());
+    const fs::path partial = bucket(dir, i) / ("." + id + ".partial" + unique_suffix());
     fs::create_directories(partial);
     RenderJob job;
     job.output_dir = partial.string();
@@ -484,8 +499,8 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
     job.write_exr = spec.exr;
     job.annotations = {{"sample", sample}};
     run_render_job(*scene, job);
-    fs::remove_all(samples / id);  // a folder without labels.json: an interrupted copy, never a sample
-    fs::rename(partial, samples / id);
+    fs::remove_all(bucket(dir, i) / id);  // without labels.json: an interrupted copy, never a sample
+    fs::rename(partial, bucket(dir, i) / id);
     ++summary.rendered;
     if (progress)
       progress(finished + summary.rendered + static_cast<int>(summary.failed_now), summary.planned);
@@ -611,22 +626,23 @@ MergeSummary merge_datasets(const std::vector<std::string>& inputs, const std::s
   for (int index = 0; index < planned; ++index) {
     const LineAt& at = *where[static_cast<std::size_t>(index)];
     const std::string id = sample_id(index);
-    const fs::path from = fs::path(files[at.file].first) / "samples";
+    const fs::path from = bucket(files[at.file].first, index), to = bucket(out, index);
     summary.failed += at.failed ? 1 : 0;
     if (!fs::equivalent(fs::path(files[at.file].first), out)) {
       // Each file linked when the folders share a file system, else copied; atomically per sample.
-      const fs::path partial = out / "samples" / ("." + id + ".partial" + unique_suffix());
+      fs::create_directories(to);
+      const fs::path partial = to / ("." + id + ".partial" + unique_suffix());
       if (at.failed) {
         link_or_copy(from / (id + ".failed.json"), partial);
-        fs::rename(partial, out / "samples" / (id + ".failed.json"));
+        fs::rename(partial, to / (id + ".failed.json"));
       } else {
         if (!fs::is_directory(from / id))
           throw InputError((from / id).string() + ": the sample's folder is missing");
         fs::create_directories(partial);
         for (const fs::directory_entry& e : fs::directory_iterator(from / id))
           link_or_copy(e.path(), partial / e.path().filename());
-        fs::remove_all(out / "samples" / id);
-        fs::rename(partial, out / "samples" / id);
+        fs::remove_all(to / id);
+        fs::rename(partial, to / id);
       }
     }
     std::ifstream& in = streams[at.file];

@@ -90,8 +90,9 @@ struct DatasetSummary {
   std::string manifest;                               ///< the manifest file written
 };
 
-/// Renders the shard's samples into `dir`/samples/NNNNNN/ (image.png, mask.png, labels.json with the
-/// sample's parameters; a failed sample: NNNNNN.failed.json with the reason), each atomically (a
+/// Renders the shard's samples into `dir`/samples/BBBB/NNNNNNN/ (BBBB = index / 1000; image.png,
+/// mask.png, labels.json with the sample's parameters; a failed sample: NNNNNNN.failed.json with
+/// the reason), each atomically (a
 /// partial folder renamed when complete), then writes the shard's manifest (JSON lines, one per
 /// sample in index order, with every label) and dataset.json. `progress(done, total)` after each
 /// sample this run renders or fails (done counts the kept ones too).
