@@ -7,9 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <random>
 #include <set>
-#include <sstream>
 
 #include "hmd/optics/error.hpp"
 #include "hmd/sim/json_reader.hpp"
@@ -169,28 +167,6 @@ std::string manifest_name(const Shard& s) {
   return name;
 }
 
-/// A suffix no other process (on any host sharing the folder) uses: 64 random bits.
-std::string unique_suffix() {
-  static std::random_device device;
-  const std::uint64_t r = (static_cast<std::uint64_t>(device()) << 32) ^ device();
-  char suffix[24];
-  std::snprintf(suffix, sizeof suffix, "-%016llx", static_cast<unsigned long long>(r));
-  return suffix;
-}
-
-/// A temporary name beside `path` for writing it atomically.
-fs::path unique_temp(const fs::path& path) {
-  return path.parent_path() / ("." + path.filename().string() + unique_suffix() + ".tmp");
-}
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path.string() + ": cannot read");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 /// The dataset folder's identity: the SPEC as read. Two folders with equal dataset.json hold
 /// samples of one dataset.
 std::string info_text(const DatasetSpec& spec) {
@@ -230,28 +206,6 @@ std::string manifest_line(const fs::path& dir, int index, std::string* reason) {
                      "): delete it and run with --resume");
   }
 }
-
-/// Writes a large text line by line to `path` atomically (a unique temporary, then renamed).
-class AtomicWriter {
- public:
-  explicit AtomicWriter(const fs::path& path) : path_(path), temp_(unique_temp(path)), out_(temp_) {
-    if (!out_) throw InputError(path.string() + ": cannot create a file in " + path.parent_path().string());
-  }
-  void line(const std::string& text) { out_ << text << '\n'; }
-  void commit() {
-    out_.close();
-    if (!out_) throw InputError(path_.string() + ": write failed (disk full?)");
-    fs::rename(temp_, path_);
-  }
-  ~AtomicWriter() {
-    std::error_code ec;
-    if (fs::exists(temp_, ec)) fs::remove(temp_, ec);
-  }
-
- private:
-  fs::path path_, temp_;
-  std::ofstream out_;
-};
 
 /// The file names a sample's labels give (the scene and the files it names), relative to the
 /// headset's folder: the same labels whatever the SPEC's path or the working directory.
@@ -351,8 +305,8 @@ DatasetSpec load_dataset_spec(const std::string& path) {
   std::string files;
   for (const std::string& f : {headset_scene.file, headset_scene.eye.system_file,
                                headset_scene.eye.eyelids_file, headset_scene.lens.system_file})
-    if (!f.empty()) files += read_text(f);
-  for (const ExtraMesh& m : headset_scene.meshes) files += read_text(m.file);
+    if (!f.empty()) files += read_file(f);
+  for (const ExtraMesh& m : headset_scene.meshes) files += read_file(m.file);
   char digest[20];
   std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(fnv1a(files)));
   spec.headset_digest = digest;
@@ -438,7 +392,7 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
   // The folder: new, or this dataset's (the same SPEC and headset files); finished samples only
   // with --resume. dataset.json is written once: shards sharing the folder then only read it.
   const std::string info = info_text(spec);
-  if (fs::exists(dir / "dataset.json") && read_text(dir / "dataset.json") != info)
+  if (fs::exists(dir / "dataset.json") && read_file((dir / "dataset.json").string()) != info)
     throw InputError(
         dir_name +
         ": holds another dataset (its dataset.json has another SPEC or headset); give a new folder");
@@ -507,10 +461,10 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
   }
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   summary.manifest = (dir / manifest_name(o.shard)).string();
-  AtomicWriter manifest(summary.manifest);
+  AtomicFile manifest(summary.manifest);
   for (const int i : indices) {
     std::string reason;
-    manifest.line(manifest_line(dir, i, &reason));
+    manifest.stream() << manifest_line(dir, i, &reason) << '\n';
     if (!reason.empty()) summary.failures.emplace_back(i, reason);
   }
   manifest.commit();
@@ -565,7 +519,7 @@ MergeSummary merge_datasets(const std::vector<std::string>& inputs, const std::s
   for (const std::string& in : inputs) {
     const fs::path dir = in;
     if (!fs::exists(dir / "dataset.json")) throw InputError(in + ": no dataset.json (not a dataset folder)");
-    const std::string text = read_text(dir / "dataset.json");
+    const std::string text = read_file((dir / "dataset.json").string());
     if (info.empty()) {
       info = text;
       const JsonDocument d = JsonDocument::from_text(text, (dir / "dataset.json").string());
@@ -614,13 +568,13 @@ MergeSummary merge_datasets(const std::vector<std::string>& inputs, const std::s
                      " samples are missing (" + list + "): run their shards (again, with --resume)");
   }
   const fs::path out = output;
-  if (fs::exists(out / "dataset.json") && read_text(out / "dataset.json") != info)
+  if (fs::exists(out / "dataset.json") && read_file((out / "dataset.json").string()) != info)
     throw InputError(output + ": holds another dataset (its dataset.json differs); give a new folder");
   fs::create_directories(out / "samples");
   if (!fs::exists(out / "dataset.json")) write_file_atomically((out / "dataset.json").string(), info);
   MergeSummary summary;
   summary.manifest = (out / "manifest.jsonl").string();
-  AtomicWriter manifest(summary.manifest);
+  AtomicFile manifest(summary.manifest);
   std::vector<std::ifstream> streams;
   for (const auto& f : files) streams.emplace_back(f.second, std::ios::binary);
   for (int index = 0; index < planned; ++index) {
@@ -650,7 +604,7 @@ MergeSummary merge_datasets(const std::vector<std::string>& inputs, const std::s
     in.seekg(at.offset);
     std::string line;
     std::getline(in, line);
-    manifest.line(line);
+    manifest.stream() << line << '\n';
     ++summary.samples;
   }
   manifest.commit();

@@ -1,12 +1,12 @@
 #include "hmd/sim/image_io.hpp"
 
 #include <OpenImageIO/imageio.h>
-#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 
 #include "hmd/optics/error.hpp"
+#include "hmd/sim/output.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -22,9 +22,9 @@ void write_image(const std::string& path, int width, int height, int channels, o
   if (!std::filesystem::is_directory(dir, ec))
     throw InputError(path + ": the directory " + dir.string() + " does not exist");
   // The temporary name keeps the extension: OpenImageIO picks the format from it.
-  const std::string temp = (dir / ("." + target.stem().string() + ".tmp" + std::to_string(::getpid()) +
-                                   target.extension().string()))
-                               .string();
+  const std::string temp =
+      (dir / ("." + target.stem().string() + ".tmp" + unique_suffix() + target.extension().string()))
+          .string();
   auto out = oiio::ImageOutput::create(temp);
   if (!out) throw InputError(path + ": no image writer for " + target.extension().string());
   oiio::ImageSpec spec(width, height, channels, type);

@@ -1,16 +1,24 @@
 #include "hmd/sim/output.hpp"
 
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-
-#include <unistd.h>
+#include <random>
+#include <sstream>
 
 #include "hmd/optics/error.hpp"
 
 namespace hmd::sim {
 
-void write_file_atomically(const std::string& path, const std::string& content) {
+std::string unique_suffix() {
+  static std::random_device device;
+  const std::uint64_t r = (static_cast<std::uint64_t>(device()) << 32) ^ device();
+  char suffix[24];
+  std::snprintf(suffix, sizeof suffix, "-%016llx", static_cast<unsigned long long>(r));
+  return suffix;
+}
+
+AtomicFile::AtomicFile(const std::string& path) : path_(path) {
   const std::filesystem::path target(path);
   std::error_code ec;
   if (std::filesystem::is_directory(target, ec)) throw InputError(path + ": is a directory, not a file");
@@ -18,23 +26,41 @@ void write_file_atomically(const std::string& path, const std::string& content) 
       target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
   if (!std::filesystem::is_directory(dir, ec))
     throw InputError(path + ": the directory " + dir.string() + " does not exist");
-  const std::string temp =
-      (dir / ("." + target.filename().string() + ".tmp" + std::to_string(::getpid()))).string();
-  {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(path + ": cannot create a file in " + dir.string());
-    out << content;
-    out.flush();
-    if (!out) {
-      std::remove(temp.c_str());
-      throw InputError(path + ": write failed (disk full?)");
-    }
+  temp_ = (dir / ("." + target.filename().string() + ".tmp" + unique_suffix())).string();
+  out_.open(temp_, std::ios::binary | std::ios::trunc);
+  if (!out_) throw InputError(path + ": cannot create a file in " + dir.string());
+}
+
+AtomicFile::~AtomicFile() {
+  if (!committed_) {
+    out_.close();
+    std::remove(temp_.c_str());
   }
-  std::filesystem::rename(temp, target, ec);
-  if (ec) {
-    std::remove(temp.c_str());
-    throw InputError(path + ": cannot rename the finished file into place: " + ec.message());
-  }
+}
+
+void AtomicFile::commit() {
+  out_.flush();
+  out_.close();
+  if (!out_) throw InputError(path_ + ": write failed (disk full?)");
+  std::error_code ec;
+  std::filesystem::rename(temp_, path_, ec);
+  if (ec) throw InputError(path_ + ": cannot rename the finished file into place: " + ec.message());
+  committed_ = true;
+}
+
+void write_file_atomically(const std::string& path, const std::string& content) {
+  AtomicFile file(path);
+  file.stream() << content;
+  file.commit();
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot read");
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (in.bad()) throw InputError(path + ": cannot read");
+  return s.str();
 }
 
 }  // namespace hmd::sim
