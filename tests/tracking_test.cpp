@@ -515,13 +515,15 @@ TEST(PupilEval, MetricsAgainstHandComputedValues) {
   write_label(dir / "d", 50, 50, 0, 100);        // closed: no pupil and little eye
   write_label(dir / "e", 50, 50, 50, 0);         // closed: 4 % of the pupil
   write_label(dir / "f", 50, 50, 0, 2000);       // pupil hidden under a lid of an open eye
+  write_label(dir / "g", 50, 50, 0, 100);        // closed, answered no_pupil
   const std::string results =
       test::write_temp("results.jsonl", result_line("a", "visible", Vec2(101, 100), 2.0) + "\n" +
                                             result_line("b", "visible", Vec2(103, 104), 4.0) + "\n" +
                                             result_line("c", "visible", std::nullopt, 3.0) + "\n" +
                                             result_line("d", "closed", std::nullopt, 1.0) + "\n" +
                                             result_line("e", "visible", Vec2(50, 58), 5.0) + "\n" +
-                                            result_line("f", "no_pupil", std::nullopt, 3.0) + "\n");
+                                            result_line("f", "no_pupil", std::nullopt, 3.0) + "\n" +
+                                            result_line("g", "no_pupil", std::nullopt, 3.0) + "\n");
   const PupilEvaluation e = evaluate_pupil_results(results, dir.string());
   EXPECT_EQ(e.visible.frames, 2);
   EXPECT_DOUBLE_EQ(e.visible.mean_position_px, 3.0);  // (1 + 5) / 2
@@ -531,14 +533,15 @@ TEST(PupilEval, MetricsAgainstHandComputedValues) {
   EXPECT_EQ(e.occluded.frames, 1);
   EXPECT_EQ(e.occluded.with_ellipse, 0);
   EXPECT_DOUBLE_EQ(e.open.detected_5px, 2.0 / 3.0);
-  EXPECT_EQ(e.closed_frames, 2);
-  EXPECT_EQ(e.closed_detected, 1);
+  EXPECT_EQ(e.closed_frames, 3);
+  EXPECT_EQ(e.closed_detected, 1);         // d: called closed
+  EXPECT_EQ(e.closed_without_ellipse, 2);  // d and g: no invented ellipse
   EXPECT_EQ(e.occluded_by_visibility[0].frames, 0);
   EXPECT_EQ(e.occluded_by_visibility[2].frames, 1);  // 97 % visible: the 0.7–1.0 bin
   EXPECT_DOUBLE_EQ(visibility_bin_edge(1), 0.4);
   EXPECT_EQ(e.hidden_frames, 1);
   EXPECT_EQ(e.hidden_without_ellipse, 1);
-  EXPECT_DOUBLE_EQ(e.mean_time_ms, 3.0);
+  EXPECT_DOUBLE_EQ(e.mean_time_ms, 3.0);  // (2 + 4 + 3 + 1 + 5 + 3 + 3) / 7
   EXPECT_DOUBLE_EQ(e.max_time_ms, 5.0);
 
   const std::string bad =

@@ -300,6 +300,7 @@ PupilEvaluation evaluate_pupil_results(const std::string& results_file, const st
     if (*t.state == "closed") {
       ++ev.closed_frames;
       ev.closed_detected += r.state == "closed";
+      ev.closed_without_ellipse += !r.ellipse;
     } else if (*t.state == "pupil_hidden") {
       ++ev.hidden_frames;
       ev.hidden_without_ellipse += !r.ellipse;
@@ -472,7 +473,8 @@ nlohmann::json to_json(const PupilEvaluation& e) {
     bins.push_back(m);
   }
   j["partially_occluded_by_visible_fraction"] = bins;
-  j["closed"] = {{"frames", e.closed_frames}, {"classified_closed", e.closed_detected}, {"accuracy", closed_share}};
+  j["closed"] = {{"frames", e.closed_frames}, {"classified_closed", e.closed_detected},
+                 {"without_ellipse", e.closed_without_ellipse}, {"accuracy", closed_share}};
   j["pupil_hidden"] = {{"frames", e.hidden_frames}, {"without_ellipse", e.hidden_without_ellipse}};
   j["unlabelled"] = e.unlabelled;
   return j;
@@ -510,9 +512,10 @@ std::string format_evaluation(const PupilEvaluation& e) {
                   e.closed_detected, e.closed_frames, closed_pct, e.open_called_closed, e.untracked);
   else
     std::snprintf(buffer, sizeof buffer,
-                  "closed: %d of %d classified closed (%.1f%%); open frames called closed: %d\n"
+                  "closed: %d of %d classified closed (%.1f%%), %d without an ellipse; open frames called closed: %d\n"
                   "pupil hidden by a lid (eye open): %d of %d without an ellipse; unlabelled: %d\n",
-                  e.closed_detected, e.closed_frames, closed_pct, e.open_called_closed, e.hidden_without_ellipse,
+                  e.closed_detected, e.closed_frames, closed_pct, e.closed_without_ellipse, e.open_called_closed,
+                  e.hidden_without_ellipse,
                   e.hidden_frames, e.unlabelled);
   out += buffer;
   out += "confidence   ellipses  mean  within 5 px\n";

@@ -77,6 +77,7 @@ struct PupilEvaluation {
   StateMetrics visible, occluded, open;  ///< open = visible + occluded
   std::array<StateMetrics, kVisibilityBins> occluded_by_visibility;
   int closed_frames = 0, closed_detected = 0;  ///< closed frames and those the tracker called closed
+  int closed_without_ellipse = 0;  ///< closed frames given no ellipse (`closed` or `no_pupil`)
   int open_called_closed = 0;
   int hidden_frames = 0,
       hidden_without_ellipse = 0;  ///< pupil under a lid of an open eye; no ellipse is right
