@@ -27,6 +27,7 @@ add_library(hmd_warnings INTERFACE)
 target_compile_options(hmd_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
                                               -Wno-sign-conversion -Wno-restrict -Werror)
 
+add_subdirectory(core)
 add_subdirectory(optics)
 add_subdirectory(sim)
 add_subdirectory(calib)

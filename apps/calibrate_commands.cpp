@@ -1,7 +1,5 @@
 #include "calibrate_commands.hpp"
 
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -20,7 +18,8 @@
 #include "hmd/calib/lens_holder.hpp"
 #include "hmd/calib/lens_ior.hpp"
 #include "hmd/calib/lens_profile.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
+#include "hmd/core/progress.hpp"
 #include "hmd/sim/calibrated_scene.hpp"
 #include "hmd/sim/capture_set.hpp"
 #include "hmd/sim/image_io.hpp"
@@ -91,12 +90,9 @@ struct CaptureFlags {
 void run_capture_camera(const CaptureFlags& f) {
   const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);
   const sim::PlanarTarget target = f.target.target();
-  const bool show = !f.quiet && isatty(STDERR_FILENO);
-  const sim::CaptureManifest m =
-      sim::write_camera_captures(scene, target, f.views, f.seed, f.output, [&](int done, int total) {
-        if (show) std::fprintf(stderr, "\rcapture camera: %d/%d views", done, total);
-      });
-  if (show) std::fprintf(stderr, "\n");
+  core::Progress progress("capture camera", "views", f.quiet);
+  const sim::CaptureManifest m = sim::write_camera_captures(
+      scene, target, f.views, f.seed, f.output, [&](int done, int total) { progress.update(done, total); });
   std::printf("wrote %zu views of a %s (%.3g mm pitch) and %s\n", m.images.size(), target.describe().c_str(),
               target.pitch, m.file.c_str());
 }
@@ -749,7 +745,7 @@ void run_capture_eye(const EyeCaptureFlags& f) {
   const calib::TrackerOptions tracker;
   std::vector<sim::SensorImage> frames;
   nlohmann::json rotations = nlohmann::json::array();
-  const bool show = !f.quiet && isatty(STDERR_FILENO);
+  core::Progress progress("capture eye", "steps", f.quiet);
   const auto look = [&](const calib::Vec2& marker, int k) -> std::optional<calib::GlintFeatures> {
     const std::optional<calib::LookingAt> seen =
         calib::render_looking_at(scene, marker, {}, f.spp, f.seed * 7919u + static_cast<std::uint64_t>(k));
@@ -761,14 +757,15 @@ void run_capture_eye(const EyeCaptureFlags& f) {
     const calib::PupilResult tracked = calib::track_pupil(frame, mask, tracker);
     const std::optional<calib::GlintFeatures> g =
         tracked.ellipse ? calib::frame_glint_features(frame, *tracked.ellipse) : std::nullopt;
-    if (show)
-      std::fprintf(stderr, "\rcapture eye: step %d, |c_g - c_p| = %.3f px   ", k + 1,
-                   g ? (g->glint_center_px - g->pupil_center_px).norm() : -1.0);
+    char status[96];
+    std::snprintf(status, sizeof status, "step %d, |c_g - c_p| = %.3f px", k + 1,
+                  g ? (g->glint_center_px - g->pupil_center_px).norm() : -1.0);
+    progress.status(status);
     return g;
   };
   const calib::Vec2 centre(0.5 * model.display.width_px - 0.5, 0.5 * model.display.height_px - 0.5);
   const calib::Registration reg = calib::register_eye(look, step, centre, f.registration);
-  if (show) std::fprintf(stderr, "\n");
+  progress.finish();
   if (frames.empty())
     throw InputError("capture eye: the eye cannot look at the display's centre through the lens");
   nlohmann::json steps = nlohmann::json::array();

@@ -1,13 +1,11 @@
 #include "dataset_commands.hpp"
 
-#include <unistd.h>
-
-#include <chrono>
 #include <cstdio>
 #include <memory>
 
 #include "cli_util.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
+#include "hmd/core/progress.hpp"
 #include "hmd/sim/dataset.hpp"
 
 namespace hmd::app {
@@ -27,19 +25,9 @@ void run_dataset(const DatasetFlags& f) {
   options.resume = f.resume;
   options.threads = f.threads;
   const sim::DatasetSpec spec = sim::load_dataset_spec(f.spec);
-  const bool show = !f.quiet && ::isatty(STDERR_FILENO);
-  const auto t0 = std::chrono::steady_clock::now();
-  int first = -1;  // samples done before this run's first one (kept ones included)
-  const sim::DatasetSummary s = sim::generate_dataset(spec, f.output, options, [&](int done, int total) {
-    if (!show) return;
-    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (first < 0) first = done - 1;
-    const double rate = t > 0.0 ? (done - first) / t : 0.0;
-    const int eta = rate > 0.0 ? static_cast<int>((total - done) / rate) : 0;
-    std::fprintf(stderr, "\rsample %d/%d (shard %s): %.2f samples/s, ETA %d:%02d   ", done, total,
-                 f.shard.c_str(), rate, eta / 60, eta % 60);
-    if (done == total) std::fprintf(stderr, "\n");
-  });
+  core::Progress progress("dataset shard " + f.shard, "samples", f.quiet);
+  const sim::DatasetSummary s = sim::generate_dataset(
+      spec, f.output, options, [&](int done, int total) { progress.update(done, total); });
   const double rate = s.seconds > 0.0 ? s.rendered / s.seconds : 0.0;
   nlohmann::json failures = nlohmann::json::array();
   for (const auto& [index, reason] : s.failures) failures.push_back({{"index", index}, {"reason", reason}});

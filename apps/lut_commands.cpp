@@ -1,7 +1,5 @@
 #include "lut_commands.hpp"
 
-#include <unistd.h>
-
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -12,7 +10,8 @@
 #include "hmd/calib/gaze_eval.hpp"
 #include "hmd/calib/gaze_lut.hpp"
 #include "hmd/calib/gaze_lut_build.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
+#include "hmd/core/progress.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/output.hpp"
 #include "hmd/sim/scene_file.hpp"
@@ -73,13 +72,10 @@ struct GlintFlags {
 void run_glint(const GlintFlags& f) {
   if (const std::string why = f.options.validate(); !why.empty()) throw InputError("lut glint: " + why);
   const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);
-  const bool show = !f.quiet && isatty(STDERR_FILENO);
+  core::Progress progress("lut glint", "eye positions", f.quiet);
   const auto t0 = std::chrono::steady_clock::now();
-  const calib::GlintLut lut =
-      calib::build_glint_lut(scene, calib::headset_file_hash(f.headset), f.options, [&](int done, int total) {
-        if (show) std::fprintf(stderr, "\rlut glint: %d/%d eye positions", done, total);
-      });
-  if (show) std::fprintf(stderr, "\n");
+  const calib::GlintLut lut = calib::build_glint_lut(scene, calib::headset_file_hash(f.headset), f.options,
+                                                     [&](int done, int total) { progress.update(done, total); });
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   sim::write_file_atomically(f.output, calib::encode_glint_lut(lut));
   const calib::EyeLocation centre = calib::locate_eye(lut, lut.nodes[lut.nodes.size() / 2].features, scene);
@@ -197,12 +193,9 @@ void run_eval_gaze(const GazeFlags& f) {
   std::optional<calib::GazeLutIndex> baseline;
   if (!f.baseline_lut.empty())
     tables.push_back(&baseline.emplace(read_lut_for(f.baseline_lut, f.baseline_headset)));
-  const bool show = !f.quiet && ::isatty(STDERR_FILENO);
-  const std::vector<calib::GazeEvaluation> all =
-      calib::evaluate_gaze(scene, tables, f.options, [&](int done, int total) {
-        if (show) std::fprintf(stderr, "\rtarget %d/%d", done, total);
-        if (show && done == total) std::fprintf(stderr, "\n");
-      });
+  core::Progress progress("eval gaze", "targets", f.quiet);
+  const std::vector<calib::GazeEvaluation> all = calib::evaluate_gaze(
+      scene, tables, f.options, [&](int done, int total) { progress.update(done, total); });
   const calib::GazeEvaluation& e = all.front();
   nlohmann::json targets = nlohmann::json::array();
   const calib::GazeTarget* worst = nullptr;

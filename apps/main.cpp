@@ -5,7 +5,7 @@
 
 #include "calibrate_commands.hpp"
 #include "dataset_commands.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "lut_commands.hpp"
 #include "optics_commands.hpp"
 #include "pipeline_commands.hpp"

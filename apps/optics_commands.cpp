@@ -7,7 +7,7 @@
 #include <optional>
 
 #include "cli_util.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/optics/medium.hpp"
 #include "hmd/optics/specular_path.hpp"
 #include "hmd/optics/system.hpp"

@@ -15,7 +15,7 @@
 #include "hmd/calib/eye_image.hpp"
 #include "hmd/calib/gaze_eval.hpp"
 #include "hmd/calib/pupil.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/built_headset.hpp"
 #include "hmd/sim/html_page.hpp"
 #include "hmd/sim/image_io.hpp"

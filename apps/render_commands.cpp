@@ -1,13 +1,11 @@
 #include "render_commands.hpp"
 
-#include <unistd.h>
-
 #include <cstdio>
 #include <memory>
-#include <mutex>
 
 #include "cli_util.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
+#include "hmd/core/progress.hpp"
 #include "hmd/sim/mesh.hpp"
 #include "hmd/sim/render_job.hpp"
 #include "hmd/sim/scene_file.hpp"
@@ -40,15 +38,9 @@ void run_render(RenderFlags f) {
   job.output_dir = f.output;
   job.options = f.options;
   job.write_exr = !f.no_exr;
-  const bool show = !f.quiet && ::isatty(STDERR_FILENO);
-  std::mutex mutex;
-  const sim::RenderProgress progress = [&](int done, int total) {
-    if (!show || (done % 16 != 0 && done != total)) return;
-    const std::lock_guard<std::mutex> lock(mutex);
-    std::fprintf(stderr, "\rrendering %3d%% (%d/%d rows)", 100 * done / total, done, total);
-    if (done == total) std::fprintf(stderr, "\n");
-  };
-  const sim::RenderOutputs out = sim::run_render_job(scene, job, progress);
+  core::Progress progress("rendering", "rows", f.quiet);
+  const sim::RenderOutputs out =
+      sim::run_render_job(scene, job, [&](int done, int total) { progress.update(done, total); });
   if (f.json) {
     print_json(out.document);
     return;

@@ -4,7 +4,7 @@
 #include <memory>
 
 #include "cli_util.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/output.hpp"
 #include "hmd/sim/render_geometry.hpp"

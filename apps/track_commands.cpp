@@ -1,7 +1,5 @@
 #include "track_commands.hpp"
 
-#include <unistd.h>
-
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -12,7 +10,8 @@
 #include "hmd/calib/frame_perturbation.hpp"
 #include "hmd/calib/pupil.hpp"
 #include "hmd/calib/pupil_eval.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
+#include "hmd/core/progress.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/output.hpp"
@@ -180,11 +179,9 @@ struct SetFlags {
 
 void run_eval_set(const SetFlags& f) {
   if (f.options.spp < 1) throw InputError("--spp: must be at least 1, got " + std::to_string(f.options.spp));
-  const bool show = !f.quiet && ::isatty(STDERR_FILENO);
-  calib::generate_pupil_eval_set(f.scene, f.output, f.options, [&](int done, int total) {
-    if (show) std::fprintf(stderr, "\rrendered %d/%d frames", done, total);
-    if (show && done == total) std::fprintf(stderr, "\n");
-  });
+  core::Progress progress("eval pupil-set", "frames", f.quiet);
+  calib::generate_pupil_eval_set(f.scene, f.output, f.options,
+                                 [&](int done, int total) { progress.update(done, total); });
   std::printf("wrote %d frames, lens_mask.png and plan.json into %s\n", f.options.frames, f.output.c_str());
 }
 
@@ -195,11 +192,8 @@ struct PerturbFlags {
 };
 
 void run_perturb(const PerturbFlags& f) {
-  const bool show = !f.quiet && ::isatty(STDERR_FILENO);
-  calib::perturb_eval_set(f.source, f.output, f.seed, [&](int done, int total) {
-    if (show) std::fprintf(stderr, "\rperturbed %d/%d frames", done, total);
-    if (show && done == total) std::fprintf(stderr, "\n");
-  });
+  core::Progress progress("eval perturb", "frames", f.quiet);
+  calib::perturb_eval_set(f.source, f.output, f.seed, [&](int done, int total) { progress.update(done, total); });
   std::printf("wrote the perturbed set and perturbation.json into %s\n", f.output.c_str());
 }
 

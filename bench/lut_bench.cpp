@@ -8,7 +8,7 @@
 
 #include "hmd/calib/gaze_lut.hpp"
 #include "hmd/calib/gaze_lut_build.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 #include "hmd/sim/scene_file.hpp"
 
 namespace {
@@ -18,7 +18,7 @@ hmd::calib::GazeLut grid(int n) {
   lut.wavelength_nm = 850.0;
   lut.camera_px = {640, 480};
   lut.screen_px = {1280, 1600};
-  hmd::sim::Rng rng(5, 0);
+  hmd::core::Rng rng(5, 0);
   const double step = 240.0 / (n - 1);
   for (int y = 0; y < n; ++y)
     for (int x = 0; x < n; ++x) {
@@ -38,7 +38,7 @@ void BM_LutQuery(benchmark::State& state) {
   const hmd::calib::GazeLutIndex index(grid(36));
   const bool outside = state.range(0) != 0;
   std::vector<Eigen::Vector2d> points;
-  hmd::sim::Rng rng(9, 0);
+  hmd::core::Rng rng(9, 0);
   for (int k = 0; k < 4096; ++k)
     points.emplace_back(outside ? 100.0 * rng.uniform() : 205.0 + 230.0 * rng.uniform(),
                         125.0 + 230.0 * rng.uniform());

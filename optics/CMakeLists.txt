@@ -3,7 +3,6 @@ add_library(hmd_optics
   src/chain.cpp
   src/coating.cpp
   src/ellipse.cpp
-  src/error.cpp
   src/frames.cpp
   src/interaction.cpp
   src/medium.cpp
@@ -12,4 +11,4 @@ add_library(hmd_optics
   src/system.cpp)
 add_library(hmd::optics ALIAS hmd_optics)
 target_include_directories(hmd_optics PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(hmd_optics PUBLIC Eigen3::Eigen PRIVATE hmd_warnings)
+target_link_libraries(hmd_optics PUBLIC hmd::core Eigen3::Eigen PRIVATE hmd_warnings)

@@ -3,6 +3,7 @@ find_package(Ceres 2 REQUIRED)  # the calibration tests check Ceres cost functio
 include(GoogleTest)
 
 add_executable(hmd_tests
+  core_test.cpp
   surface_test.cpp
   medium_test.cpp
   interaction_test.cpp
@@ -21,7 +22,7 @@ add_executable(hmd_tests
   eye_position_test.cpp
   pipeline_test.cpp
   dataset_test.cpp)
-target_link_libraries(hmd_tests PRIVATE hmd::optics hmd::sim hmd::calib Ceres::ceres GTest::gtest_main hmd_warnings)
+target_link_libraries(hmd_tests PRIVATE hmd::core hmd::optics hmd::sim hmd::calib Ceres::ceres GTest::gtest_main hmd_warnings)
 target_compile_definitions(hmd_tests PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(hmd_tests DISCOVERY_TIMEOUT 60)
 

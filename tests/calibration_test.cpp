@@ -19,7 +19,7 @@
 #include "hmd/sim/calibrated_scene.hpp"
 #include "hmd/sim/capture_set.hpp"
 #include "hmd/sim/point_cloud.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "hmd/sim/system_file.hpp"
 #include "test_support.hpp"
@@ -62,7 +62,7 @@ TEST(CameraCalibration, TheTemplatedProjectionIsTheCameraModel) {
   const optics::Pose camera_from_target =
       Eigen::Translation3d(4.0, -3.0, 70.0) *
       Eigen::AngleAxisd(std::sqrt(0.14), optics::Vec3(0.3, -0.2, 0.1).normalized());
-  sim::Rng rng(5, 0);
+  core::Rng rng(5, 0);
   for (int k = 0; k < 50; ++k) {
     const double p[3] = {40.0 * rng.uniform() - 20.0, 40.0 * rng.uniform() - 20.0, 0.0};
     double pixel[2];
@@ -294,7 +294,7 @@ TEST(LensProfile, NoisyScanWithHolesMeetsTheGoal) {
   const sim::Lens lens = perturbed_lens();
   std::vector<optics::Vec3> cloud = sim::scan_lens(lens, sim::LensScanOptions{});
   // 40 stray points 0.3–1 mm off the lens (reconstruction errors) must be left out.
-  sim::Rng rng(9, 0);
+  core::Rng rng(9, 0);
   for (int i = 0; i < 40; ++i)
     cloud.push_back(cloud[i * 97] + (0.3 + 0.7 * rng.uniform()) * lens.hmd_from_lens.linear().col(2));
   const calib::LensProfileFit fit = calib::fit_lens_profile(cloud);
@@ -315,7 +315,7 @@ TEST(LensProfile, NoisyScanWithHolesMeetsTheGoal) {
 }
 
 TEST(LensProfile, CloudsThatAreNotALensAreReported) {
-  sim::Rng rng(3, 0);
+  core::Rng rng(3, 0);
   std::vector<optics::Vec3> ball;
   for (int i = 0; i < 500; ++i) ball.emplace_back(rng.normal(), rng.normal(), rng.normal());
   EXPECT_NE(test::error_of([&] { calib::fit_lens_profile(ball); }).find("not disc-like"), std::string::npos);

@@ -12,8 +12,8 @@
 
 #include "hmd/calib/gaze_eval.hpp"
 #include "hmd/calib/gaze_lut_build.hpp"
-#include "hmd/optics/error.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/error.hpp"
+#include "hmd/core/random.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "test_support.hpp"
 
@@ -38,7 +38,7 @@ GazeLut grid_lut(int n) {
   lut.camera_px = {640, 480};
   lut.screen_px = {1280, 1600};
   lut.sampling = "test grid";
-  sim::Rng rng(7, 0);
+  core::Rng rng(7, 0);
   const double step = 240.0 / (n - 1);
   for (int y = 0; y < n; ++y)
     for (int x = 0; x < n; ++x) {
@@ -81,7 +81,7 @@ std::string with_crc(std::string bytes) {
 
 TEST(GazeLut, BarycentricInterpolationReproducesAnAffineMapExactly) {
   const GazeLutIndex index(grid_lut(12));
-  sim::Rng rng(3, 1);
+  core::Rng rng(3, 1);
   for (int k = 0; k < 2000; ++k) {
     const Eigen::Vector2d p(200.0 + 240.0 * rng.uniform(), 120.0 + 240.0 * rng.uniform());
     const GazeLutIndex::Result r = index.query(p);
@@ -253,7 +253,7 @@ TEST(GazeLutBuild, TheOnAxisEyeLooksAtTheDisplayCentre) {
 
 TEST(GazeLutBuild, DelaunayTrianglesAreCounterClockwiseWithEmptyCircumcircles) {
   std::vector<Eigen::Vector2d> points;
-  sim::Rng rng(11, 0);
+  core::Rng rng(11, 0);
   for (int i = 0; i < 300; ++i) points.emplace_back(640.0 * rng.uniform(), 480.0 * rng.uniform());
   const auto triangles = delaunay_triangles(points);
   ASSERT_GT(triangles.size(), 500u);  // 2n − 2 − hull vertices for n points in general position

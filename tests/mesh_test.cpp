@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/mesh.hpp"
 #include "hmd/sim/render_geometry.hpp"

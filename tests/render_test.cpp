@@ -12,12 +12,12 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/optics/interaction.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/iris_lighting.hpp"
 #include "hmd/sim/labels.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 #include "hmd/sim/renderer.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "hmd/sim/sensor.hpp"
@@ -249,7 +249,7 @@ TEST(IrisLighting, GridInterpolationIsCloseToTheExactSolveAndStraightShadowsAreN
   const RenderGeometry geometry(s);
   const IrisLighting iris(s, geometry);
   double grid_error = 0, straight_error = 0, total = 0;
-  Rng rng(5, 0);
+  core::Rng rng(5, 0);
   for (int k = 0; k < 200; ++k) {
     const double r =
         iris.inner_radius() + (iris.outer_radius() - iris.inner_radius()) * (0.05 + 0.9 * rng.uniform());

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/optics/specular_path.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/scene_file.hpp"

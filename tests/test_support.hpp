@@ -12,7 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "hmd/optics/ellipse.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 
 namespace hmd::test {
 

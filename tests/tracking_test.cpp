@@ -18,11 +18,11 @@
 #include "hmd/calib/pupil_eval.hpp"
 #include "hmd/calib/pupil_shape.hpp"
 #include "hmd/calib/stengel.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/lens_mask.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 #include "hmd/sim/render_job.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "test_support.hpp"
@@ -107,7 +107,7 @@ TEST(EllipseFit, KnownShapeFromAShortArcAndTheFitNearAShape) {
   // 3 px off.
   std::vector<Vec2> points;
   for (int k = 0; k < 20; ++k) points.push_back(truth.point_at(kPi * (0.4 + 0.4 * k / 19.0)));
-  sim::Rng rng(7, 1);
+  core::Rng rng(7, 1);
   while (points.size() < 60)
     if (const Vec2 p(200.0 * rng.uniform(), 160.0 * rng.uniform()); ellipse_distance(truth, p) > 3.0)
       points.push_back(p);

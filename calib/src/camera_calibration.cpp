@@ -10,7 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "camera_model.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "pose_parameters.hpp"
 
 namespace hmd::calib {

@@ -8,7 +8,7 @@
 #include <ceres/ceres.h>
 #include <Eigen/Eigenvalues>
 
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 
 namespace hmd::calib {
 namespace {
@@ -65,7 +65,7 @@ EllipseFit ransac(const std::vector<Vec2>& points, int sample_size, const Ransac
         "fewer than " + std::to_string(sample_size) + " points (" + std::to_string(points.size()) + ")";
     return best;
   }
-  sim::Rng rng(options.seed, points.size());
+  core::Rng rng(options.seed, points.size());
   std::vector<Vec2> sample(static_cast<size_t>(sample_size));
   int needed = options.iterations;
   for (int it = 0; it < std::min(needed, options.iterations); ++it) {

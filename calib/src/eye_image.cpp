@@ -6,7 +6,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/image_io.hpp"
 
 namespace hmd::calib {

@@ -11,10 +11,10 @@
 #include "hmd/calib/ellipse_fit.hpp"
 #include "hmd/calib/gaze_eval.hpp"
 #include "hmd/calib/glints.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/json_reader.hpp"
 #include "hmd/sim/labels.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 #include "hmd/sim/renderer.hpp"
 #include "newton2d.hpp"
 
@@ -418,7 +418,7 @@ GlintLut read_glint_lut(const std::string& path, std::optional<std::uint64_t> ex
 
 GlintLutCheck check_glint_lut(const sim::Scene& scene, const GlintLut& lut, int count, std::uint64_t seed) {
   GlintLutCheck out;
-  sim::Rng rng(seed, 0x676c696e74ull);  // key: "glint"
+  core::Rng rng(seed, 0x676c696e74ull);  // key: "glint"
   std::vector<double> errors;
   for (int i = 0; i < count; ++i) {
     const Vec3 offset(lut.grid.half_range_xy_mm * (2 * rng.uniform() - 1),

@@ -7,10 +7,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "hmd/calib/eye_image.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/output.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 
 namespace hmd::calib {
 namespace fs = std::filesystem;
@@ -45,7 +45,7 @@ void add_gaussian(cv::Mat& f, const Vec2& c, double sigma, double peak) {
 }  // namespace
 
 FramePerturbation draw_perturbation(std::uint64_t seed, std::uint64_t index, cv::Size size) {
-  sim::Rng rng(seed, index);
+  core::Rng rng(seed, index);
   const auto in = [&](double lo, double hi) { return lo + (hi - lo) * rng.uniform(); };
   FramePerturbation p;
   p.margin_fill = in(0.0, 0.6);
@@ -111,7 +111,7 @@ cv::Mat perturb_frame(const cv::Mat& frame, const cv::Mat& classes, const FrameP
     for (int x = 0; x < f.cols; ++x) {
       float& v = f.at<float>(y, x);
       const double level = std::pow(std::clamp(p.gain * v + p.offset, 0.0, 1.0), p.gamma);
-      sim::Rng rng(p.noise_seed, static_cast<std::uint64_t>(y) * static_cast<std::uint64_t>(f.cols) + x);
+      core::Rng rng(p.noise_seed, static_cast<std::uint64_t>(y) * static_cast<std::uint64_t>(f.cols) + x);
       const double sigma = p.noise_sigma * std::sqrt(1.0 + level);  // read noise and shot noise
       v = static_cast<float>(std::clamp(level + sigma * rng.normal(), 0.0, 1.0));
     }

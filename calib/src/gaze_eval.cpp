@@ -9,7 +9,7 @@
 
 #include "hmd/calib/eye_image.hpp"
 #include "hmd/calib/pupil.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/renderer.hpp"
 #include "newton2d.hpp"

@@ -1,6 +1,7 @@
 #include "hmd/calib/gaze_lut.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -10,7 +11,8 @@
 #include <sstream>
 #include <string_view>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
+#include "hmd/core/hash.hpp"
 
 namespace hmd::calib {
 namespace {
@@ -102,11 +104,10 @@ void check(const GazeLut& lut, const std::string& source) {
 std::uint64_t headset_file_hash(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot read the headset file");
-  std::uint64_t h = 14695981039346656037ull;
-  for (std::istreambuf_iterator<char> it(in), end; it != end; ++it) {
-    h ^= static_cast<std::uint8_t>(*it);
-    h *= 1099511628211ull;
-  }
+  std::uint64_t h = core::kFnv1aOffset;
+  std::array<char, 1 << 16> buffer;
+  while (in.read(buffer.data(), buffer.size()) || in.gcount() > 0)
+    h = core::fnv1a(std::string_view(buffer.data(), static_cast<size_t>(in.gcount())), h);
   return h;
 }
 

@@ -10,7 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "hmd/optics/chain.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "statistics.hpp"

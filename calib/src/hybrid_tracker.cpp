@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "hmd/calib/stengel.hpp"
+#include "hmd/core/check.hpp"
 #include "hybrid.hpp"
 #include "pupil_methods.hpp"
 
@@ -68,6 +69,7 @@ PupilResult track_hybrid(const cv::Mat& frame, const cv::Mat& mask, const Hybrid
     if (!best || fit.confidence > best->confidence) best = fit;
   };
   const auto finish = [&]() {
+    HMD_CHECK(best, "a result needs a fit");
     result.ellipse = best->ellipse;
     result.confidence = best->confidence;
     result.state = best->support >= 0.85 && !best->behind_lid ? EyeState::kVisible : EyeState::kPartiallyOccluded;

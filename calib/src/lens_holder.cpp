@@ -8,7 +8,7 @@
 #include <ceres/ceres.h>
 #include <opencv2/imgproc.hpp>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/optics/frames.hpp"
 #include "hmd/optics/interaction.hpp"
 #include "holder_model.hpp"

@@ -10,7 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "hmd/calib/ellipse_fit.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "image_sampling.hpp"
 
 namespace hmd::calib {

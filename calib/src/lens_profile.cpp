@@ -10,7 +10,7 @@
 #include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 
 namespace hmd::calib {
 namespace {

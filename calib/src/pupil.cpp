@@ -8,7 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "hmd/calib/eye_image.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "pupil_methods.hpp"
 
 namespace hmd::calib {

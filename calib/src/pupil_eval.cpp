@@ -9,11 +9,11 @@
 #include <map>
 #include <numbers>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/output.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 #include "hmd/sim/render_job.hpp"
 #include "hmd/sim/scene_file.hpp"
 
@@ -220,7 +220,7 @@ double visibility_bin_edge(int b) {
 std::vector<EvalFramePlan> plan_pupil_eval_set(int count, std::uint64_t seed) {
   std::vector<EvalFramePlan> plan;
   for (int i = 0; i < count; ++i) {
-    sim::Rng rng(seed, static_cast<std::uint64_t>(i));
+    core::Rng rng(seed, static_cast<std::uint64_t>(i));
     EvalFramePlan f;
     char id[32];
     std::snprintf(id, sizeof id, "frame_%04d", i);

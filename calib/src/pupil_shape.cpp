@@ -8,7 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "hmd/calib/gaze_lut_build.hpp"
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/scene.hpp"
 

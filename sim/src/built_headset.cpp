@@ -8,8 +8,8 @@
 
 #include <Eigen/Geometry>
 
-#include "hmd/optics/error.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/error.hpp"
+#include "hmd/core/random.hpp"
 #include "hmd/sim/scene_file.hpp"
 
 namespace hmd::sim {
@@ -39,7 +39,7 @@ class Deviations {
   Deviations(std::uint64_t seed, const std::string& side, double limit)
       : seed_(seed), base_(side == "left" ? 0x6c65667400000000ull : 0x7269676874000000ull), limit_(limit) {}
   double next(double sigma) {
-    Rng rng(seed_, base_ + key_++);  // "left" / "right" + k: one stream per eye and deviation
+    core::Rng rng(seed_, base_ + key_++);  // "left" / "right" + k: one stream per eye and deviation
     if (sigma == 0.0) return 0.0;
     for (;;) {
       const double z = rng.normal();

@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <numbers>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/capture_set.hpp"
 #include "hmd/sim/json_reader.hpp"
 #include "hmd/sim/output.hpp"

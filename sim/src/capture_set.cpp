@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/json_reader.hpp"
 #include "hmd/sim/output.hpp"

@@ -9,10 +9,11 @@
 #include <map>
 #include <set>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
+#include "hmd/core/hash.hpp"
 #include "hmd/sim/json_reader.hpp"
 #include "hmd/sim/output.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 #include "hmd/sim/render_job.hpp"
 #include "hmd/sim/scene_file.hpp"
 
@@ -22,19 +23,13 @@ namespace {
 namespace fs = std::filesystem;
 constexpr int kMaxSamples = 10'000'000;
 
-/// FNV-1a of a name: the stream key of each drawn quantity, so adding one leaves the others.
-std::uint64_t fnv1a(const std::string& text) {
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  for (const unsigned char c : text) h = (h ^ c) * 0x100000001b3ull;
-  return h;
+/// The random stream of quantity `name` of sample `index`; the name's hash is the stream key, so
+/// adding a quantity leaves the others' streams.
+core::Rng stream(std::uint64_t seed, int index, const std::string& name) {
+  return core::Rng(seed ^ core::mix64(static_cast<std::uint64_t>(index)), core::fnv1a(name));
 }
 
-/// The random stream of quantity `name` of sample `index`.
-Rng stream(std::uint64_t seed, int index, const std::string& name) {
-  return Rng(seed ^ mix64(static_cast<std::uint64_t>(index)), fnv1a(name));
-}
-
-double draw(const Distribution& d, Rng& rng) {
+double draw(const Distribution& d, core::Rng& rng) {
   switch (d.kind) {
     case Distribution::Kind::fixed:
       return d.a;
@@ -308,7 +303,7 @@ DatasetSpec load_dataset_spec(const std::string& path) {
     if (!f.empty()) files += read_file(f);
   for (const ExtraMesh& m : headset_scene.meshes) files += read_file(m.file);
   char digest[20];
-  std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(fnv1a(files)));
+  std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(core::fnv1a(files)));
   spec.headset_digest = digest;
   for (const SampledField& f : spec.fields) {
     check_value(spec, doc, f, f.distribution.lowest(), "lowest");
@@ -334,13 +329,13 @@ SampleParameters sample_parameters(const DatasetSpec& spec, const std::optional<
   }
   std::optional<double> blink_openness;
   if (spec.blink_probability > 0.0) {
-    Rng rng = stream(spec.seed, index, "eyelids.blink");
+    core::Rng rng = stream(spec.seed, index, "eyelids.blink");
     const bool blink = rng.uniform() < spec.blink_probability;
     p.values["eyelids.blink"] = blink;
     if (blink) blink_openness = draw(spec.blink_openness, rng);
   }
   for (const SampledField& f : spec.fields) {
-    Rng rng = stream(spec.seed, index, f.name);
+    core::Rng rng = stream(spec.seed, index, f.name);
     double v = draw(f.distribution, rng);
     if (f.path == "eye.eyelid_openness" && blink_openness) v = *blink_openness;
     p.overrides.push_back(override_of(f.path, v));

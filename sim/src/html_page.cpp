@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cstdint>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/output.hpp"
 
 namespace hmd::sim {

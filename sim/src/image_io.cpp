@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/output.hpp"
 
 namespace hmd::sim {

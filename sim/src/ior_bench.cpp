@@ -4,7 +4,7 @@
 
 #include <tbb/parallel_for.h>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 
 namespace hmd::sim {
 

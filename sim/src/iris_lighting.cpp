@@ -8,7 +8,7 @@
 
 #include "hmd/optics/interaction.hpp"
 #include "hmd/optics/specular_path.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -164,7 +164,7 @@ double IrisLighting::irradiance_straight(const Vec3& x) const {
 
 double iris_pattern(double rho, double phi, double contrast, std::uint64_t seed) {
   if (contrast == 0.0) return 1.0;
-  Rng rng(seed, 0x1715);
+  core::Rng rng(seed, 0x1715);
   double fibres = 0.0;
   for (const int cycles : {29, 47, 71, 113}) {
     const double phase = 2.0 * std::numbers::pi * rng.uniform(), drift = 6.0 * (rng.uniform() - 0.5);

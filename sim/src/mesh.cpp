@@ -9,7 +9,7 @@
 #include <numbers>
 #include <sstream>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/output.hpp"
 
 namespace hmd::sim {

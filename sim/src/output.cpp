@@ -6,7 +6,7 @@
 #include <random>
 #include <sstream>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 
 namespace hmd::sim {
 

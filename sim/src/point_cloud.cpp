@@ -7,9 +7,9 @@
 #include <numbers>
 #include <sstream>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/output.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -199,7 +199,7 @@ std::vector<Vec3> scan_lens(const Lens& lens, const LensScanOptions& o) {
   if (const std::string why = o.validate(); !why.empty()) throw InputError("lens scan: " + why);
   const optics::System& sys = lens.optics;
   const int n_surfaces = static_cast<int>(sys.surfaces.size());
-  Rng holes_rng(o.seed, 0x401E5ull);
+  core::Rng holes_rng(o.seed, 0x401E5ull);
   // Hole centres: on a random surface at a random place of its aperture (lens frame x, y).
   std::vector<std::pair<int, optics::Vec2>> holes;
   for (int h = 0; h < o.holes; ++h) {
@@ -210,7 +210,7 @@ std::vector<Vec3> scan_lens(const Lens& lens, const LensScanOptions& o) {
   }
   std::vector<Vec3> out;
   for (int i = 0; i < o.points; ++i) {
-    Rng rng(o.seed, static_cast<std::uint64_t>(i));
+    core::Rng rng(o.seed, static_cast<std::uint64_t>(i));
     const int s = i % n_surfaces;
     const optics::Surface& surf = sys.surfaces[s].surface;
     const double ap = optics::aperture_outer_radius(surf.aperture);

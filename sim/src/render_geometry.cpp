@@ -7,7 +7,7 @@
 #include <numbers>
 #include <stdexcept>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 
 namespace hmd::sim {
 namespace {

@@ -4,7 +4,7 @@
 #include <filesystem>
 #include <numbers>
 
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/output.hpp"
 

@@ -9,7 +9,7 @@
 #include <numbers>
 
 #include "hmd/optics/interaction.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 #include "hmd/sim/surface_lighting.hpp"
 
 namespace hmd::sim {
@@ -168,7 +168,7 @@ class Tracer {
     return out;
   }
 
-  Rng& rng() { return rng_; }
+  core::Rng& rng() { return rng_; }
   RenderStats stats;
 
  private:
@@ -205,7 +205,7 @@ class Tracer {
   const IrisLighting& iris_;
   const SurfaceLighting& surfaces_;
   const RenderOptions& options_;
-  Rng rng_;
+  core::Rng rng_;
   Branch stack_[kStack];
   int top_ = 0;
   bool fine_ = false;  ///< the branch being expanded went through the pupil
@@ -282,7 +282,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
         double sum = 0.0;
         for (int s = 0; s < options.spp; ++s) {
           Tracer tracer(scene, geometry, *iris, *surfaces, options, pixel * kMaxSamples + s);
-          Rng& rng = tracer.rng();
+          core::Rng& rng = tracer.rng();
           double u = rng.uniform(), v = rng.uniform();
           if (!options.jitter || options.spp == 1) u = v = 0.5;  // one sample: the pixel centre
           if (stratified) {

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -13,7 +13,7 @@ constexpr double kPlanck = 6.62607015e-34;   // J s
 constexpr double kLightSpeed = 299792458.0;  // m/s
 constexpr std::uint64_t kSensorStream = 0x5E45'0000'0000'0000ull;
 
-double poisson(Rng& rng, double mean) {
+double poisson(core::Rng& rng, double mean) {
   if (mean <= 0.0) return 0.0;
   if (mean >= 30.0) return std::max(0.0, std::round(mean + std::sqrt(mean) * rng.normal()));
   // Inversion by sequential search.
@@ -59,7 +59,7 @@ SensorImage expose(const Scene& scene, const std::vector<float>& radiance, std::
       }
       const double mean = scale * falloff * radiance[i];
       out.mean_electrons[i] = mean;
-      Rng rng(seed, kSensorStream + i);
+      core::Rng rng(seed, kSensorStream + i);
       double e = s.shot_noise ? poisson(rng, mean) : mean;
       e = std::min(e, s.full_well_e);
       if (s.read_noise_e > 0.0) e += s.read_noise_e * rng.normal();

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "hmd/sim/random.hpp"
+#include "hmd/core/random.hpp"
 
 namespace hmd::sim {
 
@@ -31,7 +31,7 @@ double direct_irradiance(const Scene& scene, const RenderGeometry& geometry, con
     if (cos_s > 0.0 && intensity > 0.0) {
       ++shadow_rays;
       if (geometry.occluded(hit.point, hit.primitive, light.position, light.primitive))
-        cut ^= mix64(2 * i);
+        cut ^= core::mix64(2 * i);
       else
         e += intensity * cos_s / d2;
     }
@@ -49,14 +49,14 @@ double direct_irradiance(const Scene& scene, const RenderGeometry& geometry, con
     const double intensity2 = light.profile.intensity((m - light.position).normalized().dot(light.axis));
     if (intensity2 <= 0.0) continue;
     if (!optics::inside_aperture(face.aperture, m_local.x(), m_local.y())) {
-      cut ^= mix64(2 * i + 1);
+      cut ^= core::mix64(2 * i + 1);
       continue;
     }
     const double r = mirror.coating->reflectance(scene.wavelength_nm, std::acos(std::min(1.0, cos_m)));
     shadow_rays += 2;
     if (geometry.occluded(hit.point, hit.primitive, m, geometry.mirror_front()) ||
         geometry.occluded(m, geometry.mirror_front(), light.position, light.primitive)) {
-      cut ^= mix64(2 * i + 1);
+      cut ^= core::mix64(2 * i + 1);
       continue;
     }
     e += intensity2 * r * cos_s2 / d2m;

@@ -5,8 +5,8 @@
 
 #include <tbb/parallel_for.h>
 
-#include "hmd/optics/error.hpp"
-#include "hmd/sim/random.hpp"
+#include "hmd/core/error.hpp"
+#include "hmd/core/random.hpp"
 
 namespace hmd::sim {
 
@@ -111,7 +111,7 @@ std::vector<Pose> calibration_views(const optics::Camera& camera, const PlanarTa
   constexpr double kDeg = std::numbers::pi / 180.0;
   std::vector<Pose> views;
   for (int v = 0; v < count; ++v) {
-    Rng rng(seed, 0x7A26E7ull * 1000003ull + static_cast<std::uint64_t>(v));
+    core::Rng rng(seed, 0x7A26E7ull * 1000003ull + static_cast<std::uint64_t>(v));
     for (int attempt = 0;; ++attempt) {
       if (attempt == 10000)
         throw InputError("the calibration target cannot be placed wholly inside the camera's view");

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <numbers>
 
-namespace hmd::sim {
+namespace hmd::core {
 
 /// SplitMix64's finaliser (Steele, Lea & Flood 2014): a bijective 64-bit mix.
 inline std::uint64_t mix64(std::uint64_t x) {
@@ -32,4 +32,4 @@ class Rng {
   std::uint64_t state_;
 };
 
-}  // namespace hmd::sim
+}  // namespace hmd::core

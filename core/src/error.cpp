@@ -1,4 +1,4 @@
-#include "hmd/optics/error.hpp"
+#include "hmd/core/error.hpp"
 
 namespace hmd {
 namespace {

@@ -1,0 +1,79 @@
+// hmd::core: the hash against published test vectors, the progress reporter's lines in each mode,
+// and checked assertions.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <string>
+
+#include "hmd/core/check.hpp"
+#include "hmd/core/hash.hpp"
+#include "hmd/core/progress.hpp"
+
+namespace hmd::core {
+namespace {
+
+TEST(Hash, Fnv1aMatchesThePublishedVectors) {
+  // The FNV-1a 64-bit test vectors of Fowler, Noll and Vo.
+  EXPECT_EQ(fnv1a(""), 0xcbf29ce484222325ull);
+  EXPECT_EQ(fnv1a("a"), 0xaf63dc4c8601ec8cull);
+  EXPECT_EQ(fnv1a("foobar"), 0x85944171f73967e8ull);
+  // A stream hashed in pieces is the whole's hash.
+  EXPECT_EQ(fnv1a("bar", fnv1a("foo")), fnv1a("foobar"));
+  static_assert(fnv1a("a") == 0xaf63dc4c8601ec8cull);  // usable at compile time
+}
+
+TEST(Progress, TheLineHasTheCountTheRateAndTheEta) {
+  EXPECT_EQ(progress_line("rendering", "rows", 16, 480, 0.0), "rendering: 16/480 rows");
+  // 464 rows left at 2 a second: 232 s.
+  EXPECT_EQ(progress_line("rendering", "rows", 16, 480, 2.0), "rendering: 16/480 rows, 2.00 rows/s, ETA 3:52");
+  EXPECT_EQ(progress_line("eval gaze", "targets", 30, 30, 4.0), "eval gaze: 30/30 targets, 4.00 targets/s, ETA 0:00");
+}
+
+/// What a reporter in `mode` writes for `updates` of 10 items, in quick succession.
+std::string written(Progress::Mode mode, int updates) {
+  std::FILE* f = std::tmpfile();
+  {
+    Progress p("job", "items", mode, f);
+    for (int k = 1; k <= updates; ++k) p.update(k, 10);
+  }
+  std::rewind(f);
+  std::string out;
+  for (int c; (c = std::fgetc(f)) != EOF;) out += static_cast<char>(c);
+  std::fclose(f);
+  return out;
+}
+
+TEST(Progress, EachModeWritesWhatItShould) {
+  EXPECT_EQ(written(Progress::Mode::kQuiet, 10), "");
+  // A log gets a line every 10 s and one at the end: here only the end.
+  const std::string log = written(Progress::Mode::kLog, 10);
+  EXPECT_EQ(log.rfind("job: 10/10 items", 0), 0u) << log;
+  EXPECT_EQ(log.find('\r'), std::string::npos);
+  EXPECT_EQ(log.back(), '\n');
+  EXPECT_EQ(log.find('\n'), log.size() - 1);  // one line
+  EXPECT_EQ(written(Progress::Mode::kLog, 4), "");  // unfinished and under 10 s: nothing yet
+  // A terminal gets a live line redrawn in place, ended when the job ends, finished or not.
+  const std::string live = written(Progress::Mode::kTerminal, 4);
+  EXPECT_EQ(live.rfind("\rjob: 1/10 items", 0), 0u) << live;
+  EXPECT_EQ(live.back(), '\n');
+  const std::string done = written(Progress::Mode::kTerminal, 10);
+  EXPECT_NE(done.find("\rjob: 10/10 items"), std::string::npos) << done;
+  EXPECT_EQ(done.find('\n'), done.size() - 1);
+}
+
+TEST(Check, AFailedCheckNamesTheFileTheLineAndTheCondition) {
+  try {
+    HMD_CHECK(1 + 1 == 3, "arithmetic");
+    FAIL() << "no throw";
+  } catch (const CheckFailure& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("core_test.cpp:"), std::string::npos) << what;
+    EXPECT_NE(what.find(": check failed: 1 + 1 == 3 (arithmetic)"), std::string::npos) << what;
+  }
+  EXPECT_NO_THROW(HMD_CHECK(2 + 2 == 4, "arithmetic"));
+  Progress p("job", "items", Progress::Mode::kQuiet, stderr);
+  EXPECT_THROW(p.update(11, 10), CheckFailure);  // more done than there are
+}
+
+}  // namespace
+}  // namespace hmd::core
