@@ -28,6 +28,7 @@ target_compile_options(hmd_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow 
                                               -Wno-sign-conversion -Wno-restrict -Werror)
 
 add_subdirectory(core)
+add_subdirectory(gaze_lut)
 add_subdirectory(optics)
 add_subdirectory(sim)
 add_subdirectory(calib)

@@ -13,7 +13,7 @@
 #include "hmd/calib/eye_image.hpp"
 #include "hmd/calib/eye_position.hpp"
 #include "hmd/calib/gaze_eval.hpp"
-#include "hmd/calib/gaze_lut.hpp"
+#include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/calib/headset_pose.hpp"
 #include "hmd/calib/lens_holder.hpp"
 #include "hmd/calib/lens_ior.hpp"
@@ -795,7 +795,7 @@ struct EyeFlags {
 
 void run_calibrate_eye(const EyeFlags& f) {
   const sim::Scene headset = sim::load_scene_file(f.headset);
-  const calib::GlintLut lut = calib::read_glint_lut(f.glint_lut, calib::headset_file_hash(f.headset));
+  const calib::GlintLut lut = calib::read_glint_lut(f.glint_lut, gaze_lut::headset_file_hash(f.headset));
   const sim::CaptureManifest m = sim::read_capture_manifest(f.capture);
   if (m.step != "eye") throw InputError(m.file + ": /step: a " + m.step + " set, not an eye set");
   const std::string& image = m.images.back();
@@ -1027,7 +1027,7 @@ void run_calibrate_all(const AllFlags& f) {
     calib::GlintLutOptions grid;
     grid.render_spp = f.glint_render_spp;
     const calib::GlintLut lut =
-        calib::build_glint_lut(calibrated, calib::headset_file_hash(optics.output), grid);
+        calib::build_glint_lut(calibrated, gaze_lut::headset_file_hash(optics.output), grid);
     sim::write_file_atomically(at("glint_lut.json"), calib::encode_glint_lut(lut));
     std::printf("wrote %s: %zu eye positions\n", at("glint_lut.json").c_str(), lut.nodes.size());
     stage("6 eye");

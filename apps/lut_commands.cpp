@@ -8,7 +8,7 @@
 #include "cli_util.hpp"
 #include "hmd/calib/eye_position.hpp"
 #include "hmd/calib/gaze_eval.hpp"
-#include "hmd/calib/gaze_lut.hpp"
+#include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/core/progress.hpp"
@@ -37,10 +37,10 @@ void run_lut_build(const LutBuildFlags& f) {
   if (const std::string why = f.options.validate(); !why.empty()) throw InputError("lut build: " + why);
   const sim::Scene scene = load_headset(f.headset, f.overrides, f.eye);
   calib::LutBuildReport report;
-  const calib::GazeLut lut =
-      calib::build_gaze_lut(scene, calib::headset_file_hash(f.headset), f.options, &report);
-  sim::write_file_atomically(f.output, calib::encode_gaze_lut(lut));
-  if (!f.csv.empty()) sim::write_file_atomically(f.csv, calib::gaze_lut_csv(lut));
+  const gaze_lut::GazeLut lut =
+      calib::build_gaze_lut(scene, gaze_lut::headset_file_hash(f.headset), f.options, &report);
+  sim::write_file_atomically(f.output, gaze_lut::encode_gaze_lut(lut));
+  if (!f.csv.empty()) sim::write_file_atomically(f.csv, gaze_lut::gaze_lut_csv(lut));
   if (f.json) {
     print_json({{"output", f.output},
                 {"eye", scene.eye.side},
@@ -74,7 +74,7 @@ void run_glint(const GlintFlags& f) {
   const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);
   core::Progress progress("lut glint", "eye positions", f.quiet);
   const auto t0 = std::chrono::steady_clock::now();
-  const calib::GlintLut lut = calib::build_glint_lut(scene, calib::headset_file_hash(f.headset), f.options,
+  const calib::GlintLut lut = calib::build_glint_lut(scene, gaze_lut::headset_file_hash(f.headset), f.options,
                                                      [&](int done, int total) { progress.update(done, total); });
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   sim::write_file_atomically(f.output, calib::encode_glint_lut(lut));
@@ -112,9 +112,9 @@ struct QueryFlags {
 void run_query(const QueryFlags& f) {
   const Eigen::Vector2d p = parse_vec2(f.pupil, "--pupil-px");
   std::optional<std::uint64_t> hash;
-  if (!f.headset.empty()) hash = calib::headset_file_hash(f.headset);
-  const calib::GazeLutIndex index(calib::read_gaze_lut(f.lut, hash));
-  const calib::GazeLutIndex::Result r = index.query(p);
+  if (!f.headset.empty()) hash = gaze_lut::headset_file_hash(f.headset);
+  const gaze_lut::GazeLutIndex index(gaze_lut::read_gaze_lut(f.lut, hash));
+  const gaze_lut::GazeLutIndex::Result r = index.query(p);
   if (f.json) {
     print_json({{"pupil_px", {p.x(), p.y()}},
                 {"screen_px", {r.screen_px.x(), r.screen_px.y()}},
@@ -133,8 +133,8 @@ void run_lut_inspect(const LutInspectFlags& f) {
   if (f.check > 0 && f.headset.empty())
     throw InputError("--check: give --headset, the scene the table was built from");
   std::optional<std::uint64_t> hash;
-  if (!f.headset.empty()) hash = calib::headset_file_hash(f.headset);
-  const calib::GazeLutIndex index(calib::read_gaze_lut(f.lut, hash));
+  if (!f.headset.empty()) hash = gaze_lut::headset_file_hash(f.headset);
+  const gaze_lut::GazeLutIndex index(gaze_lut::read_gaze_lut(f.lut, hash));
   std::optional<calib::LutCheck> check;
   if (f.check > 0)
     check = calib::check_gaze_lut(sim::load_scene_file(f.headset, f.overrides), index, f.options, f.check);
@@ -170,8 +170,8 @@ nlohmann::json vec2(const Eigen::Vector2d& v) {
 }
 
 /// A table and the headset file it must have been built from.
-calib::GazeLutIndex read_lut_for(const std::string& lut, const std::string& headset) {
-  return calib::GazeLutIndex(calib::read_gaze_lut(lut, calib::headset_file_hash(headset)));
+gaze_lut::GazeLutIndex read_lut_for(const std::string& lut, const std::string& headset) {
+  return gaze_lut::GazeLutIndex(gaze_lut::read_gaze_lut(lut, gaze_lut::headset_file_hash(headset)));
 }
 
 nlohmann::json summary_json(const calib::GazeEvaluation& e) {
@@ -188,9 +188,9 @@ void run_eval_gaze(const GazeFlags& f) {
     throw InputError(
         "--baseline-lut and --baseline-headset go together: the second table and its headset file");
   const sim::Scene scene = sim::load_scene_file(f.headset, f.overrides);
-  const calib::GazeLutIndex lut = read_lut_for(f.lut, f.lut_headset.empty() ? f.headset : f.lut_headset);
-  std::vector<const calib::GazeLutIndex*> tables = {&lut};
-  std::optional<calib::GazeLutIndex> baseline;
+  const gaze_lut::GazeLutIndex lut = read_lut_for(f.lut, f.lut_headset.empty() ? f.headset : f.lut_headset);
+  std::vector<const gaze_lut::GazeLutIndex*> tables = {&lut};
+  std::optional<gaze_lut::GazeLutIndex> baseline;
   if (!f.baseline_lut.empty())
     tables.push_back(&baseline.emplace(read_lut_for(f.baseline_lut, f.baseline_headset)));
   core::Progress progress("eval gaze", "targets", f.quiet);

@@ -6,15 +6,15 @@
 
 #include <vector>
 
-#include "hmd/calib/gaze_lut.hpp"
+#include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/core/random.hpp"
 #include "hmd/sim/scene_file.hpp"
 
 namespace {
 
-hmd::calib::GazeLut grid(int n) {
-  hmd::calib::GazeLut lut;
+hmd::gaze_lut::GazeLut grid(int n) {
+  hmd::gaze_lut::GazeLut lut;
   lut.wavelength_nm = 850.0;
   lut.camera_px = {640, 480};
   lut.screen_px = {1280, 1600};
@@ -35,7 +35,7 @@ hmd::calib::GazeLut grid(int n) {
 }
 
 void BM_LutQuery(benchmark::State& state) {
-  const hmd::calib::GazeLutIndex index(grid(36));
+  const hmd::gaze_lut::GazeLutIndex index(grid(36));
   const bool outside = state.range(0) != 0;
   std::vector<Eigen::Vector2d> points;
   hmd::core::Rng rng(9, 0);

@@ -1,6 +1,6 @@
 # hmd::calib: image features (pupil, glints, lens mask, ellipse fits), the pupil trackers and their
-# evaluation, the calibration steps (Ceres, NLopt) and the LUTs. OpenCV supplies filters, morphology, inpainting,
-# contours and hulls; the algorithms' logic is ours.
+# evaluation, the calibration steps (Ceres, NLopt) and the LUT builders (the reader is hmd::gaze_lut).
+# OpenCV supplies filters, morphology, inpainting, contours and hulls; the algorithms' logic is ours.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d)
 find_package(Ceres 2 REQUIRED)
 find_package(NLopt REQUIRED CONFIG)
@@ -17,7 +17,6 @@ add_library(hmd_calib
   src/eye_image.cpp
   src/eye_position.cpp
   src/frame_perturbation.cpp
-  src/gaze_lut.cpp
   src/gaze_eval.cpp
   src/gaze_lut_build.cpp
   src/glints.cpp
@@ -39,5 +38,5 @@ add_library(hmd_calib
 add_library(hmd::calib ALIAS hmd_calib)
 target_include_directories(hmd_calib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(hmd_calib SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(hmd_calib PUBLIC hmd::sim opencv_core opencv_imgproc
+target_link_libraries(hmd_calib PUBLIC hmd::sim hmd::gaze_lut opencv_core opencv_imgproc
                                 PRIVATE opencv_calib3d Ceres::ceres ${HMD_NLOPT} TBB::tbb hmd_warnings)

@@ -17,7 +17,7 @@ add_executable(hmd_tests
   mesh_test.cpp
   tracking_test.cpp
   hybrid_test.cpp
-  gaze_lut_test.cpp
+  gaze_lut_build_test.cpp
   calibration_test.cpp
   eye_position_test.cpp
   pipeline_test.cpp
@@ -25,6 +25,12 @@ add_executable(hmd_tests
 target_link_libraries(hmd_tests PRIVATE hmd::core hmd::optics hmd::sim hmd::calib Ceres::ceres GTest::gtest_main hmd_warnings)
 target_compile_definitions(hmd_tests PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(hmd_tests DISCOVERY_TIMEOUT 60)
+
+# The embeddable gaze-LUT reader linked alone, as a tracker links it (std, Eigen, hmd::core).
+add_executable(hmd_gaze_lut_tests gaze_lut_test.cpp)
+target_link_libraries(hmd_gaze_lut_tests PRIVATE hmd::gaze_lut GTest::gtest_main hmd_warnings)
+target_compile_definitions(hmd_gaze_lut_tests PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(hmd_gaze_lut_tests)
 
 # The CLI as a user drives it: exit codes, --json documents, one-line errors.
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})

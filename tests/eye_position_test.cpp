@@ -10,7 +10,7 @@
 #include "hmd/calib/eye_image.hpp"
 #include "hmd/calib/eye_position.hpp"
 #include "hmd/calib/gaze_eval.hpp"
-#include "hmd/calib/gaze_lut.hpp"
+#include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "test_support.hpp"
 

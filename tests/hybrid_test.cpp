@@ -15,6 +15,7 @@
 #include "hmd/calib/pupil_eval.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/output.hpp"
+#include "test_ellipse.hpp"
 #include "test_support.hpp"
 
 namespace hmd::calib {

@@ -25,6 +25,7 @@
 #include "hmd/core/random.hpp"
 #include "hmd/sim/render_job.hpp"
 #include "hmd/sim/scene_file.hpp"
+#include "test_ellipse.hpp"
 #include "test_support.hpp"
 
 namespace hmd::calib {

@@ -235,7 +235,7 @@ Eigen::Matrix2d display_from_image_step(const sim::Scene& model, const LutBuildO
   const sim::Scene optics = without_eyelids(model);
   Eigen::Matrix2d pupil, screen;
   for (int k = 0; k < 2; ++k) {
-    std::optional<GazeLutSample> s[2];
+    std::optional<gaze_lut::GazeLutSample> s[2];
     for (int side = 0; side < 2; ++side) {
       const double d = side == 0 ? 0.5 : -0.5;
       std::string why;

@@ -23,9 +23,9 @@ constexpr double kDeg = 180.0 / std::numbers::pi;
 /// Display targets: the smallest k × k grid over the bounding box of the table's screen points
 /// (clipped to the panel, 5 % in from each side) with at least `count` points inside the hull of
 /// those screen points; all of its points inside the hull.
-std::vector<Eigen::Vector2d> target_grid(const GazeLut& lut, int count) {
+std::vector<Eigen::Vector2d> target_grid(const gaze_lut::GazeLut& lut, int count) {
   std::vector<cv::Point2f> screen;
-  for (const GazeLutSample& s : lut.samples)
+  for (const gaze_lut::GazeLutSample& s : lut.samples)
     screen.emplace_back(static_cast<float>(s.screen_px.x()), static_cast<float>(s.screen_px.y()));
   std::vector<cv::Point2f> hull;
   cv::convexHull(screen, hull);
@@ -100,7 +100,7 @@ std::string GazeEvalOptions::validate() const {
 }
 
 std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
-                                          const std::vector<const GazeLutIndex*>& luts,
+                                          const std::vector<const gaze_lut::GazeLutIndex*>& luts,
                                           const GazeEvalOptions& options,
                                           const std::function<void(int, int)>& progress) {
   if (const std::string why = options.validate(); !why.empty()) throw InputError("eval gaze: " + why);
@@ -132,7 +132,7 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
       t.state = to_string(tracked.state);
       if (tracked.ellipse) {
         t.pupil_px = tracked.ellipse->center;
-        const GazeLutIndex::Result q = luts[l]->query(*t.pupil_px);
+        const gaze_lut::GazeLutIndex::Result q = luts[l]->query(*t.pupil_px);
         t.screen_px = q.screen_px;
         t.inside = q.inside;
         t.screen_error_px = (q.screen_px - grid[i]).norm();
@@ -158,9 +158,9 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
   return out;
 }
 
-GazeEvaluation evaluate_gaze(const sim::Scene& scene, const GazeLutIndex& lut, const GazeEvalOptions& options,
+GazeEvaluation evaluate_gaze(const sim::Scene& scene, const gaze_lut::GazeLutIndex& lut, const GazeEvalOptions& options,
                              const std::function<void(int, int)>& progress) {
-  return evaluate_gaze(scene, std::vector<const GazeLutIndex*>{&lut}, options, progress).front();
+  return evaluate_gaze(scene, std::vector<const gaze_lut::GazeLutIndex*>{&lut}, options, progress).front();
 }
 
 cv::Mat draw_gaze_errors(const GazeEvaluation& e, int width_px, int height_px) {

@@ -46,7 +46,7 @@ Rotation lut_rotation(int i, int n, double max_eccentricity_deg, double phase) {
   return {r * std::cos(a), r * std::sin(a)};
 }
 
-std::optional<GazeLutSample> trace_gaze_sample(const sim::Scene& scene, const LutBuildOptions& options,
+std::optional<gaze_lut::GazeLutSample> trace_gaze_sample(const sim::Scene& scene, const LutBuildOptions& options,
                                                std::string& why) {
   sim::LabelOptions lo;
   lo.pupil_points = options.pupil_points;
@@ -82,7 +82,7 @@ std::optional<GazeLutSample> trace_gaze_sample(const sim::Scene& scene, const Lu
   const sim::Display& s = scene.display;
   const Eigen::Vector2d screen((on_panel.x() / s.width + 0.5) * s.width_px - 0.5,
                                (0.5 - on_panel.y() / s.height) * s.height_px - 0.5);
-  return GazeLutSample{labels.pupil_ellipse->center, screen, labels.visual_axis};
+  return gaze_lut::GazeLutSample{labels.pupil_ellipse->center, screen, labels.visual_axis};
 }
 
 std::vector<std::array<std::uint32_t, 3>> delaunay_triangles(const std::vector<Eigen::Vector2d>& points) {
@@ -134,21 +134,21 @@ std::vector<std::array<std::uint32_t, 3>> delaunay_triangles(const std::vector<E
   return triangles;
 }
 
-GazeLut build_gaze_lut(const sim::Scene& scene, std::uint64_t headset_hash, const LutBuildOptions& options,
+gaze_lut::GazeLut build_gaze_lut(const sim::Scene& scene, std::uint64_t headset_hash, const LutBuildOptions& options,
                        LutBuildReport* report) {
   if (const std::string why = options.validate(); !why.empty()) throw InputError("lut build: " + why);
   const auto t0 = std::chrono::steady_clock::now();
   const int n = options.samples;
   const sim::Scene optics = without_eyelids(scene);
-  std::vector<std::optional<GazeLutSample>> traced(static_cast<std::size_t>(n));
+  std::vector<std::optional<gaze_lut::GazeLutSample>> traced(static_cast<std::size_t>(n));
   std::vector<std::string> why(static_cast<std::size_t>(n));
   tbb::parallel_for(0, n, [&](int i) {
     traced[static_cast<std::size_t>(i)] =
         trace_gaze_sample(posed(optics, lut_rotation(i, n, options.max_eccentricity_deg)), options,
                           why[static_cast<std::size_t>(i)]);
   });
-  GazeLut lut;
-  lut.eye = scene.eye.side == "left" ? LutEye::kLeft : LutEye::kRight;
+  gaze_lut::GazeLut lut;
+  lut.eye = scene.eye.side == "left" ? gaze_lut::LutEye::kLeft : gaze_lut::LutEye::kRight;
   lut.headset_hash = headset_hash;
   lut.wavelength_nm = scene.wavelength_nm;
   lut.camera_px = {static_cast<std::uint32_t>(scene.camera.intrinsics.width),
@@ -179,14 +179,14 @@ GazeLut build_gaze_lut(const sim::Scene& scene, std::uint64_t headset_hash, cons
                      " rotations give a pupil and a display point" +
                      (local.dropped.empty() ? std::string() : "; e.g. " + local.dropped.front()));
   std::vector<Eigen::Vector2d> centres;
-  for (const GazeLutSample& s : lut.samples) centres.push_back(s.pupil_px);
+  for (const gaze_lut::GazeLutSample& s : lut.samples) centres.push_back(s.pupil_px);
   lut.triangles = delaunay_triangles(centres);
   local.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (report) *report = local;
   return lut;
 }
 
-LutCheck check_gaze_lut(const sim::Scene& scene, const GazeLutIndex& lut, const LutBuildOptions& options,
+LutCheck check_gaze_lut(const sim::Scene& scene, const gaze_lut::GazeLutIndex& lut, const LutBuildOptions& options,
                         int count) {
   if (const std::string why = options.validate(); !why.empty()) throw InputError("lut check: " + why);
   if (count < 1) throw InputError("lut check: the number of held-out rotations must be at least 1");
@@ -195,9 +195,9 @@ LutCheck check_gaze_lut(const sim::Scene& scene, const GazeLutIndex& lut, const 
   tbb::parallel_for(0, count, [&](int i) {
     const Rotation r = lut_rotation(i, count, options.max_eccentricity_deg, 1.0);
     std::string why;
-    const std::optional<GazeLutSample> truth = trace_gaze_sample(posed(optics, r), options, why);
+    const std::optional<gaze_lut::GazeLutSample> truth = trace_gaze_sample(posed(optics, r), options, why);
     if (!truth) return;
-    const GazeLutIndex::Result q = lut.query(truth->pupil_px);
+    const gaze_lut::GazeLutIndex::Result q = lut.query(truth->pupil_px);
     LutCheckPoint p;
     p.rotation = r;
     p.pupil_px = truth->pupil_px;
@@ -232,7 +232,7 @@ LutCheck check_gaze_lut(const sim::Scene& scene, const GazeLutIndex& lut, const 
   return c;
 }
 
-cv::Mat draw_gaze_lut(const GazeLut& lut, const LutCheck* check) {
+cv::Mat draw_gaze_lut(const gaze_lut::GazeLut& lut, const LutCheck* check) {
   cv::Mat rgb(static_cast<int>(lut.camera_px[1]), static_cast<int>(lut.camera_px[0]), CV_8UC3,
               cv::Scalar(0, 0, 0));
   constexpr int kShift = 4;  // sub-pixel drawing, 1/16 px
@@ -244,7 +244,7 @@ cv::Mat draw_gaze_lut(const GazeLut& lut, const LutCheck* check) {
       cv::line(rgb, fixed(lut.samples[t[static_cast<std::size_t>(k)]].pupil_px),
                fixed(lut.samples[t[static_cast<std::size_t>((k + 1) % 3)]].pupil_px), cv::Scalar(90, 90, 90),
                1, cv::LINE_AA, kShift);
-  for (const GazeLutSample& s : lut.samples)
+  for (const gaze_lut::GazeLutSample& s : lut.samples)
     cv::circle(rgb, fixed(s.pupil_px), 16, cv::Scalar(255, 255, 255), -1, cv::LINE_AA, kShift);
   if (check)
     for (const LutCheckPoint& p : check->points) {

@@ -108,7 +108,7 @@ struct GlintLutNode {
 };
 
 struct GlintLut {
-  std::uint64_t headset_hash = 0;  ///< headset_file_hash() of the headset it was built from
+  std::uint64_t headset_hash = 0;  ///< gaze_lut::headset_file_hash() of the headset it was built from
   Vec3 nominal_eye_center_mm = Vec3::Zero();
   GlintLutOptions grid;
   std::vector<GlintLutNode> nodes;   ///< the grid's nodes that have a characteristic gaze

@@ -10,7 +10,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "hmd/calib/gaze_lut.hpp"
+#include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/sim/scene.hpp"
 #include "hmd/sim/sensor.hpp"
@@ -68,12 +68,12 @@ struct GazeEvaluation {
 
 /// `progress(done, total)` after each frame. The frames are rendered from `scene`, the truth; the
 /// table may come from another headset file (a calibrated one, evaluated on the headset it models).
-GazeEvaluation evaluate_gaze(const sim::Scene& scene, const GazeLutIndex& lut, const GazeEvalOptions& options,
+GazeEvaluation evaluate_gaze(const sim::Scene& scene, const gaze_lut::GazeLutIndex& lut, const GazeEvalOptions& options,
                              const std::function<void(int, int)>& progress = {});
 /// Several tables on the same rendered and tracked frames (the targets from the first): e.g. the
 /// calibrated headset's table against the nominal one's.
 std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
-                                          const std::vector<const GazeLutIndex*>& luts,
+                                          const std::vector<const gaze_lut::GazeLutIndex*>& luts,
                                           const GazeEvalOptions& options,
                                           const std::function<void(int, int)>& progress = {});
 

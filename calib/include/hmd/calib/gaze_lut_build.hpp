@@ -10,7 +10,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "hmd/calib/gaze_lut.hpp"
+#include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/scene.hpp"
 
 namespace hmd::calib {
@@ -40,7 +40,7 @@ sim::Scene without_eyelids(const sim::Scene& scene);
 /// cannot be solved through the lens or the visual axis misses the lens or the display plane.
 /// The visual axis is the line through the anterior cornea's centre of curvature, which meets the
 /// (spherical) vertex region of the cornea normally and so leaves the eye unrefracted.
-std::optional<GazeLutSample> trace_gaze_sample(const sim::Scene& scene, const LutBuildOptions& options,
+std::optional<gaze_lut::GazeLutSample> trace_gaze_sample(const sim::Scene& scene, const LutBuildOptions& options,
                                                std::string& why);
 
 struct LutBuildReport {
@@ -51,7 +51,7 @@ struct LutBuildReport {
 
 /// The table for `scene` (its eye, yaw and pitch replaced by each rotation), triangulated.
 /// Throws InputError when fewer than 3 rotations give samples.
-GazeLut build_gaze_lut(const sim::Scene& scene, std::uint64_t headset_hash, const LutBuildOptions& options,
+gaze_lut::GazeLut build_gaze_lut(const sim::Scene& scene, std::uint64_t headset_hash, const LutBuildOptions& options,
                        LutBuildReport* report = nullptr);
 
 /// The table against rotations it was not built from: `count` held-out rotations on the same disc
@@ -71,13 +71,13 @@ struct LutCheck {
   double median_deg = 0.0, p95_deg = 0.0, max_deg = 0.0;  ///< view error over the inside points
   double median_px = 0.0, max_px = 0.0;                   ///< screen error over the inside points
 };
-LutCheck check_gaze_lut(const sim::Scene& scene, const GazeLutIndex& lut, const LutBuildOptions& options,
+LutCheck check_gaze_lut(const sim::Scene& scene, const gaze_lut::GazeLutIndex& lut, const LutBuildOptions& options,
                         int count);
 
 /// The table drawn in eye-camera space (like Stengel et al. Fig. 8k), as 8-bit RGB at the camera's
 /// size: triangles in grey, samples in white, and with `check` each held-out point coloured by its
 /// view error (green 0 → red at 0.2° and above; blue when outside the hull).
-cv::Mat draw_gaze_lut(const GazeLut& lut, const LutCheck* check = nullptr);
+cv::Mat draw_gaze_lut(const gaze_lut::GazeLut& lut, const LutCheck* check = nullptr);
 
 /// The Delaunay triangles (sample indices, counter-clockwise in the image) of points in the plane.
 std::vector<std::array<std::uint32_t, 3>> delaunay_triangles(const std::vector<Eigen::Vector2d>& points);

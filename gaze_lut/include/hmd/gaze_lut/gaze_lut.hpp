@@ -12,7 +12,7 @@
 
 #include <Eigen/Core>
 
-namespace hmd::calib {
+namespace hmd::gaze_lut {
 
 enum class LutEye : std::uint8_t { kLeft = 0, kRight = 1 };
 
@@ -75,4 +75,4 @@ class GazeLutIndex {
   std::vector<std::array<std::uint32_t, 2>> boundary_;  ///< edges that belong to one triangle only
 };
 
-}  // namespace hmd::calib
+}  // namespace hmd::gaze_lut

@@ -1,4 +1,4 @@
-#include "hmd/calib/gaze_lut.hpp"
+#include "hmd/gaze_lut/gaze_lut.hpp"
 
 #include <algorithm>
 #include <array>
@@ -14,7 +14,7 @@
 #include "hmd/core/error.hpp"
 #include "hmd/core/hash.hpp"
 
-namespace hmd::calib {
+namespace hmd::gaze_lut {
 namespace {
 
 constexpr char kMagic[8] = {'H', 'M', 'D', 'G', 'L', 'U', 'T', '\0'};
@@ -318,4 +318,4 @@ GazeLutIndex::Result GazeLutIndex::at_boundary(const Eigen::Vector2d& p) const {
   return r;
 }
 
-}  // namespace hmd::calib
+}  // namespace hmd::gaze_lut
