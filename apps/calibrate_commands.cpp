@@ -23,8 +23,8 @@
 #include "hmd/sim/calibrated_scene.hpp"
 #include "hmd/sim/capture_set.hpp"
 #include "hmd/sim/image_io.hpp"
-#include "hmd/sim/json_reader.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/json_reader.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/sim/point_cloud.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "hmd/sim/system_file.hpp"
@@ -60,7 +60,7 @@ struct TargetFlags {
     int columns = 0, rows = 0;
     char x = 0, extra = 0;
     if (std::sscanf(grid.c_str(), "%d%c%d%c", &columns, &x, &rows, &extra) != 3 || x != 'x')
-      throw InputError("--grid: expected COLUMNSxROWS such as 9x6, got " + sim::quoted(grid));
+      throw InputError("--grid: expected COLUMNSxROWS such as 9x6, got " + core::quoted(grid));
     if (pitch_mm < 0.0 || circle_radius_mm < 0.0)
       throw InputError("--pitch-mm/--circle-radius-mm: must be > 0");
     t.columns = columns;
@@ -311,7 +311,7 @@ void run_calibrate_lens_profile(const ProfileFlags& f) {
         {"axis_deg", std::acos(std::clamp(axis.dot(true_axis), -1.0, 1.0)) * 180.0 / std::numbers::pi}};
   }
   if (!f.output.empty()) {
-    sim::write_file_atomically(
+    core::write_file_atomically(
         f.output, calib::lens_system_json(fit, "lens fitted to " + fs::path(f.cloud).filename().string()));
     doc["output"] = f.output;
   }
@@ -320,7 +320,7 @@ void run_calibrate_lens_profile(const ProfileFlags& f) {
     // The system file as seen from the report's directory, so the pair can move together.
     doc["system_file"] =
         fs::relative(fs::absolute(f.output), fs::absolute(fs::path(f.report).parent_path())).generic_string();
-    sim::write_file_atomically(f.report, doc.dump(2) + "\n");
+    core::write_file_atomically(f.report, doc.dump(2) + "\n");
   }
   if (f.json) {
     print_json(doc);
@@ -407,7 +407,7 @@ void run_calibrate_camera_pose(const PoseFlags& f) {
                         {"frames_used", det.views.size()},
                         {"rejected", det.rejected}};
   if (!m.truth.is_null()) {
-    const sim::JsonDocument truth_doc = sim::JsonDocument::from_text(m.truth.dump(), m.file + " (truth)");
+    const core::JsonDocument truth_doc = core::JsonDocument::from_text(m.truth.dump(), m.file + " (truth)");
     const optics::Pose t = sim::read_pose(truth_doc, "/hmd_from_camera");
     doc["error_vs_truth"] = {{"position_mm", (p.translation() - t.translation()).norm()},
                              {"rotation_deg", angle_between_deg(p.linear(), t.linear())}};
@@ -450,7 +450,7 @@ void run_calibrate_mirror(const PoseFlags& f) {
                         {"frames_used", det.views.size()},
                         {"rejected", det.rejected}};
   if (!m.truth.is_null()) {
-    const sim::JsonDocument truth_doc = sim::JsonDocument::from_text(m.truth.dump(), m.file + " (truth)");
+    const core::JsonDocument truth_doc = core::JsonDocument::from_text(m.truth.dump(), m.file + " (truth)");
     const optics::Pose t = sim::read_pose(truth_doc, "/hmd_from_mirror");
     const optics::Vec3 n = t.linear().col(2);
     doc["error_vs_truth"] = {
@@ -576,7 +576,7 @@ void run_calibrate_ior(const IorFlags& f) {
 
 /// A pose at `pointer` of a step's output file, checking its format.
 optics::Pose pose_from(const std::string& path, const std::string& format, const std::string& pointer) {
-  const sim::JsonDocument doc = sim::JsonDocument::from_file(path);
+  const core::JsonDocument doc = core::JsonDocument::from_file(path);
   if (!doc.root().is_object() || doc.root().value("format", "") != format)
     doc.fail("/format", "expected \"" + format + "\"");
   if (!doc.root().contains(pointer.substr(1))) doc.fail(pointer, "missing");
@@ -687,7 +687,7 @@ void run_calibrate_lens_holder(const HolderFlags& f) {
       {"seconds", fit.seconds},
       {"frames", m.images.size()}};
   if (!m.truth.is_null()) {
-    const sim::JsonDocument truth_doc = sim::JsonDocument::from_text(m.truth.dump(), m.file + " (truth)");
+    const core::JsonDocument truth_doc = core::JsonDocument::from_text(m.truth.dump(), m.file + " (truth)");
     const calib::LensPlacement t =
         calib::LensPlacement::from_pose(sim::read_pose(truth_doc, "/hmd_from_lens"));
     doc["error_vs_truth"] = {
@@ -813,8 +813,8 @@ void run_calibrate_eye(const EyeFlags& f) {
                      " in the registered frame");
   const double miss = (g->glint_center_px - g->pupil_center_px).norm();
   if (miss > f.max_miss_px)
-    throw InputError(image + ": not registered: the glint ring's centre is " + sim::format_number(miss) +
-                     " px from the pupil centre (at most " + sim::format_number(f.max_miss_px) +
+    throw InputError(image + ": not registered: the glint ring's centre is " + core::format_number(miss) +
+                     " px from the pupil centre (at most " + core::format_number(f.max_miss_px) +
                      "; run the registration until it converges)");
   const calib::EyeLocation loc = calib::locate_eye(lut, *g, headset);
   if (!f.overlay.empty()) {
@@ -875,7 +875,7 @@ void run_calibrate_headset(const HeadsetFlags& f) {
   if (!f.mirror.empty()) c.hmd_from_mirror = pose_from(f.mirror, "hmdsim.mirror-pose/1", "/hmd_from_mirror");
   if (!f.lens_profile.empty()) {
     c.hmd_from_lens = pose_from(f.lens_profile, "hmdsim.lens-profile/1", "/hmd_from_lens");
-    const sim::JsonDocument doc = sim::JsonDocument::from_file(f.lens_profile);
+    const core::JsonDocument doc = core::JsonDocument::from_file(f.lens_profile);
     if (!doc.root().contains("system_file") || !doc.root()["system_file"].is_string())
       doc.fail("/system_file", "the report names no lens system file (run calibrate lens-profile with -o)");
     c.lens_system_file =
@@ -885,8 +885,8 @@ void run_calibrate_headset(const HeadsetFlags& f) {
   if (!f.lens_holder.empty())
     c.hmd_from_lens = pose_from(f.lens_holder, "hmdsim.lens-holder/1", "/hmd_from_lens");
   if (!f.eye.empty()) {
-    const sim::JsonDocument doc = sim::JsonDocument::from_file(f.eye);
-    sim::ObjectReader r(doc, "");
+    const core::JsonDocument doc = core::JsonDocument::from_file(f.eye);
+    core::ObjectReader r(doc, "");
     if (r.string("format") != "hmdsim.eye-position/1") r.fail("format", "expected \"hmdsim.eye-position/1\"");
     const std::vector<double> v = r.numbers("eye_center_mm");
     if (v.size() != 3) r.fail("eye_center_mm", "expected 3 numbers");
@@ -894,8 +894,8 @@ void run_calibrate_headset(const HeadsetFlags& f) {
   }
   if (f.ior.size() > 2) throw InputError("--ior: give one or two IOR files (two wavelengths)");
   for (const std::string& path : f.ior) {
-    const sim::JsonDocument doc = sim::JsonDocument::from_file(path);
-    sim::ObjectReader r(doc, "");
+    const core::JsonDocument doc = core::JsonDocument::from_file(path);
+    core::ObjectReader r(doc, "");
     if (r.string("format") != "hmdsim.lens-ior/1") r.fail("format", "expected \"hmdsim.lens-ior/1\"");
     c.lens_ior.emplace_back(r.number("wavelength_nm"), r.number("ior"));
   }
@@ -926,9 +926,9 @@ void run_capture_all(const AllCaptureFlags& f) {
   scan.options.seed = f.seed;
   run_capture_lens_scan(scan);
   for (const double wl : {scene.wavelength_nm, f.visible_nm}) {
-    stage("lens IOR at " + sim::format_number(wl) + " nm");
+    stage("lens IOR at " + core::format_number(wl) + " nm");
     IorCaptureFlags ior{
-        f.headset, (dir / ("ior-" + sim::format_number(wl))).string(), "20,35,50", f.overrides, wl, 60.0,
+        f.headset, (dir / ("ior-" + core::format_number(wl))).string(), "20,35,50", f.overrides, wl, 60.0,
         f.seed};
     run_capture_ior(ior);
   }
@@ -1028,7 +1028,7 @@ void run_calibrate_all(const AllFlags& f) {
     grid.render_spp = f.glint_render_spp;
     const calib::GlintLut lut =
         calib::build_glint_lut(calibrated, gaze_lut::headset_file_hash(optics.output), grid);
-    sim::write_file_atomically(at("glint_lut.json"), calib::encode_glint_lut(lut));
+    core::write_file_atomically(at("glint_lut.json"), calib::encode_glint_lut(lut));
     std::printf("wrote %s: %zu eye positions\n", at("glint_lut.json").c_str(), lut.nodes.size());
     stage("6 eye");
     EyeFlags eye;
@@ -1049,10 +1049,10 @@ void run_calibrate_all(const AllFlags& f) {
       {"mirror", headset.mirror},           {"lens_profile", headset.lens_profile},
       {"lens_holder", headset.lens_holder}, {"eye", headset.eye}};
   for (const auto& [key, file] : steps)
-    if (!file.empty()) report[key] = sim::JsonDocument::from_file(file).root();
+    if (!file.empty()) report[key] = core::JsonDocument::from_file(file).root();
   for (const std::string& file : headset.ior)
-    report["ior"].push_back(sim::JsonDocument::from_file(file).root());
-  sim::write_file_atomically(at("report.json"), report.dump(2) + "\n");
+    report["ior"].push_back(core::JsonDocument::from_file(file).root());
+  core::write_file_atomically(at("report.json"), report.dump(2) + "\n");
   std::printf("wrote %s\n", at("report.json").c_str());
 }
 

@@ -5,8 +5,8 @@
 #include <vector>
 
 #include "hmd/core/error.hpp"
-#include "hmd/sim/json_reader.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/json_reader.hpp"
+#include "hmd/core/output.hpp"
 
 namespace hmd::app {
 
@@ -15,7 +15,7 @@ namespace {
 /// `count` (any number when negative) finite comma-separated numbers; `expected` words the message.
 Eigen::VectorXd parse_numbers(const std::string& text, const std::string& flag, int count,
                               const std::string& expected) {
-  const auto bad = [&] { return InputError(flag + ": expected " + expected + ", got " + sim::quoted(text)); };
+  const auto bad = [&] { return InputError(flag + ": expected " + expected + ", got " + core::quoted(text)); };
   std::vector<std::string> parts(1);
   for (char c : text) {
     if (c == ',')
@@ -48,7 +48,7 @@ std::vector<double> parse_positive_list(const std::string& text, const std::stri
   const std::string expected = "positive comma-separated numbers";
   const Eigen::VectorXd v = parse_numbers(text, flag, -1, expected);
   if ((v.array() <= 0.0).any())
-    throw InputError(flag + ": expected " + expected + ", got " + sim::quoted(text));
+    throw InputError(flag + ": expected " + expected + ", got " + core::quoted(text));
   return std::vector<double>(v.data(), v.data() + v.size());
 }
 
@@ -70,7 +70,7 @@ void print_json(const nlohmann::json& doc) {
 }
 
 bool emit_document(const nlohmann::json& doc, const std::string& output, bool json) {
-  if (!output.empty()) sim::write_file_atomically(output, doc.dump(2) + "\n");
+  if (!output.empty()) core::write_file_atomically(output, doc.dump(2) + "\n");
   if (json) print_json(doc);
   return json;
 }

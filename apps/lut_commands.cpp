@@ -13,7 +13,7 @@
 #include "hmd/core/error.hpp"
 #include "hmd/core/progress.hpp"
 #include "hmd/sim/image_io.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/sim/scene_file.hpp"
 
 namespace hmd::app {
@@ -39,8 +39,8 @@ void run_lut_build(const LutBuildFlags& f) {
   calib::LutBuildReport report;
   const gaze_lut::GazeLut lut =
       calib::build_gaze_lut(scene, gaze_lut::headset_file_hash(f.headset), f.options, &report);
-  sim::write_file_atomically(f.output, gaze_lut::encode_gaze_lut(lut));
-  if (!f.csv.empty()) sim::write_file_atomically(f.csv, gaze_lut::gaze_lut_csv(lut));
+  core::write_file_atomically(f.output, gaze_lut::encode_gaze_lut(lut));
+  if (!f.csv.empty()) core::write_file_atomically(f.csv, gaze_lut::gaze_lut_csv(lut));
   if (f.json) {
     print_json({{"output", f.output},
                 {"eye", scene.eye.side},
@@ -77,7 +77,7 @@ void run_glint(const GlintFlags& f) {
   const calib::GlintLut lut = calib::build_glint_lut(scene, gaze_lut::headset_file_hash(f.headset), f.options,
                                                      [&](int done, int total) { progress.update(done, total); });
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  sim::write_file_atomically(f.output, calib::encode_glint_lut(lut));
+  core::write_file_atomically(f.output, calib::encode_glint_lut(lut));
   const calib::EyeLocation centre = calib::locate_eye(lut, lut.nodes[lut.nodes.size() / 2].features, scene);
   nlohmann::json doc = {{"output", f.output},
                         {"nodes", lut.nodes.size()},
@@ -219,7 +219,7 @@ void run_eval_gaze(const GazeFlags& f) {
   if (!f.output.empty()) {
     std::filesystem::create_directories(f.output);
     const std::string dir = f.output + "/";
-    sim::write_file_atomically(dir + "gaze_eval.json", doc.dump(2) + "\n");
+    core::write_file_atomically(dir + "gaze_eval.json", doc.dump(2) + "\n");
     const cv::Mat rgb = calib::draw_gaze_errors(e, static_cast<int>(lut.lut().screen_px[0]),
                                                 static_cast<int>(lut.lut().screen_px[1]));
     sim::write_png_rgb8(dir + "gaze_error.png", rgb.cols, rgb.rows, bytes_of(rgb));

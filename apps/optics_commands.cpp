@@ -41,7 +41,7 @@ void run_ior(const OpticsFlags& f) {
   if (!m) {
     std::string names;
     for (const auto& known : optics::material_catalogue()) names += (names.empty() ? "" : ", ") + known.name;
-    throw InputError("unknown material " + sim::quoted(f.material) + " (catalogue: " + names + ")");
+    throw InputError("unknown material " + core::quoted(f.material) + " (catalogue: " + names + ")");
   }
   const double w = *f.wavelength_nm;  // a required flag
   if (!std::isfinite(w) || !m->valid_at(w))

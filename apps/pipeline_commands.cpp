@@ -19,8 +19,8 @@
 #include "hmd/sim/built_headset.hpp"
 #include "hmd/sim/html_page.hpp"
 #include "hmd/sim/image_io.hpp"
-#include "hmd/sim/json_reader.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/json_reader.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/sim/render_job.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "lut_commands.hpp"
@@ -101,9 +101,9 @@ std::vector<std::pair<std::string, std::string>> render_samples(const std::strin
   std::vector<std::pair<std::string, std::string>> images;
   for (const SampleGaze& g : kSamples) {
     const sim::Scene scene =
-        sim::load_scene_file(truth, {"eye.yaw_deg=" + sim::format_number(g.yaw_deg),
-                                     "eye.pitch_deg=" + sim::format_number(g.pitch_deg),
-                                     "eye.eyelid_openness=" + sim::format_number(g.openness)});
+        sim::load_scene_file(truth, {"eye.yaw_deg=" + core::format_number(g.yaw_deg),
+                                     "eye.pitch_deg=" + core::format_number(g.pitch_deg),
+                                     "eye.eyelid_openness=" + core::format_number(g.openness)});
     sim::RenderJob job;
     job.output_dir = (dir / g.name).string();
     job.options.seed = seed;
@@ -141,7 +141,7 @@ void run_eye(EyeRun& eye, const PipelineFlags& f, const sim::HeadsetTolerances& 
   eye.truth = (truth_dir / "headset.json").string();
   sim::write_scene_file(built.scene, eye.nominal, eye.truth);
   eye.deviations = built.deviations;
-  sim::write_file_atomically((truth_dir / "deviations.json").string(),
+  core::write_file_atomically((truth_dir / "deviations.json").string(),
                              nlohmann::json({{"format", "hmdsim.built-headset/1"},
                                              {"nominal", eye.nominal},
                                              {"seed", f.seed},
@@ -190,7 +190,7 @@ void run_eye(EyeRun& eye, const PipelineFlags& f, const sim::HeadsetTolerances& 
   gaze.options.seed = f.seed;
   gaze.quiet = true;
   run_eval_gaze(gaze);
-  eye.gaze = sim::JsonDocument::from_file(gaze.output + "/gaze_eval.json").root();
+  eye.gaze = core::JsonDocument::from_file(gaze.output + "/gaze_eval.json").root();
 
   const sim::Scene truth = sim::load_scene_file(eye.truth);
   eye.compared = sim::compare_headsets(sim::load_scene_file(eye.nominal), truth,
@@ -302,7 +302,7 @@ void write_report(const std::vector<EyeRun>& eyes, const PipelineFlags& f, const
   rows.push_back({"total", fixed(stages.total_seconds(), 1)});
   page.table({"stage", "seconds"}, rows);
 
-  sim::write_file_atomically((out / "true_vs_recovered.csv").string(), compared_csv(eyes));
+  core::write_file_atomically((out / "true_vs_recovered.csv").string(), compared_csv(eyes));
   nlohmann::json summary = {{"format", "hmdsim.pipeline/1"},
                             {"seed", f.seed},
                             {"stages", stages.timings()},
@@ -325,8 +325,8 @@ void write_report(const std::vector<EyeRun>& eyes, const PipelineFlags& f, const
                                {"gaze_nominal_lut", gaze_line(e.gaze["baseline"]["summary"])},
                                {"true_vs_recovered", compared}};
   }
-  sim::write_file_atomically((out / "pipeline.json").string(), summary.dump(2) + "\n");
-  sim::write_file_atomically((out / "report.html").string(), page.html());
+  core::write_file_atomically((out / "pipeline.json").string(), summary.dump(2) + "\n");
+  core::write_file_atomically((out / "report.html").string(), page.html());
 }
 
 void run_pipeline(const PipelineFlags& f) {

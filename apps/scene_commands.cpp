@@ -6,7 +6,7 @@
 #include "cli_util.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/sim/labels.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/sim/render_geometry.hpp"
 #include "hmd/sim/scene_file.hpp"
 

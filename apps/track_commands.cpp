@@ -14,7 +14,7 @@
 #include "hmd/core/progress.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/lens_mask.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/sim/scene_file.hpp"
 
 namespace hmd::app {
@@ -38,7 +38,7 @@ struct TrackFlags {
 
 void run_track(TrackFlags f) {
   if (!f.list.empty()) {
-    std::istringstream in(sim::read_file(f.list));
+    std::istringstream in(core::read_file(f.list));
     for (std::string line; std::getline(in, line);)
       if (!line.empty() && line != "\r") f.images.push_back(line.back() == '\r' ? line.substr(0, line.size() - 1) : line);
   }
@@ -123,7 +123,7 @@ void run_track(TrackFlags f) {
     }
   }
   if (!f.output.empty()) {
-    sim::write_file_atomically(f.output, lines);
+    core::write_file_atomically(f.output, lines);
     std::fprintf(stderr, "tracked %zu frames (%s); wrote %s\n", f.images.size(), f.method.c_str(),
                  f.output.c_str());
   }

@@ -8,11 +8,9 @@ add_library(hmd_sim
   src/image_io.cpp
   src/ior_bench.cpp
   src/iris_lighting.cpp
-  src/json_reader.cpp
   src/labels.cpp
   src/lens_mask.cpp
   src/mesh.cpp
-  src/output.cpp
   src/point_cloud.cpp
   src/render_geometry.cpp
   src/render_job.cpp

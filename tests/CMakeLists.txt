@@ -32,6 +32,9 @@ target_link_libraries(hmd_gaze_lut_tests PRIVATE hmd::gaze_lut GTest::gtest_main
 target_compile_definitions(hmd_gaze_lut_tests PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(hmd_gaze_lut_tests)
 
+# The module layering: no upward include (README "Layout").
+add_test(NAME layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${PROJECT_SOURCE_DIR})
+
 # The CLI as a user drives it: exit codes, --json documents, one-line errors.
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})
 

@@ -14,7 +14,7 @@
 #include "hmd/calib/pupil.hpp"
 #include "hmd/calib/pupil_eval.hpp"
 #include "hmd/sim/image_io.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/output.hpp"
 #include "test_ellipse.hpp"
 #include "test_support.hpp"
 
@@ -191,7 +191,7 @@ std::string result(const std::string& image, const std::optional<Vec2>& c, doubl
 TEST(PupilEval, TableMetricsAgainstHandComputedValues) {
   const std::filesystem::path dir = test::private_temp_dir() + "table";
   std::filesystem::create_directories(dir);
-  sim::write_file_atomically((dir / "gt.csv").string(),
+  core::write_file_atomically((dir / "gt.csv").string(),
                              "image_path,cx,cy,major,minor,angle_deg,state\n"
                              "a.png,100,100,20,18,0,visible\n"
                              "b.png,50,60,,,,visible\n"
@@ -199,7 +199,7 @@ TEST(PupilEval, TableMetricsAgainstHandComputedValues) {
                              "d.png,,,,,,closed\n"
                              "e.png,10,10,20,18,0,visible\n");
   const std::string d = dir.string() + "/";
-  sim::write_file_atomically(d + "r.jsonl", result(d + "a.png", Vec2(103, 104), 0.9) +      // 5 px off
+  core::write_file_atomically(d + "r.jsonl", result(d + "a.png", Vec2(103, 104), 0.9) +      // 5 px off
                                                 result(d + "b.png", Vec2(50.6, 60.8), 0.9) +  // 1 px
                                                 result(d + "c.png", Vec2(70, 92), 0.3) +      // 12 px
                                                 result(d + "d.png", std::nullopt, 0.1));
@@ -230,9 +230,9 @@ TEST(PupilEval, TableMetricsAgainstHandComputedValues) {
 TEST(PupilEval, TableErrorsNameTheFileAndTheLine) {
   const std::string d = test::private_temp_dir() + "badtable/";
   std::filesystem::create_directories(d);
-  sim::write_file_atomically(d + "r.jsonl", result(d + "a.png", Vec2(1, 1), 0.9));
+  core::write_file_atomically(d + "r.jsonl", result(d + "a.png", Vec2(1, 1), 0.9));
   const auto error = [&](const std::string& table) {
-    sim::write_file_atomically(d + "gt.csv", table);
+    core::write_file_atomically(d + "gt.csv", table);
     return test::error_of([&] { evaluate_pupil_results_against_table(d + "r.jsonl", d + "gt.csv"); });
   };
   const std::string header = "image_path,cx,cy,major,minor,angle_deg\n";
@@ -284,14 +284,14 @@ TEST(Perturbation, ASetKeepsItsLabelsAndRefusesToOverwriteItself) {
   std::filesystem::create_directories(src + "frame_0000");
   sim::write_png8(src + "frame_0000/image.png", 8, 6, std::vector<std::uint8_t>(48, 100));
   sim::write_png8(src + "frame_0000/mask.png", 8, 6, std::vector<std::uint8_t>(48, 4));
-  sim::write_file_atomically(src + "frame_0000/labels.json", "{\"pupil\": {}}\n");
+  core::write_file_atomically(src + "frame_0000/labels.json", "{\"pupil\": {}}\n");
   perturb_eval_set(src, dst, 5);
-  EXPECT_EQ(sim::read_file(dst + "frame_0000/labels.json"), sim::read_file(src + "frame_0000/labels.json"));
-  EXPECT_EQ(sim::read_file(dst + "frame_0000/mask.png"), sim::read_file(src + "frame_0000/mask.png"));
-  const std::string first = sim::read_file(dst + "frame_0000/image.png");
+  EXPECT_EQ(core::read_file(dst + "frame_0000/labels.json"), core::read_file(src + "frame_0000/labels.json"));
+  EXPECT_EQ(core::read_file(dst + "frame_0000/mask.png"), core::read_file(src + "frame_0000/mask.png"));
+  const std::string first = core::read_file(dst + "frame_0000/image.png");
   perturb_eval_set(src, dst, 5);
-  EXPECT_EQ(sim::read_file(dst + "frame_0000/image.png"), first);  // the same seed, the same bytes
-  EXPECT_NE(nlohmann::json::parse(sim::read_file(dst + "perturbation.json"))["frames"][0]["gain"], nullptr);
+  EXPECT_EQ(core::read_file(dst + "frame_0000/image.png"), first);  // the same seed, the same bytes
+  EXPECT_NE(nlohmann::json::parse(core::read_file(dst + "perturbation.json"))["frames"][0]["gain"], nullptr);
   EXPECT_NE(test::error_of([&] { perturb_eval_set(src, src, 5); }).find("must not overwrite its source"),
             std::string::npos);
   EXPECT_NE(test::error_of([&] { perturb_eval_set(dst + "frame_0000", dst + "x", 5); }).find("no rendered frames"),

@@ -12,7 +12,7 @@
 #include "hmd/calib/gaze_eval.hpp"
 #include "hmd/calib/glints.hpp"
 #include "hmd/core/error.hpp"
-#include "hmd/sim/json_reader.hpp"
+#include "hmd/core/json_reader.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/core/random.hpp"
 #include "hmd/sim/renderer.hpp"
@@ -307,8 +307,8 @@ GlintLut build_glint_lut(const sim::Scene& scene, std::uint64_t headset_hash, co
                           -options.half_range_z_mm + k * options.step_z_mm);
         sim::Scene s = scene;
         s.eye.center_in_hmd += offset;
-        const std::string at = "offset " + sim::format_number(offset.x()) + ", " +
-                               sim::format_number(offset.y()) + ", " + sim::format_number(offset.z()) +
+        const std::string at = "offset " + core::format_number(offset.x()) + ", " +
+                               core::format_number(offset.y()) + ", " + core::format_number(offset.z()) +
                                " mm: ";
         const std::optional<CharacteristicGaze> g = characteristic_gaze(s);
         const std::optional<GlintFeatures> f = g ? node_features(s, *g, options.render_spp) : std::nullopt;
@@ -351,8 +351,8 @@ std::string encode_glint_lut(const GlintLut& lut) {
 }
 
 GlintLut read_glint_lut(const std::string& path, std::optional<std::uint64_t> expected_hash) {
-  const sim::JsonDocument doc = sim::JsonDocument::from_file(path);
-  sim::ObjectReader r(doc, "");
+  const core::JsonDocument doc = core::JsonDocument::from_file(path);
+  core::ObjectReader r(doc, "");
   if (r.string("format") != kGlintLutFormat)
     r.fail("format", std::string("expected \"") + kGlintLutFormat + "\"");
   if (r.string("units") != kGlintLutUnits)
@@ -367,7 +367,7 @@ GlintLut read_glint_lut(const std::string& path, std::optional<std::uint64_t> ex
     std::snprintf(want, sizeof want, "%016" PRIx64, *expected_hash);
     r.fail("headset_hash", "built for headset " + hash + ", not for this headset (" + want + ")");
   }
-  const auto vec = [&](sim::ObjectReader& o, const std::string& key, int n) {
+  const auto vec = [&](core::ObjectReader& o, const std::string& key, int n) {
     const std::vector<double> v = o.numbers(key);
     if (static_cast<int>(v.size()) != n) o.fail(key, "expected " + std::to_string(n) + " numbers");
     return v;
@@ -375,7 +375,7 @@ GlintLut read_glint_lut(const std::string& path, std::optional<std::uint64_t> ex
   const std::vector<double> c = vec(r, "nominal_eye_center_mm", 3);
   lut.nominal_eye_center_mm = Vec3(c[0], c[1], c[2]);
   r.value("grid");
-  sim::ObjectReader g(doc, r.child("grid"));
+  core::ObjectReader g(doc, r.child("grid"));
   lut.grid.half_range_xy_mm = g.number("half_range_xy_mm");
   lut.grid.half_range_z_mm = g.number("half_range_z_mm");
   lut.grid.step_xy_mm = g.number("step_xy_mm");
@@ -386,7 +386,7 @@ GlintLut read_glint_lut(const std::string& path, std::optional<std::uint64_t> ex
   const nlohmann::json& nodes = r.value("nodes");
   if (!nodes.is_array()) r.fail("nodes", "expected an array of nodes");
   for (size_t i = 0; i < nodes.size(); ++i) {
-    sim::ObjectReader n(doc, r.child("nodes") + "/" + std::to_string(i));
+    core::ObjectReader n(doc, r.child("nodes") + "/" + std::to_string(i));
     GlintLutNode node;
     const std::vector<double> o = vec(n, "offset_mm", 3), gc = vec(n, "glint_center_px", 2),
                               pc = vec(n, "pupil_center_px", 2);

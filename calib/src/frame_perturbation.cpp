@@ -9,7 +9,7 @@
 #include "hmd/calib/eye_image.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/sim/image_io.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/core/random.hpp"
 
 namespace hmd::calib {
@@ -156,16 +156,16 @@ void perturb_eval_set(const std::string& source_dir, const std::string& output_d
       bytes[k] = static_cast<std::uint8_t>(std::lround(255.0f * perturbed.at<float>(static_cast<int>(k))));
     sim::write_png8((out / "image.png").string(), frame.cols, frame.rows, bytes);
     for (const char* file : {"mask.png", "labels.json"})
-      sim::write_file_atomically((out / file).string(), sim::read_file((in / file).string()));
+      core::write_file_atomically((out / file).string(), core::read_file((in / file).string()));
     nlohmann::json entry = to_json(p);
     entry["id"] = ids[i];
     doc["frames"].push_back(entry);
     if (progress) progress(static_cast<int>(i) + 1, static_cast<int>(ids.size()));
   }
   if (fs::exists(fs::path(source_dir) / "lens_mask.png"))
-    sim::write_file_atomically((fs::path(output_dir) / "lens_mask.png").string(),
-                               sim::read_file((fs::path(source_dir) / "lens_mask.png").string()));
-  sim::write_file_atomically((fs::path(output_dir) / "perturbation.json").string(), doc.dump(1) + "\n");
+    core::write_file_atomically((fs::path(output_dir) / "lens_mask.png").string(),
+                               core::read_file((fs::path(source_dir) / "lens_mask.png").string()));
+  core::write_file_atomically((fs::path(output_dir) / "perturbation.json").string(), doc.dump(1) + "\n");
 }
 
 }  // namespace hmd::calib

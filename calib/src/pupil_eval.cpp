@@ -12,7 +12,7 @@
 #include "hmd/core/error.hpp"
 #include "hmd/sim/image_io.hpp"
 #include "hmd/sim/lens_mask.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/core/random.hpp"
 #include "hmd/sim/render_job.hpp"
 #include "hmd/sim/scene_file.hpp"
@@ -264,7 +264,7 @@ void generate_pupil_eval_set(const std::string& scene_file, const std::string& d
                         {"frames", nlohmann::json::array()}};
   for (const EvalFramePlan& f : plan)
     doc["frames"].push_back({{"id", f.id}, {"seed", f.seed}, {"set", f.overrides}});
-  sim::write_file_atomically((fs::path(dir) / "plan.json").string(), doc.dump(2) + "\n");
+  core::write_file_atomically((fs::path(dir) / "plan.json").string(), doc.dump(2) + "\n");
   for (size_t i = 0; i < plan.size(); ++i) {
     const fs::path frame_dir = fs::path(dir) / plan[i].id;
     if (!fs::exists(frame_dir / "labels.json")) {

@@ -73,8 +73,8 @@ std::string HeadsetTolerances::validate() const {
   return {};
 }
 
-HeadsetTolerances read_headset_tolerances(const JsonDocument& doc, const std::string& pointer) {
-  ObjectReader r(doc, pointer);
+HeadsetTolerances read_headset_tolerances(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
   HeadsetTolerances t;
   for (const auto& [key, member] : fields()) {
     t.*member = r.number_or(key, t.*member);
@@ -94,11 +94,11 @@ nlohmann::json to_json(const HeadsetTolerances& t) {
 }
 
 HeadsetTolerances load_headset_tolerances(const std::string& path) {
-  const JsonDocument doc = JsonDocument::from_file(path);
-  ObjectReader r(doc, "");
+  const core::JsonDocument doc = core::JsonDocument::from_file(path);
+  core::ObjectReader r(doc, "");
   if (const std::string format = r.string("format"); format != kTolerancesFormat)
     r.fail("format",
-           "unsupported format " + quoted(format) + " (this build reads " + quoted(kTolerancesFormat) + ")");
+           "unsupported format " + core::quoted(format) + " (this build reads " + core::quoted(kTolerancesFormat) + ")");
   r.value("tolerances");
   const HeadsetTolerances t = read_headset_tolerances(doc, r.child("tolerances"));
   r.finish();
@@ -110,7 +110,7 @@ HeadsetBuilder::HeadsetBuilder(const std::string& nominal_scene, const HeadsetTo
   if (const std::string why = tolerances.validate(); !why.empty())
     throw InputError("headset tolerances: " + why);
   const Scene nominal = load_scene_file(nominal_scene);  // validates the file and gives its defaults
-  document_ = JsonDocument::from_file(nominal_scene).root();
+  document_ = core::JsonDocument::from_file(nominal_scene).root();
   side_ = nominal.eye.side;
   hmd_from_camera_ = nominal.camera.hmd_from_camera;
   const Vec3 n = nominal.mirror.hmd_from_mirror.linear().col(2);
@@ -224,7 +224,7 @@ std::vector<ComparedValue> values_of(const Scene& s, const std::vector<double>& 
   add("lens yaw", "deg", std::atan2(-a.x(), -a.z()) / kDeg);
   add("lens pitch", "deg", std::asin(std::clamp(-a.y(), -1.0, 1.0)) / kDeg);
   for (const double nm : wavelengths)
-    add("lens IOR at " + format_number(nm) + " nm", "", s.lens.optics.surfaces.at(0).medium_after.index(nm));
+    add("lens IOR at " + core::format_number(nm) + " nm", "", s.lens.optics.surfaces.at(0).medium_after.index(nm));
   add_xyz("eye centre", s.eye.center_in_hmd);
   return v;
 }

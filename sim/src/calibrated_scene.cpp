@@ -6,8 +6,8 @@
 
 #include "hmd/core/error.hpp"
 #include "hmd/sim/capture_set.hpp"
-#include "hmd/sim/json_reader.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/json_reader.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/sim/scene_file.hpp"
 
 namespace hmd::sim {
@@ -33,7 +33,7 @@ nlohmann::json lens_medium_json(const std::vector<std::pair<double, double>>& io
 
 void write_calibrated_scene(const std::string& nominal, const HeadsetCalibration& c,
                             const std::string& output) {
-  nlohmann::json s = JsonDocument::from_file(nominal).root();
+  nlohmann::json s = core::JsonDocument::from_file(nominal).root();
   const fs::path from = fs::path(nominal).parent_path();
   std::vector<std::string> done;
   nlohmann::json& h = s["headset"];

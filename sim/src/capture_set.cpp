@@ -6,8 +6,8 @@
 
 #include "hmd/core/error.hpp"
 #include "hmd/sim/image_io.hpp"
-#include "hmd/sim/json_reader.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/json_reader.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/sim/renderer.hpp"
 #include "hmd/sim/sensor.hpp"
 #include "hmd/sim/system_file.hpp"
@@ -39,9 +39,9 @@ nlohmann::json pose_json(const Pose& pose) {
 namespace {
 
 /// The target (and for the placed steps its placement) of a manifest.
-void read_target(const JsonDocument& doc, ObjectReader& r, CaptureManifest& m) {
+void read_target(const core::JsonDocument& doc, core::ObjectReader& r, CaptureManifest& m) {
   r.value("target");
-  ObjectReader t(doc, r.child("target"));
+  core::ObjectReader t(doc, r.child("target"));
   const std::string pattern = t.string("pattern");
   if (pattern != "checkerboard" && pattern != "circles")
     t.fail("pattern", "expected \"checkerboard\" or \"circles\"");
@@ -65,8 +65,8 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   if (!fs::exists(file))
     throw InputError(file.string() +
                      ": no capture manifest (a capture set is a directory with capture.json)");
-  const JsonDocument doc = JsonDocument::from_file(file.string());
-  ObjectReader r(doc, "");
+  const core::JsonDocument doc = core::JsonDocument::from_file(file.string());
+  core::ObjectReader r(doc, "");
   if (r.string("format") != kCaptureFormat)
     r.fail("format", std::string("expected \"") + kCaptureFormat + "\"");
   CaptureManifest m;
@@ -88,7 +88,7 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   }
   if (m.step == "ior") {
     r.value("bench");
-    ObjectReader b(doc, r.child("bench"));
+    core::ObjectReader b(doc, r.child("bench"));
     m.wavelength_nm = b.number("wavelength_nm");
     m.camera_distance = b.number("camera_distance_mm");
     m.ring_radii = b.numbers("ring_radii_mm");
@@ -106,7 +106,7 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   }
   if (m.step == "camera-pose" || m.step == "mirror") {
     r.value("target_placement");
-    ObjectReader placement(doc, r.child("target_placement"));
+    core::ObjectReader placement(doc, r.child("target_placement"));
     const std::string frame = placement.string("frame");
     const std::string want = m.step == "mirror" ? "mirror" : "hmd";
     if (frame != want)
@@ -131,7 +131,7 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   return m;
 }
 
-Pose read_pose(const JsonDocument& doc, const std::string& pointer) {
+Pose read_pose(const core::JsonDocument& doc, const std::string& pointer) {
   const nlohmann::json& j = doc.root().at(nlohmann::json::json_pointer(pointer));
   const auto numbers = [&](const nlohmann::json& v, const std::string& key) {
     if (!v.is_array() || v.size() != 3) doc.fail(pointer + "/" + key, "expected 3 numbers");
@@ -158,8 +158,8 @@ Pose read_pose(const JsonDocument& doc, const std::string& pointer) {
 }
 
 optics::Camera read_camera_calibration(const std::string& path, Eigen::Matrix<double, 9, 9>* covariance) {
-  const JsonDocument doc = JsonDocument::from_file(path);
-  ObjectReader r(doc, "");
+  const core::JsonDocument doc = core::JsonDocument::from_file(path);
+  core::ObjectReader r(doc, "");
   if (r.string("format") != "hmdsim.camera-calibration/1")
     r.fail("format", "expected \"hmdsim.camera-calibration/1\" (the output of hmdsim calibrate camera -o)");
   const std::vector<double> res = r.numbers("resolution_px");
@@ -168,14 +168,14 @@ optics::Camera read_camera_calibration(const std::string& path, Eigen::Matrix<do
   c.width = static_cast<int>(res[0]);
   c.height = static_cast<int>(res[1]);
   r.value("intrinsics");
-  ObjectReader in(doc, r.child("intrinsics"));
+  core::ObjectReader in(doc, r.child("intrinsics"));
   c.fx = in.number("fx");
   c.fy = in.number("fy");
   c.cx = in.number("cx");
   c.cy = in.number("cy");
   in.finish();
   r.value("distortion");
-  ObjectReader d(doc, r.child("distortion"));
+  core::ObjectReader d(doc, r.child("distortion"));
   c.distortion = {d.number("k1"), d.number("k2"), d.number("k3"), d.number("p1"), d.number("p2")};
   d.finish();
   if (const std::string why = c.validate(); !why.empty()) r.fail("intrinsics", why);
@@ -188,8 +188,8 @@ optics::Camera read_camera_calibration(const std::string& path, Eigen::Matrix<do
 }
 
 std::pair<Pose, Eigen::Matrix<double, 6, 6>> read_camera_pose(const std::string& path) {
-  const JsonDocument doc = JsonDocument::from_file(path);
-  ObjectReader r(doc, "");
+  const core::JsonDocument doc = core::JsonDocument::from_file(path);
+  core::ObjectReader r(doc, "");
   if (r.string("format") != "hmdsim.camera-pose/1")
     r.fail("format", "expected \"hmdsim.camera-pose/1\" (the output of hmdsim calibrate camera-pose -o)");
   r.value("hmd_from_camera");
@@ -250,14 +250,14 @@ CaptureManifest write_camera_captures(const Scene& scene, const PlanarTarget& ta
   const nlohmann::json doc = {
       {"format", kCaptureFormat},      {"step", "camera"}, {"headset", scene.file}, {"seed", seed},
       {"target", target_json(target)}, {"images", names},  {"truth", m.truth}};
-  write_file_atomically(m.file, doc.dump(2) + "\n");
+  core::write_file_atomically(m.file, doc.dump(2) + "\n");
   return m;
 }
 
 CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget target, const std::string& step,
                                              int frames, std::uint64_t seed, const std::string& dir) {
   if (step != "camera-pose" && step != "mirror")
-    throw InputError("unknown placed-target step " + quoted(step));
+    throw InputError("unknown placed-target step " + core::quoted(step));
   if (frames < 1 || frames > 100) throw InputError("--frames: expected 1 to 100 frames");
   // The surface the target is fixed to, and the target's frame on it: x along the surface's x, z into
   // the surface (the camera sees the printed side from −z), so y = z × x.
@@ -291,7 +291,7 @@ CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget ta
       const std::optional<optics::Vec2> q = cam.project(camera_from_target * Vec3(px, py, 0.0));
       if (!q || !cam.contains(*q))
         throw InputError("capture " + step + ": the " + target.describe() + " at " +
-                         format_number(target.pitch) +
+                         core::format_number(target.pitch) +
                          " mm pitch does not fit in the camera's view (use a smaller --pitch-mm or --grid)");
     }
   make_directory(dir);
@@ -322,7 +322,7 @@ CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget ta
                               {"target_placement", placement},
                               {"images", names},
                               {"truth", m.truth}};
-  write_file_atomically(m.file, doc.dump(2) + "\n");
+  core::write_file_atomically(m.file, doc.dump(2) + "\n");
   return m;
 }
 
@@ -370,7 +370,7 @@ CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int s
                               {"exposure_ms", lit.camera.sensor.exposure_ms},
                               {"images", names},
                               {"truth", m.truth}};
-  write_file_atomically(m.file, doc.dump(2) + "\n");
+  core::write_file_atomically(m.file, doc.dump(2) + "\n");
   return m;
 }
 
@@ -398,7 +398,7 @@ CaptureManifest write_eye_captures(const Scene& scene, const std::vector<SensorI
                               {"headset", scene.file},    {"seed", seed},
                               {"images", names},          {"registration", registration},
                               {"converged", converged},   {"truth", truth}};
-  write_file_atomically(m.file, doc.dump(2) + "\n");
+  core::write_file_atomically(m.file, doc.dump(2) + "\n");
   return m;
 }
 
@@ -448,7 +448,7 @@ CaptureManifest write_ior_captures(const Scene& scene, double wavelength_nm,
                                 {"pattern_distances_mm", distances}}},
                               {"images", names},
                               {"truth", m.truth}};
-  write_file_atomically(m.file, doc.dump(2) + "\n");
+  core::write_file_atomically(m.file, doc.dump(2) + "\n");
   return m;
 }
 

@@ -11,8 +11,8 @@
 
 #include "hmd/core/error.hpp"
 #include "hmd/core/hash.hpp"
-#include "hmd/sim/json_reader.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/json_reader.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/core/random.hpp"
 #include "hmd/sim/render_job.hpp"
 #include "hmd/sim/scene_file.hpp"
@@ -49,15 +49,15 @@ const char* const kUsage =
     "low, "
     "\"max\": high}";
 
-Distribution read_distribution(const JsonDocument& doc, const std::string& pointer) {
+Distribution read_distribution(const core::JsonDocument& doc, const std::string& pointer) {
   const nlohmann::json& v = doc.root().at(nlohmann::json::json_pointer(pointer));
   Distribution d;
   if (v.is_number()) {
     d.a = d.b = v.get<double>();
     return d;
   }
-  if (!v.is_object()) doc.fail(pointer, std::string(kUsage) + ", found " + describe_type(v));
-  ObjectReader r(doc, pointer);
+  if (!v.is_object()) doc.fail(pointer, std::string(kUsage) + ", found " + core::describe_type(v));
+  core::ObjectReader r(doc, pointer);
   const bool uniform = r.has("uniform"), normal = r.has("normal");
   if (uniform == normal) doc.fail(pointer, kUsage);
   const char* key = uniform ? "uniform" : "normal";
@@ -129,12 +129,12 @@ std::string override_of(const std::string& path, double value) {
 }
 
 /// Loads the headset with one override; a scene error becomes an error of the SPEC field.
-void check_value(const DatasetSpec& spec, const JsonDocument& doc, const SampledField& f, double value,
+void check_value(const DatasetSpec& spec, const core::JsonDocument& doc, const SampledField& f, double value,
                  const char* which) {
   try {
     load_scene_file(spec.headset, {override_of(f.path, value)});
   } catch (const InputError& e) {
-    doc.fail(f.pointer, std::string("its ") + which + " value " + format_number(value) +
+    doc.fail(f.pointer, std::string("its ") + which + " value " + core::format_number(value) +
                             " is not a valid scene value: " + e.what());
   }
 }
@@ -174,7 +174,7 @@ std::string info_text(const DatasetSpec& spec) {
 
 /// A JSON file the dataset wrote; a damaged one (edited, truncated) is an InputError naming it.
 nlohmann::json read_json(const fs::path& path) {
-  const JsonDocument doc = JsonDocument::from_file(path.string());
+  const core::JsonDocument doc = core::JsonDocument::from_file(path.string());
   return doc.root();
 }
 
@@ -228,11 +228,11 @@ double Distribution::highest() const {
 }
 
 DatasetSpec load_dataset_spec(const std::string& path) {
-  const JsonDocument doc = JsonDocument::from_file(path);
-  ObjectReader r(doc, "");
+  const core::JsonDocument doc = core::JsonDocument::from_file(path);
+  core::ObjectReader r(doc, "");
   if (const std::string format = r.string("format"); format != kDatasetFormat)
-    r.fail("format", "unsupported format " + sim::quoted(format) + " (this build reads " +
-                         sim::quoted(kDatasetFormat) + ")");
+    r.fail("format", "unsupported format " + core::quoted(format) + " (this build reads " +
+                         core::quoted(kDatasetFormat) + ")");
   DatasetSpec spec;
   spec.document = doc.root();
   spec.name = r.string("name");
@@ -240,7 +240,7 @@ DatasetSpec load_dataset_spec(const std::string& path) {
   const std::string headset = r.string("headset");
   const fs::path headset_path = fs::path(path).parent_path() / headset;
   if (!fs::is_regular_file(headset_path))
-    r.fail("headset", "no headset scene file " + sim::quoted(headset_path.lexically_normal().string()) +
+    r.fail("headset", "no headset scene file " + core::quoted(headset_path.lexically_normal().string()) +
                           " (the path is relative to the SPEC)");
   // One spelling of the file (absolute, links resolved): error messages and the labels then do not
   // depend on how the SPEC was named.
@@ -255,7 +255,7 @@ DatasetSpec load_dataset_spec(const std::string& path) {
   spec.seed = static_cast<std::uint64_t>(seed);
   if (r.has("render")) {
     r.value("render");
-    ObjectReader rr(doc, r.child("render"));
+    core::ObjectReader rr(doc, r.child("render"));
     spec.spp = rr.integer_or("spp", 1);
     if (spec.spp < 1 || spec.spp > 4096) rr.fail("spp", "spp must lie within [1, 4096]");
     spec.exr = rr.boolean_or("exr", false);
@@ -264,7 +264,7 @@ DatasetSpec load_dataset_spec(const std::string& path) {
   for (const Section& s : sections()) {
     if (!r.has(s.name)) continue;
     r.value(s.name);
-    ObjectReader sr(doc, r.child(s.name));
+    core::ObjectReader sr(doc, r.child(s.name));
     for (const auto& [key, target] : s.keys) {
       if (!sr.has(key)) continue;
       sr.value(key);
@@ -300,8 +300,8 @@ DatasetSpec load_dataset_spec(const std::string& path) {
   std::string files;
   for (const std::string& f : {headset_scene.file, headset_scene.eye.system_file,
                                headset_scene.eye.eyelids_file, headset_scene.lens.system_file})
-    if (!f.empty()) files += read_file(f);
-  for (const ExtraMesh& m : headset_scene.meshes) files += read_file(m.file);
+    if (!f.empty()) files += core::read_file(f);
+  for (const ExtraMesh& m : headset_scene.meshes) files += core::read_file(m.file);
   char digest[20];
   std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(core::fnv1a(files)));
   spec.headset_digest = digest;
@@ -361,12 +361,12 @@ Shard parse_shard(const std::string& text) {
            std::all_of(t.begin(), t.end(), [](char c) { return c >= '0' && c <= '9'; });
   };
   if (slash == std::string::npos || !digits(text.substr(0, slash)) || !digits(text.substr(slash + 1)))
-    throw InputError("--shard: expected i/N (e.g. 3/8), got " + sim::quoted(text));
+    throw InputError("--shard: expected i/N (e.g. 3/8), got " + core::quoted(text));
   Shard s;
   s.index = std::stoi(text.substr(0, slash));
   s.count = std::stoi(text.substr(slash + 1));
   if (s.count < 1 || s.index >= s.count)
-    throw InputError("--shard: " + sim::quoted(text) + " needs 0 <= i < N");
+    throw InputError("--shard: " + core::quoted(text) + " needs 0 <= i < N");
   return s;
 }
 
@@ -387,7 +387,7 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
   // The folder: new, or this dataset's (the same SPEC and headset files); finished samples only
   // with --resume. dataset.json is written once: shards sharing the folder then only read it.
   const std::string info = info_text(spec);
-  if (fs::exists(dir / "dataset.json") && read_file((dir / "dataset.json").string()) != info)
+  if (fs::exists(dir / "dataset.json") && core::read_file((dir / "dataset.json").string()) != info)
     throw InputError(
         dir_name +
         ": holds another dataset (its dataset.json has another SPEC or headset); give a new folder");
@@ -399,7 +399,7 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
   std::optional<HeadsetBuilder> builder;
   if (spec.tolerances) builder.emplace(spec.headset, *spec.tolerances);
   fs::create_directories(samples);
-  if (!fs::exists(dir / "dataset.json")) write_file_atomically((dir / "dataset.json").string(), info);
+  if (!fs::exists(dir / "dataset.json")) core::write_file_atomically((dir / "dataset.json").string(), info);
   // Partial folders of this shard's samples are left by a killed run (one process per shard).
   for (const fs::directory_entry& b : fs::directory_iterator(samples)) {
     if (!b.is_directory()) continue;
@@ -431,7 +431,7 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
       // gone or changed (the error stops the run; --resume continues it).
       load_scene_file(spec.headset);
       fs::create_directories(bucket(dir, i));
-      write_file_atomically((bucket(dir, i) / (id + ".failed.json")).string(),
+      core::write_file_atomically((bucket(dir, i) / (id + ".failed.json")).string(),
                             nlohmann::json({{"sample", sample}, {"reason", e.what()}}).dump(2) + "\n");
       if (progress)
         progress(finished + summary.rendered + static_cast<int>(++summary.failed_now), summary.planned);
@@ -439,7 +439,7 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
     }
     name_files_from(*scene, headset_folder);
     // Rendered into a partial folder of its own, renamed when every file is complete.
-    const fs::path partial = bucket(dir, i) / ("." + id + ".partial" + unique_suffix());
+    const fs::path partial = bucket(dir, i) / ("." + id + ".partial" + core::unique_suffix());
     fs::create_directories(partial);
     RenderJob job;
     job.output_dir = partial.string();
@@ -456,7 +456,7 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
   }
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   summary.manifest = (dir / manifest_name(o.shard)).string();
-  AtomicFile manifest(summary.manifest);
+  core::AtomicFile manifest(summary.manifest);
   for (const int i : indices) {
     std::string reason;
     manifest.stream() << manifest_line(dir, i, &reason) << '\n';
@@ -514,10 +514,10 @@ MergeSummary merge_datasets(const std::vector<std::string>& inputs, const std::s
   for (const std::string& in : inputs) {
     const fs::path dir = in;
     if (!fs::exists(dir / "dataset.json")) throw InputError(in + ": no dataset.json (not a dataset folder)");
-    const std::string text = read_file((dir / "dataset.json").string());
+    const std::string text = core::read_file((dir / "dataset.json").string());
     if (info.empty()) {
       info = text;
-      const JsonDocument d = JsonDocument::from_text(text, (dir / "dataset.json").string());
+      const core::JsonDocument d = core::JsonDocument::from_text(text, (dir / "dataset.json").string());
       const nlohmann::json& n =
           d.root().contains("spec") ? d.root()["spec"].value("samples", nlohmann::json()) : nlohmann::json();
       if (!n.is_number_integer() || n.get<int>() < 1 || n.get<int>() > kMaxSamples)
@@ -536,7 +536,7 @@ MergeSummary merge_datasets(const std::vector<std::string>& inputs, const std::s
         const std::streamoff offset = lines.tellg();
         if (!std::getline(lines, line)) break;
         const std::string origin = m.string() + " line " + std::to_string(n);
-        const JsonDocument d = JsonDocument::from_text(line, origin);
+        const core::JsonDocument d = core::JsonDocument::from_text(line, origin);
         const nlohmann::json& root = d.root();
         const nlohmann::json index =
             root.is_object() ? root.value("index", nlohmann::json()) : nlohmann::json();
@@ -563,13 +563,13 @@ MergeSummary merge_datasets(const std::vector<std::string>& inputs, const std::s
                      " samples are missing (" + list + "): run their shards (again, with --resume)");
   }
   const fs::path out = output;
-  if (fs::exists(out / "dataset.json") && read_file((out / "dataset.json").string()) != info)
+  if (fs::exists(out / "dataset.json") && core::read_file((out / "dataset.json").string()) != info)
     throw InputError(output + ": holds another dataset (its dataset.json differs); give a new folder");
   fs::create_directories(out / "samples");
-  if (!fs::exists(out / "dataset.json")) write_file_atomically((out / "dataset.json").string(), info);
+  if (!fs::exists(out / "dataset.json")) core::write_file_atomically((out / "dataset.json").string(), info);
   MergeSummary summary;
   summary.manifest = (out / "manifest.jsonl").string();
-  AtomicFile manifest(summary.manifest);
+  core::AtomicFile manifest(summary.manifest);
   std::vector<std::ifstream> streams;
   for (const auto& f : files) streams.emplace_back(f.second, std::ios::binary);
   for (int index = 0; index < planned; ++index) {
@@ -580,7 +580,7 @@ MergeSummary merge_datasets(const std::vector<std::string>& inputs, const std::s
     if (!fs::equivalent(fs::path(files[at.file].first), out)) {
       // Each file linked when the folders share a file system, else copied; atomically per sample.
       fs::create_directories(to);
-      const fs::path partial = to / ("." + id + ".partial" + unique_suffix());
+      const fs::path partial = to / ("." + id + ".partial" + core::unique_suffix());
       if (at.failed) {
         link_or_copy(from / (id + ".failed.json"), partial);
         fs::rename(partial, to / (id + ".failed.json"));

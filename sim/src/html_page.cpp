@@ -4,7 +4,7 @@
 #include <cstdint>
 
 #include "hmd/core/error.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/output.hpp"
 
 namespace hmd::sim {
 
@@ -75,7 +75,7 @@ void HtmlPage::table(const std::vector<std::string>& header,
 void HtmlPage::images(const std::vector<std::pair<std::string, std::string>>& png_and_caption, int width_px) {
   body_ += "<div class=\"row\">\n";
   for (const auto& [path, caption] : png_and_caption) {
-    const std::string bytes = read_file(path);
+    const std::string bytes = core::read_file(path);
     if (bytes.size() < 8 || bytes.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0)
       throw InputError(path + ": not a PNG image (the report inlines PNGs only)");
     body_ += "<figure><img style=\"max-width:" + std::to_string(width_px) +

@@ -6,7 +6,7 @@
 #include <filesystem>
 
 #include "hmd/core/error.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/output.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -23,7 +23,7 @@ void write_image(const std::string& path, int width, int height, int channels, o
     throw InputError(path + ": the directory " + dir.string() + " does not exist");
   // The temporary name keeps the extension: OpenImageIO picks the format from it.
   const std::string temp =
-      (dir / ("." + target.stem().string() + ".tmp" + unique_suffix() + target.extension().string()))
+      (dir / ("." + target.stem().string() + ".tmp" + core::unique_suffix() + target.extension().string()))
           .string();
   auto out = oiio::ImageOutput::create(temp);
   if (!out) throw InputError(path + ": no image writer for " + target.extension().string());

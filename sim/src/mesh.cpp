@@ -10,7 +10,7 @@
 #include <sstream>
 
 #include "hmd/core/error.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/output.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -262,7 +262,7 @@ void write_gltf(const std::vector<MorphMesh>& meshes, const std::string& path) {
   tinygltf::TinyGLTF writer;
   if (!writer.WriteGltfSceneToStream(&model, out, true, false))
     throw InputError(path + ": cannot encode the glTF document");
-  write_file_atomically(path, out.str());
+  core::write_file_atomically(path, out.str());
 }
 
 namespace {

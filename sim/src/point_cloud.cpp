@@ -8,7 +8,7 @@
 #include <sstream>
 
 #include "hmd/core/error.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/core/random.hpp"
 
 namespace hmd::sim {
@@ -184,7 +184,7 @@ void write_point_cloud(const std::string& path, const std::vector<Vec3>& points)
     std::snprintf(line, sizeof line, "%.9f %.9f %.9f\n", p.x(), p.y(), p.z());
     text += line;
   }
-  write_file_atomically(path, text);
+  core::write_file_atomically(path, text);
 }
 
 std::string LensScanOptions::validate() const {

@@ -6,7 +6,7 @@
 
 #include "hmd/core/error.hpp"
 #include "hmd/sim/image_io.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/output.hpp"
 
 namespace hmd::sim {
 
@@ -94,7 +94,7 @@ RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const Ren
   for (const auto& [key, value] : job.annotations.items()) doc[key] = value;
   out.document = doc;
   const std::string labels = (dir / "labels.json").string();
-  write_file_atomically(labels, doc.dump(2) + "\n");
+  core::write_file_atomically(labels, doc.dump(2) + "\n");
   out.files.push_back(labels);
   return out;
 }

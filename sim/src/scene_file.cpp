@@ -7,8 +7,8 @@
 #include <numbers>
 #include <sstream>
 
-#include "hmd/sim/json_reader.hpp"
-#include "hmd/sim/output.hpp"
+#include "hmd/core/json_reader.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/sim/system_file.hpp"
 
 namespace hmd::sim {
@@ -38,20 +38,20 @@ std::vector<TriangleMesh> blended_eyelids(const Eye& eye) {
   return lids;
 }
 
-Vec3 read_vec3(ObjectReader& r, const std::string& key) {
+Vec3 read_vec3(core::ObjectReader& r, const std::string& key) {
   const std::vector<double> v = r.numbers(key);
   if (v.size() != 3) r.fail(key, "expected 3 numbers [x, y, z]");
   return Vec3(v[0], v[1], v[2]);
 }
 
-double positive(ObjectReader& r, const std::string& key, double fallback) {
+double positive(core::ObjectReader& r, const std::string& key, double fallback) {
   const double x = r.number_or(key, fallback);
   if (!(x > 0.0)) r.fail(key, key + " must be > 0");
   return x;
 }
 
 /// `resolution_px`: [width, height], whole pixels from 1 to 16384.
-std::array<int, 2> read_resolution(ObjectReader& r) {
+std::array<int, 2> read_resolution(core::ObjectReader& r) {
   const std::vector<double> res = r.numbers("resolution_px");
   if (res.size() != 2 || res[0] < 1 || res[1] < 1 || res[0] > 16384 || res[1] > 16384 ||
       res[0] != std::floor(res[0]) || res[1] != std::floor(res[1]))
@@ -59,31 +59,31 @@ std::array<int, 2> read_resolution(ObjectReader& r) {
   return {static_cast<int>(res[0]), static_cast<int>(res[1])};
 }
 
-double fraction(ObjectReader& r, const std::string& key, double fallback) {
+double fraction(core::ObjectReader& r, const std::string& key, double fallback) {
   const double x = r.number_or(key, fallback);
   if (!(x >= 0.0 && x <= 1.0)) r.fail(key, key + " must lie within [0, 1]");
   return x;
 }
 
-double angle_deg(ObjectReader& r, const std::string& key, double fallback_deg, double limit_deg) {
+double angle_deg(core::ObjectReader& r, const std::string& key, double fallback_deg, double limit_deg) {
   const double x = r.number_or(key, fallback_deg);
-  if (std::abs(x) > limit_deg) r.fail(key, key + " must lie within ±" + format_number(limit_deg));
+  if (std::abs(x) > limit_deg) r.fail(key, key + " must lie within ±" + core::format_number(limit_deg));
   return x * kDeg;
 }
 
 /// The file `key` names, relative to the scene file; fails naming the field unless it exists.
-std::string relative_file(const JsonDocument& doc, ObjectReader& r, const std::string& key,
+std::string relative_file(const core::JsonDocument& doc, core::ObjectReader& r, const std::string& key,
                           const std::string& kind) {
   const std::filesystem::path base = std::filesystem::path(doc.file()).parent_path();
   const std::string file = (base / r.string(key)).lexically_normal().string();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(file, ec))
-    r.fail(key, kind + " " + sim::quoted(file) + " does not exist");
+    r.fail(key, kind + " " + core::quoted(file) + " does not exist");
   return file;
 }
 
 /// A system file named relative to the scene file.
-optics::System load_relative_system(const JsonDocument& doc, ObjectReader& r, const std::string& key,
+optics::System load_relative_system(const core::JsonDocument& doc, core::ObjectReader& r, const std::string& key,
                                     std::string& resolved) {
   resolved = relative_file(doc, r, key, "system file");
   return load_system_file(resolved);
@@ -91,7 +91,7 @@ optics::System load_relative_system(const JsonDocument& doc, ObjectReader& r, co
 
 /// When the object has `key`, replaces every use of the medium that follows surface `surface` of
 /// the system (the cornea's, the aqueous', the lens glass) with the medium the key gives.
-void override_medium(const JsonDocument& doc, ObjectReader& r, const std::string& key, optics::System& system,
+void override_medium(const core::JsonDocument& doc, core::ObjectReader& r, const std::string& key, optics::System& system,
                      size_t surface) {
   if (!r.has(key)) return;
   r.value(key);
@@ -104,7 +104,7 @@ void override_medium(const JsonDocument& doc, ObjectReader& r, const std::string
 /// The cornea's shape from the scene: radii, the anterior conic constant and the central thickness
 /// replace the system's (either surface becomes a conic), then must not cross over the posterior
 /// surface's aperture.
-void override_cornea(ObjectReader& r, optics::System& system) {
+void override_cornea(core::ObjectReader& r, optics::System& system) {
   optics::SystemSurface& front = system.surfaces[0];
   optics::SystemSurface& back = system.surfaces[1];
   const auto conic_of = [](const optics::Shape& shape) {
@@ -141,13 +141,13 @@ void override_cornea(ObjectReader& r, optics::System& system) {
                        optics::sag(front.surface.shape, rr * rr);
     if (!(gap > 0.0))
       r.fail(r.has("cornea_thickness_mm") ? "cornea_thickness_mm" : "cornea_posterior_radius_mm",
-             "the cornea's surfaces cross at r = " + format_number(rr) + " mm (thickness " +
-                 format_number(gap) + " mm)");
+             "the cornea's surfaces cross at r = " + core::format_number(rr) + " mm (thickness " +
+                 core::format_number(gap) + " mm)");
   }
 }
 
-Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
-  ObjectReader r(doc, pointer);
+Eye read_eye(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
   Eye eye;
   eye.optics = load_relative_system(doc, r, "system", eye.system_file);
   if (eye.optics.stop_index() < 0 || eye.optics.surfaces.size() < 3)
@@ -170,9 +170,9 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
   const double pupil_diameter = positive(r, "pupil_diameter_mm", 4.0);
   eye.pupil_radius = 0.5 * pupil_diameter;
   if (eye.pupil_radius >= eye.iris_radius)
-    r.fail("pupil_diameter_mm", "the pupil (" + format_number(pupil_diameter) +
+    r.fail("pupil_diameter_mm", "the pupil (" + core::format_number(pupil_diameter) +
                                     " mm) must be smaller than the iris (" +
-                                    format_number(2 * eye.iris_radius) + " mm)");
+                                    core::format_number(2 * eye.iris_radius) + " mm)");
   override_cornea(r, eye.optics);
   // The pupil is the eye system's aperture stop.
   eye.optics.surfaces[eye.optics.stop_index()].surface.aperture = optics::CircularAperture{eye.pupil_radius};
@@ -197,8 +197,8 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
   }
   if (!eye.sclera_junction_radius())
     r.fail("apex_distance_mm",
-           "the anterior cornea does not meet the eyeball sphere (apex " + format_number(eye.apex_distance) +
-               " mm from the centre, eyeball radius " + format_number(eye.eyeball_radius) +
+           "the anterior cornea does not meet the eyeball sphere (apex " + core::format_number(eye.apex_distance) +
+               " mm from the centre, eyeball radius " + core::format_number(eye.eyeball_radius) +
                " mm): the apex must lie outside the sphere and the cornea curve back into it");
   override_medium(doc, r, "aqueous_medium", eye.optics, 1);
   override_medium(doc, r, "cornea_medium", eye.optics, 0);
@@ -215,8 +215,8 @@ Eye read_eye(const JsonDocument& doc, const std::string& pointer) {
   return eye;
 }
 
-Lens read_lens(const JsonDocument& doc, const std::string& pointer) {
-  ObjectReader r(doc, pointer);
+Lens read_lens(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
   Lens lens;
   lens.optics = load_relative_system(doc, r, "system", lens.system_file);
   // The lens system runs from its eye-side vertex towards the display: its +z is the HMD's −z.
@@ -234,7 +234,7 @@ Lens read_lens(const JsonDocument& doc, const std::string& pointer) {
   return lens;
 }
 
-LedProfile read_led_profile(ObjectReader& r, LedProfile p) {
+LedProfile read_led_profile(core::ObjectReader& r, LedProfile p) {
   p.half_angle = r.number_or("emission_half_angle_deg", p.half_angle / kDeg) * kDeg;
   if (!(p.half_angle >= 1.0 * kDeg && p.half_angle <= 85.0 * kDeg))
     r.fail("emission_half_angle_deg", "emission_half_angle_deg (half intensity) must lie within [1, 85]");
@@ -243,8 +243,8 @@ LedProfile read_led_profile(ObjectReader& r, LedProfile p) {
   return p;
 }
 
-LedRing read_leds(const JsonDocument& doc, const std::string& pointer, const Lens& lens) {
-  ObjectReader r(doc, pointer);
+LedRing read_leds(const core::JsonDocument& doc, const std::string& pointer, const Lens& lens) {
+  core::ObjectReader r(doc, pointer);
   LedRing ring;
   ring.count = r.integer_or("count", 25);
   if (ring.count < 1 || ring.count > 1000) r.fail("count", "count must lie within 1..1000");
@@ -273,8 +273,8 @@ LedRing read_leds(const JsonDocument& doc, const std::string& pointer, const Len
   return ring;
 }
 
-LensHolder read_holder(const JsonDocument& doc, const std::string& pointer, const Lens& lens) {
-  ObjectReader r(doc, pointer);
+LensHolder read_holder(const core::JsonDocument& doc, const std::string& pointer, const Lens& lens) {
+  core::ObjectReader r(doc, pointer);
   LensHolder h;
   const double lens_radius = optics::aperture_outer_radius(lens.optics.surfaces.front().surface.aperture);
   h.inner_radius = lens_radius;
@@ -287,8 +287,8 @@ LensHolder read_holder(const JsonDocument& doc, const std::string& pointer, cons
   h.ring_outer_radius = 0.5 * positive(r, "ring_outer_diameter_mm", 2.0 * h.ring_outer_radius);
   h.ring_albedo = fraction(r, "ring_albedo", h.ring_albedo);
   if (h.inner_radius < lens_radius - 1e-9)
-    r.fail("inner_diameter_mm", "the holder's inner diameter (" + format_number(2 * h.inner_radius) +
-                                    " mm) is smaller than the lens (" + format_number(2 * lens_radius) +
+    r.fail("inner_diameter_mm", "the holder's inner diameter (" + core::format_number(2 * h.inner_radius) +
+                                    " mm) is smaller than the lens (" + core::format_number(2 * lens_radius) +
                                     " mm)");
   if (!(h.inner_radius <= h.ring_inner_radius && h.ring_inner_radius < h.ring_outer_radius &&
         h.ring_outer_radius <= h.outer_radius))
@@ -300,8 +300,8 @@ LensHolder read_holder(const JsonDocument& doc, const std::string& pointer, cons
   return h;
 }
 
-RingLights read_ring_lights(const JsonDocument& doc, const std::string& pointer) {
-  ObjectReader r(doc, pointer);
+RingLights read_ring_lights(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
   RingLights lights;
   lights.on = r.boolean_or("on", false);
   const nlohmann::json& list = r.value("positions_mm");
@@ -321,8 +321,8 @@ RingLights read_ring_lights(const JsonDocument& doc, const std::string& pointer)
   return lights;
 }
 
-Display read_display(const JsonDocument& doc, const std::string& pointer) {
-  ObjectReader r(doc, pointer);
+Display read_display(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
   Display d;
   d.hmd_from_display = Pose::Identity();
   d.hmd_from_display.translation() = read_vec3(r, "center_mm");
@@ -353,8 +353,8 @@ Display read_display(const JsonDocument& doc, const std::string& pointer) {
   return d;
 }
 
-Sensor read_sensor(const JsonDocument& doc, const std::string& pointer) {
-  ObjectReader r(doc, pointer);
+Sensor read_sensor(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
   Sensor s;
   s.pixel_pitch_um = positive(r, "pixel_pitch_um", s.pixel_pitch_um);
   s.f_number = positive(r, "f_number", s.f_number);
@@ -376,8 +376,8 @@ Sensor read_sensor(const JsonDocument& doc, const std::string& pointer) {
   return s;
 }
 
-HotMirror read_mirror(const JsonDocument& doc, const std::string& pointer) {
-  ObjectReader r(doc, pointer);
+HotMirror read_mirror(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
   HotMirror m;
   const Vec3 center = read_vec3(r, "center_mm");
   // Tilted about the vertical axis; its coated face (local +z) faces the eye side and the camera.
@@ -394,7 +394,7 @@ HotMirror read_mirror(const JsonDocument& doc, const std::string& pointer) {
   }
   if (r.has("coating")) {
     r.value("coating");
-    ObjectReader c(doc, r.child("coating"));
+    core::ObjectReader c(doc, r.child("coating"));
     m.coating.edge_nm = c.number_or("edge_nm", m.coating.edge_nm);
     m.coating.edge_width_nm = c.number_or("edge_width_nm", m.coating.edge_width_nm);
     m.coating.effective_index = c.number_or("effective_index", m.coating.effective_index);
@@ -408,8 +408,8 @@ HotMirror read_mirror(const JsonDocument& doc, const std::string& pointer) {
   return m;
 }
 
-EyeCamera read_camera(const JsonDocument& doc, const std::string& pointer) {
-  ObjectReader r(doc, pointer);
+EyeCamera read_camera(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
   EyeCamera cam;
   const std::array<int, 2> res = read_resolution(r);
   // Either a diagonal field of view (square pixels, centred principal point) or explicit intrinsics.
@@ -417,7 +417,7 @@ EyeCamera read_camera(const JsonDocument& doc, const std::string& pointer) {
     r.fail("diagonal_fov_deg", "give exactly one of diagonal_fov_deg and intrinsics {fx, fy, cx, cy}");
   if (r.has("intrinsics")) {
     r.value("intrinsics");
-    ObjectReader k(doc, r.child("intrinsics"));
+    core::ObjectReader k(doc, r.child("intrinsics"));
     cam.intrinsics.width = res[0];
     cam.intrinsics.height = res[1];
     cam.intrinsics.fx = k.number("fx");
@@ -432,7 +432,7 @@ EyeCamera read_camera(const JsonDocument& doc, const std::string& pointer) {
   }
   if (r.has("distortion")) {
     r.value("distortion");
-    ObjectReader d(doc, r.child("distortion"));
+    core::ObjectReader d(doc, r.child("distortion"));
     optics::Distortion& k = cam.intrinsics.distortion;
     k.k1 = d.number_or("k1", 0.0);
     k.k2 = d.number_or("k2", 0.0);
@@ -460,17 +460,17 @@ EyeCamera read_camera(const JsonDocument& doc, const std::string& pointer) {
 
 /// Rejects impossible layouts: the eye must sit behind the lens (towards +z) and in front of the LEDs'
 /// plane, camera and eye on the hot mirror's coated side, and the mirror must reflect the LEDs' light.
-void check_layout(const JsonDocument& doc, const Scene& s) {
+void check_layout(const core::JsonDocument& doc, const Scene& s) {
   const Vec3 apex = s.eye.hmd_from_eye() * s.eye.eye_from_system() * Vec3::Zero();
   const Vec3 lens_vertex = s.lens.hmd_from_lens.translation();
   if (apex.z() < lens_vertex.z() + 1.0)
-    doc.fail("/eye/center_mm", "the corneal apex (z = " + format_number(apex.z()) +
+    doc.fail("/eye/center_mm", "the corneal apex (z = " + core::format_number(apex.z()) +
                                    " mm) must lie at least 1 mm behind the lens's eye-side vertex (z = " +
-                                   format_number(lens_vertex.z()) + " mm)");
+                                   core::format_number(lens_vertex.z()) + " mm)");
   if (s.leds.hmd_from_ring.translation().z() >= apex.z())
     doc.fail("/headset/led_ring/center_mm",
              "the LED ring must lie in front of the eye (z below the corneal apex's " +
-                 format_number(apex.z()) + " mm)");
+                 core::format_number(apex.z()) + " mm)");
   if (!s.mirror.present) return;
   const Vec3 n = s.mirror.hmd_from_mirror.linear().col(2), m = s.mirror.hmd_from_mirror.translation();
   if ((s.camera.hmd_from_camera.translation() - m).dot(n) <= 0.0)
@@ -481,19 +481,19 @@ void check_layout(const JsonDocument& doc, const Scene& s) {
   const double led = s.leds.wavelength_nm;
   if (s.mirror.coating.reflectance(led, incidence) < 0.5)
     doc.fail("/headset/led_ring/wavelength_nm",
-             "the hot mirror reflects only " + format_number(s.mirror.coating.reflectance(led, incidence)) +
-                 " at " + format_number(led) + " nm and " +
-                 format_number(incidence * 180.0 / std::numbers::pi) +
+             "the hot mirror reflects only " + core::format_number(s.mirror.coating.reflectance(led, incidence)) +
+                 " at " + core::format_number(led) + " nm and " +
+                 core::format_number(incidence * 180.0 / std::numbers::pi) +
                  " deg: the eye camera would not see the eye");
 }
 
 /// `meshes`: glTF files placed by position, yaw/pitch/roll (R = Ry·Rx·Rz) and scale.
-std::vector<ExtraMesh> read_meshes(const JsonDocument& doc, ObjectReader& parent) {
+std::vector<ExtraMesh> read_meshes(const core::JsonDocument& doc, core::ObjectReader& parent) {
   std::vector<ExtraMesh> out;
   const nlohmann::json& list = parent.value("meshes");
   if (!list.is_array()) parent.fail("meshes", "expected a list of mesh objects");
   for (size_t i = 0; i < list.size(); ++i) {
-    ObjectReader r(doc, parent.child("meshes") + "/" + std::to_string(i));
+    core::ObjectReader r(doc, parent.child("meshes") + "/" + std::to_string(i));
     const std::string file = relative_file(doc, r, "file", "glTF file");
     const Vec3 position = r.has("position_mm") ? read_vec3(r, "position_mm") : Vec3::Zero();
     const double yaw = angle_deg(r, "yaw_deg", 0.0, 360.0), pitch = angle_deg(r, "pitch_deg", 0.0, 360.0),
@@ -529,7 +529,7 @@ void set_gaze(Scene& scene, double yaw, double pitch) {
 }
 
 Scene load_scene_file(const std::string& path, const std::vector<std::string>& overrides) {
-  JsonDocument doc = JsonDocument::from_file(path);
+  core::JsonDocument doc = core::JsonDocument::from_file(path);
   for (const std::string& o : overrides) {
     const std::string origin = "--set " + o;
     const auto eq = o.find('=');
@@ -538,8 +538,8 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
     const std::string key_path = o.substr(0, eq);
     for (size_t at = 0; at <= key_path.size();) {
       const size_t dot = std::min(key_path.find('.', at), key_path.size());
-      if (dot == at) throw InputError(origin + ": empty key in " + sim::quoted(key_path));
-      pointer += "/" + escape_pointer_token(key_path.substr(at, dot - at));
+      if (dot == at) throw InputError(origin + ": empty key in " + core::quoted(key_path));
+      pointer += "/" + core::escape_pointer_token(key_path.substr(at, dot - at));
       at = dot + 1;
     }
     const std::string text = o.substr(eq + 1);
@@ -547,11 +547,11 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
     if (value.is_discarded()) value = text;  // a bare word: a string
     doc.apply_override(pointer, value, origin);
   }
-  ObjectReader r(doc, "");
+  core::ObjectReader r(doc, "");
   const std::string format = r.string("format");
   if (format != kSceneFormat)
-    r.fail("format", "unsupported format " + sim::quoted(format) + " (this build reads " +
-                         sim::quoted(kSceneFormat) + ")");
+    r.fail("format", "unsupported format " + core::quoted(format) + " (this build reads " +
+                         core::quoted(kSceneFormat) + ")");
   Scene scene;
   scene.file = path;
   scene.name = r.string("name");
@@ -559,7 +559,7 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
   r.value("eye");
   scene.eye = read_eye(doc, r.child("eye"));
   r.value("headset");
-  ObjectReader h(doc, r.child("headset"));
+  core::ObjectReader h(doc, r.child("headset"));
   h.value("lens");
   scene.lens = read_lens(doc, h.child("lens"));
   h.value("led_ring");
@@ -595,8 +595,8 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
     if (const std::string problem = wavelength_problem(*s, scene.wavelength_nm); !problem.empty())
       doc.fail(wavelength_field, problem);
   if (!scene.mirror.glass.valid_at(scene.wavelength_nm))
-    doc.fail(wavelength_field, "the hot mirror's glass " + sim::quoted(scene.mirror.glass.name) +
-                                   " has no data at " + format_number(scene.wavelength_nm) + " nm");
+    doc.fail(wavelength_field, "the hot mirror's glass " + core::quoted(scene.mirror.glass.name) +
+                                   " has no data at " + core::format_number(scene.wavelength_nm) + " nm");
   r.finish();
   return scene;
 }
@@ -628,7 +628,7 @@ void write_scene_file(nlohmann::json s, const std::string& source, const std::st
   // Validate before writing: a temporary beside the output, loaded as a scene, then renamed by the
   // atomic writer (the check's file is removed either way).
   const std::string check = output + ".check.json";
-  write_file_atomically(check, text);
+  core::write_file_atomically(check, text);
   try {
     load_scene_file(check);
   } catch (...) {
@@ -636,7 +636,7 @@ void write_scene_file(nlohmann::json s, const std::string& source, const std::st
     throw;
   }
   fs::remove(check);
-  write_file_atomically(output, text);
+  core::write_file_atomically(output, text);
 }
 
 }  // namespace hmd::sim

@@ -16,8 +16,8 @@ std::string catalogue_names() {
   return out;
 }
 
-Medium read_inline_medium(const JsonDocument& doc, const std::string& pointer, const std::string& name) {
-  ObjectReader r(doc, pointer);
+Medium read_inline_medium(const core::JsonDocument& doc, const std::string& pointer, const std::string& name) {
+  core::ObjectReader r(doc, pointer);
   const std::string model = r.string("model");
   Medium m;
   m.name = name;
@@ -42,7 +42,7 @@ Medium read_inline_medium(const JsonDocument& doc, const std::string& pointer, c
     }
     m.dispersion = std::move(t);
   } else {
-    r.fail("model", "unknown medium model " + quoted(model) +
+    r.fail("model", "unknown medium model " + core::quoted(model) +
                         " (expected constant, cauchy, sellmeier, navarro, table)");
   }
   if (const std::string problem = optics::check_dispersion(m.dispersion); !problem.empty())
@@ -57,14 +57,14 @@ Medium read_inline_medium(const JsonDocument& doc, const std::string& pointer, c
     const double nm = m.min_wavelength_nm + (m.max_wavelength_nm - m.min_wavelength_nm) * i / 100.0;
     const double n = m.index(nm);
     if (!(n >= 1.0))
-      doc.fail(pointer, "refractive index " + format_number(n) + " at " + format_number(nm) +
+      doc.fail(pointer, "refractive index " + core::format_number(n) + " at " + core::format_number(nm) +
                             " nm is below 1 or undefined");
   }
   return m;
 }
 
 /// A medium reference inside a system: a custom name from "media", a catalogue name, or inline.
-Medium resolve_medium(const JsonDocument& doc, const std::string& pointer,
+Medium resolve_medium(const core::JsonDocument& doc, const std::string& pointer,
                       const std::map<std::string, Medium>& custom) {
   const nlohmann::json& v = doc.root().at(nlohmann::json::json_pointer(pointer));
   if (v.is_string()) {
@@ -74,7 +74,7 @@ Medium resolve_medium(const JsonDocument& doc, const std::string& pointer,
   return read_medium(doc, pointer);
 }
 
-double read_radius(ObjectReader& r) {
+double read_radius(core::ObjectReader& r) {
   const double radius = r.number("radius_mm");
   if (radius == 0.0)
     r.fail("radius_mm", "radius_mm must be non-zero (use \"type\": \"plane\" for a flat surface)");
@@ -82,7 +82,7 @@ double read_radius(ObjectReader& r) {
   return radius;
 }
 
-optics::Shape read_shape(ObjectReader& r, const std::string& type) {
+optics::Shape read_shape(core::ObjectReader& r, const std::string& type) {
   if (type == "plane") return optics::Plane{};
   if (type == "sphere") return optics::Sphere{1.0 / read_radius(r)};
   if (type == "conic") {
@@ -95,23 +95,23 @@ optics::Shape read_shape(ObjectReader& r, const std::string& type) {
     a.conic = r.number_or("conic", 0.0);
     if (r.has("coefficients")) {
       r.value("coefficients");
-      ObjectReader c(r.doc(), r.child("coefficients"));
+      core::ObjectReader c(r.doc(), r.child("coefficients"));
       for (const std::string& key : c.keys()) {
         int power = 0;
         if (key.size() >= 2 && key[0] == 'A') power = std::atoi(key.c_str() + 1);
         if (power < optics::EvenAsphere::kFirstPower || power > optics::EvenAsphere::kLastPower ||
             power % 2 || key != "A" + std::to_string(power))
-          c.fail(key, "unknown coefficient " + quoted(key) + " (expected A4, A6, ..., A16)");
+          c.fail(key, "unknown coefficient " + core::quoted(key) + " (expected A4, A6, ..., A16)");
         a.coefficients[(power - optics::EvenAsphere::kFirstPower) / 2] = c.number(key);
       }
     }
     return a;
   }
-  r.fail("type", "unknown surface type " + quoted(type) + " (expected plane, sphere, conic, even_asphere)");
+  r.fail("type", "unknown surface type " + core::quoted(type) + " (expected plane, sphere, conic, even_asphere)");
 }
 
-optics::Aperture read_aperture(const JsonDocument& doc, const std::string& pointer) {
-  ObjectReader r(doc, pointer);
+optics::Aperture read_aperture(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
   const std::string type = r.string("type");
   optics::Aperture aperture;
   auto positive = [&](const std::string& key) {
@@ -130,14 +130,14 @@ optics::Aperture read_aperture(const JsonDocument& doc, const std::string& point
   } else if (type == "rectangular") {
     aperture = optics::RectangularAperture{0.5 * positive("width_mm"), 0.5 * positive("height_mm")};
   } else {
-    r.fail("type", "unknown aperture type " + quoted(type) + " (expected circular, annular, rectangular)");
+    r.fail("type", "unknown aperture type " + core::quoted(type) + " (expected circular, annular, rectangular)");
   }
   r.finish();
   return aperture;
 }
 
 /// Rejects consecutive surfaces that cross inside their common aperture (negative edge thickness).
-void check_no_crossing(const JsonDocument& doc, const std::string& surfaces_pointer,
+void check_no_crossing(const core::JsonDocument& doc, const std::string& surfaces_pointer,
                        const optics::System& s) {
   for (size_t i = 0; i + 1 < s.surfaces.size(); ++i) {
     const double r_max = std::min(optics::aperture_outer_radius(s.surfaces[i].surface.aperture),
@@ -150,7 +150,7 @@ void check_no_crossing(const JsonDocument& doc, const std::string& surfaces_poin
       if (gap < -1e-9)
         doc.fail(surfaces_pointer + "/" + std::to_string(i) + "/thickness_mm",
                  "surfaces " + std::to_string(i) + " and " + std::to_string(i + 1) + " cross: the gap is " +
-                     format_number(gap) + " mm at r = " + format_number(r) +
+                     core::format_number(gap) + " mm at r = " + core::format_number(r) +
                      " mm (increase thickness_mm or reduce the apertures)");
     }
   }
@@ -158,24 +158,24 @@ void check_no_crossing(const JsonDocument& doc, const std::string& surfaces_poin
 
 }  // namespace
 
-Medium read_medium(const JsonDocument& doc, const std::string& pointer) {
+Medium read_medium(const core::JsonDocument& doc, const std::string& pointer) {
   const nlohmann::json& v = doc.root().at(nlohmann::json::json_pointer(pointer));
   if (v.is_string()) {
     const std::string name = v.get<std::string>();
     if (const Medium* m = optics::find_material(name)) return *m;
-    doc.fail(pointer, "unknown medium " + quoted(name) + " (catalogue: " + catalogue_names() + ")");
+    doc.fail(pointer, "unknown medium " + core::quoted(name) + " (catalogue: " + catalogue_names() + ")");
   }
   if (!v.is_object())
-    doc.fail(pointer, "expected a medium name or a medium object, found " + describe_type(v));
+    doc.fail(pointer, "expected a medium name or a medium object, found " + core::describe_type(v));
   return read_inline_medium(doc, pointer, "inline");
 }
 
-optics::System read_system(const JsonDocument& doc, const std::string& pointer) {
-  ObjectReader r(doc, pointer);
+optics::System read_system(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
   const std::string format = r.string("format");
   if (format != kSystemFormat)
     r.fail("format",
-           "unsupported format " + quoted(format) + " (this build reads " + quoted(kSystemFormat) + ")");
+           "unsupported format " + core::quoted(format) + " (this build reads " + core::quoted(kSystemFormat) + ")");
   optics::System system;
   system.name = r.string("name");
   r.string_or("description", "");
@@ -187,11 +187,11 @@ optics::System read_system(const JsonDocument& doc, const std::string& pointer) 
   std::map<std::string, Medium> custom;
   if (r.has("media")) {
     r.value("media");
-    ObjectReader media(doc, r.child("media"));
+    core::ObjectReader media(doc, r.child("media"));
     for (const std::string& name : media.keys()) {
       media.value(name);
       if (optics::find_material(name))
-        media.fail(name, "medium " + quoted(name) + " shadows a catalogue medium");
+        media.fail(name, "medium " + core::quoted(name) + " shadows a catalogue medium");
       if (!doc.root().at(nlohmann::json::json_pointer(media.child(name))).is_object())
         media.fail(name, "expected a medium object");
       custom.emplace(name, read_inline_medium(doc, media.child(name), name));
@@ -205,10 +205,10 @@ optics::System read_system(const JsonDocument& doc, const std::string& pointer) 
 
   const nlohmann::json& surfaces = r.value("surfaces");
   if (!surfaces.is_array() || surfaces.empty())
-    r.fail("surfaces", "expected a non-empty array of surfaces, found " + describe_type(surfaces));
+    r.fail("surfaces", "expected a non-empty array of surfaces, found " + core::describe_type(surfaces));
   for (size_t i = 0; i < surfaces.size(); ++i) {
     const std::string at = r.child("surfaces") + "/" + std::to_string(i);
-    ObjectReader s(doc, at);
+    core::ObjectReader s(doc, at);
     optics::SystemSurface surface;
     surface.name = s.string_or("name", "surface " + std::to_string(i));
     surface.surface.shape = read_shape(s, s.string("type"));
@@ -224,9 +224,9 @@ optics::System read_system(const JsonDocument& doc, const std::string& pointer) 
              "an even asphere needs an \"aperture\": its polynomial is defined over the clear aperture only");
     if (!unbounded && extent > domain) {
       const bool sphere = std::holds_alternative<optics::Sphere>(surface.surface.shape);
-      s.fail("aperture", "the aperture reaches r = " + format_number(extent) + " mm, beyond the " +
+      s.fail("aperture", "the aperture reaches r = " + core::format_number(extent) + " mm, beyond the " +
                              (sphere ? "sphere's radius " : "conic's sag domain r < ") +
-                             format_number(domain) + " mm");
+                             core::format_number(domain) + " mm");
     }
     const bool last = i + 1 == surfaces.size();
     surface.thickness = last ? s.number_or("thickness_mm", 0.0) : s.number("thickness_mm");
@@ -251,7 +251,7 @@ optics::System read_system(const JsonDocument& doc, const std::string& pointer) 
 }
 
 optics::System load_system_file(const std::string& path) {
-  const JsonDocument doc = JsonDocument::from_file(path);
+  const core::JsonDocument doc = core::JsonDocument::from_file(path);
   return read_system(doc, "");
 }
 
@@ -260,8 +260,8 @@ std::string wavelength_problem(const optics::System& system, double wavelength_n
     return "wavelength must be a positive number of nm";
   const Medium* bad = system.medium_invalid_at(wavelength_nm);
   if (!bad) return {};
-  return format_number(wavelength_nm) + " nm is outside medium " + quoted(bad->name) + "'s data range " +
-         format_number(bad->min_wavelength_nm) + "-" + format_number(bad->max_wavelength_nm) + " nm";
+  return core::format_number(wavelength_nm) + " nm is outside medium " + core::quoted(bad->name) + "'s data range " +
+         core::format_number(bad->min_wavelength_nm) + "-" + core::format_number(bad->max_wavelength_nm) + " nm";
 }
 
 }  // namespace hmd::sim

@@ -8,7 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hmd/sim/json_reader.hpp"
+#include "hmd/core/json_reader.hpp"
 #include "hmd/sim/scene.hpp"
 
 namespace hmd::sim {
@@ -36,7 +36,7 @@ struct HeadsetTolerances {
 
 /// Reads tolerances from the object at `pointer` (every key optional: the defaults above; unknown
 /// keys and bad values throw InputError naming the field).
-HeadsetTolerances read_headset_tolerances(const JsonDocument& doc, const std::string& pointer);
+HeadsetTolerances read_headset_tolerances(const core::JsonDocument& doc, const std::string& pointer);
 nlohmann::json to_json(const HeadsetTolerances& t);
 /// A tolerance file: {"format": "hmdsim.tolerances/1", "tolerances": {…}} (docs/pipeline.md).
 inline constexpr const char* kTolerancesFormat = "hmdsim.tolerances/1";

@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hmd/sim/ior_bench.hpp"
-#include "hmd/sim/json_reader.hpp"
+#include "hmd/core/json_reader.hpp"
 #include "hmd/sim/scene.hpp"
 #include "hmd/sim/sensor.hpp"
 #include "hmd/sim/target_capture.hpp"
@@ -54,7 +54,7 @@ nlohmann::json camera_json(const optics::Camera& camera);
 /// A pose as {"rotation": 3 rows, "translation_mm"}.
 nlohmann::json pose_json(const Pose& pose);
 /// Reads pose_json's form at `pointer`; the rotation must be orthonormal with determinant +1 (1e-6).
-Pose read_pose(const JsonDocument& doc, const std::string& pointer);
+Pose read_pose(const core::JsonDocument& doc, const std::string& pointer);
 
 /// The intrinsics and distortion of a camera-calibration file (`hmdsim calibrate camera -o`), and
 /// into `covariance`, when given, their 9×9 covariance (fx, fy, cx, cy, k1, k2, k3, p1, p2).

@@ -1,4 +1,4 @@
-#include "hmd/sim/json_reader.hpp"
+#include "hmd/core/json_reader.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -9,7 +9,7 @@
 #include <fstream>
 #include <sstream>
 
-namespace hmd::sim {
+namespace hmd::core {
 namespace {
 
 /// Walks already-valid JSON text and records where each value starts, keyed by JSON pointer.
@@ -334,7 +334,7 @@ void JsonDocument::apply_override(const std::string& pointer, const nlohmann::js
     if (token.empty()) throw InputError(origin + ": empty key in the path");
     const bool digits = token.find_first_not_of("0123456789") == std::string::npos;
     if (digits && ((token.size() > 1 && token[0] == '0') || token.size() > 9))
-      throw InputError(origin + ": " + sim::quoted(token) + " is not a valid array index");
+      throw InputError(origin + ": " + core::quoted(token) + " is not a valid array index");
     at = end + 1;
   }
   try {
@@ -477,4 +477,4 @@ void ObjectReader::finish() const {
     if (!read_.count(key)) throw InputError(doc_.locate_key(child(key)), "unknown key " + quoted(key));
 }
 
-}  // namespace hmd::sim
+}  // namespace hmd::core

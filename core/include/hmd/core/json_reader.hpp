@@ -12,7 +12,7 @@
 
 #include "hmd/core/error.hpp"
 
-namespace hmd::sim {
+namespace hmd::core {
 
 class JsonDocument {
  public:
@@ -89,4 +89,4 @@ std::string escape_pointer_token(const std::string& key);
 /// The JSON type name of a value, for messages ("a string", "an array", ...).
 std::string describe_type(const nlohmann::json& value);
 
-}  // namespace hmd::sim
+}  // namespace hmd::core

@@ -1,4 +1,4 @@
-#include "hmd/sim/output.hpp"
+#include "hmd/core/output.hpp"
 
 #include <cstdint>
 #include <cstdio>
@@ -8,7 +8,7 @@
 
 #include "hmd/core/error.hpp"
 
-namespace hmd::sim {
+namespace hmd::core {
 
 std::string unique_suffix() {
   static std::random_device device;
@@ -63,4 +63,4 @@ std::string read_file(const std::string& path) {
   return s.str();
 }
 
-}  // namespace hmd::sim
+}  // namespace hmd::core

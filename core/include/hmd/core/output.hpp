@@ -5,7 +5,7 @@
 #include <fstream>
 #include <string>
 
-namespace hmd::sim {
+namespace hmd::core {
 
 /// Writes `content` to `path` atomically; throws hmd::InputError naming the path when it cannot.
 void write_file_atomically(const std::string& path, const std::string& content);
@@ -34,4 +34,4 @@ std::string unique_suffix();
 /// The whole file; throws InputError naming it when it cannot be read.
 std::string read_file(const std::string& path);
 
-}  // namespace hmd::sim
+}  // namespace hmd::core
