@@ -742,7 +742,7 @@ void run_capture_eye(const EyeCaptureFlags& f) {
     throw InputError("capture eye: " + why);
   const Eigen::Matrix2d step = calib::display_from_image_step(model);
   cv::Mat mask;
-  const calib::TrackerOptions tracker;
+  const calib::TrackerOptions tracker = calib::gaze_chain_tracker();
   std::vector<sim::SensorImage> frames;
   nlohmann::json rotations = nlohmann::json::array();
   core::Progress progress("capture eye", "steps", f.quiet);
@@ -803,7 +803,7 @@ void run_calibrate_eye(const EyeFlags& f) {
   const cv::Mat mask = calib::lens_mask_from_image(calib::load_eye_image(m.images.front()));
   if (cv::countNonZero(mask) == 0)
     throw InputError(m.images.front() + ": no lit lens region to take the lens mask from");
-  const calib::TrackerOptions tracker;
+  const calib::TrackerOptions tracker = calib::gaze_chain_tracker();
   const calib::PupilResult tracked = calib::track_pupil(frame, mask, tracker);
   const std::optional<calib::GlintFeatures> g =
       tracked.ellipse ? calib::frame_glint_features(frame, *tracked.ellipse) : std::nullopt;

@@ -110,7 +110,7 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
   std::vector<std::uint8_t> mask_bytes = sim::compute_lens_mask(scene);
   const cv::Mat mask =
       cv::Mat(scene.camera.intrinsics.height, scene.camera.intrinsics.width, CV_8UC1, mask_bytes.data()) != 0;
-  TrackerOptions tracker;
+  TrackerOptions tracker = gaze_chain_tracker();
   tracker.eye_center_px = lens_mask_centroid(mask);
   std::vector<GazeEvaluation> out(luts.size());
   std::vector<std::vector<double>> deg(luts.size()), px(luts.size());

@@ -204,6 +204,12 @@ PupilResult track_pupil(const cv::Mat& frame, const cv::Mat& lens_mask, const Tr
   return track(frame, lens_mask, options, std::nullopt);
 }
 
+TrackerOptions gaze_chain_tracker() {
+  TrackerOptions o;
+  o.method = TrackMethod::kStengel;
+  return o;
+}
+
 PupilSequence::PupilSequence(TrackerOptions options) : options_(std::move(options)) {
   if (options_.method != TrackMethod::kHybrid)
     throw InputError(std::string("sequence tracking is for the hybrid method, not ") + to_string(options_.method));

@@ -151,6 +151,11 @@ struct PupilResult {
 /// the sizes or types differ.
 PupilResult track_pupil(const cv::Mat& frame, const cv::Mat& lens_mask, const TrackerOptions& options = {});
 
+/// The tracker of the simulated gaze chain (capture eye, calibrate eye, eval gaze, and so the
+/// pipeline): the paper's (Alg. 1–5), on whose pupil centres docs/pipeline.md's figures rest. The
+/// default (hybrid) detector is for real frames (docs/tracking.md).
+TrackerOptions gaze_chain_tracker();
+
 /// Tracks the frames of one recording in order (`hmdsim track --sequence`; the hybrid method only):
 /// each frame is searched first in a window round the last pupil found, with that pupil's size and
 /// shape as one more hypothesis (a lid coming down keeps them); when that finds no sure pupil (a
