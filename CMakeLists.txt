@@ -11,6 +11,9 @@ endif()
 
 option(HMDSIM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(HMDSIM_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(HMDSIM_BUILD_PYTHON "Build the Python module (pybind11)" ON)
+# The libraries go into the Python module (a shared object) as well as the executables.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.11 REQUIRED)
@@ -31,8 +34,13 @@ add_subdirectory(core)
 add_subdirectory(gaze_lut)
 add_subdirectory(optics)
 add_subdirectory(sim)
+add_subdirectory(tracking)
 add_subdirectory(calib)
+add_subdirectory(workflow)
 add_subdirectory(apps)
+if(HMDSIM_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(HMDSIM_BUILD_TESTS)
   enable_testing()

@@ -1,6 +1,7 @@
 #include "cli_util.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <vector>
 
@@ -56,15 +57,6 @@ Eigen::Vector2d parse_vec2(const std::string& text, const std::string& flag) {
   return parse_numbers(text, flag, 2, "x,y (two finite comma-separated numbers)");
 }
 
-std::vector<std::uint8_t> bytes_of(const cv::Mat& image) {
-  const cv::Mat c = image.isContinuous() ? image : image.clone();
-  return std::vector<std::uint8_t>(c.datastart, c.dataend);
-}
-
-nlohmann::json to_json(const Eigen::Vector3d& v) {
-  return nlohmann::json::array({v.x(), v.y(), v.z()});
-}
-
 void print_json(const nlohmann::json& doc) {
   std::cout << doc.dump(2) << "\n";
 }
@@ -73,6 +65,21 @@ bool emit_document(const nlohmann::json& doc, const std::string& output, bool js
   if (!output.empty()) core::write_file_atomically(output, doc.dump(2) + "\n");
   if (json) print_json(doc);
   return json;
+}
+
+void print_report(const workflow::StepReport& report, bool json) {
+  if (json) {
+    print_json(report.document);
+    return;
+  }
+  for (const std::string& line : report.lines) std::printf("%s\n", line.c_str());
+}
+
+workflow::Log stdout_log() {
+  return [](const std::string& line) {
+    std::printf("%s\n", line.c_str());
+    std::fflush(stdout);
+  };
 }
 
 }  // namespace hmd::app

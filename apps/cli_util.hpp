@@ -1,15 +1,22 @@
 // Helpers shared by the hmdsim subcommands: flag parsing and output. No physics here.
 #pragma once
 
-#include <cstdint>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
-#include <opencv2/core.hpp>
+
+#include "hmd/workflow/report.hpp"
 
 namespace hmd::app {
+
+/// A command's typed options (a workflow job's) and its --json flag.
+template <class Job>
+struct WithJson {
+  Job job;
+  bool json = false;
+};
 
 /// Parses "x,y,z" given to `flag`; throws hmd::InputError naming the flag otherwise.
 Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag);
@@ -17,13 +24,14 @@ Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag);
 std::vector<double> parse_positive_list(const std::string& text, const std::string& flag);
 /// Parses "x,y" the same way.
 Eigen::Vector2d parse_vec2(const std::string& text, const std::string& flag);
-nlohmann::json to_json(const Eigen::Vector3d& v);
-/// An 8-bit OpenCV image's pixels, row-major and interleaved, for the PNG writers.
-std::vector<std::uint8_t> bytes_of(const cv::Mat& image);
 /// Prints a JSON document (pretty, newline-terminated) on stdout.
 void print_json(const nlohmann::json& doc);
 /// A command's result document: written atomically to `output` when it is given, and printed with
 /// `json`. True when printed (the caller then prints no summary line).
 bool emit_document(const nlohmann::json& doc, const std::string& output, bool json);
+/// A workflow step's result: its document with `json`, else its summary lines.
+void print_report(const workflow::StepReport& report, bool json);
+/// Prints each line on stdout as it comes (flushed, so a log shows the stages of a long job).
+workflow::Log stdout_log();
 
 }  // namespace hmd::app

@@ -1,9 +1,12 @@
 // hmdsim: the command-line front end. Subcommands are thin wrappers over the libraries.
+#include <algorithm>
 #include <iostream>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
 #include "calibrate_commands.hpp"
+#include "capture_commands.hpp"
 #include "dataset_commands.hpp"
 #include "hmd/core/error.hpp"
 #include "lut_commands.hpp"
@@ -22,6 +25,7 @@ int main(int argc, char** argv) {
   hmd::app::add_render_commands(app);
   hmd::app::add_track_commands(app);
   hmd::app::add_lut_commands(app);
+  hmd::app::add_capture_commands(app);
   hmd::app::add_calibrate_commands(app);
   hmd::app::add_pipeline_commands(app);
   hmd::app::add_dataset_commands(app);
@@ -31,6 +35,12 @@ int main(int argc, char** argv) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
     std::cerr << "hmdsim: error: " << e.what() << " (see hmdsim --help)\n";
     return 2;  // every kind of bad input exits 2
+  } catch (const hmd::ParameterError& e) {
+    // The libraries name parameters (`distances_mm`); the user typed the flag (`--distances-mm`).
+    std::string flag = "--" + e.parameter();
+    std::replace(flag.begin(), flag.end(), '_', '-');
+    std::cerr << "hmdsim: error: " << flag << ": " << e.reason() << "\n";
+    return 2;
   } catch (const hmd::InputError& e) {
     std::cerr << "hmdsim: error: " << e.what() << "\n";
     return 2;

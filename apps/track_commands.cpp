@@ -6,33 +6,20 @@
 #include <sstream>
 
 #include "cli_util.hpp"
-#include "hmd/calib/eye_image.hpp"
 #include "hmd/calib/frame_perturbation.hpp"
-#include "hmd/calib/pupil.hpp"
 #include "hmd/calib/pupil_eval.hpp"
 #include "hmd/core/error.hpp"
-#include "hmd/core/progress.hpp"
-#include "hmd/sim/image_io.hpp"
-#include "hmd/sim/lens_mask.hpp"
 #include "hmd/core/output.hpp"
-#include "hmd/sim/scene_file.hpp"
+#include "hmd/core/progress.hpp"
+#include "hmd/workflow/track_job.hpp"
 
 namespace hmd::app {
 namespace {
 namespace fs = std::filesystem;
 
 struct TrackFlags {
-  std::vector<std::string> images;
-  std::string list;
-  std::string lens_mask;
-  std::string method = "hybrid";
-  std::string output;
-  std::string overlay;
-  std::string eye_center;
-  std::string headset;
-  std::vector<std::string> overrides;
-  bool candidates = false;
-  bool sequence = false;
+  workflow::TrackJob job;
+  std::string list, output, eye_center;
   double min_confidence = -1.0;
 };
 
@@ -40,92 +27,26 @@ void run_track(TrackFlags f) {
   if (!f.list.empty()) {
     std::istringstream in(core::read_file(f.list));
     for (std::string line; std::getline(in, line);)
-      if (!line.empty() && line != "\r") f.images.push_back(line.back() == '\r' ? line.substr(0, line.size() - 1) : line);
+      if (!line.empty() && line != "\r") f.job.images.push_back(line.back() == '\r' ? line.substr(0, line.size() - 1) : line);
   }
-  if (f.images.empty()) throw InputError("track: give frames (IMAGE... or --list FILE)");
-  calib::TrackerOptions options;
-  options.keep_candidates = f.candidates;
-  if (f.min_confidence >= 0.0) {
-    if (!(f.min_confidence <= 1.0)) throw InputError("--min-confidence: expected 0 … 1, got " + std::to_string(f.min_confidence));
-    options.hybrid.min_confidence = f.min_confidence;
-  }
-  const std::optional<calib::TrackMethod> method = calib::parse_track_method(f.method);
-  if (!method)
-    throw InputError("--method: expected hybrid, stengel, starburst or threshold, got \"" + f.method + "\"");
-  options.method = *method;
-  const bool hybrid = options.method == calib::TrackMethod::kHybrid;
-  if ((f.sequence || f.candidates || f.min_confidence >= 0.0) && !hybrid)
-    throw InputError(std::string(f.sequence ? "--sequence" : f.candidates ? "--candidates" : "--min-confidence") +
-                     ": for --method hybrid only");
-  if (!f.eye_center.empty() && options.method != calib::TrackMethod::kStengel)
-    throw InputError("--eye-center: p_E is for --method stengel only");
-  if (!f.eye_center.empty()) options.eye_center_px = parse_vec2(f.eye_center, "--eye-center");
-  if (!f.headset.empty() && options.method != calib::TrackMethod::kStengel)
-    throw InputError("--headset: the shape prior is for --method stengel only");
-  if (f.headset.empty() && !f.overrides.empty())
-    throw InputError("--set: overrides are for --headset; give one");
-  std::error_code ec;
-  if (!f.overlay.empty() && !fs::is_directory(f.overlay, ec))
-    throw InputError("--overlay: " + f.overlay + " is not an existing directory");
+  if (f.job.images.empty()) throw InputError("track: give frames (IMAGE... or --list FILE)");
+  if (f.min_confidence >= 0.0) f.job.min_confidence = f.min_confidence;
+  if (!f.eye_center.empty()) f.job.eye_center = parse_vec2(f.eye_center, "--eye-center");
   if (!f.output.empty()) {
+    std::error_code ec;
     const fs::path parent = fs::path(f.output).has_parent_path() ? fs::path(f.output).parent_path() : ".";
-    if (!fs::is_directory(parent, ec))
-      throw InputError("-o: the directory " + parent.string() + " does not exist");
-  }
-  // Every frame is checked before any output is written: a bad file stops the run with nothing written.
-  const cv::Mat first = calib::load_eye_image(f.images.front());
-  for (size_t i = 1; i < f.images.size(); ++i) {
-    const cv::Mat m = calib::load_eye_image(f.images[i]);
-    if (m.size() != first.size())
-      throw InputError(f.images[i] + ": the frame is " + std::to_string(m.cols) + "x" +
-                       std::to_string(m.rows) + " px but " + f.images.front() + " is " +
-                       std::to_string(first.cols) + "x" + std::to_string(first.rows));
-  }
-  // The paper's methods work inside the lens: without a mask, from the first frame. The hybrid
-  // detector searches the whole frame unless told otherwise.
-  const cv::Mat mask = !f.lens_mask.empty() ? calib::load_lens_mask(f.lens_mask, first.size())
-                       : hybrid             ? cv::Mat(first.size(), CV_8UC1, cv::Scalar(255))
-                                            : calib::lens_mask_from_image(first);
-  if (cv::countNonZero(mask) == 0)
-    throw InputError(f.images.front() + ": no lit lens region to take the lens mask from; give --lens-mask");
-  if (!options.eye_center_px) options.eye_center_px = calib::lens_mask_centroid(mask);
-  if (!f.headset.empty()) {
-    const sim::Scene headset = sim::load_scene_file(f.headset, f.overrides);
-    if (headset.camera.intrinsics.width != first.cols || headset.camera.intrinsics.height != first.rows)
-      throw InputError(f.headset + ": the headset's eye camera is " +
-                       std::to_string(headset.camera.intrinsics.width) + "x" +
-                       std::to_string(headset.camera.intrinsics.height) + " px but " + f.images.front() +
-                       " is " + std::to_string(first.cols) + "x" + std::to_string(first.rows));
-    try {
-      options.shape_prior =
-          std::make_shared<const calib::PupilShapePrior>(calib::build_pupil_shape_prior(headset));
-    } catch (const InputError& e) {
-      throw InputError(f.headset + ": " + e.what());  // too few pupils seen: name the headset
-    }
+    if (!fs::is_directory(parent, ec)) throw InputError("-o: the directory " + parent.string() + " does not exist");
   }
   std::string lines;
-  std::optional<calib::PupilSequence> sequence;
-  if (f.sequence) sequence.emplace(options);
-  for (const std::string& path : f.images) {
-    const cv::Mat frame = calib::load_eye_image(path);
-    const calib::PupilResult r = sequence ? sequence->track(frame, mask) : calib::track_pupil(frame, mask, options);
-    const std::string line = calib::to_json(r, path, options.method).dump();
+  const std::string method = workflow::track_frames(f.job, [&](const std::string& line) {
     if (f.output.empty())
       std::printf("%s\n", line.c_str());
     else
       lines += line + "\n";
-    if (!f.overlay.empty()) {
-      const fs::path p(path);
-      const std::string parent = p.parent_path().filename().string();
-      const std::string name = (parent.empty() ? "" : parent + "_") + p.stem().string() + "_overlay.png";
-      const cv::Mat rgb = calib::draw_overlay(frame, r);
-      sim::write_png_rgb8((fs::path(f.overlay) / name).string(), rgb.cols, rgb.rows, bytes_of(rgb));
-    }
-  }
+  });
   if (!f.output.empty()) {
     core::write_file_atomically(f.output, lines);
-    std::fprintf(stderr, "tracked %zu frames (%s); wrote %s\n", f.images.size(), f.method.c_str(),
-                 f.output.c_str());
+    std::fprintf(stderr, "tracked %zu frames (%s); wrote %s\n", f.job.images.size(), method.c_str(), f.output.c_str());
   }
 }
 
@@ -138,19 +59,8 @@ struct MaskFlags {
 };
 
 void run_lens_mask(const MaskFlags& f) {
-  if (f.scene.empty() == f.from_image.empty())
-    throw InputError("lens-mask: give either SCENE or --from-image IMAGE");
-  if (f.margin_px < 0 || f.margin_px > 100)
-    throw InputError("--margin: expected 0 … 100 px, got " + std::to_string(f.margin_px));
-  if (!f.scene.empty()) {
-    const sim::Scene scene = sim::load_scene_file(f.scene, f.overrides);
-    sim::write_png8(f.output, scene.camera.intrinsics.width, scene.camera.intrinsics.height,
-                    sim::compute_lens_mask(scene));
-  } else {
-    const cv::Mat mask = calib::lens_mask_from_image(calib::load_eye_image(f.from_image), f.margin_px);
-    if (cv::countNonZero(mask) == 0) throw InputError(f.from_image + ": no lit lens region in the image");
-    sim::write_png8(f.output, mask.cols, mask.rows, bytes_of(mask));
-  }
+  if (f.scene.empty() == f.from_image.empty()) throw InputError("lens-mask: give either SCENE or --from-image IMAGE");
+  workflow::write_lens_mask(f.scene, f.overrides, f.from_image, f.margin_px, f.output);
   std::printf("wrote %s\n", f.output.c_str());
 }
 
@@ -203,23 +113,23 @@ void add_track_commands(CLI::App& app) {
   auto track = std::make_shared<TrackFlags>();
   CLI::App* t =
       app.add_subcommand("track", "Detect the pupil and glints in eye-camera frames (docs/tracking.md)");
-  t->add_option("IMAGE", track->images, "Frames (PNG, 8 or 16 bit, grey or colour)");
+  t->add_option("IMAGE", track->job.images, "Frames (PNG, 8 or 16 bit, grey or colour)");
   t->add_option("--list", track->list, "A file of frame paths, one a line (after any IMAGE), in order");
-  t->add_option("--lens-mask", track->lens_mask,
+  t->add_option("--lens-mask", track->job.lens_mask,
                 "Lens mask M_L (nonzero = lens; hmdsim lens-mask makes one); default: the whole frame for "
                 "hybrid, from the first frame for the others");
-  t->add_option("--method", track->method, "hybrid, stengel, starburst or threshold")->capture_default_str();
+  t->add_option("--method", track->job.method, "hybrid, stengel, starburst or threshold")->capture_default_str();
   t->add_option("-o,--output", track->output, "JSON-lines file to write (default: stdout)");
-  t->add_option("--overlay", track->overlay, "Existing directory for each frame with the result drawn on it");
+  t->add_option("--overlay", track->job.overlay, "Existing directory for each frame with the result drawn on it");
   t->add_option("--eye-center", track->eye_center,
                 "x,y: the image of the eyeball centre (p_E of Alg. 5); default: the lens mask's centroid");
-  t->add_option("--headset", track->headset,
+  t->add_option("--headset", track->job.headset,
                 "Headset (scene or calibrated headset file): fit pupils by the shape its optics predict "
                 "(docs/tracking.md, \"Shape prior\")");
-  t->add_option("--set", track->overrides, "Override a --headset field: key.path=value (repeatable)");
-  t->add_flag("--candidates", track->candidates,
+  t->add_option("--set", track->job.overrides, "Override a --headset field: key.path=value (repeatable)");
+  t->add_flag("--candidates", track->job.candidates,
               "hybrid: every pupil weighed, with the features of its confidence, in each line");
-  t->add_flag("--sequence", track->sequence,
+  t->add_flag("--sequence", track->job.sequence,
               "hybrid: the frames are one recording in order; each starts from the last pupil (faster, steadier)");
   t->add_option("--min-confidence", track->min_confidence,
                 "hybrid: the confidence a pupil needs, 0 … 1 (default 0.5); below it the frame is no_pupil");

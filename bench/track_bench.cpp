@@ -12,11 +12,11 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "hmd/calib/eye_image.hpp"
+#include "hmd/tracking/eye_image.hpp"
 #include "hmd/calib/frame_perturbation.hpp"
 #include "hmd/calib/gaze_eval.hpp"
-#include "hmd/calib/pupil.hpp"
-#include "hmd/calib/pupil_shape.hpp"
+#include "hmd/tracking/pupil.hpp"
+#include "hmd/calib/pupil_shape_trace.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/renderer.hpp"
 #include "hmd/sim/scene_file.hpp"
@@ -55,28 +55,28 @@ const char* frame_name(int which) {
 }
 
 void BM_Track(benchmark::State& state) {
-  hmd::calib::TrackerOptions o;
-  o.method = static_cast<hmd::calib::TrackMethod>(state.range(0));
+  hmd::tracking::TrackerOptions o;
+  o.method = static_cast<hmd::tracking::TrackMethod>(state.range(0));
   const cv::Mat& f = frame(static_cast<int>(state.range(1)));
   const cv::Mat& m = mask();
-  o.eye_center_px = hmd::calib::lens_mask_centroid(m);  // once per mask, as `hmdsim track` does
+  o.eye_center_px = hmd::tracking::lens_mask_centroid(m);  // once per mask, as `hmdsim track` does
   cv::setNumThreads(1);                                 // one core, as the aim says
-  for (auto _ : state) benchmark::DoNotOptimize(hmd::calib::track_pupil(f, m, o));
-  state.SetLabel(std::string(hmd::calib::to_string(o.method)) + " " +
+  for (auto _ : state) benchmark::DoNotOptimize(hmd::tracking::track_pupil(f, m, o));
+  state.SetLabel(std::string(hmd::tracking::to_string(o.method)) + " " +
                  frame_name(static_cast<int>(state.range(1))));
 }
 
 void BM_TrackWithShapePrior(benchmark::State& state) {
-  static const auto prior = std::make_shared<const hmd::calib::PupilShapePrior>(
+  static const auto prior = std::make_shared<const hmd::tracking::PupilShapePrior>(
       hmd::calib::build_pupil_shape_prior(hmd::sim::load_scene_file(kScene)));
-  hmd::calib::TrackerOptions o;
-  o.method = hmd::calib::TrackMethod::kStengel;
+  hmd::tracking::TrackerOptions o;
+  o.method = hmd::tracking::TrackMethod::kStengel;
   o.shape_prior = prior;
   const cv::Mat& f = frame(static_cast<int>(state.range(0)));
   const cv::Mat& m = mask();
-  o.eye_center_px = hmd::calib::lens_mask_centroid(m);
+  o.eye_center_px = hmd::tracking::lens_mask_centroid(m);
   cv::setNumThreads(1);
-  for (auto _ : state) benchmark::DoNotOptimize(hmd::calib::track_pupil(f, m, o));
+  for (auto _ : state) benchmark::DoNotOptimize(hmd::tracking::track_pupil(f, m, o));
   state.SetLabel(std::string("stengel + shape prior ") + frame_name(static_cast<int>(state.range(0))));
 }
 
@@ -114,7 +114,7 @@ void BM_HybridCold(benchmark::State& state) {
   const cv::Mat f = realistic(size);
   const cv::Mat all(size, CV_8UC1, cv::Scalar(255));
   cv::setNumThreads(1);
-  for (auto _ : state) benchmark::DoNotOptimize(hmd::calib::track_pupil(f, all, {}));
+  for (auto _ : state) benchmark::DoNotOptimize(hmd::tracking::track_pupil(f, all, {}));
   state.SetLabel("hybrid, cold, " + std::to_string(size.width) + "x" + std::to_string(size.height));
 }
 
@@ -127,7 +127,7 @@ void BM_HybridSequence(benchmark::State& state) {
   const cv::Mat all(size, CV_8UC1, cv::Scalar(255));
   cv::setNumThreads(1);
   for (auto _ : state) {
-    hmd::calib::PupilSequence sequence{hmd::calib::TrackerOptions{}};
+    hmd::tracking::PupilSequence sequence{hmd::tracking::TrackerOptions{}};
     for (const cv::Mat& f : frames) benchmark::DoNotOptimize(sequence.track(f, all));
   }
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(frames.size()));

@@ -4,8 +4,7 @@ add_library(hmd_sim
   src/calibrated_scene.cpp
   src/capture_set.cpp
   src/dataset.cpp
-  src/html_page.cpp
-  src/image_io.cpp
+  src/geometry_json.cpp
   src/ior_bench.cpp
   src/iris_lighting.cpp
   src/labels.cpp
@@ -23,5 +22,5 @@ add_library(hmd_sim
   src/target_capture.cpp)
 add_library(hmd::sim ALIAS hmd_sim)
 target_include_directories(hmd_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(hmd_sim PUBLIC hmd::optics nlohmann_json::nlohmann_json
-                              PRIVATE embree TBB::tbb OpenImageIO::OpenImageIO TinyGLTF::TinyGLTF hmd_warnings)
+target_link_libraries(hmd_sim PUBLIC hmd::optics hmd::core_image nlohmann_json::nlohmann_json
+                              PRIVATE embree TBB::tbb TinyGLTF::TinyGLTF hmd_warnings)

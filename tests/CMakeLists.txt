@@ -15,15 +15,16 @@ add_executable(hmd_tests
   scene_test.cpp
   render_test.cpp
   mesh_test.cpp
-  tracking_test.cpp
-  hybrid_test.cpp
+  tracking_eval_test.cpp
   gaze_lut_build_test.cpp
   calibration_test.cpp
   eye_position_test.cpp
   pipeline_test.cpp
-  dataset_test.cpp)
-target_link_libraries(hmd_tests PRIVATE hmd::core hmd::optics hmd::sim hmd::calib Ceres::ceres GTest::gtest_main hmd_warnings)
-target_compile_definitions(hmd_tests PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  dataset_test.cpp
+  workflow_test.cpp)
+target_link_libraries(hmd_tests PRIVATE hmd::core hmd::core_image hmd::optics hmd::sim hmd::tracking hmd::calib hmd::workflow Ceres::ceres GTest::gtest_main hmd_warnings)
+target_compile_definitions(hmd_tests PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HMDSIM_CLI="$<TARGET_FILE:hmdsim>")
+add_dependencies(hmd_tests hmdsim)  # workflow_test runs the CLI
 gtest_discover_tests(hmd_tests DISCOVERY_TIMEOUT 60)
 
 # The embeddable gaze-LUT reader linked alone, as a tracker links it (std, Eigen, hmd::core).
@@ -31,6 +32,13 @@ add_executable(hmd_gaze_lut_tests gaze_lut_test.cpp)
 target_link_libraries(hmd_gaze_lut_tests PRIVATE hmd::gaze_lut GTest::gtest_main hmd_warnings)
 target_compile_definitions(hmd_gaze_lut_tests PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(hmd_gaze_lut_tests)
+
+# The trackers linked alone, as a real eye tracker links them (OpenCV, hmd::core, hmd::optics' ellipse);
+# the image files of the tests through hmd::core_image.
+add_executable(hmd_tracking_tests tracking_test.cpp hybrid_test.cpp)
+target_link_libraries(hmd_tracking_tests PRIVATE hmd::tracking hmd::core_image GTest::gtest_main hmd_warnings)
+target_compile_definitions(hmd_tracking_tests PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(hmd_tracking_tests)
 
 # The module layering: no upward include (README "Layout").
 add_test(NAME layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${PROJECT_SOURCE_DIR})
@@ -40,6 +48,19 @@ add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_
 
 # Datasets end to end: shards as processes, merge, kill -9 and --resume (docs/dataset.md).
 add_test(NAME dataset COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dataset_test.sh $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})
+
+# The Python module: its renders, tracks, LUT queries and datasets against the CLI's (docs/python.md).
+if(HMDSIM_BUILD_PYTHON)
+  add_test(NAME python COMMAND ${HMDSIM_PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python_test.py)
+  set_tests_properties(python PROPERTIES ENVIRONMENT
+    "PYTHONPATH=${CMAKE_BINARY_DIR}/python;HMDSIM_SOURCE_DIR=${PROJECT_SOURCE_DIR};HMDSIM_CLI=$<TARGET_FILE:hmdsim>")
+  # The PyTorch example: two DataLoader workers rendering on the fly (python3-torch).
+  add_test(NAME python_torch_example
+           COMMAND ${HMDSIM_PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/python/examples/torch_dataset.py
+                   ${PROJECT_SOURCE_DIR}/scenes/stengel2015.json)
+  set_tests_properties(python_torch_example PROPERTIES ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python"
+                                                       PASS_REGULAR_EXPRESSION "batch \\(4, 480, 640\\)")
+endif()
 
 # The main job end to end (docs/pipeline.md): about 3 minutes, label "slow".
 add_test(NAME pipeline_end_to_end

@@ -8,10 +8,10 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
-#include "../calib/src/camera_model.hpp"
-#include "../calib/src/holder_model.hpp"
+#include "hmd/calib/camera_model.hpp"
+#include "hmd/calib/holder_model.hpp"
 #include "hmd/calib/camera_calibration.hpp"
-#include "hmd/calib/eye_image.hpp"
+#include "hmd/tracking/eye_image.hpp"
 #include "hmd/calib/headset_pose.hpp"
 #include "hmd/calib/lens_holder.hpp"
 #include "hmd/calib/lens_ior.hpp"
@@ -405,7 +405,7 @@ std::vector<std::vector<Vec2>> detect_all(const sim::CaptureManifest& m) {
   std::vector<std::vector<Vec2>> out;
   for (const std::string& path : m.images) {
     cv::Mat grey;
-    calib::load_eye_image(path).convertTo(grey, CV_8U, 255.0);
+    tracking::load_eye_image(path).convertTo(grey, CV_8U, 255.0);
     if (auto f = calib::detect_target(grey, m.target)) out.push_back(*f);
   }
   return out;
@@ -609,7 +609,7 @@ TEST(LensHolder, RenderedRingMeetsTheGoals) {
   const sim::CaptureManifest m =
       sim::write_lens_holder_captures(scene, 1, 16, 3, test::private_temp_dir() + "holder_set");
   cv::Mat grey;
-  calib::load_eye_image(m.images[0]).convertTo(grey, CV_8U, 255.0);
+  tracking::load_eye_image(m.images[0]).convertTo(grey, CV_8U, 255.0);
   const std::vector<calib::EdgePoint> edges = calib::ring_edge_points(grey);
   const calib::LensPlacement start = calib::LensPlacement::from_pose(
       sim::load_scene_file(test::source_path("scenes/stengel2015.json")).lens.hmd_from_lens);

@@ -123,7 +123,7 @@ a,b=[json.loads(l) for l in open(sys.argv[1])]
 assert a["method"]=="hybrid" and a["candidates"] and "support" in a["candidates"][0]["features"], a
 assert ((a["ellipse"]["center_px"][0]-b["ellipse"]["center_px"][0])**2+(a["ellipse"]["center_px"][1]-b["ellipse"]["center_px"][1])**2)**.5 < 0.05' "$tmp/r_seq.jsonl"
 check track_sequence_content $? "the second frame of a still sequence moved, or the candidates are missing"
-expect_error track_sequence_method 2 '--sequence: for --method hybrid only' track "$tmp/set/eye/image.png" --method stengel --sequence -o "$tmp/none/r.jsonl"
+expect_error track_sequence_method 2 '--sequence: for the hybrid method only' track "$tmp/set/eye/image.png" --method stengel --sequence -o "$tmp/none/r.jsonl"
 expect_error track_confidence_range 2 '--min-confidence: expected 0 … 1' track "$tmp/set/eye/image.png" --min-confidence 2 -o "$tmp/none/r.jsonl"
 # Colour frames are taken by their luma: the overlay (RGB) tracks.
 "$hmdsim" track "$tmp/set/eye/image.png" --lens-mask "$tmp/mask.png" --overlay "$tmp/overlay" >/dev/null 2>&1
@@ -169,11 +169,11 @@ assert L["visibility"]["state"]=="partially_occluded", L["visibility"]
 c=r["ellipse"]["center_px"]; t=L["ellipse"]["center_px"]
 assert ((c[0]-t[0])**2+(c[1]-t[1])**2)**.5 < 2.0, (c, t)' "$tmp/r_prior.jsonl" "$tmp/set/lid/labels.json"
 check track_headset_result $? "the shape prior misses the lid-cut pupil by 2 px or more"
-expect_error track_headset_method 2 '--headset: the shape prior is for --method stengel only' track "$tmp/set/lid/image.png" --method starburst --headset "$scene" -o "$tmp/none/r.jsonl"
+expect_error track_headset_method 2 '--headset: the shape prior is for the stengel method only' track "$tmp/set/lid/image.png" --method starburst --headset "$scene" -o "$tmp/none/r.jsonl"
 expect_error track_headset_missing 2 'nope.json' track "$tmp/set/lid/image.png" --method stengel --headset "$tmp/nope.json" -o "$tmp/none/r.jsonl"
 expect_error track_headset_size 2 'the headset.s eye camera is 320x240 px but .* is 640x480' track "$tmp/set/lid/image.png" --method stengel --headset "$scene" --set 'headset.camera.resolution_px=[320,240]' -o "$tmp/none/r.jsonl"
 expect_error track_headset_blind 2 'stengel2015.json: pupil shape prior: 0 traced pupils for 45 polynomial terms' track "$tmp/set/lid/image.png" --method stengel --headset "$scene" --set 'headset.camera.look_at_mm=[140,0,20]' -o "$tmp/none/r.jsonl"
-expect_error track_set_alone 2 '--set: overrides are for --headset' track "$tmp/set/lid/image.png" --set eye.yaw_deg=1 -o "$tmp/none/r.jsonl"
+expect_error track_set_alone 2 '--set: overrides are for a headset' track "$tmp/set/lid/image.png" --set eye.yaw_deg=1 -o "$tmp/none/r.jsonl"
 expect_error track_missing 2 'nope.png: cannot read the image' track "$tmp/nope.png" -o "$tmp/none/r.jsonl"
 /usr/bin/python3 -c '
 import struct,zlib,sys
@@ -186,7 +186,7 @@ expect_error track_frame_size 2 'small.png: the frame is 8x6 px but .* is 640x48
 expect_error track_empty 2 'empty.png: cannot read the image' track "$tmp/empty.png" -o "$tmp/none/r.jsonl"
 expect_error track_bad_method 2 '--method: expected hybrid, stengel, starburst or threshold' track "$tmp/set/eye/image.png" --method hough
 expect_error track_bad_center 2 '--eye-center: expected x,y' track "$tmp/set/eye/image.png" --method stengel --eye-center 3
-expect_error track_center_method 2 '--eye-center: p_E is for --method stengel only' track "$tmp/set/eye/image.png" --eye-center 3,4
+expect_error track_center_method 2 '--eye-center: p_E is for the stengel method only' track "$tmp/set/eye/image.png" --eye-center 3,4
 expect_error track_bad_overlay 2 '--overlay: .* is not an existing directory' track "$tmp/set/eye/image.png" --overlay "$tmp/missing"
 test -z "$(ls -A "$tmp/none")"; check track_nothing_written_on_error $? "files written despite errors"
 printf '{"image": "x"}\n' >"$tmp/bad.jsonl"
@@ -246,7 +246,7 @@ expect_ok eval_gaze '"median_deg"' eval gaze "$headset" --lut "$tmp/gaze.lut" --
 check eval_gaze_files $(( $(ls "$tmp/gaze_eval/gaze_eval.json" "$tmp/gaze_eval/gaze_error.png" 2>/dev/null | wc -l) != 2 )) "gaze_eval.json or gaze_error.png missing"
 expect_error eval_gaze_targets 2 'eval gaze: targets must be at least 1' eval gaze "$headset" --lut "$tmp/gaze.lut" --targets 0
 expect_error eval_gaze_bad_lut 2 'short.lut: truncated' eval gaze "$headset" --lut "$tmp/short.lut"
-expect_error lut_check_needs_headset 2 '--check: give --headset' lut inspect "$tmp/gaze.lut" -o "$tmp/y.png" --check 5
+expect_error lut_check_needs_headset 2 '--check: give the headset, the scene the table was built from' lut inspect "$tmp/gaze.lut" -o "$tmp/y.png" --check 5
 
 # eval gaze with a table from another headset file (as the pipeline evaluates a calibrated LUT on
 # the true headset), and a baseline table on the same frames.
@@ -254,7 +254,7 @@ expect_ok eval_gaze_baseline '"baseline"' eval gaze "$headset" --lut "$tmp/gaze.
 /usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); sys.exit(d["baseline"]["summary"] != d["summary"])' "$tmp/out"
 check eval_gaze_baseline_same $? "the same table as baseline scored differently on the same frames"
 expect_error eval_gaze_lut_headset 2 'gaze.lut: built for headset .*not for this headset' eval gaze "$headset" --lut "$tmp/gaze.lut" --lut-headset "$gle" --targets 2
-expect_error eval_gaze_baseline_alone 2 '--baseline-lut and --baseline-headset go together' eval gaze "$headset" --lut "$tmp/gaze.lut" --baseline-lut "$tmp/gaze.lut"
+expect_error eval_gaze_baseline_alone 2 '--baseline-headset: missing: the headset file the baseline LUT was built from' eval gaze "$headset" --lut "$tmp/gaze.lut" --baseline-lut "$tmp/gaze.lut"
 
 # The pipeline (docs/pipeline.md): every input is checked before any work, and nothing is written.
 expect_error pipeline_three 2 'give one headset scene per eye \(one or two files\), got 3' pipeline "$headset" "$headset" "$headset" -o "$tmp/pl"

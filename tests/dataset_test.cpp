@@ -131,8 +131,16 @@ TEST(DatasetSpec, DrawsFollowTheirDistributions) {
 TEST(DatasetSpec, Shards) {
   EXPECT_EQ(sim::parse_shard("3/8").index, 3);
   EXPECT_EQ(sim::parse_shard("3/8").count, 8);
-  for (const char* bad : {"8/8", "-1/4", "1", "a/b", "1/0", "1/2x", "1/ 2"})
-    EXPECT_NE(error_of([&] { sim::parse_shard(bad); }).find("--shard"), std::string::npos) << bad;
+  // The library names its parameter (`shard`); the CLI reports it as --shard (cli tests).
+  for (const char* bad : {"8/8", "-1/4", "1", "a/b", "1/0", "1/2x", "1/ 2"}) {
+    try {
+      sim::parse_shard(bad);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const ParameterError& e) {
+      EXPECT_EQ(e.parameter(), "shard") << bad;
+      EXPECT_EQ(std::string(e.what()).rfind("shard: ", 0), 0u) << e.what();
+    }
+  }
 }
 
 }  // namespace

@@ -7,8 +7,10 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "hmd/calib/eye_image.hpp"
-#include "hmd/calib/eye_position.hpp"
+#include "hmd/tracking/eye_image.hpp"
+#include "hmd/calib/eye_registration.hpp"
+#include "hmd/calib/glint_features.hpp"
+#include "hmd/calib/glint_lut.hpp"
 #include "hmd/calib/gaze_eval.hpp"
 #include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/scene_file.hpp"
@@ -141,13 +143,13 @@ TEST(EyePosition, ARegisteredRenderedEyeMeetsTheGoals) {
   const sim::Scene nominal = headset();
   sim::Scene truth = nominal;
   truth.eye.center_in_hmd += Vec3(0.6, -0.4, 0.7);
-  const cv::Mat mask = calib::lens_mask_from_image(
+  const cv::Mat mask = tracking::lens_mask_from_image(
       calib::frame_from_sensor(calib::render_looking_at(truth, {319.5, 399.5}, {}, 1, 9)->image));
   const auto look = [&](const Vec2& marker, int k) -> std::optional<calib::GlintFeatures> {
     const std::optional<calib::LookingAt> seen = calib::render_looking_at(truth, marker, {}, 4, 100 + k);
     if (!seen) return std::nullopt;
     const cv::Mat frame = calib::frame_from_sensor(seen->image);
-    const calib::PupilResult tracked = calib::track_pupil(frame, mask);
+    const tracking::PupilResult tracked = tracking::track_pupil(frame, mask);
     return tracked.ellipse ? calib::frame_glint_features(frame, *tracked.ellipse) : std::nullopt;
   };
   const calib::Registration r =

@@ -9,16 +9,13 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "hmd/calib/eye_image.hpp"
-#include "hmd/calib/frame_perturbation.hpp"
-#include "hmd/calib/pupil.hpp"
-#include "hmd/calib/pupil_eval.hpp"
-#include "hmd/sim/image_io.hpp"
-#include "hmd/core/output.hpp"
+#include "hmd/tracking/eye_image.hpp"
+#include "hmd/tracking/pupil.hpp"
+#include "hmd/core/image_io.hpp"
 #include "test_ellipse.hpp"
 #include "test_support.hpp"
 
-namespace hmd::calib {
+namespace hmd::tracking {
 namespace {
 
 using test::ellipse;
@@ -129,9 +126,9 @@ TEST(Hybrid, ColourAnd16BitFilesGiveTheGreyFramesResult) {
     deep[i] = static_cast<std::uint16_t>(std::lround(65535 * v));
   }
   const std::string dir = test::private_temp_dir();
-  sim::write_png8(dir + "grey.png", f.cols, f.rows, grey);
-  sim::write_png_rgb8(dir + "rgb.png", f.cols, f.rows, rgb);
-  sim::write_png16(dir + "deep.png", f.cols, f.rows, deep);
+  core::write_png8(dir + "grey.png", f.cols, f.rows, grey);
+  core::write_png_rgb8(dir + "rgb.png", f.cols, f.rows, rgb);
+  core::write_png16(dir + "deep.png", f.cols, f.rows, deep);
   const cv::Mat a = load_eye_image(dir + "grey.png"), b = load_eye_image(dir + "rgb.png");
   EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);  // an IR camera's RGB file: three equal channels
   const PupilResult ra = track_pupil(a, whole()), rd = track_pupil(load_eye_image(dir + "deep.png"), whole());
@@ -176,127 +173,5 @@ TEST(Hybrid, CandidatesCarryTheirFeaturesAndConfidences) {
   EXPECT_EQ(best, r.confidence);  // the reported pupil is the likeliest candidate
 }
 
-// The evaluation against a ground-truth table.
-
-std::string result(const std::string& image, const std::optional<Vec2>& c, double confidence) {
-  const nlohmann::json e =
-      c ? nlohmann::json{{"center_px", {c->x(), c->y()}}, {"semi_axes_px", {10.5, 9.0}}, {"angle_deg", 0.0}}
-        : nlohmann::json();
-  return nlohmann::json{{"image", image},      {"method", "hybrid"}, {"state", c ? "visible" : "no_pupil"},
-                        {"ellipse", e},        {"confidence", confidence}, {"time_ms", 1.0}}
-             .dump() +
-         "\n";
-}
-
-TEST(PupilEval, TableMetricsAgainstHandComputedValues) {
-  const std::filesystem::path dir = test::private_temp_dir() + "table";
-  std::filesystem::create_directories(dir);
-  core::write_file_atomically((dir / "gt.csv").string(),
-                             "image_path,cx,cy,major,minor,angle_deg,state\n"
-                             "a.png,100,100,20,18,0,visible\n"
-                             "b.png,50,60,,,,visible\n"
-                             "c.png,70,80,24,20,10,partially_occluded\n"
-                             "d.png,,,,,,closed\n"
-                             "e.png,10,10,20,18,0,visible\n");
-  const std::string d = dir.string() + "/";
-  core::write_file_atomically(d + "r.jsonl", result(d + "a.png", Vec2(103, 104), 0.9) +      // 5 px off
-                                                result(d + "b.png", Vec2(50.6, 60.8), 0.9) +  // 1 px
-                                                result(d + "c.png", Vec2(70, 92), 0.3) +      // 12 px
-                                                result(d + "d.png", std::nullopt, 0.1));
-  const PupilEvaluation e = evaluate_pupil_results_against_table(d + "r.jsonl", d + "gt.csv");
-  EXPECT_EQ(e.truth, "table");
-  EXPECT_EQ(e.visible.frames, 2);
-  EXPECT_DOUBLE_EQ(e.visible.mean_position_px, 3.0);     // (5 + 1) / 2
-  EXPECT_DOUBLE_EQ(e.visible.detected_5px, 1.0);         // 5 px counts as within
-  EXPECT_DOUBLE_EQ(e.visible.detected_2px, 0.5);
-  EXPECT_DOUBLE_EQ(e.visible.mean_position_5px, 3.0);
-  EXPECT_NEAR(e.visible.mean_offset_px.x(), 1.8, 1e-12);  // (3 + 0.6) / 2
-  EXPECT_NEAR(e.visible.mean_offset_px.y(), 2.4, 1e-12);  // (4 + 0.8) / 2
-  EXPECT_EQ(e.visible.sized, 1);                           // b has a centre only
-  EXPECT_DOUBLE_EQ(e.visible.mean_size_px, 0.5 + 0.0);     // |10.5 − 10| + |9 − 9|
-  EXPECT_EQ(e.occluded.frames, 1);
-  EXPECT_DOUBLE_EQ(e.occluded.detected_10px, 0.0);
-  EXPECT_EQ(e.open.frames, 3);
-  EXPECT_EQ(e.closed_frames, 1);
-  EXPECT_EQ(e.closed_detected, 1);
-  EXPECT_EQ(e.untracked, 1);  // e.png has no result
-  // Reliability: two ellipses at 0.9, both right; one at 0.3, wrong.
-  EXPECT_EQ(e.reliability[4].ellipses, 2);
-  EXPECT_DOUBLE_EQ(e.reliability[4].within_5px, 1.0);
-  EXPECT_EQ(e.reliability[1].ellipses, 1);
-  EXPECT_NEAR(e.calibration_error, (2 * 0.1 + 1 * 0.3) / 3, 1e-12);
-}
-
-TEST(PupilEval, TableErrorsNameTheFileAndTheLine) {
-  const std::string d = test::private_temp_dir() + "badtable/";
-  std::filesystem::create_directories(d);
-  core::write_file_atomically(d + "r.jsonl", result(d + "a.png", Vec2(1, 1), 0.9));
-  const auto error = [&](const std::string& table) {
-    core::write_file_atomically(d + "gt.csv", table);
-    return test::error_of([&] { evaluate_pupil_results_against_table(d + "r.jsonl", d + "gt.csv"); });
-  };
-  const std::string header = "image_path,cx,cy,major,minor,angle_deg\n";
-  EXPECT_NE(error("x,y\n").find("gt.csv:1: expected the header"), std::string::npos);
-  EXPECT_NE(error(header + "a.png,1,2\n").find("gt.csv:2: expected 6 columns, found 3"), std::string::npos);
-  EXPECT_NE(error(header + "a.png,1,nan,3,2,0\n").find("gt.csv:2: column cy: expected a finite number"),
-            std::string::npos);
-  EXPECT_NE(error(header + "a.png,1,2,3,4,0\n").find("major ≥ minor"), std::string::npos);
-  EXPECT_NE(error(header + "a.png,1,2,4,3,0\na.png,1,2,4,3,0\n").find("gt.csv:3: image a.png is listed twice"),
-            std::string::npos);
-  EXPECT_NE(error(header + "b.png,1,2,4,3,0\n").find("r.jsonl:1: the image " + d + "a.png is not in"),
-            std::string::npos);
-  EXPECT_NE(error("image_path,cx,cy,major,minor,angle_deg,state\na.png,1,2,4,3,0,closed\n")
-                .find("\"closed\" goes with an empty cx"),
-            std::string::npos);
-  EXPECT_NE(error(header).find("no rows below the header"), std::string::npos);
-}
-
-// The frame perturbations.
-
-TEST(Perturbation, ReproducibleAndTheMaskClassesLevelsMove) {
-  const FramePerturbation p = draw_perturbation(3, 17, {384, 288}), q = draw_perturbation(3, 17, {384, 288});
-  EXPECT_EQ(to_json(p), to_json(q));
-  EXPECT_NE(to_json(p), to_json(draw_perturbation(3, 18, {384, 288})));
-  // A frame of three classes: pupil (1) 0.02, sclera (3) 0.7, skin (4) 0.5 with a black margin row.
-  cv::Mat f(40, 60, CV_32FC1, cv::Scalar(0.5)), classes(40, 60, CV_8UC1, cv::Scalar(4));
-  f(cv::Rect(10, 10, 10, 10)).setTo(0.02);
-  classes(cv::Rect(10, 10, 10, 10)).setTo(1);
-  f(cv::Rect(40, 10, 10, 10)).setTo(0.7);
-  classes(cv::Rect(40, 10, 10, 10)).setTo(3);
-  f.row(30).setTo(0.0);
-  FramePerturbation only;
-  only.veil = 0.4;
-  only.sclera_gain = 0.5;
-  only.margin_fill = 0.6;
-  const cv::Mat out = perturb_frame(f, classes, only);
-  EXPECT_NEAR(out.at<float>(15, 15), 0.6 * 0.02 + 0.4 * 0.5, 1e-6);    // the pupil turns grey
-  EXPECT_NEAR(out.at<float>(15, 45), 0.6 * 0.35 + 0.4 * 0.5, 1e-6);    // the sclera below the skin
-  EXPECT_NEAR(out.at<float>(30, 5), 0.6 * (0.6 * 0.5) + 0.4 * 0.5, 1e-6);  // the margin lifted
-  EXPECT_EQ(cv::norm(perturb_frame(f, classes, p), perturb_frame(f, classes, p), cv::NORM_INF), 0.0);
-  FramePerturbation row;
-  row.black_first_row = true;
-  EXPECT_EQ(cv::countNonZero(perturb_frame(f, classes, row).row(0)), 0);
-  EXPECT_THROW(perturb_frame(f, classes(cv::Rect(0, 0, 10, 10)), p), InputError);
-}
-
-TEST(Perturbation, ASetKeepsItsLabelsAndRefusesToOverwriteItself) {
-  const std::string src = test::private_temp_dir() + "set/", dst = test::private_temp_dir() + "set_p/";
-  std::filesystem::create_directories(src + "frame_0000");
-  sim::write_png8(src + "frame_0000/image.png", 8, 6, std::vector<std::uint8_t>(48, 100));
-  sim::write_png8(src + "frame_0000/mask.png", 8, 6, std::vector<std::uint8_t>(48, 4));
-  core::write_file_atomically(src + "frame_0000/labels.json", "{\"pupil\": {}}\n");
-  perturb_eval_set(src, dst, 5);
-  EXPECT_EQ(core::read_file(dst + "frame_0000/labels.json"), core::read_file(src + "frame_0000/labels.json"));
-  EXPECT_EQ(core::read_file(dst + "frame_0000/mask.png"), core::read_file(src + "frame_0000/mask.png"));
-  const std::string first = core::read_file(dst + "frame_0000/image.png");
-  perturb_eval_set(src, dst, 5);
-  EXPECT_EQ(core::read_file(dst + "frame_0000/image.png"), first);  // the same seed, the same bytes
-  EXPECT_NE(nlohmann::json::parse(core::read_file(dst + "perturbation.json"))["frames"][0]["gain"], nullptr);
-  EXPECT_NE(test::error_of([&] { perturb_eval_set(src, src, 5); }).find("must not overwrite its source"),
-            std::string::npos);
-  EXPECT_NE(test::error_of([&] { perturb_eval_set(dst + "frame_0000", dst + "x", 5); }).find("no rendered frames"),
-            std::string::npos);
-}
-
 }  // namespace
-}  // namespace hmd::calib
+}  // namespace hmd::tracking

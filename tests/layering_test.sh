@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The module layering (README "Layout"): each library includes only its own headers and those of
-# the layers below it; no upward include. core → {optics, gaze_lut} → sim → calib → apps.
+# the layers below it; no upward include. core → {optics, gaze_lut} → {sim, tracking} → calib → workflow → apps
+# (tracking: core and optics only, never sim, so that a real tracker links it without the renderer).
 #   layering_test.sh SOURCE_DIR
 set -uo pipefail
 src=${1:?usage: layering_test.sh SOURCE_DIR}
@@ -20,6 +21,8 @@ allowed core core
 allowed optics core optics
 allowed gaze_lut core gaze_lut
 allowed sim core optics sim
-allowed calib core optics gaze_lut sim calib
+allowed tracking core optics tracking
+allowed calib core optics gaze_lut sim tracking calib
+allowed workflow core optics gaze_lut sim tracking calib workflow
 if [ "$failures" -gt 0 ]; then echo "$failures upward includes"; exit 1; fi
 echo "layering: no upward include"

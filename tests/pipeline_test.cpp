@@ -11,7 +11,7 @@
 #include <Eigen/Geometry>
 
 #include "hmd/sim/built_headset.hpp"
-#include "hmd/sim/html_page.hpp"
+#include "hmd/core/html_page.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "test_support.hpp"
 
@@ -177,9 +177,9 @@ TEST(HtmlPage, Base64AndEscaping) {
                                                                     {"foob", "Zm9vYg=="},
                                                                     {"fooba", "Zm9vYmE="},
                                                                     {"foobar", "Zm9vYmFy"}};
-  for (const auto& [in, out] : vectors) EXPECT_EQ(sim::base64(in), out) << in;
-  EXPECT_EQ(sim::base64(std::string("\xff\x00\x80", 3)), "/wCA");
-  EXPECT_EQ(sim::html_escape("a<b & \"c\" 'd'>"), "a&lt;b &amp; &quot;c&quot; &#39;d&#39;&gt;");
+  for (const auto& [in, out] : vectors) EXPECT_EQ(core::base64(in), out) << in;
+  EXPECT_EQ(core::base64(std::string("\xff\x00\x80", 3)), "/wCA");
+  EXPECT_EQ(core::html_escape("a<b & \"c\" 'd'>"), "a&lt;b &amp; &quot;c&quot; &#39;d&#39;&gt;");
 }
 
 TEST(HtmlPage, InlinesPngsAndRefusesOtherFiles) {
@@ -187,11 +187,11 @@ TEST(HtmlPage, InlinesPngsAndRefusesOtherFiles) {
   const std::string png = dir + "one.png";
   const std::string bytes = std::string("\x89PNG\r\n\x1a\n", 8) + "rest";
   std::ofstream(png, std::ios::binary) << bytes;
-  sim::HtmlPage page("T <1>");
+  core::HtmlPage page("T <1>");
   page.images({{png, "a & b"}});
   const std::string html = page.html();
   EXPECT_NE(html.find("<title>T &lt;1&gt;</title>"), std::string::npos);
-  EXPECT_NE(html.find("src=\"data:image/png;base64," + sim::base64(bytes) + "\""), std::string::npos);
+  EXPECT_NE(html.find("src=\"data:image/png;base64," + core::base64(bytes) + "\""), std::string::npos);
   EXPECT_NE(html.find("<figcaption>a &amp; b</figcaption>"), std::string::npos);
   std::ofstream(dir + "text.png") << "not a png";
   EXPECT_NE(error_of([&] {

@@ -14,7 +14,7 @@
 
 #include "hmd/core/error.hpp"
 #include "hmd/optics/interaction.hpp"
-#include "hmd/sim/image_io.hpp"
+#include "hmd/core/image_io.hpp"
 #include "hmd/sim/iris_lighting.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/core/random.hpp"
@@ -639,22 +639,22 @@ TEST(ImageIo, PngAndExrRoundTripExactly) {
     deep[i] = static_cast<std::uint16_t>(i * 2731);
     radiance[i] = 0.1f * static_cast<float>(i) + 1e-3f;
   }
-  write_png8(dir + "/m.png", 6, 4, mask);
-  write_png16(dir + "/d.png", 6, 4, deep);
-  write_exr(dir + "/r.exr", 6, 4, radiance);
-  const GreyImage m = read_grey_image(dir + "/m.png");
+  core::write_png8(dir + "/m.png", 6, 4, mask);
+  core::write_png16(dir + "/d.png", 6, 4, deep);
+  core::write_exr(dir + "/r.exr", 6, 4, radiance);
+  const core::GreyImage m = core::read_grey_image(dir + "/m.png");
   EXPECT_EQ(m.width, 6);
   EXPECT_EQ(m.height, 4);
   EXPECT_EQ(m.full_scale, 255.0);
   for (size_t i = 0; i < mask.size(); ++i) EXPECT_EQ(m.pixels[i], mask[i]);
-  const GreyImage d = read_grey_image(dir + "/d.png");
+  const core::GreyImage d = core::read_grey_image(dir + "/d.png");
   EXPECT_EQ(d.full_scale, 65535.0);
   for (size_t i = 0; i < deep.size(); ++i) EXPECT_EQ(d.pixels[i], deep[i]);
-  EXPECT_EQ(read_grey_image(dir + "/r.exr").pixels, radiance);
+  EXPECT_EQ(core::read_grey_image(dir + "/r.exr").pixels, radiance);
   test::expect_contains_all(
       [&] {
         try {
-          write_png8(dir + "/no/such/dir/m.png", 6, 4, mask);
+          core::write_png8(dir + "/no/such/dir/m.png", 6, 4, mask);
         } catch (const InputError& e) {
           return std::string(e.what());
         }

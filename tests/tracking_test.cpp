@@ -8,27 +8,20 @@
 #include <numbers>
 
 #include <gtest/gtest.h>
-#include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
 
-#include "../calib/src/pupil_methods.hpp"
-#include "hmd/calib/eye_image.hpp"
-#include "hmd/calib/gaze_lut_build.hpp"
-#include "hmd/calib/pupil.hpp"
-#include "hmd/calib/pupil_eval.hpp"
-#include "hmd/calib/pupil_shape.hpp"
-#include "hmd/calib/stengel.hpp"
+#include "hmd/tracking/glints.hpp"
+#include "hmd/tracking/eye_image.hpp"
+#include "hmd/tracking/pupil.hpp"
+#include "hmd/tracking/pupil_shape.hpp"
+#include "hmd/tracking/stengel.hpp"
 #include "hmd/core/error.hpp"
-#include "hmd/sim/image_io.hpp"
-#include "hmd/sim/labels.hpp"
-#include "hmd/sim/lens_mask.hpp"
+#include "hmd/core/image_io.hpp"
 #include "hmd/core/random.hpp"
-#include "hmd/sim/render_job.hpp"
-#include "hmd/sim/scene_file.hpp"
 #include "test_ellipse.hpp"
 #include "test_support.hpp"
 
-namespace hmd::calib {
+namespace hmd::tracking {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
@@ -328,7 +321,7 @@ TEST(Glints, RemovalFillsFromTheSurroundings) {
     const cv::Mat before = f->clone();
     cv::circle(*f, {40, 40}, 3, cv::Scalar(1.0), cv::FILLED);
     cv::circle(*f, {20, 60}, 2, cv::Scalar(1.0), cv::FILLED);
-    const cv::Mat out = detail::remove_glints(*f, everywhere({80, 80}), 0.9, 2);
+    const cv::Mat out = remove_glints(*f, everywhere({80, 80}), 0.9, 2);
     double worst = 0.0;
     cv::minMaxLoc(cv::abs(out - before), nullptr, &worst);
     EXPECT_LT(worst, f == &flat ? 1e-6 : 0.01);
@@ -337,7 +330,7 @@ TEST(Glints, RemovalFillsFromTheSurroundings) {
   cv::Mat wide(120, 120, CV_32FC1, cv::Scalar(0.3));
   cv::circle(wide, {60, 60}, 25, cv::Scalar(1.0), cv::FILLED);
   double top = 0.0;
-  cv::minMaxLoc(detail::remove_glints(wide, everywhere({120, 120}), 0.9, 2), nullptr, &top);
+  cv::minMaxLoc(remove_glints(wide, everywhere({120, 120}), 0.9, 2), nullptr, &top);
   EXPECT_NEAR(top, 0.3, 1e-6);
 }
 
@@ -437,137 +430,20 @@ TEST(EyeImage, BadFilesGiveOneLineErrors) {
   EXPECT_NE(error_of([&] { load_eye_image(empty); }).find("empty.png"), std::string::npos);
   // Colour becomes its luma (hybrid_test checks that an RGB file tracks as its grey one).
   const std::string rgb = dir + "rgb.png";
-  sim::write_png_rgb8(rgb, 4, 3, std::vector<std::uint8_t>(36, 51));
+  core::write_png_rgb8(rgb, 4, 3, std::vector<std::uint8_t>(36, 51));
   EXPECT_NEAR(load_eye_image(rgb).at<float>(1, 1), 0.2f, 1e-6);
   const std::string grey = dir + "grey16.png";
-  sim::write_png16(grey, 4, 3, std::vector<std::uint16_t>(12, 65535));
+  core::write_png16(grey, 4, 3, std::vector<std::uint16_t>(12, 65535));
   const cv::Mat g = load_eye_image(grey);
   EXPECT_EQ(g.cols, 4);
   EXPECT_FLOAT_EQ(g.at<float>(2, 3), 1.0f);
   const std::string mask = dir + "mask.png";
-  sim::write_png8(mask, 4, 3, std::vector<std::uint8_t>(12, 0));
+  core::write_png8(mask, 4, 3, std::vector<std::uint8_t>(12, 0));
   EXPECT_NE(error_of([&] { load_lens_mask(mask, {4, 3}); }).find("no lens pixel"), std::string::npos);
   EXPECT_NE(error_of([&] {
               load_lens_mask(mask, {640, 480});
             }).find("mask.png: the lens mask is 4x3 px but the frames are 640x480"),
             std::string::npos);
-}
-
-TEST(PupilEval, PlanIsDeterministicAndCoversTheRanges) {
-  const std::vector<EvalFramePlan> a = plan_pupil_eval_set(300, 1), b = plan_pupil_eval_set(300, 1);
-  ASSERT_EQ(a.size(), 300u);
-  int closed = 0, partial = 0;
-  double max_ecc = 0.0, min_pupil = 9.0, max_pupil = 0.0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    EXPECT_EQ(a[i].overrides, b[i].overrides);
-    EXPECT_EQ(a[i].seed, b[i].seed);
-    double yaw = 0, pitch = 0, pupil = 0, open = 0;
-    std::sscanf(a[i].overrides[0].c_str(), "eye.yaw_deg=%lf", &yaw);
-    std::sscanf(a[i].overrides[1].c_str(), "eye.pitch_deg=%lf", &pitch);
-    std::sscanf(a[i].overrides[2].c_str(), "eye.pupil_diameter_mm=%lf", &pupil);
-    std::sscanf(a[i].overrides[3].c_str(), "eye.eyelid_openness=%lf", &open);
-    max_ecc = std::max(max_ecc, std::hypot(yaw, pitch));
-    min_pupil = std::min(min_pupil, pupil);
-    max_pupil = std::max(max_pupil, pupil);
-    closed += open <= 0.08;
-    partial += open >= 0.25 && open <= 0.6;
-  }
-  EXPECT_LE(max_ecc, 36.0 + 1e-3);
-  EXPECT_GT(max_ecc, 33.0);
-  EXPECT_LT(min_pupil, 2.1);
-  EXPECT_GT(max_pupil, 7.9);
-  EXPECT_NEAR(closed / 300.0, 0.15, 0.05);
-  EXPECT_NEAR(partial / 300.0, 0.25, 0.06);
-  EXPECT_NE(plan_pupil_eval_set(1, 2)[0].overrides, a[0].overrides);
-}
-
-/// A rendered frame's label (ellipse 20 × 18 px: area 1131 px²) and a 64 × 64 mask with `pupil`
-/// pupil pixels and `iris` iris pixels.
-void write_label(const std::filesystem::path& dir, double x, double y, int pupil, int iris, int hidden = 0) {
-  std::filesystem::create_directories(dir);
-  nlohmann::json j = {
-      {"pupil",
-       {{"ellipse", {{"center_px", {x, y}}, {"semi_axes_px", {20.0, 18.0}}, {"angle_deg", 0.0}}},
-        {"edge_hidden", hidden}}}};
-  std::ofstream(dir / "labels.json") << j.dump();
-  std::vector<std::uint8_t> mask(64 * 64, 4);
-  for (int i = 0; i < pupil; ++i) mask[i] = 1;
-  for (int i = pupil; i < pupil + iris; ++i) mask[i] = 2;
-  sim::write_png8((dir / "mask.png").string(), 64, 64, mask);
-}
-
-std::string result_line(const std::string& id, const std::string& state, std::optional<Vec2> c, double ms) {
-  nlohmann::json e =
-      c ? nlohmann::json{{"center_px", {c->x(), c->y()}}, {"semi_axes_px", {21.0, 18.5}}, {"angle_deg", 0.0}}
-        : nlohmann::json();
-  return nlohmann::json{{"image", "set/" + id + "/image.png"},
-                        {"method", "stengel"},
-                        {"state", state},
-                        {"ellipse", e},
-                        {"time_ms", ms}}
-      .dump();
-}
-
-TEST(PupilEval, MetricsAgainstHandComputedValues) {
-  const std::filesystem::path dir = test::private_temp_dir() + "evalset";
-  write_label(dir / "a", 100, 100, 1200, 500);   // visible: all 1131 px² seen
-  write_label(dir / "b", 100, 100, 1100, 500);   // visible: 97 %
-  write_label(dir / "c", 50, 50, 1100, 500, 3);  // partially occluded: three edge points hidden
-  write_label(dir / "d", 50, 50, 0, 100);        // closed: no pupil and little eye
-  write_label(dir / "e", 50, 50, 50, 0);         // closed: 4 % of the pupil
-  write_label(dir / "f", 50, 50, 0, 2000);       // pupil hidden under a lid of an open eye
-  write_label(dir / "g", 50, 50, 0, 100);        // closed, answered no_pupil
-  const std::string results =
-      test::write_temp("results.jsonl", result_line("a", "visible", Vec2(101, 100), 2.0) + "\n" +
-                                            result_line("b", "visible", Vec2(103, 104), 4.0) + "\n" +
-                                            result_line("c", "visible", std::nullopt, 3.0) + "\n" +
-                                            result_line("d", "closed", std::nullopt, 1.0) + "\n" +
-                                            result_line("e", "visible", Vec2(50, 58), 5.0) + "\n" +
-                                            result_line("f", "no_pupil", std::nullopt, 3.0) + "\n" +
-                                            result_line("g", "no_pupil", std::nullopt, 3.0) + "\n");
-  const PupilEvaluation e = evaluate_pupil_results(results, dir.string());
-  EXPECT_EQ(e.visible.frames, 2);
-  EXPECT_DOUBLE_EQ(e.visible.mean_position_px, 3.0);  // (1 + 5) / 2
-  EXPECT_DOUBLE_EQ(e.visible.mean_size_px, 1.5);      // |21 − 20| + |18.5 − 18|
-  EXPECT_DOUBLE_EQ(e.visible.detected_2px, 0.5);
-  EXPECT_DOUBLE_EQ(e.visible.detected_5px, 1.0);
-  EXPECT_EQ(e.occluded.frames, 1);
-  EXPECT_EQ(e.occluded.with_ellipse, 0);
-  EXPECT_DOUBLE_EQ(e.open.detected_5px, 2.0 / 3.0);
-  EXPECT_EQ(e.closed_frames, 3);
-  EXPECT_EQ(e.closed_detected, 1);         // d: called closed
-  EXPECT_EQ(e.closed_without_ellipse, 2);  // d and g: no invented ellipse
-  EXPECT_EQ(e.occluded_by_visibility[0].frames, 0);
-  EXPECT_EQ(e.occluded_by_visibility[2].frames, 1);  // 97 % visible: the 0.7–1.0 bin
-  EXPECT_DOUBLE_EQ(visibility_bin_edge(1), 0.4);
-  EXPECT_EQ(e.hidden_frames, 1);
-  EXPECT_EQ(e.hidden_without_ellipse, 1);
-  EXPECT_DOUBLE_EQ(e.mean_time_ms, 3.0);  // (2 + 4 + 3 + 1 + 5 + 3 + 3) / 7
-  EXPECT_DOUBLE_EQ(e.max_time_ms, 5.0);
-
-  const std::string bad =
-      test::write_temp("bad.jsonl", result_line("a", "visible", Vec2(1, 1), 1) + "\n{\"image\": 3}\n");
-  EXPECT_NE(
-      error_of([&] { evaluate_pupil_results(bad, dir.string()); }).find("bad.jsonl:2: not a tracker result"),
-      std::string::npos);
-  const std::string orphan =
-      test::write_temp("orphan.jsonl", result_line("zz", "visible", Vec2(1, 1), 1) + "\n");
-  EXPECT_NE(
-      error_of([&] { evaluate_pupil_results(orphan, dir.string()); }).find("zz/labels.json: cannot read"),
-      std::string::npos);
-  EXPECT_NE(error_of([&] {
-              evaluate_pupil_results(dir.string() + "/nope.jsonl", dir.string());
-            }).find("nope.jsonl: cannot read the results file"),
-            std::string::npos);
-}
-
-const std::string kScene = test::source_path("scenes/stengel2015.json");
-
-/// The axis ratio b/a and major-axis angle (rad) of a unit-determinant shape matrix.
-std::pair<double, double> ratio_and_angle(const Eigen::Matrix2d& m) {
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(m);
-  const Eigen::Vector2d major = eig.eigenvectors().col(0);
-  return {std::sqrt(eig.eigenvalues().x() / eig.eigenvalues().y()), std::atan2(major.y(), major.x())};
 }
 
 TEST(PupilShape, ShapeOfAnEllipseAndThePriorOnExactSamples) {
@@ -578,7 +454,7 @@ TEST(PupilShape, ShapeOfAnEllipseAndThePriorOnExactSamples) {
   // Every point of the ellipse has (p − c)ᵀ M (p − c) = a b.
   for (const Vec2& p : on_ellipse(e, 12))
     EXPECT_NEAR((p - e.center).dot(s.metric * (p - e.center)), 1200.0, 1e-9);
-  const auto [ratio, angle] = ratio_and_angle(s.metric);
+  const auto [ratio, angle] = test::ratio_and_angle(s.metric);
   EXPECT_NEAR(ratio, 0.75, 1e-12);
   EXPECT_NEAR(std::remainder(angle - 25.0 * kPi / 180.0, kPi), 0.0, 1e-12);
   // Samples whose shape varies smoothly (axis and angle linear in the position, so M's entries
@@ -599,41 +475,6 @@ TEST(PupilShape, ShapeOfAnEllipseAndThePriorOnExactSamples) {
               PupilShapePrior(std::vector<PupilShapeSample>(samples.begin(), samples.begin() + 5), 2);
             }).find("5 traced pupils for 18 polynomial terms"),
             std::string::npos);
-}
-
-TEST(PupilShape, PriorPredictsHeldOutPupilsOfEverySize) {
-  const sim::Scene scene = sim::load_scene_file(kScene);
-  const PupilShapePrior prior = build_pupil_shape_prior(scene);
-  // Held-out rotations (the spiral turned by 1 rad) and pupils of 2, 3.5, 6.5 and 8 mm (two sizes
-  // the prior traced, two between them), traced exactly; the prior is queried at each traced
-  // ellipse's centre and the pupil's radius.
-  sim::Scene eye = without_eyelids(scene);
-  sim::LabelOptions lo;
-  lo.glints = false;
-  std::vector<double> ratio_err, angle_err, size_err;
-  for (double diameter : {2.0, 3.5, 6.5, 8.0}) {
-    eye.eye.pupil_radius = 0.5 * diameter;
-    for (int i = 0; i < 60; ++i) {
-      const sim::Labels l = sim::compute_labels(posed(eye, lut_rotation(i, 60, 36.0, 1.0)), lo);
-      if (!l.pupil_ellipse) continue;
-      const PupilShape truth = shape_of(*l.pupil_ellipse, eye.eye.pupil_radius);
-      const PupilShape guess = prior.at(l.pupil_ellipse->center, eye.eye.pupil_radius);
-      const auto [rt, at] = ratio_and_angle(truth.metric);
-      const auto [rg, ag] = ratio_and_angle(guess.metric);
-      ratio_err.push_back(std::abs(rg - rt));
-      if (rt < 0.95) angle_err.push_back(std::abs(std::remainder(ag - at, kPi)) * 180.0 / kPi);
-      size_err.push_back(std::abs(guess.px_per_mm / truth.px_per_mm - 1.0));
-    }
-  }
-  ASSERT_GT(ratio_err.size(), 160u);
-  const auto max_of = [](const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); };
-  std::printf(
-      "pupil shape prior on %zu held-out pupils: axis ratio error max %.4f, angle error max %.2f deg "
-      "(%zu with ratio < 0.95), size error max %.2f %%\n",
-      ratio_err.size(), max_of(ratio_err), max_of(angle_err), angle_err.size(), 100.0 * max_of(size_err));
-  EXPECT_LT(max_of(ratio_err), 0.012);
-  EXPECT_LT(max_of(angle_err), 2.0);
-  EXPECT_LT(max_of(size_err), 0.01);
 }
 
 /// A prior of one shape everywhere (that of `e`), as if traced at pupils of radius 2 mm.
@@ -669,45 +510,5 @@ TEST(Stengel, APupilCapUnderALidWithTheShapePrior) {
   EXPECT_LT((whole.ellipse->center - round.center).norm(), 0.25);
 }
 
-TEST(RoundTrip, RenderedFramesTrackWithinOnePixelOfTheLabel) {
-  const sim::Scene base = sim::load_scene_file(kScene);
-  const std::vector<std::uint8_t> bytes = sim::compute_lens_mask(base);
-  const cv::Mat mask = cv::Mat(base.camera.intrinsics.height, base.camera.intrinsics.width, CV_8UC1,
-                               const_cast<std::uint8_t*>(bytes.data()))
-                           .clone();
-  const std::string dir = test::private_temp_dir();
-  const auto prior = std::make_shared<const PupilShapePrior>(build_pupil_shape_prior(base));
-  const std::vector<std::vector<std::string>> cases{{},
-                                                    {"eye.yaw_deg=15", "eye.pitch_deg=-8"},
-                                                    {"eye.pupil_diameter_mm=2.5", "eye.yaw_deg=-12"},
-                                                    {"eye.pupil_diameter_mm=6", "eye.pitch_deg=5"}};
-  for (const auto& overrides : cases) {
-    sim::RenderJob job;
-    job.output_dir = dir;
-    job.options.spp = 1;
-    job.write_exr = false;
-    const sim::RenderOutputs out = sim::run_render_job(sim::load_scene_file(kScene, overrides), job);
-    ASSERT_TRUE(out.labels.pupil_ellipse);
-    const cv::Mat frame = load_eye_image(dir + "/image.png");
-    // The hybrid and the paper's tracker on every case, the latter also with the headset's shape
-    // prior; the Starburst baseline on the default frame (the evaluation set measures where it fails).
-    for (TrackMethod m : {TrackMethod::kHybrid, TrackMethod::kStengel, TrackMethod::kStarburst}) {
-      if (m == TrackMethod::kStarburst && !overrides.empty()) continue;
-      for (const bool with_prior : {false, true}) {
-        if (with_prior && m != TrackMethod::kStengel) continue;
-        TrackerOptions o;
-        o.method = m;
-        if (with_prior) o.shape_prior = prior;
-        const PupilResult r = track_pupil(frame, mask, o);
-        ASSERT_TRUE(r.ellipse) << to_string(m) << " " << ::testing::PrintToString(overrides) << ": "
-                               << r.note;
-        EXPECT_LT((r.ellipse->center - out.labels.pupil_ellipse->center).norm(), 1.0)
-            << to_string(m) << (with_prior ? " with the shape prior " : " ")
-            << ::testing::PrintToString(overrides);
-      }
-    }
-  }
-}
-
 }  // namespace
-}  // namespace hmd::calib
+}  // namespace hmd::tracking

@@ -9,9 +9,9 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "camera_model.hpp"
+#include "hmd/calib/camera_model.hpp"
 #include "hmd/core/error.hpp"
-#include "pose_parameters.hpp"
+#include "hmd/calib/pose_parameters.hpp"
 
 namespace hmd::calib {
 namespace {

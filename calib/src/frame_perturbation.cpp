@@ -6,9 +6,9 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "hmd/calib/eye_image.hpp"
+#include "hmd/tracking/eye_image.hpp"
 #include "hmd/core/error.hpp"
-#include "hmd/sim/image_io.hpp"
+#include "hmd/core/image_io.hpp"
 #include "hmd/core/output.hpp"
 #include "hmd/core/random.hpp"
 
@@ -142,8 +142,8 @@ void perturb_eval_set(const std::string& source_dir, const std::string& output_d
                         {"frames", nlohmann::json::array()}};
   for (size_t i = 0; i < ids.size(); ++i) {
     const fs::path in = fs::path(source_dir) / ids[i], out = fs::path(output_dir) / ids[i];
-    const cv::Mat frame = load_eye_image((in / "image.png").string());
-    const sim::GreyImage mask = sim::read_grey_image((in / "mask.png").string());
+    const cv::Mat frame = tracking::load_eye_image((in / "image.png").string());
+    const core::GreyImage mask = core::read_grey_image((in / "mask.png").string());
     if (mask.width != frame.cols || mask.height != frame.rows)
       throw InputError((in / "mask.png").string() + ": not the size of its image.png");
     cv::Mat classes(frame.size(), CV_8UC1);
@@ -154,7 +154,7 @@ void perturb_eval_set(const std::string& source_dir, const std::string& output_d
     std::vector<std::uint8_t> bytes(perturbed.total());
     for (size_t k = 0; k < bytes.size(); ++k)
       bytes[k] = static_cast<std::uint8_t>(std::lround(255.0f * perturbed.at<float>(static_cast<int>(k))));
-    sim::write_png8((out / "image.png").string(), frame.cols, frame.rows, bytes);
+    core::write_png8((out / "image.png").string(), frame.cols, frame.rows, bytes);
     for (const char* file : {"mask.png", "labels.json"})
       core::write_file_atomically((out / file).string(), core::read_file((in / file).string()));
     nlohmann::json entry = to_json(p);

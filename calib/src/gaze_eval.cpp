@@ -7,8 +7,8 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "hmd/calib/eye_image.hpp"
-#include "hmd/calib/pupil.hpp"
+#include "hmd/tracking/eye_image.hpp"
+#include "hmd/tracking/pupil.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/renderer.hpp"
@@ -16,6 +16,12 @@
 #include "statistics.hpp"
 
 namespace hmd::calib {
+
+tracking::TrackerOptions gaze_chain_tracker() {
+  tracking::TrackerOptions o;
+  o.method = tracking::TrackMethod::kStengel;
+  return o;
+}
 namespace {
 
 constexpr double kDeg = 180.0 / std::numbers::pi;
@@ -110,8 +116,8 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
   std::vector<std::uint8_t> mask_bytes = sim::compute_lens_mask(scene);
   const cv::Mat mask =
       cv::Mat(scene.camera.intrinsics.height, scene.camera.intrinsics.width, CV_8UC1, mask_bytes.data()) != 0;
-  TrackerOptions tracker = gaze_chain_tracker();
-  tracker.eye_center_px = lens_mask_centroid(mask);
+  tracking::TrackerOptions tracker = gaze_chain_tracker();
+  tracker.eye_center_px = tracking::lens_mask_centroid(mask);
   std::vector<GazeEvaluation> out(luts.size());
   std::vector<std::vector<double>> deg(luts.size()), px(luts.size());
   for (std::size_t i = 0; i < grid.size(); ++i) {
@@ -123,7 +129,7 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
       continue;
     }
     const cv::Mat frame = frame_from_sensor(looking->image);
-    const PupilResult tracked = track_pupil(frame, mask, tracker);
+    const tracking::PupilResult tracked = tracking::track_pupil(frame, mask, tracker);
     const Eigen::Vector3d truth = posed(without_eyelids(scene), looking->rotation).eye.visual_axis_in_hmd();
     for (std::size_t l = 0; l < luts.size(); ++l) {
       GazeTarget t;

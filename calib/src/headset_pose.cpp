@@ -6,7 +6,7 @@
 
 #include <Eigen/Geometry>
 
-#include "pose_parameters.hpp"
+#include "hmd/calib/pose_parameters.hpp"
 
 namespace hmd::calib {
 namespace {

@@ -11,8 +11,8 @@
 #include "hmd/core/error.hpp"
 #include "hmd/optics/frames.hpp"
 #include "hmd/optics/interaction.hpp"
-#include "holder_model.hpp"
-#include "image_sampling.hpp"
+#include "hmd/calib/holder_model.hpp"
+#include "hmd/tracking/image_sampling.hpp"
 
 namespace hmd::calib {
 namespace {
@@ -133,7 +133,7 @@ std::vector<EdgePoint> ring_edge_points(const cv::Mat& grey) {
       bool inside = true;
       for (int s = -steps; s <= steps && inside; ++s) {
         const Vec2 at = p + s * kProfileStep * u;
-        profile[s + steps] = bilinear(f, at.x(), at.y());
+        profile[s + steps] = tracking::bilinear(f, at.x(), at.y());
         inside = !std::isnan(profile[s + steps]);
       }
       if (!inside) continue;
@@ -278,7 +278,7 @@ LensHolderFit fit_lens_holder(const std::vector<EdgePoint>& edges, const HolderV
       synthesised.push_back(px);
       (c == 0 ? fit.inner : fit.outer).push_back(edges[i]);
     }
-    fit.ellipses[c] = {fit_ellipse_direct(measured), fit_ellipse_direct(synthesised)};
+    fit.ellipses[c] = {tracking::fit_ellipse_direct(measured), tracking::fit_ellipse_direct(synthesised)};
   }
   fit.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return fit;

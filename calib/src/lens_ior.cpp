@@ -9,11 +9,14 @@
 #include <nlopt.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "hmd/calib/ellipse_fit.hpp"
+#include "hmd/tracking/ellipse_fit.hpp"
 #include "hmd/core/error.hpp"
-#include "image_sampling.hpp"
+#include "hmd/tracking/image_sampling.hpp"
 
 namespace hmd::calib {
+
+using optics::Vec2;
+
 namespace {
 
 constexpr int kAzimuths = 360;         // radial profiles measured
@@ -33,7 +36,7 @@ std::optional<Vec2> ring_centre(const cv::Mat& grey8, const optics::Camera& came
     if (c.size() < 40) continue;
     std::vector<Vec2> pts;
     for (const cv::Point& p : c) pts.emplace_back(p.x, p.y);
-    const EllipseFit fit = fit_ellipse_direct(pts);
+    const tracking::EllipseFit fit = tracking::fit_ellipse_direct(pts);
     if (!fit.ellipse || fit.ellipse->semi_minor < 0.9 * fit.ellipse->semi_major) continue;
     if ((fit.ellipse->center - Vec2(camera.cx, camera.cy)).norm() > 20.0) continue;
     sum += fit.ellipse->center;
@@ -58,7 +61,7 @@ std::vector<double> measure_ring_radii(const cv::Mat& grey, const optics::Camera
     const double phi = 2.0 * std::numbers::pi * a / kAzimuths;
     std::vector<float> profile;
     for (double r = 0;; r += kProfileStep) {
-      const float v = bilinear(f, centre->x() + r * std::cos(phi), centre->y() + r * std::sin(phi));
+      const float v = tracking::bilinear(f, centre->x() + r * std::cos(phi), centre->y() + r * std::sin(phi));
       if (std::isnan(v)) break;
       profile.push_back(v);
     }

@@ -166,6 +166,57 @@ std::string LensProfileOptions::validate() const {
   return "";
 }
 
+namespace {
+
+/// The refined lens frame in the HMD frame: the PCA axis turned by the solved tilts (frame[0, 1]),
+/// through the solved offset (frame[2, 3]), with its origin at the eye-side vertex; x as near the
+/// HMD's x as the axis allows.
+optics::Pose refined_lens_frame(const Vec3& mu, const Eigen::Matrix3d& pca_in_hmd, const std::array<double, 4>& frame,
+                                double eye_side_vertex_z) {
+  const Vec3 tilt(frame[0], frame[1], 0.0);
+  const Eigen::Matrix3d turn = tilt.norm() > 0
+                                   ? Eigen::AngleAxisd(tilt.norm(), tilt.normalized()).toRotationMatrix()
+                                   : Eigen::Matrix3d::Identity();
+  const Vec3 axis = pca_in_hmd * turn * Vec3::UnitZ();
+  const Vec3 on_axis = mu + pca_in_hmd * Vec3(frame[2], frame[3], 0.0);
+  Vec3 x = Vec3::UnitX() - Vec3::UnitX().dot(axis) * axis;
+  if (x.norm() < 1e-6) x = Vec3::UnitY() - Vec3::UnitY().dot(axis) * axis;
+  x.normalize();
+  optics::Pose hmd_from_lens = optics::Pose::Identity();
+  hmd_from_lens.linear() << x, axis.cross(x), axis;
+  // The product written out again rather than `axis`: inside this sum Eigen evaluates it in another
+  // order, and the vertex's last bits follow that order (scripts/compare-cli.sh checks them).
+  hmd_from_lens.translation() = on_axis + eye_side_vertex_z * (pca_in_hmd * turn * Vec3::UnitZ());
+  return hmd_from_lens;
+}
+
+/// The fitted surfaces as a sequential system of `medium`, eye side first.
+optics::System lens_system(const LensProfileFit& fit, const std::string& medium) {
+  const optics::Medium& glass = *optics::find_material(medium);
+  const optics::Medium& air = *optics::find_material("air");
+  optics::System system;
+  system.name = "lens fitted to a point cloud";
+  system.design_wavelength_nm = 560.0;
+  system.object_medium = air;
+  for (int s = 0; s < 2; ++s) {
+    const ProfileSurface& ps = s == 0 ? fit.eye_side : fit.display_side;
+    optics::EvenAsphere shape;
+    shape.curvature = 1.0 / ps.radius;
+    shape.conic = ps.conic;
+    for (size_t k = 0; k < ps.coefficients.size(); ++k) shape.coefficients[k] = ps.coefficients[k];
+    optics::SystemSurface surface;
+    surface.name = s == 0 ? "eye_side" : "display_side";
+    surface.surface.shape = shape;
+    surface.surface.aperture = optics::CircularAperture{ps.clear_radius};
+    surface.thickness = s == 0 ? fit.display_side.vertex_z - fit.eye_side.vertex_z : 0.0;
+    surface.medium_after = s == 0 ? glass : air;
+    system.surfaces.push_back(surface);
+  }
+  return system;
+}
+
+}  // namespace
+
 LensProfileFit fit_lens_profile(const std::vector<Vec3>& points_in_hmd, const LensProfileOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   if (const std::string why = o.validate(); !why.empty()) throw InputError("lens profile: " + why);
@@ -265,42 +316,8 @@ LensProfileFit fit_lens_profile(const std::vector<Vec3>& points_in_hmd, const Le
       ps.coefficients.push_back(surf[s][3 + k] / std::pow(rho, 4 + 2 * k));
   }
 
-  // The refined lens frame in the HMD frame: the axis turned by the solved tilts, through the solved
-  // offset, with its origin at the eye-side vertex; x as near the HMD's x as the axis allows.
-  const Eigen::Matrix3d pca_in_hmd = (Eigen::Matrix3d() << e1, e2, e3).finished();
-  const Vec3 tilt(frame[0], frame[1], 0.0);
-  const Eigen::Matrix3d turn = tilt.norm() > 0
-                                   ? Eigen::AngleAxisd(tilt.norm(), tilt.normalized()).toRotationMatrix()
-                                   : Eigen::Matrix3d::Identity();
-  const Vec3 axis = pca_in_hmd * turn * Vec3::UnitZ();
-  const Vec3 on_axis = mu + pca_in_hmd * Vec3(frame[2], frame[3], 0.0);
-  Vec3 x = Vec3::UnitX() - Vec3::UnitX().dot(axis) * axis;
-  if (x.norm() < 1e-6) x = Vec3::UnitY() - Vec3::UnitY().dot(axis) * axis;
-  x.normalize();
-  fit.hmd_from_lens = optics::Pose::Identity();
-  fit.hmd_from_lens.linear() << x, axis.cross(x), axis;
-  fit.hmd_from_lens.translation() = on_axis + fit.eye_side.vertex_z * (pca_in_hmd * turn * Vec3::UnitZ());
-
-  // The sequential system, eye side first.
-  const optics::Medium& glass = *optics::find_material(o.medium);
-  const optics::Medium& air = *optics::find_material("air");
-  fit.system.name = "lens fitted to a point cloud";
-  fit.system.design_wavelength_nm = 560.0;
-  fit.system.object_medium = air;
-  for (int s = 0; s < 2; ++s) {
-    const ProfileSurface& ps = *out[s];
-    optics::EvenAsphere shape;
-    shape.curvature = 1.0 / ps.radius;
-    shape.conic = ps.conic;
-    for (size_t k = 0; k < ps.coefficients.size(); ++k) shape.coefficients[k] = ps.coefficients[k];
-    optics::SystemSurface surface;
-    surface.name = s == 0 ? "eye_side" : "display_side";
-    surface.surface.shape = shape;
-    surface.surface.aperture = optics::CircularAperture{ps.clear_radius};
-    surface.thickness = s == 0 ? fit.display_side.vertex_z - fit.eye_side.vertex_z : 0.0;
-    surface.medium_after = s == 0 ? glass : air;
-    fit.system.surfaces.push_back(surface);
-  }
+  fit.hmd_from_lens = refined_lens_frame(mu, (Eigen::Matrix3d() << e1, e2, e3).finished(), frame, fit.eye_side.vertex_z);
+  fit.system = lens_system(fit, o.medium);
   fit.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return fit;
 }

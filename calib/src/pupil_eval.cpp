@@ -10,7 +10,7 @@
 #include <numbers>
 
 #include "hmd/core/error.hpp"
-#include "hmd/sim/image_io.hpp"
+#include "hmd/core/image_io.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/core/output.hpp"
 #include "hmd/core/random.hpp"
@@ -61,7 +61,7 @@ Truth read_truth(const fs::path& file) {
     throw InputError(file.string() + ": not a rendered label file (hmdsim render's labels.json with " +
                      "pupil.ellipse and pupil.edge_hidden): " + ex.what());
   }
-  const sim::GreyImage mask = sim::read_grey_image((file.parent_path() / "mask.png").string());
+  const core::GreyImage mask = core::read_grey_image((file.parent_path() / "mask.png").string());
   const std::vector<std::uint8_t> classes(mask.pixels.begin(), mask.pixels.end());
   const nlohmann::json v = sim::pupil_visibility(labels, classes);
   Truth t;
@@ -246,7 +246,7 @@ std::vector<EvalFramePlan> plan_pupil_eval_set(int count, std::uint64_t seed) {
 void generate_pupil_eval_set(const std::string& scene_file, const std::string& dir,
                              const EvalSetOptions& options, const std::function<void(int, int)>& progress) {
   if (options.frames < 1)
-    throw InputError("--frames: must be at least 1, got " + std::to_string(options.frames));
+    throw ParameterError("frames", "must be at least 1, got " + std::to_string(options.frames));
   const sim::Scene base = sim::load_scene_file(scene_file);
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -255,7 +255,7 @@ void generate_pupil_eval_set(const std::string& scene_file, const std::string& d
   // Every frame's scene is loaded first, so a bad override stops the run before any rendering.
   std::vector<sim::Scene> scenes;
   for (const EvalFramePlan& f : plan) scenes.push_back(sim::load_scene_file(scene_file, f.overrides));
-  sim::write_png8((fs::path(dir) / "lens_mask.png").string(), base.camera.intrinsics.width,
+  core::write_png8((fs::path(dir) / "lens_mask.png").string(), base.camera.intrinsics.width,
                   base.camera.intrinsics.height, sim::compute_lens_mask(base));
   nlohmann::json doc = {{"format", "hmdsim.pupil-eval-set/1"},
                         {"scene_file", scene_file},

@@ -5,7 +5,7 @@
 #include <filesystem>
 
 #include "hmd/core/error.hpp"
-#include "hmd/sim/image_io.hpp"
+#include "hmd/core/image_io.hpp"
 #include "hmd/core/json_reader.hpp"
 #include "hmd/core/output.hpp"
 #include "hmd/sim/renderer.hpp"
@@ -20,20 +20,6 @@ nlohmann::json target_json(const PlanarTarget& t) {
   nlohmann::json j = {{"pattern", t.kind_name()}, {"grid", {t.columns, t.rows}}, {"pitch_mm", t.pitch}};
   if (t.kind == PlanarTarget::Kind::circles) j["circle_radius_mm"] = t.circle_radius;
   return j;
-}
-
-nlohmann::json camera_json(const optics::Camera& c) {
-  const optics::Distortion& d = c.distortion;
-  return {{"resolution_px", {c.width, c.height}},
-          {"intrinsics", {{"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}}},
-          {"distortion", {{"k1", d.k1}, {"k2", d.k2}, {"k3", d.k3}, {"p1", d.p1}, {"p2", d.p2}}}};
-}
-
-nlohmann::json pose_json(const Pose& pose) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (int i = 0; i < 3; ++i) rows.push_back({pose.linear()(i, 0), pose.linear()(i, 1), pose.linear()(i, 2)});
-  const optics::Vec3& t = pose.translation();
-  return {{"rotation", rows}, {"translation_mm", {t.x(), t.y(), t.z()}}};
 }
 
 namespace {
@@ -131,86 +117,16 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   return m;
 }
 
-Pose read_pose(const core::JsonDocument& doc, const std::string& pointer) {
-  const nlohmann::json& j = doc.root().at(nlohmann::json::json_pointer(pointer));
-  const auto numbers = [&](const nlohmann::json& v, const std::string& key) {
-    if (!v.is_array() || v.size() != 3) doc.fail(pointer + "/" + key, "expected 3 numbers");
-    Vec3 out;
-    for (int i = 0; i < 3; ++i) {
-      if (!v[i].is_number() || !std::isfinite(v[i].get<double>()))
-        doc.fail(pointer + "/" + key, "expected 3 finite numbers");
-      out[i] = v[i].get<double>();
-    }
-    return out;
-  };
-  if (!j.is_object() || !j.contains("rotation") || !j.contains("translation_mm"))
-    doc.fail(pointer, "expected a pose {\"rotation\": [3 rows], \"translation_mm\": [x, y, z]}");
-  const nlohmann::json& rows = j["rotation"];
-  if (!rows.is_array() || rows.size() != 3) doc.fail(pointer + "/rotation", "expected 3 rows of 3 numbers");
-  Pose pose = Pose::Identity();
-  for (int i = 0; i < 3; ++i)
-    pose.linear().row(i) = numbers(rows[i], "rotation/" + std::to_string(i)).transpose();
-  if ((pose.linear().transpose() * pose.linear() - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
-      pose.linear().determinant() < 0)
-    doc.fail(pointer + "/rotation", "not a rotation (orthonormal rows, determinant +1)");
-  pose.translation() = numbers(j["translation_mm"], "translation_mm");
-  return pose;
-}
-
-optics::Camera read_camera_calibration(const std::string& path, Eigen::Matrix<double, 9, 9>* covariance) {
-  const core::JsonDocument doc = core::JsonDocument::from_file(path);
-  core::ObjectReader r(doc, "");
-  if (r.string("format") != "hmdsim.camera-calibration/1")
-    r.fail("format", "expected \"hmdsim.camera-calibration/1\" (the output of hmdsim calibrate camera -o)");
-  const std::vector<double> res = r.numbers("resolution_px");
-  if (res.size() != 2 || !(res[0] >= 1 && res[1] >= 1)) r.fail("resolution_px", "expected [width, height]");
-  optics::Camera c;
-  c.width = static_cast<int>(res[0]);
-  c.height = static_cast<int>(res[1]);
-  r.value("intrinsics");
-  core::ObjectReader in(doc, r.child("intrinsics"));
-  c.fx = in.number("fx");
-  c.fy = in.number("fy");
-  c.cx = in.number("cx");
-  c.cy = in.number("cy");
-  in.finish();
-  r.value("distortion");
-  core::ObjectReader d(doc, r.child("distortion"));
-  c.distortion = {d.number("k1"), d.number("k2"), d.number("k3"), d.number("p1"), d.number("p2")};
-  d.finish();
-  if (const std::string why = c.validate(); !why.empty()) r.fail("intrinsics", why);
-  if (covariance) {
-    const std::vector<double> v = r.numbers("covariance");
-    if (v.size() != 81) r.fail("covariance", "expected 81 numbers (a 9x9 matrix, row-major)");
-    for (int i = 0; i < 81; ++i) (*covariance)(i / 9, i % 9) = v[i];
-  }
-  return c;
-}
-
-std::pair<Pose, Eigen::Matrix<double, 6, 6>> read_camera_pose(const std::string& path) {
-  const core::JsonDocument doc = core::JsonDocument::from_file(path);
-  core::ObjectReader r(doc, "");
-  if (r.string("format") != "hmdsim.camera-pose/1")
-    r.fail("format", "expected \"hmdsim.camera-pose/1\" (the output of hmdsim calibrate camera-pose -o)");
-  r.value("hmd_from_camera");
-  const Pose pose = read_pose(doc, r.child("hmd_from_camera"));
-  const std::vector<double> cov = r.numbers("covariance");
-  if (cov.size() != 36) r.fail("covariance", "expected 36 numbers (a 6x6 matrix, row-major)");
-  Eigen::Matrix<double, 6, 6> c;
-  for (int i = 0; i < 36; ++i) c(i / 6, i % 6) = cov[i];
-  return {pose, c};
-}
-
 namespace {
 
 /// Writes a sensor image as an 8-bit PNG, or 16-bit with the value scaled to full range.
 void write_sensor_png(const std::string& path, const SensorImage& img) {
   if (img.bits == 8) {
-    write_png8(path, img.width, img.height, std::vector<std::uint8_t>(img.dn.begin(), img.dn.end()));
+    core::write_png8(path, img.width, img.height, std::vector<std::uint8_t>(img.dn.begin(), img.dn.end()));
   } else {
     std::vector<std::uint16_t> scaled(img.dn);
     for (std::uint16_t& x : scaled) x = static_cast<std::uint16_t>(x << (16 - img.bits));
-    write_png16(path, img.width, img.height, scaled);
+    core::write_png16(path, img.width, img.height, scaled);
   }
 }
 
@@ -226,7 +142,7 @@ CaptureManifest write_camera_captures(const Scene& scene, const PlanarTarget& ta
                                       std::uint64_t seed, const std::string& dir,
                                       const std::function<void(int, int)>& progress) {
   if (const std::string why = target.validate(); !why.empty()) throw InputError("capture camera: " + why);
-  if (views < 3 || views > 1000) throw InputError("--views: expected 3 to 1000 views");
+  if (views < 3 || views > 1000) throw ParameterError("views", "expected 3 to 1000 views");
   make_directory(dir);
   const std::vector<Pose> poses = calibration_views(scene.camera.intrinsics, target, views, seed);
   CaptureManifest m;
@@ -258,7 +174,7 @@ CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget ta
                                              int frames, std::uint64_t seed, const std::string& dir) {
   if (step != "camera-pose" && step != "mirror")
     throw InputError("unknown placed-target step " + core::quoted(step));
-  if (frames < 1 || frames > 100) throw InputError("--frames: expected 1 to 100 frames");
+  if (frames < 1 || frames > 100) throw ParameterError("frames", "expected 1 to 100 frames");
   // The surface the target is fixed to, and the target's frame on it: x along the surface's x, z into
   // the surface (the camera sees the printed side from −z), so y = z × x.
   const Pose hmd_from_surface =
@@ -328,7 +244,7 @@ CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget ta
 
 CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int spp, std::uint64_t seed,
                                            const std::string& dir) {
-  if (frames < 1 || frames > 100) throw InputError("--frames: expected 1 to 100 frames");
+  if (frames < 1 || frames > 100) throw ParameterError("frames", "expected 1 to 100 frames");
   if (scene.ring_lights.positions_in_hmd.empty())
     throw InputError(scene.file +
                      ": headset.ring_lights: the headset has no LEDs to light the reflective ring");
@@ -339,7 +255,7 @@ CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int s
   RenderOptions options;
   options.spp = spp;
   options.seed = seed;
-  if (const std::string why = options.validate(); !why.empty()) throw InputError("--spp: " + why);
+  if (const std::string why = options.validate(); !why.empty()) throw ParameterError("spp", why);
   make_directory(dir);
   const RenderResult r = render(lit, options);
   std::vector<float> sorted(r.radiance);
@@ -405,9 +321,9 @@ CaptureManifest write_eye_captures(const Scene& scene, const std::vector<SensorI
 CaptureManifest write_ior_captures(const Scene& scene, double wavelength_nm,
                                    const std::vector<double>& distances, double camera_distance,
                                    std::uint64_t seed, const std::string& dir) {
-  if (distances.empty()) throw InputError("--distances-mm: give at least one pattern distance");
+  if (distances.empty()) throw ParameterError("distances_mm", "give at least one pattern distance");
   if (const std::string why = wavelength_problem(scene.lens.optics, wavelength_nm); !why.empty())
-    throw InputError("--wavelength-nm: " + why);
+    throw ParameterError("wavelength_nm", why);
   CaptureManifest m;
   m.step = "ior";
   m.wavelength_nm = wavelength_nm;

@@ -361,12 +361,12 @@ Shard parse_shard(const std::string& text) {
            std::all_of(t.begin(), t.end(), [](char c) { return c >= '0' && c <= '9'; });
   };
   if (slash == std::string::npos || !digits(text.substr(0, slash)) || !digits(text.substr(slash + 1)))
-    throw InputError("--shard: expected i/N (e.g. 3/8), got " + core::quoted(text));
+    throw ParameterError("shard", "expected i/N (e.g. 3/8), got " + core::quoted(text));
   Shard s;
   s.index = std::stoi(text.substr(0, slash));
   s.count = std::stoi(text.substr(slash + 1));
   if (s.count < 1 || s.index >= s.count)
-    throw InputError("--shard: " + core::quoted(text) + " needs 0 <= i < N");
+    throw ParameterError("shard", core::quoted(text) + " needs 0 <= i < N");
   return s;
 }
 

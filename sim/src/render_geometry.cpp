@@ -335,10 +335,9 @@ void RenderGeometry::add(Primitive p) {
   primitives_.push_back(std::move(p));
 }
 
-RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl>()) {
+void RenderGeometry::add_eye(const Scene& scene) {
   const double w = scene.wavelength_nm;
   const Eye& eye = scene.eye;
-
   // The eye: the clear cornea out to the limbus (iris_radius), opaque sclera on the corneal bulge
   // beyond it up to where the bulge meets the eyeball sphere, the posterior cornea, iris and pupil
   // in the stop plane, and the eyeball sphere (sclera outside, the dark interior inside).
@@ -433,7 +432,10 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     ball.n_back = n_cornea;  // the tear film's index, for the sclera's specular reflection
     add(ball);
   }
+}
 
+void RenderGeometry::add_skin(const Scene& scene) {
+  const Eye& eye = scene.eye;
   // Eyelids and skin: fixed to the head (the eye's rest frame), both faces diffuse skin.
   for (const TriangleMesh& m : eye.eyelids) {
     Primitive p;
@@ -459,7 +461,10 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     p.front = p.back = diffuse(extra.mesh.albedo, mask);
     add(p);
   }
+}
 
+void RenderGeometry::add_lens_and_holder(const Scene& scene) {
+  const double w = scene.wavelength_nm;
   // The lens and its holder.
   const optics::Chain lens = scene.lens.optics.chain(w);
   for (const optics::ChainSurface& c : lens) {
@@ -508,7 +513,9 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
       add(tube);
     }
   }
+}
 
+void RenderGeometry::add_lights(const Scene& scene) {
   // LEDs: emitting discs, and the lights next-event estimation samples.
   const auto add_led = [&](const std::string& name, const Vec3& position, const Vec3& axis,
                            const LedProfile& profile, bool on) {
@@ -532,7 +539,10 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     add_led("ring_light_" + std::to_string(i), p, (scene.ring_lights.aim_in_hmd - p).normalized(),
             scene.ring_lights.profile, scene.ring_lights.on);
   }
+}
 
+void RenderGeometry::add_mirror_and_display(const Scene& scene) {
+  const double w = scene.wavelength_nm;
   // The hot mirror: coated face (towards eye and camera), glass, uncoated back face.
   if (scene.mirror.present) {
     const double n_glass = scene.mirror.glass.index(w);
@@ -567,7 +577,9 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     display.back = black(MaskClass::kBackground);
     add(display);
   }
+}
 
+void RenderGeometry::build_embree() {
   // Embree: one user geometry per primitive, with padded float bounds.
   Impl& im = *impl_;
   im.device = rtcNewDevice("verbose=0");
@@ -601,6 +613,15 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
     rtcReleaseGeometry(g);
   }
   rtcCommitScene(im.scene);
+}
+
+RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl>()) {
+  add_eye(scene);
+  add_skin(scene);
+  add_lens_and_holder(scene);
+  add_lights(scene);
+  add_mirror_and_display(scene);
+  build_embree();
 }
 
 RenderGeometry::~RenderGeometry() = default;

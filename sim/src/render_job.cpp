@@ -5,7 +5,7 @@
 #include <numbers>
 
 #include "hmd/core/error.hpp"
-#include "hmd/sim/image_io.hpp"
+#include "hmd/core/image_io.hpp"
 #include "hmd/core/output.hpp"
 
 namespace hmd::sim {
@@ -35,46 +35,21 @@ nlohmann::json pupil_visibility(const Labels& labels, const std::vector<std::uin
   return v;
 }
 
-RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const RenderProgress& progress) {
-  if (const std::string problem = job.options.validate(); !problem.empty()) throw InputError(problem);
-  std::error_code ec;
-  if (!std::filesystem::is_directory(job.output_dir, ec))
-    throw InputError(job.output_dir + ": the output directory does not exist");
+RenderOutputs render_frame(const Scene& scene, const RenderOptions& options, const RenderProgress& progress) {
+  if (const std::string problem = options.validate(); !problem.empty()) throw InputError(problem);
   RenderOutputs out;
-  out.render = render(scene, job.options, progress);
-  out.sensor = expose(scene, out.render.radiance, job.options.seed);
+  out.render = render(scene, options, progress);
+  out.sensor = expose(scene, out.render.radiance, options.seed);
   const RenderGeometry geometry(scene);
   out.labels = compute_labels(scene, {}, &geometry);
-
-  const std::filesystem::path dir(job.output_dir);
-  const int w = out.render.width, h = out.render.height;
-  const std::string image = (dir / "image.png").string();
-  if (out.sensor.bits == 8) {
-    std::vector<std::uint8_t> pixels(out.sensor.dn.begin(), out.sensor.dn.end());
-    write_png8(image, w, h, pixels);
-  } else {
-    std::vector<std::uint16_t> pixels(out.sensor.dn);
-    for (std::uint16_t& p : pixels) p = static_cast<std::uint16_t>(p << (16 - out.sensor.bits));
-    write_png16(image, w, h, pixels);
-  }
-  out.files.push_back(image);
-  if (job.write_exr) {
-    const std::string exr = (dir / "radiance.exr").string();
-    write_exr(exr, w, h, out.render.radiance);
-    out.files.push_back(exr);
-  }
-  const std::string mask = (dir / "mask.png").string();
-  write_png8(mask, w, h, out.render.mask);
-  out.files.push_back(mask);
-
   nlohmann::json doc = labels_to_json(scene, out.labels);
   nlohmann::json classes = nlohmann::json::object();
   for (int c = 0; c < kMaskClassCount; ++c) classes[std::to_string(c)] = to_string(static_cast<MaskClass>(c));
   const Sensor& s = scene.camera.sensor;
-  doc["render"] = {{"spp", job.options.spp},
-                   {"seed", job.options.seed},
-                   {"split_weight", job.options.split_weight},
-                   {"max_depth", job.options.max_depth},
+  doc["render"] = {{"spp", options.spp},
+                   {"seed", options.seed},
+                   {"split_weight", options.split_weight},
+                   {"max_depth", options.max_depth},
                    {"rays", out.render.stats.rays},
                    {"shadow_rays", out.render.stats.shadow_rays}};
   doc["sensor"] = {{"bits", s.bits},
@@ -89,10 +64,40 @@ RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const Ren
                    {"electrons_per_radiance", electrons_per_radiance(s, scene.wavelength_nm)}};
   doc["pupil"]["visibility"] = pupil_visibility(out.labels, out.render.mask);
   doc["mask_classes"] = classes;
+  out.document = doc;
+  return out;
+}
+
+RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const RenderProgress& progress) {
+  if (const std::string problem = job.options.validate(); !problem.empty()) throw InputError(problem);
+  std::error_code ec;
+  if (!std::filesystem::is_directory(job.output_dir, ec))
+    throw InputError(job.output_dir + ": the output directory does not exist");
+  RenderOutputs out = render_frame(scene, job.options, progress);
+  const std::filesystem::path dir(job.output_dir);
+  const int w = out.render.width, h = out.render.height;
+  const std::string image = (dir / "image.png").string();
+  if (out.sensor.bits == 8) {
+    std::vector<std::uint8_t> pixels(out.sensor.dn.begin(), out.sensor.dn.end());
+    core::write_png8(image, w, h, pixels);
+  } else {
+    std::vector<std::uint16_t> pixels(out.sensor.dn);
+    for (std::uint16_t& p : pixels) p = static_cast<std::uint16_t>(p << (16 - out.sensor.bits));
+    core::write_png16(image, w, h, pixels);
+  }
+  out.files.push_back(image);
+  if (job.write_exr) {
+    const std::string exr = (dir / "radiance.exr").string();
+    core::write_exr(exr, w, h, out.render.radiance);
+    out.files.push_back(exr);
+  }
+  const std::string mask = (dir / "mask.png").string();
+  core::write_png8(mask, w, h, out.render.mask);
+  out.files.push_back(mask);
+  nlohmann::json& doc = out.document;
   doc["files"] = {{"image", "image.png"}, {"mask", "mask.png"}};
   if (job.write_exr) doc["files"]["radiance"] = "radiance.exr";
   for (const auto& [key, value] : job.annotations.items()) doc[key] = value;
-  out.document = doc;
   const std::string labels = (dir / "labels.json").string();
   core::write_file_atomically(labels, doc.dump(2) + "\n");
   out.files.push_back(labels);

@@ -53,7 +53,7 @@ double PlanarTarget::reflectance(double x, double y) const {
 PlanarTarget::Kind PlanarTarget::parse_kind(const std::string& name) {
   if (name == "checkerboard") return Kind::checkerboard;
   if (name == "circles") return Kind::circles;
-  throw InputError("--pattern: expected checkerboard or circles, got \"" + name + "\"");
+  throw ParameterError("pattern", "expected checkerboard or circles, got \"" + name + "\"");
 }
 
 std::string PlanarTarget::kind_name() const {

@@ -13,9 +13,12 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
-#include "hmd/calib/ellipse_fit.hpp"
+#include "hmd/tracking/ellipse_fit.hpp"
 
 namespace hmd::calib {
+
+using optics::Ellipse;
+using optics::Vec2;
 
 /// A dark or bright speck of dust on the optics, as the camera sees it.
 struct Speck {

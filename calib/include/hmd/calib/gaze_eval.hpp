@@ -14,8 +14,14 @@
 #include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/sim/scene.hpp"
 #include "hmd/sim/sensor.hpp"
+#include "hmd/tracking/pupil.hpp"
 
 namespace hmd::calib {
+
+/// The tracker of the simulated gaze chain (capture eye, calibrate eye, eval gaze, and so the
+/// pipeline): the paper's (Alg. 1–5), on whose pupil centres docs/pipeline.md's figures rest. The
+/// default (hybrid) detector is for real frames (docs/tracking.md).
+tracking::TrackerOptions gaze_chain_tracker();
 
 /// A rendered frame (sensor digital numbers) as the trackers' CV_32FC1 in [0, 1]: DN over full scale.
 cv::Mat frame_from_sensor(const sim::SensorImage& image);

@@ -14,10 +14,13 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
-#include "hmd/calib/ellipse_fit.hpp"
+#include "hmd/tracking/ellipse_fit.hpp"
 #include "hmd/optics/camera.hpp"
 
 namespace hmd::calib {
+
+using optics::Ellipse;
+using optics::Vec2;
 
 using optics::Vec3;
 
@@ -58,7 +61,7 @@ struct LensPlacement {
 std::vector<Vec2> project_ring(const HolderView& view, const LensPlacement& lens, double radius, int samples);
 
 struct RingEllipses {
-  EllipseFit measured, synthesised;  ///< through the edge points, and their model counterparts
+  tracking::EllipseFit measured, synthesised;  ///< through the edge points, and their model counterparts
 };
 
 struct LensHolderFit {

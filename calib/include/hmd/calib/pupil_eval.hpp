@@ -11,9 +11,12 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hmd/calib/ellipse_fit.hpp"
+#include "hmd/tracking/ellipse_fit.hpp"
 
 namespace hmd::calib {
+
+using optics::Ellipse;
+using optics::Vec2;
 
 /// One frame of the evaluation set: its directory name and the scene overrides that make it.
 struct EvalFramePlan {

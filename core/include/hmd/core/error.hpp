@@ -4,6 +4,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace hmd {
 
@@ -28,6 +29,19 @@ class InputError : public std::runtime_error {
  private:
   SourceLocation where_;
   std::string message_;
+};
+
+/// Bad input in a library call's parameter: what() is "parameter: reason". A front end that knows
+/// the parameter by another name (the CLI's `--views` for `views`) reports it under that name.
+class ParameterError : public InputError {
+ public:
+  ParameterError(std::string parameter, std::string reason)
+      : InputError(parameter + ": " + reason), parameter_(std::move(parameter)), reason_(std::move(reason)) {}
+  const std::string& parameter() const { return parameter_; }  ///< e.g. "views", "distances_mm"
+  const std::string& reason() const { return reason_; }
+
+ private:
+  std::string parameter_, reason_;
 };
 
 }  // namespace hmd

@@ -14,6 +14,7 @@
 
 #include "hmd/sim/ior_bench.hpp"
 #include "hmd/core/json_reader.hpp"
+#include "hmd/sim/geometry_json.hpp"
 #include "hmd/sim/scene.hpp"
 #include "hmd/sim/sensor.hpp"
 #include "hmd/sim/target_capture.hpp"
@@ -49,21 +50,6 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file);
 
 /// A target as the manifest stores it ({"pattern", "grid", "pitch_mm", "circle_radius_mm"}).
 nlohmann::json target_json(const PlanarTarget& target);
-/// The camera's intrinsics and distortion as the scene format writes them (docs/scene-format.md).
-nlohmann::json camera_json(const optics::Camera& camera);
-/// A pose as {"rotation": 3 rows, "translation_mm"}.
-nlohmann::json pose_json(const Pose& pose);
-/// Reads pose_json's form at `pointer`; the rotation must be orthonormal with determinant +1 (1e-6).
-Pose read_pose(const core::JsonDocument& doc, const std::string& pointer);
-
-/// The intrinsics and distortion of a camera-calibration file (`hmdsim calibrate camera -o`), and
-/// into `covariance`, when given, their 9×9 covariance (fx, fy, cx, cy, k1, k2, k3, p1, p2).
-optics::Camera read_camera_calibration(const std::string& path,
-                                       Eigen::Matrix<double, 9, 9>* covariance = nullptr);
-/// hmd_from_camera and its 6×6 covariance (angle-axis rad, translation mm, of camera_from_hmd's
-/// parameters) from a camera-pose file (`hmdsim calibrate camera-pose -o`).
-std::pair<Pose, Eigen::Matrix<double, 6, 6>> read_camera_pose(const std::string& path);
-
 /// Renders the camera-intrinsics set: `views` poses of `target` (calibration_views) in front of the
 /// scene's eye camera, written as DIR/view_NN.png, then capture.json with the truth. Each file is
 /// written atomically and the manifest last, so a set without one is incomplete. Calls `progress`

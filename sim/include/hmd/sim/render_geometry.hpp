@@ -138,6 +138,13 @@ class RenderGeometry {
   int mirror_front_ = -1;
   std::unique_ptr<Impl> impl_;
   void add(Primitive p);
+  // The constructor's parts, in order: each adds its primitives (and lights, the mirror's index).
+  void add_eye(const Scene& scene);
+  void add_skin(const Scene& scene);  ///< eyelids, lashes and the scene's extra meshes
+  void add_lens_and_holder(const Scene& scene);
+  void add_lights(const Scene& scene);  ///< the LED ring and the ring lights
+  void add_mirror_and_display(const Scene& scene);
+  void build_embree();  ///< one Embree user geometry per primitive
 };
 
 }  // namespace hmd::sim

@@ -40,7 +40,11 @@ inline constexpr double kVisibleFrom = 0.9;
 inline constexpr double kEyeOpenFrom = 0.5;
 nlohmann::json pupil_visibility(const Labels& labels, const std::vector<std::uint8_t>& mask);
 
-/// Renders, exposes and labels the scene, then writes the files. Throws InputError (before any long
+/// Renders, exposes and labels the scene in memory: `document` is labels.json without its "files".
+/// Throws InputError when the options are invalid.
+RenderOutputs render_frame(const Scene& scene, const RenderOptions& options, const RenderProgress& progress = {});
+
+/// render_frame, then writes the files. Throws InputError (before any long
 /// work) when the options are invalid or the output directory does not exist.
 RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const RenderProgress& progress = {});
 

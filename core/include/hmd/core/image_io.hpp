@@ -1,0 +1,33 @@
+// Images through OpenImageIO, written atomically (a temporary name beside the target, then renamed).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace hmd::core {
+
+/// A single-channel 8-bit PNG (mask classes, 8-bit sensor output).
+void write_png8(const std::string& path, int width, int height, const std::vector<std::uint8_t>& pixels);
+/// A single-channel 16-bit PNG.
+void write_png16(const std::string& path, int width, int height, const std::vector<std::uint16_t>& pixels);
+/// An 8-bit RGB PNG, `rgb` interleaved row-major (overlays for people to look at).
+void write_png_rgb8(const std::string& path, int width, int height, const std::vector<std::uint8_t>& rgb);
+/// A single-channel float OpenEXR image (channel "Y").
+void write_exr(const std::string& path, int width, int height, const std::vector<float>& pixels);
+
+/// A single-channel image as floats: values as stored (8/16-bit integers as 0 … 255 / 0 … 65535),
+/// with the value of full scale (255, 65535, or 1 for float images).
+struct GreyImage {
+  int width = 0, height = 0;
+  std::vector<float> pixels;  ///< row-major
+  double full_scale = 1.0;
+};
+/// What read_grey_image does with a colour file: refuse it, or take its Rec. 601 luma (RGB or RGBA;
+/// grey + alpha keeps the grey).
+enum class ColourInput { kRefuse, kToLuma };
+/// Throws InputError naming the file when it cannot be read, is empty, or has more than one channel
+/// and `colour` refuses that (or more than four channels).
+GreyImage read_grey_image(const std::string& path, ColourInput colour = ColourInput::kRefuse);
+
+}  // namespace hmd::core

@@ -1,0 +1,94 @@
+#include "hmd/core/image_io.hpp"
+
+#include <OpenImageIO/imageio.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include "hmd/core/error.hpp"
+#include "hmd/core/output.hpp"
+
+namespace hmd::core {
+namespace {
+
+namespace oiio = OIIO;
+
+void write_image(const std::string& path, int width, int height, int channels, oiio::TypeDesc type,
+                 const void* data) {
+  const std::filesystem::path target(path);
+  const std::filesystem::path dir =
+      target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec))
+    throw InputError(path + ": the directory " + dir.string() + " does not exist");
+  // The temporary name keeps the extension: OpenImageIO picks the format from it.
+  const std::string temp =
+      (dir / ("." + target.stem().string() + ".tmp" + core::unique_suffix() + target.extension().string()))
+          .string();
+  auto out = oiio::ImageOutput::create(temp);
+  if (!out) throw InputError(path + ": no image writer for " + target.extension().string());
+  oiio::ImageSpec spec(width, height, channels, type);
+  spec.attribute("DateTime", "");  // no wall-clock stamp: the same render gives the same bytes
+  bool ok = out->open(temp, spec) && out->write_image(type, data) && out->close();
+  if (!ok) {
+    const std::string message = out->geterror();
+    std::remove(temp.c_str());
+    throw InputError(path + ": cannot write the image: " + message);
+  }
+  std::filesystem::rename(temp, target, ec);
+  if (ec) {
+    std::remove(temp.c_str());
+    throw InputError(path + ": cannot rename the finished image into place: " + ec.message());
+  }
+}
+
+}  // namespace
+
+void write_png8(const std::string& path, int width, int height, const std::vector<std::uint8_t>& pixels) {
+  write_image(path, width, height, 1, oiio::TypeDesc::UINT8, pixels.data());
+}
+
+void write_png16(const std::string& path, int width, int height, const std::vector<std::uint16_t>& pixels) {
+  write_image(path, width, height, 1, oiio::TypeDesc::UINT16, pixels.data());
+}
+
+void write_png_rgb8(const std::string& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
+  write_image(path, width, height, 3, oiio::TypeDesc::UINT8, rgb.data());
+}
+
+void write_exr(const std::string& path, int width, int height, const std::vector<float>& pixels) {
+  write_image(path, width, height, 1, oiio::TypeDesc::FLOAT, pixels.data());
+}
+
+GreyImage read_grey_image(const std::string& path, ColourInput colour) {
+  auto in = oiio::ImageInput::open(path);
+  if (!in) throw InputError(path + ": cannot read the image: " + oiio::geterror());
+  const oiio::ImageSpec& spec = in->spec();
+  const int channels = spec.nchannels;
+  if (channels != 1 && (colour == ColourInput::kRefuse || channels > 4))
+    throw InputError(path + ": expected a grey image (one channel), found " + std::to_string(channels) +
+                     " channels");
+  if (spec.width < 1 || spec.height < 1) throw InputError(path + ": the image is empty");
+  GreyImage image;
+  image.width = spec.width;
+  image.height = spec.height;
+  const size_t n = static_cast<size_t>(image.width) * image.height;
+  const bool integer =
+      spec.format.basetype == oiio::TypeDesc::UINT8 || spec.format.basetype == oiio::TypeDesc::UINT16;
+  if (integer) image.full_scale = spec.format.basetype == oiio::TypeDesc::UINT8 ? 255.0 : 65535.0;
+  std::vector<float> stored(n * static_cast<size_t>(channels));
+  if (!in->read_image(0, 0, 0, channels, oiio::TypeDesc::FLOAT, stored.data()))
+    throw InputError(path + ": cannot read the image: " + in->geterror());
+  image.pixels.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const float* p = &stored[i * static_cast<size_t>(channels)];
+    // Grey (+ alpha) keeps its grey; RGB (+ alpha) becomes Rec. 601 luma (an IR camera's RGB file has
+    // three equal channels, which this leaves as they are).
+    image.pixels[i] = channels >= 3 ? 0.299f * p[0] + 0.587f * p[1] + 0.114f * p[2] : p[0];
+  }
+  if (integer)
+    for (float& p : image.pixels) p = static_cast<float>(std::round(p * image.full_scale));
+  return image;
+}
+
+}  // namespace hmd::core
