@@ -168,6 +168,9 @@ TEST(GazeLut, TheFileRoundTripsAndTheHeadsetHashIsFnv1a) {
   EXPECT_EQ(headset_file_hash(empty), 0xcbf29ce484222325ull);
   EXPECT_NE(error_of([] { headset_file_hash("/nonexistent/headset.json"); }).find("cannot read"),
             std::string::npos);
+  // A directory opens but cannot be read: an error, not the empty file's hash.
+  const std::string dir = test::private_temp_dir();
+  EXPECT_NE(error_of([&] { headset_file_hash(dir); }).find("cannot read"), std::string::npos);
 }
 
 TEST(GazeLut, EachKindOfDamageHasItsOwnMessage) {

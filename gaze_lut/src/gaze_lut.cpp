@@ -108,6 +108,8 @@ std::uint64_t headset_file_hash(const std::string& path) {
   std::array<char, 1 << 16> buffer;
   while (in.read(buffer.data(), buffer.size()) || in.gcount() > 0)
     h = core::fnv1a(std::string_view(buffer.data(), static_cast<size_t>(in.gcount())), h);
+  // A read error (a directory opens, then fails to read) must not pass as a short file's hash.
+  if (in.bad()) throw InputError(path + ": cannot read the headset file");
   return h;
 }
 
