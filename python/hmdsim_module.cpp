@@ -48,8 +48,12 @@ class Scene {
  public:
   Scene(std::string file, std::vector<std::string> overrides)
       : file_(std::move(file)), overrides_(std::move(overrides)), scene_(sim::load_scene_file(file_, overrides_)) {}
+  /// Replaces an earlier override of the same key, so a sampler setting the gaze per frame does
+  /// not grow the list (and the reload's cost) without end.
   void set(const std::string& key, const std::string& value) {
-    std::vector<std::string> next = overrides_;
+    std::vector<std::string> next;
+    for (const std::string& o : overrides_)
+      if (o.rfind(key + "=", 0) != 0) next.push_back(o);
     next.push_back(key + "=" + value);
     scene_ = sim::load_scene_file(file_, next);  // throws, leaving the scene as it was, on a bad value
     overrides_ = std::move(next);

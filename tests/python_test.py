@@ -26,6 +26,9 @@ class SceneAttributes(unittest.TestCase):
         self.assertAlmostEqual(s.eye.yaw_deg, 12.5, places=12)
         self.assertAlmostEqual(s.eye.pupil_diameter_mm, 3.0, places=12)
         self.assertEqual(s.overrides, ["eye.yaw_deg=12.5", "eye.pupil_diameter_mm=3"])
+        s.eye.yaw_deg = -4  # a key set again replaces its override
+        self.assertEqual(s.overrides, ["eye.pupil_diameter_mm=3", "eye.yaw_deg=-4"])
+        self.assertAlmostEqual(s.eye.yaw_deg, -4.0, places=12)
 
     def test_a_bad_value_is_an_input_error_and_leaves_the_scene(self):
         s = hmdsim.Scene(SCENE)
