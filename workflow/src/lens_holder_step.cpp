@@ -28,7 +28,7 @@ nlohmann::json ellipse_json(const tracking::EllipseFit& fit) {
   const optics::Ellipse& e = *fit.ellipse;
   return {{"center_px", {e.center.x(), e.center.y()}},
           {"semi_axes_px", {e.semi_major, e.semi_minor}},
-          {"angle_deg", e.angle * kDeg},
+          {"angle_deg", e.angle * 180.0 / std::numbers::pi},  // (a·180)/π: · kDeg rounds differently
           {"eccentricity", std::sqrt(1.0 - (e.semi_minor * e.semi_minor) / (e.semi_major * e.semi_major))}};
 }
 
