@@ -129,22 +129,30 @@ void add_eye(CLI::App* calibrate) {
 }
 
 void add_all(CLI::App* calibrate) {
-  auto f = std::make_shared<workflow::CalibrateAllOptions>();
+  auto w = std::make_shared<WithJson<workflow::CalibrateAllOptions>>();
+  workflow::CalibrateAllOptions* f = &w->job;
   CLI::App* c = calibrate->add_subcommand(
       "all", "Run every step on a directory of capture sets (as capture all writes it) and write the calibrated headset");
   c->add_option("CAPTURES", f->captures,
                 "camera/, camera-pose/, mirror/, lens-scan.ply, ior-*/, lens-holder/, eye/ (docs/calibration.md)")
       ->required();
   c->add_option("--nominal", f->nominal, "The headset's nominal (CAD) scene, which the results update")->required();
-  c->add_option("-o,--output", f->output, "Calibrated headset to write; the steps' files go beside it")->required();
+  c->add_option("-o,--output", f->output, "Calibrated headset to write; the steps' files go beside it (created)")
+      ->required();
   c->add_option("--glint-render-spp", f->glint_render_spp,
                 "The glint LUT's renders (samples per pixel; 0: exact labels, faster, biased by the glint centroids)")
       ->capture_default_str();
-  c->callback([f] { workflow::calibrate_all(*f, stdout_log()); });
+  c->add_flag("-q,--quiet", f->quiet, "No progress lines on stderr");
+  add_json_flag(c, w->json, "report.json (the steps' lines go to stderr)");
+  c->callback([w] {
+    const workflow::CalibrationReport r = workflow::calibrate_all(w->job, stdout_log(w->json));
+    if (w->json) print_json(r.document);
+  });
 }
 
 void add_headset(CLI::App* calibrate) {
-  auto f = std::make_shared<workflow::HeadsetStepOptions>();
+  auto w = std::make_shared<WithJson<workflow::HeadsetStepOptions>>();
+  workflow::HeadsetStepOptions* f = &w->job;
   CLI::App* c = calibrate->add_subcommand(
       "headset", "Write the calibrated headset file: the nominal scene with the steps' results put in");
   c->add_option("NOMINAL", f->nominal, "The headset's nominal (CAD) scene")->required();
@@ -152,22 +160,27 @@ void add_headset(CLI::App* calibrate) {
   c->add_option("--camera", f->camera, "Step 1: calibrate camera -o");
   c->add_option("--camera-pose", f->camera_pose, "Step 2: calibrate camera-pose -o");
   c->add_option("--mirror", f->mirror, "Step 2: calibrate mirror -o");
-  c->add_option("--lens-profile", f->lens_profile, "Step 3: calibrate lens-profile --report");
+  c->add_option("--lens-profile", f->lens_profile,
+                "Step 3: the report of calibrate lens-profile (its --report file; calibrate all writes lens_report.json)");
   c->add_option("--ior", f->ior, "Step 4: calibrate ior -o, at one or two wavelengths (repeat)");
   c->add_option("--eye", f->eye, "Step 6: calibrate eye -o (the eye's centre)");
   c->add_option("--lens-holder", f->lens_holder, "Step 5: calibrate lens-holder -o (its lens pose replaces the lens profile's)");
-  c->callback([f] { print_report(workflow::calibrate_headset_step(*f), false); });
+  add_json_flag(c, w->json, "the calibrated file and the step files it was made from");
+  c->callback([w] { print_report(workflow::calibrate_headset_step(w->job), w->json); });
 }
 
 void add_lens_profile(CLI::App* calibrate) {
-  auto f = std::make_shared<WithJson<workflow::LensProfileStepOptions>>();
+  struct Flags : WithJson<workflow::LensProfileStepOptions> {
+    bool no_conic = false;
+  };
+  auto f = std::make_shared<Flags>();
   CLI::App* c = calibrate->add_subcommand(
       "lens-profile", "A rotationally symmetric lens and its pose from a point cloud of its two surfaces");
   workflow::LensProfileStepOptions& o = f->job;
   c->add_option("CLOUD", o.cloud, "Point cloud (.ply or .xyz), HMD frame, mm")->required();
   c->add_option("-o,--output", o.output, "Lens system file to write (hmdsim.system/1)");
   c->add_option("--terms", o.fit.asphere_terms, "Even asphere terms A4, A6, ... per surface (0-7)")->capture_default_str();
-  c->add_flag("!--no-conic", o.fit.conic, "Fix each conic constant at 0");
+  c->add_flag("--no-conic", f->no_conic, "Fix each conic constant at 0");
   c->add_option("--outlier-um", o.fit.outlier_um, "Leave out points farther from their surface")->capture_default_str();
   c->add_option("--medium", o.fit.medium, "Lens material for the system file")->capture_default_str();
   c->add_option("--report", o.report,
@@ -175,7 +188,11 @@ void add_lens_profile(CLI::App* calibrate) {
   c->add_option("--truth", o.truth, "Headset scene with the true lens: report the surface error");
   c->add_option("--set", o.overrides, "Overrides of the --truth scene");
   c->add_flag("--json", f->json, "Print the result as JSON");
-  c->callback([f] { print_report(workflow::calibrate_lens_profile_step(f->job), f->json); });
+  c->callback([f] {
+    workflow::LensProfileStepOptions job = f->job;
+    job.fit.conic = !f->no_conic;
+    print_report(workflow::calibrate_lens_profile_step(job), f->json);
+  });
 }
 
 }  // namespace

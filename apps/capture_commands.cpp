@@ -25,7 +25,7 @@ void add_camera(CLI::App* capture) {
     workflow::CaptureScene scene;
     TargetFlags target;
     int views = 30;
-    bool quiet = false;
+    bool quiet = false, json = false;
   };
   auto f = std::make_shared<Flags>();
   CLI::App* c = capture->add_subcommand(
@@ -34,8 +34,9 @@ void add_camera(CLI::App* capture) {
             "Directory for view_NN.png and capture.json (created)", "Seed of the poses and the sensor noise");
   c->add_option("--views", f->views, "Number of target poses")->capture_default_str();
   f->target.add(c);
-  c->add_flag("-q,--quiet", f->quiet, "No progress on the terminal");
-  c->callback([f] { print_report(workflow::capture_camera_step(f->scene, f->target.target(), f->views, f->quiet), false); });
+  c->add_flag("-q,--quiet", f->quiet, "No progress lines on stderr");
+  add_json_flag(c, f->json, "the set's summary");
+  c->callback([f] { print_report(workflow::capture_camera_step(f->scene, f->target.target(), f->views, f->quiet), f->json); });
 }
 
 void add_placed(CLI::App* capture, const std::string& step) {
@@ -43,6 +44,7 @@ void add_placed(CLI::App* capture, const std::string& step) {
     workflow::CaptureScene scene;
     TargetFlags target;
     int frames = 3;
+    bool json = false;
   };
   auto f = std::make_shared<Flags>();
   CLI::App* c = capture->add_subcommand(
@@ -52,18 +54,21 @@ void add_placed(CLI::App* capture, const std::string& step) {
             "Directory for frame_NN.png and capture.json (created)", "Seed of the sensor noise");
   c->add_option("--frames", f->frames, "Frames of the static view (each with its own noise)")->capture_default_str();
   f->target.add(c);
+  add_json_flag(c, f->json, "the set's summary");
   c->callback([f, step] {
-    print_report(workflow::capture_placed_step(f->scene, f->target.target(true), step, f->frames), false);
+    print_report(workflow::capture_placed_step(f->scene, f->target.target(true), step, f->frames), f->json);
   });
 }
 
 void add_all(CLI::App* capture) {
-  auto f = std::make_shared<workflow::CaptureAllOptions>();
+  auto f = std::make_shared<WithJson<workflow::CaptureAllOptions>>();
   CLI::App* c = capture->add_subcommand("all", "Every calibration capture set of a headset, in calibrate all's layout");
-  add_scene(c, f->scene, "Headset scene (the truth)", "Directory to fill", "Seed of every capture");
-  c->add_option("--visible-nm", f->visible_nm, "The second IOR wavelength (the first is the scene's)")
+  add_scene(c, f->job.scene, "Headset scene (the truth)", "Directory to fill (created)", "Seed of every capture");
+  c->add_option("--visible-nm", f->job.visible_nm, "The second IOR wavelength (the first is the scene's)")
       ->capture_default_str();
-  c->callback([f] { workflow::capture_all(*f, stdout_log()); });
+  c->add_flag("-q,--quiet", f->job.quiet, "No progress lines on stderr");
+  add_json_flag(c, f->json, "every set's summary (the sets' lines go to stderr)");
+  c->callback([f] { print_report(workflow::capture_all(f->job, stdout_log(f->json)), f->json); });
 }
 
 void add_ior(CLI::App* capture) {
@@ -71,6 +76,7 @@ void add_ior(CLI::App* capture) {
     workflow::CaptureScene scene;
     std::string distances = "20,35,50";
     double wavelength_nm = 830.0, camera_distance_mm = 60.0;
+    bool json = false;
   };
   auto f = std::make_shared<Flags>();
   CLI::App* c = capture->add_subcommand(
@@ -82,10 +88,11 @@ void add_ior(CLI::App* capture) {
       ->capture_default_str();
   c->add_option("--camera-distance-mm", f->camera_distance_mm, "Camera centre to the lens's first vertex")
       ->capture_default_str();
+  add_json_flag(c, f->json, "the set's summary");
   c->callback([f] {
     print_report(workflow::capture_ior_step(f->scene, f->wavelength_nm, parse_positive_list(f->distances, "--distances-mm"),
                                             f->camera_distance_mm),
-                 false);
+                 f->json);
   });
 }
 
@@ -93,6 +100,7 @@ void add_lens_holder(CLI::App* capture) {
   struct Flags {
     workflow::CaptureScene scene;
     int frames = 1, spp = 16;
+    bool json = false, quiet = false;
   };
   auto f = std::make_shared<Flags>();
   CLI::App* c = capture->add_subcommand(
@@ -101,11 +109,14 @@ void add_lens_holder(CLI::App* capture) {
             "Seed of the sampling and the sensor noise");
   c->add_option("--frames", f->frames, "Frames (each with its own noise)")->capture_default_str();
   c->add_option("--spp", f->spp, "Samples per pixel of the render")->capture_default_str();
-  c->callback([f] { print_report(workflow::capture_lens_holder_step(f->scene, f->frames, f->spp), false); });
+  c->add_flag("-q,--quiet", f->quiet, "No progress lines on stderr");
+  add_json_flag(c, f->json, "the set's summary");
+  c->callback([f] { print_report(workflow::capture_lens_holder_step(f->scene, f->frames, f->spp, f->quiet), f->json); });
 }
 
 void add_eye(CLI::App* capture) {
-  auto f = std::make_shared<workflow::EyeCaptureOptions>();
+  auto w = std::make_shared<WithJson<workflow::EyeCaptureOptions>>();
+  workflow::EyeCaptureOptions* f = &w->job;
   CLI::App* c = capture->add_subcommand(
       "eye", "The glint-guided registration loop of step 6, simulated: rendered frames of the eye following the marker");
   c->add_option("HEADSET", f->headset, "Headset scene (the truth: its eye position)")->required();
@@ -120,10 +131,11 @@ void add_eye(CLI::App* capture) {
   c->add_option("--max-iterations", f->registration.max_iterations, "Frames at most")->capture_default_str();
   c->add_option("--spp", f->spp, "Samples per pixel of each render")->capture_default_str();
   c->add_option("--seed", f->seed, "Seed of the sampling and the sensor noise")->capture_default_str();
-  c->add_flag("-q,--quiet", f->quiet, "No progress on the terminal");
-  c->callback([f] {
-    const workflow::EyeCaptureReport r = workflow::capture_eye_step(*f);
-    print_report(r, false);
+  c->add_flag("-q,--quiet", f->quiet, "No progress lines on stderr");
+  add_json_flag(c, w->json, "the set's summary");
+  c->callback([w] {
+    const workflow::EyeCaptureReport r = workflow::capture_eye_step(w->job);
+    print_report(r, w->json);
     workflow::require_converged(r);
   });
 }
@@ -132,6 +144,7 @@ void add_lens_scan(CLI::App* capture) {
   struct Flags {
     workflow::CaptureScene scene;
     sim::LensScanOptions options;
+    bool json = false;
   };
   auto f = std::make_shared<Flags>();
   CLI::App* c = capture->add_subcommand(
@@ -144,7 +157,8 @@ void add_lens_scan(CLI::App* capture) {
   c->add_option("--holes", f->options.holes, "Discs without points")->capture_default_str();
   c->add_option("--hole-radius-mm", f->options.hole_radius_mm, "Their radius")->capture_default_str();
   c->add_option("--seed", f->options.seed, "Seed of the points, noise and holes")->capture_default_str();
-  c->callback([f] { print_report(workflow::capture_lens_scan_step(f->scene, f->options), false); });
+  add_json_flag(c, f->json, "the scan's summary");
+  c->callback([f] { print_report(workflow::capture_lens_scan_step(f->scene, f->options), f->json); });
 }
 
 }  // namespace

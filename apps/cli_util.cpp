@@ -61,8 +61,11 @@ void print_json(const nlohmann::json& doc) {
   std::cout << doc.dump(2) << "\n";
 }
 
-bool emit_document(const nlohmann::json& doc, const std::string& output, bool json) {
-  if (!output.empty()) core::write_file_atomically(output, doc.dump(2) + "\n");
+bool emit_document(nlohmann::json doc, const std::string& output, bool json) {
+  if (!output.empty()) {
+    core::record_paths_from_file(doc, output);
+    core::write_file_atomically(output, doc.dump(2) + "\n");
+  }
   if (json) print_json(doc);
   return json;
 }
@@ -75,11 +78,16 @@ void print_report(const workflow::StepReport& report, bool json) {
   for (const std::string& line : report.lines) std::printf("%s\n", line.c_str());
 }
 
-workflow::Log stdout_log() {
-  return [](const std::string& line) {
-    std::printf("%s\n", line.c_str());
-    std::fflush(stdout);
+workflow::Log stdout_log(bool json) {
+  std::FILE* out = json ? stderr : stdout;
+  return [out](const std::string& line) {
+    std::fprintf(out, "%s\n", line.c_str());
+    std::fflush(out);
   };
+}
+
+void add_json_flag(CLI::App* command, bool& json, const std::string& what) {
+  command->add_flag("--json", json, "Print " + what + " as one JSON document on stdout");
 }
 
 }  // namespace hmd::app

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
@@ -26,12 +27,15 @@ std::vector<double> parse_positive_list(const std::string& text, const std::stri
 Eigen::Vector2d parse_vec2(const std::string& text, const std::string& flag);
 /// Prints a JSON document (pretty, newline-terminated) on stdout.
 void print_json(const nlohmann::json& doc);
-/// A command's result document: written atomically to `output` when it is given, and printed with
-/// `json`. True when printed (the caller then prints no summary line).
-bool emit_document(const nlohmann::json& doc, const std::string& output, bool json);
+/// A command's result document: written atomically to `output` when it is given (its paths then
+/// relative to it), and printed with `json`. True when printed (the caller then prints no summary).
+bool emit_document(nlohmann::json doc, const std::string& output, bool json);
 /// A workflow step's result: its document with `json`, else its summary lines.
 void print_report(const workflow::StepReport& report, bool json);
-/// Prints each line on stdout as it comes (flushed, so a log shows the stages of a long job).
-workflow::Log stdout_log();
+/// Prints each line on stdout as it comes (flushed, so a log shows the stages of a long job); on
+/// stderr with `json`, where stdout holds only the JSON document.
+workflow::Log stdout_log(bool json = false);
+/// The --json flag: `what` is printed as one JSON document on stdout instead of the summary.
+void add_json_flag(CLI::App* command, bool& json, const std::string& what = "the result");
 
 }  // namespace hmd::app

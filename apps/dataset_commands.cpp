@@ -53,10 +53,15 @@ void run_dataset(const DatasetFlags& f) {
 struct MergeFlags {
   std::vector<std::string> inputs;
   std::string output;
+  bool json = false;
 };
 
 void run_merge(const MergeFlags& f) {
   const sim::MergeSummary s = sim::merge_datasets(f.inputs, f.output);
+  if (f.json) {
+    print_json({{"samples", s.samples}, {"failed", s.failed}, {"shards", f.inputs}, {"manifest", s.manifest}});
+    return;
+  }
   std::printf("merged %d samples (%d failed) from %zu folders into %s\n", s.samples, s.failed,
               f.inputs.size(), s.manifest.c_str());
 }
@@ -76,8 +81,8 @@ void add_dataset_commands(CLI::App& app) {
   d->add_flag("--resume", flags->resume,
               "Keep the finished samples and render the rest (after a crash or kill)");
   d->add_option("--threads", flags->threads, "Render threads (0: every core)")->capture_default_str();
-  d->add_flag("-q,--quiet", flags->quiet, "No progress on the terminal");
-  d->add_flag("--json", flags->json, "Print the summary as JSON");
+  d->add_flag("-q,--quiet", flags->quiet, "No progress lines on stderr");
+  add_json_flag(d, flags->json, "the summary");
   auto merge = std::make_shared<MergeFlags>();
   CLI::App* m =
       d->add_subcommand("merge", "Join shard folders into one dataset; refuses gaps and duplicates");
@@ -85,6 +90,7 @@ void add_dataset_commands(CLI::App& app) {
       ->required();
   m->add_option("-o,--output", merge->output, "The merged dataset folder (may be a shared shard folder)")
       ->required();
+  add_json_flag(m, merge->json, "the summary");
   m->callback([merge] { run_merge(*merge); });
   d->callback([flags, d] {
     if (d->get_subcommands().empty()) run_dataset(*flags);

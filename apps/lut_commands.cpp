@@ -81,7 +81,7 @@ void add_lut_commands(CLI::App& app) {
                  "Also locate this many held-out eye positions, solved exactly, and report the errors")
       ->capture_default_str();
   gl->add_flag("--json", glint->json, "Print the build report as JSON");
-  gl->add_flag("-q,--quiet", glint->job.quiet, "No progress on the terminal");
+  gl->add_flag("-q,--quiet", glint->job.quiet, "No progress lines on stderr");
   gl->callback([glint] { print_report(workflow::build_glint_lut_job(glint->job), glint->json); });
 
   auto query = std::make_shared<QueryFlags>();
@@ -131,7 +131,7 @@ void add_lut_commands(CLI::App& app) {
   g->add_option("--seed", gaze->job.options.seed, "Seed of the renders and sensor noise")->capture_default_str();
   g->add_option("--threads", gaze->job.options.threads, "Render threads (0: every core)")->capture_default_str();
   g->add_flag("--json", gaze->json, "Print the summary and every target as JSON");
-  g->add_flag("-q,--quiet", gaze->job.quiet, "No progress on the terminal");
+  g->add_flag("-q,--quiet", gaze->job.quiet, "No progress lines on stderr");
   g->callback([gaze] { print_report(workflow::evaluate_gaze_job(gaze->job), gaze->json); });
 }
 

@@ -28,7 +28,8 @@ std::vector<std::string> default_headsets() {
 }  // namespace
 
 void add_pipeline_commands(CLI::App& app) {
-  auto flags = std::make_shared<workflow::PipelineOptions>();
+  auto w = std::make_shared<WithJson<workflow::PipelineOptions>>();
+  workflow::PipelineOptions* flags = &w->job;
   CLI::App* p = app.add_subcommand("pipeline",
                                    "The main job end to end: a simulated built headset, its captures, "
                                    "calibrate all, both eyes' LUTs, eval "
@@ -43,10 +44,13 @@ void add_pipeline_commands(CLI::App& app) {
   p->add_option("--tolerances", flags->tolerances,
                 "Tolerance file (hmdsim.tolerances/1, docs/pipeline.md); default: the documented defaults");
   p->add_option("--targets", flags->targets, "Display targets of eval gaze")->capture_default_str();
-  p->callback([flags] {
-    workflow::PipelineOptions o = *flags;
+  p->add_flag("-q,--quiet", flags->quiet, "No progress lines on stderr (the stages still print)");
+  add_json_flag(p, w->json, "pipeline.json (the stages' lines go to stderr)");
+  p->callback([w] {
+    workflow::PipelineOptions o = w->job;
     if (o.headsets.empty()) o.headsets = default_headsets();
-    workflow::run_pipeline(o, stdout_log());
+    const workflow::PipelineResult r = workflow::run_pipeline(o, stdout_log(w->json));
+    if (w->json) print_json(r.document);
   });
 }
 

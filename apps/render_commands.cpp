@@ -9,6 +9,7 @@
 #include "hmd/sim/mesh.hpp"
 #include "hmd/sim/render_job.hpp"
 #include "hmd/sim/scene_file.hpp"
+#include "hmd/workflow/render_step.hpp"
 
 namespace hmd::app {
 namespace {
@@ -20,6 +21,7 @@ struct RenderFlags {
   sim::RenderOptions options;
   std::string window;
   bool no_exr = false;
+  bool no_preview = false;
   bool json = false;
   bool quiet = false;
 };
@@ -34,13 +36,14 @@ void run_render(RenderFlags f) {
   }
   if (const std::string problem = f.options.validate(); !problem.empty()) throw InputError("--" + problem);
   const sim::Scene scene = sim::load_scene_file(f.scene, f.overrides);
-  sim::RenderJob job;
-  job.output_dir = f.output;
-  job.options = f.options;
-  job.write_exr = !f.no_exr;
+  workflow::RenderStepOptions step;
+  step.job.output_dir = f.output;
+  step.job.options = f.options;
+  step.job.write_exr = !f.no_exr;
+  step.preview = !f.no_preview;
   core::Progress progress("rendering", "rows", f.quiet);
   const sim::RenderOutputs out =
-      sim::run_render_job(scene, job, [&](int done, int total) { progress.update(done, total); });
+      workflow::render_step(scene, step, [&](int done, int total) { progress.update(done, total); });
   if (f.json) {
     print_json(out.document);
     return;
@@ -56,12 +59,20 @@ void run_render(RenderFlags f) {
 struct AssetFlags {
   std::string output = "assets/eyelids.gltf";
   sim::EyelidOptions options;
+  bool json = false;
 };
 
 void run_eyelid_asset(const AssetFlags& f) {
   if (const std::string problem = f.options.validate(); !problem.empty()) throw InputError(problem);
   const std::vector<sim::MorphMesh> meshes{sim::generate_eyelids(f.options), sim::generate_lashes(f.options)};
   sim::write_gltf(meshes, f.output);
+  if (f.json) {
+    nlohmann::json doc = {{"output", f.output}, {"meshes", nlohmann::json::array()}};
+    for (const sim::MorphMesh& m : meshes)
+      doc["meshes"].push_back({{"name", m.name}, {"vertices", m.positions.size()}, {"triangles", m.triangles.size()}});
+    print_json(doc);
+    return;
+  }
   for (const sim::MorphMesh& m : meshes)
     std::printf("%s: %zu vertices, %zu triangles, morph targets closed, gaze_up_30\n", m.name.c_str(),
                 m.positions.size(), m.triangles.size());
@@ -85,6 +96,7 @@ void add_render_commands(CLI::App& app) {
   lids->add_option("--columns", assets->options.columns, "Vertices across")->capture_default_str();
   lids->add_option("--rows", assets->options.rows, "Vertices from each margin outwards")
       ->capture_default_str();
+  add_json_flag(lids, assets->json, "the meshes written");
   lids->callback([assets] { run_eyelid_asset(*assets); });
 
   auto flags = std::make_shared<RenderFlags>();
@@ -94,7 +106,7 @@ void add_render_commands(CLI::App& app) {
   render->add_option("SCENE", flags->scene, "Scene file (hmdsim.scene/1)")->required();
   render
       ->add_option("-o,--output", flags->output,
-                   "Existing directory for image.png, radiance.exr, mask.png, labels.json")
+                   "Directory (created) for image.png, radiance.exr, mask.png, labels.json and the previews")
       ->capture_default_str();
   render->add_option("--spp", flags->options.spp, "Samples per pixel")->capture_default_str();
   render->add_option("--seed", flags->options.seed, "Seed of the sampling and the sensor noise")
@@ -103,10 +115,13 @@ void add_render_commands(CLI::App& app) {
       ->capture_default_str();
   render->add_option("--set", flags->overrides, "Override a scene field: key.path=value (repeatable)");
   render->add_option("--window", flags->window,
-                     "Render only this pixel rectangle x,y,width,height (the rest stays black / background)");
+                     "Render only this pixel rectangle x,y,width,height inside the image (the rest stays "
+                     "black; the mask and labels are still of the whole frame)");
   render->add_flag("--no-exr", flags->no_exr, "Do not write radiance.exr");
-  render->add_flag("--json", flags->json, "Print the label document on stdout");
-  render->add_flag("-q,--quiet", flags->quiet, "No progress on the terminal");
+  render->add_flag("--no-preview", flags->no_preview,
+                   "Do not write mask_preview.png (the mask in colour) and labels.png (the labels drawn)");
+  add_json_flag(render, flags->json, "labels.json");
+  render->add_flag("-q,--quiet", flags->quiet, "No progress lines on stderr");
   render->callback([flags] { run_render(*flags); });
 }
 

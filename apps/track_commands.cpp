@@ -1,7 +1,6 @@
 #include "track_commands.hpp"
 
 #include <cstdio>
-#include <filesystem>
 #include <memory>
 #include <sstream>
 
@@ -15,12 +14,12 @@
 
 namespace hmd::app {
 namespace {
-namespace fs = std::filesystem;
 
 struct TrackFlags {
   workflow::TrackJob job;
   std::string list, output, eye_center;
   double min_confidence = -1.0;
+  bool json = false;
 };
 
 void run_track(TrackFlags f) {
@@ -32,22 +31,22 @@ void run_track(TrackFlags f) {
   if (f.job.images.empty()) throw InputError("track: give frames (IMAGE... or --list FILE)");
   if (f.min_confidence >= 0.0) f.job.min_confidence = f.min_confidence;
   if (!f.eye_center.empty()) f.job.eye_center = parse_vec2(f.eye_center, "--eye-center");
-  if (!f.output.empty()) {
-    std::error_code ec;
-    const fs::path parent = fs::path(f.output).has_parent_path() ? fs::path(f.output).parent_path() : ".";
-    if (!fs::is_directory(parent, ec)) throw InputError("-o: the directory " + parent.string() + " does not exist");
-  }
   std::string lines;
+  nlohmann::json frames = nlohmann::json::array();
   const std::string method = workflow::track_frames(f.job, [&](const std::string& line) {
-    if (f.output.empty())
+    if (f.json)
+      frames.push_back(nlohmann::json::parse(line));
+    else if (f.output.empty())
       std::printf("%s\n", line.c_str());
-    else
-      lines += line + "\n";
+    if (!f.output.empty()) lines += line + "\n";
   });
-  if (!f.output.empty()) {
-    core::write_file_atomically(f.output, lines);
-    std::fprintf(stderr, "tracked %zu frames (%s); wrote %s\n", f.job.images.size(), method.c_str(), f.output.c_str());
+  if (!f.output.empty()) core::write_file_atomically(f.output, lines);
+  if (f.json) {
+    print_json({{"method", method}, {"output", f.output.empty() ? nlohmann::json(nullptr) : nlohmann::json(f.output)}, {"frames", frames}});
+    return;
   }
+  if (!f.output.empty())
+    std::fprintf(stderr, "tracked %zu frames (%s); wrote %s\n", f.job.images.size(), method.c_str(), f.output.c_str());
 }
 
 struct MaskFlags {
@@ -56,12 +55,12 @@ struct MaskFlags {
   std::string from_image;
   std::string output;
   int margin_px = 3;
+  bool json = false;
 };
 
 void run_lens_mask(const MaskFlags& f) {
   if (f.scene.empty() == f.from_image.empty()) throw InputError("lens-mask: give either SCENE or --from-image IMAGE");
-  workflow::write_lens_mask(f.scene, f.overrides, f.from_image, f.margin_px, f.output);
-  std::printf("wrote %s\n", f.output.c_str());
+  print_report(workflow::write_lens_mask(f.scene, f.overrides, f.from_image, f.margin_px, f.output), f.json);
 }
 
 struct EvalFlags {
@@ -84,7 +83,7 @@ struct SetFlags {
   std::string scene;
   std::string output;
   calib::EvalSetOptions options;
-  bool quiet = false;
+  bool quiet = false, json = false;
 };
 
 void run_eval_set(const SetFlags& f) {
@@ -92,19 +91,25 @@ void run_eval_set(const SetFlags& f) {
   core::Progress progress("eval pupil-set", "frames", f.quiet);
   calib::generate_pupil_eval_set(f.scene, f.output, f.options,
                                  [&](int done, int total) { progress.update(done, total); });
-  std::printf("wrote %d frames, lens_mask.png and plan.json into %s\n", f.options.frames, f.output.c_str());
+  if (f.json)
+    print_json({{"output", f.output}, {"frames", f.options.frames}, {"seed", f.options.seed}, {"plan", f.output + "/plan.json"}});
+  else
+    std::printf("wrote %d frames, lens_mask.png and plan.json into %s\n", f.options.frames, f.output.c_str());
 }
 
 struct PerturbFlags {
   std::string source, output;
   std::uint64_t seed = 1;
-  bool quiet = false;
+  bool quiet = false, json = false;
 };
 
 void run_perturb(const PerturbFlags& f) {
   core::Progress progress("eval perturb", "frames", f.quiet);
   calib::perturb_eval_set(f.source, f.output, f.seed, [&](int done, int total) { progress.update(done, total); });
-  std::printf("wrote the perturbed set and perturbation.json into %s\n", f.output.c_str());
+  if (f.json)
+    print_json({{"source", f.source}, {"output", f.output}, {"seed", f.seed}, {"perturbation", f.output + "/perturbation.json"}});
+  else
+    std::printf("wrote the perturbed set and perturbation.json into %s\n", f.output.c_str());
 }
 
 }  // namespace
@@ -120,7 +125,7 @@ void add_track_commands(CLI::App& app) {
                 "hybrid, from the first frame for the others");
   t->add_option("--method", track->job.method, "hybrid, stengel, starburst or threshold")->capture_default_str();
   t->add_option("-o,--output", track->output, "JSON-lines file to write (default: stdout)");
-  t->add_option("--overlay", track->job.overlay, "Existing directory for each frame with the result drawn on it");
+  t->add_option("--overlay", track->job.overlay, "Directory (created) for each frame with the result drawn on it");
   t->add_option("--eye-center", track->eye_center,
                 "x,y: the image of the eyeball centre (p_E of Alg. 5); default: the lens mask's centroid");
   t->add_option("--headset", track->job.headset,
@@ -133,6 +138,7 @@ void add_track_commands(CLI::App& app) {
               "hybrid: the frames are one recording in order; each starts from the last pupil (faster, steadier)");
   t->add_option("--min-confidence", track->min_confidence,
                 "hybrid: the confidence a pupil needs, 0 … 1 (default 0.5); below it the frame is no_pupil");
+  t->add_flag("--json", track->json, "Print one JSON document (the method and every frame's result) instead of lines");
   t->callback([track] { run_track(*track); });
 
   auto mask = std::make_shared<MaskFlags>();
@@ -142,6 +148,7 @@ void add_track_commands(CLI::App& app) {
   m->add_option("--from-image", mask->from_image, "A frame with the lens lit, instead of a scene");
   m->add_option("--margin", mask->margin_px, "Erosion of the image-derived mask, px")->capture_default_str();
   m->add_option("-o,--output", mask->output, "PNG to write")->required();
+  m->add_flag("--json", mask->json, "Print the mask's size and lens pixels as JSON");
   m->callback([mask] { run_lens_mask(*mask); });
 
   CLI::App* eval = app.add_subcommand("eval", "Evaluate trackers against rendered labels or a ground-truth table");
@@ -165,7 +172,8 @@ void add_track_commands(CLI::App& app) {
   s->add_option("--seed", set->options.seed, "Seed of the frame plan")->capture_default_str();
   s->add_option("--spp", set->options.spp, "Samples per pixel")->capture_default_str();
   s->add_option("--threads", set->options.threads, "Worker threads (0: every core)")->capture_default_str();
-  s->add_flag("-q,--quiet", set->quiet, "No progress on the terminal");
+  s->add_flag("-q,--quiet", set->quiet, "No progress lines on stderr");
+  s->add_flag("--json", set->json, "Print what was written as JSON");
   s->callback([set] { run_eval_set(*set); });
 
   auto perturb = std::make_shared<PerturbFlags>();
@@ -174,7 +182,8 @@ void add_track_commands(CLI::App& app) {
   pt->add_option("SET", perturb->source, "Directory made by eval pupil-set")->required();
   pt->add_option("-o,--output", perturb->output, "Directory to write (created)")->required();
   pt->add_option("--seed", perturb->seed, "Seed of the perturbations")->capture_default_str();
-  pt->add_flag("-q,--quiet", perturb->quiet, "No progress on the terminal");
+  pt->add_flag("-q,--quiet", perturb->quiet, "No progress lines on stderr");
+  pt->add_flag("--json", perturb->json, "Print what was written as JSON");
   pt->callback([perturb] { run_perturb(*perturb); });
 }
 

@@ -7,7 +7,8 @@ add_library(hmd_core
   src/html_page.cpp
   src/json_reader.cpp
   src/output.cpp
-  src/progress.cpp)
+  src/progress.cpp
+  src/text.cpp)
 add_library(hmd::core ALIAS hmd_core)
 target_include_directories(hmd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hmd_core PUBLIC nlohmann_json::nlohmann_json PRIVATE hmd_warnings)

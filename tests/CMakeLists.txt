@@ -46,6 +46,10 @@ add_test(NAME layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh
 # The CLI as a user drives it: exit codes, --json documents, one-line errors.
 add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})
 
+# Every command and flag the README's table and the docs' code blocks name, in the CLI's help; --json everywhere.
+add_test(NAME documented_commands
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/documented_commands_test.py $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})
+
 # Datasets end to end: shards as processes, merge, kill -9 and --resume (docs/dataset.md).
 add_test(NAME dataset COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dataset_test.sh $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})
 

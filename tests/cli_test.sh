@@ -64,7 +64,10 @@ check labels_file_content $? "labels file lacks glints or the pupil ellipse"
 expect_error labels_bad_set 2 '^hmdsim: error: --set eye.yaw_deg=x: /eye/yaw_deg: expected a number' labels "$scene" --set eye.yaw_deg=x -o "$tmp/none.json"
 [ ! -e "$tmp/none.json" ]
 check labels_no_output_on_error $? "an output file was written despite the error"
-expect_error labels_no_dir 2 'does not exist' labels "$scene" -o "$tmp/missing/dir/l.json"
+"$hmdsim" labels "$scene" -o "$tmp/made/dir/l.json" >/dev/null 2>&1 && [ -f "$tmp/made/dir/l.json" ]
+check labels_makes_dirs $? "labels -o did not create the missing directories"
+: >"$tmp/a_file"
+expect_error labels_dir_is_file 2 'a_file exists and is not a directory' labels "$scene" -o "$tmp/a_file/l.json"
 # render: a frame with its mask and labels; errors before any work, and nothing written.
 mkdir -p "$tmp/frame"
 "$hmdsim" render "$scene" -o "$tmp/frame" --spp 1 --set eye.yaw_deg=10 --window 200,120,240,240 -q >/dev/null 2>"$tmp/err"
@@ -74,6 +77,36 @@ for f in image.png radiance.exr mask.png labels.json; do
 done
 /usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["render"]["spp"] == 1 and d["mask_classes"]["1"] == "pupil" and d["gaze"]["yaw_deg"] == 10 and d["pupil"]["ellipse"]' "$tmp/frame/labels.json"
 check render_labels_content $? "labels.json lacks render, mask classes, gaze or the pupil ellipse"
+# The previews beside a render; the window changes no label and is recorded; -o is created.
+for f in mask_preview.png labels.png; do
+  test -s "$tmp/frame/$f"; check "render_writes_$f" $? "$f missing"
+done
+"$hmdsim" render "$scene" -o "$tmp/frame_full/new" --spp 1 --set eye.yaw_deg=10 --no-exr --no-preview -q >/dev/null 2>"$tmp/err"
+check render_makes_output_dir $? "render into a new directory failed: $(cat "$tmp/err")"
+test ! -e "$tmp/frame_full/new/labels.png"; check render_no_preview $? "--no-preview wrote labels.png"
+/usr/bin/python3 - "$tmp/frame/labels.json" "$tmp/frame_full/new/labels.json" <<'EOF2'
+import json, sys
+w, f = (json.load(open(p)) for p in sys.argv[1:3])
+assert w["render"]["window"] == [200, 120, 240, 240] and f["render"]["window"] is None, "window not recorded"
+assert w["pupil"]["visibility"] == f["pupil"]["visibility"], (w["pupil"]["visibility"], f["pupil"]["visibility"])
+assert w["pupil"]["visibility"]["state"] == "visible"
+assert w["glints"] == f["glints"] and w["pupil"]["ellipse"] == f["pupil"]["ellipse"]
+assert not w["scene_file"].startswith("/") and w["scene_file"].endswith("stengel2015.json"), w["scene_file"]
+EOF2
+check render_window_changes_no_label $? "a window changed the labels"
+# One CLI contract: typos named with the nearest name, the subcommand's help, one line, exit 2.
+expect_error unknown_subcommand 2 '^hmdsim: error: unknown subcommand rendr \(did you mean render\?\); see hmdsim --help$' rendr "$scene"
+expect_error unknown_nested 2 '^hmdsim: error: calibrate: unknown subcommand camra \(did you mean camera\?\); see hmdsim calibrate --help$' calibrate camra
+expect_error missing_subcommand 2 'calibrate: a subcommand is required: one of camera, ' calibrate
+expect_error unknown_flag 2 '^hmdsim: error: render: unknown flag --spo \(did you mean --spp\?\); see hmdsim render --help$' render "$scene" --spo 4
+expect_error not_an_integer 2 '^hmdsim: error: --spp: expected an integer, got abc; see hmdsim render --help$' render "$scene" --spp abc
+expect_error integer_out_of_range 2 '^hmdsim: error: --spp: 99999999999 is out of range for an integer' render "$scene" --spp 99999999999
+expect_error number_out_of_range 2 '^hmdsim: error: --wavelength-nm: 1e999 is out of range \(too large for a double\); see hmdsim optics ior --help$' optics ior pmma --wavelength-nm 1e999
+expect_error set_out_of_range 2 '^hmdsim: error: --set eye.yaw_deg=1e400: /eye/yaw_deg: number 1e400 is out of range' labels "$scene" --set eye.yaw_deg=1e400
+"$hmdsim" help render >"$tmp/out" 2>&1; check help_subcommand $? "hmdsim help render failed"
+grep -q '^Usage: hmdsim render \[OPTIONS\] SCENE' "$tmp/out"; check help_names_the_command $? "help: $(head -3 "$tmp/out")"
+printf '\x89PNG\r\n\x1a\n\0\0\0\rIHDRbroken' >"$tmp/broken.png"
+expect_error broken_png_one_line 2 'broken.png' track "$tmp/broken.png"
 test -z "$(ls -A "$tmp/frame" | grep tmp)"; check render_no_temp_files $? "temporary files left behind"
 # Same scene and seed, 1 or 2 threads: the same bytes in every file.
 mkdir -p "$tmp/t1" "$tmp/t2"
@@ -85,7 +118,7 @@ done
 mkdir -p "$tmp/empty"
 expect_error render_bad_spp 2 '--spp must lie within' render "$scene" -o "$tmp/empty" --spp 0
 expect_error render_bad_window 2 '--window: expected x,y,width,height' render "$scene" -o "$tmp/empty" --window 1,2,3
-expect_error render_no_dir 2 'output directory does not exist' render "$scene" -o "$tmp/missing"
+expect_error render_window_outside 2 '^hmdsim: error: --window: 600,400,100,100 does not lie inside the 640x480 image; see hmdsim render --help$' render "$scene" -o "$tmp/empty" --window 600,400,100,100
 expect_error render_bad_set 2 '/headset/camera/sensor/bits' render "$scene" -o "$tmp/empty" --set 'headset.camera.sensor={"bits": 9}'
 test -z "$(ls -A "$tmp/empty")"; check render_nothing_written_on_error $? "files written despite errors"
 expect_error labels_points 2 '--points: pupil_points must lie within' labels "$scene" --points 2
@@ -187,7 +220,8 @@ expect_error track_empty 2 'empty.png: cannot read the image' track "$tmp/empty.
 expect_error track_bad_method 2 '--method: expected hybrid, stengel, starburst or threshold' track "$tmp/set/eye/image.png" --method hough
 expect_error track_bad_center 2 '--eye-center: expected x,y' track "$tmp/set/eye/image.png" --method stengel --eye-center 3
 expect_error track_center_method 2 '--eye-center: p_E is for the stengel method only' track "$tmp/set/eye/image.png" --eye-center 3,4
-expect_error track_bad_overlay 2 '--overlay: .* is not an existing directory' track "$tmp/set/eye/image.png" --overlay "$tmp/missing"
+"$hmdsim" track "$tmp/set/eye/image.png" --overlay "$tmp/new_overlay/dir" >/dev/null 2>&1 && ls "$tmp"/new_overlay/dir/*_overlay.png >/dev/null 2>&1
+check track_makes_overlay_dir $? "track --overlay did not create the folder and draw the frame"
 test -z "$(ls -A "$tmp/none")"; check track_nothing_written_on_error $? "files written despite errors"
 printf '{"image": "x"}\n' >"$tmp/bad.jsonl"
 expect_error eval_bad_line 2 'bad.jsonl:1: not a tracker result' eval pupil --results "$tmp/bad.jsonl" --labels "$tmp/set"
@@ -207,11 +241,11 @@ expect_error bad_file 2 "bad.json:2:47: /surfaces/0/radius_mm: expected a number
 printf '{"format": "hmdsim.system/1", "name": "plate", "design_wavelength_nm": 589, "surfaces": [{"type": "plane", "thickness_mm": 2, "medium": "bk7"}, {"type": "plane", "medium": "air"}]}' >"$tmp/plate.json"
 expect_error afocal 2 'no optical power' optics paraxial "$tmp/plate.json" --json
 printf '{"format": "hmdsim.system/1", "name": "x", "design_wavelength_nm": 589,\n "surfaces": [{"type": "sphere", "radius_mm": 1e400, "medium": "air"}]}' >"$tmp/huge.json"
-expect_error number_overflow 2 "huge.json:2:47: number 1e400 is too large for a double" optics paraxial "$tmp/huge.json"
+expect_error number_overflow 2 "huge.json:2:47: /surfaces/0/radius_mm: number 1e400 is out of range \\(too large for a double\\)$" optics paraxial "$tmp/huge.json"
 expect_error directory 2 'is a directory' optics paraxial "$tmp"
 : >"$tmp/empty.json"
 expect_error empty_file 2 'empty.json:1:1: invalid JSON' optics paraxial "$tmp/empty.json"
-expect_error nan_wavelength 2 'wavelength must be a positive number' optics paraxial "$dk1" --wavelength-nm nan
+expect_error nan_wavelength 2 '^hmdsim: error: --wavelength-nm: nan is not a number; see hmdsim optics paraxial --help$' optics paraxial "$dk1" --wavelength-nm nan
 expect_error missing_argument 2 'FILE is required' optics paraxial
 printf '{"format": "hmdsim.system/1", "name": "a\\nb", "nam\\u0065": "dup", "design_wavelength_nm": 589, "surfaces": []}' >"$tmp/dup.json"
 expect_error escaped_duplicate 2 'dup.json:1:47: /name: duplicate key "name"' optics paraxial "$tmp/dup.json"
@@ -372,8 +406,14 @@ expect_ok calibrated_headset_loads '"semi_axes_px"' labels "$tmp/calibrated.json
 expect_error calibrate_headset_wrong_file 2 'pose.json:.*/format: expected "hmdsim.mirror-pose/1"' calibrate headset "$headset" -o "$tmp/none_lens_headset.json" --mirror "$tmp/pose.json"
 mkdir -p "$tmp/all/camera" && cp -r "$tmp/cap/." "$tmp/all/camera/" && cp -r "$tmp/pose_set" "$tmp/all/camera-pose" && cp -r "$tmp/mirror_set" "$tmp/all/mirror"
 cp "$tmp/lens.ply" "$tmp/all/lens-scan.ply" && cp -r "$tmp/ior_set" "$tmp/all/ior-560" && cp -r "$tmp/holder_set" "$tmp/all/lens-holder" && cp -r "$tmp/eye_set" "$tmp/all/eye"
-"$hmdsim" calibrate all "$tmp/all" --nominal "$headset" -o "$tmp/all_out/calibrated.json" --glint-render-spp 0 >"$tmp/out" 2>"$tmp/err"
+"$hmdsim" calibrate all "$tmp/all" --nominal "$headset" -o "$tmp/all_out/calibrated.json" --glint-render-spp 0 --json >"$tmp/out" 2>"$tmp/err"
 check calibrate_all $? "calibrate all failed: $(cat "$tmp/err")"
+/usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["format"] == "hmdsim.calibration-report/1" and d["captures"] == "../all", d["captures"]' "$tmp/out"
+check calibrate_all_json $? "calibrate all --json: stdout is not the report with paths relative to it: $(head -c 300 "$tmp/out")"
+grep -q '^calibrate all: 1[0-9]/1[0-9] stages' "$tmp/err"; check calibrate_all_progress $? "no progress line off a terminal: $(head -3 "$tmp/err")"
+# The calibrated folder moved elsewhere still works: its files name each other relative to themselves.
+cp -r "$tmp/all_out" "$tmp/moved_out"
+expect_ok calibrated_folder_moves '"samples"' lut build "$tmp/moved_out/calibrated.json" -o "$tmp/moved_out/gaze.lut" --samples 60 --json
 check calibrate_all_files $(( $(ls "$tmp"/all_out/{camera,pose,mirror,lens,lens_report,ior-560,lens_holder,optics,glint_lut,eye,calibrated,report}.json 2>/dev/null | wc -l) != 12 )) "calibrate all did not write every step's file"
 check calibrate_all_overlays $(( $(ls "$tmp"/all_out/{camera,pose,mirror,ior-560,lens_holder,eye}_overlay/*.png 2>/dev/null | wc -l) < 7 )) "calibrate all did not draw every fit"
 expect_error calibrate_all_no_camera 2 'no camera/capture.json' calibrate all "$tmp/cap_overlay" --nominal "$headset" -o "$tmp/none_lens_all.json"

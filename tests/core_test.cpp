@@ -2,12 +2,17 @@
 // and checked assertions.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <string>
+#include <thread>
 
 #include "hmd/core/check.hpp"
 #include "hmd/core/hash.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/core/progress.hpp"
+#include "hmd/core/text.hpp"
 
 namespace hmd::core {
 namespace {
@@ -59,6 +64,62 @@ TEST(Progress, EachModeWritesWhatItShould) {
   const std::string done = written(Progress::Mode::kTerminal, 10);
   EXPECT_NE(done.find("\rjob: 10/10 items"), std::string::npos) << done;
   EXPECT_EQ(done.find('\n'), done.size() - 1);
+}
+
+TEST(Progress, ALogHearsFromALongJobEvenWhileNoItemFinishes) {
+  std::FILE* f = std::tmpfile();
+  {
+    Progress p("capture all", "sets", Progress::Mode::kLog, f, 0.05);
+    p.update(1, 8);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // no update for 6 periods
+  }
+  std::rewind(f);
+  std::string out;
+  for (int c; (c = std::fgetc(f)) != EOF;) out += static_cast<char>(c);
+  std::fclose(f);
+  // The first update comes before the first period ends; then one line a period at least 3 times.
+  const auto lines = std::count(out.begin(), out.end(), '\n');
+  EXPECT_GE(lines, 3) << out;
+  EXPECT_LE(lines, 7) << out;
+  EXPECT_EQ(out.rfind("capture all: 1/8 sets, ", 0), 0u) << out;
+  EXPECT_NE(out.find("elapsed\n"), std::string::npos) << out;
+}
+
+TEST(Text, TyposFindTheirNameAndOtherWordsNone) {
+  const std::vector<std::string> commands = {"render", "labels", "track", "lens-mask", "calibrate", "capture"};
+  EXPECT_EQ(nearest_name("rendr", commands), "render");      // one deletion
+  EXPECT_EQ(nearest_name("calbirate", commands), "calibrate");  // a swap: two edits
+  EXPECT_EQ(nearest_name("captur", commands), "capture");
+  EXPECT_EQ(nearest_name("pipeline", commands), "");  // nothing near
+  EXPECT_EQ(nearest_name("--spo", {"--spp", "--seed", "--set"}), "--spp");
+  EXPECT_EQ(nearest_name("x", {}), "");
+}
+
+TEST(Text, MessagesBecomeOneLine) {
+  EXPECT_EQ(one_line("libpng error: IHDR: CRC error\n  cannot read\r\n\n"), "libpng error: IHDR: CRC error; cannot read");
+  EXPECT_EQ(one_line("one line"), "one line");
+  EXPECT_EQ(one_line(""), "");
+}
+
+TEST(Paths, FilesNameOtherFilesRelativeToThemselves) {
+  EXPECT_EQ(path_from_file("/data/run/right/gaze.lut", "/data/run/pipeline.json"), "right/gaze.lut");
+  EXPECT_EQ(path_from_file("/data/scenes/h.json", "/data/run/right/report.json"), "../../scenes/h.json");
+  EXPECT_EQ(path_from_file("/data/run/x/../y/f.png", "/data/run/labels.json"), "y/f.png");
+  EXPECT_EQ(path_from_file("", "/data/run/labels.json"), "");
+  // A relative path is from the working directory; what is recorded reads back to the same file.
+  const std::string recorded = path_from_file("scenes/h.json", "out/run/labels.json");
+  EXPECT_EQ(recorded, "../../scenes/h.json");
+  EXPECT_EQ(resolve_from_file(recorded, "out/run/labels.json"), "scenes/h.json");
+  EXPECT_EQ(resolve_from_file("/abs/h.json", "out/run/labels.json"), "/abs/h.json");
+  nlohmann::json doc = {{"scene_file", "/d/s.json"},
+                        {"views", {{{"image", "/d/run/v0.png"}, {"rms_px", 0.1}}}},
+                        {"name", "/d/not_a_path_key"},
+                        {"truth", {{"eye_center_mm", {1, 2, 3}}}}};
+  record_paths_from_file(doc, "/d/run/camera.json");
+  EXPECT_EQ(doc["scene_file"], "../s.json");
+  EXPECT_EQ(doc["views"][0]["image"], "v0.png");
+  EXPECT_EQ(doc["name"], "/d/not_a_path_key");  // not a path's key: untouched
+  EXPECT_EQ(doc["truth"]["eye_center_mm"][2], 3);
 }
 
 TEST(Check, AFailedCheckNamesTheFileTheLineAndTheCondition) {

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # End to end (ctest label "slow", about 3 minutes on 2 cores): `hmdsim pipeline` on the right eye of
 # the bundled headset, built with seed 5, 8 gaze targets. Checks that every output is there, that the
-# report is self-contained, that the truth stays aside, and that the calibration recovered the built
-# headset. Usage: pipeline_e2e.sh HMDSIM SOURCE_DIR
+# report is self-contained and an engineer's record (and renders in chromium), that the truth stays
+# aside, and that the calibration recovered the built headset. Usage: pipeline_e2e.sh HMDSIM SOURCE_DIR
 set -euo pipefail
 hmdsim=$1
 src=$2
@@ -27,9 +27,19 @@ for f in ["report.html", "true_vs_recovered.csv", "pipeline.json", "right/calibr
     need(os.path.isfile(os.path.join(out, f)), "missing " + f)
 
 html = open(os.path.join(out, "report.html")).read()
-# Self-contained: 3 samples + 7 fits + LUT + heat map, every one inlined, nothing fetched.
-need(html.count("src=\"data:image/png;base64,") >= 12, "report.html inlines fewer than 12 images")
+# Self-contained: 3 samples + 7 fits inlined, the gaze map, two histograms and the LUT's coverage as
+# inline SVG, nothing fetched.
+need(html.count("src=\"data:image/png;base64,") >= 10, "report.html inlines fewer than 10 images")
+need(html.count("<figure class=\"plot\"><svg") >= 4, "report.html has fewer than 4 plots")
 need(re.search(r"(src|href)=\"(?!data:)", html) is None, "report.html refers to an outside file")
+# An engineer's record: per step its residual, data used and left out, result; 1-sigma and goal of
+# every recovered value; the eye-to-lens distance and the lens profile; gaze in degrees and pixels.
+for text in ["reprojection RMS", "views (listed below)", "Views the camera step left out", "<th>1σ</th>",
+             "<th>goal</th>", "eye-to-lens distance", "3 lens profile", "eye-side surface error (RMS)",
+             "screen error median px", "colour", "angular error (°)", "camera image x (px)"]:
+    need(text in html, "report.html lacks " + text)
+need(html.count("<td class=\"pass\">pass</td>") >= 25, "fewer than 25 passes in the report")
+need("<td class=\"fail\">" not in html, "a step or quantity failed its goal")
 
 # The truth stays aside: the calibration never read the built headset.
 need("truth" not in open(os.path.join(out, "right/calibrated.json")).read(), "calibrated.json names the truth")
@@ -58,7 +68,11 @@ g, b = p["eyes"]["right"]["gaze"], p["eyes"]["right"]["gaze_nominal_lut"]
 need(g["median_deg"] < 0.3, "calibrated gaze median %.3f deg" % g["median_deg"])
 need(g["median_deg"] * 5 < b["median_deg"], "calibrated %.3f vs nominal %.3f deg" % (g["median_deg"], b["median_deg"]))
 need(g["lost"] == 0, "%d frames without a pupil" % g["lost"])
+need(p["eyes"]["right"]["gaze_passes"], "gaze does not pass its goals")
+need(not p["eyes"]["right"]["calibrated"].startswith("/"), "pipeline.json records a path not relative to itself")
 for f in fails: print("FAIL:", f)
 print("%d checks failed" % len(fails))
 sys.exit(1 if fails else 0)
 EOF
+# The report in a real browser: it renders, every image loads, no console error.
+bash "$(dirname "$0")/report_browser_check.sh" "$out/report.html"

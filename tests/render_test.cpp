@@ -18,6 +18,7 @@
 #include "hmd/sim/iris_lighting.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/core/random.hpp"
+#include "hmd/sim/render_job.hpp"
 #include "hmd/sim/renderer.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "hmd/sim/sensor.hpp"
@@ -199,6 +200,43 @@ TEST(Render, SameSeedSameImageForAnyThreadCount) {
   o.seed = 78;
   const RenderResult other = render(s, o);
   EXPECT_NE(0, std::memcmp(one.radiance.data(), other.radiance.data(), one.radiance.size() * sizeof(float)));
+}
+
+TEST(Render, AWindowChangesNoLabelAndMustLieInsideTheImage) {
+  // A window over half the pupil: the mask, and so the pupil's visibility, are still the full frame's.
+  const Scene s = load({"eye.yaw_deg=8"});
+  RenderOptions o;
+  o.spp = 1;
+  const RenderOutputs full = render_frame(s, o);
+  o.window = {300, 180, 30, 120};
+  const RenderOutputs windowed = render_frame(s, o);
+  EXPECT_EQ(full.render.mask, windowed.render.mask);
+  EXPECT_EQ(full.document["pupil"]["visibility"], windowed.document["pupil"]["visibility"]);
+  EXPECT_EQ(windowed.document["pupil"]["visibility"]["state"], "visible");
+  EXPECT_EQ(windowed.document["render"]["window"], nlohmann::json({300, 180, 30, 120}));
+  EXPECT_TRUE(full.document["render"]["window"].is_null());
+  // Outside the window the radiance is 0; inside it is the full frame's (same seed, same pixel).
+  EXPECT_EQ(windowed.render.radiance[10], 0.0f);
+  const size_t inside = 200 * 640 + 310;
+  EXPECT_EQ(windowed.render.radiance[inside], full.render.radiance[inside]);
+  // Without the mask outside (the glint LUT's renders) only the window's pixels are classified.
+  o.mask_outside_window = false;
+  ASSERT_NE(full.render.mask[10], static_cast<std::uint8_t>(MaskClass::kBackground));  // the lens holder
+  EXPECT_EQ(render(s, o).mask[10], static_cast<std::uint8_t>(MaskClass::kBackground));
+  // The preview's colours tell every class apart.
+  for (int a = 0; a < kMaskClassCount; ++a)
+    for (int b = a + 1; b < kMaskClassCount; ++b)
+      EXPECT_NE(mask_class_rgb(static_cast<MaskClass>(a)), mask_class_rgb(static_cast<MaskClass>(b))) << a << " " << b;
+  for (const std::array<int, 4> w : {std::array<int, 4>{600, 400, 100, 100}, std::array<int, 4>{0, 0, 641, 1}}) {
+    o.window = w;
+    try {
+      render(s, o);
+      ADD_FAILURE() << "a window outside the image rendered";
+    } catch (const ParameterError& e) {
+      EXPECT_EQ(e.parameter(), "window");
+      EXPECT_NE(std::string(e.reason()).find("does not lie inside the 640x480 image"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Render, HitsLieOnTheAnalyticSurfacesAndNeverOnTheirOwnOrigin) {
@@ -651,16 +689,19 @@ TEST(ImageIo, PngAndExrRoundTripExactly) {
   EXPECT_EQ(d.full_scale, 65535.0);
   for (size_t i = 0; i < deep.size(); ++i) EXPECT_EQ(d.pixels[i], deep[i]);
   EXPECT_EQ(core::read_grey_image(dir + "/r.exr").pixels, radiance);
+  // Missing folders on the way are made; a file where a folder belongs is named.
+  core::write_png8(dir + "/new/sub/m.png", 6, 4, mask);
+  EXPECT_EQ(core::read_grey_image(dir + "/new/sub/m.png").pixels, m.pixels);
   test::expect_contains_all(
       [&] {
         try {
-          core::write_png8(dir + "/no/such/dir/m.png", 6, 4, mask);
+          core::write_png8(dir + "/m.png/inside.png", 6, 4, mask);
         } catch (const InputError& e) {
           return std::string(e.what());
         }
         return std::string();
       }(),
-      {"no/such/dir/m.png", "does not exist"});
+      {"m.png/inside.png", "exists and is not a directory"});
 }
 
 TEST(Sensor, ElectronsFollowTheRadiometryAndNoiseHasPoissonVariance) {

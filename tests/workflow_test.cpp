@@ -83,7 +83,7 @@ TEST(WorkflowCli, EveryCalibrationStepPrintsAndWritesWhatItsTypedCallReturns) {
   scan.points = 4000;
   capture_lens_scan_step({kScene, {}, at("scan.ply"), 1}, scan);
   capture_ior_step({kScene, {}, at("ior"), 1}, 830.0, {20.0, 50.0}, 60.0);
-  capture_lens_holder_step({kScene, {}, at("holder"), 1}, 1, 2);
+  capture_lens_holder_step({kScene, {}, at("holder"), 1}, 1, 2, true);
 
   CameraStepOptions camera;
   camera.inputs = {at("camera")};

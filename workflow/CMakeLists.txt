@@ -15,7 +15,10 @@ add_library(hmd_workflow
   src/lut_jobs.cpp
   src/optics_jobs.cpp
   src/pipeline.cpp
+  src/pipeline_report.cpp
   src/pose_steps.cpp
+  src/render_step.cpp
+  src/report_plots.cpp
   src/report.cpp
   src/track_job.cpp)
 add_library(hmd::workflow ALIAS hmd_workflow)

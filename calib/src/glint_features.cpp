@@ -107,6 +107,7 @@ std::optional<GlintFeatures> rendered_glint_features(const sim::Scene& scene, in
   sim::RenderOptions ro;
   ro.spp = spp;
   ro.window = {window.x, window.y, window.width, window.height};
+  ro.mask_outside_window = false;  // only the window's radiance is read
   const sim::RenderResult r = sim::render(quiet, ro);
   return frame_glint_features(frame_from_sensor(sim::expose(quiet, r.radiance, 1)), *labels.pupil_ellipse);
 }

@@ -66,7 +66,9 @@ void HtmlPage::table(const std::vector<std::string>& header,
   body_ += "</tr>\n";
   for (const std::vector<std::string>& row : rows) {
     body_ += "<tr>";
-    for (const std::string& cell : row) body_ += "<td>" + html_escape(cell) + "</td>";
+    for (const std::string& cell : row)
+      body_ += (cell == "pass" ? "<td class=\"pass\">" : cell == "FAIL" ? "<td class=\"fail\">" : "<td>") +
+               html_escape(cell) + "</td>";
     body_ += "</tr>\n";
   }
   body_ += "</table>\n";
@@ -78,11 +80,15 @@ void HtmlPage::images(const std::vector<std::pair<std::string, std::string>>& pn
     const std::string bytes = core::read_file(path);
     if (bytes.size() < 8 || bytes.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0)
       throw InputError(path + ": not a PNG image (the report inlines PNGs only)");
-    body_ += "<figure><img style=\"max-width:" + std::to_string(width_px) +
-             "px\" src=\"data:image/png;base64," + base64(bytes) + "\" alt=\"" + html_escape(caption) +
-             "\"><figcaption>" + html_escape(caption) + "</figcaption></figure>\n";
+    body_ += "<figure style=\"max-width:" + std::to_string(width_px) + "px\"><img class=\"zoom\" src=\"data:image/png;base64," +
+             base64(bytes) + "\" alt=\"" + html_escape(caption) + "\" title=\"click: full size\"><figcaption>" +
+             html_escape(caption) + "</figcaption></figure>\n";
   }
   body_ += "</div>\n";
+}
+
+void HtmlPage::figure(const std::string& svg, const std::string& caption) {
+  body_ += "<figure class=\"plot\">" + svg + "<figcaption>" + html_escape(caption) + "</figcaption></figure>\n";
 }
 
 std::string HtmlPage::html() const {
@@ -91,9 +97,22 @@ std::string HtmlPage::html() const {
          "</title>\n<style>\nbody{font-family:sans-serif;max-width:1400px;margin:1em auto;padding:0 1em}\n"
          "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #bbb;padding:2px 8px;"
          "text-align:right}th{background:#eee}td:first-child{text-align:left}\n"
-         ".row{display:flex;flex-wrap:wrap;gap:12px}figure{margin:0}img{width:100%;image-rendering:pixelated}"
-         "figcaption{font-size:small;max-width:320px}\n</style>\n</head>\n<body>\n<h1>" +
-         html_escape(title_) + "</h1>\n" + body_ + "</body>\n</html>\n";
+         "td.pass{background:#d9f2d9}td.fail{background:#f8d0d0;font-weight:bold}\n"
+         ".row{display:flex;flex-wrap:wrap;gap:12px}figure{margin:0 0 0.8em 0}img{width:100%;image-rendering:pixelated}"
+         "img.zoom{cursor:zoom-in}figcaption{font-size:small}figure.plot svg{max-width:100%;height:auto}\n"
+         "#full{display:none;position:fixed;inset:0;background:rgba(0,0,0,0.85);overflow:auto;cursor:zoom-out;"
+         "z-index:9}#full img{width:auto;max-width:none;margin:1em}\n</style>\n</head>\n<body>\n<h1>" +
+         html_escape(title_) + "</h1>\n" + body_ +
+         "<div id=\"full\"><img alt=\"the image at full size\"></div>\n<script>\n"
+         "(function(){var failed=[];window.addEventListener('error',function(e){failed.push('script: '+e.message);});\n"
+         "var full=document.getElementById('full');\n"
+         "document.querySelectorAll('img.zoom').forEach(function(img){img.addEventListener('click',function(){"
+         "full.firstChild.src=img.src;full.style.display='block';});});\n"
+         "full.addEventListener('click',function(){full.style.display='none';});\n"
+         "window.addEventListener('load',function(){document.querySelectorAll('img.zoom').forEach(function(img){"
+         "if(!img.complete||img.naturalWidth===0)failed.push('image: '+img.alt);});\n"
+         "document.body.setAttribute('data-self-check',failed.length?failed.join('; '):'ok');});})();\n"
+         "</script>\n</body>\n</html>\n";
 }
 
 }  // namespace hmd::core

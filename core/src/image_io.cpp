@@ -2,29 +2,76 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include <unistd.h>
+
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
+#include <mutex>
 
 #include "hmd/core/error.hpp"
 #include "hmd/core/output.hpp"
+#include "hmd/core/text.hpp"
 
 namespace hmd::core {
 namespace {
 
 namespace oiio = OIIO;
 
+/// libpng prints its errors and warnings straight to stderr ("libpng error: …") besides handing
+/// them to OpenImageIO, whose message says the same. While a PNG is read or written, file
+/// descriptor 2 goes to a temporary file: what libpng printed is dropped (the exception's one line
+/// names the problem), anything else written meanwhile (another thread's progress line) is passed
+/// on. Reads and writes take one lock, so captures do not nest.
+class LibpngQuiet {
+ public:
+  LibpngQuiet() : lock_(mutex()) {
+    std::fflush(stderr);
+    temp_ = std::tmpfile();
+    saved_ = temp_ ? ::dup(2) : -1;
+    if (saved_ >= 0) ::dup2(::fileno(temp_), 2);
+  }
+  ~LibpngQuiet() {
+    if (saved_ < 0) {
+      if (temp_) std::fclose(temp_);
+      return;
+    }
+    std::fflush(stderr);
+    ::dup2(saved_, 2);
+    ::close(saved_);
+    std::rewind(temp_);
+    char line[1024];
+    while (std::fgets(line, sizeof line, temp_))
+      if (std::strncmp(line, "libpng ", 7) != 0) std::fputs(line, stderr);
+    std::fclose(temp_);
+    std::fflush(stderr);
+  }
+  LibpngQuiet(const LibpngQuiet&) = delete;
+  LibpngQuiet& operator=(const LibpngQuiet&) = delete;
+
+ private:
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  std::lock_guard<std::mutex> lock_;
+  std::FILE* temp_ = nullptr;
+  int saved_ = -1;
+};
+
 void write_image(const std::string& path, int width, int height, int channels, oiio::TypeDesc type,
                  const void* data) {
   const std::filesystem::path target(path);
   const std::filesystem::path dir =
       target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
+  create_output_directory(dir.string(), path);
   std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec))
-    throw InputError(path + ": the directory " + dir.string() + " does not exist");
   // The temporary name keeps the extension: OpenImageIO picks the format from it.
   const std::string temp =
       (dir / ("." + target.stem().string() + ".tmp" + core::unique_suffix() + target.extension().string()))
           .string();
+  const LibpngQuiet quiet;
   auto out = oiio::ImageOutput::create(temp);
   if (!out) throw InputError(path + ": no image writer for " + target.extension().string());
   oiio::ImageSpec spec(width, height, channels, type);
@@ -33,7 +80,7 @@ void write_image(const std::string& path, int width, int height, int channels, o
   if (!ok) {
     const std::string message = out->geterror();
     std::remove(temp.c_str());
-    throw InputError(path + ": cannot write the image: " + message);
+    throw InputError(path + ": cannot write the image: " + one_line(message));
   }
   std::filesystem::rename(temp, target, ec);
   if (ec) {
@@ -61,8 +108,9 @@ void write_exr(const std::string& path, int width, int height, const std::vector
 }
 
 GreyImage read_grey_image(const std::string& path, ColourInput colour) {
+  const LibpngQuiet quiet;
   auto in = oiio::ImageInput::open(path);
-  if (!in) throw InputError(path + ": cannot read the image: " + oiio::geterror());
+  if (!in) throw InputError(path + ": cannot read the image: " + one_line(oiio::geterror()));
   const oiio::ImageSpec& spec = in->spec();
   const int channels = spec.nchannels;
   if (channels != 1 && (colour == ColourInput::kRefuse || channels > 4))
@@ -78,7 +126,7 @@ GreyImage read_grey_image(const std::string& path, ColourInput colour) {
   if (integer) image.full_scale = spec.format.basetype == oiio::TypeDesc::UINT8 ? 255.0 : 65535.0;
   std::vector<float> stored(n * static_cast<size_t>(channels));
   if (!in->read_image(0, 0, 0, channels, oiio::TypeDesc::FLOAT, stored.data()))
-    throw InputError(path + ": cannot read the image: " + in->geterror());
+    throw InputError(path + ": cannot read the image: " + one_line(in->geterror()));
   image.pixels.resize(n);
   for (size_t i = 0; i < n; ++i) {
     const float* p = &stored[i * static_cast<size_t>(channels)];

@@ -174,9 +174,16 @@ constexpr int kMaxDepth = 256;
 
 std::pair<int, int> line_column_of_byte(const std::string& text, size_t byte);
 
-/// A linear pass before parsing that needs no valid JSON: rejects nesting deeper than kMaxDepth and
-/// number literals that overflow a double, each at its own line:column.
-void prescan(const std::string& text, const std::string& file) {
+/// A number literal too large for a double: its first byte and length.
+struct Overflow {
+  size_t byte = std::string::npos, length = 0;
+};
+
+/// A linear pass before parsing that needs no valid JSON: rejects nesting deeper than kMaxDepth at
+/// its line:column, and finds the first number literal that overflows a double (the caller names
+/// its field once the text has parsed).
+Overflow prescan(const std::string& text, const std::string& file) {
+  Overflow overflow;
   int depth = 0;
   bool in_string = false;
   for (size_t i = 0; i < text.size(); ++i) {
@@ -204,14 +211,12 @@ void prescan(const std::string& text, const std::string& file) {
                                    text[end] == '-' || text[end] == '+'))
         ++end;
       const std::string literal = text.substr(i, end - i);
-      if (std::isinf(std::strtod(literal.c_str(), nullptr))) {
-        const auto [line, column] = line_column_of_byte(text, i);
-        throw InputError(SourceLocation{file, line, column, ""},
-                         "number " + literal + " is too large for a double");
-      }
+      if (overflow.byte == std::string::npos && std::isinf(std::strtod(literal.c_str(), nullptr)))
+        overflow = {i, literal.size()};
       i = end - 1;
     }
   }
+  return overflow;
 }
 
 std::pair<int, int> line_column_of_byte(const std::string& text, size_t byte) {
@@ -288,9 +293,27 @@ JsonDocument JsonDocument::from_file(const std::string& path) {
 JsonDocument JsonDocument::from_text(const std::string& raw, const std::string& name) {
   // A UTF-8 byte-order mark is invisible: drop it so that columns on line 1 stay right.
   const std::string text = raw.rfind("\xEF\xBB\xBF", 0) == 0 ? raw.substr(3) : raw;
-  prescan(text, name);
+  const Overflow overflow = prescan(text, name);
   JsonDocument doc;
   doc.file_ = name;
+  if (overflow.byte != std::string::npos) {
+    // The literal becomes a 0 padded with spaces (every position stays), so that the rest parses
+    // and the message can name the field as well as the line and column.
+    const std::string literal = text.substr(overflow.byte, overflow.length);
+    std::string readable = text;
+    readable.replace(overflow.byte, overflow.length, "0" + std::string(overflow.length - 1, ' '));
+    const auto [line, column] = line_column_of_byte(text, overflow.byte);
+    std::string pointer;
+    try {
+      JsonDocument parsed = from_text(readable, name);
+      for (const auto& [p, at] : parsed.positions_)
+        if (at == std::make_pair(line, column)) pointer = p;
+    } catch (const InputError&) {
+      // Invalid elsewhere too: the overflow, found first, is reported without its field.
+    }
+    throw InputError(SourceLocation{name, line, column, pointer},
+                     "number " + literal + " is out of range (too large for a double)");
+  }
   try {
     doc.root_ = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {

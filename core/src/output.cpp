@@ -1,5 +1,6 @@
 #include "hmd/core/output.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -18,14 +19,23 @@ std::string unique_suffix() {
   return suffix;
 }
 
+void create_output_directory(const std::string& dir, const std::string& for_file) {
+  const std::string who = for_file.empty() ? dir : for_file;
+  std::error_code ec;
+  if (std::filesystem::is_directory(dir, ec)) return;
+  if (std::filesystem::exists(dir, ec))
+    throw InputError(who + ": " + dir + " exists and is not a directory");
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError(who + ": cannot create the directory " + dir + ": " + ec.message());
+}
+
 AtomicFile::AtomicFile(const std::string& path) : path_(path) {
   const std::filesystem::path target(path);
   std::error_code ec;
   if (std::filesystem::is_directory(target, ec)) throw InputError(path + ": is a directory, not a file");
   const std::filesystem::path dir =
       target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
-  if (!std::filesystem::is_directory(dir, ec))
-    throw InputError(path + ": the directory " + dir.string() + " does not exist");
+  create_output_directory(dir.string(), path);
   temp_ = (dir / ("." + target.filename().string() + ".tmp" + unique_suffix())).string();
   out_.open(temp_, std::ios::binary | std::ios::trunc);
   if (!out_) throw InputError(path + ": cannot create a file in " + dir.string());
@@ -52,6 +62,36 @@ void write_file_atomically(const std::string& path, const std::string& content) 
   AtomicFile file(path);
   file.stream() << content;
   file.commit();
+}
+
+std::string path_from_file(const std::string& path, const std::string& recording_file) {
+  if (path.empty()) return path;
+  namespace fs = std::filesystem;
+  const fs::path folder = fs::absolute(recording_file).lexically_normal().parent_path();
+  const fs::path relative = fs::absolute(path).lexically_normal().lexically_relative(folder);
+  return relative.empty() ? fs::absolute(path).lexically_normal().string() : relative.string();
+}
+
+std::string resolve_from_file(const std::string& recorded, const std::string& recording_file) {
+  namespace fs = std::filesystem;
+  if (recorded.empty() || fs::path(recorded).is_absolute()) return recorded;
+  return (fs::path(recording_file).parent_path() / recorded).lexically_normal().string();
+}
+
+void record_paths_from_file(nlohmann::json& doc, const std::string& recording_file) {
+  if (doc.is_array())
+    for (nlohmann::json& v : doc) record_paths_from_file(v, recording_file);
+  if (!doc.is_object()) return;
+  for (auto& [key, value] : doc.items()) {
+    static const char* const kPathKeys[] = {"file",    "image",   "cloud", "output",     "captures",           "manifest",
+                                            "headset", "nominal", "truth", "calibrated", "calibrated_headset", "lut"};
+    const bool named = std::find(std::begin(kPathKeys), std::end(kPathKeys), key) != std::end(kPathKeys) ||
+                       (key.size() > 5 && key.compare(key.size() - 5, 5, "_file") == 0);
+    if (named && value.is_string())
+      value = path_from_file(value.get<std::string>(), recording_file);
+    else
+      record_paths_from_file(value, recording_file);
+  }
 }
 
 std::string read_file(const std::string& path) {

@@ -164,7 +164,7 @@ CaptureManifest write_camera_captures(const Scene& scene, const PlanarTarget& ta
   }
   m.truth = {{"camera", camera_json(scene.camera.intrinsics)}, {"camera_from_target", truth_poses}};
   const nlohmann::json doc = {
-      {"format", kCaptureFormat},      {"step", "camera"}, {"headset", scene.file}, {"seed", seed},
+      {"format", kCaptureFormat},      {"step", "camera"}, {"headset", core::path_from_file(scene.file, m.file)}, {"seed", seed},
       {"target", target_json(target)}, {"images", names},  {"truth", m.truth}};
   core::write_file_atomically(m.file, doc.dump(2) + "\n");
   return m;
@@ -232,7 +232,7 @@ CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget ta
   placement["frame"] = step == "mirror" ? "mirror" : "hmd";
   const nlohmann::json doc = {{"format", kCaptureFormat},
                               {"step", step},
-                              {"headset", scene.file},
+                              {"headset", core::path_from_file(scene.file, m.file)},
                               {"seed", seed},
                               {"target", target_json(target)},
                               {"target_placement", placement},
@@ -243,7 +243,8 @@ CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget ta
 }
 
 CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int spp, std::uint64_t seed,
-                                           const std::string& dir) {
+                                           const std::string& dir,
+                                           const std::function<void(int, int)>& progress) {
   if (frames < 1 || frames > 100) throw ParameterError("frames", "expected 1 to 100 frames");
   if (scene.ring_lights.positions_in_hmd.empty())
     throw InputError(scene.file +
@@ -257,7 +258,7 @@ CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int s
   options.seed = seed;
   if (const std::string why = options.validate(); !why.empty()) throw ParameterError("spp", why);
   make_directory(dir);
-  const RenderResult r = render(lit, options);
+  const RenderResult r = render(lit, options, progress);
   std::vector<float> sorted(r.radiance);
   const size_t at = static_cast<size_t>(0.995 * static_cast<double>(sorted.size() - 1));
   std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(at), sorted.end());
@@ -281,7 +282,7 @@ CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int s
              {"camera", camera_json(scene.camera.intrinsics)}};
   const nlohmann::json doc = {{"format", kCaptureFormat},
                               {"step", "lens-holder"},
-                              {"headset", scene.file},
+                              {"headset", core::path_from_file(scene.file, m.file)},
                               {"seed", seed},
                               {"exposure_ms", lit.camera.sensor.exposure_ms},
                               {"images", names},
@@ -311,7 +312,7 @@ CaptureManifest write_eye_captures(const Scene& scene, const std::vector<SensorI
     names.push_back(name);
   }
   const nlohmann::json doc = {{"format", kCaptureFormat}, {"step", "eye"},
-                              {"headset", scene.file},    {"seed", seed},
+                              {"headset", core::path_from_file(scene.file, m.file)},    {"seed", seed},
                               {"images", names},          {"registration", registration},
                               {"converged", converged},   {"truth", truth}};
   core::write_file_atomically(m.file, doc.dump(2) + "\n");
@@ -355,7 +356,7 @@ CaptureManifest write_ior_captures(const Scene& scene, double wavelength_nm,
   m.truth = {{"lens_ior", truth_n}, {"camera", camera_json(scene.camera.intrinsics)}};
   const nlohmann::json doc = {{"format", kCaptureFormat},
                               {"step", "ior"},
-                              {"headset", scene.file},
+                              {"headset", core::path_from_file(scene.file, m.file)},
                               {"seed", seed},
                               {"bench",
                                {{"wavelength_nm", wavelength_nm},

@@ -442,6 +442,7 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
     const fs::path partial = bucket(dir, i) / ("." + id + ".partial" + core::unique_suffix());
     fs::create_directories(partial);
     RenderJob job;
+    job.paths_from_labels = false;  // named relative to the headset's folder above
     job.output_dir = partial.string();
     job.options = render;
     job.options.seed = p.render_seed;

@@ -296,28 +296,31 @@ Face black(MaskClass mask) {
 }
 constexpr Face kGlass{FaceKind::kDielectric, 0.0, MaskClass::kBackground};
 
+/// Each mask class's name and preview colour, in MaskClass order.
+struct MaskClassInfo {
+  const char* name;
+  std::array<std::uint8_t, 3> rgb;
+};
+constexpr MaskClassInfo kMaskClassInfo[kMaskClassCount] = {
+    {"background", {0, 0, 0}},          {"pupil", {230, 25, 75}},  {"iris", {60, 180, 75}},
+    {"sclera", {255, 225, 25}},         {"skin", {245, 130, 48}},  {"lens_holder", {0, 130, 200}},
+    {"reflective_ring", {240, 50, 230}}, {"led", {255, 255, 255}}};
+
+const MaskClassInfo* info_of(MaskClass mask) {
+  const int k = static_cast<int>(mask);
+  return k >= 0 && k < kMaskClassCount ? &kMaskClassInfo[k] : nullptr;
+}
+
 }  // namespace
 
+std::array<std::uint8_t, 3> mask_class_rgb(MaskClass mask) {
+  const MaskClassInfo* i = info_of(mask);
+  return i ? i->rgb : std::array<std::uint8_t, 3>{128, 128, 128};
+}
+
 const char* to_string(MaskClass mask) {
-  switch (mask) {
-    case MaskClass::kBackground:
-      return "background";
-    case MaskClass::kPupil:
-      return "pupil";
-    case MaskClass::kIris:
-      return "iris";
-    case MaskClass::kSclera:
-      return "sclera";
-    case MaskClass::kSkin:
-      return "skin";
-    case MaskClass::kLensHolder:
-      return "lens_holder";
-    case MaskClass::kReflectiveRing:
-      return "reflective_ring";
-    case MaskClass::kLed:
-      return "led";
-  }
-  return "?";
+  const MaskClassInfo* i = info_of(mask);
+  return i ? i->name : "?";
 }
 
 struct RenderGeometry::Impl {

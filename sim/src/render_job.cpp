@@ -51,7 +51,8 @@ RenderOutputs render_frame(const Scene& scene, const RenderOptions& options, con
                    {"split_weight", options.split_weight},
                    {"max_depth", options.max_depth},
                    {"rays", out.render.stats.rays},
-                   {"shadow_rays", out.render.stats.shadow_rays}};
+                   {"shadow_rays", out.render.stats.shadow_rays},
+                   {"window", options.window[2] > 0 ? nlohmann::json(options.window) : nlohmann::json(nullptr)}};
   doc["sensor"] = {{"bits", s.bits},
                    {"png_value_scale", 1 << (s.bits == 8 ? 0 : 16 - s.bits)},
                    {"exposure_ms", s.exposure_ms},
@@ -70,9 +71,7 @@ RenderOutputs render_frame(const Scene& scene, const RenderOptions& options, con
 
 RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const RenderProgress& progress) {
   if (const std::string problem = job.options.validate(); !problem.empty()) throw InputError(problem);
-  std::error_code ec;
-  if (!std::filesystem::is_directory(job.output_dir, ec))
-    throw InputError(job.output_dir + ": the output directory does not exist");
+  core::create_output_directory(job.output_dir);
   RenderOutputs out = render_frame(scene, job.options, progress);
   const std::filesystem::path dir(job.output_dir);
   const int w = out.render.width, h = out.render.height;
@@ -95,9 +94,22 @@ RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const Ren
   core::write_png8(mask, w, h, out.render.mask);
   out.files.push_back(mask);
   nlohmann::json& doc = out.document;
+  if (job.paths_from_labels)
+    core::record_paths_from_file(doc, (dir / "labels.json").string());  // before "files", which are relative already
   doc["files"] = {{"image", "image.png"}, {"mask", "mask.png"}};
+  if (job.mask_preview) {
+    std::vector<std::uint8_t> rgb;
+    rgb.reserve(3 * out.render.mask.size());
+    for (std::uint8_t c : out.render.mask)
+      for (std::uint8_t v : mask_class_rgb(static_cast<MaskClass>(c))) rgb.push_back(v);
+    const std::string preview = (dir / "mask_preview.png").string();
+    core::write_png_rgb8(preview, w, h, rgb);
+    out.files.push_back(preview);
+    doc["files"]["mask_preview"] = "mask_preview.png";
+  }
   if (job.write_exr) doc["files"]["radiance"] = "radiance.exr";
   for (const auto& [key, value] : job.annotations.items()) doc[key] = value;
+  if (job.more_files) job.more_files(out);
   const std::string labels = (dir / "labels.json").string();
   core::write_file_atomically(labels, doc.dump(2) + "\n");
   out.files.push_back(labels);

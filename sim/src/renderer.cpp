@@ -8,6 +8,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "hmd/core/error.hpp"
 #include "hmd/optics/interaction.hpp"
 #include "hmd/core/random.hpp"
 #include "hmd/sim/surface_lighting.hpp"
@@ -240,10 +241,21 @@ std::string RenderOptions::validate() const {
   return {};
 }
 
+std::string RenderOptions::window_outside(int width, int height) const {
+  if (window[2] == 0) return {};
+  if (window[2] < 1 || window[3] < 1 || window[0] + window[2] > width || window[1] + window[3] > height)
+    return std::to_string(window[0]) + "," + std::to_string(window[1]) + "," + std::to_string(window[2]) +
+           "," + std::to_string(window[3]) + " does not lie inside the " + std::to_string(width) + "x" +
+           std::to_string(height) + " image";
+  return {};
+}
+
 RenderResult render(const Scene& scene, const RenderOptions& options, const RenderProgress& progress) {
   using Clock = std::chrono::steady_clock;
   RenderResult out;
   const optics::Camera& cam = scene.camera.intrinsics;
+  if (const std::string why = options.window_outside(cam.width, cam.height); !why.empty())
+    throw ParameterError("window", why);
   out.width = cam.width;
   out.height = cam.height;
   out.radiance.assign(static_cast<size_t>(cam.width) * cam.height, 0.0f);
@@ -267,14 +279,27 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   std::atomic<int> rows_done{0};
   int x0 = 0, y0 = 0, x1 = cam.width, y1 = cam.height;
   if (options.window[2] > 0) {
-    x0 = std::min(options.window[0], cam.width);
-    y0 = std::min(options.window[1], cam.height);
-    x1 = x0 + std::min(options.window[2], cam.width - x0);
-    y1 = y0 + std::min(options.window[3], cam.height - y0);
+    x0 = options.window[0];
+    y0 = options.window[1];
+    x1 = x0 + options.window[2];
+    y1 = y0 + options.window[3];
   }
+  // Outside a window only the mask is traced (one path a pixel centre), so that labels and the
+  // pupil's visibility, which read the mask, never depend on the window.
+  const auto trace_mask = [&](int x, int y) {
+    if (const std::optional<Ray> centre = camera_ray(scene, optics::Vec2(x, y), 0.0, 0.0)) {
+      Tracer tracer(scene, geometry, *iris, *surfaces, options, 0);
+      out.mask[static_cast<std::size_t>(y) * cam.width + x] = static_cast<std::uint8_t>(tracer.run(*centre, true).mask);
+    }
+  };
   const int rows = y1 - y0;
   arena.execute([&] {
-    tbb::parallel_for(y0, y1, [&](int y) {
+    tbb::parallel_for(0, cam.height, [&](int y) {
+      const bool inside = y >= y0 && y < y1;
+      if (options.mask_outside_window)
+        for (int x = 0; x < cam.width; ++x)
+          if (!inside || x < x0 || x >= x1) trace_mask(x, y);
+      if (!inside) return;
       std::uint64_t row_rays = 0, row_shadow = 0, row_gains = 0;
       double row_throughput = 0.0;
       for (int x = x0; x < x1; ++x) {
@@ -301,11 +326,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
           row_throughput = std::max(row_throughput, tracer.stats.max_throughput);
         }
         out.radiance[pixel] = static_cast<float>(1e6 * sum / options.spp);  // W/mm² → W/m²
-        if (mask_from_sample) continue;
-        if (const std::optional<Ray> centre = camera_ray(scene, optics::Vec2(x, y), 0.0, 0.0)) {
-          Tracer tracer(scene, geometry, *iris, *surfaces, options, 0);
-          out.mask[pixel] = static_cast<std::uint8_t>(tracer.run(*centre, true).mask);
-        }
+        if (!mask_from_sample) trace_mask(x, y);
       }
       rays += row_rays;
       shadow_rays += row_shadow;

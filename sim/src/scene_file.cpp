@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <numbers>
 #include <sstream>
@@ -544,7 +545,13 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
     }
     const std::string text = o.substr(eq + 1);
     nlohmann::json value = nlohmann::json::parse(text, nullptr, false);
-    if (value.is_discarded()) value = text;  // a bare word: a string
+    if (value.is_discarded()) {
+      char* end = nullptr;
+      const double number = std::strtod(text.c_str(), &end);
+      if (!text.empty() && *end == '\0' && std::isinf(number) && text.find_first_of("iInN") == std::string::npos)
+        throw InputError(origin + ": " + pointer + ": number " + text + " is out of range (too large for a double)");
+      value = text;  // a bare word: a string
+    }
     doc.apply_override(pointer, value, origin);
   }
   core::ObjectReader r(doc, "");

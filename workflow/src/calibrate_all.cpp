@@ -5,6 +5,7 @@
 
 #include "hmd/core/error.hpp"
 #include "hmd/core/output.hpp"
+#include "hmd/core/progress.hpp"
 #include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "hmd/workflow/camera_step.hpp"
@@ -26,6 +27,8 @@ struct Run {
   fs::path in, out;
   HeadsetStepOptions headset;
   nlohmann::json report = nlohmann::json::object();  ///< each step's document, as it finishes
+  core::Progress progress{"calibrate all", "stages", options.quiet};
+  int stages_begun = 0, stages_planned = 0;
 
   /// `r`'s lines to the log and its document into the report under `key` (an array for "ior").
   void done(const std::string& key, const StepReport& r) {
@@ -38,8 +41,26 @@ struct Run {
 
   std::string at(const std::string& name) const { return (out / name).string(); }
   bool has(const std::string& set) const { return fs::exists(in / set / "capture.json"); }
-  void stage(const std::string& name) const {
+  void stage(const std::string& name) {
+    if (stages_begun > 0) progress.update(stages_begun, stages_planned);
+    ++stages_begun;
     if (log) log("== " + name);
+  }
+
+  std::vector<fs::path> ior_sets() const {
+    std::vector<fs::path> sets;
+    for (const fs::directory_entry& e : fs::directory_iterator(in))
+      if (e.is_directory() && e.path().filename().string().rfind("ior-", 0) == 0 && fs::exists(e.path() / "capture.json"))
+        sets.push_back(e.path());
+    std::sort(sets.begin(), sets.end());
+    return sets;
+  }
+
+  /// The stages the sets present will run, for the progress line's count.
+  int planned() const {
+    const bool scan = fs::exists(in / "lens-scan.ply") || fs::exists(in / "lens-scan.xyz");
+    return 2 + has("camera-pose") + (has("camera-pose") && has("mirror")) + scan + static_cast<int>(ior_sets().size()) +
+           has("lens-holder") + 3 * has("eye");
   }
 
   void poses() {
@@ -62,6 +83,7 @@ struct Run {
       profile.cloud = (in / cloud).string();
       profile.output = at("lens.json");
       profile.report = headset.lens_profile = at("lens_report.json");
+      profile.truth = options.truth;
       done("lens_profile", calibrate_lens_profile_step(profile));
       return profile.output;
     }
@@ -69,11 +91,7 @@ struct Run {
   }
 
   void lens_ior(const std::string& lens) {
-    std::vector<fs::path> sets;
-    for (const fs::directory_entry& e : fs::directory_iterator(in))
-      if (e.is_directory() && e.path().filename().string().rfind("ior-", 0) == 0 && fs::exists(e.path() / "capture.json"))
-        sets.push_back(e.path());
-    std::sort(sets.begin(), sets.end());
+    const std::vector<fs::path> sets = ior_sets();
     if (!sets.empty() && lens.empty())
       throw InputError(options.captures + ": the IOR sets need the lens scan (lens-scan.ply) for the lens geometry");
     for (const fs::path& set : sets) {
@@ -117,7 +135,9 @@ struct Run {
     const sim::Scene calibrated = sim::load_scene_file(optics.output);
     calib::GlintLutOptions grid;
     grid.render_spp = options.glint_render_spp;
-    const calib::GlintLut lut = calib::build_glint_lut(calibrated, gaze_lut::headset_file_hash(optics.output), grid);
+    core::Progress lut_progress("calibrate all: glint LUT", "eye positions", options.quiet);
+    const calib::GlintLut lut = calib::build_glint_lut(calibrated, gaze_lut::headset_file_hash(optics.output), grid,
+                                                       [&](int done, int total) { lut_progress.update(done, total); });
     core::write_file_atomically(at("glint_lut.json"), calib::encode_glint_lut(lut));
     if (log) log("wrote " + at("glint_lut.json") + ": " + std::to_string(lut.nodes.size()) + " eye positions");
     stage("6 eye");
@@ -141,6 +161,7 @@ CalibrationReport calibrate_all(const CalibrateAllOptions& options, const Log& l
   if (!run.out.empty()) fs::create_directories(run.out);
   run.headset.nominal = options.nominal;
   run.headset.output = options.output;
+  run.stages_planned = run.planned();
 
   run.stage("1 camera intrinsics");
   CameraStepOptions camera;
@@ -154,15 +175,16 @@ CalibrationReport calibrate_all(const CalibrateAllOptions& options, const Log& l
   run.eye();
   run.stage("calibrated headset");
   forward(calibrate_headset_step(run.headset), log);
+  run.progress.update(run.stages_planned, run.stages_planned);
 
   CalibrationReport report;
   const HeadsetStepOptions& h = run.headset;
   report.files = {h.camera, h.camera_pose, h.mirror, h.lens_profile, h.lens_holder, h.eye, h.ior};
   report.document = run.report;
   report.document["format"] = "hmdsim.calibration-report/1";
-  report.document["captures"] = options.captures;
-  report.document["calibrated_headset"] = options.output;
   report.report_file = run.at("report.json");
+  report.document["captures"] = core::path_from_file(options.captures, report.report_file);
+  report.document["calibrated_headset"] = core::path_from_file(options.output, report.report_file);
   core::write_file_atomically(report.report_file, report.document.dump(2) + "\n");
   if (log) log("wrote " + report.report_file);
   return report;

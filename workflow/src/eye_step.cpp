@@ -93,6 +93,8 @@ EyeCaptureReport capture_eye_step(const EyeCaptureOptions& o) {
   EyeCaptureReport r;
   r.converged = reg.converged;
   r.steps = static_cast<int>(reg.steps.size());
+  r.document = {{"format", "hmdsim.capture-summary/1"}, {"step", "eye"},         {"manifest", m.file},
+                {"images", m.images.size()},             {"converged", reg.converged}, {"steps", r.steps}};
   r.add("wrote %zu registration frames (%s) and %s", m.images.size(), reg.converged ? "converged" : "did not converge",
         m.file.c_str());
   return r;

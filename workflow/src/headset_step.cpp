@@ -26,6 +26,13 @@ HeadsetReport calibrate_headset_step(const HeadsetStepOptions& o) {
   if (o.ior.size() > 2) throw ParameterError("ior", "give one or two IOR files (two wavelengths)");
   for (const std::string& path : o.ior) c.lens_ior.push_back(read_lens_ior(path));
   sim::write_calibrated_scene(o.nominal, c, o.output);
+  nlohmann::json steps = nlohmann::json::object();
+  for (const auto& [key, file] : {std::pair<const char*, const std::string&>{"camera", o.camera},
+                                  {"camera_pose", o.camera_pose}, {"mirror", o.mirror},
+                                  {"lens_profile", o.lens_profile}, {"lens_holder", o.lens_holder}, {"eye", o.eye}})
+    steps[key] = file.empty() ? nlohmann::json(nullptr) : nlohmann::json(file);
+  steps["ior"] = o.ior;
+  r.document = {{"calibrated_headset", o.output}, {"nominal", o.nominal}, {"steps", steps}};
   r.lines.push_back("wrote " + o.output);
   return r;
 }

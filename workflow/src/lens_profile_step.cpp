@@ -97,6 +97,12 @@ LensProfileReport calibrate_lens_profile_step(const LensProfileStepOptions& o) {
 }
 
 ProfiledLens read_lens_profile_report(const std::string& path) {
+  {
+    const core::JsonDocument doc = core::JsonDocument::from_file(path);
+    if (doc.root().is_object() && doc.root().contains("format") && doc.root()["format"] == "hmdsim.system/1")
+      doc.fail("/format", "a lens system file (calibrate lens-profile -o); give the fit's report instead "
+                          "(calibrate lens-profile --report; lens_report.json in calibrate all's folder)");
+  }
   ProfiledLens lens;
   lens.hmd_from_lens = read_step_pose(path, "hmdsim.lens-profile/1", "/hmd_from_lens");
   const core::JsonDocument doc = core::JsonDocument::from_file(path);

@@ -148,8 +148,10 @@ std::pair<optics::Pose, Eigen::Matrix<double, 6, 6>> read_camera_pose(const std:
 
 optics::Pose read_step_pose(const std::string& path, const std::string& format, const std::string& pointer) {
   const core::JsonDocument doc = core::JsonDocument::from_file(path);
-  if (!doc.root().is_object() || doc.root().value("format", "") != format)
+  if (!doc.root().is_object() || !doc.root().contains("format") || !doc.root()["format"].is_string())
     doc.fail("/format", "expected \"" + format + "\"");
+  if (const std::string found = doc.root()["format"].get<std::string>(); found != format)
+    doc.fail("/format", "expected \"" + format + "\", found " + core::quoted(found));
   if (!doc.root().contains(pointer.substr(1))) doc.fail(pointer, "missing");
   return sim::read_pose(doc, pointer);
 }

@@ -21,6 +21,7 @@ void StepReport::add(const char* format, ...) {
 
 void StepReport::write(const std::string& path) {
   if (path.empty()) return;
+  core::record_paths_from_file(document, path);
   core::write_file_atomically(path, document.dump(2) + "\n");
   lines.push_back("wrote " + path);
 }

@@ -6,6 +6,7 @@
 #include "hmd/calib/pupil_shape_trace.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/core/image_io.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "hmd/tracking/eye_image.hpp"
@@ -36,9 +37,7 @@ tracking::TrackerOptions tracker_options(const TrackJob& j) {
   options.eye_center_px = j.eye_center;
   if (!j.headset.empty() && !stengel) throw ParameterError("headset", "the shape prior is for the stengel method only");
   if (j.headset.empty() && !j.overrides.empty()) throw ParameterError("set", "overrides are for a headset; give one");
-  std::error_code ec;
-  if (!j.overlay.empty() && !fs::is_directory(j.overlay, ec))
-    throw ParameterError("overlay", j.overlay + " is not an existing directory");
+  if (!j.overlay.empty()) core::create_output_directory(j.overlay);
   return options;
 }
 
@@ -96,19 +95,33 @@ std::string track_frames(const TrackJob& j, const std::function<void(const std::
   return tracking::to_string(options.method);
 }
 
-void write_lens_mask(const std::string& scene_file, const std::vector<std::string>& overrides,
-                     const std::string& from_image, int margin_px, const std::string& output) {
+StepReport write_lens_mask(const std::string& scene_file, const std::vector<std::string>& overrides,
+                           const std::string& from_image, int margin_px, const std::string& output) {
   if (scene_file.empty() == from_image.empty()) throw InputError("lens-mask: give either a scene or an image");
   if (margin_px < 0 || margin_px > 100)
     throw ParameterError("margin", "expected 0 … 100 px, got " + std::to_string(margin_px));
+  cv::Mat mask;
   if (!scene_file.empty()) {
     const sim::Scene scene = sim::load_scene_file(scene_file, overrides);
-    core::write_png8(output, scene.camera.intrinsics.width, scene.camera.intrinsics.height, sim::compute_lens_mask(scene));
-    return;
+    std::vector<std::uint8_t> pixels = sim::compute_lens_mask(scene);
+    mask = cv::Mat(scene.camera.intrinsics.height, scene.camera.intrinsics.width, CV_8UC1, pixels.data()).clone();
+  } else {
+    mask = tracking::lens_mask_from_image(tracking::load_eye_image(from_image), margin_px);
+    if (cv::countNonZero(mask) == 0) throw InputError(from_image + ": no lit lens region in the image");
   }
-  const cv::Mat mask = tracking::lens_mask_from_image(tracking::load_eye_image(from_image), margin_px);
-  if (cv::countNonZero(mask) == 0) throw InputError(from_image + ": no lit lens region in the image");
   tracking::write_png(output, mask);
+  const int lens = cv::countNonZero(mask);
+  StepReport r;
+  r.document = {{"format", "hmdsim.lens-mask/1"},
+                {"mask", output},
+                {"from", scene_file.empty() ? from_image : scene_file},
+                {"width", mask.cols},
+                {"height", mask.rows},
+                {"lens_pixels", lens},
+                {"lens_fraction", static_cast<double>(lens) / static_cast<double>(mask.total())}};
+  r.add("wrote %s: %dx%d px, %.1f %% of them see the lens", output.c_str(), mask.cols, mask.rows,
+        100.0 * lens / static_cast<double>(mask.total()));
+  return r;
 }
 
 }  // namespace hmd::workflow

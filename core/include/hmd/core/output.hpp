@@ -1,13 +1,20 @@
 // Output files are written atomically: to a temporary name beside the target, then renamed, so a
-// crash or an error never leaves a half-written file under the real name.
+// crash or an error never leaves a half-written file under the real name. Missing directories on
+// the way to an output are created.
 #pragma once
 
 #include <fstream>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 namespace hmd::core {
 
-/// Writes `content` to `path` atomically; throws hmd::InputError naming the path when it cannot.
+/// Creates `dir` and its parents unless it is a directory already; throws InputError naming
+/// `for_file` (or `dir`) when it exists as something else or cannot be made.
+void create_output_directory(const std::string& dir, const std::string& for_file = {});
+
+/// Writes `content` to `path` atomically (its directory created); throws hmd::InputError naming the path when it cannot.
 void write_file_atomically(const std::string& path, const std::string& content);
 
 /// A file written piece by piece, then put in place by commit(); without commit() (an error, an
@@ -30,6 +37,17 @@ class AtomicFile {
 /// "-" and 64 random bits: a name part no other process uses, on this host or another sharing the
 /// folder (process ids repeat across hosts and containers).
 std::string unique_suffix();
+
+/// `path` as a file written to `recording_file` should record it: relative to that file's folder,
+/// so that the folder can be moved or shared (an empty path stays empty).
+std::string path_from_file(const std::string& path, const std::string& recording_file);
+/// A path read from `recording_file`: relative ones are from that file's folder.
+std::string resolve_from_file(const std::string& recorded, const std::string& recording_file);
+/// Every string member of `doc` (at any depth) that names a file or folder by its key ("file",
+/// "…_file", "image", "cloud", "output", "captures", "manifest", "headset", "nominal", "truth",
+/// "calibrated", "calibrated_headset", "lut"), given relative to the working directory or absolute,
+/// rewritten by path_from_file.
+void record_paths_from_file(nlohmann::json& doc, const std::string& recording_file);
 
 /// The whole file; throws InputError naming it when it cannot be read.
 std::string read_file(const std::string& path);

@@ -71,9 +71,9 @@ CaptureManifest write_placed_target_captures(const Scene& scene, PlanarTarget ta
 /// lights on (the LED ring and display off), `frames` images each with its own noise, at `spp`
 /// samples per pixel. The exposure is set as an auto-exposure would: the 99.5th percentile of the
 /// radiance at 75 % of full scale. The truth records hmd_from_lens. Throws InputError when the scene
-/// has no ring lights.
+/// has no ring lights. `progress` gets the render's (rows done, rows).
 CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int spp, std::uint64_t seed,
-                                           const std::string& dir);
+                                           const std::string& dir, const std::function<void(int, int)>& progress = {});
 
 /// Writes the eye set (step 6) of a registration run: frame k as DIR/step_NN.png, then the manifest
 /// with `registration` (one object a step), `converged` and the truth.

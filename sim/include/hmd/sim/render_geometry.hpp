@@ -31,6 +31,9 @@ enum class MaskClass : std::uint8_t {
 };
 const char* to_string(MaskClass mask);
 inline constexpr int kMaskClassCount = 8;
+/// The class's colour in mask previews (docs/rendering.md): background black, pupil red, iris
+/// green, sclera yellow, skin orange, lens holder blue, reflective ring magenta, LED white.
+std::array<std::uint8_t, 3> mask_class_rgb(MaskClass mask);
 
 enum class FaceKind {
   kAbsorber,    ///< black: ends the path

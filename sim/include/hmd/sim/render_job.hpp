@@ -1,8 +1,10 @@
 // `hmdsim render`: one frame of the eye camera with its ground truth, written into a directory:
 // image.png (sensor output), radiance.exr (noise-free radiance, W/(m²·sr)), mask.png (MaskClass per
-// pixel) and labels.json (docs/labels.md). Every file is written atomically.
+// pixel), optionally mask_preview.png (each class in its colour) and labels.json (docs/labels.md).
+// Every file is written atomically.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -14,11 +16,20 @@
 
 namespace hmd::sim {
 
+struct RenderOutputs;
+
 struct RenderJob {
   std::string output_dir = ".";
   RenderOptions options;
   bool write_exr = true;
+  bool mask_preview = false;  ///< also mask_preview.png: each pixel in its class's mask_class_rgb
+  /// labels.json names the scene's files relative to itself (core::record_paths_from_file); false
+  /// keeps the names the scene gives (a dataset's, relative to its headset's folder).
+  bool paths_from_labels = true;
   nlohmann::json annotations = nlohmann::json::object();  ///< members added to labels.json (e.g. "sample")
+  /// Called after the frame's files and before labels.json is written, to write more files beside
+  /// them (a layer above sim's pictures) and list them in the document's "files".
+  std::function<void(RenderOutputs&)> more_files;
 };
 
 struct RenderOutputs {
@@ -44,8 +55,8 @@ nlohmann::json pupil_visibility(const Labels& labels, const std::vector<std::uin
 /// Throws InputError when the options are invalid.
 RenderOutputs render_frame(const Scene& scene, const RenderOptions& options, const RenderProgress& progress = {});
 
-/// render_frame, then writes the files. Throws InputError (before any long
-/// work) when the options are invalid or the output directory does not exist.
+/// render_frame, then writes the files into the output directory (created). Throws InputError
+/// (before any long work) when the options are invalid or the directory cannot be made.
 RenderOutputs run_render_job(const Scene& scene, const RenderJob& job, const RenderProgress& progress = {});
 
 }  // namespace hmd::sim

@@ -25,10 +25,16 @@ struct RenderOptions {
   int max_depth = 12;          ///< specular interactions per path
   bool jitter = true;          ///< false: each of several samples at its grid cell's centre
   int threads = 0;             ///< 0: every core
-  /// Render only this pixel rectangle {x, y, width, height} (the rest stays 0 / background);
-  /// width 0: the whole image.
+  /// Render only this pixel rectangle {x, y, width, height}: the radiance elsewhere stays 0, the
+  /// mask is traced over the whole frame (so the labels never depend on the window); width 0: the
+  /// whole image.
   std::array<int, 4> window{0, 0, 0, 0};
+  /// With a window: false traces the mask inside it only (the rest stays background), for callers
+  /// that read only the window's radiance (the glint LUT's renders); labels need the whole mask.
+  bool mask_outside_window = true;
   std::string validate() const;
+  /// Why the window does not lie inside a width × height image (empty when it does or is unset).
+  std::string window_outside(int width, int height) const;
 };
 
 struct RenderStats {

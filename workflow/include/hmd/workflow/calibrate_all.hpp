@@ -15,6 +15,10 @@ struct CalibrateAllOptions {
   std::string nominal;   ///< the headset's nominal (CAD) scene, which the results update
   std::string output;    ///< the calibrated headset file; the steps' files go beside it
   int glint_render_spp = calib::GlintLutOptions{}.render_spp;  ///< of the glint LUT's renders
+  bool quiet = false;  ///< no progress on stderr (core::Progress: the steps done, rate, ETA)
+  /// A headset scene to score the lens profile's surfaces against in its report (the pipeline's
+  /// built headset); no step reads it. Empty for a real headset.
+  std::string truth;
 };
 
 /// The steps' files that were written (empty: that step's set was absent).

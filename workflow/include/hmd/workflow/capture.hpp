@@ -33,15 +33,16 @@ StepReport capture_lens_scan_step(const CaptureScene& scene, const sim::LensScan
 /// Step 4: the ring pattern through the lens at `wavelength_nm`, at each pattern distance (mm).
 StepReport capture_ior_step(const CaptureScene& scene, double wavelength_nm, const std::vector<double>& distances_mm,
                             double camera_distance_mm);
-/// Step 5: the lens holder's reflective ring lit by the ring lights only.
-StepReport capture_lens_holder_step(const CaptureScene& scene, int frames, int spp);
+/// Step 5: the lens holder's reflective ring lit by the ring lights only (progress on stderr unless `quiet`).
+StepReport capture_lens_holder_step(const CaptureScene& scene, int frames, int spp, bool quiet);
 
 struct CaptureAllOptions {
   CaptureScene scene;  ///< output: the directory to fill
   double visible_nm = 560.0;  ///< the second IOR wavelength (the first is the scene's)
+  bool quiet = false;         ///< no progress on stderr (core::Progress: the sets done, rate, ETA)
 };
 /// Every set of steps 1–6 in calibrate_all's layout; each set's summary to `log` as it is written,
-/// after a "== stage" line.
-void capture_all(const CaptureAllOptions& options, const Log& log);
+/// after a "== stage" line. The report's document lists every set's summary document.
+StepReport capture_all(const CaptureAllOptions& options, const Log& log);
 
 }  // namespace hmd::workflow

@@ -19,6 +19,7 @@ struct PipelineOptions {
   std::string tolerances;             ///< hmdsim.tolerances/1 (empty: the documented defaults)
   std::uint64_t seed = 1;             ///< of the deviations, the captures and the renders
   int targets = calib::GazeEvalOptions{}.targets;  ///< display targets of eval gaze
+  bool quiet = false;  ///< no progress lines on stderr from the long stages
 };
 
 /// One eye's result.
@@ -31,6 +32,7 @@ struct PipelineEye {
 struct PipelineResult {
   std::vector<PipelineEye> eyes;
   double seconds = 0.0;
+  nlohmann::json document;  ///< pipeline.json
 };
 
 /// Checks every input before the long work (the scenes load, the eyes differ, the tolerances and

@@ -19,7 +19,8 @@ struct StepReport {
   /// Appends a printf-formatted line.
   void add(const char* format, ...) __attribute__((format(printf, 2, 3)));
   /// Writes `document` (2-space JSON, atomically) to `path` and appends "wrote PATH"; nothing when
-  /// `path` is empty.
+  /// `path` is empty. The document's paths are first made relative to the file
+  /// (core::record_paths_from_file), so that the folder can be moved.
   void write(const std::string& path);
 };
 

@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 
 #include "hmd/tracking/pupil.hpp"
+#include "hmd/workflow/report.hpp"
 
 namespace hmd::workflow {
 
@@ -23,7 +24,7 @@ struct TrackJob {
   std::optional<Eigen::Vector2d> eye_center;  ///< stengel: p_E (default: the mask's centroid)
   std::string headset;                 ///< stengel: the shape prior from this headset's optics …
   std::vector<std::string> overrides;  ///< … with these overrides
-  std::string overlay;                 ///< an existing directory for each frame with the result drawn
+  std::string overlay;                 ///< a directory (created) for each frame with the result drawn
 };
 
 /// Checks every option and every frame (readable, one size) before tracking any; then tracks each
@@ -32,8 +33,8 @@ std::string track_frames(const TrackJob& job, const std::function<void(const std
 
 /// The lens mask M_L (CV_8UC1 0/255) of a scene (the pixels that see the eye through the lens) or of
 /// a frame with the lens lit (eroded by `margin_px`), written to `output` as a PNG. Exactly one of
-/// `scene` and `from_image` is given.
-void write_lens_mask(const std::string& scene, const std::vector<std::string>& overrides, const std::string& from_image,
-                     int margin_px, const std::string& output);
+/// `scene` and `from_image` is given. The report's document: the mask's size and lens pixels.
+StepReport write_lens_mask(const std::string& scene, const std::vector<std::string>& overrides, const std::string& from_image,
+                           int margin_px, const std::string& output);
 
 }  // namespace hmd::workflow
