@@ -1,11 +1,13 @@
 #include "dataset_commands.hpp"
 
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "cli_util.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/core/progress.hpp"
+#include "hmd/core/text.hpp"
 #include "hmd/sim/dataset.hpp"
 
 namespace hmd::app {
@@ -19,6 +21,8 @@ struct DatasetFlags {
 
 void run_dataset(const DatasetFlags& f) {
   if (f.spec.empty()) throw InputError("dataset: give a SPEC file (or: hmdsim dataset merge)");
+  if (!std::filesystem::exists(f.spec) && !nearest_name(f.spec, {"merge"}).empty())
+    throw InputError("dataset: " + f.spec + " is neither a SPEC file nor a subcommand (did you mean merge?); see hmdsim dataset --help");
   if (f.output.empty()) throw InputError("dataset: -o DIR is required");
   sim::DatasetRunOptions options;
   options.shard = sim::parse_shard(f.shard);

@@ -138,6 +138,7 @@ void add_track_commands(CLI::App& app) {
               "hybrid: the frames are one recording in order; each starts from the last pupil (faster, steadier)");
   t->add_option("--min-confidence", track->min_confidence,
                 "hybrid: the confidence a pupil needs, 0 … 1 (default 0.5); below it the frame is no_pupil");
+  t->add_flag("-q,--quiet", track->job.quiet, "No progress lines on stderr");
   t->add_flag("--json", track->json, "Print one JSON document (the method and every frame's result) instead of lines");
   t->callback([track] { run_track(*track); });
 

@@ -98,6 +98,7 @@ check render_window_changes_no_label $? "a window changed the labels"
 expect_error unknown_subcommand 2 '^hmdsim: error: unknown subcommand rendr \(did you mean render\?\); see hmdsim --help$' rendr "$scene"
 expect_error unknown_nested 2 '^hmdsim: error: calibrate: unknown subcommand camra \(did you mean camera\?\); see hmdsim calibrate --help$' calibrate camra
 expect_error missing_subcommand 2 'calibrate: a subcommand is required: one of camera, ' calibrate
+expect_error dataset_typo 2 '^hmdsim: error: dataset: mrege is neither a SPEC file nor a subcommand \(did you mean merge\?\)' dataset mrege -o "$tmp/merged"
 expect_error unknown_flag 2 '^hmdsim: error: render: unknown flag --spo \(did you mean --spp\?\); see hmdsim render --help$' render "$scene" --spo 4
 expect_error not_an_integer 2 '^hmdsim: error: --spp: expected an integer, got abc; see hmdsim render --help$' render "$scene" --spp abc
 expect_error integer_out_of_range 2 '^hmdsim: error: --spp: 99999999999 is out of range for an integer' render "$scene" --spp 99999999999

@@ -7,6 +7,7 @@
 #include "hmd/core/error.hpp"
 #include "hmd/core/image_io.hpp"
 #include "hmd/core/output.hpp"
+#include "hmd/core/progress.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "hmd/tracking/eye_image.hpp"
@@ -81,7 +82,10 @@ std::string track_frames(const TrackJob& j, const std::function<void(const std::
   if (!j.headset.empty()) options.shape_prior = shape_prior(j, first.size());
   std::optional<tracking::PupilSequence> sequence;
   if (j.sequence) sequence.emplace(options);
-  for (const std::string& path : j.images) {
+  core::Progress progress("track", "frames", j.quiet);
+  const int frames = static_cast<int>(j.images.size());
+  for (int k = 0; k < frames; ++k) {
+    const std::string& path = j.images[static_cast<size_t>(k)];
     const cv::Mat frame = tracking::load_eye_image(path);
     const tracking::PupilResult r = sequence ? sequence->track(frame, mask) : tracking::track_pupil(frame, mask, options);
     line(tracking::to_json(r, path, options.method).dump());
@@ -91,6 +95,7 @@ std::string track_frames(const TrackJob& j, const std::function<void(const std::
       const std::string name = (parent.empty() ? "" : parent + "_") + p.stem().string() + "_overlay.png";
       tracking::write_png((fs::path(j.overlay) / name).string(), tracking::draw_overlay(frame, r));
     }
+    progress.update(k + 1, frames);
   }
   return tracking::to_string(options.method);
 }

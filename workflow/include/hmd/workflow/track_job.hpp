@@ -25,6 +25,7 @@ struct TrackJob {
   std::string headset;                 ///< stengel: the shape prior from this headset's optics …
   std::vector<std::string> overrides;  ///< … with these overrides
   std::string overlay;                 ///< a directory (created) for each frame with the result drawn
+  bool quiet = false;                  ///< no progress on stderr (core::Progress: frames done, rate, ETA)
 };
 
 /// Checks every option and every frame (readable, one size) before tracking any; then tracks each
