@@ -168,10 +168,11 @@ int main(int argc, char** argv) {
   hmd::app::add_dataset_commands(app);
   refuse_non_finite(&app);
   std::vector<std::string> args(argv + 1, argv + argc);
-  // `hmdsim help [SUBCOMMAND…]` is `hmdsim [SUBCOMMAND…] --help`.
+  // `hmdsim help [SUBCOMMAND…]` is `hmdsim [SUBCOMMAND…] --help` (a word that is no subcommand is
+  // reported as such instead).
   if (!args.empty() && args[0] == "help") {
     args.erase(args.begin());
-    args.push_back("--help");
+    if (reached(app, args).stray.empty()) args.push_back("--help");
   }
   try {
     std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes them last first

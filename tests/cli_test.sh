@@ -105,6 +105,7 @@ expect_error integer_out_of_range 2 '^hmdsim: error: --spp: 99999999999 is out o
 expect_error number_out_of_range 2 '^hmdsim: error: --wavelength-nm: 1e999 is out of range \(too large for a double\); see hmdsim optics ior --help$' optics ior pmma --wavelength-nm 1e999
 expect_error set_out_of_range 2 '^hmdsim: error: --set eye.yaw_deg=1e400: /eye/yaw_deg: number 1e400 is out of range' labels "$scene" --set eye.yaw_deg=1e400
 "$hmdsim" help render >"$tmp/out" 2>&1; check help_subcommand $? "hmdsim help render failed"
+expect_error help_unknown 2 '^hmdsim: error: unknown subcommand nonsense; see hmdsim --help$' help nonsense
 grep -q '^Usage: hmdsim render \[OPTIONS\] SCENE' "$tmp/out"; check help_names_the_command $? "help: $(head -3 "$tmp/out")"
 printf '\x89PNG\r\n\x1a\n\0\0\0\rIHDRbroken' >"$tmp/broken.png"
 expect_error broken_png_one_line 2 'broken.png' track "$tmp/broken.png"
