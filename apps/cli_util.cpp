@@ -62,6 +62,10 @@ void print_json(const nlohmann::json& doc) {
 }
 
 bool emit_document(nlohmann::json doc, const std::string& output, bool json) {
+  if (output == "-") {  // stdout: the document, as printed with --json, and nothing else
+    print_json(doc);
+    return true;
+  }
   if (!output.empty()) {
     core::record_paths_from_file(doc, output);
     core::write_file_atomically(output, doc.dump(2) + "\n");

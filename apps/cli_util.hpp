@@ -28,7 +28,8 @@ Eigen::Vector2d parse_vec2(const std::string& text, const std::string& flag);
 /// Prints a JSON document (pretty, newline-terminated) on stdout.
 void print_json(const nlohmann::json& doc);
 /// A command's result document: written atomically to `output` when it is given (its paths then
-/// relative to it), and printed with `json`. True when printed (the caller then prints no summary).
+/// relative to it), and printed with `json` or when `output` is "-" (stdout). True when printed (the
+/// caller then prints no summary).
 bool emit_document(nlohmann::json doc, const std::string& output, bool json);
 /// A workflow step's result: its document with `json`, else its summary lines.
 void print_report(const workflow::StepReport& report, bool json);

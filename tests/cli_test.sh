@@ -105,8 +105,37 @@ expect_error integer_out_of_range 2 '^hmdsim: error: --spp: 99999999999 is out o
 expect_error number_out_of_range 2 '^hmdsim: error: --wavelength-nm: 1e999 is out of range \(too large for a double\); see hmdsim optics ior --help$' optics ior pmma --wavelength-nm 1e999
 expect_error set_out_of_range 2 '^hmdsim: error: --set eye.yaw_deg=1e400: /eye/yaw_deg: number 1e400 is out of range' labels "$scene" --set eye.yaw_deg=1e400
 "$hmdsim" help render >"$tmp/out" 2>&1; check help_subcommand $? "hmdsim help render failed"
-expect_error help_unknown 2 '^hmdsim: error: unknown subcommand nonsense; see hmdsim --help$' help nonsense
 grep -q '^Usage: hmdsim render \[OPTIONS\] SCENE' "$tmp/out"; check help_names_the_command $? "help: $(head -3 "$tmp/out")"
+expect_error help_unknown 2 '^hmdsim: error: unknown subcommand nonsense; see hmdsim --help$' help nonsense
+# Safe outputs: a pipe or device is written to, never replaced; a full disk is an error; "-" is
+# stdout; a long name's temporary stays a legal name. Only regular files are read; an image header
+# claiming more than hmdsim reads is refused before any allocation.
+mkfifo "$tmp/out.fifo"
+cat "$tmp/out.fifo" >"$tmp/fifo_copy" &
+"$hmdsim" labels "$scene" -o "$tmp/out.fifo" >/dev/null 2>"$tmp/err"; check output_to_pipe $? "labels -o FIFO: $(cat "$tmp/err")"
+wait
+test -p "$tmp/out.fifo"; check pipe_stays_a_pipe $? "the FIFO was replaced by a file"
+/usr/bin/python3 -c 'import json,sys; json.load(open(sys.argv[1]))' "$tmp/fifo_copy"; check pipe_got_the_document $? "the FIFO's reader got no JSON"
+if [ -c /dev/full ]; then
+  expect_error output_disk_full 2 '^hmdsim: error: /dev/full: write failed: the disk is full$' labels "$scene" -o /dev/full
+  expect_error image_disk_full 2 '^hmdsim: error: /dev/full: write failed: the disk is full$' lens-mask "$scene" -o /dev/full
+  test -c /dev/full; check device_stays_a_device $? "/dev/full is no longer a character device"
+fi
+"$hmdsim" labels "$scene" -o - >"$tmp/out" 2>"$tmp/err"
+/usr/bin/python3 -c 'import json,sys; json.load(open(sys.argv[1]))' "$tmp/out"; check output_dash_is_stdout $? "-o - did not print just the document"
+long=$(printf 'a%.0s' $(seq 1 245)).json
+"$hmdsim" labels "$scene" -o "$tmp/$long" >/dev/null 2>"$tmp/err" && test -s "$tmp/$long"; check long_output_name $? "a 250-character name: $(cat "$tmp/err")"
+expect_error image_without_extension 2 'noext: give the image a name ending in .png or .exr' lens-mask "$scene" -o "$tmp/noext"
+mkfifo "$tmp/in.fifo"
+expect_error input_pipe_refused 2 'in.fifo: cannot read: not a regular file' track "$tmp/in.fifo"
+expect_error input_directory_refused 2 'cannot read: a directory, not a file' lut query "$tmp" --pupil-px 1,2
+/usr/bin/python3 - "$tmp/bomb.png" <<'EOF2'
+import struct, sys, zlib
+def chunk(kind, data): return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xffffffff)
+open(sys.argv[1], "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 20000, 20000, 8, 0, 0, 0, 0)) +
+                              chunk(b"IDAT", zlib.compress(b"")) + chunk(b"IEND", b""))
+EOF2
+expect_error image_header_too_large 2 'bomb.png: the image claims 20000x20000 px with 1 channels, more than the 64 Mi values' track "$tmp/bomb.png"
 printf '\x89PNG\r\n\x1a\n\0\0\0\rIHDRbroken' >"$tmp/broken.png"
 expect_error broken_png_one_line 2 'broken.png' track "$tmp/broken.png"
 test -z "$(ls -A "$tmp/frame" | grep tmp)"; check render_no_temp_files $? "temporary files left behind"

@@ -163,6 +163,7 @@ struct Reliability {
 /// frame to `use`; sets the method and the times. Throws InputError naming the file and line.
 template <class Use>
 void read_results(const std::string& results_file, PupilEvaluation& ev, const Use& use) {
+  core::require_regular_file(results_file);
   std::ifstream in(results_file);
   if (!in) throw InputError(results_file + ": cannot read the results file");
   std::string line;
@@ -358,6 +359,7 @@ double table_number(const std::string& text, const std::string& where, const cha
 
 /// Reads the table, keyed by the canonical path of each image.
 std::map<std::string, TableRow> read_table(const std::string& table_file) {
+  core::require_regular_file(table_file);
   std::ifstream in(table_file);
   if (!in) throw InputError(table_file + ": cannot read the ground-truth table");
   const fs::path base = fs::path(table_file).has_parent_path() ? fs::path(table_file).parent_path() : ".";

@@ -1,5 +1,6 @@
 #include "hmd/core/image_io.hpp"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include <unistd.h>
@@ -60,33 +61,31 @@ class LibpngQuiet {
   int saved_ = -1;
 };
 
+/// Encodes the image in memory (OpenImageIO through an IOProxy; the format from the path's
+/// extension), then writes the bytes as any output: atomically, every write and the close checked,
+/// so a full disk is an error and never a short image under the final name.
 void write_image(const std::string& path, int width, int height, int channels, oiio::TypeDesc type,
                  const void* data) {
-  const std::filesystem::path target(path);
-  const std::filesystem::path dir =
-      target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
-  create_output_directory(dir.string(), path);
+  // A device or pipe without an extension (-o /dev/null) gets PNG; a file needs .png or .exr.
+  std::string extension = std::filesystem::path(path).extension().string();
   std::error_code ec;
-  // The temporary name keeps the extension: OpenImageIO picks the format from it.
-  const std::string temp =
-      (dir / ("." + target.stem().string() + ".tmp" + core::unique_suffix() + target.extension().string()))
-          .string();
-  const LibpngQuiet quiet;
-  auto out = oiio::ImageOutput::create(temp);
-  if (!out) throw InputError(path + ": no image writer for " + target.extension().string());
-  oiio::ImageSpec spec(width, height, channels, type);
-  spec.attribute("DateTime", "");  // no wall-clock stamp: the same render gives the same bytes
-  bool ok = out->open(temp, spec) && out->write_image(type, data) && out->close();
-  if (!ok) {
-    const std::string message = out->geterror();
-    std::remove(temp.c_str());
-    throw InputError(path + ": cannot write the image: " + one_line(message));
+  const std::filesystem::file_status status = std::filesystem::status(path, ec);
+  if (extension.empty() && (std::filesystem::is_character_file(status) || std::filesystem::is_fifo(status)))
+    extension = ".png";
+  if (extension.empty()) throw InputError(path + ": give the image a name ending in .png or .exr");
+  std::vector<unsigned char> bytes;
+  {
+    const LibpngQuiet quiet;
+    OIIO::Filesystem::IOVecOutput memory(bytes);
+    const std::string name = "image" + extension;  // only its extension is read
+    auto out = oiio::ImageOutput::create(name, &memory);
+    if (!out || !out->supports("ioproxy")) throw InputError(path + ": no image writer for " + extension);
+    oiio::ImageSpec spec(width, height, channels, type);
+    spec.attribute("DateTime", "");  // no wall-clock stamp: the same render gives the same bytes
+    if (!(out->open(name, spec) && out->write_image(type, data) && out->close()))
+      throw InputError(path + ": cannot encode the image: " + one_line(out->geterror()));
   }
-  std::filesystem::rename(temp, target, ec);
-  if (ec) {
-    std::remove(temp.c_str());
-    throw InputError(path + ": cannot rename the finished image into place: " + ec.message());
-  }
+  write_file_atomically(path, std::string(bytes.begin(), bytes.end()));
 }
 
 }  // namespace
@@ -108,10 +107,16 @@ void write_exr(const std::string& path, int width, int height, const std::vector
 }
 
 GreyImage read_grey_image(const std::string& path, ColourInput colour) {
+  require_regular_file(path);
   const LibpngQuiet quiet;
   auto in = oiio::ImageInput::open(path);
   if (!in) throw InputError(path + ": cannot read the image: " + one_line(oiio::geterror()));
   const oiio::ImageSpec& spec = in->spec();
+  // The header's size is checked before any pixel is allocated: a small file may claim gigabytes.
+  if (static_cast<double>(spec.width) * spec.height * spec.nchannels > kMaxImageValues)
+    throw InputError(path + ": the image claims " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
+                     " px with " + std::to_string(spec.nchannels) + " channels, more than the " +
+                     std::to_string(kMaxImageValues >> 20) + " Mi values hmdsim reads");
   const int channels = spec.nchannels;
   if (channels != 1 && (colour == ColourInput::kRefuse || channels > 4))
     throw InputError(path + ": expected a grey image (one channel), found " + std::to_string(channels) +

@@ -1,6 +1,7 @@
 #include "hmd/core/output.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -29,14 +30,27 @@ void create_output_directory(const std::string& dir, const std::string& for_file
   if (ec) throw InputError(who + ": cannot create the directory " + dir + ": " + ec.message());
 }
 
-AtomicFile::AtomicFile(const std::string& path) : path_(path) {
-  const std::filesystem::path target(path);
+AtomicFile::AtomicFile(const std::string& path) : path_(path == "-" ? "/dev/stdout" : path) {
+  namespace fs = std::filesystem;
+  const fs::path target(path_);
   std::error_code ec;
-  if (std::filesystem::is_directory(target, ec)) throw InputError(path + ": is a directory, not a file");
-  const std::filesystem::path dir =
-      target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
+  const fs::file_status status = fs::status(target, ec);
+  if (fs::is_directory(status)) throw InputError(path + ": is a directory, not a file");
+  if (fs::exists(status) && !fs::is_regular_file(status)) {
+    // A device or a pipe (/dev/null, /dev/stdout, a FIFO) is written to as it is: renaming a
+    // temporary over it would replace the device with a file. Anything else is refused.
+    if (!fs::is_character_file(status) && !fs::is_fifo(status))
+      throw InputError(path + ": not a regular file, a character device or a pipe; give a file name");
+    out_.open(path_, std::ios::binary);
+    if (!out_) throw InputError(path + ": cannot open for writing");
+    return;
+  }
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   create_output_directory(dir.string(), path);
-  temp_ = (dir / ("." + target.filename().string() + ".tmp" + unique_suffix())).string();
+  // ".NAME.tmp-<16 hex>" stays within the 255 bytes a name may have: a long NAME is shortened.
+  const std::string suffix = ".tmp" + unique_suffix();
+  const std::string name = target.filename().string();
+  temp_ = (dir / ("." + name.substr(0, std::min(name.size(), 254 - suffix.size())) + suffix)).string();
   out_.open(temp_, std::ios::binary | std::ios::trunc);
   if (!out_) throw InputError(path + ": cannot create a file in " + dir.string());
 }
@@ -44,14 +58,21 @@ AtomicFile::AtomicFile(const std::string& path) : path_(path) {
 AtomicFile::~AtomicFile() {
   if (!committed_) {
     out_.close();
-    std::remove(temp_.c_str());
+    if (!temp_.empty()) std::remove(temp_.c_str());
   }
 }
 
 void AtomicFile::commit() {
   out_.flush();
+  const bool flushed = static_cast<bool>(out_);
+  const int error = errno;
   out_.close();
-  if (!out_) throw InputError(path_ + ": write failed (disk full?)");
+  if (!flushed || !out_)
+    throw InputError(path_ + ": write failed" + (error == ENOSPC ? std::string(": the disk is full") : std::string(" (disk full?)")));
+  if (temp_.empty()) {  // written in place (a device or a pipe)
+    committed_ = true;
+    return;
+  }
   std::error_code ec;
   std::filesystem::rename(temp_, path_, ec);
   if (ec) throw InputError(path_ + ": cannot rename the finished file into place: " + ec.message());
@@ -94,7 +115,18 @@ void record_paths_from_file(nlohmann::json& doc, const std::string& recording_fi
   }
 }
 
+void require_regular_file(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (!fs::exists(status)) return;  // the caller's own "cannot read" names what was wanted
+  if (fs::is_directory(status)) throw InputError(path + ": cannot read: a directory, not a file");
+  if (!fs::is_regular_file(status))
+    throw InputError(path + ": cannot read: not a regular file (a device, pipe or socket); hmdsim reads files only");
+}
+
 std::string read_file(const std::string& path) {
+  require_regular_file(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot read");
   std::ostringstream s;

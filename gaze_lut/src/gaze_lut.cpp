@@ -13,6 +13,7 @@
 
 #include "hmd/core/error.hpp"
 #include "hmd/core/hash.hpp"
+#include "hmd/core/output.hpp"
 
 namespace hmd::gaze_lut {
 namespace {
@@ -102,6 +103,7 @@ void check(const GazeLut& lut, const std::string& source) {
 }  // namespace
 
 std::uint64_t headset_file_hash(const std::string& path) {
+  core::require_regular_file(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot read the headset file");
   std::uint64_t h = core::kFnv1aOffset;
@@ -207,6 +209,7 @@ GazeLut decode_gaze_lut(const std::string& bytes, const std::string& source,
 }
 
 GazeLut read_gaze_lut(const std::string& path, std::optional<std::uint64_t> expected_headset_hash) {
+  core::require_regular_file(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open the gaze LUT file");
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

@@ -156,6 +156,7 @@ std::vector<Vec3> read_ply(const std::string& path, std::istream& in) {
 
 std::vector<Vec3> read_point_cloud(const std::string& path) {
   const std::string ext = extension_of(path);
+  core::require_regular_file(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open the point cloud");
   std::vector<Vec3> out;

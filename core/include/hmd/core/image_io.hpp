@@ -1,4 +1,5 @@
-// Images through OpenImageIO, written atomically (a temporary name beside the target, then renamed).
+// Images through OpenImageIO, encoded in memory and written atomically (a temporary name beside the
+// target, then renamed; core/output.hpp).
 #pragma once
 
 #include <cstdint>
@@ -23,11 +24,16 @@ struct GreyImage {
   std::vector<float> pixels;  ///< row-major
   double full_scale = 1.0;
 };
+/// The most values (width × height × channels) read_grey_image decodes: 64 Mi, an 8192 × 8192 frame
+/// or a 4096 × 4096 RGBA one, far above any eye camera's and 1 GiB of floats at most.
+inline constexpr long kMaxImageValues = 64L << 20;
+
 /// What read_grey_image does with a colour file: refuse it, or take its Rec. 601 luma (RGB or RGBA;
 /// grey + alpha keeps the grey).
 enum class ColourInput { kRefuse, kToLuma };
-/// Throws InputError naming the file when it cannot be read, is empty, or has more than one channel
-/// and `colour` refuses that (or more than four channels).
+/// Throws InputError naming the file when it cannot be read or is not a regular file, is empty,
+/// claims more than kMaxImageValues, or has more than one channel and `colour` refuses that (or more
+/// than four channels).
 GreyImage read_grey_image(const std::string& path, ColourInput colour = ColourInput::kRefuse);
 
 }  // namespace hmd::core

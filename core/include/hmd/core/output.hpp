@@ -14,11 +14,18 @@ namespace hmd::core {
 /// `for_file` (or `dir`) when it exists as something else or cannot be made.
 void create_output_directory(const std::string& dir, const std::string& for_file = {});
 
+/// Throws InputError naming `path` when it exists and is not a regular file (a folder, a device, a
+/// pipe or a socket: reading a FIFO would wait for ever). A missing path is the caller's to report.
+void require_regular_file(const std::string& path);
+
 /// Writes `content` to `path` atomically (its directory created); throws hmd::InputError naming the path when it cannot.
 void write_file_atomically(const std::string& path, const std::string& content);
 
 /// A file written piece by piece, then put in place by commit(); without commit() (an error, an
-/// exception) the temporary is removed and `path` is untouched. Throws InputError naming the path.
+/// exception) the temporary is removed and `path` is untouched. Throws InputError naming the path;
+/// commit() checks every write and the close (a full disk is an error, not a short file). A path
+/// that is a character device or a pipe (/dev/null, a FIFO; "-" is stdout) is written directly;
+/// any other non-regular file is refused.
 class AtomicFile {
  public:
   explicit AtomicFile(const std::string& path);
