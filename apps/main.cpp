@@ -1,5 +1,6 @@
 // hmdsim: the command-line front end. Subcommands are thin wrappers over the libraries.
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -135,10 +136,19 @@ std::string parse_error_line(CLI::App& top, const std::vector<std::string>& args
   return (what.rfind("-", 0) == 0 ? "" : in) + what + help;
 }
 
-/// Every number flag of `app` and its subcommands refuses what no double holds (1e400, inf, nan)
-/// before any work, as out of range.
-void refuse_non_finite(CLI::App* app) {
-  for (CLI::Option* o : app->get_options({}))
+/// Every number flag of `app` and its subcommands refuses, before any work, what no double holds
+/// (1e400, inf, nan) as out of range, and a negative count (which would wrap to 2^64 − 1).
+void check_number_flags(CLI::App* app) {
+  for (CLI::Option* o : app->get_options({})) {
+    if (o->get_type_name() == "UINT")
+      o->check(CLI::Validator(
+          [](std::string& value) -> std::string {
+            if (value.find('-') != std::string::npos) return value + " is out of range: it must be 0 or more";
+            errno = 0;
+            std::strtoull(value.c_str(), nullptr, 0);
+            return errno == ERANGE ? value + " is out of range (more than 2^64 - 1)" : std::string();
+          },
+          "", "non-negative"));
     if (o->get_type_name() == "FLOAT")
       o->check(CLI::Validator(
           [](std::string& value) -> std::string {
@@ -148,7 +158,8 @@ void refuse_non_finite(CLI::App* app) {
             return {};
           },
           "", "finite"));
-  for (CLI::App* sub : app->get_subcommands({})) refuse_non_finite(sub);
+  }
+  for (CLI::App* sub : app->get_subcommands({})) check_number_flags(sub);
 }
 
 }  // namespace
@@ -166,7 +177,7 @@ int main(int argc, char** argv) {
   hmd::app::add_calibrate_commands(app);
   hmd::app::add_pipeline_commands(app);
   hmd::app::add_dataset_commands(app);
-  refuse_non_finite(&app);
+  check_number_flags(&app);
   std::vector<std::string> args(argv + 1, argv + argc);
   // `hmdsim help [SUBCOMMAND…]` is `hmdsim [SUBCOMMAND…] --help` (a word that is no subcommand is
   // reported as such instead).

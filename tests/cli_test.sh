@@ -102,6 +102,8 @@ expect_error dataset_typo 2 '^hmdsim: error: dataset: mrege is neither a SPEC fi
 expect_error unknown_flag 2 '^hmdsim: error: render: unknown flag --spo \(did you mean --spp\?\); see hmdsim render --help$' render "$scene" --spo 4
 expect_error not_an_integer 2 '^hmdsim: error: --spp: expected an integer, got abc; see hmdsim render --help$' render "$scene" --spp abc
 expect_error integer_out_of_range 2 '^hmdsim: error: --spp: 99999999999 is out of range for an integer' render "$scene" --spp 99999999999
+expect_error negative_count 2 '^hmdsim: error: --seed: -1 is out of range: it must be 0 or more; see hmdsim render --help$' render "$scene" --seed -1
+expect_error count_out_of_range 2 '^hmdsim: error: --seed: 18446744073709551616 is out of range \(more than 2\^64 - 1\)' render "$scene" --seed 18446744073709551616
 expect_error number_out_of_range 2 '^hmdsim: error: --wavelength-nm: 1e999 is out of range \(too large for a double\); see hmdsim optics ior --help$' optics ior pmma --wavelength-nm 1e999
 expect_error set_out_of_range 2 '^hmdsim: error: --set eye.yaw_deg=1e400: /eye/yaw_deg: number 1e400 is out of range' labels "$scene" --set eye.yaw_deg=1e400
 "$hmdsim" help render >"$tmp/out" 2>&1; check help_subcommand $? "hmdsim help render failed"
@@ -126,6 +128,9 @@ fi
 long=$(printf 'a%.0s' $(seq 1 245)).json
 "$hmdsim" labels "$scene" -o "$tmp/$long" >/dev/null 2>"$tmp/err" && test -s "$tmp/$long"; check long_output_name $? "a 250-character name: $(cat "$tmp/err")"
 expect_error image_without_extension 2 'noext: give the image a name ending in .png or .exr' lens-mask "$scene" -o "$tmp/noext"
+# Clean text: a file's string that would steer the terminal is refused by its field, escaped.
+expect_error control_characters 2 '/name: contains a control character \("\\u001b\[31mred"\)' labels "$scene" --set 'name="\u001b[31mred"'
+grep -q "$(printf '\033')" "$tmp/err"; check control_characters_escaped $(( $? == 0 )) "the message carries the raw escape"
 mkfifo "$tmp/in.fifo"
 expect_error input_pipe_refused 2 'in.fifo: cannot read: not a regular file' track "$tmp/in.fifo"
 expect_error input_directory_refused 2 'cannot read: a directory, not a file' lut query "$tmp" --pupil-px 1,2

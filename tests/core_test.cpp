@@ -95,6 +95,20 @@ TEST(Text, TyposFindTheirNameAndOtherWordsNone) {
   EXPECT_EQ(nearest_name("x", {}), "");
 }
 
+TEST(Text, PrintableTextIsValidUtf8WithoutControls) {
+  EXPECT_TRUE(is_printable_text("pupil 4.00 mm, ε_Pos 0.8 px, 12 µm, 😀"));
+  EXPECT_TRUE(is_printable_text(""));
+  EXPECT_FALSE(is_printable_text("\x1b[31mred"));       // ANSI colour
+  EXPECT_FALSE(is_printable_text("\x1b]0;title\x07"));  // OSC window title
+  EXPECT_FALSE(is_printable_text("two\nlines"));
+  EXPECT_FALSE(is_printable_text("del\x7f"));
+  EXPECT_FALSE(is_printable_text("\xc2\x9b"));          // U+009B, the C1 control sequence introducer
+  EXPECT_FALSE(is_printable_text("\xff"));              // not UTF-8
+  EXPECT_FALSE(is_printable_text("\xc0\xaf"));          // an overlong "/"
+  EXPECT_FALSE(is_printable_text("\xed\xa0\x80"));      // a UTF-16 surrogate
+  EXPECT_FALSE(is_printable_text("\xe2\x82"));          // cut short
+}
+
 TEST(Text, MessagesBecomeOneLine) {
   EXPECT_EQ(one_line("libpng error: IHDR: CRC error\n  cannot read\r\n\n"), "libpng error: IHDR: CRC error; cannot read");
   EXPECT_EQ(one_line("one line"), "one line");

@@ -221,6 +221,20 @@ TEST(GazeLut, EachKindOfDamageHasItsOwnMessage) {
   flat.triangles[0] = {0, 1, 2};  // three samples on the first row
   EXPECT_NE(error_of([&] { encode_gaze_lut(flat); }).find("triangle 0 has no area"), std::string::npos);
   EXPECT_NE(error_of([] { read_gaze_lut("/nonexistent/gaze.lut"); }).find("cannot open"), std::string::npos);
+  // Text that would steer a terminal (an OSC title, a colour, a newline) or is not UTF-8: refused
+  // when writing and, with a valid checksum, when reading.
+  for (const std::string& text : {std::string("\x1b]0;owned\x07"), std::string("red \x1b[31m"), std::string("a\nb"),
+                                 std::string("\xff\xfe")}) {
+    GazeLut hostile = lut;
+    hostile.sampling = text;
+    EXPECT_NE(error_of([&] { encode_gaze_lut(hostile); }).find("is not printable"), std::string::npos);
+    hostile.sampling = std::string(text.size(), 'x');
+    std::string bytes = encode_gaze_lut(hostile);
+    bytes.replace(bytes.find(hostile.sampling), text.size(), text);
+    const std::string m = message(with_crc(bytes));
+    EXPECT_TRUE(has(m, "is not printable")) << m;
+    EXPECT_EQ(m.find('\x1b'), std::string::npos) << "the message itself carries the escape";
+  }
 }
 
 }  // namespace

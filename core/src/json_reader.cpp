@@ -9,6 +9,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "hmd/core/text.hpp"
+
 namespace hmd::core {
 namespace {
 
@@ -458,6 +460,8 @@ int ObjectReader::integer_or(const std::string& key, int fallback) {
 std::string ObjectReader::string(const std::string& key) {
   const nlohmann::json& v = required(key);
   if (!v.is_string()) fail(key, "expected a string, found " + describe_type(v));
+  if (!is_printable_text(v.get<std::string>()))
+    fail(key, "contains a control character (" + quoted(v.get<std::string>()) + "); hmdsim's strings are printable text");
   return v.get<std::string>();
 }
 

@@ -1,6 +1,7 @@
 #include "hmd/core/text.hpp"
 
 #include <algorithm>
+#include <cstdint>
 #include <numeric>
 
 namespace hmd {
@@ -46,6 +47,26 @@ std::string one_line(const std::string& text) {
     start = end + 1;
   }
   return out;
+}
+
+bool is_printable_text(const std::string& text) {
+  for (size_t i = 0; i < text.size();) {
+    const auto byte = static_cast<unsigned char>(text[i]);
+    // The sequence's length and its smallest code point (overlong encodings are invalid).
+    const int length = byte < 0x80 ? 1 : (byte >> 5) == 0x6 ? 2 : (byte >> 4) == 0xE ? 3 : (byte >> 3) == 0x1E ? 4 : 0;
+    if (length == 0 || i + static_cast<size_t>(length) > text.size()) return false;
+    std::uint32_t code = length == 1 ? byte : byte & (0x7Fu >> length);
+    for (int k = 1; k < length; ++k) {
+      const auto next = static_cast<unsigned char>(text[i + static_cast<size_t>(k)]);
+      if ((next & 0xC0) != 0x80) return false;
+      code = (code << 6) | (next & 0x3Fu);
+    }
+    static constexpr std::uint32_t kSmallest[] = {0, 0, 0x80, 0x800, 0x10000};
+    if (code < kSmallest[length] || code > 0x10FFFF || (code >= 0xD800 && code <= 0xDFFF)) return false;
+    if (code < 0x20 || (code >= 0x7F && code <= 0x9F)) return false;
+    i += static_cast<size_t>(length);
+  }
+  return true;
 }
 
 }  // namespace hmd

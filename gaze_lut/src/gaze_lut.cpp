@@ -13,6 +13,8 @@
 
 #include "hmd/core/error.hpp"
 #include "hmd/core/hash.hpp"
+#include "hmd/core/json_reader.hpp"
+#include "hmd/core/text.hpp"
 #include "hmd/core/output.hpp"
 
 namespace hmd::gaze_lut {
@@ -77,6 +79,9 @@ void check(const GazeLut& lut, const std::string& source) {
     fail("wavelength_nm must be a positive number");
   if (lut.camera_px[0] == 0 || lut.camera_px[1] == 0 || lut.screen_px[0] == 0 || lut.screen_px[1] == 0)
     fail("camera and screen sizes must be positive");
+  // Printed by `lut inspect` and kept in JSON: no terminal escapes, valid UTF-8.
+  if (!is_printable_text(lut.sampling))
+    fail("the sampling text " + core::quoted(lut.sampling) + " is not printable (a control character or invalid UTF-8)");
   if (lut.samples.size() < 3)
     fail("a table needs at least 3 samples, it has " + std::to_string(lut.samples.size()));
   if (lut.triangles.empty()) fail("a table needs at least 1 triangle");
@@ -179,7 +184,7 @@ GazeLut decode_gaze_lut(const std::string& bytes, const std::string& source,
   lut.screen_px = {get<std::uint32_t>(bytes, 48), get<std::uint32_t>(bytes, 52)};
   std::size_t at = kHeaderBytes;
   if (const std::string u = bytes.substr(at, units); u != kUnits)
-    fail("its units are \"" + u + "\"; version " + std::to_string(kVersion) + " means \"" +
+    fail("its units are " + core::quoted(u) + "; version " + std::to_string(kVersion) + " means \"" +
          std::string(kUnits) + "\"");
   at += units;
   lut.sampling = bytes.substr(at, text);
