@@ -7,7 +7,7 @@ src=$2
 failures=0
 passes=0
 tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
+trap 'umount "$tmp/small" 2>/dev/null; rm -rf "$tmp"' EXIT
 
 check() {  # check NAME CONDITION-EXIT-STATUS MESSAGE
   if [ "$2" -eq 0 ]; then passes=$((passes + 1)); else failures=$((failures + 1)); echo "FAIL: $1: $3"; fi
@@ -122,6 +122,18 @@ if [ -c /dev/full ]; then
   expect_error output_disk_full 2 '^hmdsim: error: /dev/full: write failed: the disk is full$' labels "$scene" -o /dev/full
   expect_error image_disk_full 2 '^hmdsim: error: /dev/full: write failed: the disk is full$' lens-mask "$scene" -o /dev/full
   test -c /dev/full; check device_stays_a_device $? "/dev/full is no longer a character device"
+fi
+# A file system that fills up during a render (a 64 KiB tmpfs, where this machine lets root mount
+# one): an error naming the file, and no short file or temporary under any name.
+mkdir -p "$tmp/small"
+if mount -t tmpfs -o size=64k tmpfs "$tmp/small" 2>/dev/null; then
+  expect_error render_disk_full 2 'radiance.exr: write failed: the disk is full' render "$scene" -o "$tmp/small/frame" --spp 1 -q
+  check disk_full_leaves_no_short_file $(( $(ls -A "$tmp/small/frame" | grep -cv '^image.png$') != 0 )) "left behind: $(ls -A "$tmp/small/frame")"
+  /usr/bin/python3 -c 'import sys; d=open(sys.argv[1],"rb").read(); assert d.endswith(b"IEND\xaeB`\x82")' "$tmp/small/frame/image.png"
+  check disk_full_image_complete $? "image.png is cut short"
+  umount "$tmp/small"
+else
+  echo "note: no tmpfs mount here; the full-disk case ran on /dev/full only"
 fi
 "$hmdsim" labels "$scene" -o - >"$tmp/out" 2>"$tmp/err"
 /usr/bin/python3 -c 'import json,sys; json.load(open(sys.argv[1]))' "$tmp/out"; check output_dash_is_stdout $? "-o - did not print just the document"
