@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # hmdsim dataset end to end (docs/dataset.md): an unsharded run; three shards as separate processes
 # into their own folders, merged; two shards sharing one folder, merged in place; a run killed with
-# SIGKILL and resumed. Each must equal the unsharded run file for file. Then the refusals: gaps,
+# SIGKILL and resumed; a second process on a running shard refused. Each must equal the unsharded
+# run file for file. Then the refusals: gaps,
 # overlaps, another SPEC in the folder, finished samples without --resume, bad SPECs and flags.
 # Usage: dataset_test.sh HMDSIM SOURCE_DIR
 set -u
@@ -77,6 +78,16 @@ expect_error needs_resume 'samples of this shard exist already; give --resume' d
 grep -q "\"kept\": $done_before" "$tmp/k.json"; check resume_kept $? "$(cat "$tmp/k.json")"
 check no_partial_left $(( $(ls -a "$tmp/K/samples/0000" | grep -c partial) != 0 )) "a partial folder is left"
 same resumed_equals_unsharded "$tmp/A" "$tmp/K"
+
+# Two processes on one shard of one folder: the second is refused while the first runs; once it is
+# killed, the kernel has released its lock and --resume takes the shard over.
+"$hmdsim" dataset "$spec" -o "$tmp/L" --threads 1 -q >/dev/null 2>&1 &
+pid=$!
+for _ in $(seq 1 600); do [ -d "$tmp/L/samples/0000/0000001" ] && break; sleep 0.05; done
+expect_error shard_locked 'L: another process is rendering shard 0/1 into this folder' dataset "$spec" -o "$tmp/L" --resume
+kill -9 "$pid" 2>/dev/null; wait "$pid" 2>/dev/null
+"$hmdsim" dataset "$spec" -o "$tmp/L" --resume -q >/dev/null 2>"$tmp/err"; check lock_released_by_a_kill $? "$(cat "$tmp/err")"
+same locked_run_equals_unsharded "$tmp/A" "$tmp/L"
 
 # A combination of drawn values the scene refuses fails that sample alone, with its reason.
 cat >"$tmp/fail.json" <<EOF

@@ -1,6 +1,12 @@
 #include "hmd/sim/dataset.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -215,6 +221,34 @@ void name_files_from(Scene& scene, const fs::path& folder) {
   for (ExtraMesh& m : scene.meshes) relative(m.file);
 }
 
+/// One process a shard and folder: an exclusive advisory lock (flock) on DIR/.shard-I-of-N.lock,
+/// held while the shard renders and released by the kernel when the process ends, however it ends.
+/// The file is removed when the run finishes (a killed run leaves it; the next run takes it over).
+class ShardLock {
+ public:
+  ShardLock(const fs::path& dir, const Shard& shard)
+      : path_((dir / (".shard-" + std::to_string(shard.index) + "-of-" + std::to_string(shard.count) + ".lock")).string()) {
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw InputError(path_ + ": cannot create the shard's lock file: " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw InputError(dir.string() + ": another process is rendering shard " + std::to_string(shard.index) + "/" +
+                       std::to_string(shard.count) + " into this folder (it holds " + path_ +
+                       "); wait for it, or give another shard or folder");
+    }
+  }
+  ~ShardLock() {
+    ::unlink(path_.c_str());  // while still held: a process waiting for it then takes a fresh file
+    ::close(fd_);
+  }
+  ShardLock(const ShardLock&) = delete;
+  ShardLock& operator=(const ShardLock&) = delete;
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
 }  // namespace
 
 double Distribution::lowest() const {
@@ -386,6 +420,8 @@ DatasetSummary generate_dataset(const DatasetSpec& spec, const std::string& dir_
   };
   // The folder: new, or this dataset's (the same SPEC and headset files); finished samples only
   // with --resume. dataset.json is written once: shards sharing the folder then only read it.
+  core::create_output_directory(dir_name);
+  const ShardLock lock(dir, o.shard);
   const std::string info = info_text(spec);
   if (fs::exists(dir / "dataset.json") && core::read_file((dir / "dataset.json").string()) != info)
     throw InputError(
