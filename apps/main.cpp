@@ -13,6 +13,7 @@
 #include "capture_commands.hpp"
 #include "dataset_commands.hpp"
 #include "hmd/core/error.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/core/text.hpp"
 #include "lut_commands.hpp"
 #include "optics_commands.hpp"
@@ -168,6 +169,9 @@ int main(int argc, char** argv) {
   CLI::App app{"hmdsim: physically based simulation and calibration of eye-tracking VR headset optics", "hmdsim"};
   app.set_version_flag("--version", "hmdsim " HMDSIM_VERSION);
   app.require_subcommand(1);
+  app.add_flag_callback(
+      "--allow-outside-refs", [] { hmd::core::allow_outside_references(true); },
+      "Let glTF files and capture sets name files outside their own folder (anywhere on the line)");
   hmd::app::add_optics_commands(app);
   hmd::app::add_scene_commands(app);
   hmd::app::add_render_commands(app);
@@ -179,6 +183,11 @@ int main(int argc, char** argv) {
   hmd::app::add_dataset_commands(app);
   check_number_flags(&app);
   std::vector<std::string> args(argv + 1, argv + argc);
+  // The one global flag may stand anywhere on the line, also after the subcommand.
+  if (const auto global = std::find(args.begin(), args.end(), "--allow-outside-refs"); global != args.end()) {
+    args.erase(global);
+    args.insert(args.begin(), "--allow-outside-refs");
+  }
   // `hmdsim help [SUBCOMMAND…]` is `hmdsim [SUBCOMMAND…] --help` (a word that is no subcommand is
   // reported as such instead).
   if (!args.empty() && args[0] == "help") {

@@ -81,7 +81,8 @@ void add_optics_commands(CLI::App& app) {
   solve->add_option("--reflect-at", flags->reflect_at,
                     "Reflect at this surface index and come back out (0: corneal glint, Purkinje I)");
   solve->add_option("--surfaces", flags->surface_count,
-                    "Refract through this many leading surfaces (default: those before the target's z)");
+                    "Refract through this many leading surfaces (default: those before the target's z)")
+      ->check(CLI::NonNegativeNumber);
   solve->add_option("--guess-dir", flags->guess,
                     "Initial launch direction x,y,z (default: a geometric guess)");
   solve->add_option("--wavelength-nm", flags->wavelength_nm,

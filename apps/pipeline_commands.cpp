@@ -45,6 +45,8 @@ void add_pipeline_commands(CLI::App& app) {
                 "Tolerance file (hmdsim.tolerances/1, docs/pipeline.md); default: the documented defaults");
   p->add_option("--targets", flags->targets, "Display targets of eval gaze")->capture_default_str();
   p->add_flag("-q,--quiet", flags->quiet, "No progress lines on stderr (the stages still print)");
+  p->add_flag("--resume", flags->resume,
+              "Continue an interrupted run in --output from the first stage it did not finish (same inputs)");
   add_json_flag(p, w->json, "pipeline.json (the stages' lines go to stderr)");
   p->callback([w] {
     workflow::PipelineOptions o = w->job;

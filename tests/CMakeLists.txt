@@ -52,6 +52,9 @@ add_test(NAME documented_commands
 
 # Datasets end to end: shards as processes, merge, kill -9 and --resume (docs/dataset.md).
 add_test(NAME dataset COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/dataset_test.sh $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})
+# docs/cluster/dataset-slurm.sh on a real one-node Slurm (about 30 s; root and slurm-wlm + munge, else skipped).
+add_test(NAME slurm COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})
+set_tests_properties(slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900)
 
 # The Python module: its renders, tracks, LUT queries and datasets against the CLI's (docs/python.md).
 if(HMDSIM_BUILD_PYTHON)

@@ -360,7 +360,38 @@ TEST(PointCloud, PlyAndXyzRoundTripAndBadFilesAreNamed) {
                                   "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty "
                                   "double y\nproperty double z\nend_header\n1 2 3\n"));
                             }),
-                            {"short.ply", "truncated: 1 of 3 vertices"});
+                            {"short.ply", "truncated: the header declares 3 vertices", "6 bytes"});
+  // Counts are checked against the file's size before anything is allocated (issue 20): a 10^12-vertex
+  // header over a few bytes, and a body with lines or bytes beyond the declared count.
+  const std::string ascii_header =
+      "ply\nformat ascii 1.0\nelement vertex 1\nproperty double x\nproperty double y\nproperty double z\n"
+      "end_header\n";
+  const std::string huge = "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000000\nproperty float x\n"
+                           "property float y\nproperty float z\nend_header\n0123456789ab";
+  test::expect_contains_all(test::error_of([&] { sim::read_point_cloud(test::write_temp("huge.ply", huge)); }),
+                            {"huge.ply", "1000000000000 vertices", "more than the 12 bytes"});
+  test::expect_contains_all(
+      test::error_of([&] { sim::read_point_cloud(test::write_temp("extra.ply", ascii_header + "1 2 3\n4 5 6\n")); }),
+      {"extra.ply", "more vertex lines than the header's 1"});
+  test::expect_contains_all(
+      test::error_of([&] { sim::read_point_cloud(test::write_temp("wide.ply", ascii_header + "1 2 3 4\n")); }),
+      {"wide.ply", "vertex 0: more values than the header's 3 properties"});
+  std::string binary_over_text = ascii_header + "0.5 0.25 1.0\n";
+  binary_over_text.replace(binary_over_text.find("ascii"), 5, "binary_little_endian");
+  binary_over_text.replace(binary_over_text.find("double x"), 8, "float x");
+  binary_over_text.replace(binary_over_text.find("double y"), 8, "float y");
+  binary_over_text.replace(binary_over_text.find("double z"), 8, "float z");
+  test::expect_contains_all(
+      test::error_of([&] { sim::read_point_cloud(test::write_temp("text.ply", binary_over_text)); }),
+      {"text.ply", "binary_little_endian but the body is text"});
+  test::expect_contains_all(test::error_of([&] { sim::read_point_cloud(test::write_temp("long.ply", binary + "xy")); }),
+                            {"long.ply", "of 13 bytes, but 15 bytes follow the header"});
+  // Faces after the vertices are allowed (and skipped).
+  EXPECT_EQ(sim::read_point_cloud(test::write_temp("faces.ply", ascii_header.substr(0, ascii_header.size() - 11) +
+                                                                    "element face 1\nproperty list uchar int vertex_indices\n"
+                                                                    "end_header\n1 2 3\n3 0 0 0\n"))
+                .size(),
+            1u);
   test::expect_contains_all(
       test::error_of([] {
         sim::read_point_cloud(test::write_temp("noz.ply",

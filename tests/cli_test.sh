@@ -53,6 +53,7 @@ expect_ok solve_pupil '"converged": true' optics solve "$gle" --from-mm 8,-6,-30
 expect_ok solve_glint '"interaction": "reflect"' optics solve "$gle" --from-mm 0,-5,-40 --to-mm 15,0,-20 --reflect-at 0 --json
 expect_ok solve_unreachable '"converged": false' optics solve "$gle" --from-mm 0,0,-30 --to-mm 9,0,3.6 --json
 expect_error solve_bad_surface 2 '--reflect-at: surface 9 does not exist' optics solve "$gle" --from-mm 0,0,-30 --to-mm 0,0,-5 --reflect-at 9
+expect_error solve_negative_surfaces 2 '--surfaces' optics solve "$gle" --from-mm 0,0,-30 --to-mm 0,0,-5 --surfaces -1
 
 scene=$src/scenes/stengel2015.json
 expect_ok labels_json '"format": "hmdsim.labels/1"' labels "$scene" --json
@@ -153,6 +154,21 @@ open(sys.argv[1], "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(
                               chunk(b"IDAT", zlib.compress(b"")) + chunk(b"IEND", b""))
 EOF2
 expect_error image_header_too_large 2 'bomb.png: the image claims 20000x20000 px with 1 channels, more than the 64 Mi values' track "$tmp/bomb.png"
+# OpenEXR allocates what its header declares: an attribute of 1 GiB and a data window of 10^10 px in
+# files of a few hundred bytes are refused before it sees them (issue 20).
+/usr/bin/python3 - "$src/fuzz/corpus/image/grey.exr" "$tmp" <<'EOF2'
+import struct, sys
+exr = open(sys.argv[1], "rb").read()
+at = exr.index(b"pixelAspectRatio\0float\0") + len(b"pixelAspectRatio\0float\0")
+open(sys.argv[2] + "/attribute.exr", "wb").write(exr[:at] + struct.pack("<i", 1 << 30) + exr[at + 4:])
+at = exr.index(b"dataWindow\0box2i\0") + len(b"dataWindow\0box2i\0") + 4
+open(sys.argv[2] + "/window.exr", "wb").write(exr[:at] + struct.pack("<iiii", 0, 0, 99999, 99999) + exr[at + 16:])
+EOF2
+expect_error exr_attribute_too_large 2 'attribute.exr: a damaged OpenEXR header: attribute "pixelAspectRatio" claims 1073741824 bytes' track "$tmp/attribute.exr"
+expect_error exr_window_too_large 2 'window.exr: a damaged OpenEXR header: the data window claims 100000x100000 px' track "$tmp/window.exr"
+printf '\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x10\0\0\0\x0c\x08\0\0\0\0\x4e\x8c\x62\x5d\x70\x61\x74\x74tEXtExif' >"$tmp/chunk.png"
+expect_error png_chunk_too_large 2 'chunk.png: a damaged PNG: chunk "tEXt" claims 1885434996 bytes' track "$tmp/chunk.png"
+expect_ok exr_frame_reads '"state": "no_pupil"' track "$src/fuzz/corpus/image/grey.exr" --json
 printf '\x89PNG\r\n\x1a\n\0\0\0\rIHDRbroken' >"$tmp/broken.png"
 expect_error broken_png_one_line 2 'broken.png' track "$tmp/broken.png"
 test -z "$(ls -A "$tmp/frame" | grep tmp)"; check render_no_temp_files $? "temporary files left behind"
@@ -315,7 +331,8 @@ expect_ok lut_inspect '"median_deg"' lut inspect "$tmp/gaze.lut" -o "$tmp/lut.pn
 check lut_png $(( $(head -c 4 "$tmp/lut.png" | od -An -c | tr -d ' ' | grep -c PNG) != 1 )) "no PNG written"
 expect_ok lut_build_left '"eye": "left"' lut build "$src/scenes/stengel2015-left.json" --eye left -o "$tmp/left.lut" --samples 100 --json
 expect_error lut_wrong_eye 2 'models the right eye, not the left' lut build "$headset" -o "$tmp/x.lut" --eye left
-expect_error lut_few_samples 2 'samples must be at least 3' lut build "$headset" -o "$tmp/x.lut" --samples 2
+expect_error lut_few_samples 2 'samples must lie within 3 … 100000' lut build "$headset" -o "$tmp/x.lut" --samples 2
+expect_error lut_many_samples 2 'samples must lie within 3 … 100000' lut build "$headset" -o "$tmp/x.lut" --samples 100000000
 check lut_no_output $(( $(ls "$tmp"/x.lut* 2>/dev/null | wc -l) != 0 )) "a failed build left a file"
 expect_error lut_bad_pupil 2 '--pupil-px: expected x,y' lut query "$tmp/gaze.lut" --pupil-px 3
 expect_error lut_wrong_headset 2 'gaze.lut: built for headset .*not for this headset' lut query "$tmp/gaze.lut" --pupil-px 1,1 --headset "$gle"
@@ -410,6 +427,16 @@ check calibrate_eye_overlay $(( $(ls "$tmp"/eye_overlay/*.png 2>/dev/null | wc -
 mkdir -p "$tmp/real_eye_set" && cp "$(ls "$tmp"/eye_set/step_*.png | tail -1)" "$tmp/real_eye_set/registered.png"
 printf '{"format": "hmdsim.capture/1", "step": "eye", "images": ["registered.png"]}\n' >"$tmp/real_eye_set/capture.json"
 expect_ok calibrate_eye_real_set '"registration_steps": 1' calibrate eye "$tmp/real_eye_set" --headset "$headset" --glint-lut "$tmp/glint.json" --json
+# Confined inputs (issue 20): a capture set names images inside its folder; ../ or an absolute path is
+# refused by entry unless --allow-outside-refs (before the subcommand) allows it.
+mkdir -p "$tmp/outside_eye_set"
+printf '{"format": "hmdsim.capture/1", "step": "eye", "images": ["../real_eye_set/registered.png"]}\n' >"$tmp/outside_eye_set/capture.json"
+expect_error capture_image_outside 2 'outside_eye_set/capture.json:1:[0-9]+: /images: entry 0: ".*real_eye_set/registered.png" lies outside' calibrate eye "$tmp/outside_eye_set" --headset "$headset" --glint-lut "$tmp/glint.json"
+printf '{"format": "hmdsim.capture/1", "step": "eye", "images": ["/etc/passwd"]}\n' >"$tmp/outside_eye_set/capture.json"
+expect_error capture_image_absolute 2 '/images: entry 0: "/etc/passwd" lies outside' calibrate eye "$tmp/outside_eye_set" --headset "$headset" --glint-lut "$tmp/glint.json"
+printf '{"format": "hmdsim.capture/1", "step": "eye", "images": ["../real_eye_set/registered.png"]}\n' >"$tmp/outside_eye_set/capture.json"
+expect_ok capture_image_outside_allowed '"registration_steps": 1' --allow-outside-refs calibrate eye "$tmp/outside_eye_set" --headset "$headset" --glint-lut "$tmp/glint.json" --json
+expect_ok capture_image_outside_allowed_after '"registration_steps": 1' calibrate eye "$tmp/outside_eye_set" --headset "$headset" --glint-lut "$tmp/glint.json" --json --allow-outside-refs
 expect_error calibrate_eye_wrong_set 2 'a camera-pose set, not an eye set' calibrate eye "$tmp/pose_set" --headset "$headset" --glint-lut "$tmp/glint.json" -o "$tmp/none_eye.json"
 expect_error calibrate_eye_other_headset 2 'glint.json:.*/headset_hash: built for headset .*, not for this headset' calibrate eye "$tmp/eye_set" --headset "$src/scenes/stengel2015-left.json" --glint-lut "$tmp/glint.json" -o "$tmp/none_eye.json"
 mkdir -p "$tmp/black_eye_set" && cp "$tmp/eye_set/capture.json" "$tmp/black_eye_set/"

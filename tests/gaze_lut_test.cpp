@@ -237,5 +237,28 @@ TEST(GazeLut, EachKindOfDamageHasItsOwnMessage) {
   }
 }
 
+// Memory bounded before allocation (issue 20): 20000 copies of one triangle (a 240 KB file with a valid
+// CRC) made the cell index grow as triangles × cells (2.4 GB); slivers that each cross the table pass
+// the overlap check but are refused by the bound on the index's size.
+TEST(GazeLut, OverlappingTrianglesAndIndexFloodsAreRefused) {
+  GazeLut copies = grid_lut(5);
+  copies.triangles.assign(20000, {0, 4, 24});  // the table's corners: each copy covers half of it
+  EXPECT_NE(error_of([&] { encode_gaze_lut(copies); }).find("the triangles overlap: their areas sum to"),
+            std::string::npos);
+  // Slivers: a column of samples along the left edge, each joined to the far right corner.
+  GazeLut slivers = grid_lut(2);
+  slivers.samples.resize(2);  // (200, 120) and (440, 120)
+  slivers.triangles.clear();
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector2d p(200.0, 120.0 + 0.08 * (i + 1));
+    slivers.samples.push_back({p, screen_of(p), view_of(p)});
+  }
+  for (std::uint32_t i = 2; i + 1 < slivers.samples.size(); ++i) slivers.triangles.push_back({i, i + 1, 1});
+  // A fan without overlap, refused by the same check() that reading a file runs.
+  EXPECT_NE(error_of([&] { encode_gaze_lut(slivers); }).find("index cells in total"), std::string::npos);
+  // The committed-size grid is indexed as before.
+  EXPECT_NO_THROW(GazeLutIndex(grid_lut(9)));
+}
+
 }  // namespace
 }  // namespace hmd::gaze_lut

@@ -2,11 +2,15 @@
 // makes, the lids close and follow gaze, and a closed eye hides pupil and glints in labels and pixels.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
+
+#include <sys/stat.h>
 
 #include <nlohmann/json.hpp>
 
 #include "hmd/core/error.hpp"
+#include "hmd/core/output.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/mesh.hpp"
 #include "hmd/sim/render_geometry.hpp"
@@ -285,6 +289,40 @@ TEST(Mesh, BadGltfFilesAreErrorsNamingTheFile) {
   } catch (const InputError& e) {
     test::expect_contains_all(e.what(), {"/eye/eyelids", "missing.gltf", "does not exist"});
   }
+}
+
+// Confined inputs (issue 20): the files a glTF names lie in its folder and are regular files; its
+// images are never decoded (hmdsim renders no textures).
+TEST(Mesh, GltfReferencesStayInTheFolderAndImagesAreNotDecoded) {
+  const std::string dir = test::private_temp_dir() + "confined/";
+  std::filesystem::create_directories(dir + "sub");
+  const float xyz[9] = {0, 0, 0, 0.01f, 0, 0, 0, 0.01f, 0};
+  const std::string buffer(reinterpret_cast<const char*>(xyz), sizeof xyz);
+  test::write_temp("confined/sub/tri.bin", buffer);
+  test::write_temp("confined/outside.bin", buffer);
+  // A PNG signature and header that claim 20000 × 20000 px: decoding it would allocate 1.6 GB.
+  std::string png("\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0N \0\0N \x08\x02\0\0\0", 29);
+  test::write_temp("confined/sub/huge.png", png + std::string(4, '\0'));
+  const auto gltf = [&](const std::string& uri) {
+    return test::write_temp(
+        "confined/sub/mesh.gltf",
+        R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],)"
+        R"("meshes": [{"name": "tri", "primitives": [{"attributes": {"POSITION": 0}}]}],)"
+        R"("accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}],)"
+        R"("bufferViews": [{"buffer": 0, "byteLength": 36}], "images": [{"uri": "huge.png"}],)"
+        R"("buffers": [{"uri": ")" + uri + R"(", "byteLength": 36}]})");
+  };
+  const auto error = [](const std::string& path) { return test::error_of([&] { load_gltf(path); }); };
+  EXPECT_EQ(load_gltf(gltf("tri.bin")).at(0).triangles.size(), 1u);
+  const std::string outside = gltf("../outside.bin");
+  test::expect_contains_all(error(outside), {outside.c_str(), "a buffer or image uri", "outside.bin\" lies outside"});
+  core::allow_outside_references(true);
+  EXPECT_EQ(load_gltf(outside).at(0).triangles.size(), 1u);
+  // tinygltf takes every uri as relative to the glTF's folder: an absolute one is not found there.
+  test::expect_contains_all(error(gltf("/etc/passwd")), {"/etc/passwd", "not found"});
+  core::allow_outside_references(false);
+  ASSERT_EQ(::mkfifo((dir + "sub/fifo.bin").c_str(), 0600), 0);
+  test::expect_contains_all(error(gltf("fifo.bin")), {"fifo.bin", "not a regular file"});
 }
 
 }  // namespace

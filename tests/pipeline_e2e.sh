@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# End to end (ctest label "slow", about 3 minutes on 2 cores): `hmdsim pipeline` on the right eye of
+# End to end (ctest label "slow", about 6 minutes on 2 cores): `hmdsim pipeline` on the right eye of
 # the bundled headset, built with seed 5, 8 gaze targets. Checks that every output is there, that the
 # report is self-contained and an engineer's record (and renders in chromium), that the truth stays
-# aside, and that the calibration recovered the built headset. Usage: pipeline_e2e.sh HMDSIM SOURCE_DIR
+# aside, and that the calibration recovered the built headset; then a second run killed with SIGKILL
+# during calibrate all and continued with --resume gives the same outputs. Usage: pipeline_e2e.sh HMDSIM SOURCE_DIR
 set -euo pipefail
 hmdsim=$1
 src=$2
@@ -76,3 +77,25 @@ sys.exit(1 if fails else 0)
 EOF
 # The report in a real browser: it renders, every image loads, no console error.
 bash "$(dirname "$0")/report_browser_check.sh" "$out/report.html"
+
+# kill -9 in the middle (issue 20), after capture all and during calibrate all, then --resume: the
+# finished stages are kept, the rest run, and the results are the uninterrupted run's byte for byte.
+resumed=$tmp/resumed
+"$hmdsim" pipeline "$src/scenes/stengel2015.json" -o "$resumed" --seed 5 --targets 8 >"$tmp/killed.log" 2>&1 &
+pid=$!
+for _ in $(seq 1 3000); do grep -qs '"right/captures"' "$resumed/pipeline-stages.json" && break; sleep 0.1; done
+sleep 2
+kill -9 "$pid"; wait "$pid" 2>/dev/null || true
+test ! -f "$resumed/pipeline.json" || { echo "FAIL: the kill came too late (the run had finished)"; exit 1; }
+"$hmdsim" pipeline "$src/scenes/stengel2015.json" -o "$resumed" --seed 9 --targets 8 --resume >"$tmp/other.log" 2>&1 &&
+  { echo "FAIL: --resume with another seed was accepted"; exit 1; }
+grep -q 'pipeline-stages.json.*/inputs: this output was made with another seed' "$tmp/other.log" ||
+  { echo "FAIL: --resume with another seed: $(cat "$tmp/other.log")"; exit 1; }
+"$hmdsim" pipeline "$src/scenes/stengel2015.json" -o "$resumed" --seed 5 --targets 8 --resume >"$tmp/resume.log" 2>&1 || {
+  tail -20 "$tmp/resume.log"; echo "FAIL: pipeline --resume exited non-zero"; exit 1; }
+test "$(grep -c 'finished by the interrupted run, kept (--resume)' "$tmp/resume.log")" -eq 3 ||
+  { echo "FAIL: --resume did not keep the 3 finished stages: $(grep '===' "$tmp/resume.log")"; exit 1; }
+for f in right/calibrated.json right/gaze.lut right/gaze_nominal.lut true_vs_recovered.csv truth/right/headset.json; do
+  cmp -s "$out/$f" "$resumed/$f" || { echo "FAIL: the resumed run's $f differs from the uninterrupted run's"; exit 1; }
+done
+echo "pipeline --resume after kill -9: 3 stages kept, the outputs byte-identical"

@@ -289,9 +289,9 @@ TEST(PupilEval, TableErrorsNameTheFileAndTheLine) {
   EXPECT_NE(error(header + "a.png,1,nan,3,2,0\n").find("gt.csv:2: column cy: expected a finite number"),
             std::string::npos);
   EXPECT_NE(error(header + "a.png,1,2,3,4,0\n").find("major ≥ minor"), std::string::npos);
-  EXPECT_NE(error(header + "a.png,1,2,4,3,0\na.png,1,2,4,3,0\n").find("gt.csv:3: image a.png is listed twice"),
+  EXPECT_NE(error(header + "a.png,1,2,4,3,0\na.png,1,2,4,3,0\n").find("gt.csv:3: image \"a.png\" is listed twice"),
             std::string::npos);
-  EXPECT_NE(error(header + "b.png,1,2,4,3,0\n").find("r.jsonl:1: the image " + d + "a.png is not in"),
+  EXPECT_NE(error(header + "b.png,1,2,4,3,0\n").find("r.jsonl:1: the image \"" + d + "a.png\" is not in"),
             std::string::npos);
   EXPECT_NE(error("image_path,cx,cy,major,minor,angle_deg,state\na.png,1,2,4,3,0,closed\n")
                 .find("\"closed\" goes with an empty cx"),

@@ -18,7 +18,7 @@
 namespace hmd::calib {
 
 std::string LutBuildOptions::validate() const {
-  if (samples < 3) return "samples must be at least 3";
+  if (samples < 3 || samples > 100000) return "samples must lie within 3 … 100000";
   if (!(max_eccentricity_deg > 0.0 && max_eccentricity_deg < 90.0))
     return "max_eccentricity_deg must lie in (0, 90)";
   if (!(display_wavelength_nm > 0.0)) return "display_wavelength_nm must be positive";

@@ -176,13 +176,13 @@ IorFit fit_lens_ior(const std::vector<IorView>& views, const optics::System& len
     return cost(n);
   };
   nlopt::opt opt(nlopt::LN_BOBYQA, 1);
-  opt.set_lower_bounds({options.min_ior});
-  opt.set_upper_bounds({options.max_ior});
+  opt.set_lower_bounds(options.min_ior);
+  opt.set_upper_bounds(options.max_ior);
   opt.set_min_objective([](const std::vector<double>& x, std::vector<double>&,
                            void* f) { return (*static_cast<std::function<double(double)>*>(f))(x[0]); },
                         &objective);
   opt.set_xtol_abs(1e-7);
-  opt.set_initial_step({0.02});
+  opt.set_initial_step(0.02);
   opt.set_maxeval(200);
   std::vector<double> x{n0};
   double best = 0.0;

@@ -11,6 +11,7 @@
 
 #include "hmd/core/error.hpp"
 #include "hmd/core/image_io.hpp"
+#include "hmd/core/json_reader.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/core/output.hpp"
 #include "hmd/core/random.hpp"
@@ -48,11 +49,11 @@ struct Truth {
 /// beside it with sim::pupil_visibility (so sets rendered before a refinement of the states are
 /// scored by the current definition).
 Truth read_truth(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file.string() + ": cannot read the label file");
+  if (!fs::exists(file)) throw InputError(file.string() + ": cannot read the label file (it does not exist)");
   sim::Labels labels;
+  const core::JsonDocument doc = core::JsonDocument::from_file(file.string());  // strict: a regular file, bounded
   try {
-    const nlohmann::json j = nlohmann::json::parse(in);
+    const nlohmann::json& j = doc.root();
     const nlohmann::json& pupil = j.at("pupil");
     const nlohmann::json& e = pupil.at("ellipse");
     if (!e.is_null()) labels.pupil_ellipse = ellipse_from_json(e);
@@ -182,8 +183,8 @@ void read_results(const std::string& results_file, PupilEvaluation& ev, const Us
       t.confidence = r.value("confidence", 0.0);
       if (ev.method.empty()) ev.method = method;
       if (method != ev.method)
-        throw InputError(where + ": method \"" + method + "\" differs from \"" + ev.method +
-                         "\" above; evaluate one method a file");
+        throw InputError(where + ": method " + core::quoted(method) + " differs from " + core::quoted(ev.method) +
+                         " above; evaluate one method a file");
       const nlohmann::json& e = r.at("ellipse");
       if (!e.is_null()) t.ellipse = ellipse_from_json(e);
       t.time_ms = r.at("time_ms").get<double>();
@@ -354,7 +355,7 @@ double table_number(const std::string& text, const std::string& where, const cha
     if (used == text.size() && std::isfinite(v)) return v;
   } catch (const std::exception&) {
   }
-  throw InputError(where + ": column " + column + ": expected a finite number, found \"" + text + "\"");
+  throw InputError(where + ": column " + column + ": expected a finite number, found " + core::quoted(text));
 }
 
 /// Reads the table, keyed by the canonical path of each image.
@@ -398,13 +399,13 @@ std::map<std::string, TableRow> read_table(const std::string& table_file) {
       row.state = f[6];
       if (!row.state.empty() && row.state != "visible" && row.state != "partially_occluded" &&
           row.state != "closed")
-        throw InputError(where + ": column state: expected visible, partially_occluded, closed or nothing, found \"" +
-                         row.state + "\"");
+        throw InputError(where + ": column state: expected visible, partially_occluded, closed or nothing, found " +
+                         core::quoted(row.state));
       if ((row.state == "closed") == row.center.has_value())
         throw InputError(where + ": column state: \"closed\" goes with an empty cx, and only it");
     }
     const std::string key = fs::weakly_canonical(base / f[0]).string();
-    if (!rows.emplace(key, row).second) throw InputError(where + ": image " + f[0] + " is listed twice");
+    if (!rows.emplace(key, row).second) throw InputError(where + ": image " + core::quoted(f[0]) + " is listed twice");
   }
   if (rows.empty()) throw InputError(table_file + ": no rows below the header");
   return rows;
@@ -422,9 +423,9 @@ PupilEvaluation evaluate_pupil_results_against_table(const std::string& results_
   read_results(results_file, ev, [&](const TrackedFrame& r, const std::string& where) {
     const auto it = table.find(fs::weakly_canonical(r.image).string());
     if (it == table.end())
-      throw InputError(where + ": the image " + r.image + " is not in " + table_file);
+      throw InputError(where + ": the image " + core::quoted(r.image) + " is not in " + table_file);
     TableRow& t = it->second;
-    if (t.tracked) throw InputError(where + ": the image " + r.image + " has a result above already");
+    if (t.tracked) throw InputError(where + ": the image " + core::quoted(r.image) + " has a result above already");
     t.tracked = true;
     if (r.ellipse) reliability.add(r.confidence, t.center && (r.ellipse->center - *t.center).norm() <= 5.0);
     if (!t.center) {

@@ -8,10 +8,14 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <algorithm>
+#include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
 
 #include "hmd/core/error.hpp"
+#include "hmd/core/json_reader.hpp"
 #include "hmd/core/output.hpp"
 #include "hmd/core/text.hpp"
 
@@ -88,6 +92,103 @@ void write_image(const std::string& path, int width, int height, int channels, o
   write_file_atomically(path, std::string(bytes.begin(), bytes.end()));
 }
 
+/// OpenEXR 3.1 allocates what a header declares before it reads it: an attribute's value by its
+/// stated size, the chunk offset table by the data window. A 1 KB file can so claim gigabytes. The
+/// headers (every part of a multi-part file) are walked here first (docs/reliability.md): each
+/// attribute must fit in the file, the data window must hold at most kMaxImageValues pixels, and the
+/// offset table it implies (8 bytes a chunk, stored in the file) must fit in the file.
+void check_exr_header(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(0, std::ios::end);
+  const std::int64_t file_size = in.tellg();
+  in.seekg(0);
+  const auto fail = [&](const std::string& why) { throw InputError(path + ": a damaged OpenEXR header: " + why); };
+  const auto int32 = [&] {
+    unsigned char b[4];
+    if (!in.read(reinterpret_cast<char*>(b), 4)) fail("it ends inside the header");
+    return static_cast<std::int32_t>(b[0] | b[1] << 8 | b[2] << 16 | static_cast<std::uint32_t>(b[3]) << 24);
+  };
+  const auto text = [&] {
+    std::string t;
+    char c = 0;
+    while (in.get(c) && c != '\0')
+      if (t.size() < 255) t.push_back(c);
+    if (!in) fail("it ends inside the header");
+    return t;
+  };
+  int32();  // the magic number, checked by the caller
+  const std::int32_t version = int32();
+  const bool tiled_single_part = version & 0x200, multipart = version & 0x1000;
+  for (int part = 0;; ++part) {
+    if (multipart && part > 0 && in.peek() == 0) break;  // the empty header after the last part
+    std::int64_t width = 0, height = 0, tile_x = 0, tile_y = 0;
+    int lines_per_chunk = 1;
+    bool tiled = tiled_single_part;
+    for (std::string name = text(); !name.empty(); name = text()) {
+      const std::string type = text();
+      const std::int32_t size = int32();
+      const std::int64_t left = file_size - static_cast<std::int64_t>(in.tellg());
+      if (size < 0 || size > left)
+        fail("attribute " + core::quoted(name) + " claims " + std::to_string(size) + " bytes, " + std::to_string(left) +
+             " are left in the file");
+      const std::streampos value = in.tellg();
+      if (name == "dataWindow" && type == "box2i" && size == 16) {
+        const std::int64_t x0 = int32(), y0 = int32(), x1 = int32(), y1 = int32();
+        width = x1 - x0 + 1;
+        height = y1 - y0 + 1;
+        if (width < 1 || height < 1) fail("the data window is empty");
+        if (static_cast<double>(width) * static_cast<double>(height) > kMaxImageValues)
+          fail("the data window claims " + std::to_string(width) + "x" + std::to_string(height) + " px, more than the " +
+               std::to_string(kMaxImageValues >> 20) + " Mi values hmdsim reads");
+      } else if (name == "tiles" && type == "tiledesc" && size == 9) {
+        tile_x = static_cast<std::uint32_t>(int32());
+        tile_y = static_cast<std::uint32_t>(int32());
+        tiled = true;
+      } else if (name == "compression" && type == "compression" && size == 1) {
+        // Scan lines a chunk by compression (OpenEXR's file layout); an unknown one counts as 256.
+        static constexpr int kLines[] = {1, 1, 1, 16, 32, 16, 32, 32, 32, 256};
+        const int c = in.get();
+        lines_per_chunk = c >= 0 && c < 10 ? kLines[c] : 256;
+      } else if (name == "type" && type == "string" && size <= 64) {
+        std::string kind(static_cast<std::size_t>(size), '\0');
+        in.read(kind.data(), size);
+        tiled = kind == "tiledimage" || kind == "deeptile";
+      }
+      in.seekg(value + static_cast<std::streamoff>(size));
+    }
+    if (width == 0) continue;  // no data window: OpenEXR reports that itself
+    if (tiled && (tile_x < 1 || tile_y < 1)) fail("a tile size of 0");
+    const std::int64_t chunks = tiled ? ((width + tile_x - 1) / tile_x) * ((height + tile_y - 1) / tile_y)
+                                      : (height + lines_per_chunk - 1) / lines_per_chunk;
+    if (static_cast<double>(chunks) * 8.0 > static_cast<double>(file_size))
+      fail("its data window needs " + std::to_string(chunks) + " chunks, whose offset table alone is larger than the " +
+           std::to_string(file_size) + "-byte file");
+    if (!multipart) break;
+  }
+}
+
+/// libpng allocates a chunk's stated length before it reads it (Debian's build sets no limit): a
+/// 300-byte PNG whose text chunk claims 1.9 GB made it allocate that. Every chunk must fit in the file.
+void check_png_chunks(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(0, std::ios::end);
+  const std::int64_t file_size = in.tellg();
+  for (std::int64_t at = 8; at + 8 <= file_size;) {
+    unsigned char head[8];
+    in.seekg(at);
+    if (!in.read(reinterpret_cast<char*>(head), 8)) break;
+    const std::int64_t length = static_cast<std::int64_t>(static_cast<std::uint32_t>(head[0]) << 24 |
+                                                          head[1] << 16 | head[2] << 8 | head[3]);
+    const std::string type(reinterpret_cast<const char*>(head + 4), 4);
+    const std::int64_t left = file_size - at - 12;  // after the length, type and CRC
+    if (length > left)
+      throw InputError(path + ": a damaged PNG: chunk " + core::quoted(type) + " claims " + std::to_string(length) +
+                       " bytes, " + std::to_string(std::max<std::int64_t>(left, 0)) + " are left in the file");
+    if (type == "IEND") break;
+    at += 12 + length;
+  }
+}
+
 }  // namespace
 
 void write_png8(const std::string& path, int width, int height, const std::vector<std::uint8_t>& pixels) {
@@ -108,6 +209,12 @@ void write_exr(const std::string& path, int width, int height, const std::vector
 
 GreyImage read_grey_image(const std::string& path, ColourInput colour) {
   require_regular_file(path);
+  {
+    char magic[4] = {};
+    std::ifstream(path, std::ios::binary).read(magic, 4);
+    if (std::memcmp(magic, "\x76\x2f\x31\x01", 4) == 0) check_exr_header(path);
+    if (std::memcmp(magic, "\x89PNG", 4) == 0) check_png_chunks(path);
+  }
   const LibpngQuiet quiet;
   auto in = oiio::ImageInput::open(path);
   if (!in) throw InputError(path + ": cannot read the image: " + one_line(oiio::geterror()));

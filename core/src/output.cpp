@@ -1,6 +1,7 @@
 #include "hmd/core/output.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cstdint>
 #include <cstdio>
@@ -9,6 +10,7 @@
 #include <sstream>
 
 #include "hmd/core/error.hpp"
+#include "hmd/core/json_reader.hpp"
 
 namespace hmd::core {
 
@@ -123,6 +125,24 @@ void require_regular_file(const std::string& path) {
   if (fs::is_directory(status)) throw InputError(path + ": cannot read: a directory, not a file");
   if (!fs::is_regular_file(status))
     throw InputError(path + ": cannot read: not a regular file (a device, pipe or socket); hmdsim reads files only");
+}
+
+namespace {
+std::atomic<bool> outside_references{false};
+}  // namespace
+
+void allow_outside_references(bool allowed) { outside_references = allowed; }
+
+std::string outside_folder_reason(const std::string& referenced, const std::string& referencing_file) {
+  if (outside_references) return {};
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path folder = fs::weakly_canonical(fs::absolute(referencing_file).parent_path(), ec);
+  const fs::path target = ec ? fs::path() : fs::weakly_canonical(fs::absolute(referenced), ec);
+  const fs::path inside = ec ? fs::path() : target.lexically_relative(folder);
+  if (!ec && !inside.empty() && *inside.begin() != ".." && inside != ".") return {};
+  return quoted(referenced) + " lies outside " + quoted(folder.string()) +
+         ", the folder of the file that names it (hmdsim --allow-outside-refs allows that)";
 }
 
 std::string read_file(const std::string& path) {

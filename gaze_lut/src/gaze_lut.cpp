@@ -31,21 +31,6 @@ constexpr std::size_t kSampleBytes = 7 * 8;
 constexpr std::size_t kTriangleBytes = 3 * 4;
 constexpr double kUnitTolerance = 1e-9;  // |view| − 1 allowed (the writer normalises in double)
 
-/// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320) of the bytes.
-std::uint32_t crc32(const char* data, std::size_t n) {
-  static const std::array<std::uint32_t, 256> table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  std::uint32_t c = 0xFFFFFFFFu;
-  for (std::size_t i = 0; i < n; ++i) c = table[(c ^ static_cast<std::uint8_t>(data[i])) & 0xFFu] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
 
 // Little-endian fields, whatever the host.
 template <typename T>
@@ -72,6 +57,44 @@ std::string hex(std::uint64_t v) {
 }
 
 /// The content checks shared by encoding and decoding; `source` prefixes the message.
+/// The point-location grid of GazeLutIndex: about two triangles a cell over the samples' bounding box.
+struct IndexGrid {
+  Eigen::Vector2d origin, lo, hi;  ///< px
+  double cell_px = 1.0;
+  int cols = 0, rows = 0;
+
+  explicit IndexGrid(const GazeLut& lut) {
+    lo = hi = lut.samples[0].pupil_px;
+    for (const GazeLutSample& s : lut.samples) {
+      lo = lo.cwiseMin(s.pupil_px);
+      hi = hi.cwiseMax(s.pupil_px);
+    }
+    const Eigen::Vector2d extent = (hi - lo).cwiseMax(1e-9);
+    cell_px = std::sqrt(extent.x() * extent.y() * 2.0 / static_cast<double>(lut.triangles.size()));
+    cell_px = std::max(cell_px, 1e-6 * extent.maxCoeff());  // at most 10^6 + 1 cells a side
+    origin = lo;
+    cols = static_cast<int>(std::floor(extent.x() / cell_px)) + 1;
+    rows = static_cast<int>(std::floor(extent.y() / cell_px)) + 1;
+  }
+  std::size_t cells() const { return static_cast<std::size_t>(cols) * static_cast<std::size_t>(rows); }
+  /// The cells a triangle's bounding box covers: first and last column, first and last row.
+  std::array<int, 4> cells_of(const GazeLut& lut, const std::array<std::uint32_t, 3>& tri) const {
+    Eigen::Vector2d a = lut.samples[tri[0]].pupil_px, b = a;
+    for (std::uint32_t v : tri) {
+      a = a.cwiseMin(lut.samples[v].pupil_px);
+      b = b.cwiseMax(lut.samples[v].pupil_px);
+    }
+    return {static_cast<int>((a.x() - origin.x()) / cell_px),
+            std::min(static_cast<int>((b.x() - origin.x()) / cell_px), cols - 1),
+            static_cast<int>((a.y() - origin.y()) / cell_px),
+            std::min(static_cast<int>((b.y() - origin.y()) / cell_px), rows - 1)};
+  }
+};
+
+/// A triangle of a triangulation spans a few grid cells; the index holds at most this many entries
+/// a triangle (or a cell), so its memory is bounded by the file's size.
+constexpr std::size_t kMaxCellsPerTriangle = 64;
+
 void check(const GazeLut& lut, const std::string& source) {
   const auto fail = [&](const std::string& why) { throw InputError(source + ": " + why); };
   if (lut.eye != LutEye::kLeft && lut.eye != LutEye::kRight) fail("eye must be 0 (left) or 1 (right)");
@@ -103,9 +126,48 @@ void check(const GazeLut& lut, const std::string& source) {
                           b = lut.samples[tri[2]].pupil_px - lut.samples[tri[0]].pupil_px;
     if (a.x() * b.y() - a.y() * b.x() == 0.0) fail("triangle " + std::to_string(t) + " has no area");
   }
+  // A triangulation's triangles do not overlap, so their areas sum to at most the samples' bounding
+  // box (a relative 1e-9 for rounding). Copies of one triangle would pass every check above and make
+  // the cell index grow as triangles × cells.
+  const IndexGrid grid(lut);
+  double area = 0.0;
+  for (const auto& tri : lut.triangles) {
+    const Eigen::Vector2d a = lut.samples[tri[1]].pupil_px - lut.samples[tri[0]].pupil_px,
+                          b = lut.samples[tri[2]].pupil_px - lut.samples[tri[0]].pupil_px;
+    area += 0.5 * std::abs(a.x() * b.y() - a.y() * b.x());
+  }
+  const double box = (grid.hi - grid.lo).prod();
+  if (area > box * (1.0 + 1e-9))
+    fail("the triangles overlap: their areas sum to " + core::format_number(area) +
+         " px², more than the samples' bounding box (" + core::format_number(box) + " px²)");
+  // Slivers that cross the whole table pass the checks above but would each fill a row of index cells.
+  std::size_t entries = 0;
+  for (const auto& tri : lut.triangles) {
+    const std::array<int, 4> r = grid.cells_of(lut, tri);
+    entries += static_cast<std::size_t>(r[1] - r[0] + 1) * static_cast<std::size_t>(r[3] - r[2] + 1);
+  }
+  if (entries > kMaxCellsPerTriangle * std::max(lut.triangles.size(), grid.cells()))
+    fail("its " + std::to_string(lut.triangles.size()) + " triangles span " + std::to_string(entries) +
+         " index cells in total, more than " + std::to_string(kMaxCellsPerTriangle) +
+         " a triangle (slivers across the table; `lut build` makes triangles that span a few)");
 }
 
 }  // namespace
+
+std::uint32_t crc32(const char* data, std::size_t n) {
+  static const std::array<std::uint32_t, 256> table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      t[i] = c;
+    }
+    return t;
+  }();
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (std::size_t i = 0; i < n; ++i) c = table[(c ^ static_cast<std::uint8_t>(data[i])) & 0xFFu] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
 
 std::uint64_t headset_file_hash(const std::string& path) {
   core::require_regular_file(path);
@@ -244,34 +306,18 @@ std::string gaze_lut_csv(const GazeLut& lut) {
 
 GazeLutIndex::GazeLutIndex(GazeLut lut) : lut_(std::move(lut)) {
   check(lut_, "gaze LUT");
-  Eigen::Vector2d lo = lut_.samples[0].pupil_px, hi = lo;
-  for (const GazeLutSample& s : lut_.samples) {
-    lo = lo.cwiseMin(s.pupil_px);
-    hi = hi.cwiseMax(s.pupil_px);
-  }
-  // About two triangles a cell.
-  const Eigen::Vector2d extent = (hi - lo).cwiseMax(1e-9);
-  cell_px_ = std::sqrt(extent.x() * extent.y() * 2.0 / static_cast<double>(lut_.triangles.size()));
-  cell_px_ = std::max(cell_px_, 1e-6 * extent.maxCoeff());
-  origin_ = lo;
-  cols_ = static_cast<int>(std::floor(extent.x() / cell_px_)) + 1;
-  rows_ = static_cast<int>(std::floor(extent.y() / cell_px_)) + 1;
-  std::vector<std::vector<std::uint32_t>> cells(static_cast<std::size_t>(cols_) *
-                                                static_cast<std::size_t>(rows_));
+  const IndexGrid grid(lut_);
+  origin_ = grid.origin;
+  cell_px_ = grid.cell_px;
+  cols_ = grid.cols;
+  rows_ = grid.rows;
+  std::vector<std::vector<std::uint32_t>> cells(grid.cells());
   std::map<std::pair<std::uint32_t, std::uint32_t>, int> edge_uses;
   for (std::uint32_t t = 0; t < lut_.triangles.size(); ++t) {
     const auto& tri = lut_.triangles[t];
-    Eigen::Vector2d a = lut_.samples[tri[0]].pupil_px, b = a;
-    for (std::uint32_t v : tri) {
-      a = a.cwiseMin(lut_.samples[v].pupil_px);
-      b = b.cwiseMax(lut_.samples[v].pupil_px);
-    }
-    const int x0 = static_cast<int>((a.x() - origin_.x()) / cell_px_),
-              x1 = static_cast<int>((b.x() - origin_.x()) / cell_px_);
-    const int y0 = static_cast<int>((a.y() - origin_.y()) / cell_px_),
-              y1 = static_cast<int>((b.y() - origin_.y()) / cell_px_);
-    for (int y = y0; y <= std::min(y1, rows_ - 1); ++y)
-      for (int x = x0; x <= std::min(x1, cols_ - 1); ++x)
+    const std::array<int, 4> r = grid.cells_of(lut_, tri);
+    for (int y = r[2]; y <= r[3]; ++y)
+      for (int x = r[0]; x <= r[1]; ++x)
         cells[static_cast<std::size_t>(y) * static_cast<std::size_t>(cols_) + static_cast<std::size_t>(x)]
             .push_back(t);
     for (int k = 0; k < 3; ++k)

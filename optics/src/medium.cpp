@@ -3,13 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include "hmd/core/overloaded.hpp"
+
 namespace hmd::optics {
 namespace {
 
-template <class... Ts>
-struct Overloaded : Ts... {
-  using Ts::operator()...;
-};
+using core::Overloaded;
 
 double navarro_index(const NavarroDispersion& m, double lambda_um) {
   // α_i(λ) = a + b λ² + c / λ² + d / λ⁴ (Navarro et al. 1985, dispersion coefficients).

@@ -4,13 +4,12 @@
 #include <cmath>
 #include <limits>
 
+#include "hmd/core/overloaded.hpp"
+
 namespace hmd::optics {
 namespace {
 
-template <class... Ts>
-struct Overloaded : Ts... {
-  using Ts::operator()...;
-};
+using core::Overloaded;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();

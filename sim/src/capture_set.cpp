@@ -107,6 +107,8 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   for (size_t i = 0; i < images.size(); ++i) {
     if (!images[i].is_string()) r.fail("images", "entry " + std::to_string(i) + " is not a file name");
     m.images.push_back((file.parent_path() / images[i].get<std::string>()).string());
+    if (const std::string why = core::outside_folder_reason(m.images.back(), m.file); !why.empty())
+      r.fail("images", "entry " + std::to_string(i) + ": " + why);
   }
   if (m.step == "ior" && m.pattern_distances.size() != m.images.size())
     r.fail("images", "expected one image per entry of /bench/pattern_distances_mm");

@@ -10,7 +10,9 @@
 #include <sstream>
 
 #include "hmd/core/error.hpp"
+#include "hmd/core/json_reader.hpp"
 #include "hmd/core/output.hpp"
+#include "hmd/core/text.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -352,6 +354,46 @@ Eigen::Matrix4d node_matrix(const tinygltf::Node& n) {
   return t.matrix();
 }
 
+/// tinygltf's file access, confined (issue 20): only regular files are read (a FIFO would block),
+/// and the files a glTF names must lie in its folder unless outside references are allowed. The
+/// first refusal is kept: it is the error the user sees.
+struct GltfFiles {
+  std::string gltf;      ///< the glTF file, as given
+  std::string refusal;   ///< an InputError's text
+};
+
+bool gltf_file_exists(const std::string& path, void*) {
+  std::error_code ec;
+  return std::filesystem::exists(path, ec);
+}
+
+std::string gltf_expand_path(const std::string& path, void*) { return path; }  // no ~ or $VAR expansion
+
+bool gltf_read_file(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
+  GltfFiles& files = *static_cast<GltfFiles*>(user);
+  try {
+    if (path != files.gltf)
+      if (const std::string why = core::outside_folder_reason(path, files.gltf); !why.empty())
+        throw InputError(files.gltf + ": a buffer or image uri: " + why);
+    const std::string bytes = core::read_file(path);
+    out->assign(bytes.begin(), bytes.end());
+    return true;
+  } catch (const InputError& e) {
+    if (files.refusal.empty()) files.refusal = e.what();
+    if (err) *err += e.what();
+    return false;
+  }
+}
+
+bool gltf_write_file(std::string*, const std::string&, const std::vector<unsigned char>&, void*) { return false; }
+
+/// hmdsim renders no textures: an image a glTF carries is read (confined, as any file) but never decoded,
+/// so a small compressed image that claims gigapixels costs nothing.
+bool gltf_skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*, int,
+                     void*) {
+  return true;
+}
+
 }  // namespace
 
 std::vector<TriangleMesh> load_gltf(const std::string& path, const std::map<std::string, double>& weights) {
@@ -359,13 +401,18 @@ std::vector<TriangleMesh> load_gltf(const std::string& path, const std::map<std:
   if (!std::filesystem::is_regular_file(path, ec)) throw InputError(path + ": no such glTF file");
   tinygltf::Model model;
   tinygltf::TinyGLTF loader;
+  GltfFiles files{path, {}};
+  loader.SetFsCallbacks({gltf_file_exists, gltf_expand_path, gltf_read_file, gltf_write_file, &files});
+  loader.SetImageLoader(gltf_skip_image, nullptr);
   std::string err, warn;
   const bool binary = std::filesystem::path(path).extension() == ".glb";
   const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
                          : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+  if (!files.refusal.empty()) throw InputError(files.refusal);
   if (!ok) {
     std::string message = err.empty() ? "not a valid glTF 2.0 file" : err;
     std::replace(message.begin(), message.end(), '\n', ' ');
+    if (!is_printable_text(message)) message = core::quoted(message);  // tinygltf may quote the file's bytes
     throw InputError(path + ": " + message);
   }
   std::vector<TriangleMesh> out;

@@ -1,5 +1,6 @@
 #include "hmd/sim/point_cloud.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -54,6 +55,41 @@ int ply_size(const std::string& type) {
   return 0;
 }
 
+struct PlyProperty {
+  std::string name, type;
+};
+
+/// Refuses, before the vertices are allocated, a vertex count the bytes after the header cannot hold
+/// (a binary vertex takes the sum of its property sizes, an ASCII one at least a digit and a separator a
+/// property), a binary body of another size when no other element follows, and a binary header over a
+/// text body.
+void check_body_size(const std::string& path, std::istream& in, const std::string& format,
+                     const std::vector<PlyProperty>& props, size_t vertices, bool later_elements) {
+  const std::streamoff start = in.tellg();
+  in.seekg(0, std::ios::end);
+  const std::streamoff end = in.tellg();
+  in.seekg(start);
+  if (start < 0 || end < start || !in) throw InputError(path + ": cannot measure the PLY body");
+  const auto body = static_cast<size_t>(end - start);
+  size_t per_vertex = 0;
+  for (const PlyProperty& p : props) per_vertex += format == "ascii" ? 2 : static_cast<size_t>(ply_size(p.type));
+  const std::string declared = "the header declares " + std::to_string(vertices) + " vertices (element vertex)";
+  if (vertices > body / per_vertex)
+    throw InputError(path + ": truncated: " + declared + ", more than the " + std::to_string(body) +
+                     " bytes after the header can hold");
+  if (format == "ascii") return;
+  // A binary body of float or double values is all printable text with vanishing probability.
+  std::string head(std::min<size_t>(body, 256), '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  in.seekg(start);
+  const bool text = !head.empty() && head.find_first_not_of("0123456789+-.eE \t\r\n") == std::string::npos &&
+                    head.find('\n') != std::string::npos;
+  if (text) throw InputError(path + ": the header says binary_little_endian but the body is text (format ascii?)");
+  if (!later_elements && body != vertices * per_vertex)
+    throw InputError(path + ": " + declared + " of " + std::to_string(per_vertex) + " bytes, but " +
+                     std::to_string(body) + " bytes follow the header");
+}
+
 std::vector<Vec3> read_ply(const std::string& path, std::istream& in) {
   std::string line;
   std::getline(in, line);
@@ -61,10 +97,8 @@ std::vector<Vec3> read_ply(const std::string& path, std::istream& in) {
   std::string format;
   size_t vertices = 0;
   bool in_vertex = false, vertex_seen = false;
-  struct Property {
-    std::string name, type;
-  };
-  std::vector<Property> props;
+  bool later_elements = false;  // a non-empty element (faces, say) after the vertices
+  std::vector<PlyProperty> props;
   for (int number = 2;; ++number) {
     if (!std::getline(in, line)) throw InputError(path + ": the PLY header has no end_header");
     if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -78,19 +112,23 @@ std::vector<Vec3> read_ply(const std::string& path, std::istream& in) {
         throw InputError(where + "PLY format " + format +
                          " is not supported (ascii or binary_little_endian)");
     } else if (word == "element") {
-      std::string name;
+      std::string name, rest;
       long long count = -1;
       words >> name >> count;
-      if (count < 0) throw InputError(where + "bad element line");
+      if (count < 0 || words.fail() || (words >> rest))
+        throw InputError(where + "bad element line (expected: element NAME COUNT)");
       in_vertex = name == "vertex";
       if (in_vertex) {
+        if (vertex_seen) throw InputError(where + "a second vertex element");
         vertices = static_cast<size_t>(count);
         vertex_seen = true;
       } else if (!vertex_seen) {
         throw InputError(where + "the vertex element must come first");
+      } else {
+        later_elements |= count > 0;
       }
     } else if (word == "property" && in_vertex) {
-      Property p;
+      PlyProperty p;
       words >> p.type >> p.name;
       if (p.type == "list") throw InputError(where + "a list property on vertices is not supported");
       if (ply_size(p.type) == 0) throw InputError(where + "unknown property type " + p.type);
@@ -111,6 +149,7 @@ std::vector<Vec3> read_ply(const std::string& path, std::istream& in) {
   for (const int i : {ix, iy, iz})
     if (ply_size(props[i].type) < 4 || props[i].type.find("int") != std::string::npos)
       throw InputError(path + ": vertex " + props[i].name + " must be float or double");
+  check_body_size(path, in, format, props, vertices, later_elements);
   std::vector<Vec3> out(vertices);
   for (size_t v = 0; v < vertices; ++v) {
     std::array<double, 3> xyz{};
@@ -121,11 +160,17 @@ std::vector<Vec3> read_ply(const std::string& path, std::istream& in) {
       std::istringstream values(line);
       for (size_t i = 0; i < props.size(); ++i) {
         double value = 0;
-        if (!(values >> value)) throw InputError(path + ": vertex " + std::to_string(v) + ": too few values");
+        if (!(values >> value))
+          throw InputError(path + ": vertex " + std::to_string(v) + ": fewer values than the header's " +
+                           std::to_string(props.size()) + " properties");
         if (static_cast<int>(i) == ix) xyz[0] = value;
         if (static_cast<int>(i) == iy) xyz[1] = value;
         if (static_cast<int>(i) == iz) xyz[2] = value;
       }
+      std::string extra;
+      if (values >> extra)
+        throw InputError(path + ": vertex " + std::to_string(v) + ": more values than the header's " +
+                         std::to_string(props.size()) + " properties");
     } else {
       for (size_t i = 0; i < props.size(); ++i) {
         char bytes[8];
@@ -148,6 +193,12 @@ std::vector<Vec3> read_ply(const std::string& path, std::istream& in) {
     }
     out[v] = Vec3(xyz[0], xyz[1], xyz[2]);
     check_finite(path, out[v], v);
+  }
+  if (!later_elements && format == "ascii") {
+    while (std::getline(in, line))
+      if (line.find_first_not_of(" \t\r") != std::string::npos)
+        throw InputError(path + ": more vertex lines than the header's " + std::to_string(vertices) +
+                         " (element vertex)");
   }
   return out;
 }

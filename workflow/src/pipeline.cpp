@@ -3,11 +3,13 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "hmd/calib/gaze_eval.hpp"
 #include "hmd/core/error.hpp"
+#include "hmd/core/hash.hpp"
 #include "hmd/core/json_reader.hpp"
 #include "hmd/core/output.hpp"
 #include "hmd/sim/built_headset.hpp"
@@ -46,6 +48,19 @@ class Stages {
     timings_.push_back({{"stage", name_}, {"seconds", seconds_since(began_)}});
     name_.clear();
   }
+  /// A stage an earlier, interrupted run finished: counted and logged, its duration kept.
+  void skip(const std::string& name, double seconds) {
+    end();
+    char line[512];
+    std::snprintf(line, sizeof line, "=== [%d/%d] %s: finished by the interrupted run, kept (--resume)", ++done_,
+                  total_, name.c_str());
+    if (log_) {
+      log_("");
+      log_(line);
+    }
+    timings_.push_back({{"stage", name}, {"seconds", seconds}, {"resumed", true}});
+  }
+  double seconds() const { return seconds_since(began_); }
   const nlohmann::json& timings() const { return timings_; }
   double total_seconds() const { return seconds_since(start_); }
 
@@ -59,6 +74,64 @@ class Stages {
   std::string name_;
   nlohmann::json timings_ = nlohmann::json::array();
 };
+
+constexpr const char* kJournalFormat = "hmdsim.pipeline-stages/1";
+
+/// OUT/pipeline-stages.json: the inputs of the run and the stages it finished, rewritten
+/// (atomically) as each one ends, so that `pipeline --resume` after a crash or a kill -9 goes on
+/// from the first stage that did not finish.
+class Journal {
+ public:
+  Journal(const fs::path& out, nlohmann::json inputs)
+      : file_((out / "pipeline-stages.json").string()), inputs_(std::move(inputs)) {}
+  static bool exists_in(const fs::path& out) { return fs::exists(out / "pipeline-stages.json"); }
+  /// Reads the finished stages; an output made from other inputs is refused by the input that differs.
+  void resume() {
+    const core::JsonDocument doc = core::JsonDocument::from_file(file_);
+    core::ObjectReader r(doc, "");
+    if (r.string("format") != kJournalFormat) r.fail("format", std::string("expected \"") + kJournalFormat + "\"");
+    const nlohmann::json& inputs = r.value("inputs");
+    for (const auto& [key, value] : inputs_.items())
+      if (!inputs.contains(key) || inputs[key] != value)
+        r.fail("inputs", "this output was made with another " + key + " (" +
+                             (inputs.contains(key) ? inputs[key].dump() : std::string("none")) + ", now " +
+                             value.dump() + "); run without --resume to replace it");
+    const nlohmann::json& stages = r.value("finished");
+    if (!stages.is_object()) r.fail("finished", "expected an object of stage: seconds");
+    for (const auto& [stage, seconds] : stages.items()) {
+      if (!seconds.is_number()) r.fail("finished", "the seconds of " + core::quoted(stage) + " are not a number");
+      finished_[stage] = seconds;
+    }
+  }
+  std::optional<double> finished(const std::string& stage) const {
+    if (!finished_.contains(stage)) return std::nullopt;
+    return finished_.at(stage).get<double>();
+  }
+  void finish(const std::string& stage, double seconds) {
+    finished_[stage] = seconds;
+    core::write_file_atomically(
+        file_, nlohmann::json({{"format", kJournalFormat}, {"inputs", inputs_}, {"finished", finished_}}).dump(2) + "\n");
+  }
+
+ private:
+  std::string file_;
+  nlohmann::json inputs_, finished_ = nlohmann::json::object();
+};
+
+/// Runs `work` as stage `key` unless the journal has it finished; then `restore` brings back what
+/// the stage leaves in memory from its files.
+template <class Work, class Restore>
+void stage(Stages& stages, Journal& journal, const std::string& key, const std::string& title, Work&& work,
+           Restore&& restore) {
+  if (const std::optional<double> seconds = journal.finished(key)) {
+    stages.skip(title, *seconds);
+    restore();
+    return;
+  }
+  stages.begin(title);
+  work();
+  journal.finish(key, stages.seconds());
+}
 
 std::string fixed(double v, int digits) {
   char text[64];
@@ -74,11 +147,19 @@ struct SampleGaze {
 constexpr SampleGaze kSamples[] = {
     {"ahead", 0.0, 0.0, 1.0}, {"right-up", 15.0, 8.0, 1.0}, {"left-down", -15.0, -10.0, 0.6}};
 
+/// The sample renders' labels.png files in `dir` and their captions.
+std::vector<std::pair<std::string, std::string>> sample_images(const fs::path& dir) {
+  std::vector<std::pair<std::string, std::string>> images;
+  for (const SampleGaze& g : kSamples)
+    images.emplace_back((dir / g.name / "labels.png").string(),
+                        std::string(g.name) + ": yaw " + fixed(g.yaw_deg, 0) + "°, pitch " + fixed(g.pitch_deg, 0) +
+                            "°, lids " + fixed(g.openness, 1) + " open");
+  return images;
+}
+
 /// Renders the built headset's eye at each sample gaze into `dir`/<name>/ (hmdsim render's files
 /// without the EXR) with labels.png: the frame with its exact labels drawn.
-std::vector<std::pair<std::string, std::string>> render_samples(const std::string& truth, const fs::path& dir,
-                                                                std::uint64_t seed, const Log& log) {
-  std::vector<std::pair<std::string, std::string>> images;
+void render_samples(const std::string& truth, const fs::path& dir, std::uint64_t seed, const Log& log) {
   for (const SampleGaze& g : kSamples) {
     const sim::Scene scene =
         sim::load_scene_file(truth, {"eye.yaw_deg=" + core::format_number(g.yaw_deg),
@@ -89,92 +170,135 @@ std::vector<std::pair<std::string, std::string>> render_samples(const std::strin
     render.job.options.seed = seed;
     render.job.write_exr = false;
     render_step(scene, render);
-    const std::string png = (dir / g.name / "labels.png").string();
     StepReport line;
     line.add("rendered %s: yaw %+.0f, pitch %+.0f deg, lids %.1f open", render.job.output_dir.c_str(), g.yaw_deg, g.pitch_deg,
              g.openness);
     forward(line, log);
-    images.emplace_back(png, std::string(g.name) + ": yaw " + fixed(g.yaw_deg, 0) + "°, pitch " +
-                                 fixed(g.pitch_deg, 0) + "°, lids " + fixed(g.openness, 1) + " open");
   }
-  return images;
 }
 
 void run_eye(EyeRun& eye, const PipelineOptions& f, const sim::HeadsetTolerances& tolerances, Stages& stages,
-             const Log& log) {
+             Journal& journal, const Log& log) {
   const fs::path truth_dir = fs::path(f.output) / "truth" / eye.side;
-  const std::string who = eye.side + " eye: ";
-  stages.begin(who + "the built headset (manufacturing and fitting deviations, seed " +
-               std::to_string(f.seed) + ")");
-  const sim::BuiltHeadset built = sim::HeadsetBuilder(eye.nominal, tolerances).build(f.seed);
-  fs::create_directories(truth_dir);
+  const std::string who = eye.side + " eye: ", key = eye.side + "/";
   eye.truth = (truth_dir / "headset.json").string();
-  sim::write_scene_file(built.scene, eye.nominal, eye.truth);
-  eye.deviations = built.deviations;
-  core::write_file_atomically((truth_dir / "deviations.json").string(),
-                             nlohmann::json({{"format", "hmdsim.built-headset/1"},
-                                             {"nominal", core::path_from_file(eye.nominal, (truth_dir / "deviations.json").string())},
-                                             {"seed", f.seed},
-                                             {"tolerances", sim::to_json(tolerances)},
-                                             {"deviations", built.deviations}})
-                                     .dump(2) +
-                                 "\n");
-  if (log) log("wrote " + eye.truth + " (the truth, kept aside) and its deviations.json");
+  const std::string deviations_file = (truth_dir / "deviations.json").string();
+  stage(
+      stages, journal, key + "built",
+      who + "the built headset (manufacturing and fitting deviations, seed " + std::to_string(f.seed) + ")",
+      [&] {
+        const sim::BuiltHeadset built = sim::HeadsetBuilder(eye.nominal, tolerances).build(f.seed);
+        fs::create_directories(truth_dir);
+        sim::write_scene_file(built.scene, eye.nominal, eye.truth);
+        core::write_file_atomically(deviations_file,
+                                    nlohmann::json({{"format", "hmdsim.built-headset/1"},
+                                                    {"nominal", core::path_from_file(eye.nominal, deviations_file)},
+                                                    {"seed", f.seed},
+                                                    {"tolerances", sim::to_json(tolerances)},
+                                                    {"deviations", built.deviations}})
+                                            .dump(2) +
+                                        "\n");
+        if (log) log("wrote " + eye.truth + " (the truth, kept aside) and its deviations.json");
+      },
+      [] {});
+  eye.deviations = core::JsonDocument::from_file(deviations_file).root().at("deviations");
 
-  stages.begin(who + "sample renders with their labels");
-  eye.samples = render_samples(eye.truth, eye.dir / "samples", f.seed, log);
+  // A stage that writes a folder starts from an empty one: a killed run may have left part of it.
+  stage(
+      stages, journal, key + "samples", who + "sample renders with their labels",
+      [&] {
+        fs::remove_all(eye.dir / "samples");
+        render_samples(eye.truth, eye.dir / "samples", f.seed, log);
+      },
+      [] {});
+  eye.samples = sample_images(eye.dir / "samples");
 
-  stages.begin(who + "capture all (the calibration captures of the built headset)");
-  CaptureAllOptions captures;
-  captures.scene = {eye.truth, {}, (eye.dir / "captures").string(), f.seed};
-  captures.quiet = f.quiet;
-  capture_all(captures, log);
+  stage(
+      stages, journal, key + "captures", who + "capture all (the calibration captures of the built headset)",
+      [&] {
+        fs::remove_all(eye.dir / "captures");
+        CaptureAllOptions captures;
+        captures.scene = {eye.truth, {}, (eye.dir / "captures").string(), f.seed};
+        captures.quiet = f.quiet;
+        capture_all(captures, log);
+      },
+      [] {});
 
-  stages.begin(who + "calibrate all (from the captures and the nominal design)");
   eye.calibrated = (eye.dir / "calibrated.json").string();
-  CalibrateAllOptions calibrate;
-  calibrate.captures = (eye.dir / "captures").string();
-  calibrate.nominal = eye.nominal;
-  calibrate.output = eye.calibrated;
-  calibrate.quiet = f.quiet;
-  calibrate.truth = eye.truth;  // scores the lens profile in its report; no step reads it
-  calibrate_all(calibrate, log);
+  stage(
+      stages, journal, key + "calibrate", who + "calibrate all (from the captures and the nominal design)",
+      [&] {
+        CalibrateAllOptions calibrate;
+        calibrate.captures = (eye.dir / "captures").string();
+        calibrate.nominal = eye.nominal;
+        calibrate.output = eye.calibrated;
+        calibrate.quiet = f.quiet;
+        calibrate.truth = eye.truth;  // scores the lens profile in its report; no step reads it
+        calibrate_all(calibrate, log);
+      },
+      [] {});
 
-  stages.begin(who + "gaze LUTs (calibrated and, for comparison, nominal)");
   LutBuildJob lut;
   lut.headset = eye.calibrated;
   lut.output = (eye.dir / "gaze.lut").string();
   lut.eye = eye.side;
-  forward(build_gaze_lut_job(lut), log);
   LutBuildJob nominal_lut = lut;
   nominal_lut.headset = eye.nominal;
   nominal_lut.output = (eye.dir / "gaze_nominal.lut").string();
-  forward(build_gaze_lut_job(nominal_lut), log);
-  LutInspectJob inspect;
-  inspect.lut = lut.output;
-  inspect.output = (eye.dir / "lut.png").string();
-  inspect.headset = eye.calibrated;
-  inspect.check = 400;
-  forward(inspect_gaze_lut_job(inspect), log);
+  stage(
+      stages, journal, key + "luts", who + "gaze LUTs (calibrated and, for comparison, nominal)",
+      [&] {
+        forward(build_gaze_lut_job(lut), log);
+        forward(build_gaze_lut_job(nominal_lut), log);
+        LutInspectJob inspect;
+        inspect.lut = lut.output;
+        inspect.output = (eye.dir / "lut.png").string();
+        inspect.headset = eye.calibrated;
+        inspect.check = 400;
+        forward(inspect_gaze_lut_job(inspect), log);
+      },
+      [] {});
 
-  stages.begin(who + "eval gaze (the built headset's frames through the calibrated LUT)");
   GazeEvalJob gaze;
-  gaze.headset = eye.truth;
-  gaze.lut = lut.output;
-  gaze.lut_headset = eye.calibrated;
-  gaze.baseline_lut = nominal_lut.output;
-  gaze.baseline_headset = eye.nominal;
   gaze.output = (eye.dir / "gaze_eval").string();
-  gaze.options.targets = f.targets;
-  gaze.options.seed = f.seed;
-  gaze.quiet = f.quiet;
-  const GazeEvalReport evaluated = evaluate_gaze_job(gaze);
-  forward(evaluated, log);
-  eye.gaze = evaluated.document;
+  stage(
+      stages, journal, key + "eval", who + "eval gaze (the built headset's frames through the calibrated LUT)",
+      [&] {
+        fs::remove_all(gaze.output);
+        gaze.headset = eye.truth;
+        gaze.lut = lut.output;
+        gaze.lut_headset = eye.calibrated;
+        gaze.baseline_lut = nominal_lut.output;
+        gaze.baseline_headset = eye.nominal;
+        gaze.options.targets = f.targets;
+        gaze.options.seed = f.seed;
+        gaze.quiet = f.quiet;
+        const GazeEvalReport evaluated = evaluate_gaze_job(gaze);
+        forward(evaluated, log);
+      },
+      [] {});
+  eye.gaze = core::JsonDocument::from_file((fs::path(gaze.output) / "gaze_eval.json").string()).root();
 
   const sim::Scene truth = sim::load_scene_file(eye.truth);
   eye.compared = sim::compare_headsets(sim::load_scene_file(eye.nominal), truth,
                                        sim::load_scene_file(eye.calibrated), {truth.wavelength_nm, 560.0});
+}
+
+/// What makes one run's stages another's: the nominal scenes (paths and bytes), the tolerances, the
+/// seed and the targets.
+nlohmann::json run_inputs(const PipelineOptions& f) {
+  nlohmann::json headsets = nlohmann::json::array();
+  const auto file_hash = [](const std::string& file) {
+    char hex[24];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(core::fnv1a(core::read_file(file))));
+    return std::string(hex);
+  };
+  for (const std::string& h : f.headsets)
+    headsets.push_back({{"file", fs::absolute(h).lexically_normal().string()}, {"fnv1a", file_hash(h)}});
+  return {{"headsets", headsets},
+          {"tolerances", f.tolerances.empty() ? std::string("the defaults") : file_hash(f.tolerances)},
+          {"seed", f.seed},
+          {"targets", f.targets}};
 }
 
 }  // namespace
@@ -204,18 +328,26 @@ PipelineResult run_pipeline(const PipelineOptions& f, const Log& log) {
     e.dir = fs::path(f.output) / e.side;
     eyes.push_back(e);
   }
-  // An earlier pipeline's output is replaced (its eyes' folders and the truth); any other
-  // non-empty folder is refused rather than mixed with.
+  // An earlier pipeline's output (finished or interrupted) is replaced, its eyes' folders and the
+  // truth, or with --resume continued; any other non-empty folder is refused rather than mixed with.
   const fs::path out = f.output;
-  if (fs::exists(out) && !fs::is_empty(out)) {
-    if (!fs::exists(out / "pipeline.json"))
-      throw InputError(f.output + ": not empty and not an earlier pipeline's output (give a new folder)");
+  Journal journal(out, run_inputs(f));
+  const bool earlier = fs::exists(out / "pipeline.json") || Journal::exists_in(out);
+  if (fs::exists(out) && !fs::is_empty(out) && !earlier)
+    throw InputError(f.output + ": not empty and not an earlier pipeline's output (give a new folder)");
+  if (f.resume && fs::exists(out) && !fs::is_empty(out)) {
+    if (!Journal::exists_in(out))
+      throw InputError(f.output + ": no pipeline-stages.json, nothing to resume (a pipeline from before --resume "
+                                  "existed); run without --resume to replace it");
+    journal.resume();
+  } else if (earlier) {
     for (const EyeRun& e : eyes) fs::remove_all(e.dir);
     fs::remove_all(out / "truth");
+    fs::remove(out / "pipeline-stages.json");
   }
   fs::create_directories(out);
   Stages stages(6 * static_cast<int>(eyes.size()) + 1, log);
-  for (EyeRun& e : eyes) run_eye(e, f, tolerances, stages, log);
+  for (EyeRun& e : eyes) run_eye(e, f, tolerances, stages, journal, log);
   stages.begin("report");
   const nlohmann::json document = write_pipeline_report(eyes, f, stages.timings(), stages.total_seconds());
   stages.end();

@@ -18,6 +18,15 @@ void create_output_directory(const std::string& dir, const std::string& for_file
 /// pipe or a socket: reading a FIFO would wait for ever). A missing path is the caller's to report.
 void require_regular_file(const std::string& path);
 
+/// Whether a file may name files outside its own folder (glTF buffer and image URIs, the images of a
+/// capture set). Off unless turned on for the process (the CLI's --allow-outside-refs): a file from
+/// elsewhere cannot make hmdsim read /etc/passwd or another user's files.
+void allow_outside_references(bool allowed);
+/// Why `referenced` (a path as resolved for reading, symbolic links followed) may not be read for
+/// `referencing_file`: "\"REFERENCED\" lies outside \"FOLDER\", …" when it is not inside that file's
+/// folder and outside references are not allowed; empty when it may.
+std::string outside_folder_reason(const std::string& referenced, const std::string& referencing_file);
+
 /// Writes `content` to `path` atomically (its directory created); throws hmd::InputError naming the path when it cannot.
 void write_file_atomically(const std::string& path, const std::string& content);
 

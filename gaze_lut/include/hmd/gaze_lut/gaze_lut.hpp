@@ -37,6 +37,10 @@ struct GazeLut {
 /// naming the file when it cannot be read.
 std::uint64_t headset_file_hash(const std::string& path);
 
+/// CRC-32 (IEEE 802.3, reflected, polynomial 0xEDB88320, as zlib's crc32) of the bytes: the
+/// checksum a table stores at offset 12 over its bytes from offset 16.
+std::uint32_t crc32(const char* data, std::size_t n);
+
 /// The binary form of docs/lut-format.md (version 1). Throws InputError when the table is not valid
 /// (the same checks as decoding).
 std::string encode_gaze_lut(const GazeLut& lut);

@@ -20,6 +20,9 @@ struct PipelineOptions {
   std::uint64_t seed = 1;             ///< of the deviations, the captures and the renders
   int targets = calib::GazeEvalOptions{}.targets;  ///< display targets of eval gaze
   bool quiet = false;  ///< no progress lines on stderr from the long stages
+  /// Continue an interrupted run in `output` from the first stage it did not finish
+  /// (output/pipeline-stages.json records the finished ones and the inputs, which must be the same).
+  bool resume = false;
 };
 
 /// One eye's result.
@@ -36,7 +39,7 @@ struct PipelineResult {
 };
 
 /// Checks every input before the long work (the scenes load, the eyes differ, the tolerances and
-/// targets are valid, the output folder is new or a pipeline's), then runs; each stage's heading and
+/// targets are valid, the output folder is new or a pipeline's), then runs (or resumes); each stage's heading and
 /// the steps' summaries go to `log` as they happen.
 PipelineResult run_pipeline(const PipelineOptions& options, const Log& log);
 
