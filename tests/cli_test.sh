@@ -163,11 +163,18 @@ at = exr.index(b"pixelAspectRatio\0float\0") + len(b"pixelAspectRatio\0float\0")
 open(sys.argv[2] + "/attribute.exr", "wb").write(exr[:at] + struct.pack("<i", 1 << 30) + exr[at + 4:])
 at = exr.index(b"dataWindow\0box2i\0") + len(b"dataWindow\0box2i\0") + 4
 open(sys.argv[2] + "/window.exr", "wb").write(exr[:at] + struct.pack("<iiii", 0, 0, 99999, 99999) + exr[at + 16:])
+at = 8  # the end of the header: after the last attribute (name, type, size, value)
+while exr[at] != 0:
+    name_end = exr.index(b"\0", at); type_end = exr.index(b"\0", name_end + 1)
+    at = type_end + 5 + struct.unpack("<i", exr[type_end + 1:type_end + 5])[0]
+preview = b"thumbnail\0preview\0" + struct.pack("<iII", 8, 65535, 65535)
+open(sys.argv[2] + "/preview.exr", "wb").write(exr[:at] + preview + exr[at:])
 EOF2
 expect_error exr_attribute_too_large 2 'attribute.exr: a damaged OpenEXR header: attribute "pixelAspectRatio" claims 1073741824 bytes' track "$tmp/attribute.exr"
 expect_error exr_window_too_large 2 'window.exr: a damaged OpenEXR header: the data window claims 100000x100000 px' track "$tmp/window.exr"
 printf '\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x10\0\0\0\x0c\x08\0\0\0\0\x4e\x8c\x62\x5d\x70\x61\x74\x74tEXtExif' >"$tmp/chunk.png"
 expect_error png_chunk_too_large 2 'chunk.png: a damaged PNG: chunk "tEXt" claims 1885434996 bytes' track "$tmp/chunk.png"
+expect_error exr_preview_too_large 2 'preview.exr: a damaged OpenEXR header: attribute "thumbnail" claims a 65535x65535 preview in 8 bytes' track "$tmp/preview.exr"
 expect_ok exr_frame_reads '"state": "no_pupil"' track "$src/fuzz/corpus/image/grey.exr" --json
 printf '\x89PNG\r\n\x1a\n\0\0\0\rIHDRbroken' >"$tmp/broken.png"
 expect_error broken_png_one_line 2 'broken.png' track "$tmp/broken.png"

@@ -108,17 +108,21 @@ void check_exr_header(const std::string& path) {
     if (!in.read(reinterpret_cast<char*>(b), 4)) fail("it ends inside the header");
     return static_cast<std::int32_t>(b[0] | b[1] << 8 | b[2] << 16 | static_cast<std::uint32_t>(b[3]) << 24);
   };
+  int32();  // the magic number, checked by the caller
+  const std::int32_t version = int32();
+  const bool tiled_single_part = version & 0x200, multipart = version & 0x1000;
+  // A name or type name must end (NUL) within 31 bytes, or 255 with the long-names flag, as the
+  // format says. OpenEXR reads longer ones in its own way, and this walk could lose step with it.
+  const std::size_t max_name = (version & 0x400) ? 255 : 31;
   const auto text = [&] {
     std::string t;
     char c = 0;
     while (in.get(c) && c != '\0')
-      if (t.size() < 255) t.push_back(c);
+      if (t.size() == max_name) fail("an attribute or type name longer than " + std::to_string(max_name) + " bytes");
+      else t.push_back(c);
     if (!in) fail("it ends inside the header");
     return t;
   };
-  int32();  // the magic number, checked by the caller
-  const std::int32_t version = int32();
-  const bool tiled_single_part = version & 0x200, multipart = version & 0x1000;
   for (int part = 0;; ++part) {
     if (multipart && part > 0 && in.peek() == 0) break;  // the empty header after the last part
     std::int64_t width = 0, height = 0, tile_x = 0, tile_y = 0;
@@ -149,6 +153,22 @@ void check_exr_header(const std::string& path) {
         static constexpr int kLines[] = {1, 1, 1, 16, 32, 16, 32, 32, 32, 256};
         const int c = in.get();
         lines_per_chunk = c >= 0 && c < 10 ? kLines[c] : 256;
+      } else if (type == "preview" && size >= 8) {
+        // A preview image allocates width × height RGBA pixels from its own two counts.
+        const std::int64_t w = static_cast<std::uint32_t>(int32()), h = static_cast<std::uint32_t>(int32());
+        if (static_cast<double>(w) * static_cast<double>(h) * 4.0 > static_cast<double>(size - 8))
+          fail("attribute " + core::quoted(name) + " claims a " + std::to_string(w) + "x" + std::to_string(h) +
+               " preview in " + std::to_string(size) + " bytes");
+      } else if (type == "stringvector") {
+        // Each string allocates its own stated length.
+        for (std::int64_t read = 0; read + 4 <= size;) {
+          const std::int32_t length = int32();
+          if (length < 0 || length > size - read - 4)
+            fail("attribute " + core::quoted(name) + " holds a string of " + std::to_string(length) +
+                 " bytes in " + std::to_string(size));
+          in.seekg(length, std::ios::cur);
+          read += 4 + length;
+        }
       } else if (name == "type" && type == "string" && size <= 64) {
         std::string kind(static_cast<std::size_t>(size), '\0');
         in.read(kind.data(), size);
