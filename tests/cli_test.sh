@@ -153,7 +153,10 @@ def chunk(kind, data): return struct.pack(">I", len(data)) + kind + data + struc
 open(sys.argv[1], "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 20000, 20000, 8, 0, 0, 0, 0)) +
                               chunk(b"IDAT", zlib.compress(b"")) + chunk(b"IEND", b""))
 EOF2
-expect_error image_header_too_large 2 'bomb.png: the image claims 20000x20000 px with 1 channels, more than the 64 Mi values' track "$tmp/bomb.png"
+expect_error image_header_too_large 2 'bomb.png: the image claims 20000x20000 px, more than the 16 Mi px \(4096 x 4096\) hmdsim reads' track "$tmp/bomb.png"
+# A valid 65 KB PNG of 8192 x 8192 zeros: tracking it took 1.7 GB (ASan build) before the pixel bound.
+oiiotool --create 8192x8192 1 -d uint8 -o "$tmp/zeros.png"
+expect_error image_too_many_pixels 2 'zeros.png: the image claims 8192x8192 px, more than the 16 Mi px' track "$tmp/zeros.png" -o "$tmp/none/z.jsonl"
 # OpenEXR allocates what its header declares: an attribute of 1 GiB and a data window of 10^10 px in
 # files of a few hundred bytes are refused before it sees them (issue 20).
 /usr/bin/python3 - "$src/fuzz/corpus/image/grey.exr" "$tmp" <<'EOF2'
@@ -191,6 +194,8 @@ expect_error render_bad_spp 2 '--spp must lie within' render "$scene" -o "$tmp/e
 expect_error render_bad_window 2 '--window: expected x,y,width,height' render "$scene" -o "$tmp/empty" --window 1,2,3
 expect_error render_window_outside 2 '^hmdsim: error: --window: 600,400,100,100 does not lie inside the 640x480 image; see hmdsim render --help$' render "$scene" -o "$tmp/empty" --window 600,400,100,100
 expect_error render_bad_set 2 '/headset/camera/sensor/bits' render "$scene" -o "$tmp/empty" --set 'headset.camera.sensor={"bits": 9}'
+expect_error render_camera_too_large 2 "/headset/camera/resolution_px: 8192 x 4096 px is over the 16 Mi px \\(4096 x 4096\\) an eye camera may have" render "$scene" -o "$tmp/empty" --set "headset.camera.resolution_px=[8192,4096]"
+expect_error render_camera_16k 2 "resolution_px: 16384 x 16384 px is over" render "$scene" -o "$tmp/empty" --set "headset.camera.resolution_px=[16384,16384]"
 test -z "$(ls -A "$tmp/empty")"; check render_nothing_written_on_error $? "files written despite errors"
 expect_error labels_points 2 '--points: pupil_points must lie within' labels "$scene" --points 2
 
@@ -444,6 +449,9 @@ expect_error capture_image_absolute 2 '/images: entry 0: "/etc/passwd" lies outs
 printf '{"format": "hmdsim.capture/1", "step": "eye", "images": ["../real_eye_set/registered.png"]}\n' >"$tmp/outside_eye_set/capture.json"
 expect_ok capture_image_outside_allowed '"registration_steps": 1' --allow-outside-refs calibrate eye "$tmp/outside_eye_set" --headset "$headset" --glint-lut "$tmp/glint.json" --json
 expect_ok capture_image_outside_allowed_after '"registration_steps": 1' calibrate eye "$tmp/outside_eye_set" --headset "$headset" --glint-lut "$tmp/glint.json" --json --allow-outside-refs
+# A 30 KB manifest naming one image 1001 times: a step would read (and a camera fit keep) each.
+/usr/bin/python3 -c 'import json,sys; json.dump({"format": "hmdsim.capture/1", "step": "eye", "images": ["registered.png"] * 1001}, open(sys.argv[1], "w"))' "$tmp/real_eye_set/many.json"
+expect_error capture_too_many_images 2 'many.json:1:[0-9]+: /images: 1001 images, more than the 1000 a capture set may name' calibrate eye "$tmp/real_eye_set/many.json" --headset "$headset" --glint-lut "$tmp/glint.json"
 expect_error calibrate_eye_wrong_set 2 'a camera-pose set, not an eye set' calibrate eye "$tmp/pose_set" --headset "$headset" --glint-lut "$tmp/glint.json" -o "$tmp/none_eye.json"
 expect_error calibrate_eye_other_headset 2 'glint.json:.*/headset_hash: built for headset .*, not for this headset' calibrate eye "$tmp/eye_set" --headset "$src/scenes/stengel2015-left.json" --glint-lut "$tmp/glint.json" -o "$tmp/none_eye.json"
 mkdir -p "$tmp/black_eye_set" && cp "$tmp/eye_set/capture.json" "$tmp/black_eye_set/"
@@ -466,6 +474,7 @@ expect_error calibrate_ior_not_singlet 2 'gullstrand-legrand.json: the IOR step 
 expect_error calibrate_ior_wrong_set 2 'a camera-pose set, not an ior set' calibrate ior "$tmp/pose_set" --camera "$tmp/camera.json" --lens "$dk1" -o "$tmp/none_ior.json"
 expect_error calibrate_ior_bounds 2 'need 1 <= min IOR < max IOR' calibrate ior "$tmp/ior_set" --camera "$tmp/camera.json" --lens "$dk1" --min-ior 1.6 --max-ior 1.5 -o "$tmp/none_ior.json"
 expect_error capture_ior_distances 2 '--distances-mm: expected positive comma-separated numbers' capture ior "$headset" -o "$tmp/none_ior_set" --distances-mm 20,x
+expect_error capture_ior_too_many 2 "--distances-mm: at most 1000 pattern distances" capture ior "$headset" -o "$tmp/none_ior_set" --distances-mm "$(seq -s, 1 1001)"
 check calibrate_ior_no_output $(( $(ls -d "$tmp"/none_ior* 2>/dev/null | wc -l) != 0 )) "a failed IOR step left a file"
 
 # Calibration step 3: the lens profile from a point cloud.

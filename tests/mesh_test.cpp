@@ -325,5 +325,46 @@ TEST(Mesh, GltfReferencesStayInTheFolderAndImagesAreNotDecoded) {
   test::expect_contains_all(error(gltf("fifo.bin")), {"fifo.bin", "not a regular file"});
 }
 
+// Small files that would place huge meshes (issue 20): nodes reached twice (a cycle, two parents,
+// a root listed twice) are refused before their copies multiply, and instancing is bounded.
+TEST(Mesh, GltfNodesFormTreesAndInstancesAreBounded) {
+  // One mesh of 65536 degenerate triangles: its uint8 indices, all 0, are 196608 bytes.
+  constexpr int kTriangles = 1 << 16;
+  std::filesystem::create_directories(test::private_temp_dir() + "instances");
+  test::write_temp("instances/mesh.bin", std::string(12, '\0') + std::string(3 * kTriangles, '\0'));
+  const auto gltf = [&](const std::string& name, const std::string& roots, const std::string& nodes) {
+    return test::write_temp(
+        "instances/" + name,
+        R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": )" + roots + "}], \"nodes\": " + nodes +
+            R"(, "meshes": [{"name": "m", "primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],)"
+            R"("accessors": [{"bufferView": 0, "componentType": 5126, "count": 1, "type": "VEC3"},)"
+            R"({"bufferView": 1, "componentType": 5121, "count": )" +
+            std::to_string(3 * kTriangles) + R"(, "type": "SCALAR"}],)"
+            R"("bufferViews": [{"buffer": 0, "byteLength": 12}, {"buffer": 0, "byteOffset": 12, "byteLength": )" +
+            std::to_string(3 * kTriangles) + R"(}], "buffers": [{"uri": "mesh.bin", "byteLength": )" +
+            std::to_string(12 + 3 * kTriangles) + "}]}");
+  };
+  const auto error = [](const std::string& path) { return test::error_of([&] { load_gltf(path); }); };
+  const std::vector<TriangleMesh> two = load_gltf(gltf("two.gltf", "[0, 1]", R"([{"mesh": 0}, {"mesh": 0}])"));
+  ASSERT_EQ(two.size(), 2u);  // two nodes may share a mesh (instancing)
+  EXPECT_EQ(two[1].triangles.size(), std::size_t{kTriangles});
+  // A cycle: today's 64-level depth bound alone would visit 2^64 nodes.
+  const std::string cycle = gltf("cycle.gltf", "[0]", R"([{"mesh": 0, "children": [0, 0]}])");
+  test::expect_contains_all(error(cycle), {cycle.c_str(), "node 0 is reached twice", "must form trees"});
+  const std::string diamond = gltf("diamond.gltf", "[0]", R"([{"children": [1, 1]}, {"mesh": 0}])");
+  test::expect_contains_all(error(diamond), {diamond.c_str(), "node 1 is reached twice"});
+  test::expect_contains_all(error(gltf("roots.gltf", "[0, 0]", R"([{"mesh": 0}])")), {"node 0 is reached twice"});
+  // 65 instances of 64 Ki triangles are over the 4 Mi bound; 64 are not.
+  std::string roots = "[0", nodes = R"([{"mesh": 0})";
+  for (int i = 1; i < 65; ++i) {
+    roots += ", " + std::to_string(i);
+    nodes += R"(, {"mesh": 0})";
+  }
+  const std::string many = gltf("many.gltf", roots + "]", nodes + "]");
+  test::expect_contains_all(error(many), {many.c_str(), "over 4 Mi triangles", "every node's copy"});
+  const std::size_t at = roots.rfind(", ");
+  EXPECT_EQ(load_gltf(gltf("64.gltf", roots.substr(0, at) + "]", nodes.substr(0, nodes.rfind(", ")) + "]")).size(), 64u);
+}
+
 }  // namespace
 }  // namespace hmd::sim

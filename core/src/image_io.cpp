@@ -24,6 +24,8 @@ namespace {
 
 namespace oiio = OIIO;
 
+const std::string kMaxPixelsText = std::to_string(kMaxImagePixels >> 20) + " Mi px (4096 x 4096) hmdsim reads";
+
 /// libpng prints its errors and warnings straight to stderr ("libpng error: …") besides handing
 /// them to OpenImageIO, whose message says the same. While a PNG is read or written, file
 /// descriptor 2 goes to a temporary file: what libpng printed is dropped (the exception's one line
@@ -95,7 +97,7 @@ void write_image(const std::string& path, int width, int height, int channels, o
 /// OpenEXR 3.1 allocates what a header declares before it reads it: an attribute's value by its
 /// stated size, the chunk offset table by the data window. A 1 KB file can so claim gigabytes. The
 /// headers (every part of a multi-part file) are walked here first (docs/reliability.md): each
-/// attribute must fit in the file, the data window must hold at most kMaxImageValues pixels, and the
+/// attribute must fit in the file, the data window must hold at most kMaxImagePixels pixels, and the
 /// offset table it implies (8 bytes a chunk, stored in the file) must fit in the file.
 void check_exr_header(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -141,9 +143,9 @@ void check_exr_header(const std::string& path) {
         width = x1 - x0 + 1;
         height = y1 - y0 + 1;
         if (width < 1 || height < 1) fail("the data window is empty");
-        if (static_cast<double>(width) * static_cast<double>(height) > kMaxImageValues)
+        if (static_cast<double>(width) * static_cast<double>(height) > kMaxImagePixels)
           fail("the data window claims " + std::to_string(width) + "x" + std::to_string(height) + " px, more than the " +
-               std::to_string(kMaxImageValues >> 20) + " Mi values hmdsim reads");
+               kMaxPixelsText);
       } else if (name == "tiles" && type == "tiledesc" && size == 9) {
         tile_x = static_cast<std::uint32_t>(int32());
         tile_y = static_cast<std::uint32_t>(int32());
@@ -240,6 +242,9 @@ GreyImage read_grey_image(const std::string& path, ColourInput colour) {
   if (!in) throw InputError(path + ": cannot read the image: " + one_line(oiio::geterror()));
   const oiio::ImageSpec& spec = in->spec();
   // The header's size is checked before any pixel is allocated: a small file may claim gigabytes.
+  if (static_cast<double>(spec.width) * spec.height > kMaxImagePixels)
+    throw InputError(path + ": the image claims " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
+                     " px, more than the " + kMaxPixelsText);
   if (static_cast<double>(spec.width) * spec.height * spec.nchannels > kMaxImageValues)
     throw InputError(path + ": the image claims " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
                      " px with " + std::to_string(spec.nchannels) + " channels, more than the " +

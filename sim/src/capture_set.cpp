@@ -104,6 +104,9 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   if (m.step != "ior" && m.step != "lens-holder" && m.step != "eye") read_target(doc, r, m);
   const nlohmann::json& images = r.value("images");
   if (!images.is_array() || images.empty()) r.fail("images", "expected a non-empty array of file names");
+  if (images.size() > kMaxCaptureImages)
+    r.fail("images", std::to_string(images.size()) + " images, more than the " + std::to_string(kMaxCaptureImages) +
+                         " a capture set may name");
   for (size_t i = 0; i < images.size(); ++i) {
     if (!images[i].is_string()) r.fail("images", "entry " + std::to_string(i) + " is not a file name");
     m.images.push_back((file.parent_path() / images[i].get<std::string>()).string());
@@ -325,6 +328,9 @@ CaptureManifest write_ior_captures(const Scene& scene, double wavelength_nm,
                                    const std::vector<double>& distances, double camera_distance,
                                    std::uint64_t seed, const std::string& dir) {
   if (distances.empty()) throw ParameterError("distances_mm", "give at least one pattern distance");
+  if (distances.size() > kMaxCaptureImages)
+    throw ParameterError("distances_mm", "at most " + std::to_string(kMaxCaptureImages) +
+                                             " pattern distances (an image each)");
   if (const std::string why = wavelength_problem(scene.lens.optics, wavelength_nm); !why.empty())
     throw ParameterError("wavelength_nm", why);
   CaptureManifest m;

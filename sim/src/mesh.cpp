@@ -416,9 +416,17 @@ std::vector<TriangleMesh> load_gltf(const std::string& path, const std::map<std:
     throw InputError(path + ": " + message);
   }
   std::vector<TriangleMesh> out;
+  std::size_t triangles = 0;
+  // A node reached twice (a cycle, or two parents) would be placed again on every path to it: the
+  // copies grow exponentially with depth, so such a file is refused, as glTF 2.0 forbids it.
+  std::vector<bool> placed(model.nodes.size(), false);
   const auto visit = [&](auto&& self, int node_index, const Eigen::Matrix4d& parent, int depth) -> void {
     if (node_index < 0 || node_index >= static_cast<int>(model.nodes.size()) || depth > 64)
       throw InputError(path + ": node " + std::to_string(node_index) + " does not exist or nests too deep");
+    if (placed[node_index])
+      throw InputError(path + ": node " + std::to_string(node_index) +
+                       " is reached twice; the nodes must form trees (one parent a node, no cycle)");
+    placed[node_index] = true;
     const tinygltf::Node& node = model.nodes[node_index];
     const Eigen::Matrix4d world = parent * node_matrix(node);
     if (node.mesh >= 0) {
@@ -454,6 +462,10 @@ std::vector<TriangleMesh> load_gltf(const std::string& path, const std::map<std:
         const std::vector<int> idx = read_indices(model, prim.indices, p.size(), path);
         if (idx.size() % 3 != 0)
           throw InputError(path + ": " + t.name + ": index count is not a multiple of 3");
+        triangles += idx.size() / 3;
+        if (triangles > kMaxGltfTriangles)
+          throw InputError(path + ": its nodes place over " + std::to_string(kMaxGltfTriangles >> 20) +
+                           " Mi triangles (every node's copy of a mesh counted), more than hmdsim loads");
         for (size_t i = 0; i < idx.size(); i += 3) t.triangles.push_back({idx[i], idx[i + 1], idx[i + 2]});
         t.positions = std::move(p);
         if (prim.material >= 0) {

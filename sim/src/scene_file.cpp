@@ -51,6 +51,10 @@ double positive(core::ObjectReader& r, const std::string& key, double fallback) 
   return x;
 }
 
+/// The most pixels of an eye camera hmdsim renders: 16 Mi (4096 × 4096). A render holds about 35
+/// bytes a pixel (radiance, mask, sensor signal, encoded outputs; 552 MiB at the bound), under 1 GiB.
+constexpr long kMaxCameraPixels = 16L << 20;
+
 /// `resolution_px`: [width, height], whole pixels from 1 to 16384.
 std::array<int, 2> read_resolution(core::ObjectReader& r) {
   const std::vector<double> res = r.numbers("resolution_px");
@@ -413,6 +417,10 @@ EyeCamera read_camera(const core::JsonDocument& doc, const std::string& pointer)
   core::ObjectReader r(doc, pointer);
   EyeCamera cam;
   const std::array<int, 2> res = read_resolution(r);
+  if (static_cast<long>(res[0]) * res[1] > kMaxCameraPixels)
+    r.fail("resolution_px", std::to_string(res[0]) + " x " + std::to_string(res[1]) +
+                                " px is over the " + std::to_string(kMaxCameraPixels >> 20) +
+                                " Mi px (4096 x 4096) an eye camera may have");
   // Either a diagonal field of view (square pixels, centred principal point) or explicit intrinsics.
   if (r.has("intrinsics") == r.has("diagonal_fov_deg"))
     r.fail("diagonal_fov_deg", "give exactly one of diagonal_fov_deg and intrinsics {fx, fy, cx, cy}");

@@ -99,7 +99,7 @@ CameraStepReport calibrate_camera_step(const CameraStepOptions& o) {
   if (!o.overlay.empty()) {
     fs::create_directories(o.overlay);
     for (size_t v = 0; v < det.views.size(); ++v)
-      detail::draw_view(det.greys[v], det.views[v], calib::reproject(r.fit.camera, r.fit.camera_from_target[v], target),
+      detail::draw_view(det.used[v], det.views[v], calib::reproject(r.fit.camera, r.fit.camera_from_target[v], target),
                         detail::overlay_path(o.overlay, det.used[v]));
   }
   summarise(r, images.size());

@@ -29,7 +29,6 @@ Detections detect_in_images(const std::vector<std::string>& images, const sim::P
     if (std::optional<std::vector<optics::Vec2>> found = calib::detect_target(grey, target)) {
       d.views.push_back(std::move(*found));
       d.used.push_back(path);
-      d.greys.push_back(grey);
     } else {
       d.rejected.push_back(
           {{"image", path}, {"reason", "the whole " + target.describe() + " was not found"}});
@@ -38,9 +37,10 @@ Detections detect_in_images(const std::vector<std::string>& images, const sim::P
   return d;
 }
 
-void draw_view(const cv::Mat& grey, const std::vector<optics::Vec2>& found,
+void draw_view(const std::string& image, const std::vector<optics::Vec2>& found,
                const std::vector<optics::Vec2>& fitted, const std::string& path) {
-  cv::Mat rgb;
+  cv::Mat grey, rgb;
+  tracking::load_eye_image(image).convertTo(grey, CV_8U, 255.0);
   cv::cvtColor(grey, rgb, cv::COLOR_GRAY2RGB);
   for (size_t k = 0; k < found.size(); ++k) {
     cv::circle(rgb, cv::Point2d(found[k].x(), found[k].y()), 4, {0, 255, 0}, 1, cv::LINE_AA);

@@ -18,8 +18,7 @@ namespace hmd::workflow::detail {
 /// The target's features in each image that shows all of it; the rest are listed with the reason.
 struct Detections {
   std::vector<std::vector<optics::Vec2>> views;
-  std::vector<std::string> used;
-  std::vector<cv::Mat> greys;
+  std::vector<std::string> used;  ///< the images of `views` (re-read to draw: a set may name thousands)
   nlohmann::json rejected = nlohmann::json::array();
   cv::Size size;
 };
@@ -28,9 +27,9 @@ struct Detections {
 Detections detect_in_images(const std::vector<std::string>& images, const sim::PlanarTarget& target,
                             std::optional<cv::Size> expected = std::nullopt);
 
-/// `grey` (CV_8UC1) with the found features (green circles) and the fitted ones (red crosses), as
-/// an RGB PNG at `path`.
-void draw_view(const cv::Mat& grey, const std::vector<optics::Vec2>& found,
+/// The frame at `image`, read again, with the found features (green circles) and the fitted ones
+/// (red crosses), as an RGB PNG at `path`.
+void draw_view(const std::string& image, const std::vector<optics::Vec2>& found,
                const std::vector<optics::Vec2>& fitted, const std::string& path);
 
 /// A capture's frame (CV_32FC1 in [0, 1]), refused unless it has `camera`'s size; `camera_is` names

@@ -22,7 +22,7 @@ void draw_pose_fit(const std::string& dir, const detail::Detections& det, const 
                    const calib::TargetPose& fit, const sim::PlanarTarget& target) {
   if (dir.empty()) return;
   fs::create_directories(dir);
-  detail::draw_view(det.greys[0], det.views[0], calib::reproject(camera, fit.camera_from_target, target),
+  detail::draw_view(det.used[0], det.views[0], calib::reproject(camera, fit.camera_from_target, target),
                     detail::overlay_path(dir, det.used[0]));
 }
 

@@ -24,15 +24,18 @@ struct GreyImage {
   std::vector<float> pixels;  ///< row-major
   double full_scale = 1.0;
 };
-/// The most values (width × height × channels) read_grey_image decodes: 64 Mi, an 8192 × 8192 frame
-/// or a 4096 × 4096 RGBA one, far above any eye camera's and 1 GiB of floats at most.
+/// The most pixels (width × height) read_grey_image decodes: 16 Mi, a 4096 × 4096 frame, far above any
+/// eye camera's (and the most hmdsim renders). Tracking holds about 30 bytes a pixel (483 MiB at the
+/// bound), so no frame, not even a 65 KB PNG of 8192 × 8192 zeros, takes 1 GiB.
+inline constexpr long kMaxImagePixels = 16L << 20;
+/// The most values (width × height × channels) it decodes: 64 Mi, a 4096 × 4096 RGBA frame.
 inline constexpr long kMaxImageValues = 64L << 20;
 
 /// What read_grey_image does with a colour file: refuse it, or take its Rec. 601 luma (RGB or RGBA;
 /// grey + alpha keeps the grey).
 enum class ColourInput { kRefuse, kToLuma };
 /// Throws InputError naming the file when it cannot be read or is not a regular file, is empty,
-/// claims more than kMaxImageValues, or has more than one channel and `colour` refuses that (or more
+/// claims more than kMaxImagePixels or kMaxImageValues, or has more than one channel and `colour` refuses that (or more
 /// than four channels).
 GreyImage read_grey_image(const std::string& path, ColourInput colour = ColourInput::kRefuse);
 

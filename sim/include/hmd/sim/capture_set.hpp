@@ -44,6 +44,10 @@ struct CaptureManifest {
   nlohmann::json truth;             ///< null when the set does not come from the simulator
 };
 
+/// The most images a capture set names: 1000, far above any calibration step's needs (a camera
+/// calibration takes 10 to 50 views) and a bound on what one small manifest makes a step read and fit.
+inline constexpr std::size_t kMaxCaptureImages = 1000;
+
 /// Reads DIR/capture.json (or the manifest file given), validating every field; throws InputError
 /// naming the file, line and field.
 CaptureManifest read_capture_manifest(const std::string& dir_or_file);

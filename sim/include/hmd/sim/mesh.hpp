@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <map>
 #include <string>
 #include <vector>
@@ -52,8 +53,13 @@ MorphMesh generate_lashes(const EyelidOptions& options = {});
 /// Writes a single-file glTF 2.0 (.gltf, buffers embedded) in metres, one node per mesh, atomically.
 void write_gltf(const std::vector<MorphMesh>& meshes, const std::string& path);
 
+/// The most triangles load_gltf places (every node's instance of a mesh counted): 4 Mi. A mesh
+/// named by many nodes is copied for each, so a small file could otherwise ask for gigabytes.
+inline constexpr std::size_t kMaxGltfTriangles = std::size_t{1} << 22;
+
 /// Loads every triangle primitive of a glTF file's default scene with node transforms applied,
 /// morph targets blended by name (`weights`; unnamed targets get the file's default weights).
+/// The nodes must form trees (glTF 2.0: one parent a node, no cycle), at most 64 deep.
 /// Throws InputError naming the file and what is wrong.
 std::vector<TriangleMesh> load_gltf(const std::string& path,
                                     const std::map<std::string, double>& weights = {});
