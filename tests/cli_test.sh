@@ -251,6 +251,12 @@ print("eye/image.png,%r,%r,%r,%r,%r,visible" % (e["center_px"][0], e["center_px"
 expect_ok eval_pupil_table '"truth": "table"' eval pupil --results "$tmp/r_hybrid.jsonl" --gt "$tmp/set/gt.csv" --json
 "$hmdsim" eval pupil --results "$tmp/r_hybrid.jsonl" --gt "$tmp/set/gt.csv" | grep -q "^visible  *1  *1 .*100.0%"
 check eval_pupil_table_text $? "the table evaluation does not find the one visible frame within 2 px"
+# An image name over 255 bytes (found by fuzzing): the file system cannot resolve it, and the table
+# and the results still match it by name instead of an internal error.
+long=$(printf 'a%.0s' $(seq 300)).png
+printf '{"image":"%s","method":"hybrid","state":"no_pupil","ellipse":null,"confidence":0.0,"time_ms":2.0}\n' "$tmp/$long" >"$tmp/long.jsonl"
+printf 'image_path,cx,cy,major,minor,angle_deg\n%s,,,,,\n' "$long" >"$tmp/long_gt.csv"
+expect_ok eval_table_long_name '"truth": "table"' eval pupil --results "$tmp/long.jsonl" --gt "$tmp/long_gt.csv" --json
 printf 'image_path,cx,cy\n' >"$tmp/bad_gt.csv"
 expect_error eval_table_header 2 'bad_gt.csv:1: expected the header image_path,cx,cy,major,minor,angle_deg' eval pupil --results "$tmp/r_hybrid.jsonl" --gt "$tmp/bad_gt.csv"
 expect_error eval_both 2 'give either --labels DIR or --gt TABLE' eval pupil --results "$tmp/r_hybrid.jsonl" --gt "$tmp/set/gt.csv" --labels "$tmp/set"

@@ -283,6 +283,9 @@ TEST(Mesh, BadGltfFilesAreErrorsNamingTheFile) {
     d["buffers"][0]["byteLength"] = 3;
   });
   test::expect_contains_all(error(index), {index.c_str()});
+  // tinygltf itself throws std::out_of_range on this GLB (found by fuzzing): an InputError instead.
+  const std::string glb = test::source_path("fuzz/corpus/gltf/glb-no-buffer-views.glb");
+  test::expect_contains_all(error(glb), {glb.c_str(), "tinygltf failed"});
   try {
     load_scene_file(kScene, {"eye.eyelids=\"missing.gltf\""});
     ADD_FAILURE() << "no error";

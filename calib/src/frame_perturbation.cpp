@@ -132,7 +132,7 @@ void perturb_eval_set(const std::string& source_dir, const std::string& output_d
     for (const char* file : {"image.png", "mask.png"})
       if (!fs::is_regular_file(fs::path(source_dir) / id / file, ec))
         throw InputError((fs::path(source_dir) / id / file).string() + ": missing");
-  if (fs::weakly_canonical(source_dir) == fs::weakly_canonical(output_dir))
+  if (core::resolved_path(source_dir) == core::resolved_path(output_dir))
     throw InputError(output_dir + ": the perturbed set must not overwrite its source");
   fs::create_directories(output_dir, ec);
   if (!fs::is_directory(output_dir, ec)) throw InputError(output_dir + ": cannot create the output directory");

@@ -49,7 +49,8 @@ struct Truth {
 /// beside it with sim::pupil_visibility (so sets rendered before a refinement of the states are
 /// scored by the current definition).
 Truth read_truth(const fs::path& file) {
-  if (!fs::exists(file)) throw InputError(file.string() + ": cannot read the label file (it does not exist)");
+  std::error_code ec;
+  if (!fs::exists(file, ec)) throw InputError(file.string() + ": cannot read the label file (it does not exist)");
   sim::Labels labels;
   const core::JsonDocument doc = core::JsonDocument::from_file(file.string());  // strict: a regular file, bounded
   try {
@@ -252,7 +253,7 @@ void generate_pupil_eval_set(const std::string& scene_file, const std::string& d
   const sim::Scene base = sim::load_scene_file(scene_file);
   std::error_code ec;
   fs::create_directories(dir, ec);
-  if (!fs::is_directory(dir)) throw InputError(dir + ": cannot create the output directory");
+  if (!fs::is_directory(dir, ec)) throw InputError(dir + ": cannot create the output directory");
   const std::vector<EvalFramePlan> plan = plan_pupil_eval_set(options.frames, options.seed);
   // Every frame's scene is loaded first, so a bad override stops the run before any rendering.
   std::vector<sim::Scene> scenes;
@@ -404,7 +405,7 @@ std::map<std::string, TableRow> read_table(const std::string& table_file) {
       if ((row.state == "closed") == row.center.has_value())
         throw InputError(where + ": column state: \"closed\" goes with an empty cx, and only it");
     }
-    const std::string key = fs::weakly_canonical(base / f[0]).string();
+    const std::string key = core::resolved_path((base / f[0]).string());
     if (!rows.emplace(key, row).second) throw InputError(where + ": image " + core::quoted(f[0]) + " is listed twice");
   }
   if (rows.empty()) throw InputError(table_file + ": no rows below the header");
@@ -421,7 +422,7 @@ PupilEvaluation evaluate_pupil_results_against_table(const std::string& results_
   Accumulator visible, occluded, open;
   Reliability reliability;
   read_results(results_file, ev, [&](const TrackedFrame& r, const std::string& where) {
-    const auto it = table.find(fs::weakly_canonical(r.image).string());
+    const auto it = table.find(core::resolved_path(r.image));
     if (it == table.end())
       throw InputError(where + ": the image " + core::quoted(r.image) + " is not in " + table_file);
     TableRow& t = it->second;

@@ -145,6 +145,15 @@ std::string outside_folder_reason(const std::string& referenced, const std::stri
          ", the folder of the file that names it (hmdsim --allow-outside-refs allows that)";
 }
 
+std::string resolved_path(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::path absolute = fs::absolute(path, ec);
+  if (ec) absolute = path;
+  const fs::path resolved = fs::weakly_canonical(absolute, ec);
+  return (ec ? absolute.lexically_normal() : resolved).string();
+}
+
 std::string read_file(const std::string& path) {
   require_regular_file(path);
   std::ifstream in(path, std::ios::binary);

@@ -46,9 +46,10 @@ void read_target(const core::JsonDocument& doc, core::ObjectReader& r, CaptureMa
 }  // namespace
 
 CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
+  std::error_code ec;
   const fs::path file =
-      fs::is_directory(dir_or_file) ? fs::path(dir_or_file) / "capture.json" : fs::path(dir_or_file);
-  if (!fs::exists(file))
+      fs::is_directory(dir_or_file, ec) ? fs::path(dir_or_file) / "capture.json" : fs::path(dir_or_file);
+  if (!fs::exists(file, ec))
     throw InputError(file.string() +
                      ": no capture manifest (a capture set is a directory with capture.json)");
   const core::JsonDocument doc = core::JsonDocument::from_file(file.string());

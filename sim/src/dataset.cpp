@@ -278,7 +278,7 @@ DatasetSpec load_dataset_spec(const std::string& path) {
                           " (the path is relative to the SPEC)");
   // One spelling of the file (absolute, links resolved): error messages and the labels then do not
   // depend on how the SPEC was named.
-  spec.headset = fs::weakly_canonical(fs::absolute(headset_path)).string();
+  spec.headset = core::resolved_path(headset_path.string());
   const double samples = r.number("samples");
   if (!(samples >= 1 && samples <= kMaxSamples && samples == std::floor(samples)))
     r.fail("samples", "samples must be a whole number from 1 to " + std::to_string(kMaxSamples));

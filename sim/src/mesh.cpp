@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <filesystem>
 #include <numbers>
 #include <sstream>
@@ -406,8 +407,15 @@ std::vector<TriangleMesh> load_gltf(const std::string& path, const std::map<std:
   loader.SetImageLoader(gltf_skip_image, nullptr);
   std::string err, warn;
   const bool binary = std::filesystem::path(path).extension() == ".glb";
-  const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
-                         : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+  bool ok = false;
+  try {
+    ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+  } catch (const std::exception& e) {
+    // tinygltf 2.7 (Debian 12) can throw where it should report: std::out_of_range from a GLB whose
+    // buffer views are missing (found by fuzzing, fuzz/corpus/gltf/glb-no-buffer-views.glb).
+    err = "tinygltf failed: " + std::string(e.what());
+  }
   if (!files.refusal.empty()) throw InputError(files.refusal);
   if (!ok) {
     std::string message = err.empty() ? "not a valid glTF 2.0 file" : err;

@@ -27,6 +27,11 @@ void allow_outside_references(bool allowed);
 /// folder and outside references are not allowed; empty when it may.
 std::string outside_folder_reason(const std::string& referenced, const std::string& referencing_file);
 
+/// One spelling of `path`: absolute, `.` and `..` resolved, symbolic links followed where they exist.
+/// A path the file system cannot resolve (a name over 255 bytes, a link loop) is kept lexically
+/// normalised, so a file's text cannot make this throw.
+std::string resolved_path(const std::string& path);
+
 /// Writes `content` to `path` atomically (its directory created); throws hmd::InputError naming the path when it cannot.
 void write_file_atomically(const std::string& path, const std::string& content);
 
