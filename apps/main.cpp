@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <filesystem>
 #include <cstdlib>
 #include <iostream>
 #include <string>
@@ -13,6 +14,7 @@
 #include "capture_commands.hpp"
 #include "dataset_commands.hpp"
 #include "hmd/core/error.hpp"
+#include "hmd/core/json_reader.hpp"
 #include "hmd/core/output.hpp"
 #include "hmd/core/text.hpp"
 #include "lut_commands.hpp"
@@ -210,6 +212,11 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const hmd::InputError& e) {
     std::cerr << "hmdsim: error: " << hmd::one_line(e.what()) << "\n";
+    return 2;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // The system refused a path the user gave (a name over 255 bytes, a link loop): bad input.
+    std::cerr << "hmdsim: error: " << hmd::core::quoted(e.path1().string()) << ": "
+              << hmd::one_line(e.code().message()) << "\n";
     return 2;
   } catch (const std::exception& e) {
     // Not bad input: a bug or an exhausted resource. Still one line and a clean exit.

@@ -257,6 +257,9 @@ long=$(printf 'a%.0s' $(seq 300)).png
 printf '{"image":"%s","method":"hybrid","state":"no_pupil","ellipse":null,"confidence":0.0,"time_ms":2.0}\n' "$tmp/$long" >"$tmp/long.jsonl"
 printf 'image_path,cx,cy,major,minor,angle_deg\n%s,,,,,\n' "$long" >"$tmp/long_gt.csv"
 expect_ok eval_table_long_name '"truth": "table"' eval pupil --results "$tmp/long.jsonl" --gt "$tmp/long_gt.csv" --json
+# Paths the system refuses (a name over 255 bytes) are the user's error, whichever call meets them.
+expect_error dataset_long_name 2 '^hmdsim: error: ".*aaaa.png.json": File name too long$' dataset "$tmp/$long.json" -o "$tmp/none_ds"
+expect_error pipeline_long_name 2 'File name too long$' pipeline -o "$tmp/$long/x"
 printf 'image_path,cx,cy\n' >"$tmp/bad_gt.csv"
 expect_error eval_table_header 2 'bad_gt.csv:1: expected the header image_path,cx,cy,major,minor,angle_deg' eval pupil --results "$tmp/r_hybrid.jsonl" --gt "$tmp/bad_gt.csv"
 expect_error eval_both 2 'give either --labels DIR or --gt TABLE' eval pupil --results "$tmp/r_hybrid.jsonl" --gt "$tmp/set/gt.csv" --labels "$tmp/set"
