@@ -8,6 +8,7 @@
 #include <numbers>
 #include <sstream>
 
+#include "hmd/core/image_io.hpp"
 #include "hmd/core/json_reader.hpp"
 #include "hmd/core/output.hpp"
 #include "hmd/sim/system_file.hpp"
@@ -50,10 +51,6 @@ double positive(core::ObjectReader& r, const std::string& key, double fallback) 
   if (!(x > 0.0)) r.fail(key, key + " must be > 0");
   return x;
 }
-
-/// The most pixels of an eye camera hmdsim renders: 16 Mi (4096 × 4096). A render holds about 35
-/// bytes a pixel (radiance, mask, sensor signal, encoded outputs; 552 MiB at the bound), under 1 GiB.
-constexpr long kMaxCameraPixels = 16L << 20;
 
 /// `resolution_px`: [width, height], whole pixels from 1 to 16384.
 std::array<int, 2> read_resolution(core::ObjectReader& r) {
@@ -417,9 +414,11 @@ EyeCamera read_camera(const core::JsonDocument& doc, const std::string& pointer)
   core::ObjectReader r(doc, pointer);
   EyeCamera cam;
   const std::array<int, 2> res = read_resolution(r);
-  if (static_cast<long>(res[0]) * res[1] > kMaxCameraPixels)
+  // An eye camera renders at most what hmdsim reads back: a render holds about 35 bytes a pixel
+  // (radiance, mask, sensor signal, encoded outputs; 552 MiB at the bound), under 1 GiB.
+  if (static_cast<long>(res[0]) * res[1] > core::kMaxImagePixels)
     r.fail("resolution_px", std::to_string(res[0]) + " x " + std::to_string(res[1]) +
-                                " px is over the " + std::to_string(kMaxCameraPixels >> 20) +
+                                " px is over the " + std::to_string(core::kMaxImagePixels >> 20) +
                                 " Mi px (4096 x 4096) an eye camera may have");
   // Either a diagonal field of view (square pixels, centred principal point) or explicit intrinsics.
   if (r.has("intrinsics") == r.has("diagonal_fov_deg"))
