@@ -13,6 +13,7 @@
 #include "calibrate_commands.hpp"
 #include "capture_commands.hpp"
 #include "dataset_commands.hpp"
+#include "distortion_commands.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/core/json_reader.hpp"
 #include "hmd/core/output.hpp"
@@ -183,6 +184,7 @@ int main(int argc, char** argv) {
   hmd::app::add_calibrate_commands(app);
   hmd::app::add_pipeline_commands(app);
   hmd::app::add_dataset_commands(app);
+  hmd::app::add_distortion_commands(app);
   check_number_flags(&app);
   std::vector<std::string> args(argv + 1, argv + argc);
   // The one global flag may stand anywhere on the line, also after the subcommand.

@@ -12,6 +12,7 @@ endif()
 
 add_library(hmd_calib
   src/camera_calibration.cpp
+  src/display_distortion.cpp
   src/eye_registration.cpp
   src/frame_perturbation.cpp
   src/gaze_eval.cpp

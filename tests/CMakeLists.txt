@@ -17,6 +17,7 @@ add_executable(hmd_tests
   mesh_test.cpp
   tracking_eval_test.cpp
   gaze_lut_build_test.cpp
+  display_distortion_test.cpp
   calibration_test.cpp
   eye_position_test.cpp
   pipeline_test.cpp
@@ -28,7 +29,7 @@ add_dependencies(hmd_tests hmdsim)  # workflow_test runs the CLI
 gtest_discover_tests(hmd_tests DISCOVERY_TIMEOUT 60)
 
 # The embeddable gaze-LUT reader linked alone, as a tracker links it (std, Eigen, hmd::core).
-add_executable(hmd_gaze_lut_tests gaze_lut_test.cpp)
+add_executable(hmd_gaze_lut_tests gaze_lut_test.cpp display_correction_test.cpp)
 target_link_libraries(hmd_gaze_lut_tests PRIVATE hmd::gaze_lut GTest::gtest_main hmd_warnings)
 target_compile_definitions(hmd_gaze_lut_tests PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(hmd_gaze_lut_tests)

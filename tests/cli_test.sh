@@ -519,5 +519,20 @@ check calibrate_all_overlays $(( $(ls "$tmp"/all_out/{camera,pose,mirror,ior-560
 expect_error calibrate_all_no_camera 2 'no camera/capture.json' calibrate all "$tmp/cap_overlay" --nominal "$headset" -o "$tmp/none_lens_all.json"
 check lens_profile_no_output $(( $(ls "$tmp"/none_lens* 2>/dev/null | wc -l) != 0 )) "a failed lens step left a file"
 
+# hmdsim distortion / eval distortion (docs/distortion.md).
+expect_ok distortion_build '"panotools_rms_arcmin"' distortion "$headset" -o "$tmp/dist" --grid 17x17 --gaze-samples 4 --json
+check distortion_files $(( $(ls "$tmp"/dist/right/{distortion.json,uv_red.exr,uv_green.exr,uv_blue.exr} 2>/dev/null | wc -l) != 4 )) "distortion did not write the mesh and the three UV maps"
+expect_ok distortion_eval '"gaze_blend"' eval distortion "$tmp/dist/right/distortion.json" --headset "$headset" --points 8x10 --gazes 2 -o "$tmp/dist_eval" --json
+check distortion_eval_maps $(( $(ls "$tmp"/dist_eval/{distortion_eval.json,mesh_residual.png,gaze_residual.png} 2>/dev/null | wc -l) != 3 )) "eval distortion did not write its file and maps"
+expect_error distortion_bad_grid 2 '--grid: expected COLUMNSxROWS' distortion "$headset" -o "$tmp/dist_bad" --grid 65
+expect_error distortion_bad_gaze 2 'gaze_samples must be 0 or a square' distortion "$headset" -o "$tmp/dist_bad" --gaze-samples 10
+expect_error distortion_bad_wavelengths 2 '--wavelengths-nm: expected three' distortion "$headset" -o "$tmp/dist_bad" --wavelengths-nm 610,540
+expect_error distortion_infrared 2 'visible light' distortion "$headset" -o "$tmp/dist_bad" --wavelengths-nm 610,540,850
+expect_error distortion_same_side 2 'both headsets model the right eye' distortion "$headset" "$headset" -o "$tmp/dist_bad"
+check distortion_no_output $(( $(ls "$tmp"/dist_bad 2>/dev/null | wc -l) != 0 )) "a refused distortion wrote files"
+expect_error distortion_eval_wrong_eye 2 'models the left eye' eval distortion "$tmp/dist/right/distortion.json" --headset "$src/scenes/stengel2015-left.json"
+echo '{"format": "hmdsim.display-correction/1", "eye": "right"}' >"$tmp/dist_cut.json"
+expect_error distortion_eval_damaged 2 'dist_cut.json.*headset_hash' eval distortion "$tmp/dist_cut.json" --headset "$headset"
+
 echo "$passes passed, $failures failed"
 [ "$failures" -eq 0 ]

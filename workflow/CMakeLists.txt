@@ -4,6 +4,7 @@
 # return their documents and summary lines, and long jobs pass lines to a Log as they happen.
 add_library(hmd_workflow
   src/calibrate_all.cpp
+  src/distortion_jobs.cpp
   src/camera_step.cpp
   src/capture.cpp
   src/eye_step.cpp

@@ -71,7 +71,7 @@ class LibpngQuiet {
 /// extension), then writes the bytes as any output: atomically, every write and the close checked,
 /// so a full disk is an error and never a short image under the final name.
 void write_image(const std::string& path, int width, int height, int channels, oiio::TypeDesc type,
-                 const void* data) {
+                 const void* data, oiio::TypeDesc stored = oiio::TypeDesc::UNKNOWN) {
   // A device or pipe without an extension (-o /dev/null) gets PNG; a file needs .png or .exr.
   std::string extension = std::filesystem::path(path).extension().string();
   std::error_code ec;
@@ -86,7 +86,7 @@ void write_image(const std::string& path, int width, int height, int channels, o
     const std::string name = "image" + extension;  // only its extension is read
     auto out = oiio::ImageOutput::create(name, &memory);
     if (!out || !out->supports("ioproxy")) throw InputError(path + ": no image writer for " + extension);
-    oiio::ImageSpec spec(width, height, channels, type);
+    oiio::ImageSpec spec(width, height, channels, stored == oiio::TypeDesc::UNKNOWN ? type : stored);
     spec.attribute("DateTime", "");  // no wall-clock stamp: the same render gives the same bytes
     if (!(out->open(name, spec) && out->write_image(type, data) && out->close()))
       throw InputError(path + ": cannot encode the image: " + one_line(out->geterror()));
@@ -227,6 +227,10 @@ void write_png_rgb8(const std::string& path, int width, int height, const std::v
 
 void write_exr(const std::string& path, int width, int height, const std::vector<float>& pixels) {
   write_image(path, width, height, 1, oiio::TypeDesc::FLOAT, pixels.data());
+}
+
+void write_exr_half_rgb(const std::string& path, int width, int height, const std::vector<float>& rgb) {
+  write_image(path, width, height, 3, oiio::TypeDesc::FLOAT, rgb.data(), oiio::TypeDesc::HALF);
 }
 
 GreyImage read_grey_image(const std::string& path, ColourInput colour) {

@@ -16,6 +16,8 @@ void write_png16(const std::string& path, int width, int height, const std::vect
 void write_png_rgb8(const std::string& path, int width, int height, const std::vector<std::uint8_t>& rgb);
 /// A single-channel float OpenEXR image (channel "Y").
 void write_exr(const std::string& path, int width, int height, const std::vector<float>& pixels);
+/// An RGB OpenEXR image stored as 16-bit half floats, `rgb` interleaved row-major (UV maps).
+void write_exr_half_rgb(const std::string& path, int width, int height, const std::vector<float>& rgb);
 
 /// A single-channel image as floats: values as stored (8/16-bit integers as 0 … 255 / 0 … 65535),
 /// with the value of full scale (255, 65535, or 1 for float images).

@@ -1,0 +1,374 @@
+#include "hmd/gaze_lut/display_correction.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+
+#include <nlohmann/json.hpp>
+
+#include "hmd/core/error.hpp"
+#include "hmd/core/json_reader.hpp"
+#include "hmd/core/output.hpp"
+
+namespace hmd::gaze_lut {
+namespace {
+
+constexpr const char* kFormat = "hmdsim.display-correction/1";
+constexpr const char* kUvConvention =
+    "u = (tan_x - tan(angle_left)) / (tan(angle_right) - tan(angle_left)), v = (tan(angle_up) - tan_y) / "
+    "(tan(angle_up) - tan(angle_down)); tan_x = d.x / -d.z, tan_y = d.y / -d.z of the chief ray's direction d "
+    "between the eye and the lens in the HMD frame; (0, 0) is the rendered view's top-left corner";
+constexpr int kMaxGrid = 257;      // vertices a side (Monado's mesh has 65)
+constexpr int kMaxGazeSide = 33;   // gaze samples a side
+constexpr const char* kBase64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+double rounded(double x) { return std::round(x * 1e7) / 1e7; }
+
+/// The gaze meshes' values: float32 little-endian, base64 (a 65 × 65 mesh is 135 KB of text
+/// instead of about 300 KB of JSON numbers, and parses without a position per number).
+std::string base64_floats(const std::vector<double>& values) {
+  std::string bytes(values.size() * 4, '\0');
+  for (size_t i = 0; i < values.size(); ++i) {
+    const float f = static_cast<float>(values[i]);
+    std::uint32_t u = 0;
+    std::memcpy(&u, &f, 4);
+    for (int k = 0; k < 4; ++k) bytes[4 * i + k] = static_cast<char>((u >> (8 * k)) & 0xFF);
+  }
+  std::string out;
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    std::uint32_t v = static_cast<std::uint8_t>(bytes[i]) << 16;
+    if (i + 1 < bytes.size()) v |= static_cast<std::uint8_t>(bytes[i + 1]) << 8;
+    if (i + 2 < bytes.size()) v |= static_cast<std::uint8_t>(bytes[i + 2]);
+    out += kBase64[(v >> 18) & 63];
+    out += kBase64[(v >> 12) & 63];
+    out += i + 1 < bytes.size() ? kBase64[(v >> 6) & 63] : '=';
+    out += i + 2 < bytes.size() ? kBase64[v & 63] : '=';
+  }
+  return out;
+}
+
+/// The inverse; false on a character outside the alphabet, bad padding or a wrong length.
+bool floats_of_base64(const std::string& text, size_t count, std::vector<double>& values) {
+  if (text.size() % 4 != 0) return false;
+  std::string bytes;
+  for (size_t i = 0; i < text.size(); i += 4) {
+    std::uint32_t v = 0;
+    int pad = 0;
+    for (int k = 0; k < 4; ++k) {
+      const char ch = text[i + k];
+      if (ch == '=' && i + 4 == text.size() && k >= 2) {
+        ++pad;
+        v <<= 6;
+        continue;
+      }
+      const char* at = ch == '\0' || pad ? nullptr : std::strchr(kBase64, ch);
+      if (!at) return false;
+      v = (v << 6) | static_cast<std::uint32_t>(at - kBase64);
+    }
+    bytes += static_cast<char>((v >> 16) & 0xFF);
+    if (pad < 2) bytes += static_cast<char>((v >> 8) & 0xFF);
+    if (pad < 1) bytes += static_cast<char>(v & 0xFF);
+  }
+  if (bytes.size() != count * 4) return false;
+  values.resize(count);
+  for (size_t i = 0; i < count; ++i) {
+    std::uint32_t u = 0;
+    for (int k = 0; k < 4; ++k) u |= static_cast<std::uint32_t>(static_cast<std::uint8_t>(bytes[4 * i + k])) << (8 * k);
+    float f = 0.0f;
+    std::memcpy(&f, &u, 4);
+    values[i] = f;
+  }
+  return true;
+}
+
+/// Why a mesh is not usable, or empty.
+std::string mesh_problem(const CorrectionMesh& m) {
+  if (m.columns < 2 || m.rows < 2 || m.columns > kMaxGrid || m.rows > kMaxGrid)
+    return "the grid must be 2 … " + std::to_string(kMaxGrid) + " vertices a side";
+  const size_t n = static_cast<size_t>(m.columns) * m.rows;
+  if (m.uv.size() != 6 * n) return "expected 6 texture coordinates a vertex";
+  if (m.visible.size() != n) return "expected one visibility flag a vertex";
+  for (double x : m.uv)
+    if (!std::isfinite(x) || std::abs(x) > 1e3) return "a texture coordinate is not finite or beyond ±1000";
+  for (std::uint8_t v : m.visible)
+    if (v > 1) return "a visibility flag is not 0 or 1";
+  return {};
+}
+
+std::vector<std::uint32_t> triangle_indices(int columns, int rows) {
+  std::vector<std::uint32_t> idx;
+  for (int j = 0; j + 1 < rows; ++j)
+    for (int i = 0; i + 1 < columns; ++i) {
+      const auto v = [&](int di, int dj) { return static_cast<std::uint32_t>((j + dj) * columns + i + di); };
+      idx.insert(idx.end(), {v(0, 0), v(1, 0), v(1, 1), v(0, 0), v(1, 1), v(0, 1)});
+    }
+  return idx;
+}
+
+std::string correction_problem(const DisplayCorrection& c) {
+  if (c.eye != "left" && c.eye != "right") return "/eye: expected \"left\" or \"right\"";
+  if (!(c.display_mm[0] > 0 && c.display_mm[1] > 0 && c.display_px[0] > 0 && c.display_px[1] > 0))
+    return "/display: the size and resolution must be positive";
+  for (double w : c.wavelengths_nm)
+    if (!(w >= 300.0 && w <= 2000.0)) return "/wavelengths_nm: each must lie within 300 … 2000 nm";
+  const ViewFov& f = c.fov;
+  if (!(f.angle_left > -1.5 && f.angle_left < f.angle_right && f.angle_right < 1.5 && f.angle_down > -1.5 &&
+        f.angle_down < f.angle_up && f.angle_up < 1.5))
+    return "/fov_rad: expected -1.5 < left < right < 1.5 and -1.5 < down < up < 1.5 (rad)";
+  if (const std::string why = mesh_problem(c.mesh); !why.empty()) return "/mesh: " + why;
+  const size_t g = c.gaze_yaw_deg.size() * c.gaze_pitch_deg.size();
+  if (g == 0 ? !c.gaze_meshes.empty() || !c.gaze_yaw_deg.empty() || !c.gaze_pitch_deg.empty()
+             : c.gaze_meshes.size() != g)
+    return "/gaze: expected one mesh per (yaw, pitch) pair";
+  for (const std::vector<double>* axis : {&c.gaze_yaw_deg, &c.gaze_pitch_deg}) {
+    if (!axis->empty() && (axis->size() < 2 || axis->size() > kMaxGazeSide))
+      return "/gaze: expected 2 … " + std::to_string(kMaxGazeSide) + " angles an axis";
+    for (size_t i = 0; i < axis->size(); ++i)
+      if (!(std::abs((*axis)[i]) <= 90.0) || (i > 0 && !((*axis)[i] > (*axis)[i - 1])))
+        return "/gaze: the angles must be strictly increasing within ±90 deg";
+  }
+  for (const CorrectionMesh& m : c.gaze_meshes) {
+    if (const std::string why = mesh_problem(m); !why.empty()) return "/gaze/meshes: " + why;
+    if (m.columns != c.mesh.columns || m.rows != c.mesh.rows) return "/gaze/meshes: every mesh has the static mesh's grid";
+  }
+  return {};
+}
+
+}  // namespace
+
+Eigen::Vector2d ViewFov::uv_of_tangent(const Eigen::Vector2d& t) const {
+  const double l = std::tan(angle_left), r = std::tan(angle_right), u = std::tan(angle_up), d = std::tan(angle_down);
+  return {(t.x() - l) / (r - l), (u - t.y()) / (u - d)};
+}
+
+Eigen::Vector2d ViewFov::tangent_of_uv(const Eigen::Vector2d& uv) const {
+  const double l = std::tan(angle_left), r = std::tan(angle_right), u = std::tan(angle_up), d = std::tan(angle_down);
+  return {l + uv.x() * (r - l), u - uv.y() * (u - d)};
+}
+
+Eigen::Vector2d CorrectionMesh::at(int column, int row, int channel) const {
+  const size_t k = 6 * (static_cast<size_t>(row) * columns + column) + 2 * channel;
+  return {uv[k], uv[k + 1]};
+}
+
+Eigen::Vector2d PanotoolsFit::tangent(const Eigen::Vector2d& display_mm, int channel) const {
+  const Eigen::Vector2d p = (display_mm - centre_mm) / normalization_radius_mm;
+  const double r = p.norm();
+  return tangent_of_centre + tangent_scale * aberration[static_cast<size_t>(channel)] *
+                                 (((a * r + b) * r + c) * r + d) * p;
+}
+
+Eigen::Vector2d interpolate_mesh(const CorrectionMesh& m, const Eigen::Vector2d& display, int channel) {
+  const double x = std::clamp(display.x(), 0.0, 1.0) * (m.columns - 1);
+  const double y = std::clamp(display.y(), 0.0, 1.0) * (m.rows - 1);
+  const int i = std::min(static_cast<int>(x), m.columns - 2), j = std::min(static_cast<int>(y), m.rows - 2);
+  const double fx = x - i, fy = y - j;
+  const Eigen::Vector2d v00 = m.at(i, j, channel), v10 = m.at(i + 1, j, channel), v11 = m.at(i + 1, j + 1, channel),
+                        v01 = m.at(i, j + 1, channel);
+  // The cell's triangles (0,0)-(1,0)-(1,1) and (0,0)-(1,1)-(0,1), as the file's indices.
+  return fx >= fy ? Eigen::Vector2d(v00 + fx * (v10 - v00) + fy * (v11 - v10))
+                  : Eigen::Vector2d(v00 + fy * (v01 - v00) + fx * (v11 - v01));
+}
+
+std::string encode_display_correction(const DisplayCorrection& c) {
+  if (const std::string why = correction_problem(c); !why.empty())
+    throw InputError("display correction: " + why);
+  const CorrectionMesh& m = c.mesh;
+  std::vector<double> vertices;
+  vertices.reserve(8 * m.visible.size());
+  for (int j = 0; j < m.rows; ++j)
+    for (int i = 0; i < m.columns; ++i) {
+      vertices.push_back(rounded(2.0 * i / (m.columns - 1) - 1.0));
+      vertices.push_back(rounded(1.0 - 2.0 * j / (m.rows - 1)));
+      for (int k = 0; k < 6; ++k) vertices.push_back(rounded(m.uv[6 * (static_cast<size_t>(j) * m.columns + i) + k]));
+    }
+  char hash[17];
+  std::snprintf(hash, sizeof hash, "%016" PRIx64, c.headset_hash);
+  const PanotoolsFit& p = c.panotools;
+  nlohmann::json gaze = nlohmann::json::object();
+  if (!c.gaze_meshes.empty()) {
+    nlohmann::json meshes = nlohmann::json::array();
+    for (const CorrectionMesh& g : c.gaze_meshes)
+      meshes.push_back({{"uv_f32le_base64", base64_floats(g.uv)}, {"visible", g.visible}});
+    gaze = {{"optical_axis_yaw_deg", c.gaze_yaw_deg}, {"optical_axis_pitch_deg", c.gaze_pitch_deg}, {"meshes", meshes}};
+  }
+  const nlohmann::json doc = {
+      {"format", kFormat},
+      {"eye", c.eye},
+      {"headset_hash", hash},
+      {"display", {{"size_mm", c.display_mm}, {"resolution_px", c.display_px}}},
+      {"wavelengths_nm", c.wavelengths_nm},
+      {"fov_rad",
+       {{"angle_left", c.fov.angle_left}, {"angle_right", c.fov.angle_right}, {"angle_up", c.fov.angle_up},
+        {"angle_down", c.fov.angle_down}}},
+      {"uv_convention", kUvConvention},
+      {"mesh",
+       {{"columns", m.columns},
+        {"rows", m.rows},
+        {"vertex_layout", "x_ndc, y_ndc (display, y up), u_red, v_red, u_green, v_green, u_blue, v_blue"},
+        {"vertices", vertices},
+        {"visible", m.visible},
+        {"indices", triangle_indices(m.columns, m.rows)}}},
+      {"panotools",
+       {{"k", {p.a, p.b, p.c, p.d}},
+        {"aberration", p.aberration},
+        {"centre_mm", {p.centre_mm.x(), p.centre_mm.y()}},
+        {"normalization_radius_mm", p.normalization_radius_mm},
+        {"tangent_of_centre", {p.tangent_of_centre.x(), p.tangent_of_centre.y()}},
+        {"tangent_scale", p.tangent_scale},
+        {"rms_arcmin", p.rms_arcmin},
+        {"max_arcmin", p.max_arcmin}}},
+      {"gaze", gaze}};
+  return doc.dump(1) + "\n";
+}
+
+DisplayCorrection decode_display_correction(const std::string& text, const std::string& source) {
+  const core::JsonDocument doc = core::JsonDocument::from_text(text, source);
+  core::ObjectReader r(doc, "");
+  if (r.string("format") != kFormat) r.fail("format", std::string("expected \"") + kFormat + "\"");
+  DisplayCorrection c;
+  c.eye = r.string("eye");
+  if (c.eye != "left" && c.eye != "right") r.fail("eye", "expected \"left\" or \"right\"");
+  const std::string hash = r.string("headset_hash");
+  c.headset_hash = std::strtoull(hash.c_str(), nullptr, 16);
+  if (hash.size() != 16 || !std::all_of(hash.begin(), hash.end(), [](char ch) { return std::isxdigit(static_cast<unsigned char>(ch)) != 0; }))
+    r.fail("headset_hash", "expected 16 hexadecimal digits");
+  const auto fixed = [](core::ObjectReader& o, const std::string& key, size_t n) {
+    const std::vector<double> v = o.numbers(key);
+    if (v.size() != n) o.fail(key, "expected " + std::to_string(n) + " numbers");
+    return v;
+  };
+  r.value("display");
+  core::ObjectReader d(doc, r.child("display"));
+  const std::vector<double> mm = fixed(d, "size_mm", 2), px = fixed(d, "resolution_px", 2);
+  d.finish();
+  for (int k = 0; k < 2; ++k) {
+    c.display_mm[k] = mm[k];
+    if (!(px[k] >= 1 && px[k] <= 65536 && px[k] == std::floor(px[k])))
+      d.fail("resolution_px", "expected whole numbers within 1 … 65536");
+    c.display_px[k] = static_cast<int>(px[k]);
+  }
+  const std::vector<double> w = fixed(r, "wavelengths_nm", 3);
+  std::copy(w.begin(), w.end(), c.wavelengths_nm.begin());
+  r.value("fov_rad");
+  core::ObjectReader f(doc, r.child("fov_rad"));
+  c.fov = {f.number("angle_left"), f.number("angle_right"), f.number("angle_up"), f.number("angle_down")};
+  f.finish();
+  r.string("uv_convention");
+  r.value("mesh");
+  core::ObjectReader m(doc, r.child("mesh"));
+  const auto count = [](core::ObjectReader& o, const std::string& key, int lo, int hi) {
+    const int v = o.integer_or(key, -1);
+    if (v < lo || v > hi) o.fail(key, "expected a whole number within " + std::to_string(lo) + " … " + std::to_string(hi));
+    return v;
+  };
+  c.mesh.columns = count(m, "columns", 2, kMaxGrid);
+  c.mesh.rows = count(m, "rows", 2, kMaxGrid);
+  m.string("vertex_layout");
+  const size_t n = static_cast<size_t>(c.mesh.columns) * c.mesh.rows;
+  const std::vector<double> vertices = fixed(m, "vertices", 8 * n);
+  for (size_t v = 0; v < n; ++v)
+    for (int k = 0; k < 6; ++k) c.mesh.uv.push_back(vertices[8 * v + 2 + k]);
+  const auto flags = [&](core::ObjectReader& o, const std::string& key) {
+    const std::vector<double> v = fixed(o, key, n);
+    std::vector<std::uint8_t> out;
+    for (double x : v) {
+      if (x != 0.0 && x != 1.0) o.fail(key, "expected 0 or 1 for each vertex");
+      out.push_back(static_cast<std::uint8_t>(x));
+    }
+    return out;
+  };
+  c.mesh.visible = flags(m, "visible");
+  const std::vector<double> indices = m.numbers("indices");
+  const std::vector<std::uint32_t> expected = triangle_indices(c.mesh.columns, c.mesh.rows);
+  if (indices.size() != expected.size() || !std::equal(indices.begin(), indices.end(), expected.begin()))
+    m.fail("indices", "expected the grid's two triangles a cell, split from top-left to bottom-right");
+  m.finish();
+  r.value("panotools");
+  core::ObjectReader p(doc, r.child("panotools"));
+  const std::vector<double> k = fixed(p, "k", 4), ab = fixed(p, "aberration", 3), centre = fixed(p, "centre_mm", 2),
+                            t0 = fixed(p, "tangent_of_centre", 2);
+  c.panotools.a = k[0];
+  c.panotools.b = k[1];
+  c.panotools.c = k[2];
+  c.panotools.d = k[3];
+  std::copy(ab.begin(), ab.end(), c.panotools.aberration.begin());
+  c.panotools.centre_mm = {centre[0], centre[1]};
+  c.panotools.normalization_radius_mm = p.number("normalization_radius_mm");
+  if (!(c.panotools.normalization_radius_mm > 0)) p.fail("normalization_radius_mm", "expected a positive length");
+  c.panotools.tangent_of_centre = {t0[0], t0[1]};
+  c.panotools.tangent_scale = p.number("tangent_scale");
+  c.panotools.rms_arcmin = p.number("rms_arcmin");
+  c.panotools.max_arcmin = p.number("max_arcmin");
+  p.finish();
+  r.value("gaze");
+  core::ObjectReader g(doc, r.child("gaze"));
+  if (g.has("meshes")) {
+    c.gaze_yaw_deg = g.numbers("optical_axis_yaw_deg");
+    c.gaze_pitch_deg = g.numbers("optical_axis_pitch_deg");
+    const nlohmann::json& meshes = g.value("meshes");
+    if (!meshes.is_array() || meshes.size() != c.gaze_yaw_deg.size() * c.gaze_pitch_deg.size())
+      g.fail("meshes", "expected an array of one mesh per (yaw, pitch) pair");
+    for (size_t i = 0; i < meshes.size(); ++i) {
+      core::ObjectReader e(doc, g.child("meshes") + "/" + std::to_string(i));
+      CorrectionMesh gm;
+      gm.columns = c.mesh.columns;
+      gm.rows = c.mesh.rows;
+      if (!floats_of_base64(e.string("uv_f32le_base64"), 6 * n, gm.uv))
+        e.fail("uv_f32le_base64", "expected base64 of " + std::to_string(6 * n) + " little-endian float32 values");
+      gm.visible = flags(e, "visible");
+      e.finish();
+      c.gaze_meshes.push_back(std::move(gm));
+    }
+  }
+  g.finish();
+  r.finish();
+  if (const std::string why = correction_problem(c); !why.empty()) throw InputError(source + ": " + why);
+  return c;
+}
+
+DisplayCorrection read_display_correction(const std::string& path) {
+  return decode_display_correction(core::read_file(path), path);
+}
+
+DisplayCorrectionQuery::DisplayCorrectionQuery(DisplayCorrection correction) : c_(std::move(correction)) {
+  if (const std::string why = correction_problem(c_); !why.empty()) throw InputError("display correction: " + why);
+}
+
+std::array<Eigen::Vector2d, 3> DisplayCorrectionQuery::uv(const Eigen::Vector2d& display) const {
+  if (!display.allFinite()) throw InputError("display correction query: the display point is not finite");
+  return {interpolate_mesh(c_.mesh, display, 0), interpolate_mesh(c_.mesh, display, 1),
+          interpolate_mesh(c_.mesh, display, 2)};
+}
+
+std::array<Eigen::Vector2d, 3> DisplayCorrectionQuery::uv(const Eigen::Vector2d& display, double yaw_deg,
+                                                          double pitch_deg) const {
+  if (!display.allFinite() || !std::isfinite(yaw_deg) || !std::isfinite(pitch_deg))
+    throw InputError("display correction query: the display point or gaze is not finite");
+  if (c_.gaze_meshes.empty())
+    throw InputError("display correction query: the file has no gaze meshes (hmdsim distortion --gaze-samples)");
+  // The cell of the gaze grid and the fractions along it (clamped to the grid).
+  const auto cell = [](const std::vector<double>& axis, double x, size_t& i, double& f) {
+    x = std::clamp(x, axis.front(), axis.back());
+    i = static_cast<size_t>(std::upper_bound(axis.begin(), axis.end(), x) - axis.begin());
+    i = std::clamp<size_t>(i, 1, axis.size() - 1) - 1;
+    f = (x - axis[i]) / (axis[i + 1] - axis[i]);
+  };
+  size_t iy = 0, ip = 0;
+  double fy = 0, fp = 0;
+  cell(c_.gaze_yaw_deg, yaw_deg, iy, fy);
+  cell(c_.gaze_pitch_deg, pitch_deg, ip, fp);
+  const size_t ny = c_.gaze_yaw_deg.size();
+  std::array<Eigen::Vector2d, 3> out;
+  for (int ch = 0; ch < 3; ++ch) {
+    const auto at = [&](size_t y, size_t p) { return interpolate_mesh(c_.gaze_meshes[p * ny + y], display, ch); };
+    out[static_cast<size_t>(ch)] = (1 - fp) * ((1 - fy) * at(iy, ip) + fy * at(iy + 1, ip)) +
+                                   fp * ((1 - fy) * at(iy, ip + 1) + fy * at(iy + 1, ip + 1));
+  }
+  return out;
+}
+
+}  // namespace hmd::gaze_lut

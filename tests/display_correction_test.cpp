@@ -1,0 +1,127 @@
+// The embeddable display-correction reader (gaze_lut/display_correction.hpp), linked alone.
+#include "hmd/gaze_lut/display_correction.hpp"
+
+#include <cmath>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "hmd/core/error.hpp"
+
+namespace hmd::gaze_lut {
+namespace {
+
+/// A correction whose texture coordinates are an affine map of the display coordinate per colour,
+/// and (with gaze) shifted by a bilinear function of yaw and pitch.
+DisplayCorrection affine(int n, bool gaze) {
+  DisplayCorrection c;
+  c.eye = "right";
+  c.headset_hash = 0x0123456789abcdefULL;
+  c.display_mm = {60.3, 75.4};
+  c.display_px = {640, 800};
+  c.wavelengths_nm = {610, 540, 465};
+  c.fov = {-0.6, 0.65, 0.62, -0.61};
+  const auto fill = [&](double shift) {
+    CorrectionMesh m;
+    m.columns = n;
+    m.rows = n + 2;
+    for (int j = 0; j < m.rows; ++j)
+      for (int i = 0; i < m.columns; ++i) {
+        const double x = static_cast<double>(i) / (m.columns - 1), y = static_cast<double>(j) / (m.rows - 1);
+        for (int ch = 0; ch < 3; ++ch) {
+          m.uv.push_back(0.1 + (0.8 + 0.01 * ch) * x + 0.05 * y + shift);
+          m.uv.push_back(0.05 - 0.02 * x + (0.9 - 0.01 * ch) * y - shift);
+        }
+        m.visible.push_back((i + j) % 3 ? 1 : 0);
+      }
+    return m;
+  };
+  c.mesh = fill(0.0);
+  if (gaze) {
+    c.gaze_yaw_deg = {-30, 0, 30};
+    c.gaze_pitch_deg = {-20, 20};
+    for (double p : c.gaze_pitch_deg)
+      for (double y : c.gaze_yaw_deg) c.gaze_meshes.push_back(fill(1e-3 * y + 2e-3 * p + 1e-5 * y * p));
+  }
+  return c;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return {};
+}
+
+TEST(DisplayCorrection, TheTrianglesReproduceAnAffineMapExactly) {
+  const DisplayCorrectionQuery q(affine(9, false));
+  for (const Eigen::Vector2d& d : {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(0.37, 0.81), Eigen::Vector2d(1.0, 1.0),
+                                   Eigen::Vector2d(0.999, 0.0013)}) {
+    const auto uv = q.uv(d);
+    for (int ch = 0; ch < 3; ++ch) {
+      EXPECT_NEAR(uv[ch].x(), 0.1 + (0.8 + 0.01 * ch) * d.x() + 0.05 * d.y(), 1e-14);
+      EXPECT_NEAR(uv[ch].y(), 0.05 - 0.02 * d.x() + (0.9 - 0.01 * ch) * d.y(), 1e-14);
+    }
+  }
+  // Outside the panel: clamped to its edge.
+  EXPECT_NEAR(q.uv({-0.5, 0.5})[1].x(), q.uv({0.0, 0.5})[1].x(), 1e-15);
+  EXPECT_NE(error_of([&] { q.uv({std::nan(""), 0.5}); }), "");
+}
+
+TEST(DisplayCorrection, TheGazeBlendIsBilinearOverTheGazeGrid) {
+  const DisplayCorrectionQuery q(affine(5, true));
+  const Eigen::Vector2d d(0.3, 0.6);
+  const double base = q.uv(d)[0].x();
+  for (const auto& [yaw, pitch] : std::vector<std::pair<double, double>>{{-30, -20}, {0, 20}, {15, 0}, {-7.5, 5}}) {
+    // Bilinear in each cell: exact for the shift 1e-3 yaw + 2e-3 pitch + 1e-5 yaw pitch.
+    EXPECT_NEAR(q.uv(d, yaw, pitch)[0].x() - base, 1e-3 * yaw + 2e-3 * pitch + 1e-5 * yaw * pitch, 1e-12)
+        << yaw << ", " << pitch;
+  }
+  // Beyond the grid: clamped to it.
+  EXPECT_NEAR(q.uv(d, 60, 40)[0].x(), q.uv(d, 30, 20)[0].x(), 1e-15);
+  EXPECT_NE(error_of([&] { DisplayCorrectionQuery(affine(5, false)).uv(d, 0, 0); }), "");
+}
+
+TEST(DisplayCorrection, TheFileRoundTripsToItsStatedPrecision) {
+  const DisplayCorrection c = affine(7, true);
+  const DisplayCorrection back = decode_display_correction(encode_display_correction(c), "test.json");
+  EXPECT_EQ(back.eye, c.eye);
+  EXPECT_EQ(back.headset_hash, c.headset_hash);
+  EXPECT_EQ(back.display_px, c.display_px);
+  EXPECT_EQ(back.gaze_yaw_deg, c.gaze_yaw_deg);
+  ASSERT_EQ(back.mesh.uv.size(), c.mesh.uv.size());
+  EXPECT_EQ(back.mesh.visible, c.mesh.visible);
+  for (size_t k = 0; k < c.mesh.uv.size(); ++k) EXPECT_NEAR(back.mesh.uv[k], c.mesh.uv[k], 0.5e-7);  // rounded to 1e-7
+  ASSERT_EQ(back.gaze_meshes.size(), c.gaze_meshes.size());
+  for (size_t m = 0; m < c.gaze_meshes.size(); ++m)
+    for (size_t k = 0; k < c.gaze_meshes[m].uv.size(); ++k)  // float32: half an ulp at ≤ 2
+      EXPECT_NEAR(back.gaze_meshes[m].uv[k], c.gaze_meshes[m].uv[k], 1.2e-7);
+  EXPECT_EQ(encode_display_correction(back), encode_display_correction(decode_display_correction(
+                                                  encode_display_correction(back), "again.json")));
+}
+
+TEST(DisplayCorrection, DamagedFilesNameTheField) {
+  const std::string good = encode_display_correction(affine(4, true));
+  const auto damaged = [&](const std::string& from, const std::string& to) {
+    std::string t = good;
+    const size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    t.replace(at, from.size(), to);
+    return error_of([&] { decode_display_correction(t, "bad.json"); });
+  };
+  EXPECT_NE(damaged("display-correction/1", "display-correction/9").find("/format"), std::string::npos);
+  EXPECT_NE(damaged("\"right\"", "\"middle\"").find("/eye"), std::string::npos);
+  EXPECT_NE(damaged("\"columns\": 4", "\"columns\": 5").find("/mesh/vertices"), std::string::npos);
+  EXPECT_NE(damaged("\"uv_f32le_base64\": \"", "\"uv_f32le_base64\": \"!").find("uv_f32le_base64"), std::string::npos);
+  EXPECT_NE(damaged("\"headset_hash\": \"0123", "\"headset_hash\": \"x123").find("/headset_hash"), std::string::npos);
+  EXPECT_NE(damaged("\"angle_left\": -0.6", "\"angle_left\": 0.9").find("fov_rad"), std::string::npos);
+  EXPECT_NE(error_of([] { decode_display_correction("{", "cut.json"); }).find("cut.json"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace hmd::gaze_lut
