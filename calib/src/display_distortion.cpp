@@ -281,13 +281,15 @@ void extrapolate(std::vector<std::optional<Vec2>>& t, int nx, int ny) {
 }  // namespace
 
 std::string DistortionOptions::validate() const {
-  if (columns < 2 || rows < 2 || columns > 257 || rows > 257) return "the grid must be 2 … 257 vertices a side";
+  const int most = gaze_lut::kMaxCorrectionGrid, side = gaze_lut::kMaxGazeSamplesAxis;
+  if (columns < 2 || rows < 2 || columns > most || rows > most)
+    return "the grid must be 2 … " + std::to_string(most) + " vertices a side";
   for (double w : wavelengths_nm)
     if (!(w >= 380.0 && w <= 780.0)) return "each wavelength must lie within 380 … 780 nm (visible light)";
   if (gaze_samples != 0) {
     const int k = static_cast<int>(std::lround(std::sqrt(static_cast<double>(gaze_samples))));
-    if (k < 2 || k > 33 || k * k != gaze_samples)
-      return "gaze_samples must be 0 or a square k × k with k = 2 … 33 (4, 9, 16, 25, …)";
+    if (k < 2 || k > side || k * k != gaze_samples)
+      return "gaze_samples must be 0 or a square k × k with k = 2 … " + std::to_string(side) + " (4, 9, 16, 25, …)";
   }
   if (!(gaze_range_deg > 0.0 && gaze_range_deg <= 45.0)) return "gaze_range_deg must lie in (0, 45]";
   return {};

@@ -21,8 +21,8 @@ constexpr const char* kUvConvention =
     "u = (tan_x - tan(angle_left)) / (tan(angle_right) - tan(angle_left)), v = (tan(angle_up) - tan_y) / "
     "(tan(angle_up) - tan(angle_down)); tan_x = d.x / -d.z, tan_y = d.y / -d.z of the chief ray's direction d "
     "between the eye and the lens in the HMD frame; (0, 0) is the rendered view's top-left corner";
-constexpr int kMaxGrid = 257;      // vertices a side (Monado's mesh has 65)
-constexpr int kMaxGazeSide = 33;   // gaze samples a side
+constexpr int kMaxGrid = kMaxCorrectionGrid;
+constexpr int kMaxGazeSide = kMaxGazeSamplesAxis;
 constexpr const char* kBase64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
 
 double rounded(double x) { return std::round(x * 1e7) / 1e7; }

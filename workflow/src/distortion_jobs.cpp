@@ -107,7 +107,7 @@ StepReport build_distortion_job(const DistortionJob& j) {
           c.panotools.a, c.panotools.b, c.panotools.c, c.panotools.d, c.panotools.aberration[0],
           c.panotools.aberration[2], c.panotools.rms_arcmin, c.panotools.max_arcmin);
     if (report.unsolved > 0)
-      r.add("  %d vertex colours had no chief ray and took a neighbour's value", report.unsolved);
+      r.add("  %d vertex colours beyond the lens's reach (no chief ray) continued from the solved ones", report.unsolved);
     r.add("  wrote %s/%s/uv_{red,green,blue}.exr (16-bit half: u, v, seen)", j.output.c_str(), c.eye.c_str());
   }
   return r;

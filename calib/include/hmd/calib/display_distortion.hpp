@@ -63,7 +63,7 @@ struct DistortionBuildReport {
   int meshes = 0;            ///< static + gaze
   int vertices = 0;          ///< a mesh's
   int visible = 0;           ///< of the static mesh's vertices
-  int unsolved = 0;          ///< vertex × colour × mesh with no chief ray (filled from a neighbour)
+  int unsolved = 0;          ///< vertex × colour × mesh with no chief ray (continued from the solved ones)
   double seconds = 0.0;
 };
 

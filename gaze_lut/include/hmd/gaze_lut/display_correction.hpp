@@ -16,6 +16,10 @@
 
 namespace hmd::gaze_lut {
 
+/// The largest mesh a file holds (vertices a side; Monado's has 65) and the most gaze samples an axis.
+inline constexpr int kMaxCorrectionGrid = 257;
+inline constexpr int kMaxGazeSamplesAxis = 33;
+
 /// The rendered view's frustum: angles (rad) of its four edges from the view axis (the HMD frame's
 /// −z, +x right, +y up), as XrFovf: left and down negative.
 struct ViewFov {
