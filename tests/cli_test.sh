@@ -172,12 +172,21 @@ while exr[at] != 0:
     at = type_end + 5 + struct.unpack("<i", exr[type_end + 1:type_end + 5])[0]
 preview = b"thumbnail\0preview\0" + struct.pack("<iII", 8, 65535, 65535)
 open(sys.argv[2] + "/preview.exr", "wb").write(exr[:at] + preview + exr[at:])
+# OpenEXR reads a channel list up to its empty name and a fixed-size value by its type, whatever the
+# stated size says: a list whose end is not where its size says, and a float said to be 8 bytes.
+at = exr.index(b"channels\0chlist\0") + len(b"channels\0chlist\0")
+size = struct.unpack("<i", exr[at:at + 4])[0]
+open(sys.argv[2] + "/chlist.exr", "wb").write(exr[:at + 4 + size - 1] + b"\x01" + exr[at + 4 + size:])
+at = exr.index(b"pixelAspectRatio\0float\0") + len(b"pixelAspectRatio\0float\0")
+open(sys.argv[2] + "/fixed.exr", "wb").write(exr[:at] + struct.pack("<i", 8) + exr[at + 4:])
 EOF2
 expect_error exr_attribute_too_large 2 'attribute.exr: a damaged OpenEXR header: attribute "pixelAspectRatio" claims 1073741824 bytes' track "$tmp/attribute.exr"
 expect_error exr_window_too_large 2 'window.exr: a damaged OpenEXR header: the data window claims 100000x100000 px' track "$tmp/window.exr"
 printf '\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x10\0\0\0\x0c\x08\0\0\0\0\x4e\x8c\x62\x5d\x70\x61\x74\x74tEXtExif' >"$tmp/chunk.png"
 expect_error png_chunk_too_large 2 'chunk.png: a damaged PNG: chunk "tEXt" claims 1885434996 bytes' track "$tmp/chunk.png"
 expect_error exr_preview_too_large 2 'preview.exr: a damaged OpenEXR header: attribute "thumbnail" claims a 65535x65535 preview in 8 bytes' track "$tmp/preview.exr"
+expect_error exr_channel_list_unended 2 'chlist.exr: a damaged OpenEXR header: attribute "channels": its channel list does not end at its stated' track "$tmp/chlist.exr"
+expect_error exr_fixed_size_wrong 2 'fixed.exr: a damaged OpenEXR header: attribute "pixelAspectRatio" of type "float" claims 8 bytes; the type has 4' track "$tmp/fixed.exr"
 expect_ok exr_frame_reads '"state": "no_pupil"' track "$src/fuzz/corpus/image/grey.exr" --json
 printf '\x89PNG\r\n\x1a\n\0\0\0\rIHDRbroken' >"$tmp/broken.png"
 expect_error broken_png_one_line 2 'broken.png' track "$tmp/broken.png"

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <fstream>
 #include <mutex>
 
@@ -99,6 +100,14 @@ void write_image(const std::string& path, int width, int height, int channels, o
 /// headers (every part of a multi-part file) are walked here first (docs/reliability.md): each
 /// attribute must fit in the file, the data window must hold at most kMaxImagePixels pixels, and the
 /// offset table it implies (8 bytes a chunk, stored in the file) must fit in the file.
+/// The value sizes (bytes) of OpenEXR's fixed-size attribute types.
+const std::map<std::string, std::int32_t> kFixedSizes = {
+    {"box2i", 16},       {"box2f", 16},     {"chromaticities", 32}, {"compression", 1}, {"deepImageState", 1},
+    {"double", 8},       {"envmap", 1},     {"float", 4},           {"int", 4},         {"keycode", 28},
+    {"lineOrder", 1},    {"m33f", 36},      {"m33d", 72},           {"m44f", 64},       {"m44d", 128},
+    {"rational", 8},     {"tiledesc", 9},   {"timecode", 8},        {"v2i", 8},         {"v2f", 8},
+    {"v2d", 16},         {"v3i", 12},       {"v3f", 12},            {"v3d", 24}};
+
 void check_exr_header(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   in.seekg(0, std::ios::end);
@@ -138,6 +147,25 @@ void check_exr_header(const std::string& path) {
         fail("attribute " + core::quoted(name) + " claims " + std::to_string(size) + " bytes, " + std::to_string(left) +
              " are left in the file");
       const std::streampos value = in.tellg();
+      // OpenEXR reads a value of a fixed-size type, and a channel list up to its empty name,
+      // without looking at the stated size: a size that disagrees makes it read the rest of the
+      // header out of step with this walk (a 790-byte file then made it allocate over 1 GiB).
+      if (const auto fixed = kFixedSizes.find(type); fixed != kFixedSizes.end() && fixed->second != size)
+        fail("attribute " + core::quoted(name) + " of type " + core::quoted(type) + " claims " + std::to_string(size) +
+             " bytes; the type has " + std::to_string(fixed->second));
+      if (type == "chlist") {
+        // Channels: a name, then 16 bytes (type, pLinear + 3 reserved, x and y sampling); an empty
+        // name ends the list, which must end where the size says.
+        std::int64_t read = 0;
+        for (std::string channel = text(); !channel.empty(); channel = text()) {
+          read += static_cast<std::int64_t>(channel.size()) + 1 + 16;
+          if (read >= size) break;
+          in.seekg(16, std::ios::cur);
+        }
+        if (read + 1 != size)
+          fail("attribute " + core::quoted(name) + ": its channel list does not end at its stated " +
+               std::to_string(size) + " bytes");
+      }
       if (name == "dataWindow" && type == "box2i" && size == 16) {
         const std::int64_t x0 = int32(), y0 = int32(), x1 = int32(), y1 = int32();
         width = x1 - x0 + 1;
