@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "hmd/core/error.hpp"
 
@@ -28,9 +29,12 @@ DisplayCorrection affine(int n, bool gaze) {
     CorrectionMesh m;
     m.columns = n;
     m.rows = n + 2;
+    // A graded grid: denser towards the right and the bottom.
+    for (int i = 0; i < m.columns; ++i) m.xs.push_back(std::sqrt(static_cast<double>(i) / (m.columns - 1)));
+    for (int j = 0; j < m.rows; ++j) m.ys.push_back(std::pow(static_cast<double>(j) / (m.rows - 1), 0.7));
     for (int j = 0; j < m.rows; ++j)
       for (int i = 0; i < m.columns; ++i) {
-        const double x = static_cast<double>(i) / (m.columns - 1), y = static_cast<double>(j) / (m.rows - 1);
+        const double x = m.xs[static_cast<size_t>(i)], y = m.ys[static_cast<size_t>(j)];
         for (int ch = 0; ch < 3; ++ch) {
           m.uv.push_back(0.1 + (0.8 + 0.01 * ch) * x + 0.05 * y + shift);
           m.uv.push_back(0.05 - 0.02 * x + (0.9 - 0.01 * ch) * y - shift);
@@ -97,6 +101,9 @@ TEST(DisplayCorrection, TheFileRoundTripsToItsStatedPrecision) {
   ASSERT_EQ(back.mesh.uv.size(), c.mesh.uv.size());
   EXPECT_EQ(back.mesh.visible, c.mesh.visible);
   for (size_t k = 0; k < c.mesh.uv.size(); ++k) EXPECT_NEAR(back.mesh.uv[k], c.mesh.uv[k], 0.5e-7);  // rounded to 1e-7
+  for (size_t i = 0; i < c.mesh.xs.size(); ++i) EXPECT_NEAR(back.mesh.xs[i], c.mesh.xs[i], 0.25e-7);  // x_ndc / 2
+  ASSERT_EQ(back.mesh.ys.size(), c.mesh.ys.size());
+  EXPECT_EQ(back.gaze_meshes[1].ys, back.mesh.ys);
   ASSERT_EQ(back.gaze_meshes.size(), c.gaze_meshes.size());
   for (size_t m = 0; m < c.gaze_meshes.size(); ++m)
     for (size_t k = 0; k < c.gaze_meshes[m].uv.size(); ++k)  // float32: half an ulp at ≤ 2
@@ -120,6 +127,10 @@ TEST(DisplayCorrection, DamagedFilesNameTheField) {
   EXPECT_NE(damaged("\"uv_f32le_base64\": \"", "\"uv_f32le_base64\": \"!").find("uv_f32le_base64"), std::string::npos);
   EXPECT_NE(damaged("\"headset_hash\": \"0123", "\"headset_hash\": \"x123").find("/headset_hash"), std::string::npos);
   EXPECT_NE(damaged("\"angle_left\": -0.6", "\"angle_left\": 0.9").find("fov_rad"), std::string::npos);
+  // One vertex's x moved off its column's: not a grid any more.
+  nlohmann::json off = nlohmann::json::parse(good);
+  off["mesh"]["vertices"][8 * 5] = 0.123;  // row 1, column 1 of 4
+  EXPECT_NE(error_of([&] { decode_display_correction(off.dump(), "off.json"); }).find("form a grid"), std::string::npos);
   EXPECT_NE(error_of([] { decode_display_correction("{", "cut.json"); }).find("cut.json"), std::string::npos);
 }
 

@@ -73,11 +73,11 @@ TEST(DisplayDistortion, TheMeshIsTheExactTraceAtItsVerticesAndTheFovBoundsItsVie
   const gaze_lut::DisplayCorrection c = build_display_correction(s, 7, o, &report);
   EXPECT_EQ(report.meshes, 5);
   EXPECT_GT(report.visible, 20);
-  const RayGrid exact = trace_grid(posed(s, {0.0, 0.0}), o.wavelengths_nm, {0.5, 0.25}, {0.5, 0.5});
+  const RayGrid exact = trace_grid(posed(s, {0.0, 0.0}), o.wavelengths_nm, {c.mesh.xs[8], c.mesh.xs[5]}, {c.mesh.ys[8], c.mesh.ys[8]});
   for (int k = 0; k < 2; ++k)
     for (int ch = 0; ch < 3; ++ch) {
       ASSERT_TRUE(exact[ch][k]);
-      const Eigen::Vector2d uv = c.mesh.at(k == 0 ? 8 : 4, 8, ch);
+      const Eigen::Vector2d uv = c.mesh.at(k == 0 ? 8 : 5, 8, ch);
       EXPECT_LT((c.fov.tangent_of_uv(uv) - exact[ch][k]->tangent).norm(), 1e-12);
       EXPECT_GT(uv.minCoeff(), 0.0);
       EXPECT_LT(uv.maxCoeff(), 1.0);

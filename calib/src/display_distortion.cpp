@@ -50,6 +50,14 @@ double halton(int i, int base) {
   return r;
 }
 
+/// Where the lens's axis meets the panel, in display coordinates (the centre of its distortion).
+Vec2 lens_axis_on_display(const sim::Scene& s) {
+  const optics::Pose display_from_lens = s.display.hmd_from_display.inverse() * s.lens.hmd_from_lens;
+  const Vec3 o = display_from_lens.translation(), a = display_from_lens.linear() * Vec3::UnitZ();
+  const Vec2 mm = std::abs(a.z()) > 1e-9 ? Vec2((o + (-o.z() / a.z()) * a).head<2>()) : Vec2::Zero();
+  return {mm.x() / s.display.width + 0.5, 0.5 - mm.y() / s.display.height};
+}
+
 Spread spread(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return {detail::rank_quantile(v, 0.5), detail::rank_quantile(v, 0.95), detail::rank_quantile(v, 1.0),
@@ -61,14 +69,15 @@ struct PanotoolsResidual {
   Vec2 p;  ///< (P − 0) / R: the display point, normalised
   Vec2 target;
   int channel;
+  double weight;  ///< sqrt of the panel area the vertex stands for (the grid may be graded)
   template <class T>
   bool operator()(const T* k, const T* centre, const T* t0, const T* scale, const T* aberration, T* out) const {
     const T px = T(p.x()) - centre[0], py = T(p.y()) - centre[1];
     const T r = ceres::sqrt(px * px + py * py + T(1e-30));
     const T rho = ((k[0] * r + k[1]) * r + k[2]) * r + (T(1.0) - k[0] - k[1] - k[2]);
     const T s = channel == 1 ? T(1.0) : aberration[channel == 0 ? 0 : 1];
-    out[0] = t0[0] + scale[0] * s * rho * px - T(target.x());
-    out[1] = t0[1] + scale[0] * s * rho * py - T(target.y());
+    out[0] = T(weight) * (t0[0] + scale[0] * s * rho * px - T(target.x()));
+    out[1] = T(weight) * (t0[1] + scale[0] * s * rho * py - T(target.y()));
     return true;
   }
 };
@@ -79,19 +88,23 @@ gaze_lut::PanotoolsFit fit_panotools(const sim::Scene& scene, const gaze_lut::Co
   const sim::Display& d = scene.display;
   fit.normalization_radius_mm = 0.5 * std::hypot(d.width, d.height);
   // Start: the centre where the lens's axis meets the panel, and a linear map fitted in closed form.
-  const optics::Pose display_from_lens = d.hmd_from_display.inverse() * scene.lens.hmd_from_lens;
-  const Vec3 o = display_from_lens.translation(), a = display_from_lens.linear() * Vec3::UnitZ();
-  const Vec2 axis_mm = std::abs(a.z()) > 1e-9 ? Vec2((o + (-o.z() / a.z()) * a).head<2>()) : Vec2::Zero();
+  const Vec2 axis_mm = display_mm(d, lens_axis_on_display(scene));
   std::vector<Vec2> p, t;
   std::vector<int> ch;
+  std::vector<double> weight;
+  const auto half_span = [](const std::vector<double>& axis, int i) {
+    const size_t u = static_cast<size_t>(i);
+    return 0.5 * (axis[std::min(u + 1, axis.size() - 1)] - axis[u > 0 ? u - 1 : 0]);
+  };
   for (int j = 0; j < mesh.rows; ++j)
     for (int i = 0; i < mesh.columns; ++i) {
       if (!mesh.visible[static_cast<size_t>(j) * mesh.columns + i]) continue;
-      const Vec2 mm = display_mm(d, {static_cast<double>(i) / (mesh.columns - 1), static_cast<double>(j) / (mesh.rows - 1)});
+      const Vec2 mm = display_mm(d, {mesh.xs[static_cast<size_t>(i)], mesh.ys[static_cast<size_t>(j)]});
       for (int c = 0; c < 3; ++c) {
         p.push_back(mm / fit.normalization_radius_mm);
         t.push_back(fov.tangent_of_uv(mesh.at(i, j, c)));
         ch.push_back(c);
+        weight.push_back(std::sqrt(half_span(mesh.xs, i) * half_span(mesh.ys, j)));
       }
     }
   Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
@@ -100,8 +113,8 @@ gaze_lut::PanotoolsFit fit_panotools(const sim::Scene& scene, const gaze_lut::Co
   for (size_t k = 0; k < p.size(); ++k)
     for (int axis = 0; axis < 2; ++axis) {
       Eigen::Vector3d row(axis == 0, axis == 1, (p[k] - c0)[axis]);
-      ata += row * row.transpose();
-      atb += row * t[k][axis];
+      ata += weight[k] * weight[k] * row * row.transpose();
+      atb += weight[k] * weight[k] * row * t[k][axis];
     }
   const Eigen::Vector3d lin = ata.fullPivLu().solve(atb);
   double k[3] = {0, 0, 0}, centre[2] = {c0.x(), c0.y()}, t0[2] = {lin[0], lin[1]}, scale[1] = {lin[2]},
@@ -109,7 +122,7 @@ gaze_lut::PanotoolsFit fit_panotools(const sim::Scene& scene, const gaze_lut::Co
   ceres::Problem problem;
   for (size_t n = 0; n < p.size(); ++n)
     problem.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<PanotoolsResidual, 2, 3, 2, 2, 1, 2>(new PanotoolsResidual{p[n], t[n], ch[n]}),
+        new ceres::AutoDiffCostFunction<PanotoolsResidual, 2, 3, 2, 2, 1, 2>(new PanotoolsResidual{p[n], t[n], ch[n], weight[n]}),
         nullptr, k, centre, t0, scale, aberration);
   ceres::Solver::Options options;
   options.max_num_iterations = 200;
@@ -128,13 +141,14 @@ gaze_lut::PanotoolsFit fit_panotools(const sim::Scene& scene, const gaze_lut::Co
   fit.centre_mm = Vec2(centre[0], centre[1]) * fit.normalization_radius_mm;
   fit.tangent_of_centre = {t0[0], t0[1]};
   fit.tangent_scale = scale[0];
-  double sum = 0.0, worst = 0.0;
+  double sum = 0.0, area = 0.0, worst = 0.0;  // the RMS over the panel area (weights²)
   for (size_t n = 0; n < p.size(); ++n) {
     const double e = angle_arcmin(fit.tangent(p[n] * fit.normalization_radius_mm, ch[n]), t[n]);
-    sum += e * e;
+    sum += weight[n] * weight[n] * e * e;
+    area += weight[n] * weight[n];
     worst = std::max(worst, e);
   }
-  fit.rms_arcmin = p.empty() ? 0.0 : std::sqrt(sum / static_cast<double>(p.size()));
+  fit.rms_arcmin = area > 0.0 ? std::sqrt(sum / area) : 0.0;
   fit.max_arcmin = worst;
   return fit;
 }
@@ -276,6 +290,43 @@ void extrapolate(std::vector<std::optional<Vec2>>& t, int nx, int ny) {
   const auto cell = [&](int i, int j) -> std::optional<Vec2>& { return t[static_cast<size_t>(j) * nx + i]; };
   for (int j = 0; j < ny; ++j) extend_line(nx, [&](int i) -> std::optional<Vec2>& { return cell(i, j); });
   for (int i = 0; i < nx; ++i) extend_line(ny, [&](int j) -> std::optional<Vec2>& { return cell(i, j); });
+}
+
+/// A graded axis of n vertex coordinates over 0 … 1: linear interpolation's error on a line is
+/// about h² |t''| / 8, so the vertices are spread with density ∝ sqrt |t''| (equidistribution),
+/// t'' measured on 513 chief rays (green) along the line through the lens's axis. Where no chief
+/// ray lands (beyond the lens's reach) and where the view barely bends, the density is held at
+/// 0.3 × its median; it is capped at 8 × the median so the fold at the lens's edge takes no more.
+std::vector<double> graded_axis(const sim::Scene& posed_scene, const std::array<double, 3>& wavelengths, int n,
+                                bool horizontal) {
+  constexpr int kSamples = 513;
+  const Vec2 centre = lens_axis_on_display(posed_scene).cwiseMax(Vec2(0.05, 0.05)).cwiseMin(Vec2(0.95, 0.95));
+  const std::vector<double> line = vertices(kSamples), across{horizontal ? centre.y() : centre.x()};
+  const RayGrid g = horizontal ? trace_grid(posed_scene, wavelengths, line, across)
+                               : trace_grid(posed_scene, wavelengths, across, line);
+  const auto& green = g[1];
+  std::vector<double> density(kSamples, -1.0), known;
+  for (int k = 1; k + 1 < kSamples; ++k) {
+    const size_t u = static_cast<size_t>(k);
+    if (!green[u - 1] || !green[u] || !green[u + 1] || !green[u]->visible) continue;
+    density[u] = std::sqrt((green[u + 1]->tangent - 2.0 * green[u]->tangent + green[u - 1]->tangent).norm());
+    known.push_back(density[u]);
+  }
+  std::sort(known.begin(), known.end());
+  const double median = known.empty() ? 1.0 : std::max(detail::rank_quantile(known, 0.5), 1e-12);
+  for (double& d : density) d = d < 0.0 ? 0.02 * median : std::clamp(d, 0.3 * median, 8.0 * median);
+  std::vector<double> cdf(kSamples, 0.0);
+  for (int k = 1; k < kSamples; ++k)
+    cdf[static_cast<size_t>(k)] = cdf[static_cast<size_t>(k) - 1] + 0.5 * (density[static_cast<size_t>(k)] + density[static_cast<size_t>(k) - 1]);
+  std::vector<double> axis{0.0};
+  for (int i = 1; i + 1 < n; ++i) {
+    const double target = cdf.back() * i / (n - 1);
+    const size_t k = static_cast<size_t>(std::upper_bound(cdf.begin(), cdf.end(), target) - cdf.begin());
+    const double f = (target - cdf[k - 1]) / (cdf[k] - cdf[k - 1]);
+    axis.push_back(line[k - 1] + f * (line[k] - line[k - 1]));
+  }
+  axis.push_back(1.0);
+  return axis;
 }
 
 }  // namespace
@@ -421,25 +472,37 @@ RayGrid trace_grid(const sim::Scene& posed, const std::array<double, 3>& wavelen
     return display_mm(posed.display, {xs[static_cast<size_t>(i)], ys[static_cast<size_t>(j)]});
   };
   // Continuation from the centre: down the middle column, then out along each row, each solve
-  // starting from its neighbour's aim (the straight line when the neighbour has none).
+  // starting from its neighbour's aim (the straight line when the neighbour has none). Two misses
+  // in a row end a walk: past the fold at the lens's edge no chief ray lands (docs/distortion.md).
   const int ci = nx / 2, cj = ny / 2;
   tbb::parallel_for(0, 3, [&](int c) {
     const ChiefRayTracer& t = tracers[static_cast<size_t>(c)];
     auto& g = grid[static_cast<size_t>(c)];
-    const auto solve_from = [&](int i, int j, const std::optional<ChiefRayTracer::Ray>& neighbour) {
+    const auto solve_at = [&](int i, int j, const std::optional<ChiefRayTracer::Ray>& neighbour) {
       std::optional<ChiefRayTracer::Ray> r;
       if (neighbour) r = t.solve(mm(i, j), neighbour->aim);
       if (!r) r = t.solve(mm(i, j), t.straight_aim(mm(i, j)));
-      g[static_cast<size_t>(j) * nx + i] = r;
-      return r ? r : neighbour;
+      return g[static_cast<size_t>(j) * nx + i] = r;
     };
-    std::optional<ChiefRayTracer::Ray> up = solve_from(ci, cj, std::nullopt), down = up;
-    for (int j = cj - 1; j >= 0; --j) up = solve_from(ci, j, up);
-    for (int j = cj + 1; j < ny; ++j) down = solve_from(ci, j, down);
+    // Walks k = from, from + step, … (not `to`) at the vertex `vertex(k)` from the solution `seed`.
+    const auto walk = [&](int from, int to, int step, std::optional<ChiefRayTracer::Ray> seed, const auto& vertex) {
+      for (int k = from, misses = 0; k != to && misses < 2; k += step) {
+        const auto [i, j] = vertex(k);
+        const std::optional<ChiefRayTracer::Ray> r = solve_at(i, j, seed);
+        misses = r ? 0 : misses + 1;
+        if (r) seed = r;
+      }
+    };
+    const auto in_column = [&](int j) { return std::pair{ci, j}; };
+    const std::optional<ChiefRayTracer::Ray> centre = solve_at(ci, cj, std::nullopt);
+    walk(cj - 1, -1, -1, centre, in_column);
+    walk(cj + 1, ny, 1, centre, in_column);
     tbb::parallel_for(0, ny, [&](int j) {
-      std::optional<ChiefRayTracer::Ray> left = g[static_cast<size_t>(j) * nx + ci], right = left;
-      for (int i = ci - 1; i >= 0; --i) left = solve_from(i, j, left);
-      for (int i = ci + 1; i < nx; ++i) right = solve_from(i, j, right);
+      const auto in_row = [j](int i) { return std::pair{i, j}; };
+      const std::optional<ChiefRayTracer::Ray> start = g[static_cast<size_t>(j) * nx + ci];
+      if (!start) return;  // beyond the fold along the middle column: the whole row is
+      walk(ci - 1, -1, -1, start, in_row);
+      walk(ci + 1, nx, 1, start, in_row);
     });
   });
   return grid;
@@ -457,7 +520,9 @@ gaze_lut::DisplayCorrection build_display_correction(const sim::Scene& scene, st
     axis.push_back(-options.gaze_range_deg + 2.0 * options.gaze_range_deg * i / (k - 1));
   for (double pitch : axis)
     for (double yaw : axis) poses.push_back({yaw, pitch});
-  const std::vector<double> xs = vertices(options.columns), ys = vertices(options.rows);
+  const sim::Scene ahead = posed(optics, poses[0]);
+  const std::vector<double> xs = graded_axis(ahead, options.wavelengths_nm, options.columns, true),
+                            ys = graded_axis(ahead, options.wavelengths_nm, options.rows, false);
   std::vector<RayGrid> grids;
   for (const Rotation& r : poses) grids.push_back(trace_grid(posed(optics, r), options.wavelengths_nm, xs, ys));
   // The view's field of view: every visible chief ray of every mesh and colour.
@@ -491,6 +556,8 @@ gaze_lut::DisplayCorrection build_display_correction(const sim::Scene& scene, st
     gaze_lut::CorrectionMesh m;
     m.columns = options.columns;
     m.rows = options.rows;
+    m.xs = xs;
+    m.ys = ys;
     m.uv.assign(6 * xs.size() * ys.size(), 0.0);
     m.visible.assign(xs.size() * ys.size(), 1);
     for (size_t c = 0; c < 3; ++c) {

@@ -88,6 +88,13 @@ bool floats_of_base64(const std::string& text, size_t count, std::vector<double>
 std::string mesh_problem(const CorrectionMesh& m) {
   if (m.columns < 2 || m.rows < 2 || m.columns > kMaxGrid || m.rows > kMaxGrid)
     return "the grid must be 2 … " + std::to_string(kMaxGrid) + " vertices a side";
+  for (const std::vector<double>* axis : {&m.xs, &m.ys}) {
+    if (axis->size() != static_cast<size_t>(axis == &m.xs ? m.columns : m.rows))
+      return "expected one display coordinate a column and a row";
+    for (size_t i = 0; i < axis->size(); ++i)
+      if (!((*axis)[i] >= 0.0 && (*axis)[i] <= 1.0) || (i > 0 && !((*axis)[i] > (*axis)[i - 1])))
+        return "the vertices' display coordinates must increase strictly along each row and column, within 0 … 1";
+  }
   const size_t n = static_cast<size_t>(m.columns) * m.rows;
   if (m.uv.size() != 6 * n) return "expected 6 texture coordinates a vertex";
   if (m.visible.size() != n) return "expected one visibility flag a vertex";
@@ -132,9 +139,18 @@ std::string correction_problem(const DisplayCorrection& c) {
   }
   for (const CorrectionMesh& m : c.gaze_meshes) {
     if (const std::string why = mesh_problem(m); !why.empty()) return "/gaze/meshes: " + why;
-    if (m.columns != c.mesh.columns || m.rows != c.mesh.rows) return "/gaze/meshes: every mesh has the static mesh's grid";
+    if (m.xs != c.mesh.xs || m.ys != c.mesh.ys) return "/gaze/meshes: every mesh has the static mesh's grid";
   }
   return {};
+}
+
+/// The interval of a strictly increasing axis (2 or more values) holding x, clamped to the axis,
+/// and the fraction of the way across it.
+void along(const std::vector<double>& axis, double x, int& i, double& f) {
+  x = std::clamp(x, axis.front(), axis.back());
+  i = static_cast<int>(std::upper_bound(axis.begin(), axis.end(), x) - axis.begin()) - 1;
+  i = std::clamp(i, 0, static_cast<int>(axis.size()) - 2);
+  f = (x - axis[static_cast<size_t>(i)]) / (axis[static_cast<size_t>(i) + 1] - axis[static_cast<size_t>(i)]);
 }
 
 }  // namespace
@@ -161,14 +177,21 @@ Eigen::Vector2d PanotoolsFit::tangent(const Eigen::Vector2d& display_mm, int cha
                                  (((a * r + b) * r + c) * r + d) * p;
 }
 
+MeshCell locate_cell(const CorrectionMesh& m, const Eigen::Vector2d& display) {
+  MeshCell c;
+  along(m.xs, display.x(), c.column, c.fx);
+  along(m.ys, display.y(), c.row, c.fy);
+  return c;
+}
+
 Eigen::Vector2d interpolate_mesh(const CorrectionMesh& m, const Eigen::Vector2d& display, int channel) {
-  const double x = std::clamp(display.x(), 0.0, 1.0) * (m.columns - 1);
-  const double y = std::clamp(display.y(), 0.0, 1.0) * (m.rows - 1);
-  const int i = std::min(static_cast<int>(x), m.columns - 2), j = std::min(static_cast<int>(y), m.rows - 2);
-  const double fx = x - i, fy = y - j;
+  const MeshCell cell = locate_cell(m, display);
+  const int i = cell.column, j = cell.row;
+  const double fx = cell.fx, fy = cell.fy;
   const Eigen::Vector2d v00 = m.at(i, j, channel), v10 = m.at(i + 1, j, channel), v11 = m.at(i + 1, j + 1, channel),
                         v01 = m.at(i, j + 1, channel);
-  // The cell's triangles (0,0)-(1,0)-(1,1) and (0,0)-(1,1)-(0,1), as the file's indices.
+  // The cell's triangles (0,0)-(1,0)-(1,1) and (0,0)-(1,1)-(0,1), as the file's indices; linear in
+  // the display inside each (the cell's corners are the display points of its vertices).
   return fx >= fy ? Eigen::Vector2d(v00 + fx * (v10 - v00) + fy * (v11 - v10))
                   : Eigen::Vector2d(v00 + fy * (v01 - v00) + fx * (v11 - v01));
 }
@@ -181,8 +204,8 @@ std::string encode_display_correction(const DisplayCorrection& c) {
   vertices.reserve(8 * m.visible.size());
   for (int j = 0; j < m.rows; ++j)
     for (int i = 0; i < m.columns; ++i) {
-      vertices.push_back(rounded(2.0 * i / (m.columns - 1) - 1.0));
-      vertices.push_back(rounded(1.0 - 2.0 * j / (m.rows - 1)));
+      vertices.push_back(rounded(2.0 * m.xs[static_cast<size_t>(i)] - 1.0));
+      vertices.push_back(rounded(1.0 - 2.0 * m.ys[static_cast<size_t>(j)]));
       for (int k = 0; k < 6; ++k) vertices.push_back(rounded(m.uv[6 * (static_cast<size_t>(j) * m.columns + i) + k]));
     }
   char hash[17];
@@ -272,6 +295,14 @@ DisplayCorrection decode_display_correction(const std::string& text, const std::
   const std::vector<double> vertices = fixed(m, "vertices", 8 * n);
   for (size_t v = 0; v < n; ++v)
     for (int k = 0; k < 6; ++k) c.mesh.uv.push_back(vertices[8 * v + 2 + k]);
+  // The grid's coordinates: x by column, y by row (a tensor grid; mesh_problem checks the order).
+  for (int i = 0; i < c.mesh.columns; ++i) c.mesh.xs.push_back(0.5 * (vertices[8 * static_cast<size_t>(i)] + 1.0));
+  for (int j = 0; j < c.mesh.rows; ++j)
+    c.mesh.ys.push_back(0.5 * (1.0 - vertices[8 * static_cast<size_t>(j) * c.mesh.columns + 1]));
+  for (size_t v = 0; v < n; ++v)
+    if (vertices[8 * v] != vertices[8 * (v % c.mesh.columns)] ||
+        vertices[8 * v + 1] != vertices[8 * (v - v % c.mesh.columns) + 1])
+      m.fail("vertices", "the vertices must form a grid: one x a column and one y a row");
   const auto flags = [&](core::ObjectReader& o, const std::string& key) {
     const std::vector<double> v = fixed(o, key, n);
     std::vector<std::uint8_t> out;
@@ -317,6 +348,8 @@ DisplayCorrection decode_display_correction(const std::string& text, const std::
       CorrectionMesh gm;
       gm.columns = c.mesh.columns;
       gm.rows = c.mesh.rows;
+      gm.xs = c.mesh.xs;
+      gm.ys = c.mesh.ys;
       if (!floats_of_base64(e.string("uv_f32le_base64"), 6 * n, gm.uv))
         e.fail("uv_f32le_base64", "expected base64 of " + std::to_string(6 * n) + " little-endian float32 values");
       gm.visible = flags(e, "visible");
@@ -350,17 +383,12 @@ std::array<Eigen::Vector2d, 3> DisplayCorrectionQuery::uv(const Eigen::Vector2d&
     throw InputError("display correction query: the display point or gaze is not finite");
   if (c_.gaze_meshes.empty())
     throw InputError("display correction query: the file has no gaze meshes (hmdsim distortion --gaze-samples)");
-  // The cell of the gaze grid and the fractions along it (clamped to the grid).
-  const auto cell = [](const std::vector<double>& axis, double x, size_t& i, double& f) {
-    x = std::clamp(x, axis.front(), axis.back());
-    i = static_cast<size_t>(std::upper_bound(axis.begin(), axis.end(), x) - axis.begin());
-    i = std::clamp<size_t>(i, 1, axis.size() - 1) - 1;
-    f = (x - axis[i]) / (axis[i + 1] - axis[i]);
-  };
-  size_t iy = 0, ip = 0;
+  // The cell of the gaze grid and the fractions across it (clamped to the grid).
+  int yaw_cell = 0, pitch_cell = 0;
   double fy = 0, fp = 0;
-  cell(c_.gaze_yaw_deg, yaw_deg, iy, fy);
-  cell(c_.gaze_pitch_deg, pitch_deg, ip, fp);
+  along(c_.gaze_yaw_deg, yaw_deg, yaw_cell, fy);
+  along(c_.gaze_pitch_deg, pitch_deg, pitch_cell, fp);
+  const size_t iy = static_cast<size_t>(yaw_cell), ip = static_cast<size_t>(pitch_cell);
   const size_t ny = c_.gaze_yaw_deg.size();
   std::array<Eigen::Vector2d, 3> out;
   for (int ch = 0; ch < 3; ++ch) {

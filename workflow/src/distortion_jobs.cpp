@@ -35,7 +35,7 @@ double worst(const std::array<calib::Spread, 3>& s, double calib::Spread::*field
 }
 
 /// A correction's EXR UV map of one colour: the mesh interpolated at every pixel centre (as the GPU
-/// draws it); R = u, G = v, B = 1 where the pixel's vertex cell is seen through the lens.
+/// draws it); R = u, G = v, B = 1 where the pixel's nearest vertex is seen through the lens.
 void write_uv_map(const std::string& path, const gaze_lut::DisplayCorrection& c, int channel) {
   const int w = c.display_px[0], h = c.display_px[1];
   std::vector<float> rgb(static_cast<size_t>(w) * h * 3);
@@ -44,8 +44,8 @@ void write_uv_map(const std::string& path, const gaze_lut::DisplayCorrection& c,
     for (int x = 0; x < w; ++x) {
       const Eigen::Vector2d d((x + 0.5) / w, (y + 0.5) / h);
       const Eigen::Vector2d uv = gaze_lut::interpolate_mesh(m, d, channel);
-      const int i = std::min(static_cast<int>(std::lround(d.x() * (m.columns - 1))), m.columns - 1);
-      const int j = std::min(static_cast<int>(std::lround(d.y() * (m.rows - 1))), m.rows - 1);
+      const gaze_lut::MeshCell cell = gaze_lut::locate_cell(m, d);
+      const int i = cell.column + (cell.fx >= 0.5 ? 1 : 0), j = cell.row + (cell.fy >= 0.5 ? 1 : 0);
       const size_t k = 3 * (static_cast<size_t>(y) * w + x);
       rgb[k] = static_cast<float>(uv.x());
       rgb[k + 1] = static_cast<float>(uv.y());

@@ -31,10 +31,12 @@ struct ViewFov {
 };
 
 /// Texture coordinates at display grid vertices: vertex (i, j) (column i of `columns`, row j of
-/// `rows`, row 0 at the top) is the display point (i / (columns − 1), j / (rows − 1)) in display
-/// coordinates (0, 0) = the panel's top-left corner, (1, 1) its bottom-right (pixel edges).
+/// `rows`, row 0 at the top) is the display point (xs[i], ys[j]) in display coordinates (0, 0) = the
+/// panel's top-left corner, (1, 1) its bottom-right (pixel edges). The grid may be graded (denser
+/// where the lens bends the view most); outside it the panel is not drawn.
 struct CorrectionMesh {
   int columns = 0, rows = 0;
+  std::vector<double> xs, ys;  ///< strictly increasing, within 0 … 1
   /// Per vertex, row-major: u, v of red, green, blue (6 values; the file rounds them to 1e-7).
   std::vector<double> uv;
   /// Per vertex: 1 when its chief ray passes every aperture (cornea, lens, mirror); 0 where the
@@ -86,7 +88,7 @@ DisplayCorrection read_display_correction(const std::string& path);
 class DisplayCorrectionQuery {
  public:
   explicit DisplayCorrectionQuery(DisplayCorrection correction);
-  /// `display` in display coordinates ((0, 0) top-left, (1, 1) bottom-right), clamped to the panel;
+  /// `display` in display coordinates ((0, 0) top-left, (1, 1) bottom-right), clamped to the grid;
   /// returns red, green and blue (u, v). Throws InputError for a non-finite position.
   std::array<Eigen::Vector2d, 3> uv(const Eigen::Vector2d& display) const;
   /// The same for the eye turned to (yaw, pitch) (deg, optical axis): the gaze meshes blended
@@ -98,6 +100,12 @@ class DisplayCorrectionQuery {
   DisplayCorrection c_;
 };
 
+/// The grid cell holding a display point (clamped to the grid) and the fractions across it.
+struct MeshCell {
+  int column = 0, row = 0;
+  double fx = 0.0, fy = 0.0;
+};
+MeshCell locate_cell(const CorrectionMesh& mesh, const Eigen::Vector2d& display);
 /// One mesh's interpolated (u, v) of one channel (the triangle rule of DisplayCorrectionQuery).
 Eigen::Vector2d interpolate_mesh(const CorrectionMesh& mesh, const Eigen::Vector2d& display, int channel);
 
