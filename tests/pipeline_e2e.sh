@@ -13,7 +13,7 @@ out=$tmp/pipeline
 
 "$hmdsim" pipeline "$src/scenes/stengel2015.json" -o "$out" --seed 5 --targets 8 >"$tmp/log" 2>&1 || {
   tail -20 "$tmp/log"; echo "FAIL: pipeline exited non-zero"; exit 1; }
-grep -q '=== \[6/7\] right eye: eval gaze' "$tmp/log" || { echo "FAIL: no per-stage progress"; exit 1; }
+grep -q '=== \[6/8\] right eye: eval gaze' "$tmp/log" || { echo "FAIL: no per-stage progress"; exit 1; }
 
 /usr/bin/python3 - "$out" <<'EOF'
 import csv, json, os, re, sys
@@ -24,7 +24,9 @@ def need(cond, what):
 
 for f in ["report.html", "true_vs_recovered.csv", "pipeline.json", "right/calibrated.json", "right/gaze.lut",
           "right/gaze_nominal.lut", "right/lut.png", "right/gaze_eval/gaze_error.png", "right/report.json",
-          "truth/right/headset.json", "truth/right/deviations.json", "right/samples/ahead/labels.png"]:
+          "truth/right/headset.json", "truth/right/deviations.json", "right/samples/ahead/labels.png",
+          "right/distortion.json", "right/uv_green.exr", "right/distortion_nominal.json",
+          "right/distortion_eval/mesh_residual.png"]:
     need(os.path.isfile(os.path.join(out, f)), "missing " + f)
 
 html = open(os.path.join(out, "report.html")).read()
@@ -37,7 +39,8 @@ need(re.search(r"(src|href)=\"(?!data:)", html) is None, "report.html refers to 
 # every recovered value; the eye-to-lens distance and the lens profile; gaze in degrees and pixels.
 for text in ["reprojection RMS", "views (listed below)", "Views the camera step left out", "<th>1σ</th>",
              "<th>goal</th>", "eye-to-lens distance", "3 lens profile", "eye-side surface error (RMS)",
-             "screen error median px", "colour", "angular error (°)", "camera image x (px)"]:
+             "screen error median px", "colour", "angular error (°)", "camera image x (px)", "Display correction",
+             "pupil swim"]:
     need(text in html, "report.html lacks " + text)
 need(html.count("<td class=\"pass\">pass</td>") >= 25, "fewer than 25 passes in the report")
 need("<td class=\"fail\">" not in html, "a step or quantity failed its goal")
@@ -95,7 +98,7 @@ grep -q 'pipeline-stages.json.*/inputs: this output was made with another seed' 
   tail -20 "$tmp/resume.log"; echo "FAIL: pipeline --resume exited non-zero"; exit 1; }
 test "$(grep -c 'finished by the interrupted run, kept (--resume)' "$tmp/resume.log")" -eq 3 ||
   { echo "FAIL: --resume did not keep the 3 finished stages: $(grep '===' "$tmp/resume.log")"; exit 1; }
-for f in right/calibrated.json right/gaze.lut right/gaze_nominal.lut true_vs_recovered.csv truth/right/headset.json; do
+for f in right/calibrated.json right/gaze.lut right/gaze_nominal.lut right/distortion.json true_vs_recovered.csv truth/right/headset.json; do
   cmp -s "$out/$f" "$resumed/$f" || { echo "FAIL: the resumed run's $f differs from the uninterrupted run's"; exit 1; }
 done
 echo "pipeline --resume after kill -9: 3 stages kept, the outputs byte-identical"

@@ -12,10 +12,13 @@
 #include "hmd/core/hash.hpp"
 #include "hmd/core/json_reader.hpp"
 #include "hmd/core/output.hpp"
+#include "hmd/gaze_lut/display_correction.hpp"
+#include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/built_headset.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "hmd/workflow/calibrate_all.hpp"
 #include "hmd/workflow/capture.hpp"
+#include "hmd/workflow/distortion_jobs.hpp"
 #include "hmd/workflow/lut_jobs.hpp"
 #include "hmd/workflow/render_step.hpp"
 #include "pipeline_report.hpp"
@@ -25,6 +28,8 @@ namespace {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+/// The calibrated display correction's meshes over eye rotations (5 × 5 over ±30°).
+constexpr int kPipelineGazeMeshes = 25;
 
 /// Prints each stage as it starts, with its number and the time so far, and keeps the durations.
 class Stages {
@@ -279,6 +284,41 @@ void run_eye(EyeRun& eye, const PipelineOptions& f, const sim::HeadsetTolerances
       [] {});
   eye.gaze = core::JsonDocument::from_file((fs::path(gaze.output) / "gaze_eval.json").string()).root();
 
+  // The display correction of the calibrated headset beside its LUT (<eye>/distortion.json and the
+  // UV maps), the nominal design's for comparison, both scored on the built headset's exact trace.
+  const std::string correction = distortion_file(f.output, eye.side),
+                    nominal_correction = (eye.dir / "distortion_nominal.json").string();
+  DistortionEvalJob scored;
+  scored.correction = correction;
+  scored.headset = eye.truth;
+  scored.output = (eye.dir / "distortion_eval").string();
+  DistortionEvalJob scored_nominal = scored;
+  scored_nominal.correction = nominal_correction;
+  scored_nominal.output = (eye.dir / "distortion_eval_nominal").string();
+  stage(
+      stages, journal, key + "distortion",
+      who + "display correction (calibrated and, for comparison, nominal; scored on the built headset)",
+      [&] {
+        DistortionJob build;
+        build.headsets = {eye.calibrated};
+        build.output = f.output;
+        build.options.gaze_samples = kPipelineGazeMeshes;
+        forward(build_distortion_job(build), log);
+        const gaze_lut::DisplayCorrection nominal = calib::build_display_correction(
+            sim::load_scene_file(eye.nominal), gaze_lut::headset_file_hash(eye.nominal), {});
+        core::write_file_atomically(nominal_correction, gaze_lut::encode_display_correction(nominal));
+        if (log) log("wrote " + nominal_correction + " (the nominal design's correction)");
+        forward(evaluate_distortion_job(scored), log);
+        forward(evaluate_distortion_job(scored_nominal), log);
+      },
+      [] {});
+  eye.distortion = core::JsonDocument::from_file(scored.output + "/distortion_eval.json").root();
+  eye.distortion_nominal = core::JsonDocument::from_file(scored_nominal.output + "/distortion_eval.json").root();
+  for (nlohmann::json* d : {&eye.distortion, &eye.distortion_nominal}) {  // paths relative to the eval file
+    d->erase("correction");
+    d->erase("headset");
+  }
+
   const sim::Scene truth = sim::load_scene_file(eye.truth);
   eye.compared = sim::compare_headsets(sim::load_scene_file(eye.nominal), truth,
                                        sim::load_scene_file(eye.calibrated), {truth.wavelength_nm, 560.0});
@@ -346,7 +386,7 @@ PipelineResult run_pipeline(const PipelineOptions& f, const Log& log) {
     fs::remove(out / "pipeline-stages.json");
   }
   fs::create_directories(out);
-  Stages stages(6 * static_cast<int>(eyes.size()) + 1, log);
+  Stages stages(7 * static_cast<int>(eyes.size()) + 1, log);
   for (EyeRun& e : eyes) run_eye(e, f, tolerances, stages, journal, log);
   stages.begin("report");
   const nlohmann::json document = write_pipeline_report(eyes, f, stages.timings(), stages.total_seconds());

@@ -10,6 +10,7 @@
 #include "hmd/core/html_page.hpp"
 #include "hmd/core/output.hpp"
 #include "hmd/gaze_lut/gaze_lut.hpp"
+#include "hmd/workflow/distortion_jobs.hpp"
 #include "report_plots.hpp"
 
 namespace hmd::workflow {
@@ -290,6 +291,53 @@ std::vector<std::pair<std::string, std::string>> fit_images(const fs::path& d) {
   return fits;
 }
 
+/// A form's residual from distortion_eval.json as table cells: the worst colour's p95 and max
+/// (arcmin), its max on the panel (display px), the lateral colour left (px).
+std::vector<std::string> residual_cells(const nlohmann::json& form) {
+  double p95 = 0.0, max = 0.0, px = 0.0;
+  for (const char* c : {"red", "green", "blue"}) {
+    p95 = std::max(p95, form["arcmin"][c]["p95"].get<double>());
+    max = std::max(max, form["arcmin"][c]["max"].get<double>());
+    px = std::max(px, form["display_px"][c]["max"].get<double>());
+  }
+  return {fixed(p95, 2), fixed(max, 2), fixed(px, 3), fixed(form["lateral_colour_px"]["max"].get<double>(), 3)};
+}
+
+/// The display correction written beside the LUT, and what the nominal design's would leave
+/// uncorrected on the built headset (docs/distortion.md).
+void display_correction_section(core::HtmlPage& page, const EyeRun& e) {
+  page.heading("Display correction (" + e.side + "/distortion.json)", 3);
+  const nlohmann::json &c = e.distortion, &n = e.distortion_nominal;
+  std::vector<std::vector<std::string>> rows;
+  const auto row = [&](const std::string& what, const std::string& where, const nlohmann::json& form) {
+    std::vector<std::string> r{what, where};
+    for (std::string& cell : residual_cells(form)) r.push_back(std::move(cell));
+    rows.push_back(std::move(r));
+  };
+  row("calibrated headset's mesh", "every visible point", c["mesh"]);
+  row("calibrated headset's mesh", "regular field", c["regular_field"]["mesh"]);
+  row("calibrated headset's Panotools fit", "regular field", c["regular_field"]["panotools"]);
+  if (c.contains("gaze_blend")) {
+    row("calibrated gaze meshes, blended", "regular field, " + std::to_string(c["gazes"].get<int>()) + " gazes",
+        c["regular_field"]["gaze_blend"]);
+    row("calibrated static mesh at those gazes (pupil swim)", "regular field", c["regular_field"]["gaze_static"]);
+  }
+  row("nominal design's mesh", "every visible point", n["mesh"]);
+  row("nominal design's mesh", "regular field", n["regular_field"]["mesh"]);
+  page.table({"correction", "held-out points", "p95 arcmin", "max arcmin", "max display px", "lateral colour max px"},
+             rows);
+  page.paragraph("Each correction against the exact chief rays of the built headset at held-out display points, in "
+                 "the worst of red, green and blue; the regular field is where the view stretches at most twice as "
+                 "fast as at its centre (beyond it the lens folds its view). The nominal design's rows are what a "
+                 "correction without calibration would leave uncorrected. The issue's goals: 0.3 arcmin for the mesh, "
+                 "0.3 px of lateral colour, 1 arcmin for the gaze blend.");
+  page.images({{(e.dir / "distortion_eval" / "mesh_residual.png").string(),
+                "calibrated mesh: worst colour's error, green 0 to red at 0.3 arcmin"},
+               {(e.dir / "distortion_eval_nominal" / "mesh_residual.png").string(),
+                "nominal design's mesh on the built headset, same scale"}},
+              240);
+}
+
 void eye_section(core::HtmlPage& page, const EyeRun& e, const nlohmann::json& report, const std::vector<Check>& checks) {
   page.heading(e.side + " eye", 2);
   page.heading("Calibration steps", 3);
@@ -348,6 +396,7 @@ void eye_section(core::HtmlPage& page, const EyeRun& e, const nlohmann::json& re
                   " triangles of the " + std::to_string(lut.camera_px[0]) + " × " + std::to_string(lut.camera_px[1]) +
                   " px eye-camera image, over the sample frame looking ahead; a tracked pupil outside the covered "
                   "area has no gaze.");
+  display_correction_section(page, e);
   page.heading("Sample renders of the built headset, exact labels drawn", 3);
   page.paragraph("Green: the apparent pupil ellipse and the image of the pupil centre; yellow: pupil edge points (red "
                  "where a lid or the lens rim hides them); cyan: visible glints. Click an image for full size.");
@@ -432,6 +481,9 @@ nlohmann::json write_pipeline_report(const std::vector<EyeRun>& eyes, const Pipe
                            {"gaze", gaze_line(summary(e))},
                            {"gaze_passes", gaze_passes(summary(e))},
                            {"gaze_nominal_lut", gaze_line(baseline(e))},
+                           {"display_correction", core::path_from_file(distortion_file(f.output, e.side), pipeline_json)},
+                           {"display_correction_residual", e.distortion},
+                           {"display_correction_nominal_residual", e.distortion_nominal},
                            {"true_vs_recovered", compared}};
   }
   core::write_file_atomically(pipeline_json, doc.dump(2) + "\n");

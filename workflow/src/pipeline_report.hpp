@@ -22,6 +22,8 @@ struct EyeRun {
   std::vector<sim::ComparedValue> compared;
   std::vector<std::pair<std::string, std::string>> samples;  ///< labels.png and caption
   nlohmann::json gaze;  ///< gaze_eval.json
+  /// distortion_eval.json of the calibrated and of the nominal design's display correction
+  nlohmann::json distortion, distortion_nominal;
 };
 
 /// A calibration goal (docs/calibration.md): a recovered quantity passes when |recovered − true| ≤
