@@ -18,3 +18,7 @@ target_compile_definitions(lut_bench PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE
 add_executable(dataset_bench dataset_bench.cpp)
 target_link_libraries(dataset_bench PRIVATE hmd::sim benchmark::benchmark hmd_warnings)
 target_compile_definitions(dataset_bench PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(distortion_bench distortion_bench.cpp)
+target_link_libraries(distortion_bench PRIVATE hmd::calib benchmark::benchmark hmd_warnings)
+target_compile_definitions(distortion_bench PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
