@@ -19,7 +19,8 @@ if [ ! -f build-fuzz/build.ninja ]; then
   CC=clang CXX=clang++ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHMDSIM_BUILD_FUZZ=ON \
     -DHMDSIM_BUILD_TESTS=OFF -DHMDSIM_BUILD_BENCH=OFF -DHMDSIM_BUILD_PYTHON=OFF >/dev/null
 fi
-cmake --build build-fuzz --target fuzz_targets --parallel "$(nproc)"
+# One build at a time: runs started side by side would otherwise race on the same archives.
+flock build-fuzz/.build.lock cmake --build build-fuzz --target fuzz_targets --parallel "$(nproc)"
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=($(ls fuzz/corpus))
 export LSAN_OPTIONS="suppressions=$(pwd)/fuzz/lsan.supp:print_suppressions=0"
