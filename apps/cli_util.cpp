@@ -16,7 +16,9 @@ namespace {
 /// `count` (any number when negative) finite comma-separated numbers; `expected` words the message.
 Eigen::VectorXd parse_numbers(const std::string& text, const std::string& flag, int count,
                               const std::string& expected) {
-  const auto bad = [&] { return InputError(flag + ": expected " + expected + ", got " + core::quoted(text)); };
+  const auto bad = [&] {
+    return InputError(flag + ": expected " + expected + ", got " + core::quoted(text));
+  };
   std::vector<std::string> parts(1);
   for (char c : text) {
     if (c == ',')
@@ -51,6 +53,21 @@ std::vector<double> parse_positive_list(const std::string& text, const std::stri
   if ((v.array() <= 0.0).any())
     throw InputError(flag + ": expected " + expected + ", got " + core::quoted(text));
   return std::vector<double>(v.data(), v.data() + v.size());
+}
+
+calib::HeadsetSlip parse_slip(const std::string& text, const std::string& flag) {
+  const std::string expected =
+      "dx,dy,dz in mm or dx,dy,dz,yaw,pitch with degrees (finite comma-separated numbers)";
+  const Eigen::VectorXd v = parse_numbers(text, flag, -1, expected);
+  if (v.size() != 3 && v.size() != 5)
+    throw InputError(flag + ": expected " + expected + ", got " + core::quoted(text));
+  calib::HeadsetSlip slip;
+  slip.translation_mm = v.head<3>();
+  if (v.size() == 5) {
+    slip.yaw_deg = v[3];
+    slip.pitch_deg = v[4];
+  }
+  return slip;
 }
 
 Eigen::Vector2d parse_vec2(const std::string& text, const std::string& flag) {

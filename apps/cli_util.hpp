@@ -8,6 +8,8 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include "hmd/calib/gaze_eval.hpp"
+
 #include "hmd/workflow/report.hpp"
 
 namespace hmd::app {
@@ -23,6 +25,8 @@ struct WithJson {
 Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag);
 /// Parses "a,b,c,…" (one or more numbers, each finite and > 0) the same way.
 std::vector<double> parse_positive_list(const std::string& text, const std::string& flag);
+/// Parses a headset slip, "dx,dy,dz" (mm) or "dx,dy,dz,yaw,pitch" (mm, deg), the same way.
+calib::HeadsetSlip parse_slip(const std::string& text, const std::string& flag);
 /// Parses "x,y" the same way.
 Eigen::Vector2d parse_vec2(const std::string& text, const std::string& flag);
 /// Prints a JSON document (pretty, newline-terminated) on stdout.

@@ -43,7 +43,8 @@ void add_lut_commands(CLI::App& app) {
 
   auto build = std::make_shared<WithJson<workflow::LutBuildJob>>();
   CLI::App* b = lut->add_subcommand("build", "Build a gaze LUT from a headset scene");
-  b->add_option("HEADSET", build->job.headset, "Headset scene (hmdsim.scene/1), e.g. a calibrated headset file")
+  b->add_option("HEADSET", build->job.headset,
+                "Headset scene (hmdsim.scene/1), e.g. a calibrated headset file")
       ->required();
   b->add_option("-o,--output", build->job.output, "LUT file to write")->required();
   b->add_option("--eye", build->job.eye,
@@ -64,13 +65,15 @@ void add_lut_commands(CLI::App& app) {
   CLI::App* gl = lut->add_subcommand(
       "glint", "Build the glint LUT of calibration step 6: glint-ring centre and size over eye positions");
   gl->add_option("HEADSET", glint->job.headset, "Headset scene, e.g. a calibrated headset file")->required();
-  gl->add_option("-o,--output", glint->job.output, "Glint LUT to write (hmdsim.glint-lut/1, JSON)")->required();
+  gl->add_option("-o,--output", glint->job.output, "Glint LUT to write (hmdsim.glint-lut/1, JSON)")
+      ->required();
   gl->add_option("--half-range-xy-mm", glint->job.options.half_range_xy_mm,
                  "Eye-centre offsets in x and y: ±this")
       ->capture_default_str();
   gl->add_option("--half-range-z-mm", glint->job.options.half_range_z_mm, "Eye-centre offsets in z: ±this")
       ->capture_default_str();
-  gl->add_option("--step-xy-mm", glint->job.options.step_xy_mm, "Grid step in x and y")->capture_default_str();
+  gl->add_option("--step-xy-mm", glint->job.options.step_xy_mm, "Grid step in x and y")
+      ->capture_default_str();
   gl->add_option("--step-z-mm", glint->job.options.step_z_mm, "Grid step in z")->capture_default_str();
   gl->add_option(
         "--render-spp", glint->job.options.render_spp,
@@ -128,11 +131,24 @@ void add_lut_commands(CLI::App& app) {
   g->add_option("--baseline-headset", gaze->job.baseline_headset,
                 "The headset file the second table was built from");
   g->add_option("--spp", gaze->job.options.spp, "Samples per pixel of each render")->capture_default_str();
-  g->add_option("--seed", gaze->job.options.seed, "Seed of the renders and sensor noise")->capture_default_str();
-  g->add_option("--threads", gaze->job.options.threads, "Render threads (0: every core)")->capture_default_str();
+  g->add_option("--seed", gaze->job.options.seed, "Seed of the renders and sensor noise")
+      ->capture_default_str();
+  g->add_option("--threads", gaze->job.options.threads, "Render threads (0: every core)")
+      ->capture_default_str();
+  auto slip = std::make_shared<std::string>();
+  g->add_option("--slip", *slip,
+                "The headset moved on the head after calibration: dx,dy,dz mm [,yaw,pitch deg] (the frames "
+                "are rendered from the slipped headset; the table and the model stay)");
+  g->add_flag(
+      "--model-gaze", gaze->job.model_gaze,
+      "Also the model-based gaze (eye pose from the pupil and the glints through the table's headset) on "
+      "the same frames");
   g->add_flag("--json", gaze->json, "Print the summary and every target as JSON");
   g->add_flag("-q,--quiet", gaze->job.quiet, "No progress lines on stderr");
-  g->callback([gaze] { print_report(workflow::evaluate_gaze_job(gaze->job), gaze->json); });
+  g->callback([gaze, slip] {
+    if (!slip->empty()) gaze->job.options.slip = parse_slip(*slip, "--slip");
+    print_report(workflow::evaluate_gaze_job(gaze->job), gaze->json);
+  });
 }
 
 }  // namespace hmd::app

@@ -10,6 +10,7 @@
 #include "hmd/core/error.hpp"
 #include "hmd/core/output.hpp"
 #include "hmd/core/progress.hpp"
+#include "hmd/workflow/gaze_job.hpp"
 #include "hmd/workflow/track_job.hpp"
 
 namespace hmd::app {
@@ -141,6 +142,45 @@ void add_track_commands(CLI::App& app) {
   t->add_flag("-q,--quiet", track->job.quiet, "No progress lines on stderr");
   t->add_flag("--json", track->json, "Print one JSON document (the method and every frame's result) instead of lines");
   t->callback([track] { run_track(*track); });
+
+  // `hmdsim gaze`: the tracker's pupil and glints through the model-based gaze (docs/gaze.md).
+  struct GazeFlags {
+    workflow::GazeJob job;
+    std::string output;
+    bool json = false;
+  };
+  auto gaze = std::make_shared<GazeFlags>();
+  CLI::App* g = app.add_subcommand(
+      "gaze", "Per-frame gaze from the pupil and the glints through the headset's optics (docs/gaze.md)");
+  g->add_option("IMAGE", gaze->job.images, "Frames of one recording, in order (the headset camera's size)")
+      ->required();
+  g->add_option("--headset", gaze->job.headset, "The (calibrated) headset the frames were taken with")->required();
+  g->add_option("--set", gaze->job.overrides, "Override a --headset field: key.path=value (repeatable)");
+  g->add_option("--method", gaze->job.method, "The pupil tracker: hybrid or stengel")->capture_default_str();
+  g->add_flag("--frames-alone", gaze->job.frames_alone,
+              "Each frame alone (its centre from its own glints), not as one recording");
+  g->add_option("--window", gaze->job.window, "A recording's centre: the median of this many frames' centres")
+      ->capture_default_str();
+  g->add_option("-o,--output", gaze->output, "JSON-lines file to write (default: stdout)");
+  g->add_flag("-q,--quiet", gaze->job.quiet, "No progress lines on stderr");
+  g->add_flag("--json", gaze->json, "Print one JSON document (every frame's line) instead of lines");
+  g->callback([gaze] {
+    std::string lines;
+    nlohmann::json frames = nlohmann::json::array();
+    workflow::gaze_frames(gaze->job, [&](const std::string& line) {
+      if (gaze->json)
+        frames.push_back(nlohmann::json::parse(line));
+      else if (gaze->output.empty())
+        std::printf("%s\n", line.c_str());
+      if (!gaze->output.empty()) lines += line + "\n";
+    });
+    if (!gaze->output.empty()) core::write_file_atomically(gaze->output, lines);
+    if (gaze->json)
+      print_json({{"output", gaze->output.empty() ? nlohmann::json(nullptr) : nlohmann::json(gaze->output)},
+                  {"frames", frames}});
+    else if (!gaze->output.empty())
+      std::fprintf(stderr, "solved %zu frames; wrote %s\n", gaze->job.images.size(), gaze->output.c_str());
+  });
 
   auto mask = std::make_shared<MaskFlags>();
   CLI::App* m = app.add_subcommand("lens-mask", "The lens mask M_L from a scene or from a calibration frame");

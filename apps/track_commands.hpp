@@ -1,5 +1,6 @@
 // `hmdsim track`, `hmdsim lens-mask` and `hmdsim eval pupil | pupil-set`: the pupil trackers and
-// their evaluation on rendered frames (docs/tracking.md).
+// their evaluation on rendered frames (docs/tracking.md); `hmdsim gaze`, the model-based gaze on
+// tracked frames (docs/gaze.md).
 #pragma once
 
 #include <CLI/CLI.hpp>

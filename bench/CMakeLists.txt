@@ -22,3 +22,7 @@ target_compile_definitions(dataset_bench PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SO
 add_executable(distortion_bench distortion_bench.cpp)
 target_link_libraries(distortion_bench PRIVATE hmd::calib benchmark::benchmark hmd_warnings)
 target_compile_definitions(distortion_bench PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(gaze_bench gaze_bench.cpp)
+target_link_libraries(gaze_bench PRIVATE hmd::calib benchmark::benchmark hmd_warnings)
+target_compile_definitions(gaze_bench PRIVATE HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

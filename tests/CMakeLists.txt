@@ -18,6 +18,7 @@ add_executable(hmd_tests
   tracking_eval_test.cpp
   gaze_lut_build_test.cpp
   display_distortion_test.cpp
+  model_gaze_test.cpp
   calibration_test.cpp
   eye_position_test.cpp
   pipeline_test.cpp

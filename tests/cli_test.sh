@@ -250,6 +250,21 @@ expect_ok track_rgb '"state"' track "$tmp/overlay/eye_image_overlay.png"
 test -s "$tmp/overlay/eye_image_overlay.png"; check track_overlay $? "no overlay written"
 /usr/bin/python3 -c 'import json,sys; [json.loads(l) for l in open(sys.argv[1])]' "$tmp/stdout.jsonl"
 check track_stdout_jsonl $? "stdout is not JSON lines"
+# gaze: the model-based gaze of the frame against its labels' eye centre and pupil (docs/gaze.md).
+"$hmdsim" gaze "$tmp/set/eye/image.png" "$tmp/set/eye/image.png" --headset "$scene" -o "$tmp/gaze.jsonl" -q 2>"$tmp/err"
+check gaze_runs $? "gaze failed: $(cat "$tmp/err")"
+/usr/bin/python3 -c '
+import json, math, sys
+lines = [json.loads(l) for l in open(sys.argv[1])]
+lab = json.load(open(sys.argv[2]))
+c = lab["eye"]["center_mm"]
+ok = len(lines) == 2 and all(l["solved"] and l["center_from_glints"] for l in lines)
+ok = ok and math.dist(lines[0]["eye_center_mm"], c) < 0.3 and abs(lines[0]["pupil_diameter_mm"] - 4.0) < 0.05
+sys.exit(not ok)' "$tmp/gaze.jsonl" "$tmp/set/eye/labels.json"
+check gaze_content $? "gaze: not 2 solved lines, or the eye centre over 0.3 mm / the pupil over 0.05 mm from the labels"
+expect_error gaze_method 2 '--method: expected hybrid or stengel, got "starburst"' gaze "$tmp/set/eye/image.png" --headset "$scene" --method starburst -o "$tmp/none/g.jsonl"
+expect_error gaze_window 2 '--window: must be at least 1 frame, got 0' gaze "$tmp/set/eye/image.png" --headset "$scene" --window 0 -o "$tmp/none/g.jsonl"
+test ! -e "$tmp/none/g.jsonl"; check gaze_no_output_on_error $? "a gaze file was written despite the error"
 expect_ok eval_pupil '"detection_rate"' eval pupil --results "$tmp/r_stengel.jsonl" --labels "$tmp/set" --json
 # Against a ground-truth table: the frame's own label, written as a user would.
 /usr/bin/python3 -c '
@@ -309,6 +324,7 @@ raw=b"".join(b"\0"+bytes([255]*8) for _ in range(6))
 open(sys.argv[1],"wb").write(b"\x89PNG\r\n\x1a\n"+chunk(b"IHDR",struct.pack(">IIBBBBB",8,6,8,0,0,0,0))+chunk(b"IDAT",zlib.compress(raw))+chunk(b"IEND",b""))' "$tmp/small.png"
 expect_error track_mask_size 2 'small.png: the lens mask is 8x6 px but the frames are 640x480' track "$tmp/set/eye/image.png" --lens-mask "$tmp/small.png" -o "$tmp/none/r.jsonl"
 expect_error track_frame_size 2 'small.png: the frame is 8x6 px but .* is 640x480' track "$tmp/set/eye/image.png" "$tmp/small.png" -o "$tmp/none/r.jsonl"
+expect_error gaze_frame_size 2 'small.png: the frame is 8x6 px but the headset.s eye camera .* is 640x480' gaze "$tmp/small.png" --headset "$scene" -o "$tmp/none/g.jsonl"
 : >"$tmp/empty.png"
 expect_error track_empty 2 'empty.png: cannot read the image' track "$tmp/empty.png" -o "$tmp/none/r.jsonl"
 expect_error track_bad_method 2 '--method: expected hybrid, stengel, starburst or threshold' track "$tmp/set/eye/image.png" --method hough
@@ -383,6 +399,14 @@ expect_ok eval_gaze_baseline '"baseline"' eval gaze "$headset" --lut "$tmp/gaze.
 /usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); sys.exit(d["baseline"]["summary"] != d["summary"])' "$tmp/out"
 check eval_gaze_baseline_same $? "the same table as baseline scored differently on the same frames"
 expect_error eval_gaze_lut_headset 2 'gaze.lut: built for headset .*not for this headset' eval gaze "$headset" --lut "$tmp/gaze.lut" --lut-headset "$gle" --targets 2
+# A slipped headset: the table loses degrees, the model-based gaze (pupil and glints through the
+# optics) keeps the eye's new centre (docs/gaze.md).
+expect_ok eval_gaze_slip '"model_gaze_sequence"' eval gaze "$headset" --lut "$tmp/gaze.lut" --targets 2 --slip 0.5,-0.8,1.0 --model-gaze --json -q
+/usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); sys.exit(not (d["summary"]["median_deg"] > 3 and d["model_gaze"]["summary"]["max_deg"] < 1 and d["model_gaze"]["summary"]["eye_center_error_mm"]["p95"] < 0.5))' "$tmp/out"
+check eval_gaze_slip_model $? "the table did not lose degrees to the slip, or the model-based gaze did not keep within 1 deg"
+expect_error eval_gaze_slip_count 2 '--slip: expected dx,dy,dz in mm or dx,dy,dz,yaw,pitch' eval gaze "$headset" --lut "$tmp/gaze.lut" --slip 1,2
+expect_error eval_gaze_slip_nan 2 '--slip: expected dx,dy,dz' eval gaze "$headset" --lut "$tmp/gaze.lut" --slip 1,nan,0
+expect_error eval_gaze_slip_far 2 'eval gaze: slip must be within 10 mm and 10 deg' eval gaze "$headset" --lut "$tmp/gaze.lut" --slip 0,0,20
 expect_error eval_gaze_baseline_alone 2 '--baseline-headset: missing: the headset file the baseline LUT was built from' eval gaze "$headset" --lut "$tmp/gaze.lut" --baseline-lut "$tmp/gaze.lut"
 
 # The pipeline (docs/pipeline.md): every input is checked before any work, and nothing is written.

@@ -258,6 +258,18 @@ TEST(GazeLut, OverlappingTrianglesAndIndexFloodsAreRefused) {
   EXPECT_NE(error_of([&] { encode_gaze_lut(slivers); }).find("index cells in total"), std::string::npos);
   // The committed-size grid is indexed as before.
   EXPECT_NO_THROW(GazeLutIndex(grid_lut(9)));
+  // Found by fuzzing (gaze_lut, a 740-byte file): a table far longer than wide had one index cell
+  // a pixel of its length, 10^6 cells for one triangle (4 MB and 1.9 s under ASan). Now the cells
+  // follow the triangles: at most 4.5 a triangle, 1.2 kB of index a triangle and 300 bytes.
+  GazeLut needle = grid_lut(2);
+  needle.samples.resize(3);
+  needle.samples[0].pupil_px = {0.0, 0.0};
+  needle.samples[1].pupil_px = {1e6, 0.0};
+  needle.samples[2].pupil_px = {1e6, 1e-3};
+  needle.triangles = {{0, 1, 2}};
+  const GazeLutIndex index(needle);
+  EXPECT_LT(index.index_bytes(), 1200u + 300u);
+  EXPECT_TRUE(index.query({9e5, 0.5e-3 * 0.9}).inside);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@ add_library(hmd_workflow
   src/capture.cpp
   src/eye_step.cpp
   src/frames.cpp
+  src/gaze_job.cpp
   src/headset_step.cpp
   src/lens_holder_step.cpp
   src/lens_ior_step.cpp

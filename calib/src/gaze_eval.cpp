@@ -7,11 +7,11 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "hmd/tracking/eye_image.hpp"
-#include "hmd/tracking/pupil.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/renderer.hpp"
+#include "hmd/tracking/eye_image.hpp"
+#include "hmd/tracking/pupil.hpp"
 #include "newton2d.hpp"
 #include "statistics.hpp"
 
@@ -98,8 +98,23 @@ std::optional<LookingAt> render_looking_at(const sim::Scene& scene, const Eigen:
   return LookingAt{*r, sim::expose(s, rendered.radiance, seed)};
 }
 
+sim::Scene slipped(const sim::Scene& scene, const HeadsetSlip& slip) {
+  sim::Scene s = scene;
+  const double k = std::numbers::pi / 180.0;
+  const Eigen::Matrix3d hmd_turn = (Eigen::AngleAxisd(slip.yaw_deg * k, Eigen::Vector3d::UnitY()) *
+                                    Eigen::AngleAxisd(slip.pitch_deg * k, Eigen::Vector3d::UnitX()))
+                                       .toRotationMatrix();
+  // The eye in the moved headset's frame: p_new = R⁻¹ (p_old − t).
+  s.eye.center_in_hmd = hmd_turn.transpose() * (scene.eye.center_in_hmd - slip.translation_mm);
+  return s;
+}
+
 std::string GazeEvalOptions::validate() const {
   if (targets < 1) return "targets must be at least 1";
+  if (!slip.translation_mm.allFinite() || !std::isfinite(slip.yaw_deg) || !std::isfinite(slip.pitch_deg))
+    return "slip must be finite numbers";
+  if (slip.translation_mm.norm() > 10.0 || std::abs(slip.yaw_deg) > 10.0 || std::abs(slip.pitch_deg) > 10.0)
+    return "slip must be within 10 mm and 10 deg (a headset that has moved further is off the head)";
   if (spp < 1) return "spp must be at least 1";
   if (threads < 0) return "threads must be 0 (every core) or more";
   return lut.validate();
@@ -108,21 +123,27 @@ std::string GazeEvalOptions::validate() const {
 std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
                                           const std::vector<const gaze_lut::GazeLutIndex*>& luts,
                                           const GazeEvalOptions& options,
-                                          const std::function<void(int, int)>& progress) {
+                                          const std::function<void(int, int)>& progress,
+                                          const ModelGazeSolver* model) {
   if (const std::string why = options.validate(); !why.empty()) throw InputError("eval gaze: " + why);
   if (luts.empty()) throw InputError("eval gaze: no table to evaluate");
+  const sim::Scene truth_scene = slipped(scene, options.slip);
   const std::vector<Eigen::Vector2d> grid = target_grid(luts[0]->lut(), options.targets);
   if (grid.empty()) throw InputError("eval gaze: the table's screen points span no area to put targets in");
-  std::vector<std::uint8_t> mask_bytes = sim::compute_lens_mask(scene);
-  const cv::Mat mask =
-      cv::Mat(scene.camera.intrinsics.height, scene.camera.intrinsics.width, CV_8UC1, mask_bytes.data()) != 0;
+  std::vector<std::uint8_t> mask_bytes = sim::compute_lens_mask(truth_scene);
+  const cv::Mat mask = cv::Mat(truth_scene.camera.intrinsics.height, truth_scene.camera.intrinsics.width,
+                               CV_8UC1, mask_bytes.data()) != 0;
   tracking::TrackerOptions tracker = gaze_chain_tracker();
   tracker.eye_center_px = tracking::lens_mask_centroid(mask);
-  std::vector<GazeEvaluation> out(luts.size());
-  std::vector<std::vector<double>> deg(luts.size()), px(luts.size());
+  const std::size_t n = luts.size() + (model ? 2 : 0);
+  std::optional<ModelGazeSequence> sequence;
+  if (model) sequence.emplace(*model);
+  std::vector<GazeEvaluation> out(n);
+  std::vector<std::vector<double>> deg(n), px(n);
+  const sim::Scene truth_optics = without_eyelids(truth_scene);
   for (std::size_t i = 0; i < grid.size(); ++i) {
     const std::optional<LookingAt> looking =
-        render_looking_at(scene, grid[i], options.lut, options.spp, options.seed + i, options.threads);
+        render_looking_at(truth_scene, grid[i], options.lut, options.spp, options.seed + i, options.threads);
     if (!looking) {
       for (GazeEvaluation& e : out) ++e.unreachable;
       if (progress) progress(static_cast<int>(i) + 1, static_cast<int>(grid.size()));
@@ -130,7 +151,8 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
     }
     const cv::Mat frame = frame_from_sensor(looking->image);
     const tracking::PupilResult tracked = tracking::track_pupil(frame, mask, tracker);
-    const Eigen::Vector3d truth = posed(without_eyelids(scene), looking->rotation).eye.visual_axis_in_hmd();
+    const sim::Eye truth_eye = posed(truth_optics, looking->rotation).eye;
+    const Eigen::Vector3d truth = truth_eye.visual_axis_in_hmd();
     for (std::size_t l = 0; l < luts.size(); ++l) {
       GazeTarget t;
       t.target_px = grid[i];
@@ -150,9 +172,46 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
       }
       out[l].targets.push_back(t);
     }
+    if (model) {
+      // The model-based gaze of this frame alone, and in the sequence of the frames so far.
+      std::optional<GazeObservation> o;
+      if (tracked.ellipse) {
+        o = GazeObservation{*tracked.ellipse, {}};
+        for (const tracking::Glint& glint : tracked.glints) o->glints_px.push_back(glint.center_px);
+      }
+      for (int variant = 0; variant < 2; ++variant) {
+        const std::optional<ModelGaze> g =
+            o ? std::optional<ModelGaze>(variant == 0 ? model->solve(*o) : sequence->track(*o)) : std::nullopt;
+        GazeEvaluation& e = out[luts.size() + static_cast<std::size_t>(variant)];
+        GazeTarget t;
+        t.target_px = grid[i];
+        t.rotation = looking->rotation;
+        t.state = to_string(tracked.state);
+        t.why = !g ? "no pupil" : !g->solved ? g->why : !g->display_px ? "the visual axis misses the display" : "";
+        if (g) {
+          t.glints_seen = static_cast<int>(o->glints_px.size());
+          t.glints_used = g->glints_used;
+        }
+        if (g && g->solved && g->display_px) {
+          t.pupil_px = tracked.ellipse->center;
+          t.screen_px = *g->display_px;
+          t.inside = true;
+          t.screen_error_px = (*g->display_px - grid[i]).norm();
+          t.angle_error_deg = std::atan2(g->visual_axis.cross(truth).norm(), g->visual_axis.dot(truth)) * kDeg;
+          t.eye_center_error_mm = (g->eye_center_in_hmd - truth_eye.center_in_hmd).norm();
+          t.pupil_diameter_error_mm = g->pupil_diameter_mm - 2.0 * truth_eye.pupil_radius;
+          t.center_from_glints = g->center_from_glints || g->window_frames > 0;
+          deg[luts.size() + static_cast<std::size_t>(variant)].push_back(t.angle_error_deg);
+          px[luts.size() + static_cast<std::size_t>(variant)].push_back(t.screen_error_px);
+        } else {
+          ++e.lost;
+        }
+        e.targets.push_back(t);
+      }
+    }
     if (progress) progress(static_cast<int>(i) + 1, static_cast<int>(grid.size()));
   }
-  for (std::size_t l = 0; l < luts.size(); ++l) {
+  for (std::size_t l = 0; l < n; ++l) {
     std::sort(deg[l].begin(), deg[l].end());
     std::sort(px[l].begin(), px[l].end());
     out[l].median_deg = detail::rank_quantile(deg[l], 0.5);
@@ -161,11 +220,27 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
     out[l].median_px = detail::rank_quantile(px[l], 0.5);
     out[l].max_px = detail::rank_quantile(px[l], 1.0);
   }
+  for (std::size_t v = luts.size(); v < n; ++v) {
+    GazeEvaluation& m = out[v];
+    std::vector<double> center, pupil;
+    for (const GazeTarget& t : m.targets)
+      if (t.eye_center_error_mm) {
+        center.push_back(*t.eye_center_error_mm);
+        pupil.push_back(std::abs(*t.pupil_diameter_error_mm));
+        m.center_from_glints += t.center_from_glints ? 1 : 0;
+      }
+    std::sort(center.begin(), center.end());
+    std::sort(pupil.begin(), pupil.end());
+    m.center_median_mm = detail::rank_quantile(center, 0.5);
+    m.center_p95_mm = detail::rank_quantile(center, 0.95);
+    m.pupil_median_mm = detail::rank_quantile(pupil, 0.5);
+    m.pupil_p95_mm = detail::rank_quantile(pupil, 0.95);
+  }
   return out;
 }
 
-GazeEvaluation evaluate_gaze(const sim::Scene& scene, const gaze_lut::GazeLutIndex& lut, const GazeEvalOptions& options,
-                             const std::function<void(int, int)>& progress) {
+GazeEvaluation evaluate_gaze(const sim::Scene& scene, const gaze_lut::GazeLutIndex& lut,
+                             const GazeEvalOptions& options, const std::function<void(int, int)>& progress) {
   return evaluate_gaze(scene, std::vector<const gaze_lut::GazeLutIndex*>{&lut}, options, progress).front();
 }
 

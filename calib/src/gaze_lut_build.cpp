@@ -9,8 +9,8 @@
 #include <tbb/parallel_for.h>
 #include <opencv2/imgproc.hpp>
 
-#include "hmd/optics/chain.hpp"
 #include "hmd/core/error.hpp"
+#include "hmd/optics/chain.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "statistics.hpp"
@@ -46,26 +46,13 @@ Rotation lut_rotation(int i, int n, double max_eccentricity_deg, double phase) {
   return {r * std::cos(a), r * std::sin(a)};
 }
 
-std::optional<gaze_lut::GazeLutSample> trace_gaze_sample(const sim::Scene& scene, const LutBuildOptions& options,
-                                               std::string& why) {
-  sim::LabelOptions lo;
-  lo.pupil_points = options.pupil_points;
-  lo.glints = false;
-  const sim::Labels labels = sim::compute_labels(scene, lo);
-  if (!labels.pupil_ellipse) {
-    why = "the pupil's edge has no path to the camera at " + std::to_string(labels.pupil_edge_unsolved) +
-          " of " + std::to_string(options.pupil_points) + " points";
-    return std::nullopt;
-  }
-  if (!scene.camera.intrinsics.contains(labels.pupil_ellipse->center)) {
-    why = "the pupil centre is outside the eye-camera image";
-    return std::nullopt;
-  }
+std::optional<Eigen::Vector2d> display_point(const sim::Scene& scene, const Eigen::Vector3d& origin_in_hmd,
+                                             const Eigen::Vector3d& direction_in_hmd, double wavelength_nm,
+                                             std::string& why) {
   // The visual axis out through the headset lens (eye side first) to the display plane.
-  optics::Chain lens = scene.lens.optics.chain(options.display_wavelength_nm);
+  optics::Chain lens = scene.lens.optics.chain(wavelength_nm);
   for (optics::ChainSurface& c : lens) c.frame_from_surface = scene.lens.hmd_from_lens * c.frame_from_surface;
-  const optics::ChainTrace t =
-      optics::trace_chain(lens, optics::Ray{labels.cornea_center_in_hmd, labels.visual_axis});
+  const optics::ChainTrace t = optics::trace_chain(lens, optics::Ray{origin_in_hmd, direction_in_hmd});
   if (t.status != optics::TraceStatus::kOk) {
     why = std::string("the visual axis does not pass the lens: ") + optics::to_string(t.status) + " at its " +
           lens[static_cast<std::size_t>(std::max(t.failed_surface, 0))].name + " surface";
@@ -80,9 +67,29 @@ std::optional<gaze_lut::GazeLutSample> trace_gaze_sample(const sim::Scene& scene
   const Eigen::Vector3d on_panel = p + (-p.z() / d.z()) * d;
   // Display pixels: centres at integers, x to the right, y down (the panel's u, v; scene.cpp).
   const sim::Display& s = scene.display;
-  const Eigen::Vector2d screen((on_panel.x() / s.width + 0.5) * s.width_px - 0.5,
-                               (0.5 - on_panel.y() / s.height) * s.height_px - 0.5);
-  return gaze_lut::GazeLutSample{labels.pupil_ellipse->center, screen, labels.visual_axis};
+  return Eigen::Vector2d((on_panel.x() / s.width + 0.5) * s.width_px - 0.5,
+                         (0.5 - on_panel.y() / s.height) * s.height_px - 0.5);
+}
+
+std::optional<gaze_lut::GazeLutSample> trace_gaze_sample(const sim::Scene& scene,
+                                                         const LutBuildOptions& options, std::string& why) {
+  sim::LabelOptions lo;
+  lo.pupil_points = options.pupil_points;
+  lo.glints = false;
+  const sim::Labels labels = sim::compute_labels(scene, lo);
+  if (!labels.pupil_ellipse) {
+    why = "the pupil's edge has no path to the camera at " + std::to_string(labels.pupil_edge_unsolved) +
+          " of " + std::to_string(options.pupil_points) + " points";
+    return std::nullopt;
+  }
+  if (!scene.camera.intrinsics.contains(labels.pupil_ellipse->center)) {
+    why = "the pupil centre is outside the eye-camera image";
+    return std::nullopt;
+  }
+  const std::optional<Eigen::Vector2d> screen = display_point(
+      scene, labels.cornea_center_in_hmd, labels.visual_axis, options.display_wavelength_nm, why);
+  if (!screen) return std::nullopt;
+  return gaze_lut::GazeLutSample{labels.pupil_ellipse->center, *screen, labels.visual_axis};
 }
 
 std::vector<std::array<std::uint32_t, 3>> delaunay_triangles(const std::vector<Eigen::Vector2d>& points) {
@@ -134,8 +141,8 @@ std::vector<std::array<std::uint32_t, 3>> delaunay_triangles(const std::vector<E
   return triangles;
 }
 
-gaze_lut::GazeLut build_gaze_lut(const sim::Scene& scene, std::uint64_t headset_hash, const LutBuildOptions& options,
-                       LutBuildReport* report) {
+gaze_lut::GazeLut build_gaze_lut(const sim::Scene& scene, std::uint64_t headset_hash,
+                                 const LutBuildOptions& options, LutBuildReport* report) {
   if (const std::string why = options.validate(); !why.empty()) throw InputError("lut build: " + why);
   const auto t0 = std::chrono::steady_clock::now();
   const int n = options.samples;
@@ -186,8 +193,8 @@ gaze_lut::GazeLut build_gaze_lut(const sim::Scene& scene, std::uint64_t headset_
   return lut;
 }
 
-LutCheck check_gaze_lut(const sim::Scene& scene, const gaze_lut::GazeLutIndex& lut, const LutBuildOptions& options,
-                        int count) {
+LutCheck check_gaze_lut(const sim::Scene& scene, const gaze_lut::GazeLutIndex& lut,
+                        const LutBuildOptions& options, int count) {
   if (const std::string why = options.validate(); !why.empty()) throw InputError("lut check: " + why);
   if (count < 1) throw InputError("lut check: the number of held-out rotations must be at least 1");
   const sim::Scene optics = without_eyelids(scene);

@@ -14,8 +14,8 @@
 #include "hmd/core/error.hpp"
 #include "hmd/core/hash.hpp"
 #include "hmd/core/json_reader.hpp"
-#include "hmd/core/text.hpp"
 #include "hmd/core/output.hpp"
+#include "hmd/core/text.hpp"
 
 namespace hmd::gaze_lut {
 namespace {
@@ -30,7 +30,6 @@ constexpr std::string_view kUnits =
 constexpr std::size_t kSampleBytes = 7 * 8;
 constexpr std::size_t kTriangleBytes = 3 * 4;
 constexpr double kUnitTolerance = 1e-9;  // |view| − 1 allowed (the writer normalises in double)
-
 
 // Little-endian fields, whatever the host.
 template <typename T>
@@ -70,8 +69,11 @@ struct IndexGrid {
       hi = hi.cwiseMax(s.pupil_px);
     }
     const Eigen::Vector2d extent = (hi - lo).cwiseMax(1e-9);
-    cell_px = std::sqrt(extent.x() * extent.y() * 2.0 / static_cast<double>(lut.triangles.size()));
-    cell_px = std::max(cell_px, 1e-6 * extent.maxCoeff());  // at most 10^6 + 1 cells a side
+    // About two triangles a cell; for a table much longer than wide, cells no smaller than its
+    // length over 2 T, so that there are at most 4.5 T + 1 cells (T triangles) whatever its shape.
+    const double triangles = static_cast<double>(lut.triangles.size());
+    cell_px = std::sqrt(extent.x() * extent.y() * 2.0 / triangles);
+    cell_px = std::max(cell_px, extent.maxCoeff() / (2.0 * triangles));
     origin = lo;
     cols = static_cast<int>(std::floor(extent.x() / cell_px)) + 1;
     rows = static_cast<int>(std::floor(extent.y() / cell_px)) + 1;
@@ -92,7 +94,8 @@ struct IndexGrid {
 };
 
 /// A triangle of a triangulation spans a few grid cells; the index holds at most this many entries
-/// a triangle (or a cell), so its memory is bounded by the file's size.
+/// a triangle (or a cell, and there are at most 4.5 cells a triangle), so its memory is bounded by
+/// the file's size.
 constexpr std::size_t kMaxCellsPerTriangle = 64;
 
 void check(const GazeLut& lut, const std::string& source) {
@@ -104,7 +107,8 @@ void check(const GazeLut& lut, const std::string& source) {
     fail("camera and screen sizes must be positive");
   // Printed by `lut inspect` and kept in JSON: no terminal escapes, valid UTF-8.
   if (!is_printable_text(lut.sampling))
-    fail("the sampling text " + core::quoted(lut.sampling) + " is not printable (a control character or invalid UTF-8)");
+    fail("the sampling text " + core::quoted(lut.sampling) +
+         " is not printable (a control character or invalid UTF-8)");
   if (lut.samples.size() < 3)
     fail("a table needs at least 3 samples, it has " + std::to_string(lut.samples.size()));
   if (lut.triangles.empty()) fail("a table needs at least 1 triangle");
@@ -330,6 +334,11 @@ GazeLutIndex::GazeLutIndex(GazeLut lut) : lut_(std::move(lut)) {
   }
   for (const auto& [edge, uses] : edge_uses)
     if (uses == 1) boundary_.push_back({edge.first, edge.second});
+}
+
+std::size_t GazeLutIndex::index_bytes() const {
+  return sizeof(std::uint32_t) * (cell_start_.size() + cell_triangles_.size()) +
+         sizeof(boundary_[0]) * boundary_.size();
 }
 
 GazeLutIndex::Result GazeLutIndex::query(const Eigen::Vector2d& p) const {

@@ -13,6 +13,10 @@ Eigen::Matrix3d rot(const Vec3& axis, double angle) {
 }  // namespace
 
 Pose Eye::hmd_from_eye() const {
+  return hmd_from_eye_at(center_in_hmd, yaw, pitch, torsion);
+}
+
+Pose Eye::hmd_from_eye_at(const Vec3& center_in_hmd, double yaw, double pitch, double torsion) {
   // At rest the eye looks along −z of the HMD (towards the display) with +y up: eye axes
   // x_E = −x_H, y_E = y_H, z_E = −z_H. Gaze is a Fick rotation in the HMD frame: yaw about +y
   // (positive to the wearer's right, +x), then pitch about the turned x axis (positive up), then

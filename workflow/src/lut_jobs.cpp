@@ -48,16 +48,22 @@ StepReport build_gaze_lut_job(const LutBuildJob& j) {
   if (const std::string why = j.options.validate(); !why.empty()) throw InputError("lut build: " + why);
   const sim::Scene scene = load_headset(j.headset, j.overrides, j.eye);
   calib::LutBuildReport report;
-  const gaze_lut::GazeLut lut = calib::build_gaze_lut(scene, gaze_lut::headset_file_hash(j.headset), j.options, &report);
+  const gaze_lut::GazeLut lut =
+      calib::build_gaze_lut(scene, gaze_lut::headset_file_hash(j.headset), j.options, &report);
   core::write_file_atomically(j.output, gaze_lut::encode_gaze_lut(lut));
   if (!j.csv.empty()) core::write_file_atomically(j.csv, gaze_lut::gaze_lut_csv(lut));
   StepReport r;
-  r.document = {{"output", j.output},         {"eye", scene.eye.side},         {"rotations", report.requested},
-                {"samples", report.kept},     {"triangles", lut.triangles.size()}, {"dropped", report.dropped},
+  r.document = {{"output", j.output},
+                {"eye", scene.eye.side},
+                {"rotations", report.requested},
+                {"samples", report.kept},
+                {"triangles", lut.triangles.size()},
+                {"dropped", report.dropped},
                 {"seconds", report.seconds}};
-  r.add("wrote %s: %s eye, %d of %d rotations, %zu triangles, %.1f s", j.output.c_str(), scene.eye.side.c_str(),
-        report.kept, report.requested, lut.triangles.size(), report.seconds);
-  for (size_t i = 0; i < report.dropped.size() && i < 5; ++i) r.add("  left out: %s", report.dropped[i].c_str());
+  r.add("wrote %s: %s eye, %d of %d rotations, %zu triangles, %.1f s", j.output.c_str(),
+        scene.eye.side.c_str(), report.kept, report.requested, lut.triangles.size(), report.seconds);
+  for (size_t i = 0; i < report.dropped.size() && i < 5; ++i)
+    r.add("  left out: %s", report.dropped[i].c_str());
   if (report.dropped.size() > 5) r.add("  … and %zu more (--json lists all)", report.dropped.size() - 5);
   return r;
 }
@@ -67,8 +73,9 @@ StepReport build_glint_lut_job(const GlintLutJob& j) {
   const sim::Scene scene = sim::load_scene_file(j.headset, j.overrides);
   core::Progress progress("lut glint", "eye positions", j.quiet);
   const auto t0 = std::chrono::steady_clock::now();
-  const calib::GlintLut lut = calib::build_glint_lut(scene, gaze_lut::headset_file_hash(j.headset), j.options,
-                                                     [&](int done, int total) { progress.update(done, total); });
+  const calib::GlintLut lut =
+      calib::build_glint_lut(scene, gaze_lut::headset_file_hash(j.headset), j.options,
+                             [&](int done, int total) { progress.update(done, total); });
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   core::write_file_atomically(j.output, calib::encode_glint_lut(lut));
   const calib::EyeLocation centre = calib::locate_eye(lut, lut.nodes[lut.nodes.size() / 2].features, scene);
@@ -80,8 +87,11 @@ StepReport build_glint_lut_job(const GlintLutJob& j) {
                 {"seconds", seconds}};
   if (j.check > 0) {
     const calib::GlintLutCheck c = calib::check_glint_lut(scene, lut, j.check);
-    r.document["check"] = {{"checked", c.checked},     {"untraceable", c.untraceable}, {"median_mm", c.median_mm},
-                           {"max_mm", c.max_mm},       {"max_z_mm", c.max_z_mm}};
+    r.document["check"] = {{"checked", c.checked},
+                           {"untraceable", c.untraceable},
+                           {"median_mm", c.median_mm},
+                           {"max_mm", c.max_mm},
+                           {"max_z_mm", c.max_z_mm}};
   }
   r.add("wrote %s: %zu eye positions (%zu left out), polynomial misfit %.4f px RMS, %.1f s", j.output.c_str(),
         lut.nodes.size(), lut.dropped.size(), centre.model_rms_px, seconds);
@@ -93,12 +103,14 @@ StepReport build_glint_lut_job(const GlintLutJob& j) {
 }
 
 StepReport inspect_gaze_lut_job(const LutInspectJob& j) {
-  if (j.check > 0 && j.headset.empty()) throw ParameterError("check", "give the headset, the scene the table was built from");
+  if (j.check > 0 && j.headset.empty())
+    throw ParameterError("check", "give the headset, the scene the table was built from");
   std::optional<std::uint64_t> hash;
   if (!j.headset.empty()) hash = gaze_lut::headset_file_hash(j.headset);
   const gaze_lut::GazeLutIndex index(gaze_lut::read_gaze_lut(j.lut, hash));
   std::optional<calib::LutCheck> check;
-  if (j.check > 0) check = calib::check_gaze_lut(sim::load_scene_file(j.headset, j.overrides), index, j.options, j.check);
+  if (j.check > 0)
+    check = calib::check_gaze_lut(sim::load_scene_file(j.headset, j.overrides), index, j.options, j.check);
   tracking::write_png(j.output, calib::draw_gaze_lut(index.lut(), check ? &*check : nullptr));
   StepReport r;
   r.document = {{"output", j.output},
@@ -113,10 +125,11 @@ StepReport inspect_gaze_lut_job(const LutInspectJob& j) {
   r.add("wrote %s: %zu samples, %zu triangles", j.output.c_str(), index.lut().samples.size(),
         index.lut().triangles.size());
   if (check)
-    r.add("held out %zu rotations (%d outside the table, %d untraceable): view error median %.4f, p95 %.4f, "
-          "max %.4f deg; screen error median %.3f, max %.3f px",
-          check->points.size(), check->outside, check->untraceable, check->median_deg, check->p95_deg,
-          check->max_deg, check->median_px, check->max_px);
+    r.add(
+        "held out %zu rotations (%d outside the table, %d untraceable): view error median %.4f, p95 %.4f, "
+        "max %.4f deg; screen error median %.3f, max %.3f px",
+        check->points.size(), check->outside, check->untraceable, check->median_deg, check->p95_deg,
+        check->max_deg, check->median_px, check->max_px);
   return r;
 }
 
@@ -130,10 +143,16 @@ GazeEvalReport evaluate_gaze_job(const GazeEvalJob& j) {
   const gaze_lut::GazeLutIndex lut = read_lut_for(j.lut, j.lut_headset.empty() ? j.headset : j.lut_headset);
   std::vector<const gaze_lut::GazeLutIndex*> tables = {&lut};
   std::optional<gaze_lut::GazeLutIndex> baseline;
-  if (!j.baseline_lut.empty()) tables.push_back(&baseline.emplace(read_lut_for(j.baseline_lut, j.baseline_headset)));
+  if (!j.baseline_lut.empty())
+    tables.push_back(&baseline.emplace(read_lut_for(j.baseline_lut, j.baseline_headset)));
+  std::optional<calib::ModelGazeSolver> model;
+  if (j.model_gaze)
+    model.emplace(j.lut_headset.empty() ? scene : sim::load_scene_file(j.lut_headset), j.model);
   core::Progress progress("eval gaze", "targets", j.quiet);
   GazeEvalReport r;
-  r.evaluations = calib::evaluate_gaze(scene, tables, j.options, [&](int done, int total) { progress.update(done, total); });
+  r.evaluations = calib::evaluate_gaze(
+      scene, tables, j.options, [&](int done, int total) { progress.update(done, total); },
+      model ? &*model : nullptr);
   const calib::GazeEvaluation& e = r.evaluations.front();
   nlohmann::json targets = nlohmann::json::array();
   const calib::GazeTarget* worst = nullptr;
@@ -153,24 +172,67 @@ GazeEvalReport evaluate_gaze_job(const GazeEvalJob& j) {
     targets.push_back(p);
   }
   r.document = {{"summary", summary_json(e)}, {"per_target", targets}};
-  if (baseline) r.document["baseline"] = {{"lut", j.baseline_lut}, {"summary", summary_json(r.evaluations[1])}};
+  if (baseline)
+    r.document["baseline"] = {{"lut", j.baseline_lut}, {"summary", summary_json(r.evaluations[1])}};
+  if (j.options.slip.any())
+    r.document["slip"] = {{"translation_mm",
+                           {j.options.slip.translation_mm.x(), j.options.slip.translation_mm.y(),
+                            j.options.slip.translation_mm.z()}},
+                          {"yaw_deg", j.options.slip.yaw_deg},
+                          {"pitch_deg", j.options.slip.pitch_deg}};
+  // The model-based gaze: each frame alone, then the frames as one recording.
+  const std::size_t first_model = tables.size();
+  for (std::size_t v = first_model; model && v < r.evaluations.size(); ++v) {
+    const calib::GazeEvaluation& m = r.evaluations[v];
+    nlohmann::json per = nlohmann::json::array();
+    for (const calib::GazeTarget& t : m.targets) {
+      nlohmann::json p = {{"target_px", vec2(t.target_px)},
+                          {"state", t.state},
+                          {"glints_seen", t.glints_seen},
+                          {"glints_used", t.glints_used}};
+      if (!t.why.empty()) p["why"] = t.why;
+      if (t.screen_px) {
+        p["screen_px"] = vec2(*t.screen_px);
+        p["angle_error_deg"] = t.angle_error_deg;
+        p["eye_center_error_mm"] = *t.eye_center_error_mm;
+        p["pupil_diameter_error_mm"] = *t.pupil_diameter_error_mm;
+        p["center_from_glints"] = t.center_from_glints;
+      }
+      per.push_back(p);
+    }
+    nlohmann::json summary = summary_json(m);
+    summary["center_from_glints"] = m.center_from_glints;
+    summary["eye_center_error_mm"] = {{"median", m.center_median_mm}, {"p95", m.center_p95_mm}};
+    summary["pupil_diameter_error_mm"] = {{"median", m.pupil_median_mm}, {"p95", m.pupil_p95_mm}};
+    r.document[v == first_model ? "model_gaze" : "model_gaze_sequence"] = {{"summary", summary}, {"per_target", per}};
+  }
   if (!j.output.empty()) {
     std::filesystem::create_directories(j.output);
     const std::string dir = j.output + "/";
     core::write_file_atomically(dir + "gaze_eval.json", r.document.dump(2) + "\n");
-    tracking::write_png(dir + "gaze_error.png", calib::draw_gaze_errors(e, static_cast<int>(lut.lut().screen_px[0]),
-                                                                        static_cast<int>(lut.lut().screen_px[1])));
+    tracking::write_png(dir + "gaze_error.png",
+                        calib::draw_gaze_errors(e, static_cast<int>(lut.lut().screen_px[0]),
+                                                static_cast<int>(lut.lut().screen_px[1])));
   }
-  r.add("%zu targets (%d unreachable through the lens, %d without a pupil): angular error median %.3f, p95 "
-        "%.3f, max %.3f deg; screen error median %.2f, max %.2f px",
-        e.targets.size(), e.unreachable, e.lost, e.median_deg, e.p95_deg, e.max_deg, e.median_px, e.max_px);
+  r.add(
+      "%zu targets (%d unreachable through the lens, %d without a pupil): angular error median %.3f, p95 "
+      "%.3f, max %.3f deg; screen error median %.2f, max %.2f px",
+      e.targets.size(), e.unreachable, e.lost, e.median_deg, e.p95_deg, e.max_deg, e.median_px, e.max_px);
   if (worst)
     r.add("largest at target (%.1f, %.1f) px, eye yaw %.2f, pitch %.2f deg: %.3f deg", worst->target_px.x(),
           worst->target_px.y(), worst->rotation.yaw_deg, worst->rotation.pitch_deg, worst->angle_error_deg);
   if (baseline)
     r.add("baseline %s on the same frames: median %.3f, p95 %.3f, max %.3f deg", j.baseline_lut.c_str(),
           r.evaluations[1].median_deg, r.evaluations[1].p95_deg, r.evaluations[1].max_deg);
-  if (!j.output.empty()) r.add("wrote %s/gaze_eval.json and %s/gaze_error.png", j.output.c_str(), j.output.c_str());
+  for (std::size_t v = first_model; model && v < r.evaluations.size(); ++v) {
+    const calib::GazeEvaluation& m = r.evaluations[v];
+    r.add("model-based gaze, %s (%d without a solution, the centre from glints in %d): median %.3f, p95 %.3f, "
+          "max %.3f deg; eye centre error median %.3f, p95 %.3f mm; pupil diameter error median %.4f, p95 %.4f mm",
+          v == first_model ? "each frame alone" : "the frames as one recording", m.lost, m.center_from_glints,
+          m.median_deg, m.p95_deg, m.max_deg, m.center_median_mm, m.center_p95_mm, m.pupil_median_mm, m.pupil_p95_mm);
+  }
+  if (!j.output.empty())
+    r.add("wrote %s/gaze_eval.json and %s/gaze_error.png", j.output.c_str(), j.output.c_str());
   return r;
 }
 

@@ -10,8 +10,9 @@
 
 #include <opencv2/core.hpp>
 
-#include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/calib/gaze_lut_build.hpp"
+#include "hmd/calib/model_gaze.hpp"
+#include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/scene.hpp"
 #include "hmd/sim/sensor.hpp"
 #include "hmd/tracking/pupil.hpp"
@@ -42,12 +43,24 @@ std::optional<LookingAt> render_looking_at(const sim::Scene& scene, const Eigen:
                                            const LutBuildOptions& options, int spp, std::uint64_t seed,
                                            int threads = 0);
 
+/// The headset moved on the head after calibration: by `translation_mm` (HMD frame) and turned
+/// about its own origin by yaw (about +y) and pitch (about +x), so the eye's centre moves by the
+/// inverse in the HMD frame. Approximation: the eye's rest frame (its eyelids, torsion) is not
+/// turned with it; the gaze is solved for each target all the same.
+struct HeadsetSlip {
+  Eigen::Vector3d translation_mm = Eigen::Vector3d::Zero();
+  double yaw_deg = 0.0, pitch_deg = 0.0;
+  bool any() const { return !translation_mm.isZero(0.0) || yaw_deg != 0.0 || pitch_deg != 0.0; }
+};
+sim::Scene slipped(const sim::Scene& scene, const HeadsetSlip& slip);
+
 struct GazeEvalOptions {
   int targets = 30;  ///< display targets, on a grid over the part of the screen the table covers
   int spp = 1;       ///< samples per pixel of each render
   std::uint64_t seed = 1;
   int threads = 0;      ///< render threads (0: every core)
   LutBuildOptions lut;  ///< as the table was built (display wavelength, pupil points)
+  HeadsetSlip slip;     ///< the frames are rendered from the headset slipped by this
   std::string validate() const;
 };
 
@@ -63,6 +76,12 @@ struct GazeTarget {
   /// pupil centre. The LUT's views come from rays traced through the lens, so this is the screen
   /// error seen from the eye, with the eye-to-screen geometry found by ray tracing.
   double angle_error_deg = 0.0;
+  /// The model-based gaze's: its eye centre and pupil diameter against the truth, and whether the
+  /// glints gave the centre.
+  std::optional<double> eye_center_error_mm, pupil_diameter_error_mm;
+  bool center_from_glints = false;
+  int glints_seen = 0, glints_used = 0;  ///< the tracker's glints, and those matched to LEDs
+  std::string why;                       ///< why the model found no gaze
 };
 
 struct GazeEvaluation {
@@ -70,18 +89,28 @@ struct GazeEvaluation {
   int unreachable = 0;  ///< grid points no rotation reaches (outside the lens's view)
   int lost = 0;         ///< frames in which the tracker found no pupil
   double median_deg = 0.0, p95_deg = 0.0, max_deg = 0.0, median_px = 0.0, max_px = 0.0;  ///< tracked ones
+  /// The model-based gaze's only: |eye centre error| and |pupil diameter error| (mm) over its
+  /// solved frames, and in how many of them the glints gave the centre (this frame's or the
+  /// sequence's window).
+  double center_median_mm = 0.0, center_p95_mm = 0.0, pupil_median_mm = 0.0, pupil_p95_mm = 0.0;
+  int center_from_glints = 0;
 };
 
 /// `progress(done, total)` after each frame. The frames are rendered from `scene`, the truth; the
 /// table may come from another headset file (a calibrated one, evaluated on the headset it models).
-GazeEvaluation evaluate_gaze(const sim::Scene& scene, const gaze_lut::GazeLutIndex& lut, const GazeEvalOptions& options,
+GazeEvaluation evaluate_gaze(const sim::Scene& scene, const gaze_lut::GazeLutIndex& lut,
+                             const GazeEvalOptions& options,
                              const std::function<void(int, int)>& progress = {});
 /// Several tables on the same rendered and tracked frames (the targets from the first): e.g. the
-/// calibrated headset's table against the nominal one's.
+/// calibrated headset's table against the nominal one's; then, with `model`, the model-based gaze
+/// (its display point and visual axis) on the same frames, as two more evaluations at the end:
+/// each frame alone (ModelGazeSolver::solve), and the frames in order as one recording
+/// (ModelGazeSequence: the centre held at the median of the last frames' glint centres).
 std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
                                           const std::vector<const gaze_lut::GazeLutIndex*>& luts,
                                           const GazeEvalOptions& options,
-                                          const std::function<void(int, int)>& progress = {});
+                                          const std::function<void(int, int)>& progress = {},
+                                          const ModelGazeSolver* model = nullptr);
 
 /// The error over the display (the display's size, 8-bit RGB): each pixel coloured by the angular
 /// error of its nearest tracked target (green 0° → red at 1° and above), targets marked, lost ones

@@ -40,6 +40,13 @@ sim::Scene without_eyelids(const sim::Scene& scene);
 /// cannot be solved through the lens or the visual axis misses the lens or the display plane.
 /// The visual axis is the line through the anterior cornea's centre of curvature, which meets the
 /// (spherical) vertex region of the cornea normally and so leaves the eye unrefracted.
+/// Where a visual axis from the eye (a point and a unit direction, HMD frame) reaches the display
+/// through the headset lens at `wavelength_nm`: display px (centres at integers, y down); nullopt
+/// with `why` when it misses the lens or leaves it away from the display.
+std::optional<Eigen::Vector2d> display_point(const sim::Scene& scene, const Eigen::Vector3d& origin_in_hmd,
+                                             const Eigen::Vector3d& direction_in_hmd, double wavelength_nm,
+                                             std::string& why);
+
 std::optional<gaze_lut::GazeLutSample> trace_gaze_sample(const sim::Scene& scene, const LutBuildOptions& options,
                                                std::string& why);
 

@@ -66,6 +66,8 @@ class GazeLutIndex {
   /// Throws InputError for a non-finite position.
   Result query(const Eigen::Vector2d& pupil_px) const;
   const GazeLut& lut() const { return lut_; }
+  /// The index's own memory beside the table, bytes: at most 1.2 kB a triangle and 300 bytes.
+  std::size_t index_bytes() const;
 
  private:
   Result at_boundary(const Eigen::Vector2d& pupil_px) const;

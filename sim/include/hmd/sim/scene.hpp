@@ -46,6 +46,8 @@ struct Eye {
 
   /// The eye frame: origin at the rotation centre, +z the optical axis out of the eye, +y up at rest.
   Pose hmd_from_eye() const;
+  /// The eye frame of an eye centred at `center_in_hmd` (mm) turned by Fick angles (rad, as the fields).
+  static Pose hmd_from_eye_at(const Vec3& center_in_hmd, double yaw, double pitch, double torsion);
   /// The schematic-eye system frame (apex at the origin, +z into the eye) in the eye frame.
   Pose eye_from_system() const;
   Vec3 optical_axis_in_hmd() const;  ///< unit, pointing out of the eye

@@ -49,10 +49,14 @@ struct GazeEvalJob {
   std::vector<std::string> overrides;
   std::string output;  ///< a directory for gaze_eval.json and gaze_error.png (empty: none)
   calib::GazeEvalOptions options;
+  /// Also the model-based gaze (docs/gaze.md) on the same frames, through the optics of the
+  /// table's headset (`lut_headset`, else `headset`).
+  bool model_gaze = false;
+  calib::ModelGazeOptions model;
   bool quiet = false;
 };
 struct GazeEvalReport : StepReport {
-  std::vector<calib::GazeEvaluation> evaluations;  ///< the table's, then the baseline's
+  std::vector<calib::GazeEvaluation> evaluations;  ///< the table's, the baseline's, the model-based gaze's
 };
 GazeEvalReport evaluate_gaze_job(const GazeEvalJob& job);
 

@@ -1,0 +1,88 @@
+#include "hmd/workflow/gaze_job.hpp"
+
+#include <optional>
+
+#include <nlohmann/json.hpp>
+
+#include "hmd/core/error.hpp"
+#include "hmd/core/progress.hpp"
+#include "hmd/sim/lens_mask.hpp"
+#include "hmd/sim/scene_file.hpp"
+#include "hmd/tracking/eye_image.hpp"
+#include "hmd/tracking/pupil.hpp"
+
+namespace hmd::workflow {
+namespace {
+
+nlohmann::json vec(const Eigen::VectorXd& v) {
+  return std::vector<double>(v.data(), v.data() + v.size());
+}
+
+}  // namespace
+
+void gaze_frames(const GazeJob& j, const std::function<void(const std::string&)>& line) {
+  if (j.images.empty()) throw ParameterError("images", "give frames");
+  if (j.headset.empty()) throw ParameterError("headset", "give the headset the frames were taken with");
+  if (j.window < 1) throw ParameterError("window", "must be at least 1 frame, got " + std::to_string(j.window));
+  if (const std::string why = j.options.validate(); !why.empty()) throw InputError("gaze: " + why);
+  const std::optional<tracking::TrackMethod> method = tracking::parse_track_method(j.method);
+  if (!method || (*method != tracking::TrackMethod::kHybrid && *method != tracking::TrackMethod::kStengel))
+    throw ParameterError("method", "expected hybrid or stengel, got \"" + j.method + "\"");
+  const sim::Scene headset = sim::load_scene_file(j.headset, j.overrides);
+  const cv::Size size(headset.camera.intrinsics.width, headset.camera.intrinsics.height);
+  for (const std::string& path : j.images) {  // every frame before any output
+    const cv::Mat m = tracking::load_eye_image(path);
+    if (m.size() != size)
+      throw InputError(path + ": the frame is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+                       " px but the headset's eye camera (" + j.headset + ") is " + std::to_string(size.width) +
+                       "x" + std::to_string(size.height));
+  }
+  std::vector<std::uint8_t> mask_bytes = sim::compute_lens_mask(headset);
+  const cv::Mat mask = cv::Mat(size, CV_8UC1, mask_bytes.data()) != 0;
+  tracking::TrackerOptions tracker;
+  tracker.method = *method;
+  tracker.eye_center_px = tracking::lens_mask_centroid(mask);
+  const calib::ModelGazeSolver solver(headset, j.options);
+  std::optional<calib::ModelGazeSequence> sequence;
+  if (!j.frames_alone) sequence.emplace(solver, j.window);
+  core::Progress progress("gaze", "frames", j.quiet);
+  const int frames = static_cast<int>(j.images.size());
+  for (int k = 0; k < frames; ++k) {
+    const std::string& path = j.images[static_cast<std::size_t>(k)];
+    const tracking::PupilResult tracked = tracking::track_pupil(tracking::load_eye_image(path), mask, tracker);
+    nlohmann::json doc = {{"image", path}, {"state", tracking::to_string(tracked.state)},
+                          {"glints_seen", tracked.glints.size()}};
+    if (tracked.ellipse) {
+      calib::GazeObservation o{*tracked.ellipse, {}};
+      for (const tracking::Glint& g : tracked.glints) o.glints_px.push_back(g.center_px);
+      const calib::ModelGaze g = sequence ? sequence->track(o) : solver.solve(o);
+      doc["solved"] = g.solved;
+      if (!g.solved) {
+        doc["why"] = g.why;
+      } else {
+        doc["eye_center_mm"] = vec(g.eye_center_in_hmd);
+        doc["cornea_center_mm"] = vec(g.cornea_center_in_hmd);
+        doc["pupil_center_mm"] = vec(g.pupil_center_in_hmd);
+        doc["optical_axis"] = vec(g.optical_axis);
+        doc["visual_axis"] = vec(g.visual_axis);
+        doc["yaw_deg"] = g.yaw_deg;
+        doc["pitch_deg"] = g.pitch_deg;
+        doc["pupil_diameter_mm"] = g.pupil_diameter_mm;
+        doc["display_px"] = g.display_px ? vec(*g.display_px) : nlohmann::json(nullptr);
+        doc["center_from_glints"] = g.center_from_glints;
+        doc["glints_used"] = g.glints_used;
+        doc["glint_rms_deg"] = g.glint_rms_deg;
+        doc["pupil_rms_mm"] = g.pupil_rms_mm;
+        doc["frame_center_mm"] = g.frame_center_in_hmd ? vec(*g.frame_center_in_hmd) : nlohmann::json(nullptr);
+        doc["window_frames"] = g.window_frames;
+      }
+    } else {
+      doc["solved"] = false;
+      doc["why"] = tracked.note.empty() ? "no pupil" : tracked.note;
+    }
+    line(doc.dump());
+    progress.update(k + 1, frames);
+  }
+}
+
+}  // namespace hmd::workflow
