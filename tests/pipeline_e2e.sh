@@ -13,7 +13,7 @@ out=$tmp/pipeline
 
 "$hmdsim" pipeline "$src/scenes/stengel2015.json" -o "$out" --seed 5 --targets 8 >"$tmp/log" 2>&1 || {
   tail -20 "$tmp/log"; echo "FAIL: pipeline exited non-zero"; exit 1; }
-grep -q '=== \[6/8\] right eye: eval gaze' "$tmp/log" || { echo "FAIL: no per-stage progress"; exit 1; }
+grep -q '=== \[6/9\] right eye: eval gaze' "$tmp/log" || { echo "FAIL: no per-stage progress"; exit 1; }
 
 /usr/bin/python3 - "$out" <<'EOF'
 import csv, json, os, re, sys
@@ -26,7 +26,7 @@ for f in ["report.html", "true_vs_recovered.csv", "pipeline.json", "right/calibr
           "right/gaze_nominal.lut", "right/lut.png", "right/gaze_eval/gaze_error.png", "right/report.json",
           "truth/right/headset.json", "truth/right/deviations.json", "right/samples/ahead/labels.png",
           "right/distortion.json", "right/uv_green.exr", "right/distortion_nominal.json",
-          "right/distortion_eval/mesh_residual.png"]:
+          "right/distortion_eval/mesh_residual.png", "right/gaze_eval_slip/gaze_eval.json"]:
     need(os.path.isfile(os.path.join(out, f)), "missing " + f)
 
 html = open(os.path.join(out, "report.html")).read()
@@ -40,7 +40,7 @@ need(re.search(r"(src|href)=\"(?!data:)", html) is None, "report.html refers to 
 for text in ["reprojection RMS", "views (listed below)", "Views the camera step left out", "<th>1σ</th>",
              "<th>goal</th>", "eye-to-lens distance", "3 lens profile", "eye-side surface error (RMS)",
              "screen error median px", "colour", "angular error (°)", "camera image x (px)", "Display correction",
-             "pupil swim"]:
+             "pupil swim", "Robustness: the headset slipped after calibration"]:
     need(text in html, "report.html lacks " + text)
 need(html.count("<td class=\"pass\">pass</td>") >= 25, "fewer than 25 passes in the report")
 need("<td class=\"fail\">" not in html, "a step or quantity failed its goal")
@@ -74,6 +74,13 @@ need(g["median_deg"] * 5 < b["median_deg"], "calibrated %.3f vs nominal %.3f deg
 need(g["lost"] == 0, "%d frames without a pupil" % g["lost"])
 need(p["eyes"]["right"]["gaze_passes"], "gaze does not pass its goals")
 need(not p["eyes"]["right"]["calibrated"].startswith("/"), "pipeline.json records a path not relative to itself")
+# After the slip (1.4 mm, 1 deg) the table loses degrees, the model-based gaze as a recording keeps
+# within the issue's goals (median 0.3, p95 0.8 deg; measured 0.08 / 0.15 deg, docs/gaze.md).
+r = p["eyes"]["right"]["robustness"]
+need(r["slipped_lut"]["median_deg"] > 2, "the slip cost the table only %.3f deg" % r["slipped_lut"]["median_deg"])
+need(r["slipped_model_gaze_sequence"]["median_deg"] < 0.3 and r["slipped_model_gaze_sequence"]["p95_deg"] < 0.8,
+     "model-based gaze after the slip %.3f / %.3f deg" % (r["slipped_model_gaze_sequence"]["median_deg"],
+                                                         r["slipped_model_gaze_sequence"]["p95_deg"]))
 for f in fails: print("FAIL:", f)
 print("%d checks failed" % len(fails))
 sys.exit(1 if fails else 0)

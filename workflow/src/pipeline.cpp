@@ -31,6 +31,15 @@ using Clock = std::chrono::steady_clock;
 /// The calibrated display correction's meshes over eye rotations (5 × 5 over ±30°).
 constexpr int kPipelineGazeMeshes = 25;
 
+/// The slip of the robustness evaluation (docs/gaze.md): the headset moved 1.4 mm and turned 1°
+/// on the head after calibration, the largest of normal use (issue 17: up to 1.5 mm and 1°).
+calib::HeadsetSlip pipeline_slip() {
+  calib::HeadsetSlip slip;
+  slip.translation_mm = {0.5, -0.8, 1.0};
+  slip.yaw_deg = 1.0;
+  return slip;
+}
+
 /// Prints each stage as it starts, with its number and the time so far, and keeps the durations.
 class Stages {
  public:
@@ -277,12 +286,33 @@ void run_eye(EyeRun& eye, const PipelineOptions& f, const sim::HeadsetTolerances
         gaze.baseline_headset = eye.nominal;
         gaze.options.targets = f.targets;
         gaze.options.seed = f.seed;
+        gaze.model_gaze = true;
         gaze.quiet = f.quiet;
         const GazeEvalReport evaluated = evaluate_gaze_job(gaze);
         forward(evaluated, log);
       },
       [] {});
   eye.gaze = core::JsonDocument::from_file((fs::path(gaze.output) / "gaze_eval.json").string()).root();
+
+  // The same after the headset slipped on the head: the table against the model-based gaze.
+  GazeEvalJob slipped;
+  slipped.output = (eye.dir / "gaze_eval_slip").string();
+  stage(
+      stages, journal, key + "slip", who + "eval gaze after a slip (the calibrated LUT and the model-based gaze)",
+      [&] {
+        fs::remove_all(slipped.output);
+        slipped.headset = eye.truth;
+        slipped.lut = lut.output;
+        slipped.lut_headset = eye.calibrated;
+        slipped.options.targets = f.targets;
+        slipped.options.seed = f.seed;
+        slipped.options.slip = pipeline_slip();
+        slipped.model_gaze = true;
+        slipped.quiet = f.quiet;
+        forward(evaluate_gaze_job(slipped), log);
+      },
+      [] {});
+  eye.gaze_slip = core::JsonDocument::from_file((fs::path(slipped.output) / "gaze_eval.json").string()).root();
 
   // The display correction of the calibrated headset beside its LUT (<eye>/distortion.json and the
   // UV maps), the nominal design's for comparison, both scored on the built headset's exact trace.
@@ -386,7 +416,7 @@ PipelineResult run_pipeline(const PipelineOptions& f, const Log& log) {
     fs::remove(out / "pipeline-stages.json");
   }
   fs::create_directories(out);
-  Stages stages(7 * static_cast<int>(eyes.size()) + 1, log);
+  Stages stages(8 * static_cast<int>(eyes.size()) + 1, log);
   for (EyeRun& e : eyes) run_eye(e, f, tolerances, stages, journal, log);
   stages.begin("report");
   const nlohmann::json document = write_pipeline_report(eyes, f, stages.timings(), stages.total_seconds());

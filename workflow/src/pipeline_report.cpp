@@ -451,6 +451,35 @@ nlohmann::json write_pipeline_report(const std::vector<EyeRun>& eyes, const Pipe
                  "° and the 95th percentile at most " + fixed(kGazeP95GoalDeg, 1) +
                  "° with every frame tracked (docs/lut-format.md); calibration passes when every recovered quantity "
                  "is within its goal (the tables below). The screen error is in display pixels.");
+  // What holds when the user's headset moves: the table against the model-based gaze.
+  page.heading("Robustness: the headset slipped after calibration");
+  std::vector<std::vector<std::string>> robust;
+  for (const EyeRun& e : eyes)
+    for (const nlohmann::json* g : {&e.gaze, &e.gaze_slip}) {
+      const auto cell = [&](const char* key) {
+        const nlohmann::json& m = key[0] == '\0' ? (*g)["summary"] : (*g)[key]["summary"];
+        return fixed(m["median_deg"].get<double>(), 3) + " / " + fixed(m["p95_deg"].get<double>(), 3);
+      };
+      const nlohmann::json& sequence = (*g)["model_gaze_sequence"]["summary"];
+      std::string slip = "none";
+      if (g->contains("slip")) {
+        const nlohmann::json& t = (*g)["slip"]["translation_mm"];
+        slip = fixed(t[0].get<double>(), 1) + ", " + fixed(t[1].get<double>(), 1) + ", " + fixed(t[2].get<double>(), 1) +
+               " mm, yaw " + fixed((*g)["slip"]["yaw_deg"].get<double>(), 1) + "°, pitch " +
+               fixed((*g)["slip"]["pitch_deg"].get<double>(), 1) + "°";
+      }
+      robust.push_back({e.side, slip, cell(""), cell("model_gaze"), cell("model_gaze_sequence"),
+                        fixed(sequence["eye_center_error_mm"]["p95"].get<double>(), 3),
+                        fixed(sequence["pupil_diameter_error_mm"]["median"].get<double>(), 3)});
+    }
+  page.table({"eye", "slip", "calibrated LUT: median / p95 °", "model-based gaze, each frame: median / p95 °",
+              "model-based gaze, as a recording: median / p95 °", "recording: eye centre error p95 mm",
+              "pupil diameter error median mm"},
+             robust);
+  page.paragraph("The same targets rendered from the built headset as it was calibrated, and after it moved on the "
+                 "head. The LUT holds for the eye where calibration found it; the model-based gaze solves the eye's "
+                 "pose from the pupil and the glints through the calibrated optics in every frame, and as a "
+                 "recording holds the centre at the median of the last frames' (docs/gaze.md).");
   for (size_t k = 0; k < eyes.size(); ++k) eye_section(page, eyes[k], reports[k], checks[k]);
   page.heading("Stages");
   std::vector<std::vector<std::string>> times;
@@ -481,6 +510,13 @@ nlohmann::json write_pipeline_report(const std::vector<EyeRun>& eyes, const Pipe
                            {"gaze", gaze_line(summary(e))},
                            {"gaze_passes", gaze_passes(summary(e))},
                            {"gaze_nominal_lut", gaze_line(baseline(e))},
+                           {"robustness",
+                            {{"model_gaze", gaze_line(e.gaze["model_gaze"]["summary"])},
+                             {"model_gaze_sequence", gaze_line(e.gaze["model_gaze_sequence"]["summary"])},
+                             {"slip", e.gaze_slip["slip"]},
+                             {"slipped_lut", gaze_line(e.gaze_slip["summary"])},
+                             {"slipped_model_gaze", gaze_line(e.gaze_slip["model_gaze"]["summary"])},
+                             {"slipped_model_gaze_sequence", gaze_line(e.gaze_slip["model_gaze_sequence"]["summary"])}}},
                            {"display_correction", core::path_from_file(distortion_file(f.output, e.side), pipeline_json)},
                            {"display_correction_residual", e.distortion},
                            {"display_correction_nominal_residual", e.distortion_nominal},

@@ -21,7 +21,8 @@ struct EyeRun {
   nlohmann::json deviations;
   std::vector<sim::ComparedValue> compared;
   std::vector<std::pair<std::string, std::string>> samples;  ///< labels.png and caption
-  nlohmann::json gaze;  ///< gaze_eval.json
+  nlohmann::json gaze;       ///< gaze_eval.json (with the model-based gaze)
+  nlohmann::json gaze_slip;  ///< gaze_eval.json of the frames after a slip
   /// distortion_eval.json of the calibrated and of the nominal design's display correction
   nlohmann::json distortion, distortion_nominal;
 };
