@@ -5,6 +5,8 @@
 #include <optional>
 
 #include "cli_util.hpp"
+#include "hmd/core/error.hpp"
+#include "hmd/core/text.hpp"
 #include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/capture_set.hpp"
 #include "hmd/workflow/lut_jobs.hpp"
@@ -143,10 +145,20 @@ void add_lut_commands(CLI::App& app) {
       "--model-gaze", gaze->job.model_gaze,
       "Also the model-based gaze (eye pose from the pupil and the glints through the table's headset) on "
       "the same frames");
+  auto ablation = std::make_shared<std::string>();
+  g->add_option("--model-ablation", *ablation,
+                "With --model-gaze: leave the headset lens (lens) or the cornea's refraction of the pupil (cornea) "
+                "out of the model, to see what it is worth");
   g->add_flag("--json", gaze->json, "Print the summary and every target as JSON");
   g->add_flag("-q,--quiet", gaze->job.quiet, "No progress lines on stderr");
-  g->callback([gaze, slip] {
+  g->callback([gaze, slip, ablation] {
     if (!slip->empty()) gaze->job.options.slip = parse_slip(*slip, "--slip");
+    if (!ablation->empty()) {
+      if (*ablation != "lens" && *ablation != "cornea")
+        throw ParameterError("model_ablation", "expected lens or cornea, got " + core::quoted(*ablation));
+      if (!gaze->job.model_gaze) throw ParameterError("model_ablation", "is for --model-gaze");
+      (*ablation == "lens" ? gaze->job.model.through_lens : gaze->job.model.corneal_refraction) = false;
+    }
     print_report(workflow::evaluate_gaze_job(gaze->job), gaze->json);
   });
 }

@@ -407,6 +407,8 @@ check eval_gaze_slip_model $? "the table did not lose degrees to the slip, or th
 expect_error eval_gaze_slip_count 2 '--slip: expected dx,dy,dz in mm or dx,dy,dz,yaw,pitch' eval gaze "$headset" --lut "$tmp/gaze.lut" --slip 1,2
 expect_error eval_gaze_slip_nan 2 '--slip: expected dx,dy,dz' eval gaze "$headset" --lut "$tmp/gaze.lut" --slip 1,nan,0
 expect_error eval_gaze_slip_far 2 'eval gaze: slip must be within 10 mm and 10 deg' eval gaze "$headset" --lut "$tmp/gaze.lut" --slip 0,0,20
+expect_error eval_gaze_ablation_name 2 '--model-ablation: expected lens or cornea, got "mirror"' eval gaze "$headset" --lut "$tmp/gaze.lut" --model-gaze --model-ablation mirror
+expect_error eval_gaze_ablation_alone 2 '--model-ablation: is for --model-gaze' eval gaze "$headset" --lut "$tmp/gaze.lut" --model-ablation lens
 expect_error eval_gaze_baseline_alone 2 '--baseline-headset: missing: the headset file the baseline LUT was built from' eval gaze "$headset" --lut "$tmp/gaze.lut" --baseline-lut "$tmp/gaze.lut"
 
 # The pipeline (docs/pipeline.md): every input is checked before any work, and nothing is written.

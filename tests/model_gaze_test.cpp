@@ -73,8 +73,8 @@ TEST(ModelGaze, ASequenceHoldsTheSlippedCentreThroughFramesWithoutGlints) {
     const ModelGaze g = sequence.track(o);
     SCOPED_TRACE(testing::Message() << "frame " << i);
     ASSERT_TRUE(g.solved) << g.why;
-    EXPECT_EQ(g.window_frames, i < 2 ? 0 : std::min(i, 5) + (i < 5 ? 1 : 0));
-    EXPECT_EQ(g.frame_center_in_hmd.has_value(), i >= 2 && i < 5);
+    EXPECT_EQ(g.window_frames, i < 3 ? 0 : std::min(i, 5));  // the earlier frames' centres
+    EXPECT_EQ(g.frame_center_in_hmd.has_value(), i >= 3 && i < 5);
     // Exact labels: the window's centres agree to 1e-3 mm, so does their median (bounds as above).
     EXPECT_LT((g.eye_center_in_hmd - truth.eye.center_in_hmd).norm(), 0.005);
     EXPECT_LT(std::acos(std::min(1.0, g.visual_axis.dot(truth.eye.visual_axis_in_hmd()))) * kDeg, 0.005);
@@ -88,6 +88,31 @@ TEST(ModelGaze, ASequenceHoldsTheSlippedCentreThroughFramesWithoutGlints) {
   ASSERT_TRUE(alone.solved);
   EXPECT_FALSE(alone.center_from_glints);
   EXPECT_NEAR((alone.eye_center_in_hmd - headset.eye.center_in_hmd).norm(), 0.0, 1e-12);
+}
+
+// The ablations must fail (issue 17): a model without the headset lens, or without the cornea's
+// refraction of the pupil, misplaces the eye by degrees on the same exact labels.
+TEST(ModelGaze, LeavingOutTheLensOrTheCorneasRefractionCostsDegrees) {
+  const sim::Scene headset = without_eyelids(sim::load_scene_file(test::source_path("scenes/stengel2015.json")));
+  for (int ablation = 0; ablation < 2; ++ablation) {
+    ModelGazeOptions o;
+    (ablation == 0 ? o.through_lens : o.corneal_refraction) = false;
+    const ModelGazeSolver solver(headset, o);
+    double sum = 0.0;
+    int n = 0;
+    for (const Rotation r : {Rotation{0, 0}, Rotation{12, -8}, Rotation{-15, 10}}) {
+      const sim::Scene truth = posed(headset, r);
+      const ModelGaze g = solver.solve(observe(truth));
+      if (!g.solved) continue;  // a model this wrong may find no pose at all: that fails too
+      const double angle = std::acos(std::min(1.0, g.visual_axis.dot(truth.eye.visual_axis_in_hmd()))) * kDeg;
+      sum += angle;
+      ++n;
+    }
+    // Measured: 6.0–22.9° without the lens (where the glints match none, the centre stays at the
+    // prior), 1.2–3.2° without the cornea's refraction; the full model 0.0006° (above).
+    SCOPED_TRACE(ablation == 0 ? "without the lens" : "without the cornea's refraction");
+    EXPECT_GT(n == 0 ? 99.0 : sum / n, 1.0);
+  }
 }
 
 // A slip moves the eye by the inverse of the headset's motion (HMD frame), analytically.

@@ -149,7 +149,8 @@ ModelGazeSolver::ModelGazeSolver(const sim::Scene& headset, ModelGazeOptions opt
   // comes before it does not move with the eye.
   const optics::Chain pupil_chain = sim::camera_to_eye_chain(headset_, false);
   const optics::Chain glint_chain = sim::camera_to_eye_chain(headset_, true);
-  camera_side_.assign(pupil_chain.begin(), pupil_chain.end() - 2);
+  for (auto c = pupil_chain.begin(); c != pupil_chain.end() - 2; ++c)
+    if (options_.through_lens || c->name.rfind("lens_", 0) != 0) camera_side_.push_back(*c);
   const Pose system_from_hmd = (headset_.eye.hmd_from_eye() * headset_.eye.eye_from_system()).inverse();
   // The cornea without its rim: a glint or pupil ray near the limbus stays defined while the pose
   // moves (the solver's difference steps would otherwise fall off the edge).
@@ -158,15 +159,15 @@ ModelGazeSolver::ModelGazeSolver(const sim::Scene& headset, ModelGazeOptions opt
     c.surface.aperture = optics::Unbounded{};
     return c;
   };
-  cornea_refract_ = {to_system(pupil_chain[pupil_chain.size() - 2]), to_system(pupil_chain.back())};
+  if (options_.corneal_refraction)
+    cornea_refract_ = {to_system(pupil_chain[pupil_chain.size() - 2]), to_system(pupil_chain.back())};
   cornea_reflect_ = {to_system(glint_chain.back())};
   for (int i = 0; i < headset_.leds.count; ++i) leds_in_hmd_.push_back(headset_.leds.led_position_in_hmd(i));
 }
 
 ModelGaze ModelGazeSolver::solve(const GazeObservation& observation, const std::optional<Vec3>& prior_center_in_hmd,
-                                 bool hold_center) const {
-  ModelGaze out;
-  out.glint_led.assign(observation.glints_px.size(), -1);
+                                 bool hold_center, ModelGaze* held_at_prior) const {
+  ModelGaze out;  // until solved: why not
   const sim::Eye& eye = headset_.eye;
   const FrameModel model{&eye, &cornea_refract_, &cornea_reflect_, eye.pupil_plane_z()};
   const optics::Camera& camera = headset_.camera.intrinsics;
@@ -241,14 +242,14 @@ ModelGaze ModelGazeSolver::solve(const GazeObservation& observation, const std::
     double probe[3];
     for (const Ray& ray : pupil_rays) {
       const PupilResidual r{&model, ray, options_.pupil_sigma_mm};
-      if (add(new ceres::NumericDiffCostFunction<PupilResidual, ceres::CENTRAL, 1, 3, 2, 1>(new PupilResidual(r)),
+      if (add(new ceres::NumericDiffCostFunction<PupilResidual, ceres::FORWARD, 1, 3, 2, 1>(new PupilResidual(r)),
               nullptr, r.evaluate(pose.center, pose.angles, &radius, probe), {pose.center, pose.angles, &radius}))
         ++added;
     }
     if (added < 5) return false;
     const auto add_glint = [&](const Ray& ray, const Vec3& led, ceres::LossFunction* loss) {
       const GlintResidual r{&model, ray, led, sigma_rad};
-      add(new ceres::NumericDiffCostFunction<GlintResidual, ceres::CENTRAL, 3, 3, 2>(new GlintResidual(r)), loss,
+      add(new ceres::NumericDiffCostFunction<GlintResidual, ceres::FORWARD, 3, 3, 2>(new GlintResidual(r)), loss,
           r.evaluate(pose.center, pose.angles, probe), {pose.center, pose.angles});
     };
     for (const auto& [g, led] : matched)
@@ -262,8 +263,8 @@ ModelGaze ModelGazeSolver::solve(const GazeObservation& observation, const std::
     ceres::Solver::Options o;
     o.linear_solver_type = ceres::DENSE_QR;
     o.max_num_iterations = 50;
-    o.function_tolerance = 1e-12;
-    o.parameter_tolerance = 1e-12;
+    o.function_tolerance = 1e-10;
+    o.parameter_tolerance = 1e-10;
     o.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;
     ceres::Solve(o, &problem, &summary);
@@ -347,57 +348,54 @@ ModelGaze ModelGazeSolver::solve(const GazeObservation& observation, const std::
       if (run({}, false, false)) consider();
     }
   }
-  std::vector<std::pair<std::size_t, int>> matched;
-  if (best) {
-    pose = best->pose;
-    radius = best->radius;
-    matched = best->matched;
-    out.center_from_glints = true;
-  } else {
-    pose = held;
-    radius = held_radius;
-  }
-
-  sim::Eye solved = eye;
-  solved.center_in_hmd = Vec3(pose.center[0], pose.center[1], pose.center[2]);
-  solved.yaw = pose.angles[0];
-  solved.pitch = pose.angles[1];
-  solved.pupil_radius = radius;
-  const Pose hmd_from_sys = solved.hmd_from_eye() * solved.eye_from_system();
-  out.solved = true;
-  out.eye_center_in_hmd = solved.center_in_hmd;
-  out.optical_axis = solved.optical_axis_in_hmd();
-  out.visual_axis = solved.visual_axis_in_hmd();
-  out.cornea_center_in_hmd =
-      hmd_from_sys * Vec3(0.0, 0.0, 1.0 / optics::vertex_curvature(eye.optics.surfaces[0].surface.shape));
-  out.pupil_center_in_hmd = hmd_from_sys * Vec3(0.0, 0.0, model.pupil_plane_z);
-  out.yaw_deg = solved.yaw / kDeg;
-  out.pitch_deg = solved.pitch / kDeg;
-  out.pupil_diameter_mm = 2.0 * radius;
-  if (out.center_from_glints) {
-    out.glints_used = static_cast<int>(matched.size());
+  // The answer at a pose: the eye's frames, the visual axis to the display, the residuals.
+  const auto describe = [&](EyePose at, double r, const std::vector<std::pair<std::size_t, int>>& matched,
+                            bool from_glints) {
+    ModelGaze g;
+    g.glint_led.assign(observation.glints_px.size(), -1);
+    sim::Eye solved = eye;
+    solved.center_in_hmd = Vec3(at.center[0], at.center[1], at.center[2]);
+    solved.yaw = at.angles[0];
+    solved.pitch = at.angles[1];
+    solved.pupil_radius = r;
+    const Pose hmd_from_sys = solved.hmd_from_eye() * solved.eye_from_system();
+    g.solved = true;
+    g.center_from_glints = from_glints;
+    g.eye_center_in_hmd = solved.center_in_hmd;
+    g.optical_axis = solved.optical_axis_in_hmd();
+    g.visual_axis = solved.visual_axis_in_hmd();
+    g.cornea_center_in_hmd =
+        hmd_from_sys * Vec3(0.0, 0.0, 1.0 / optics::vertex_curvature(eye.optics.surfaces[0].surface.shape));
+    g.pupil_center_in_hmd = hmd_from_sys * Vec3(0.0, 0.0, model.pupil_plane_z);
+    g.yaw_deg = solved.yaw / kDeg;
+    g.pitch_deg = solved.pitch / kDeg;
+    g.pupil_diameter_mm = 2.0 * r;
+    if (from_glints) {
+      g.glints_used = static_cast<int>(matched.size());
+      double sum = 0.0;
+      for (const auto& [k, led] : matched) {
+        g.glint_led[k] = led;
+        sum += std::pow(nearest_led(model, *glint_rays[k], leds_in_hmd_, at).second, 2);
+      }
+      g.glint_rms_deg = std::sqrt(sum / static_cast<double>(matched.size())) / kDeg;
+    }
     double sum = 0.0;
-    for (const auto& [g, led] : matched) {
-      out.glint_led[g] = led;
-      const auto [nearest, angle] = nearest_led(model, *glint_rays[g], leds_in_hmd_, pose);
-      sum += angle * angle;
+    int n = 0;
+    for (const Ray& ray : pupil_rays) {
+      double e = 0.0;
+      if (PupilResidual{&model, ray, 1.0}.evaluate(at.center, at.angles, &r, &e)) {
+        sum += e * e;
+        ++n;
+      }
     }
-    out.glint_rms_deg = std::sqrt(sum / static_cast<double>(matched.size())) / kDeg;
-  }
-  double sum = 0.0;
-  int n = 0;
-  for (const Ray& ray : pupil_rays) {
-    double r = 0.0;
-    if (PupilResidual{&model, ray, 1.0}.evaluate(pose.center, pose.angles, &radius, &r)) {
-      sum += r * r;
-      ++n;
-    }
-  }
-  out.pupil_rms_mm = n > 0 ? std::sqrt(sum / n) : 0.0;
-  std::string why;
-  out.display_px =
-      display_point(headset_, out.cornea_center_in_hmd, out.visual_axis, options_.display_wavelength_nm, why);
-  return out;
+    g.pupil_rms_mm = n > 0 ? std::sqrt(sum / n) : 0.0;
+    std::string why;
+    g.display_px =
+        display_point(headset_, g.cornea_center_in_hmd, g.visual_axis, options_.display_wavelength_nm, why);
+    return g;
+  };
+  if (held_at_prior) *held_at_prior = describe(held, held_radius, {}, false);
+  return best ? describe(best->pose, best->radius, best->matched, true) : describe(held, held_radius, {}, false);
 }
 
 ModelGazeSequence::ModelGazeSequence(const ModelGazeSolver& solver, int window) : solver_(solver), window_(window) {
@@ -415,22 +413,26 @@ ModelGaze ModelGazeSequence::track(const GazeObservation& observation) {
     }
     return m;
   };
+  // The held answer is the pupil fitted with the centre at the last frames' median, which the
+  // frame's own solve computes first (its start).
+  const bool held = centers_.size() >= 3;
   const std::optional<Vec3> prior = centers_.empty() ? std::nullopt : std::optional<Vec3>(median());
-  const ModelGaze own = solver_.solve(observation, prior);
+  const std::size_t in_window = centers_.size();
+  ModelGaze at_median;
+  const ModelGaze own = solver_.solve(observation, prior, false, held ? &at_median : nullptr);
   if (own.solved && own.center_from_glints) {
     centers_.push_back(own.eye_center_in_hmd);
     if (static_cast<int>(centers_.size()) > window_) centers_.pop_front();
   }
-  if (centers_.size() < 3) return own;
-  ModelGaze held = solver_.solve(observation, median(), true);
+  if (!held || !at_median.solved) return own;
   if (own.solved && own.center_from_glints) {
-    held.frame_center_in_hmd = own.eye_center_in_hmd;
-    held.glint_led = own.glint_led;
-    held.glints_used = own.glints_used;
-    held.glint_rms_deg = own.glint_rms_deg;
+    at_median.frame_center_in_hmd = own.eye_center_in_hmd;
+    at_median.glint_led = own.glint_led;
+    at_median.glints_used = own.glints_used;
+    at_median.glint_rms_deg = own.glint_rms_deg;
   }
-  held.window_frames = static_cast<int>(centers_.size());
-  return held;
+  at_median.window_frames = static_cast<int>(in_window);
+  return at_median;
 }
 
 }  // namespace hmd::calib

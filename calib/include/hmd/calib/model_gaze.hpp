@@ -25,6 +25,10 @@ struct ModelGazeOptions {
   double pupil_sigma_mm = 0.02;          ///< 1σ of a pupil point's distance from the pupil's rim
   double max_center_shift_mm = 4.0;  ///< a glint solution's centre further from the prior is refused
   double display_wavelength_nm = 550.0;  ///< the lens's index for the display point of the gaze
+  /// Ablations (docs/gaze.md: what the model's physics is worth): the headset lens left out of the
+  /// traced-back rays, or the cornea's refraction left out of the pupil's (straight to its plane).
+  bool through_lens = true;
+  bool corneal_refraction = true;
   std::string validate() const;          ///< empty, or the field and the rule it broke
 };
 
@@ -50,7 +54,7 @@ struct ModelGaze {
   int glints_used = 0;
   double glint_rms_deg = 0.0, pupil_rms_mm = 0.0;  ///< residuals at the solution
   /// In a sequence: this frame's own centre from its glints (when they gave one), and how many
-  /// frames' centres the held centre is the median of.
+  /// earlier frames' centres the held centre is the median of (0: the frame's own answer).
   std::optional<optics::Vec3> frame_center_in_hmd;
   int window_frames = 0;
 };
@@ -62,9 +66,10 @@ class ModelGazeSolver {
   ModelGazeSolver(const sim::Scene& headset, ModelGazeOptions options = {});
   /// `prior_center_in_hmd`: where the eye's centre was (last frames); default the headset's eye.
   /// `hold_center`: keep the centre there and solve the rotation and pupil from the pupil alone.
+  /// `held_at_prior`: receives that held answer too (the solve's start, computed anyway).
   ModelGaze solve(const GazeObservation& observation,
                   const std::optional<optics::Vec3>& prior_center_in_hmd = std::nullopt,
-                  bool hold_center = false) const;
+                  bool hold_center = false, ModelGaze* held_at_prior = nullptr) const;
   const sim::Scene& headset() const { return headset_; }
 
  private:
@@ -75,11 +80,11 @@ class ModelGazeSolver {
   std::vector<optics::Vec3> leds_in_hmd_;
 };
 
-/// The frames of one recording in order. Each frame's glints give its own centre (from the
-/// window's centre as the prior); the gaze is then solved from the pupil with the centre held at
-/// the component-wise median of the last `window` frames' centres: a headset slips slowly, the
-/// median ignores a frame's wrong matching, and the pupil alone is less noisy than the glints.
-/// Until 3 frames have given a centre, a frame's gaze is its own (ModelGazeSolver::solve).
+/// The frames of one recording in order. The gaze is solved from the pupil with the centre held at
+/// the component-wise median of the last `window` earlier frames' centres (a headset slips slowly,
+/// the median ignores a frame's wrong matching, and the pupil alone is less noisy than the
+/// glints); each frame's glints give its own centre for the frames after it, from that median as
+/// the prior. Until 3 frames have given a centre, a frame's gaze is its own (ModelGazeSolver::solve).
 class ModelGazeSequence {
  public:
   explicit ModelGazeSequence(const ModelGazeSolver& solver, int window = 15);
