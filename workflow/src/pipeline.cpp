@@ -273,45 +273,33 @@ void run_eye(EyeRun& eye, const PipelineOptions& f, const sim::HeadsetTolerances
       },
       [] {});
 
+  // The built headset's frames through the calibrated LUT and the model-based gaze: as it was
+  // calibrated (with the nominal design's LUT on the same frames), and after it slipped on the head.
   GazeEvalJob gaze;
+  gaze.headset = eye.truth;
+  gaze.lut = lut.output;
+  gaze.lut_headset = eye.calibrated;
+  gaze.options.targets = f.targets;
+  gaze.options.seed = f.seed;
+  gaze.model_gaze = true;
+  gaze.quiet = f.quiet;
+  GazeEvalJob slipped = gaze;
+  slipped.output = (eye.dir / "gaze_eval_slip").string();
+  slipped.options.slip = pipeline_slip();
   gaze.output = (eye.dir / "gaze_eval").string();
+  gaze.baseline_lut = nominal_lut.output;
+  gaze.baseline_headset = eye.nominal;
+  const auto evaluate = [&](const GazeEvalJob& job) {
+    fs::remove_all(job.output);
+    forward(evaluate_gaze_job(job), log);
+  };
   stage(
       stages, journal, key + "eval", who + "eval gaze (the built headset's frames through the calibrated LUT)",
-      [&] {
-        fs::remove_all(gaze.output);
-        gaze.headset = eye.truth;
-        gaze.lut = lut.output;
-        gaze.lut_headset = eye.calibrated;
-        gaze.baseline_lut = nominal_lut.output;
-        gaze.baseline_headset = eye.nominal;
-        gaze.options.targets = f.targets;
-        gaze.options.seed = f.seed;
-        gaze.model_gaze = true;
-        gaze.quiet = f.quiet;
-        const GazeEvalReport evaluated = evaluate_gaze_job(gaze);
-        forward(evaluated, log);
-      },
-      [] {});
+      [&] { evaluate(gaze); }, [] {});
   eye.gaze = core::JsonDocument::from_file((fs::path(gaze.output) / "gaze_eval.json").string()).root();
-
-  // The same after the headset slipped on the head: the table against the model-based gaze.
-  GazeEvalJob slipped;
-  slipped.output = (eye.dir / "gaze_eval_slip").string();
   stage(
       stages, journal, key + "slip", who + "eval gaze after a slip (the calibrated LUT and the model-based gaze)",
-      [&] {
-        fs::remove_all(slipped.output);
-        slipped.headset = eye.truth;
-        slipped.lut = lut.output;
-        slipped.lut_headset = eye.calibrated;
-        slipped.options.targets = f.targets;
-        slipped.options.seed = f.seed;
-        slipped.options.slip = pipeline_slip();
-        slipped.model_gaze = true;
-        slipped.quiet = f.quiet;
-        forward(evaluate_gaze_job(slipped), log);
-      },
-      [] {});
+      [&] { evaluate(slipped); }, [] {});
   eye.gaze_slip = core::JsonDocument::from_file((fs::path(slipped.output) / "gaze_eval.json").string()).root();
 
   // The display correction of the calibrated headset beside its LUT (<eye>/distortion.json and the
