@@ -14,6 +14,7 @@
 #include "hmd/workflow/lens_ior_step.hpp"
 #include "hmd/workflow/lens_profile_step.hpp"
 #include "hmd/workflow/pose_steps.hpp"
+#include "hmd/workflow/user_step.hpp"
 #include "target_flags.hpp"
 
 namespace hmd::app {
@@ -128,6 +129,23 @@ void add_eye(CLI::App* calibrate) {
   c->callback([f] { print_report(workflow::calibrate_eye_step(f->job), f->json); });
 }
 
+void add_gaze(CLI::App* calibrate) {
+  auto f = std::make_shared<WithJson<workflow::GazeCalibrationOptions>>();
+  workflow::GazeCalibrationOptions& o = f->job;
+  CLI::App* c = calibrate->add_subcommand(
+      "gaze", "The user's eye (kappa, cornea, rotation-centre depth, seat) from fixation frames (docs/gaze.md)");
+  c->add_option("CAPTURES", o.capture, "A gaze capture set (hmdsim capture gaze, or a real one)")->required();
+  c->add_option("--headset", o.headset, "The calibrated headset the frames were taken with")->required();
+  c->add_option("--set", o.overrides, "Override a --headset field: key.path=value (repeatable)");
+  c->add_option("-o,--output", o.output, "User file to write (hmdsim.user/1: calibrate headset --user, gaze --user)");
+  c->add_option("--method", o.method, "The pupil tracker: hybrid or stengel")->capture_default_str();
+  c->add_option("--fixation-sigma-deg", o.fit.fixation_sigma_deg, "1σ of a fixation's visual axis")
+      ->capture_default_str();
+  c->add_flag("--fit-conic", o.fit.fit_conic, "Also fit the anterior cornea's conic constant");
+  c->add_flag("--json", f->json, "Print the user file's document as JSON");
+  c->callback([f] { print_report(workflow::calibrate_gaze_step(f->job), f->json); });
+}
+
 void add_all(CLI::App* calibrate) {
   auto w = std::make_shared<WithJson<workflow::CalibrateAllOptions>>();
   workflow::CalibrateAllOptions* f = &w->job;
@@ -165,6 +183,8 @@ void add_headset(CLI::App* calibrate) {
   c->add_option("--ior", f->ior, "Step 4: calibrate ior -o, at one or two wavelengths (repeat)");
   c->add_option("--eye", f->eye, "Step 6: calibrate eye -o (the eye's centre)");
   c->add_option("--lens-holder", f->lens_holder, "Step 5: calibrate lens-holder -o (its lens pose replaces the lens profile's)");
+  c->add_option("--user", f->user,
+                "The user calibration: calibrate gaze -o (kappa, cornea, apex distance; its eye centre replaces --eye's)");
   add_json_flag(c, w->json, "the calibrated file and the step files it was made from");
   c->callback([w] { print_report(workflow::calibrate_headset_step(w->job), w->json); });
 }
@@ -206,6 +226,7 @@ void add_calibrate_commands(CLI::App& app) {
   add_ior(calibrate);
   add_lens_holder(calibrate);
   add_eye(calibrate);
+  add_gaze(calibrate);
   add_all(calibrate);
   add_headset(calibrate);
   add_lens_profile(calibrate);

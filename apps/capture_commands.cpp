@@ -6,6 +6,7 @@
 #include "cli_util.hpp"
 #include "hmd/workflow/capture.hpp"
 #include "hmd/workflow/eye_step.hpp"
+#include "hmd/workflow/user_step.hpp"
 #include "target_flags.hpp"
 
 namespace hmd::app {
@@ -140,6 +141,24 @@ void add_eye(CLI::App* capture) {
   });
 }
 
+void add_gaze(CLI::App* capture) {
+  auto w = std::make_shared<WithJson<workflow::GazeCaptureOptions>>();
+  workflow::GazeCaptureOptions* f = &w->job;
+  CLI::App* c = capture->add_subcommand(
+      "gaze", "The user calibration's frames, simulated: the user fixating targets on the display (docs/gaze.md)");
+  c->add_option("HEADSET", f->headset, "Headset scene (the truth: the user's eye is its eye)")->required();
+  c->add_option("-o,--output", f->output, "Directory for fixation_NN.png and capture.json (created)")->required();
+  c->add_option("--set", f->overrides, "Override a scene field of the truth: key.path=value (repeatable)");
+  c->add_option("--targets", f->targets, "Fixation targets: 5 (centre and corners) or a square, 4 … 25")
+      ->capture_default_str();
+  c->add_option("--spread-deg", f->spread_deg, "The targets' gaze range: ± this yaw and pitch")->capture_default_str();
+  c->add_option("--spp", f->spp, "Samples per pixel of each render")->capture_default_str();
+  c->add_option("--seed", f->seed, "Seed of the sampling and the sensor noise")->capture_default_str();
+  c->add_flag("-q,--quiet", f->quiet, "No progress lines on stderr");
+  add_json_flag(c, w->json, "the set's summary");
+  c->callback([w] { print_report(workflow::capture_gaze_step(w->job), w->json); });
+}
+
 void add_lens_scan(CLI::App* capture) {
   struct Flags {
     workflow::CaptureScene scene;
@@ -173,6 +192,7 @@ void add_capture_commands(CLI::App& app) {
   add_ior(capture);
   add_lens_holder(capture);
   add_eye(capture);
+  add_gaze(capture);
   add_lens_scan(capture);
 }
 

@@ -156,6 +156,7 @@ void add_track_commands(CLI::App& app) {
       ->required();
   g->add_option("--headset", gaze->job.headset, "The (calibrated) headset the frames were taken with")->required();
   g->add_option("--set", gaze->job.overrides, "Override a --headset field: key.path=value (repeatable)");
+  g->add_option("--user", gaze->job.user, "The user's eye (calibrate gaze -o); default: the headset's eye");
   g->add_option("--method", gaze->job.method, "The pupil tracker: hybrid or stengel")->capture_default_str();
   g->add_flag("--frames-alone", gaze->job.frames_alone,
               "Each frame alone (its centre from its own glints), not as one recording");

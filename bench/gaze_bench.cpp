@@ -6,10 +6,13 @@
 
 #include <vector>
 
+#include "hmd/calib/gaze_eval.hpp"
 #include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/calib/model_gaze.hpp"
+#include "hmd/calib/user_calibration.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/scene_file.hpp"
+#include "hmd/sim/user_eye.hpp"
 
 namespace {
 
@@ -19,16 +22,20 @@ const hmd::sim::Scene& headset() {
   return s;
 }
 
+hmd::calib::GazeObservation observation_of(const hmd::sim::Scene& truth) {
+  const hmd::sim::Labels labels = hmd::sim::compute_labels(truth);
+  hmd::calib::GazeObservation o{labels.pupil_ellipse.value(), {}};
+  for (const hmd::sim::GlintLabel& g : labels.glints)
+    if (g.position_px && !g.occluded) o.glints_px.push_back(*g.position_px);
+  return o;
+}
+
 std::vector<hmd::calib::GazeObservation> observations() {
   std::vector<hmd::calib::GazeObservation> out;
   for (const hmd::calib::Rotation r : {hmd::calib::Rotation{0, 0}, {12, -8}, {-15, 10}, {5, 15}}) {
     hmd::sim::Scene truth = hmd::calib::posed(headset(), r);
     truth.eye.center_in_hmd += Eigen::Vector3d(0.5, -0.8, 1.0);
-    const hmd::sim::Labels labels = hmd::sim::compute_labels(truth);
-    hmd::calib::GazeObservation o{labels.pupil_ellipse.value(), {}};
-    for (const hmd::sim::GlintLabel& g : labels.glints)
-      if (g.position_px && !g.occluded) o.glints_px.push_back(*g.position_px);
-    out.push_back(o);
+    out.push_back(observation_of(truth));
   }
   return out;
 }
@@ -46,7 +53,26 @@ void BM_ModelGaze(benchmark::State& state) {
   state.SetLabel(recording ? "a recording's frame (25 glints)" : "a frame alone (25 glints)");
 }
 
+/// The user calibration's fit (the aim: ≤ 60 s for `calibrate gaze`): 9 fixations of a user with
+/// another kappa, cornea and apex distance, seated 1.2 mm away, from exact labels.
+void BM_UserCalibration(benchmark::State& state) {
+  hmd::sim::UserEye user = hmd::sim::user_of(headset().eye);
+  user.kappa_horizontal_deg = 3.0;
+  user.cornea_radius_mm = 7.5;
+  user.apex_distance_mm = 14.0;
+  user.eye_center_in_hmd += Eigen::Vector3d(0.7, -0.4, 0.9);
+  const hmd::sim::Scene truth = hmd::sim::with_user(headset(), user);
+  std::vector<hmd::calib::Fixation> fixations;
+  for (const Eigen::Vector2d& t : hmd::calib::fixation_targets(headset(), 9)) {
+    const hmd::sim::Scene posed = hmd::calib::posed(truth, hmd::calib::rotation_for_target(truth, t, {}).value());
+    fixations.push_back({observation_of(posed), t});
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(hmd::calib::calibrate_user(headset(), fixations));
+  state.SetLabel("9 fixations (25 glints each)");
+}
+
 }  // namespace
 
 BENCHMARK(BM_ModelGaze)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_UserCalibration)->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

@@ -19,7 +19,8 @@ add_library(hmd_sim
   src/sensor.cpp
   src/surface_lighting.cpp
   src/system_file.cpp
-  src/target_capture.cpp)
+  src/target_capture.cpp
+  src/user_eye.cpp)
 add_library(hmd::sim ALIAS hmd_sim)
 target_include_directories(hmd_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hmd_sim PUBLIC hmd::optics hmd::core_image nlohmann_json::nlohmann_json

@@ -265,6 +265,30 @@ check gaze_content $? "gaze: not 2 solved lines, or the eye centre over 0.3 mm /
 expect_error gaze_method 2 '--method: expected hybrid or stengel, got "starburst"' gaze "$tmp/set/eye/image.png" --headset "$scene" --method starburst -o "$tmp/none/g.jsonl"
 expect_error gaze_window 2 '--window: must be at least 1 frame, got 0' gaze "$tmp/set/eye/image.png" --headset "$scene" --window 0 -o "$tmp/none/g.jsonl"
 test ! -e "$tmp/none/g.jsonl"; check gaze_no_output_on_error $? "a gaze file was written despite the error"
+# The user calibration (docs/gaze.md): a user with kappa 3.5° fixates 4 targets; the fit finds the
+# kappa within 0.3° (measured 0.08° at spp 1), the user goes into the headset and into gaze.
+expect_ok capture_gaze '"step": "gaze"' capture gaze "$scene" --set eye.kappa_horizontal_deg=3.5 --targets 4 --spp 1 -o "$tmp/gazecap" -q --json
+expect_ok calibrate_gaze '"format": "hmdsim.user/1"' calibrate gaze "$tmp/gazecap" --headset "$scene" -o "$tmp/user.json" --json
+/usr/bin/python3 -c '
+import json, sys
+u = json.load(open(sys.argv[1]))
+e = u["error_vs_truth"]
+ok = abs(e["kappa_horizontal_deg"]) < 0.3 and abs(e["kappa_vertical_deg"]) < 0.3 and e["eye_center_mm"] < 0.2
+ok = ok and u["calibration"]["frames_used"] == 4 and 0 < u["sigma"]["kappa_horizontal_deg"] < 0.5
+sys.exit(not ok)' "$tmp/user.json"
+check calibrate_gaze_content $? "calibrate gaze: kappa over 0.3 deg or the centre over 0.2 mm from the truth, or frames lost"
+expect_ok calibrate_headset_user '"user"' calibrate headset "$scene" --user "$tmp/user.json" -o "$tmp/headset_user.json" --json
+/usr/bin/python3 -c '
+import json, sys
+h, u = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+sys.exit(not (h["eye"]["kappa_horizontal_deg"] == u["kappa_horizontal_deg"] and h["eye"]["center_mm"] == u["eye_center_mm"]))' "$tmp/headset_user.json" "$tmp/user.json"
+check calibrate_headset_user_content $? "the calibrated headset does not carry the user's kappa and eye centre"
+expect_ok gaze_user '"solved": true' gaze "$tmp/gazecap/fixation_00.png" --headset "$scene" --user "$tmp/user.json" --json -q
+expect_error capture_gaze_targets 2 '--targets: give 5 \(the centre and the corners\) or a square from 4 to 25, not 7' capture gaze "$scene" --targets 7 -o "$tmp/none/cap"
+test ! -e "$tmp/none/cap"; check capture_gaze_no_output_on_error $? "a capture set was written despite the error"
+/usr/bin/python3 -c 'import json,sys; u=json.load(open(sys.argv[1])); u["cornea_anterior_radius_mm"]=3.0; json.dump(u, open(sys.argv[2], "w"))' "$tmp/user.json" "$tmp/bad_user.json"
+expect_error user_file_range 2 'bad_user.json:.*cornea_anterior_radius_mm must lie within \[6.5, 9.5\] \(a human eye\), got 3' gaze "$tmp/gazecap/fixation_00.png" --headset "$scene" --user "$tmp/bad_user.json"
+expect_error user_file_side 2 'user.json: the user file is for the right eye, the headset models the left' gaze "$tmp/gazecap/fixation_00.png" --headset "$src/scenes/stengel2015-left.json" --user "$tmp/user.json"
 expect_ok eval_pupil '"detection_rate"' eval pupil --results "$tmp/r_stengel.jsonl" --labels "$tmp/set" --json
 # Against a ground-truth table: the frame's own label, written as a user would.
 /usr/bin/python3 -c '
@@ -476,6 +500,7 @@ check calibrate_lens_holder_no_output $(( $(ls -d "$tmp"/none_holder* 2>/dev/nul
 # Calibration step 6: the eye, from the registration loop's frames and a glint LUT.
 "$hmdsim" capture eye "$headset" -o "$tmp/eye_set" --spp 1 -q --set 'eye.center_mm=[32.5,0.3,79.0]' >/dev/null 2>"$tmp/err"
 check capture_eye $? "capture eye failed: $(cat "$tmp/err")"
+expect_error calibrate_gaze_wrong_set 2 'capture.json: /step: an eye set, not a gaze set' calibrate gaze "$tmp/eye_set" --headset "$headset"
 small_lut=(--render-spp 0 --half-range-xy-mm 1 --step-xy-mm 1 --half-range-z-mm 1 --step-z-mm 1 -q)
 expect_ok lut_glint '"nodes": 27' lut glint "$headset" -o "$tmp/glint.json" "${small_lut[@]}" --check 3 --json
 expect_ok calibrate_eye '"eye_to_lens_mm": -?0\.[01]' calibrate eye "$tmp/eye_set" --headset "$headset" --glint-lut "$tmp/glint.json" -o "$tmp/eye.json" --overlay "$tmp/eye_overlay" --json

@@ -11,6 +11,7 @@
 #include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/scene_file.hpp"
+#include "gaze_test_support.hpp"
 #include "test_support.hpp"
 
 namespace hmd::calib {
@@ -18,15 +19,7 @@ namespace {
 
 constexpr double kDeg = 180.0 / std::numbers::pi;
 
-/// The labels' pupil ellipse and visible glints, as a tracker would report them.
-GazeObservation observe(const sim::Scene& truth) {
-  const sim::Labels labels = sim::compute_labels(truth);
-  GazeObservation o;
-  o.pupil = labels.pupil_ellipse.value();
-  for (const sim::GlintLabel& g : labels.glints)
-    if (g.position_px && !g.occluded) o.glints_px.push_back(*g.position_px);
-  return o;
-}
+using test::observe;
 
 struct Case {
   Rotation rotation;

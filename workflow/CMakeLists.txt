@@ -22,7 +22,8 @@ add_library(hmd_workflow
   src/render_step.cpp
   src/report_plots.cpp
   src/report.cpp
-  src/track_job.cpp)
+  src/track_job.cpp
+  src/user_step.cpp)
 add_library(hmd::workflow ALIAS hmd_workflow)
 target_include_directories(hmd_workflow PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hmd_workflow PUBLIC hmd::calib hmd::tracking hmd::sim hmd::gaze_lut hmd::core hmd::core_image

@@ -10,6 +10,7 @@
 #include "hmd/core/error.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/tracking/glints.hpp"
+#include "eye_residuals.hpp"
 
 namespace hmd::calib {
 namespace {
@@ -27,39 +28,18 @@ struct EyePose {
   double angles[2];
 };
 
-/// The eye's system frame (apex at 0, +z into the eye) in the HMD frame at a pose.
-Pose hmd_from_system(const sim::Eye& eye, const double* center, const double* angles) {
-  return sim::Eye::hmd_from_eye_at(Vec3(center[0], center[1], center[2]), angles[0], angles[1], eye.torsion) *
-         eye.eye_from_system();
-}
+using detail::CorneaModel;
+using detail::EyeShape;
+using detail::kMissResidual;
 
-/// Everything a frame's residuals share: the eye model and the traced-back rays.
-struct FrameModel {
-  const sim::Eye* eye = nullptr;
-  const optics::Chain* refract = nullptr;
-  const optics::Chain* reflect = nullptr;
-  double pupil_plane_z = 0.0;
-};
-
-/// A residual of a ray that misses the cornea at the pose tried (its trace fails), in σ: a wall the
-/// solver steps back from. Ceres stops at a residual that fails to evaluate once its difference
-/// steps cross the cornea's edge; a finite wall lets it shorten the step instead.
-constexpr double kMissResidual = 10.0;
-
-/// A glint: its back-traced ray, reflected off the anterior cornea, must point at its LED.
+/// A glint of the frame (detail::glint_residual at the headset eye's shape).
 struct GlintResidual {
-  const FrameModel* model;
+  const CorneaModel* model;
   Ray ray_in_hmd;
   Vec3 led_in_hmd;
   double sigma_rad;
   bool evaluate(const double* center, const double* angles, double* r) const {
-    const Pose system_from_hmd = hmd_from_system(*model->eye, center, angles).inverse();
-    const optics::ChainTrace t =
-        optics::trace_chain(*model->reflect, optics::transform(system_from_hmd, ray_in_hmd));
-    if (t.status != optics::TraceStatus::kOk) return false;
-    const Vec3 to_led = (system_from_hmd * led_in_hmd - t.ray.origin).normalized();
-    for (int k = 0; k < 3; ++k) r[k] = (to_led[k] - t.ray.direction[k]) / sigma_rad;
-    return true;
+    return detail::glint_residual(*model, ray_in_hmd, led_in_hmd, sigma_rad, center, angles, model->nominal, r);
   }
   bool operator()(const double* center, const double* angles, double* r) const {
     if (!evaluate(center, angles, r)) std::fill(r, r + 3, kMissResidual);
@@ -67,20 +47,13 @@ struct GlintResidual {
   }
 };
 
-/// A pupil point: its back-traced ray, refracted into the aqueous, must meet the pupil plane on
-/// the pupil's rim.
+/// A pupil point of the frame (detail::pupil_residual at the headset eye's shape).
 struct PupilResidual {
-  const FrameModel* model;
+  const CorneaModel* model;
   Ray ray_in_hmd;
   double sigma_mm;
   bool evaluate(const double* center, const double* angles, const double* radius, double* r) const {
-    const Pose system_from_hmd = hmd_from_system(*model->eye, center, angles).inverse();
-    const optics::ChainTrace t =
-        optics::trace_chain(*model->refract, optics::transform(system_from_hmd, ray_in_hmd));
-    if (t.status != optics::TraceStatus::kOk || !(t.ray.direction.z() > 0.0)) return false;
-    const Vec3 p = t.ray.at((model->pupil_plane_z - t.ray.origin.z()) / t.ray.direction.z());
-    r[0] = (std::hypot(p.x(), p.y()) - radius[0]) / sigma_mm;
-    return true;
+    return detail::pupil_residual(*model, ray_in_hmd, sigma_mm, center, angles, radius[0], model->nominal, r);
   }
   bool operator()(const double* center, const double* angles, const double* radius, double* r) const {
     if (!evaluate(center, angles, radius, r)) r[0] = kMissResidual;
@@ -107,24 +80,10 @@ void angles_of_axis(const Vec3& axis, double* angles) {
   angles[1] = std::asin(std::clamp(axis.y(), -1.0, 1.0));
 }
 
-/// The LED a glint's ray points at after reflection off the cornea at `pose`, and the angle (rad).
-std::pair<int, double> nearest_led(const FrameModel& model, const Ray& ray_in_hmd,
+/// The LED a glint's ray points at after reflection off the headset eye's cornea at `pose`.
+std::pair<int, double> nearest_led(const CorneaModel& model, const Ray& ray_in_hmd,
                                    const std::vector<Vec3>& leds, const EyePose& pose) {
-  const Pose system_from_hmd = hmd_from_system(*model.eye, pose.center, pose.angles).inverse();
-  const optics::ChainTrace t =
-      optics::trace_chain(*model.reflect, optics::transform(system_from_hmd, ray_in_hmd));
-  if (t.status != optics::TraceStatus::kOk) return {-1, 0.0};
-  int best = -1;
-  double best_angle = std::numbers::pi;
-  for (std::size_t j = 0; j < leds.size(); ++j) {
-    const Vec3 to_led = (system_from_hmd * leds[j] - t.ray.origin).normalized();
-    const double a = std::acos(std::clamp(to_led.dot(t.ray.direction), -1.0, 1.0));
-    if (a < best_angle) {
-      best_angle = a;
-      best = static_cast<int>(j);
-    }
-  }
-  return {best, best_angle};
+  return detail::nearest_led(model, ray_in_hmd, leds, pose.center, pose.angles, model.nominal);
 }
 
 }  // namespace
@@ -165,20 +124,21 @@ ModelGazeSolver::ModelGazeSolver(const sim::Scene& headset, ModelGazeOptions opt
   for (int i = 0; i < headset_.leds.count; ++i) leds_in_hmd_.push_back(headset_.leds.led_position_in_hmd(i));
 }
 
+std::optional<Ray> ModelGazeSolver::eye_side_ray(const Vec2& px) const {
+  const std::optional<Ray> in_camera = headset_.camera.intrinsics.pixel_ray(px);
+  if (!in_camera) return std::nullopt;
+  const optics::ChainTrace t =
+      optics::trace_chain(camera_side_, optics::transform(headset_.camera.hmd_from_camera, *in_camera));
+  if (t.status != optics::TraceStatus::kOk) return std::nullopt;
+  return t.ray;
+}
+
 ModelGaze ModelGazeSolver::solve(const GazeObservation& observation, const std::optional<Vec3>& prior_center_in_hmd,
                                  bool hold_center, ModelGaze* held_at_prior) const {
   ModelGaze out;  // until solved: why not
   const sim::Eye& eye = headset_.eye;
-  const FrameModel model{&eye, &cornea_refract_, &cornea_reflect_, eye.pupil_plane_z()};
-  const optics::Camera& camera = headset_.camera.intrinsics;
-  const auto back_trace = [&](const Vec2& px) -> std::optional<Ray> {
-    const std::optional<Ray> in_camera = camera.pixel_ray(px);
-    if (!in_camera) return std::nullopt;
-    const optics::ChainTrace t =
-        optics::trace_chain(camera_side_, optics::transform(headset_.camera.hmd_from_camera, *in_camera));
-    if (t.status != optics::TraceStatus::kOk) return std::nullopt;
-    return t.ray;
-  };
+  const CorneaModel model{&cornea_refract_, &cornea_reflect_, detail::shape_of(eye), eye.pupil_plane_z(), eye.torsion};
+  const auto back_trace = [&](const Vec2& px) { return eye_side_ray(px); };
   std::vector<Ray> pupil_rays;
   for (int k = 0; k < options_.pupil_points; ++k)
     if (const auto ray =
@@ -293,18 +253,8 @@ ModelGaze ModelGazeSolver::solve(const GazeObservation& observation, const std::
   const auto match_and_fit = [&]() -> std::optional<Fit> {
     std::vector<std::pair<std::size_t, int>> matched;
     for (int round = 0; round < 4; ++round) {
-      std::vector<double> best_angle(leds_in_hmd_.size(), options_.match_deg * kDeg);
-      std::vector<int> owner(leds_in_hmd_.size(), -1);
-      for (std::size_t g = 0; g < glint_rays.size(); ++g) {
-        if (!glint_rays[g]) continue;
-        const auto [led, angle] = nearest_led(model, *glint_rays[g], leds_in_hmd_, pose);
-        if (led < 0 || angle >= best_angle[static_cast<std::size_t>(led)]) continue;
-        best_angle[static_cast<std::size_t>(led)] = angle;  // one glint per LED: the closer one
-        owner[static_cast<std::size_t>(led)] = static_cast<int>(g);
-      }
-      std::vector<std::pair<std::size_t, int>> next;
-      for (std::size_t j = 0; j < owner.size(); ++j)
-        if (owner[j] >= 0) next.emplace_back(static_cast<std::size_t>(owner[j]), static_cast<int>(j));
+      const std::vector<std::pair<std::size_t, int>> next = detail::match_glints(
+          model, glint_rays, leds_in_hmd_, pose.center, pose.angles, model.nominal, options_.match_deg * kDeg);
       if (round > 0 && next == matched) break;
       matched = next;
       if (static_cast<int>(matched.size()) < options_.min_glints || !run(matched, true, false)) return std::nullopt;

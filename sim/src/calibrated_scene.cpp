@@ -76,9 +76,25 @@ void write_calibrated_scene(const std::string& nominal, const HeadsetCalibration
     h["lens"].erase("ior_offset");  // the measured medium replaces the glass and its batch offset
     done.push_back("lens IOR");
   }
-  if (c.eye_center) {
+  if (c.eye_center && !c.user) {
     s["eye"]["center_mm"] = vec(*c.eye_center);
     done.push_back("eye position");
+  }
+  if (c.user) {
+    const Eye nominal_eye = load_scene_file(nominal).eye;
+    if (c.user->side != nominal_eye.side)
+      throw InputError("the user file is for the " + c.user->side + " eye, " + nominal + " models the " +
+                       nominal_eye.side);
+    nlohmann::json& e = s["eye"];
+    e["center_mm"] = vec(c.user->eye_center_in_hmd);
+    e["kappa_horizontal_deg"] = c.user->kappa_horizontal_deg;
+    e["kappa_vertical_deg"] = c.user->kappa_vertical_deg;
+    e["cornea_anterior_radius_mm"] = c.user->cornea_radius_mm;
+    e["cornea_conic"] = c.user->cornea_conic;
+    e["apex_distance_mm"] = c.user->apex_distance_mm;
+    // The eyeball's radius moves with the apex distance (as with_user).
+    e["eyeball_radius_mm"] = nominal_eye.eyeball_radius + c.user->apex_distance_mm - nominal_eye.apex_distance;
+    done.push_back("the user's eye (kappa, cornea, apex distance, eye position)");
   }
   std::string what;
   for (size_t i = 0; i < done.size(); ++i) what += (i ? ", " : "") + done[i];

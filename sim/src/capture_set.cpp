@@ -60,9 +60,9 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   m.file = file.string();
   m.step = r.string("step");
   if (m.step != "camera" && m.step != "camera-pose" && m.step != "mirror" && m.step != "ior" &&
-      m.step != "lens-holder" && m.step != "eye")
+      m.step != "lens-holder" && m.step != "eye" && m.step != "gaze")
     r.fail("step",
-           "unknown step \"" + m.step + "\" (known: camera, camera-pose, mirror, ior, lens-holder, eye)");
+           "unknown step \"" + m.step + "\" (known: camera, camera-pose, mirror, ior, lens-holder, eye, gaze)");
   if (m.step == "eye") {
     // Optional for real sets: their loop may not record its steps.
     m.registration = r.has("registration") ? r.value("registration") : nlohmann::json::array();
@@ -102,7 +102,19 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
     for (const char* key : {"rotation", "translation_mm"}) placement.value(key);
     placement.finish();
   }
-  if (m.step != "ior" && m.step != "lens-holder" && m.step != "eye") read_target(doc, r, m);
+  if (m.step == "gaze") {
+    const nlohmann::json& targets = r.value("fixations_px");
+    if (!targets.is_array()) r.fail("fixations_px", "expected an array of [x, y] display points");
+    for (std::size_t i = 0; i < targets.size() && i <= kMaxCaptureImages; ++i) {
+      const nlohmann::json& t = targets[i];
+      if (!t.is_array() || t.size() != 2 || !t[0].is_number() || !t[1].is_number())
+        r.fail("fixations_px", "entry " + std::to_string(i) + " is not an [x, y] pair of numbers");
+      m.fixations_px.emplace_back(t[0].get<double>(), t[1].get<double>());
+      if (!m.fixations_px.back().allFinite())
+        r.fail("fixations_px", "entry " + std::to_string(i) + " is not finite");
+    }
+  }
+  if (m.step != "ior" && m.step != "lens-holder" && m.step != "eye" && m.step != "gaze") read_target(doc, r, m);
   const nlohmann::json& images = r.value("images");
   if (!images.is_array() || images.empty()) r.fail("images", "expected a non-empty array of file names");
   if (images.size() > kMaxCaptureImages)
@@ -116,6 +128,8 @@ CaptureManifest read_capture_manifest(const std::string& dir_or_file) {
   }
   if (m.step == "ior" && m.pattern_distances.size() != m.images.size())
     r.fail("images", "expected one image per entry of /bench/pattern_distances_mm");
+  if (m.step == "gaze" && m.fixations_px.size() != m.images.size())
+    r.fail("images", "expected one image per entry of /fixations_px");
   if (r.has("truth")) m.truth = r.value("truth");
   for (const std::string key : {"headset", "overrides", "seed", "exposure_ms"})
     if (r.has(key)) r.value(key);
@@ -297,6 +311,26 @@ CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int s
   return m;
 }
 
+namespace {
+
+/// Writes frame k as DIR/<prefix>_NN.png into `m` (its paths) and returns their names.
+nlohmann::json write_frames(const std::vector<SensorImage>& frames, const std::string& prefix, const std::string& dir,
+                            CaptureManifest& m) {
+  nlohmann::json names = nlohmann::json::array();
+  for (size_t k = 0; k < frames.size(); ++k) {
+    char number[16];
+    std::snprintf(number, sizeof number, "_%02d.png", static_cast<int>(k));
+    const std::string name = prefix + number;
+    const std::string path = (fs::path(dir) / name).string();
+    write_sensor_png(path, frames[k]);
+    m.images.push_back(path);
+    names.push_back(name);
+  }
+  return names;
+}
+
+}  // namespace
+
 CaptureManifest write_eye_captures(const Scene& scene, const std::vector<SensorImage>& frames,
                                    const nlohmann::json& registration, bool converged,
                                    const nlohmann::json& truth, std::uint64_t seed, const std::string& dir) {
@@ -308,19 +342,36 @@ CaptureManifest write_eye_captures(const Scene& scene, const std::vector<SensorI
   m.registration = registration;
   m.converged = converged;
   m.truth = truth;
-  nlohmann::json names = nlohmann::json::array();
-  for (size_t k = 0; k < frames.size(); ++k) {
-    char name[32];
-    std::snprintf(name, sizeof name, "step_%02d.png", static_cast<int>(k));
-    const std::string path = (fs::path(dir) / name).string();
-    write_sensor_png(path, frames[k]);
-    m.images.push_back(path);
-    names.push_back(name);
-  }
+  const nlohmann::json names = write_frames(frames, "step", dir, m);
   const nlohmann::json doc = {{"format", kCaptureFormat}, {"step", "eye"},
                               {"headset", core::path_from_file(scene.file, m.file)},    {"seed", seed},
                               {"images", names},          {"registration", registration},
                               {"converged", converged},   {"truth", truth}};
+  core::write_file_atomically(m.file, doc.dump(2) + "\n");
+  return m;
+}
+
+CaptureManifest write_gaze_captures(const Scene& scene, const std::vector<SensorImage>& frames,
+                                    const std::vector<optics::Vec2>& targets_px, const nlohmann::json& truth,
+                                    std::uint64_t seed, const std::string& dir) {
+  if (frames.empty() || frames.size() != targets_px.size())
+    throw InputError("capture gaze: expected one frame per fixation target");
+  make_directory(dir);
+  CaptureManifest m;
+  m.file = (fs::path(dir) / "capture.json").string();
+  m.step = "gaze";
+  m.fixations_px = targets_px;
+  m.truth = truth;
+  const nlohmann::json names = write_frames(frames, "fixation", dir, m);
+  nlohmann::json targets = nlohmann::json::array();
+  for (const optics::Vec2& t : targets_px) targets.push_back({t.x(), t.y()});
+  const nlohmann::json doc = {{"format", kCaptureFormat},
+                              {"step", "gaze"},
+                              {"headset", core::path_from_file(scene.file, m.file)},
+                              {"seed", seed},
+                              {"images", names},
+                              {"fixations_px", targets},
+                              {"truth", truth}};
   core::write_file_atomically(m.file, doc.dump(2) + "\n");
   return m;
 }

@@ -38,6 +38,10 @@ Pose Eye::hmd_from_orbit() const {
 }
 
 Pose Eye::eye_from_system() const {
+  return eye_from_system_at(apex_distance);
+}
+
+Pose Eye::eye_from_system_at(double apex_distance) {
   // The system's +z runs into the eye (−z_E); its +y stays up: a half turn about y.
   Pose pose = Pose::Identity();
   pose.linear() = rot(Vec3::UnitY(), std::numbers::pi);
@@ -89,12 +93,14 @@ Vec3 Eye::optical_axis_in_hmd() const {
 }
 
 Vec3 Eye::visual_axis_in_hmd() const {
+  return hmd_from_eye().linear() * visual_axis_in_eye(side, kappa_horizontal, kappa_vertical);
+}
+
+Vec3 Eye::visual_axis_in_eye(const std::string& side, double kappa_horizontal, double kappa_vertical) {
   // Kappa turns the visual axis nasally and upwards from the optical axis. Nasal is +x_E for the
   // right eye (x_E = −x_H at rest) and −x_E for the left.
   const double nasal = side == "left" ? -1.0 : 1.0;
-  const Eigen::Matrix3d kappa =
-      rot(Vec3::UnitY(), nasal * kappa_horizontal) * rot(-Vec3::UnitX(), kappa_vertical);
-  return hmd_from_eye().linear() * (kappa * Vec3::UnitZ());
+  return rot(Vec3::UnitY(), nasal * kappa_horizontal) * rot(-Vec3::UnitX(), kappa_vertical) * Vec3::UnitZ();
 }
 
 double Eye::pupil_plane_z() const {

@@ -60,11 +60,19 @@ cv::Mat load_frame_for(const std::string& path, const optics::Camera& camera, co
   return frame;
 }
 
+namespace {
+
+/// "an eye", "a gaze": the steps' names that start with a vowel take "an".
+std::string with_article(const std::string& step) {
+  return (step == "ior" || step == "eye" ? "an " : "a ") + step;
+}
+
+}  // namespace
+
 sim::CaptureManifest read_set(const std::string& dir, const std::string& step) {
   const sim::CaptureManifest m = sim::read_capture_manifest(dir);
   if (m.step != step)
-    throw InputError(m.file + ": /step: a " + m.step + " set, not " + (step == "ior" || step == "eye" ? "an " : "a ") +
-                     step + " set");
+    throw InputError(m.file + ": /step: " + with_article(m.step) + " set, not " + with_article(step) + " set");
   return m;
 }
 

@@ -8,6 +8,7 @@
 #include "hmd/core/progress.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/scene_file.hpp"
+#include "hmd/sim/user_eye.hpp"
 #include "hmd/tracking/eye_image.hpp"
 #include "hmd/tracking/pupil.hpp"
 
@@ -20,28 +21,44 @@ nlohmann::json vec(const Eigen::VectorXd& v) {
 
 }  // namespace
 
+HeadsetFrameTracker::HeadsetFrameTracker(const sim::Scene& headset, const std::string& method)
+    : size_(headset.camera.intrinsics.width, headset.camera.intrinsics.height),
+      mask_bytes_(sim::compute_lens_mask(headset)) {
+  const std::optional<tracking::TrackMethod> m = tracking::parse_track_method(method);
+  if (!m || (*m != tracking::TrackMethod::kHybrid && *m != tracking::TrackMethod::kStengel))
+    throw ParameterError("method", "expected hybrid or stengel, got \"" + method + "\"");
+  mask_ = cv::Mat(size_, CV_8UC1, mask_bytes_.data()) != 0;
+  options_.method = *m;
+  options_.eye_center_px = tracking::lens_mask_centroid(mask_);
+}
+
+void HeadsetFrameTracker::check(const std::string& path, const std::string& headset_file) const {
+  const cv::Mat m = tracking::load_eye_image(path);
+  if (m.size() != size_)
+    throw InputError(path + ": the frame is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+                     " px but the headset's eye camera (" + headset_file + ") is " + std::to_string(size_.width) +
+                     "x" + std::to_string(size_.height));
+}
+
+tracking::PupilResult HeadsetFrameTracker::track(const std::string& path) const {
+  return tracking::track_pupil(tracking::load_eye_image(path), mask_, options_);
+}
+
+calib::GazeObservation HeadsetFrameTracker::observation(const tracking::PupilResult& tracked) {
+  calib::GazeObservation o{tracked.ellipse.value(), {}};
+  for (const tracking::Glint& g : tracked.glints) o.glints_px.push_back(g.center_px);
+  return o;
+}
+
 void gaze_frames(const GazeJob& j, const std::function<void(const std::string&)>& line) {
   if (j.images.empty()) throw ParameterError("images", "give frames");
   if (j.headset.empty()) throw ParameterError("headset", "give the headset the frames were taken with");
   if (j.window < 1) throw ParameterError("window", "must be at least 1 frame, got " + std::to_string(j.window));
   if (const std::string why = j.options.validate(); !why.empty()) throw InputError("gaze: " + why);
-  const std::optional<tracking::TrackMethod> method = tracking::parse_track_method(j.method);
-  if (!method || (*method != tracking::TrackMethod::kHybrid && *method != tracking::TrackMethod::kStengel))
-    throw ParameterError("method", "expected hybrid or stengel, got \"" + j.method + "\"");
-  const sim::Scene headset = sim::load_scene_file(j.headset, j.overrides);
-  const cv::Size size(headset.camera.intrinsics.width, headset.camera.intrinsics.height);
-  for (const std::string& path : j.images) {  // every frame before any output
-    const cv::Mat m = tracking::load_eye_image(path);
-    if (m.size() != size)
-      throw InputError(path + ": the frame is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
-                       " px but the headset's eye camera (" + j.headset + ") is " + std::to_string(size.width) +
-                       "x" + std::to_string(size.height));
-  }
-  std::vector<std::uint8_t> mask_bytes = sim::compute_lens_mask(headset);
-  const cv::Mat mask = cv::Mat(size, CV_8UC1, mask_bytes.data()) != 0;
-  tracking::TrackerOptions tracker;
-  tracker.method = *method;
-  tracker.eye_center_px = tracking::lens_mask_centroid(mask);
+  sim::Scene headset = sim::load_scene_file(j.headset, j.overrides);
+  if (!j.user.empty()) headset = sim::with_user_file(headset, j.user);
+  const HeadsetFrameTracker tracker(headset, j.method);
+  for (const std::string& path : j.images) tracker.check(path, j.headset);  // every frame before any output
   const calib::ModelGazeSolver solver(headset, j.options);
   std::optional<calib::ModelGazeSequence> sequence;
   if (!j.frames_alone) sequence.emplace(solver, j.window);
@@ -49,12 +66,11 @@ void gaze_frames(const GazeJob& j, const std::function<void(const std::string&)>
   const int frames = static_cast<int>(j.images.size());
   for (int k = 0; k < frames; ++k) {
     const std::string& path = j.images[static_cast<std::size_t>(k)];
-    const tracking::PupilResult tracked = tracking::track_pupil(tracking::load_eye_image(path), mask, tracker);
+    const tracking::PupilResult tracked = tracker.track(path);
     nlohmann::json doc = {{"image", path}, {"state", tracking::to_string(tracked.state)},
                           {"glints_seen", tracked.glints.size()}};
     if (tracked.ellipse) {
-      calib::GazeObservation o{*tracked.ellipse, {}};
-      for (const tracking::Glint& g : tracked.glints) o.glints_px.push_back(g.center_px);
+      const calib::GazeObservation o = HeadsetFrameTracker::observation(tracked);
       const calib::ModelGaze g = sequence ? sequence->track(o) : solver.solve(o);
       doc["solved"] = g.solved;
       if (!g.solved) {

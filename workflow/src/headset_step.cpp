@@ -1,6 +1,7 @@
 #include "hmd/workflow/headset_step.hpp"
 
 #include "hmd/core/error.hpp"
+#include "hmd/sim/user_eye.hpp"
 #include "hmd/workflow/camera_step.hpp"
 #include "hmd/workflow/eye_step.hpp"
 #include "hmd/workflow/lens_holder_step.hpp"
@@ -23,13 +24,15 @@ HeadsetReport calibrate_headset_step(const HeadsetStepOptions& o) {
   }
   if (!o.lens_holder.empty()) c.hmd_from_lens = read_lens_holder_pose(o.lens_holder);
   if (!o.eye.empty()) c.eye_center = read_eye_position(o.eye);
+  if (!o.user.empty()) c.user = sim::read_user_file(o.user);
   if (o.ior.size() > 2) throw ParameterError("ior", "give one or two IOR files (two wavelengths)");
   for (const std::string& path : o.ior) c.lens_ior.push_back(read_lens_ior(path));
   sim::write_calibrated_scene(o.nominal, c, o.output);
   nlohmann::json steps = nlohmann::json::object();
   for (const auto& [key, file] : {std::pair<const char*, const std::string&>{"camera", o.camera},
                                   {"camera_pose", o.camera_pose}, {"mirror", o.mirror},
-                                  {"lens_profile", o.lens_profile}, {"lens_holder", o.lens_holder}, {"eye", o.eye}})
+                                  {"lens_profile", o.lens_profile}, {"lens_holder", o.lens_holder}, {"eye", o.eye},
+                                  {"user", o.user}})
     steps[key] = file.empty() ? nlohmann::json(nullptr) : nlohmann::json(file);
   steps["ior"] = o.ior;
   r.document = {{"calibrated_headset", o.output}, {"nominal", o.nominal}, {"steps", steps}};

@@ -71,6 +71,14 @@ class ModelGazeSolver {
                   const std::optional<optics::Vec3>& prior_center_in_hmd = std::nullopt,
                   bool hold_center = false, ModelGaze* held_at_prior = nullptr) const;
   const sim::Scene& headset() const { return headset_; }
+  /// An image point's ray traced back through the hot mirror and the headset lens (HMD frame, mm),
+  /// towards the eye; nullopt when it leaves the optics.
+  std::optional<optics::Ray> eye_side_ray(const optics::Vec2& px) const;
+  /// The cornea's surfaces in the eye's system frame, without their rim: both (the pupil's rays;
+  /// none when the refraction is ablated), or the anterior alone (the glints).
+  const optics::Chain& cornea_refraction() const { return cornea_refract_; }
+  const optics::Chain& cornea_reflection() const { return cornea_reflect_; }
+  const std::vector<optics::Vec3>& leds_in_hmd() const { return leds_in_hmd_; }
 
  private:
   sim::Scene headset_;  ///< without eyelids

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hmd/sim/scene.hpp"
+#include "hmd/sim/user_eye.hpp"
 
 namespace hmd::sim {
 
@@ -22,6 +23,9 @@ struct HeadsetCalibration {
   std::optional<Pose> hmd_from_lens;                ///< step 3
   std::vector<std::pair<double, double>> lens_ior;  ///< step 4: (wavelength nm, n), one or two
   std::optional<Vec3> eye_center;                   ///< step 6: the eye's rotation centre, HMD mm
+  /// The user calibration: the user's kappa, cornea and apex distance, and its eye centre (which
+  /// replaces step 6's: it was fitted with the user's own cornea).
+  std::optional<UserEye> user;
 };
 
 /// The lens medium the IORs describe: a constant for one, a Cauchy curve n = A + B/λ² through two

@@ -25,7 +25,7 @@ inline constexpr const char* kCaptureFormat = "hmdsim.capture/1";
 
 struct CaptureManifest {
   std::string file;  ///< the manifest's path
-  std::string step;  ///< "camera", "camera-pose", "mirror", "ior", "lens-holder" or "eye"
+  std::string step;  ///< "camera", "camera-pose", "mirror", "ior", "lens-holder", "eye" or "gaze"
   PlanarTarget target;
   /// Where the target is fixed, known from the CAD model (not a calibration unknown): for camera-pose
   /// hmd_from_target (the pattern on the display), for mirror mirror_from_target (on the mirror's
@@ -40,6 +40,9 @@ struct CaptureManifest {
   /// the registered frame.
   nlohmann::json registration;
   bool converged = false;
+  /// The user-calibration set (step "gaze"): each image's fixation target on the display (px,
+  /// pixel centres at integers).
+  std::vector<optics::Vec2> fixations_px;
   std::vector<std::string> images;  ///< paths, resolved against the manifest's directory
   nlohmann::json truth;             ///< null when the set does not come from the simulator
 };
@@ -84,6 +87,12 @@ CaptureManifest write_lens_holder_captures(const Scene& scene, int frames, int s
 CaptureManifest write_eye_captures(const Scene& scene, const std::vector<SensorImage>& frames,
                                    const nlohmann::json& registration, bool converged,
                                    const nlohmann::json& truth, std::uint64_t seed, const std::string& dir);
+
+/// Writes the user-calibration set: frame k, the user fixating `targets_px[k]` on the display, as
+/// DIR/fixation_NN.png, then the manifest with the targets and the truth.
+CaptureManifest write_gaze_captures(const Scene& scene, const std::vector<SensorImage>& frames,
+                                    const std::vector<optics::Vec2>& targets_px, const nlohmann::json& truth,
+                                    std::uint64_t seed, const std::string& dir);
 
 /// Renders the IOR set at `wavelength_nm`: the scene's lens (its own medium: the truth) on the bench
 /// with the scene's eye camera `camera_distance` mm before it, one image per pattern distance

@@ -50,8 +50,12 @@ struct Eye {
   static Pose hmd_from_eye_at(const Vec3& center_in_hmd, double yaw, double pitch, double torsion);
   /// The schematic-eye system frame (apex at the origin, +z into the eye) in the eye frame.
   Pose eye_from_system() const;
+  /// The same for an eye whose corneal apex lies `apex_distance` (mm) from its rotation centre.
+  static Pose eye_from_system_at(double apex_distance);
   Vec3 optical_axis_in_hmd() const;  ///< unit, pointing out of the eye
   Vec3 visual_axis_in_hmd() const;   ///< unit, pointing out of the eye
+  /// The visual axis in the eye frame of a `side` eye with these kappa angles (rad, as the fields).
+  static Vec3 visual_axis_in_eye(const std::string& side, double kappa_horizontal, double kappa_vertical);
   double pupil_plane_z() const;      ///< of the system's stop surface, mm in the system frame
   /// Radial distance (mm, system frame) at which the anterior cornea meets the eyeball sphere.
   /// Empty when they do not meet inside the cornea's sag domain.

@@ -4,17 +4,40 @@
 #pragma once
 
 #include <functional>
+#include <cstdint>
 #include <string>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "hmd/calib/model_gaze.hpp"
+#include "hmd/tracking/pupil.hpp"
 
 namespace hmd::workflow {
+
+/// The pupil tracker as the gaze jobs run it on a headset's eye-camera frames: hybrid or stengel
+/// (ParameterError("method") otherwise), the lens mask's centroid as where the eye is expected.
+class HeadsetFrameTracker {
+ public:
+  HeadsetFrameTracker(const sim::Scene& headset, const std::string& method);
+  /// InputError naming the frame unless it reads and is the headset camera's size.
+  void check(const std::string& path, const std::string& headset_file) const;
+  tracking::PupilResult track(const std::string& path) const;
+  /// The tracked pupil ellipse and glint centres (the result must have an ellipse).
+  static calib::GazeObservation observation(const tracking::PupilResult& tracked);
+
+ private:
+  cv::Size size_;
+  std::vector<std::uint8_t> mask_bytes_;
+  cv::Mat mask_;
+  tracking::TrackerOptions options_;
+};
 
 struct GazeJob {
   std::vector<std::string> images;     ///< frames of one recording, in order
   std::string headset;                 ///< the (calibrated) headset the frames were taken with …
   std::vector<std::string> overrides;  ///< … with these overrides
+  std::string user;                    ///< the user's eye (calibrate gaze -o), empty: the headset's eye
   std::string method = "hybrid";       ///< the pupil tracker: hybrid or stengel
   bool frames_alone = false;           ///< each frame alone, not as a recording (ModelGazeSequence)
   int window = 15;                     ///< frames whose centres a recording's centre is the median of

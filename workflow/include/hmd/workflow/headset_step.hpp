@@ -16,6 +16,7 @@ struct HeadsetStepOptions {
   /// The steps' files (empty: that step's values stay nominal). A lens holder's pose replaces the
   /// lens profile's (the lens as the user set it).
   std::string camera, camera_pose, mirror, lens_profile, lens_holder, eye;
+  std::string user;  ///< the user calibration's file (calibrate gaze -o)
   std::vector<std::string> ior;  ///< one or two lens-ior files (two wavelengths)
 };
 

@@ -1,0 +1,47 @@
+// A user's eye (docs/gaze.md, "User calibration"): what differs between people and the user
+// calibration fits (kappa, the anterior cornea, the rotation centre's depth behind the apex) and
+// where the eye sat in the headset, with 1σ; its file hmdsim.user/1 and how a scene takes it on.
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "hmd/sim/scene.hpp"
+
+namespace hmd::sim {
+
+inline constexpr const char* kUserFormat = "hmdsim.user/1";
+
+struct UserEye {
+  std::string side = "right";
+  double kappa_horizontal_deg = 5.0, kappa_vertical_deg = 1.5;  ///< + nasal, up (as Eye)
+  double cornea_radius_mm = 7.8;                                ///< anterior vertex radius
+  double cornea_conic = 0.0;                                    ///< anterior conic constant k
+  double apex_distance_mm = 13.5;                               ///< rotation centre to corneal apex
+  Vec3 eye_center_in_hmd = Vec3::Zero();                        ///< rotation centre at calibration, mm
+  struct Sigma {  ///< 1σ, the same units (0: not fitted)
+    double kappa_horizontal_deg = 0.0, kappa_vertical_deg = 0.0, cornea_radius_mm = 0.0, cornea_conic = 0.0,
+           apex_distance_mm = 0.0;
+    Vec3 eye_center_mm = Vec3::Zero();
+  } sigma;
+};
+
+/// A scene eye's values as a UserEye (σ 0): the model user.
+UserEye user_of(const Eye& eye);
+/// The scene with its eye given the user's kappa, anterior cornea, apex distance and centre. The
+/// eyeball's radius moves with the apex distance (their difference kept: a larger eye has its
+/// centre deeper). Throws InputError when the sides differ or the cornea no longer meets the eyeball.
+Scene with_user(const Scene& scene, const UserEye& user);
+
+/// with_user with the user read from a hmdsim.user/1 file (errors name the file).
+Scene with_user_file(const Scene& scene, const std::string& path);
+
+/// The file's members (format, side, the values, "sigma"); a writer adds its own (the fit's report).
+nlohmann::json user_json(const UserEye& user);
+/// Reads a hmdsim.user/1 file: every value checked against a human eye's range (kappa within
+/// ±15°, cornea_anterior_radius_mm 6.5–9.5 mm, conic −1…0.3, apex distance 10–17 mm). InputError naming the
+/// file and field.
+UserEye read_user_file(const std::string& path);
+
+}  // namespace hmd::sim
