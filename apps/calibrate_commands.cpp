@@ -141,9 +141,13 @@ void add_gaze(CLI::App* calibrate) {
   c->add_option("--method", o.method, "The pupil tracker: hybrid or stengel")->capture_default_str();
   c->add_option("--fixation-sigma-deg", o.fit.fixation_sigma_deg, "1σ of a fixation's visual axis")
       ->capture_default_str();
-  c->add_flag("--fit-conic", o.fit.fit_conic, "Also fit the anterior cornea's conic constant");
+  auto hold_conic = std::make_shared<bool>(false);
+  c->add_flag("--hold-conic", *hold_conic, "Hold the anterior cornea's conic at the headset eye's (not fitted)");
   c->add_flag("--json", f->json, "Print the user file's document as JSON");
-  c->callback([f] { print_report(workflow::calibrate_gaze_step(f->job), f->json); });
+  c->callback([f, hold_conic] {
+    if (*hold_conic) f->job.fit.fit_conic = false;
+    print_report(workflow::calibrate_gaze_step(f->job), f->json);
+  });
 }
 
 void add_all(CLI::App* calibrate) {

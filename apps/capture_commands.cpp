@@ -149,6 +149,7 @@ void add_gaze(CLI::App* capture) {
   c->add_option("HEADSET", f->headset, "Headset scene (the truth: the user's eye is its eye)")->required();
   c->add_option("-o,--output", f->output, "Directory for fixation_NN.png and capture.json (created)")->required();
   c->add_option("--set", f->overrides, "Override a scene field of the truth: key.path=value (repeatable)");
+  const std::function<void()> draw_user = add_draw_user(c, f->draw_user);
   c->add_option("--targets", f->targets, "Fixation targets: 5 (centre and corners) or a square, 4 … 25")
       ->capture_default_str();
   c->add_option("--spread-deg", f->spread_deg, "The targets' gaze range: ± this yaw and pitch")->capture_default_str();
@@ -156,7 +157,10 @@ void add_gaze(CLI::App* capture) {
   c->add_option("--seed", f->seed, "Seed of the sampling and the sensor noise")->capture_default_str();
   c->add_flag("-q,--quiet", f->quiet, "No progress lines on stderr");
   add_json_flag(c, w->json, "the set's summary");
-  c->callback([w] { print_report(workflow::capture_gaze_step(w->job), w->json); });
+  c->callback([w, draw_user] {
+    draw_user();
+    print_report(workflow::capture_gaze_step(w->job), w->json);
+  });
 }
 
 void add_lens_scan(CLI::App* capture) {

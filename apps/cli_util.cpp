@@ -55,6 +55,16 @@ std::vector<double> parse_positive_list(const std::string& text, const std::stri
   return std::vector<double>(v.data(), v.data() + v.size());
 }
 
+std::function<void()> add_draw_user(CLI::App* c, std::optional<std::uint64_t>& target) {
+  auto seed = std::make_shared<std::uint64_t>(0);
+  CLI::Option* o = c->add_option("--draw-user", *seed,
+                                 "The frames' user drawn from the population (kappa, cornea, eyeball size; "
+                                 "docs/calibration.md) for this seed; default: the headset's own eye");
+  return [o, seed, &target] {
+    if (o->count() > 0) target = *seed;
+  };
+}
+
 calib::HeadsetSlip parse_slip(const std::string& text, const std::string& flag) {
   const std::string expected =
       "dx,dy,dz in mm or dx,dy,dz,yaw,pitch with degrees (finite comma-separated numbers)";

@@ -1,6 +1,9 @@
 // Helpers shared by the hmdsim subcommands: flag parsing and output. No physics here.
 #pragma once
 
+#include <cstdint>
+#include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +30,9 @@ Eigen::Vector3d parse_vec3(const std::string& text, const std::string& flag);
 std::vector<double> parse_positive_list(const std::string& text, const std::string& flag);
 /// Parses a headset slip, "dx,dy,dz" (mm) or "dx,dy,dz,yaw,pitch" (mm, deg), the same way.
 calib::HeadsetSlip parse_slip(const std::string& text, const std::string& flag);
+/// Adds --draw-user SEED (the frames' user drawn from the population, docs/calibration.md "Users")
+/// to `c`; the returned function, called in the callback, sets `target` when the flag was given.
+std::function<void()> add_draw_user(CLI::App* c, std::optional<std::uint64_t>& target);
 /// Parses "x,y" the same way.
 Eigen::Vector2d parse_vec2(const std::string& text, const std::string& flag);
 /// Prints a JSON document (pretty, newline-terminated) on stdout.

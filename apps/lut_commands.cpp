@@ -149,9 +149,11 @@ void add_lut_commands(CLI::App& app) {
   g->add_option("--model-ablation", *ablation,
                 "With --model-gaze: leave the headset lens (lens) or the cornea's refraction of the pupil (cornea) "
                 "out of the model, to see what it is worth");
+  const std::function<void()> draw_user = add_draw_user(g, gaze->job.draw_user);
   g->add_flag("--json", gaze->json, "Print the summary and every target as JSON");
   g->add_flag("-q,--quiet", gaze->job.quiet, "No progress lines on stderr");
-  g->callback([gaze, slip, ablation] {
+  g->callback([gaze, slip, ablation, draw_user] {
+    draw_user();
     if (!slip->empty()) gaze->job.options.slip = parse_slip(*slip, "--slip");
     if (!ablation->empty()) {
       if (*ablation != "lens" && *ablation != "cornea")

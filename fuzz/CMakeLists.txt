@@ -5,7 +5,7 @@ target_link_libraries(hmd_fuzz_support PUBLIC hmd::core)
 target_compile_definitions(hmd_fuzz_support PUBLIC HMDSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 set(HMD_FUZZ_TARGETS scene set system dataset tolerances capture gltf point_cloud image gaze_lut glint_lut labels
-                     pupil_table display_correction)
+                     pupil_table display_correction user)
 foreach(name IN LISTS HMD_FUZZ_TARGETS)
   add_executable(fuzz_${name} fuzz_${name}.cpp)
   target_link_libraries(fuzz_${name} PRIVATE hmd_fuzz_support hmd::sim hmd::calib hmd::tracking hmd::gaze_lut

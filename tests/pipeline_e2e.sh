@@ -13,7 +13,7 @@ out=$tmp/pipeline
 
 "$hmdsim" pipeline "$src/scenes/stengel2015.json" -o "$out" --seed 5 --targets 8 >"$tmp/log" 2>&1 || {
   tail -20 "$tmp/log"; echo "FAIL: pipeline exited non-zero"; exit 1; }
-grep -q '=== \[6/9\] right eye: eval gaze' "$tmp/log" || { echo "FAIL: no per-stage progress"; exit 1; }
+grep -q '=== \[6/10\] right eye: eval gaze' "$tmp/log" || { echo "FAIL: no per-stage progress"; exit 1; }
 
 /usr/bin/python3 - "$out" <<'EOF'
 import csv, json, os, re, sys
@@ -81,6 +81,13 @@ need(r["slipped_lut"]["median_deg"] > 2, "the slip cost the table only %.3f deg"
 need(r["slipped_model_gaze_sequence"]["median_deg"] < 0.3 and r["slipped_model_gaze_sequence"]["p95_deg"] < 0.8,
      "model-based gaze after the slip %.3f / %.3f deg" % (r["slipped_model_gaze_sequence"]["median_deg"],
                                                          r["slipped_model_gaze_sequence"]["p95_deg"]))
+# The drawn user, calibrated with 9 fixations, then slipped: the model-based gaze as a recording
+# within the issue's goals; without the user calibration the table loses degrees (docs/gaze.md).
+need(abs(r["user_calibration_error"]["kappa_horizontal_deg"]) < 0.3 and r["user_calibration_error"]["eye_center_mm"] < 0.2,
+     "user calibration error %s" % r["user_calibration_error"])
+need(r["user_model_gaze_sequence"]["median_deg"] < 0.3 and r["user_model_gaze_sequence"]["p95_deg"] < 0.8,
+     "drawn user's model-based gaze after the slip %.3f / %.3f deg" % (r["user_model_gaze_sequence"]["median_deg"],
+                                                                       r["user_model_gaze_sequence"]["p95_deg"]))
 for f in fails: print("FAIL:", f)
 print("%d checks failed" % len(fails))
 sys.exit(1 if fails else 0)

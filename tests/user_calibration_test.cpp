@@ -102,5 +102,36 @@ TEST(UserCalibration, RefusesTooFewFramesAndBadTargetCounts) {
   EXPECT_THROW(calibrate_user(headset, three), InputError);
 }
 
+// The population of docs/calibration.md, "Users": 4000 draws have its means (within 4 standard
+// errors) and spreads (within 5 %: the sd's standard error is 1.1 %, the ±3σ clamp takes 1.4 %),
+// none beyond 3σ, and the apex distance moves with the eyeball.
+TEST(UserPopulation, DrawsTheDocumentedDistributions) {
+  const sim::Scene headset = sim::load_scene_file(test::source_path("scenes/stengel2015.json"));
+  const sim::UserPopulation p;
+  const int n = 4000;
+  struct Stat {
+    double mean, sd, sum = 0.0, sum2 = 0.0;
+  };
+  Stat stats[] = {{p.kappa_horizontal_deg, p.kappa_horizontal_sd}, {p.kappa_vertical_deg, p.kappa_vertical_sd},
+                  {p.cornea_radius_mm, p.cornea_radius_sd}, {p.eyeball_radius_mm, p.eyeball_radius_sd}};
+  for (int seed = 0; seed < n; ++seed) {
+    const sim::UserEye u = sim::draw_user(headset.eye, static_cast<std::uint64_t>(seed));
+    const double eyeball = u.apex_distance_mm - headset.eye.apex_distance + headset.eye.eyeball_radius;
+    const double v[] = {u.kappa_horizontal_deg, u.kappa_vertical_deg, u.cornea_radius_mm, eyeball};
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_LE(std::abs(v[k] - stats[k].mean), 3.0 * stats[k].sd + 1e-12);
+      stats[k].sum += v[k];
+      stats[k].sum2 += v[k] * v[k];
+    }
+    EXPECT_EQ(u.eye_center_in_hmd, headset.eye.center_in_hmd);
+  }
+  for (const Stat& st : stats) {
+    const double mean = st.sum / n, sd = std::sqrt(st.sum2 / n - mean * mean);
+    EXPECT_NEAR(mean, st.mean, 4.0 * st.sd / std::sqrt(n));
+    EXPECT_NEAR(sd, st.sd, 0.05 * st.sd);
+  }
+  EXPECT_EQ(sim::draw_user(headset.eye, 7).kappa_horizontal_deg, sim::draw_user(headset.eye, 7).kappa_horizontal_deg);
+}
+
 }  // namespace
 }  // namespace hmd::calib

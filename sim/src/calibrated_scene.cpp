@@ -98,9 +98,13 @@ void write_calibrated_scene(const std::string& nominal, const HeadsetCalibration
   }
   std::string what;
   for (size_t i = 0; i < done.size(); ++i) what += (i ? ", " : "") + done[i];
-  s["name"] = s["name"].get<std::string>() + " (calibrated)";
-  s["description"] = "Calibrated by hmdsim from " + fs::path(nominal).filename().string() + ": " +
-                     (what.empty() ? "nothing" : what) + " recovered from captures (docs/calibration.md).";
+  // A calibrated file calibrated again (the user put into it) keeps its name and its history.
+  const std::string name = s["name"].get<std::string>(), suffix = " (calibrated)";
+  const bool again = name.size() >= suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+  const std::string recovered = "Calibrated by hmdsim from " + fs::path(nominal).filename().string() + ": " +
+                                (what.empty() ? "nothing" : what) + " recovered from captures (docs/calibration.md).";
+  if (!again) s["name"] = name + suffix;
+  s["description"] = again ? s.value("description", std::string()) + " " + recovered : recovered;
   write_scene_file(s, nominal, output);
 }
 

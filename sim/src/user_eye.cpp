@@ -1,11 +1,13 @@
 #include "hmd/sim/user_eye.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <variant>
 
 #include "hmd/core/error.hpp"
 #include "hmd/core/json_reader.hpp"
+#include "hmd/core/random.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -26,6 +28,17 @@ UserEye user_of(const Eye& eye) {
                                                                     : 0.0;
   u.apex_distance_mm = eye.apex_distance;
   u.eye_center_in_hmd = eye.center_in_hmd;
+  return u;
+}
+
+UserEye draw_user(const Eye& eye, std::uint64_t seed, const UserPopulation& p) {
+  core::Rng rng(seed, 0x75736572u);  // "user"
+  const auto draw = [&](double mean, double sd) { return mean + sd * std::clamp(rng.normal(), -3.0, 3.0); };
+  UserEye u = user_of(eye);
+  u.kappa_horizontal_deg = draw(p.kappa_horizontal_deg, p.kappa_horizontal_sd);
+  u.kappa_vertical_deg = draw(p.kappa_vertical_deg, p.kappa_vertical_sd);
+  u.cornea_radius_mm = draw(p.cornea_radius_mm, p.cornea_radius_sd);
+  u.apex_distance_mm = eye.apex_distance + draw(p.eyeball_radius_mm, p.eyeball_radius_sd) - eye.eyeball_radius;
   return u;
 }
 

@@ -10,6 +10,7 @@
 #include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/capture_set.hpp"
 #include "hmd/sim/scene_file.hpp"
+#include "hmd/sim/user_eye.hpp"
 #include "hmd/tracking/overlay.hpp"
 
 namespace hmd::workflow {
@@ -139,7 +140,10 @@ GazeEvalReport evaluate_gaze_job(const GazeEvalJob& j) {
     throw ParameterError("baseline_headset", "missing: the headset file the baseline LUT was built from");
   if (j.baseline_lut.empty() && !j.baseline_headset.empty())
     throw ParameterError("baseline_lut", "missing: the table to evaluate with the baseline headset");
-  const sim::Scene scene = sim::load_scene_file(j.headset, j.overrides);
+  const sim::Scene headset = sim::load_scene_file(j.headset, j.overrides);
+  std::optional<sim::UserEye> user;
+  if (j.draw_user) user = sim::draw_user(headset.eye, *j.draw_user);
+  const sim::Scene scene = user ? sim::with_user(headset, *user) : headset;
   const gaze_lut::GazeLutIndex lut = read_lut_for(j.lut, j.lut_headset.empty() ? j.headset : j.lut_headset);
   std::vector<const gaze_lut::GazeLutIndex*> tables = {&lut};
   std::optional<gaze_lut::GazeLutIndex> baseline;
@@ -147,7 +151,7 @@ GazeEvalReport evaluate_gaze_job(const GazeEvalJob& j) {
     tables.push_back(&baseline.emplace(read_lut_for(j.baseline_lut, j.baseline_headset)));
   std::optional<calib::ModelGazeSolver> model;
   if (j.model_gaze)
-    model.emplace(j.lut_headset.empty() ? scene : sim::load_scene_file(j.lut_headset), j.model);
+    model.emplace(j.lut_headset.empty() ? headset : sim::load_scene_file(j.lut_headset), j.model);
   core::Progress progress("eval gaze", "targets", j.quiet);
   GazeEvalReport r;
   r.evaluations = calib::evaluate_gaze(
@@ -172,6 +176,12 @@ GazeEvalReport evaluate_gaze_job(const GazeEvalJob& j) {
     targets.push_back(p);
   }
   r.document = {{"summary", summary_json(e)}, {"per_target", targets}};
+  if (user) {
+    r.document["user"] = sim::user_json(*user);
+    r.document["user"].erase("format");
+    r.document["user"].erase("sigma");
+    r.document["user"]["drawn_with_seed"] = *j.draw_user;
+  }
   if (baseline)
     r.document["baseline"] = {{"lut", j.baseline_lut}, {"summary", summary_json(r.evaluations[1])}};
   if (j.options.slip.any())

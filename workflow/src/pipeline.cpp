@@ -19,8 +19,10 @@
 #include "hmd/workflow/calibrate_all.hpp"
 #include "hmd/workflow/capture.hpp"
 #include "hmd/workflow/distortion_jobs.hpp"
+#include "hmd/workflow/headset_step.hpp"
 #include "hmd/workflow/lut_jobs.hpp"
 #include "hmd/workflow/render_step.hpp"
+#include "hmd/workflow/user_step.hpp"
 #include "pipeline_report.hpp"
 
 namespace hmd::workflow {
@@ -302,6 +304,53 @@ void run_eye(EyeRun& eye, const PipelineOptions& f, const sim::HeadsetTolerances
       [&] { evaluate(slipped); }, [] {});
   eye.gaze_slip = core::JsonDocument::from_file((fs::path(slipped.output) / "gaze_eval.json").string()).root();
 
+  // A user drawn from the population (docs/calibration.md, "Users"; the seed's) fixates 9
+  // targets; the user calibration through the calibrated headset gives the user's headset file
+  // and LUT. Then the same targets after the slip: the user's LUT, the calibrated headset's (the
+  // model eye's) on the same frames, and the model-based gaze with the user.
+  const std::string user_file = (eye.dir / "user.json").string(),
+                    user_headset = (eye.dir / "calibrated_user.json").string();
+  LutBuildJob user_lut = lut;
+  user_lut.headset = user_headset;
+  user_lut.output = (eye.dir / "gaze_user.lut").string();
+  GazeEvalJob user_eval = slipped;
+  user_eval.output = (eye.dir / "gaze_eval_user").string();
+  user_eval.draw_user = f.seed;
+  user_eval.lut = user_lut.output;
+  user_eval.lut_headset = user_headset;
+  user_eval.baseline_lut = lut.output;
+  user_eval.baseline_headset = eye.calibrated;
+  stage(
+      stages, journal, key + "user",
+      who + "a drawn user: capture gaze, calibrate gaze, the user's LUT, eval gaze after the slip",
+      [&] {
+        GazeCaptureOptions capture;
+        capture.headset = eye.truth;
+        capture.output = (eye.dir / "gaze_capture").string();
+        capture.draw_user = f.seed;
+        capture.seed = f.seed;
+        capture.quiet = f.quiet;
+        fs::remove_all(capture.output);
+        forward(capture_gaze_step(capture), log);
+        GazeCalibrationOptions fit;
+        fit.capture = capture.output;
+        fit.headset = eye.calibrated;
+        fit.output = user_file;
+        // The tracker the gaze runs with (eval gaze's): its pupil edge is the user calibration's too.
+        fit.method = tracking::to_string(calib::gaze_chain_tracker().method);
+        forward(calibrate_gaze_step(fit), log);
+        HeadsetStepOptions with_user;
+        with_user.nominal = eye.calibrated;
+        with_user.user = user_file;
+        with_user.output = user_headset;
+        forward(calibrate_headset_step(with_user), log);
+        forward(build_gaze_lut_job(user_lut), log);
+        evaluate(user_eval);
+      },
+      [] {});
+  eye.user = core::JsonDocument::from_file(user_file).root();
+  eye.gaze_user = core::JsonDocument::from_file((fs::path(user_eval.output) / "gaze_eval.json").string()).root();
+
   // The display correction of the calibrated headset beside its LUT (<eye>/distortion.json and the
   // UV maps), the nominal design's for comparison, both scored on the built headset's exact trace.
   const std::string correction = distortion_file(f.output, eye.side),
@@ -404,7 +453,7 @@ PipelineResult run_pipeline(const PipelineOptions& f, const Log& log) {
     fs::remove(out / "pipeline-stages.json");
   }
   fs::create_directories(out);
-  Stages stages(8 * static_cast<int>(eyes.size()) + 1, log);
+  Stages stages(9 * static_cast<int>(eyes.size()) + 1, log);
   for (EyeRun& e : eyes) run_eye(e, f, tolerances, stages, journal, log);
   stages.begin("report");
   const nlohmann::json document = write_pipeline_report(eyes, f, stages.timings(), stages.total_seconds());

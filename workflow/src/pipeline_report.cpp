@@ -455,7 +455,7 @@ nlohmann::json write_pipeline_report(const std::vector<EyeRun>& eyes, const Pipe
   page.heading("Robustness: the headset slipped after calibration");
   std::vector<std::vector<std::string>> robust;
   for (const EyeRun& e : eyes)
-    for (const nlohmann::json* g : {&e.gaze, &e.gaze_slip}) {
+    for (const nlohmann::json* g : {&e.gaze, &e.gaze_slip, &e.gaze_user}) {
       const auto cell = [&](const char* key) {
         const nlohmann::json& m = key[0] == '\0' ? (*g)["summary"] : (*g)[key]["summary"];
         return fixed(m["median_deg"].get<double>(), 3) + " / " + fixed(m["p95_deg"].get<double>(), 3);
@@ -468,6 +468,7 @@ nlohmann::json write_pipeline_report(const std::vector<EyeRun>& eyes, const Pipe
                " mm, yaw " + fixed((*g)["slip"]["yaw_deg"].get<double>(), 1) + "°, pitch " +
                fixed((*g)["slip"]["pitch_deg"].get<double>(), 1) + "°";
       }
+      if (g == &e.gaze_user) slip = "a drawn user, calibrated; " + slip;
       robust.push_back({e.side, slip, cell(""), cell("model_gaze"), cell("model_gaze_sequence"),
                         fixed(sequence["eye_center_error_mm"]["p95"].get<double>(), 3),
                         fixed(sequence["pupil_diameter_error_mm"]["median"].get<double>(), 3)});
@@ -477,9 +478,34 @@ nlohmann::json write_pipeline_report(const std::vector<EyeRun>& eyes, const Pipe
               "pupil diameter error median mm"},
              robust);
   page.paragraph("The same targets rendered from the built headset as it was calibrated, and after it moved on the "
-                 "head. The LUT holds for the eye where calibration found it; the model-based gaze solves the eye's "
+                 "head; last, a user drawn from the population (docs/calibration.md, \"Users\") after a user "
+                 "calibration of 9 fixations, then the slip: the LUT column is the user's table. The LUT holds for the "
+                 "eye where calibration found it; the model-based gaze solves the eye's "
                  "pose from the pupil and the glints through the calibrated optics in every frame, and as a "
                  "recording holds the centre at the median of the last frames' (docs/gaze.md).");
+  // The user calibration: the drawn user against what the fit found.
+  std::vector<std::vector<std::string>> users;
+  for (const EyeRun& e : eyes) {
+    const nlohmann::json& truth = e.gaze_user["user"];
+    const nlohmann::json& err = e.user["error_vs_truth"];
+    const nlohmann::json& sd = e.user["sigma"];
+    const auto value = [&](const char* key, int digits) {
+      return fixed(truth[key].get<double>(), digits) + " (" + fixed(err[key].get<double>(), digits + 1) + ", 1σ " +
+             fixed(sd[key].get<double>(), digits + 1) + ")";
+    };
+    const nlohmann::json& without = e.gaze_user["baseline"]["summary"];
+    users.push_back({e.side, value("kappa_horizontal_deg", 2), value("kappa_vertical_deg", 2),
+                     value("cornea_anterior_radius_mm", 3), value("apex_distance_mm", 3),
+                     fixed(err["eye_center_mm"].get<double>(), 3),
+                     fixed(e.user["calibration"]["fixation_rms_deg"].get<double>(), 3),
+                     fixed(without["median_deg"].get<double>(), 3) + " / " + fixed(without["p95_deg"].get<double>(), 3)});
+  }
+  page.table({"eye", "kappa horizontal ° (error, 1σ)", "kappa vertical °", "anterior cornea mm", "apex distance mm",
+              "eye centre error mm", "fixations rms after °", "without the user calibration: LUT median / p95 °"},
+             users);
+  page.paragraph("The drawn user's values, and in brackets the user calibration's error and 1σ (calibrate gaze through "
+                 "the calibrated headset; docs/gaze.md, \"User calibration\"). The last column: the calibrated "
+                 "headset's table (the model eye's) on the drawn user's slipped frames.");
   for (size_t k = 0; k < eyes.size(); ++k) eye_section(page, eyes[k], reports[k], checks[k]);
   page.heading("Stages");
   std::vector<std::vector<std::string>> times;
@@ -516,7 +542,13 @@ nlohmann::json write_pipeline_report(const std::vector<EyeRun>& eyes, const Pipe
                              {"slip", e.gaze_slip["slip"]},
                              {"slipped_lut", gaze_line(e.gaze_slip["summary"])},
                              {"slipped_model_gaze", gaze_line(e.gaze_slip["model_gaze"]["summary"])},
-                             {"slipped_model_gaze_sequence", gaze_line(e.gaze_slip["model_gaze_sequence"]["summary"])}}},
+                             {"slipped_model_gaze_sequence", gaze_line(e.gaze_slip["model_gaze_sequence"]["summary"])},
+                             {"user", e.gaze_user["user"]},
+                             {"user_calibration_error", e.user["error_vs_truth"]},
+                             {"user_lut", gaze_line(e.gaze_user["summary"])},
+                             {"user_without_calibration_lut", gaze_line(e.gaze_user["baseline"]["summary"])},
+                             {"user_model_gaze", gaze_line(e.gaze_user["model_gaze"]["summary"])},
+                             {"user_model_gaze_sequence", gaze_line(e.gaze_user["model_gaze_sequence"]["summary"])}}},
                            {"display_correction", core::path_from_file(distortion_file(f.output, e.side), pipeline_json)},
                            {"display_correction_residual", e.distortion},
                            {"display_correction_nominal_residual", e.distortion_nominal},

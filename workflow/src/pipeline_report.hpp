@@ -23,6 +23,8 @@ struct EyeRun {
   std::vector<std::pair<std::string, std::string>> samples;  ///< labels.png and caption
   nlohmann::json gaze;       ///< gaze_eval.json (with the model-based gaze)
   nlohmann::json gaze_slip;  ///< gaze_eval.json of the frames after a slip
+  nlohmann::json user;       ///< the drawn user's calibration (user.json)
+  nlohmann::json gaze_user;  ///< gaze_eval.json of the drawn user's frames after the slip
   /// distortion_eval.json of the calibrated and of the nominal design's display correction
   nlohmann::json distortion, distortion_nominal;
 };

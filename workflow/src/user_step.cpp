@@ -24,8 +24,10 @@ nlohmann::json point_json(const std::optional<optics::Vec2>& p) {
 
 StepReport capture_gaze_step(const GazeCaptureOptions& o) {
   if (o.spp < 1) throw ParameterError("spp", "must be at least 1, got " + std::to_string(o.spp));
-  const sim::Scene scene = sim::load_scene_file(o.headset, o.overrides);
-  const std::vector<optics::Vec2> targets = calib::fixation_targets(scene, o.targets, o.spread_deg);
+  const sim::Scene headset = sim::load_scene_file(o.headset, o.overrides);
+  const sim::Scene scene = o.draw_user ? sim::with_user(headset, sim::draw_user(headset.eye, *o.draw_user)) : headset;
+  // The targets come from the headset's own eye: the display shows them before it knows the user.
+  const std::vector<optics::Vec2> targets = calib::fixation_targets(headset, o.targets, o.spread_deg);
   std::vector<sim::SensorImage> frames;
   nlohmann::json rotations = nlohmann::json::array();
   core::Progress progress("capture gaze", "targets", o.quiet);
@@ -45,6 +47,7 @@ StepReport capture_gaze_step(const GazeCaptureOptions& o) {
   truth.erase("sigma");
   truth["rotations_deg"] = rotations;
   truth["pupil_diameter_mm"] = 2.0 * scene.eye.pupil_radius;
+  if (o.draw_user) truth["drawn_with_seed"] = *o.draw_user;
   const sim::CaptureManifest m = sim::write_gaze_captures(scene, frames, targets, truth, o.seed, o.output);
   StepReport r;
   r.document = {{"format", "hmdsim.capture-summary/1"}, {"step", "gaze"}, {"manifest", m.file},

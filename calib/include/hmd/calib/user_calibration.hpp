@@ -25,7 +25,9 @@ std::vector<optics::Vec2> fixation_targets(const sim::Scene& headset, int count,
 struct UserCalibrationOptions {
   ModelGazeOptions model;           ///< the per-frame start and the residuals' σ
   double fixation_sigma_deg = 0.2;  ///< 1σ of where a fixating user's visual axis points
-  bool fit_conic = false;           ///< also the anterior cornea's conic (weakly supported by glints)
+  /// Also the anterior cornea's conic: the glints spread over the cornea see it (1σ about 0.007
+  /// against the population's 0.18), and a conic held wrong moves the rest (docs/gaze.md).
+  bool fit_conic = true;
   /// The population the fit is pulled towards (1σ; docs/calibration.md, "Users"), around the
   /// headset eye's values: a weak prior that keeps a poorly seen parameter at the typical eye.
   double prior_kappa_horizontal_deg = 1.5, prior_kappa_vertical_deg = 1.0, prior_cornea_radius_mm = 0.25,

@@ -3,6 +3,7 @@
 // where the eye sat in the headset, with 1σ; its file hmdsim.user/1 and how a scene takes it on.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -26,6 +27,20 @@ struct UserEye {
     Vec3 eye_center_mm = Vec3::Zero();
   } sigma;
 };
+
+/// The population a user is drawn from (docs/calibration.md, "Users"): independent normals, mean
+/// and 1σ, each draw kept within ±3σ.
+struct UserPopulation {
+  double kappa_horizontal_deg = 5.0, kappa_horizontal_sd = 1.5;
+  double kappa_vertical_deg = 1.5, kappa_vertical_sd = 1.0;
+  double cornea_radius_mm = 7.8, cornea_radius_sd = 0.25;
+  double eyeball_radius_mm = 12.0, eyeball_radius_sd = 0.4;
+};
+
+/// A user drawn for `seed`: `eye`'s values with kappa, anterior cornea radius and eyeball size
+/// drawn; the apex distance moves with the eyeball radius (their difference kept, as with_user);
+/// the seat and the cornea's conic stay.
+UserEye draw_user(const Eye& eye, std::uint64_t seed, const UserPopulation& population = {});
 
 /// A scene eye's values as a UserEye (σ 0): the model user.
 UserEye user_of(const Eye& eye);

@@ -3,6 +3,8 @@
 // rendered from a headset (docs/pipeline.md, "eval gaze").
 #pragma once
 
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -49,6 +51,9 @@ struct GazeEvalJob {
   std::vector<std::string> overrides;
   std::string output;  ///< a directory for gaze_eval.json and gaze_error.png (empty: none)
   calib::GazeEvalOptions options;
+  /// The frames' user drawn from the population (sim::draw_user) for this seed; none: the
+  /// headset's own eye. The table and the model keep the headset's (or lut_headset's) eye.
+  std::optional<std::uint64_t> draw_user;
   /// Also the model-based gaze (docs/gaze.md) on the same frames, through the optics of the
   /// table's headset (`lut_headset`, else `headset`).
   bool model_gaze = false;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,7 @@ struct GazeCaptureOptions {
   std::string headset;                 ///< the simulated user: this headset scene …
   std::vector<std::string> overrides;  ///< … with these overrides (the truth: the user's eye)
   std::string output;                  ///< the capture set's directory
+  std::optional<std::uint64_t> draw_user;  ///< the user drawn from the population for this seed (sim::draw_user)
   int targets = 9;                     ///< calib::fixation_targets: 5 or k² (4 … 25)
   double spread_deg = 15.0;            ///< the targets' gaze range, ± degrees of yaw and pitch
   int spp = 4;
