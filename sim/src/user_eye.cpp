@@ -69,6 +69,22 @@ Scene with_user_file(const Scene& scene, const std::string& path) {
   }
 }
 
+std::string user_range_problem(const UserEye& u) {
+  struct Range {
+    const char* key;
+    double value, lo, hi;
+  };
+  for (const Range& r : {Range{"kappa_horizontal_deg", u.kappa_horizontal_deg, -15.0, 15.0},
+                         Range{"kappa_vertical_deg", u.kappa_vertical_deg, -15.0, 15.0},
+                         Range{"cornea_anterior_radius_mm", u.cornea_radius_mm, 6.5, 9.5},
+                         Range{"cornea_conic", u.cornea_conic, -1.0, 0.3},
+                         Range{"apex_distance_mm", u.apex_distance_mm, 10.0, 17.0}})
+    if (!(r.value >= r.lo && r.value <= r.hi))
+      return std::string(r.key) + " must lie within [" + core::format_number(r.lo) + ", " + core::format_number(r.hi) +
+             "] (a human eye), got " + core::format_number(r.value);
+  return {};
+}
+
 nlohmann::json user_json(const UserEye& u) {
   const auto vec = [](const Vec3& v) { return nlohmann::json{v.x(), v.y(), v.z()}; };
   return {{"format", kUserFormat},
@@ -95,18 +111,12 @@ UserEye read_user_file(const std::string& path) {
   UserEye u;
   u.side = r.string("side");
   if (u.side != "right" && u.side != "left") r.fail("side", "side must be \"left\" or \"right\"");
-  const auto in = [&](const char* key, double lo, double hi) {
-    const double v = r.number(key);
-    if (!(v >= lo && v <= hi))
-      r.fail(key, std::string(key) + " must lie within [" + core::format_number(lo) + ", " + core::format_number(hi) +
-                      "] (a human eye), got " + core::format_number(v));
-    return v;
-  };
-  u.kappa_horizontal_deg = in("kappa_horizontal_deg", -15.0, 15.0);
-  u.kappa_vertical_deg = in("kappa_vertical_deg", -15.0, 15.0);
-  u.cornea_radius_mm = in("cornea_anterior_radius_mm", 6.5, 9.5);
-  u.cornea_conic = in("cornea_conic", -1.0, 0.3);
-  u.apex_distance_mm = in("apex_distance_mm", 10.0, 17.0);
+  u.kappa_horizontal_deg = r.number("kappa_horizontal_deg");
+  u.kappa_vertical_deg = r.number("kappa_vertical_deg");
+  u.cornea_radius_mm = r.number("cornea_anterior_radius_mm");
+  u.cornea_conic = r.number("cornea_conic");
+  u.apex_distance_mm = r.number("apex_distance_mm");
+  if (const std::string why = user_range_problem(u); !why.empty()) r.fail(why.substr(0, why.find(' ')), why);
   const std::vector<double> c = r.numbers("eye_center_mm");
   if (c.size() != 3) r.fail("eye_center_mm", "expected 3 numbers (mm, HMD frame)");
   u.eye_center_in_hmd = Vec3(c[0], c[1], c[2]);

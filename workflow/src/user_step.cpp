@@ -78,6 +78,9 @@ GazeCalibrationReport calibrate_gaze_step(const GazeCalibrationOptions& o) {
   r.calibration = calib::calibrate_user(headset, fixations, o.fit);
   const calib::UserCalibration& c = r.calibration;
   const sim::UserEye& u = c.user;
+  if (const std::string why = sim::user_range_problem(u); !why.empty())
+    throw InputError("calibrate gaze: the fit is not a human eye (" + why +
+                     "): the frames do not fit this headset; check --headset and the tracked pupils");
   nlohmann::json per_frame = nlohmann::json::array();
   for (std::size_t k = 0; k < c.fixations.size(); ++k) {
     const calib::FixationFit& f = c.fixations[k];

@@ -52,10 +52,13 @@ Scene with_user(const Scene& scene, const UserEye& user);
 /// with_user with the user read from a hmdsim.user/1 file (errors name the file).
 Scene with_user_file(const Scene& scene, const std::string& path);
 
+/// Why the user's values are not a human eye's (kappa within ±15°, cornea_anterior_radius_mm 6.5–9.5,
+/// cornea_conic −1…0.3, apex_distance_mm 10–17): the first field outside and its range, or "".
+std::string user_range_problem(const UserEye& user);
+
 /// The file's members (format, side, the values, "sigma"); a writer adds its own (the fit's report).
 nlohmann::json user_json(const UserEye& user);
-/// Reads a hmdsim.user/1 file: every value checked against a human eye's range (kappa within
-/// ±15°, cornea_anterior_radius_mm 6.5–9.5 mm, conic −1…0.3, apex distance 10–17 mm). InputError naming the
+/// Reads a hmdsim.user/1 file, every value checked (user_range_problem). InputError naming the
 /// file and field.
 UserEye read_user_file(const std::string& path);
 
