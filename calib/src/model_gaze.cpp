@@ -29,7 +29,6 @@ struct EyePose {
 };
 
 using detail::CorneaModel;
-using detail::EyeShape;
 using detail::kMissResidual;
 
 /// A glint of the frame (detail::glint_residual at the headset eye's shape).

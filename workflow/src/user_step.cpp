@@ -1,7 +1,5 @@
 #include "hmd/workflow/user_step.hpp"
 
-#include <cmath>
-
 #include "frames.hpp"
 #include "hmd/calib/gaze_eval.hpp"
 #include "hmd/core/error.hpp"
@@ -13,8 +11,6 @@
 
 namespace hmd::workflow {
 namespace {
-
-using sim::vec3_json;
 
 nlohmann::json point_json(const std::optional<optics::Vec2>& p) {
   return p ? nlohmann::json{p->x(), p->y()} : nlohmann::json(nullptr);
