@@ -55,6 +55,9 @@ void add_distortion_commands(CLI::App& app) {
   d->add_option("--gaze-range-deg", f->job.options.gaze_range_deg, "The rotations' yaw and pitch range: ±this")
       ->capture_default_str();
   d->add_option("--set", f->job.overrides, "Override a scene field: key.path=value (repeatable)");
+  d->add_option("--user", f->job.users,
+                "A user's eye (calibrate gaze -o) for the headset of its side: the correction from the user's eye "
+                "position (repeatable, one an eye)");
   add_json_flag(d, f->json, "the build report");
   d->callback([f] {
     parse_grid(f->grid, "--grid", f->job.options.columns, f->job.options.rows);
@@ -78,6 +81,7 @@ void add_distortion_commands(CLI::App& app) {
   ev->add_option("--gaze-range-deg", e->job.options.gaze_range_deg, "Their yaw and pitch range: ±this")
       ->capture_default_str();
   ev->add_option("--set", e->job.overrides, "Override a HEADSET field: key.path=value (repeatable)");
+  ev->add_option("--user", e->job.user, "The user who wears it (calibrate gaze -o): the exact trace from that eye");
   add_json_flag(ev, e->json, "the residuals");
   ev->callback([e] {
     parse_grid(e->points, "--points", e->job.options.columns, e->job.options.rows);

@@ -9,6 +9,7 @@
 #include "hmd/core/text.hpp"
 #include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/capture_set.hpp"
+#include "hmd/tracking/pupil.hpp"
 #include "hmd/workflow/lut_jobs.hpp"
 
 namespace hmd::app {
@@ -137,6 +138,10 @@ void add_lut_commands(CLI::App& app) {
       ->capture_default_str();
   g->add_option("--threads", gaze->job.options.threads, "Render threads (0: every core)")
       ->capture_default_str();
+  auto method = std::make_shared<std::string>("stengel");
+  g->add_option("--method", *method,
+                "The pupil tracker: stengel (the paper's, the gaze chain's) or hybrid (the default for real frames)")
+      ->capture_default_str();
   auto slip = std::make_shared<std::string>();
   g->add_option("--slip", *slip,
                 "The headset moved on the head after calibration: dx,dy,dz mm [,yaw,pitch deg] (the frames "
@@ -152,8 +157,12 @@ void add_lut_commands(CLI::App& app) {
   const std::function<void()> draw_user = add_draw_user(g, gaze->job.draw_user);
   g->add_flag("--json", gaze->json, "Print the summary and every target as JSON");
   g->add_flag("-q,--quiet", gaze->job.quiet, "No progress lines on stderr");
-  g->callback([gaze, slip, ablation, draw_user] {
+  g->callback([gaze, slip, ablation, draw_user, method] {
     draw_user();
+    const std::optional<tracking::TrackMethod> m = tracking::parse_track_method(*method);
+    if (!m || (*m != tracking::TrackMethod::kStengel && *m != tracking::TrackMethod::kHybrid))
+      throw ParameterError("method", "expected stengel or hybrid, got " + core::quoted(*method));
+    gaze->job.options.tracker = *m;
     if (!slip->empty()) gaze->job.options.slip = parse_slip(*slip, "--slip");
     if (!ablation->empty()) {
       if (*ablation != "lens" && *ablation != "cornea")

@@ -160,7 +160,11 @@ void add_track_commands(CLI::App& app) {
   g->add_option("--method", gaze->job.method, "The pupil tracker: hybrid or stengel")->capture_default_str();
   g->add_flag("--frames-alone", gaze->job.frames_alone,
               "Each frame alone (its centre from its own glints), not as one recording");
-  g->add_option("--window", gaze->job.window, "A recording's centre: the median of this many frames' centres")
+  g->add_flag("--pupils-only", gaze->job.pupils_only,
+              "Glints ignored: the centre refitted from the last --window frames' pupil contours");
+  g->add_option("--window", gaze->job.window,
+                "A recording's centre: the median of this many frames' glint centres (or, with --pupils-only, "
+                "refitted from their pupils)")
       ->capture_default_str();
   g->add_option("-o,--output", gaze->output, "JSON-lines file to write (default: stdout)");
   g->add_flag("-q,--quiet", gaze->job.quiet, "No progress lines on stderr");

@@ -9,6 +9,7 @@
 #include "hmd/calib/gaze_eval.hpp"
 #include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/calib/model_gaze.hpp"
+#include "hmd/calib/pupil_eye_model.hpp"
 #include "hmd/calib/user_calibration.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/scene_file.hpp"
@@ -53,6 +54,30 @@ void BM_ModelGaze(benchmark::State& state) {
   state.SetLabel(recording ? "a recording's frame (25 glints)" : "a frame alone (25 glints)");
 }
 
+/// The pupil-only eye model (calib/pupil_eye_model.hpp): a frame of a recording whose centre is
+/// refitted from the last `window` frames' pupils each frame (glints ignored), twelve gazes over
+/// ±20° in turn, the window full.
+void BM_PupilEyeModel(benchmark::State& state) {
+  const hmd::calib::ModelGazeSolver solver(headset());
+  std::vector<hmd::calib::GazeObservation> frames;
+  for (const hmd::calib::Rotation r : {hmd::calib::Rotation{0, 0}, {15, 5}, {-12, -8}, {8, -15}, {-18, 10}, {5, 18},
+                                       {20, -5}, {-6, 14}, {12, 12}, {-15, -15}, {2, -20}, {-20, 2}}) {
+    hmd::sim::Scene truth = hmd::calib::posed(headset(), r);
+    truth.eye.center_in_hmd += Eigen::Vector3d(0.5, -0.8, 1.0);
+    frames.push_back(observation_of(truth));
+  }
+  hmd::calib::PupilEyeModelOptions options;
+  options.window = static_cast<int>(state.range(0));
+  hmd::calib::PupilEyeModel model(solver, options);
+  std::size_t k = 0;
+  for (int i = 0; i < options.window; ++i, k = (k + 1) % frames.size()) model.track(frames[k]);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(model.track(frames[k]));
+    k = (k + 1) % frames.size();
+  }
+  state.SetLabel("a recording's frame, the centre refitted over the window's pupils");
+}
+
 /// The user calibration's fit (the aim: ≤ 60 s for `calibrate gaze`): 9 fixations of a user with
 /// another kappa, cornea and apex distance, seated 1.2 mm away, from exact labels.
 void BM_UserCalibration(benchmark::State& state) {
@@ -74,5 +99,6 @@ void BM_UserCalibration(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_ModelGaze)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PupilEyeModel)->Arg(15)->Arg(30)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_UserCalibration)->Unit(benchmark::kMillisecond);
 BENCHMARK_MAIN();

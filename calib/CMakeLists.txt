@@ -25,6 +25,7 @@ add_library(hmd_calib
   src/lens_ior.cpp
   src/lens_profile.cpp
   src/model_gaze.cpp
+  src/pupil_eye_model.cpp
   src/user_calibration.cpp
   src/pupil_eval.cpp
   src/pupil_shape_trace.cpp)

@@ -19,6 +19,7 @@ add_executable(hmd_tests
   gaze_lut_build_test.cpp
   display_distortion_test.cpp
   model_gaze_test.cpp
+  pupil_eye_model_test.cpp
   user_calibration_test.cpp
   calibration_test.cpp
   eye_position_test.cpp

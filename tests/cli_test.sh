@@ -284,6 +284,22 @@ h, u = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
 sys.exit(not (h["eye"]["kappa_horizontal_deg"] == u["kappa_horizontal_deg"] and h["eye"]["center_mm"] == u["eye_center_mm"]))' "$tmp/headset_user.json" "$tmp/user.json"
 check calibrate_headset_user_content $? "the calibrated headset does not carry the user's kappa and eye centre"
 expect_ok gaze_user '"solved": true' gaze "$tmp/gazecap/fixation_00.png" --headset "$scene" --user "$tmp/user.json" --json -q
+# Pupils alone (docs/gaze.md, "Pupils alone"): the 4 fixations as a recording, glints ignored; the
+# centre is refitted from their pupils at the 4th frame and stays near the truth (the scene's eye).
+"$hmdsim" gaze "$tmp"/gazecap/fixation_0[0-3].png --headset "$scene" --user "$tmp/user.json" --pupils-only --window 4 -o "$tmp/pupils.jsonl" -q 2>"$tmp/err"
+check gaze_pupils_only_runs $? "gaze --pupils-only failed: $(cat "$tmp/err")"
+/usr/bin/python3 -c '
+import json, sys
+lines = [json.loads(l) for l in open(sys.argv[1])]
+h = json.load(open(sys.argv[2]))
+last = lines[-1]
+d = sum((a - b) ** 2 for a, b in zip(last["eye_center_mm"], h["eye"]["center_mm"])) ** 0.5
+print("pupils-only centre off the truth by %.3f mm" % d, file=sys.stderr)
+sys.exit(not (len(lines) == 4 and all(l["solved"] for l in lines) and not lines[2]["center_from_pupils"]
+              and last["center_from_pupils"] and last["window_frames"] == 4 and last["glints_used"] == 0 and d < 0.5))' "$tmp/pupils.jsonl" "$scene"
+check gaze_pupils_only_content $? "gaze --pupils-only: not 4 solved lines refitted at the 4th, or its centre over 0.5 mm off"
+expect_error gaze_pupils_alone 2 '--pupils-only: needs the frames as one recording' gaze "$tmp/gazecap/fixation_00.png" --headset "$scene" --pupils-only --frames-alone -o "$tmp/none/g.jsonl"
+expect_error gaze_pupils_window 2 '--window: must be at least 3 frames with pupils only, got 2' gaze "$tmp/gazecap/fixation_00.png" --headset "$scene" --pupils-only --window 2 -o "$tmp/none/g.jsonl"
 expect_error capture_gaze_targets 2 '--targets: give 5 \(the centre and the corners\) or a square from 4 to 25, not 7' capture gaze "$scene" --targets 7 -o "$tmp/none/cap"
 test ! -e "$tmp/none/cap"; check capture_gaze_no_output_on_error $? "a capture set was written despite the error"
 /usr/bin/python3 -c 'import json,sys; u=json.load(open(sys.argv[1])); u["cornea_anterior_radius_mm"]=3.0; json.dump(u, open(sys.argv[2], "w"))' "$tmp/user.json" "$tmp/bad_user.json"
@@ -428,6 +444,9 @@ expect_error eval_gaze_lut_headset 2 'gaze.lut: built for headset .*not for this
 expect_ok eval_gaze_slip '"model_gaze_sequence"' eval gaze "$headset" --lut "$tmp/gaze.lut" --targets 2 --slip 0.5,-0.8,1.0 --model-gaze --json -q
 /usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); sys.exit(not (d["summary"]["median_deg"] > 3 and d["model_gaze"]["summary"]["max_deg"] < 1 and d["model_gaze"]["summary"]["eye_center_error_mm"]["p95"] < 0.5))' "$tmp/out"
 check eval_gaze_slip_model $? "the table did not lose degrees to the slip, or the model-based gaze did not keep within 1 deg"
+/usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); t=d["per_target"][0]; sys.exit(not ("model_gaze_pupils" in d and "optical_axis_error_deg" in d["model_gaze"]["per_target"][0] and len(d["camera"]["camera_from_hmd_through_mirror"]) == 4 and t["truth"]["pupil_diameter_mm"] > 0 and len(t["pupil_ellipse"]["axes_px"]) == 2))' "$tmp/out"
+check eval_gaze_exports $? "eval gaze --model-gaze lacks the pupils-alone evaluation, the truth, the ellipses or the camera through the mirror"
+expect_error eval_gaze_method 2 '--method: expected stengel or hybrid, got "starburst"' eval gaze "$headset" --lut "$tmp/gaze.lut" --method starburst
 expect_error eval_gaze_slip_count 2 '--slip: expected dx,dy,dz in mm or dx,dy,dz,yaw,pitch' eval gaze "$headset" --lut "$tmp/gaze.lut" --slip 1,2
 expect_error eval_gaze_slip_nan 2 '--slip: expected dx,dy,dz' eval gaze "$headset" --lut "$tmp/gaze.lut" --slip 1,nan,0
 expect_error eval_gaze_slip_far 2 'eval gaze: slip must be within 10 mm and 10 deg' eval gaze "$headset" --lut "$tmp/gaze.lut" --slip 0,0,20
@@ -584,6 +603,10 @@ expect_ok distortion_build '"panotools_rms_arcmin"' distortion "$headset" -o "$t
 check distortion_files $(( $(ls "$tmp"/dist/right/{distortion.json,uv_red.exr,uv_green.exr,uv_blue.exr} 2>/dev/null | wc -l) != 4 )) "distortion did not write the mesh and the three UV maps"
 expect_ok distortion_eval '"gaze_blend"' eval distortion "$tmp/dist/right/distortion.json" --headset "$headset" --points 8x10 --gazes 2 -o "$tmp/dist_eval" --json
 check distortion_eval_maps $(( $(ls "$tmp"/dist_eval/{distortion_eval.json,mesh_residual.png,gaze_residual.png} 2>/dev/null | wc -l) != 3 )) "eval distortion did not write its file and maps"
+# Per user: the correction traced from the user's eye (its seat, cornea, apex distance).
+expect_ok distortion_user '"user": ".*user.json"' distortion "$headset" --user "$tmp/user.json" -o "$tmp/dist_user" --grid 17x17 --json
+expect_ok distortion_eval_user '"user": ".*user.json"' eval distortion "$tmp/dist_user/right/distortion.json" --headset "$headset" --user "$tmp/user.json" --points 8x10 --json
+expect_error distortion_user_side 2 'user.json: /side: the user file is for the right eye, and no headset given models it' distortion "$src/scenes/stengel2015-left.json" --user "$tmp/user.json" -o "$tmp/dist_bad"
 expect_error distortion_bad_grid 2 '--grid: expected COLUMNSxROWS' distortion "$headset" -o "$tmp/dist_bad" --grid 65
 expect_error distortion_bad_gaze 2 'gaze_samples must be 0 or a square' distortion "$headset" -o "$tmp/dist_bad" --gaze-samples 10
 expect_error distortion_bad_wavelengths 2 '--wavelengths-nm: expected three' distortion "$headset" -o "$tmp/dist_bad" --wavelengths-nm 610,540

@@ -12,11 +12,25 @@
 #include <utility>
 #include <vector>
 
+#include <ceres/ceres.h>
+
 #include "hmd/optics/chain.hpp"
 #include "hmd/sim/scene.hpp"
 #include "hmd/sim/user_eye.hpp"
 
 namespace hmd::calib::detail {
+
+/// The solvers' Levenberg–Marquardt settings: `linear` solver, at most `iterations`, the function
+/// and parameter tolerances both `tolerance`, no output.
+inline ceres::Solver::Options quiet_solver(ceres::LinearSolverType linear, int iterations, double tolerance) {
+  ceres::Solver::Options o;
+  o.linear_solver_type = linear;
+  o.max_num_iterations = iterations;
+  o.function_tolerance = tolerance;
+  o.parameter_tolerance = tolerance;
+  o.logging_type = ceres::SILENT;
+  return o;
+}
 
 /// The user's eye as the residuals see it (mm, dimensionless conic k).
 struct EyeShape {
@@ -90,6 +104,32 @@ inline bool pupil_residual(const CorneaModel& model, const optics::Ray& ray_in_h
   r[0] = (std::hypot(p.x(), p.y()) - pupil_radius) / sigma_mm;
   return true;
 }
+
+/// A pupil point's Ceres cost at the model's own shape (blocks: centre 3, angles 2, radius 1): the
+/// wall kMissResidual where the ray misses the cornea.
+struct PupilResidual {
+  const CorneaModel* model;
+  optics::Ray ray_in_hmd;
+  double sigma_mm;
+  bool evaluate(const double* center, const double* angles, const double* radius, double* r) const {
+    return pupil_residual(*model, ray_in_hmd, sigma_mm, center, angles, radius[0], model->nominal, r);
+  }
+  bool operator()(const double* center, const double* angles, const double* radius, double* r) const {
+    if (!evaluate(center, angles, radius, r)) r[0] = kMissResidual;
+    return true;
+  }
+};
+
+/// A pull of the eye's centre towards a prior (3 values, in σ of `sigma_mm`).
+struct CenterPrior {
+  optics::Vec3 prior;
+  double sigma_mm;
+  template <typename T>
+  bool operator()(const T* center, T* r) const {
+    for (int k = 0; k < 3; ++k) r[k] = (center[k] - prior[k]) / sigma_mm;
+    return true;
+  }
+};
 
 /// The LED a glint's ray points at after reflection off the cornea at a pose, and the angle (rad)
 /// between the reflected ray and the direction to it; {−1, 0} when the ray misses the cornea.

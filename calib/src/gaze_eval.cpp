@@ -117,7 +117,18 @@ std::string GazeEvalOptions::validate() const {
     return "slip must be within 10 mm and 10 deg (a headset that has moved further is off the head)";
   if (spp < 1) return "spp must be at least 1";
   if (threads < 0) return "threads must be 0 (every core) or more";
+  if (tracker != tracking::TrackMethod::kStengel && tracker != tracking::TrackMethod::kHybrid)
+    return "tracker must be stengel or hybrid";
   return lut.validate();
+}
+
+Eigen::Matrix4d camera_from_hmd_through_mirror(const sim::Scene& scene) {
+  const optics::Pose& mirror = scene.mirror.hmd_from_mirror;
+  const Eigen::Vector3d n = mirror.linear().col(2), o = mirror.translation();
+  Eigen::Matrix4d reflect = Eigen::Matrix4d::Identity();
+  reflect.topLeftCorner<3, 3>() -= 2.0 * n * n.transpose();
+  reflect.topRightCorner<3, 1>() = 2.0 * n.dot(o) * n;
+  return scene.camera.hmd_from_camera.inverse().matrix() * reflect;
 }
 
 std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
@@ -134,10 +145,15 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
   const cv::Mat mask = cv::Mat(truth_scene.camera.intrinsics.height, truth_scene.camera.intrinsics.width,
                                CV_8UC1, mask_bytes.data()) != 0;
   tracking::TrackerOptions tracker = gaze_chain_tracker();
+  tracker.method = options.tracker;
   tracker.eye_center_px = tracking::lens_mask_centroid(mask);
-  const std::size_t n = luts.size() + (model ? 2 : 0);
+  const std::size_t n = luts.size() + (model ? 3 : 0);
   std::optional<ModelGazeSequence> sequence;
-  if (model) sequence.emplace(*model);
+  std::optional<PupilEyeModel> pupils;
+  if (model) {
+    sequence.emplace(*model);
+    pupils.emplace(*model);
+  }
   std::vector<GazeEvaluation> out(n);
   std::vector<std::vector<double>> deg(n), px(n);
   const sim::Scene truth_optics = without_eyelids(truth_scene);
@@ -158,7 +174,11 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
       t.target_px = grid[i];
       t.rotation = looking->rotation;
       t.state = to_string(tracked.state);
+      t.true_eye_center_in_hmd = truth_eye.center_in_hmd;
+      t.true_optical_axis_in_hmd = truth_eye.optical_axis_in_hmd();
+      t.true_pupil_diameter_mm = 2.0 * truth_eye.pupil_radius;
       if (tracked.ellipse) {
+        t.pupil_ellipse = tracked.ellipse;
         t.pupil_px = tracked.ellipse->center;
         const gaze_lut::GazeLutIndex::Result q = luts[l]->query(*t.pupil_px);
         t.screen_px = q.screen_px;
@@ -173,15 +193,19 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
       out[l].targets.push_back(t);
     }
     if (model) {
-      // The model-based gaze of this frame alone, and in the sequence of the frames so far.
+      // The model-based gaze of this frame alone, in the sequence of the frames so far, and from
+      // their pupils alone (the centre refitted over the window, no glints).
       std::optional<GazeObservation> o;
       if (tracked.ellipse) {
         o = GazeObservation{*tracked.ellipse, {}};
         for (const tracking::Glint& glint : tracked.glints) o->glints_px.push_back(glint.center_px);
       }
-      for (int variant = 0; variant < 2; ++variant) {
+      for (int variant = 0; variant < 3; ++variant) {
         const std::optional<ModelGaze> g =
-            o ? std::optional<ModelGaze>(variant == 0 ? model->solve(*o) : sequence->track(*o)) : std::nullopt;
+            !o             ? std::nullopt
+            : variant == 0 ? std::optional<ModelGaze>(model->solve(*o))
+            : variant == 1 ? std::optional<ModelGaze>(sequence->track(*o))
+                           : std::optional<ModelGaze>(pupils->track(*o));
         GazeEvaluation& e = out[luts.size() + static_cast<std::size_t>(variant)];
         GazeTarget t;
         t.target_px = grid[i];
@@ -198,9 +222,12 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
           t.inside = true;
           t.screen_error_px = (*g->display_px - grid[i]).norm();
           t.angle_error_deg = std::atan2(g->visual_axis.cross(truth).norm(), g->visual_axis.dot(truth)) * kDeg;
+          const Eigen::Vector3d optical = truth_eye.optical_axis_in_hmd();
+          t.optical_axis_error_deg = std::atan2(g->optical_axis.cross(optical).norm(), g->optical_axis.dot(optical)) * kDeg;
           t.eye_center_error_mm = (g->eye_center_in_hmd - truth_eye.center_in_hmd).norm();
           t.pupil_diameter_error_mm = g->pupil_diameter_mm - 2.0 * truth_eye.pupil_radius;
-          t.center_from_glints = g->center_from_glints || g->window_frames > 0;
+          t.window_frames = g->window_frames;
+          t.center_from_glints = variant < 2 && (g->center_from_glints || g->window_frames > 0);
           deg[luts.size() + static_cast<std::size_t>(variant)].push_back(t.angle_error_deg);
           px[luts.size() + static_cast<std::size_t>(variant)].push_back(t.screen_error_px);
         } else {

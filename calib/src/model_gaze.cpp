@@ -46,31 +46,11 @@ struct GlintResidual {
   }
 };
 
-/// A pupil point of the frame (detail::pupil_residual at the headset eye's shape).
-struct PupilResidual {
-  const CorneaModel* model;
-  Ray ray_in_hmd;
-  double sigma_mm;
-  bool evaluate(const double* center, const double* angles, const double* radius, double* r) const {
-    return detail::pupil_residual(*model, ray_in_hmd, sigma_mm, center, angles, radius[0], model->nominal, r);
-  }
-  bool operator()(const double* center, const double* angles, const double* radius, double* r) const {
-    if (!evaluate(center, angles, radius, r)) r[0] = kMissResidual;
-    return true;
-  }
-};
+using detail::PupilResidual;
 
 /// How far the first estimate's centre may stray from the prior (1σ, mm): a headset's slip.
 constexpr double kPriorMm = 1.5;
-struct CenterPrior {
-  Vec3 prior;
-  double sigma_mm;
-  template <typename T>
-  bool operator()(const T* center, T* r) const {
-    for (int k = 0; k < 3; ++k) r[k] = (center[k] - prior[k]) / sigma_mm;
-    return true;
-  }
-};
+using detail::CenterPrior;
 
 /// Yaw and pitch (rad, sim::Eye's Fick angles) of an optical axis in the HMD frame: the axis is
 /// (cos p sin y, sin p, −cos p cos y).
@@ -219,14 +199,8 @@ ModelGaze ModelGazeSolver::solve(const GazeObservation& observation, const std::
           {pose.center});
     }
     if (!free_center) problem.SetParameterBlockConstant(pose.center);
-    ceres::Solver::Options o;
-    o.linear_solver_type = ceres::DENSE_QR;
-    o.max_num_iterations = 50;
-    o.function_tolerance = 1e-10;
-    o.parameter_tolerance = 1e-10;
-    o.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;
-    ceres::Solve(o, &problem, &summary);
+    ceres::Solve(detail::quiet_solver(ceres::DENSE_QR, 50, 1e-10), &problem, &summary);
     return summary.IsSolutionUsable();
   };
 

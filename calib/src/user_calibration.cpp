@@ -280,12 +280,7 @@ UserCalibration calibrate_user(const sim::Scene& headset_scene, const std::vecto
     else
       problem.SetParameterBlockConstant(&b.cornea_conic);
   };
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.max_num_iterations = 100;
-  so.function_tolerance = 1e-12;
-  so.parameter_tolerance = 1e-12;
-  so.logging_type = ceres::SILENT;
+  const ceres::Solver::Options so = detail::quiet_solver(ceres::DENSE_QR, 100, 1e-12);
   for (int round = 0; round < 4; ++round) {
     build();
     ceres::Solver::Summary summary;

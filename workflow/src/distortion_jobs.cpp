@@ -9,6 +9,7 @@
 #include "hmd/core/output.hpp"
 #include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/scene_file.hpp"
+#include "hmd/sim/user_eye.hpp"
 
 namespace hmd::workflow {
 namespace {
@@ -69,6 +70,18 @@ StepReport build_distortion_job(const DistortionJob& j) {
   if (scenes.size() == 2 && scenes[0].eye.side == scenes[1].eye.side)
     throw InputError(j.headsets[1] + ": /eye/side: both headsets model the " + scenes[0].eye.side +
                      " eye; give one scene of each side");
+  std::vector<std::string> user_of(scenes.size());
+  for (const std::string& path : j.users) {
+    const sim::UserEye user = sim::read_user_file(path);
+    std::size_t e = 0;
+    while (e < scenes.size() && scenes[e].eye.side != user.side) ++e;
+    if (e == scenes.size())
+      throw InputError(path + ": /side: the user file is for the " + user.side + " eye, and no headset given models it");
+    if (!user_of[e].empty())
+      throw InputError(path + ": /side: a second user file for the " + user.side + " eye (the first: " + user_of[e] + ")");
+    scenes[e] = sim::with_user(scenes[e], user);
+    user_of[e] = path;
+  }
   StepReport r;
   r.document["eyes"] = nlohmann::json::array();
   for (size_t e = 0; e < scenes.size(); ++e) {
@@ -86,6 +99,7 @@ StepReport build_distortion_job(const DistortionJob& j) {
     r.document["eyes"].push_back(
         {{"eye", c.eye},
          {"headset", j.headsets[e]},
+         {"user", user_of[e].empty() ? nlohmann::json(nullptr) : nlohmann::json(user_of[e])},
          {"correction", file},
          {"uv_maps", maps},
          {"fov_deg",
@@ -98,8 +112,9 @@ StepReport build_distortion_job(const DistortionJob& j) {
          {"panotools_rms_arcmin", c.panotools.rms_arcmin},
          {"panotools_max_arcmin", c.panotools.max_arcmin},
          {"seconds", report.seconds}});
-    r.add("wrote %s (%s eye): %dx%d mesh, %d of %d vertices seen through the lens, %d mesh%s, %.1f s", file.c_str(),
-          c.eye.c_str(), j.options.columns, j.options.rows, report.visible, report.vertices, report.meshes,
+    r.add("wrote %s (%s eye%s%s): %dx%d mesh, %d of %d vertices seen through the lens, %d mesh%s, %.1f s",
+          file.c_str(), c.eye.c_str(), user_of[e].empty() ? "" : ", the user of ", user_of[e].c_str(),
+          j.options.columns, j.options.rows, report.visible, report.vertices, report.meshes,
           report.meshes == 1 ? "" : "es", report.seconds);
     r.add("  field of view: left %.2f, right %.2f, up %.2f, down %.2f deg", c.fov.angle_left * deg,
           c.fov.angle_right * deg, c.fov.angle_up * deg, c.fov.angle_down * deg);
@@ -132,7 +147,8 @@ nlohmann::json distortion_evaluation_json(const calib::DistortionEvaluation& e) 
 StepReport evaluate_distortion_job(const DistortionEvalJob& j) {
   if (const std::string why = j.options.validate(); !why.empty()) throw InputError("eval distortion: " + why);
   const gaze_lut::DisplayCorrection c = gaze_lut::read_display_correction(j.correction);
-  const sim::Scene truth = sim::load_scene_file(j.headset, j.overrides);
+  sim::Scene truth = sim::load_scene_file(j.headset, j.overrides);
+  if (!j.user.empty()) truth = sim::with_user_file(truth, j.user);
   if (truth.eye.side != c.eye)
     throw InputError(j.headset + ": /eye/side: the headset models the " + truth.eye.side + " eye, the correction " +
                      j.correction + " is for the " + c.eye);
@@ -144,6 +160,7 @@ StepReport evaluate_distortion_job(const DistortionEvalJob& j) {
   r.document = distortion_evaluation_json(e);
   r.document["correction"] = j.correction;
   r.document["headset"] = j.headset;
+  r.document["user"] = j.user.empty() ? nlohmann::json(nullptr) : nlohmann::json(j.user);
   using S = calib::Spread;
   r.add("%s eye, %d held-out display points seen (of %dx%d):", c.eye.c_str(), e.mesh.arcmin[1].count, e.map_columns,
         e.map_rows);

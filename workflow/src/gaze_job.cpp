@@ -1,5 +1,6 @@
 #include "hmd/workflow/gaze_job.hpp"
 
+#include <algorithm>
 #include <optional>
 
 #include <nlohmann/json.hpp>
@@ -53,7 +54,11 @@ calib::GazeObservation HeadsetFrameTracker::observation(const tracking::PupilRes
 void gaze_frames(const GazeJob& j, const std::function<void(const std::string&)>& line) {
   if (j.images.empty()) throw ParameterError("images", "give frames");
   if (j.headset.empty()) throw ParameterError("headset", "give the headset the frames were taken with");
-  if (j.window < 1) throw ParameterError("window", "must be at least 1 frame, got " + std::to_string(j.window));
+  if (j.window < (j.pupils_only ? 3 : 1))
+    throw ParameterError("window", std::string("must be at least ") + (j.pupils_only ? "3 frames with pupils only" : "1 frame") +
+                                       ", got " + std::to_string(j.window));
+  if (j.pupils_only && j.frames_alone)
+    throw ParameterError("pupils_only", "needs the frames as one recording (it refits the centre over them), not each frame alone");
   if (const std::string why = j.options.validate(); !why.empty()) throw InputError("gaze: " + why);
   sim::Scene headset = sim::load_scene_file(j.headset, j.overrides);
   if (!j.user.empty()) headset = sim::with_user_file(headset, j.user);
@@ -61,7 +66,15 @@ void gaze_frames(const GazeJob& j, const std::function<void(const std::string&)>
   for (const std::string& path : j.images) tracker.check(path, j.headset);  // every frame before any output
   const calib::ModelGazeSolver solver(headset, j.options);
   std::optional<calib::ModelGazeSequence> sequence;
-  if (!j.frames_alone) sequence.emplace(solver, j.window);
+  std::optional<calib::PupilEyeModel> pupils;
+  if (j.pupils_only) {
+    calib::PupilEyeModelOptions o;
+    o.window = j.window;
+    o.min_frames = std::min(o.min_frames, j.window);
+    pupils.emplace(solver, o);
+  } else if (!j.frames_alone) {
+    sequence.emplace(solver, j.window);
+  }
   core::Progress progress("gaze", "frames", j.quiet);
   const int frames = static_cast<int>(j.images.size());
   for (int k = 0; k < frames; ++k) {
@@ -71,7 +84,7 @@ void gaze_frames(const GazeJob& j, const std::function<void(const std::string&)>
                           {"glints_seen", tracked.glints.size()}};
     if (tracked.ellipse) {
       const calib::GazeObservation o = HeadsetFrameTracker::observation(tracked);
-      const calib::ModelGaze g = sequence ? sequence->track(o) : solver.solve(o);
+      const calib::ModelGaze g = pupils ? pupils->track(o) : sequence ? sequence->track(o) : solver.solve(o);
       doc["solved"] = g.solved;
       if (!g.solved) {
         doc["why"] = g.why;
@@ -91,6 +104,7 @@ void gaze_frames(const GazeJob& j, const std::function<void(const std::string&)>
         doc["pupil_rms_mm"] = g.pupil_rms_mm;
         doc["frame_center_mm"] = g.frame_center_in_hmd ? vec(*g.frame_center_in_hmd) : nlohmann::json(nullptr);
         doc["window_frames"] = g.window_frames;
+        if (pupils) doc["center_from_pupils"] = g.window_frames > 0;
       }
     } else {
       doc["solved"] = false;

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <numbers>
 #include <optional>
 
 #include "hmd/core/error.hpp"
@@ -30,6 +31,21 @@ sim::Scene load_headset(const std::string& path, const std::vector<std::string>&
 
 nlohmann::json vec2(const Eigen::Vector2d& v) {
   return {v.x(), v.y()};
+}
+nlohmann::json vec3(const Eigen::Vector3d& v) {
+  return {v.x(), v.y(), v.z()};
+}
+
+/// The eye camera as a pinhole eye model sees it (calib::camera_from_hmd_through_mirror): its
+/// intrinsics and that map, row-major, for comparing such a model's answers with the truth.
+nlohmann::json unfolded_camera_json(const sim::Scene& scene) {
+  const optics::Camera& c = scene.camera.intrinsics;
+  const Eigen::Matrix4d m = calib::camera_from_hmd_through_mirror(scene);
+  nlohmann::json rows = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) rows.push_back({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
+  return {{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy},
+          {"distortion", {c.distortion.k1, c.distortion.k2, c.distortion.k3, c.distortion.p1, c.distortion.p2}},
+          {"camera_from_hmd_through_mirror", rows}};
 }
 
 /// A table and the headset file it must have been built from.
@@ -166,8 +182,16 @@ GazeEvalReport evaluate_gaze_job(const GazeEvalJob& j) {
                         {"pitch_deg", t.rotation.pitch_deg},
                         {"state", t.state},
                         {"pupil_px", t.pupil_px ? vec2(*t.pupil_px) : nlohmann::json()},
+                        {"truth",
+                         {{"eye_center_in_hmd", vec3(t.true_eye_center_in_hmd)},
+                          {"optical_axis_in_hmd", vec3(t.true_optical_axis_in_hmd)},
+                          {"pupil_diameter_mm", t.true_pupil_diameter_mm}}},
                         {"screen_px", t.screen_px ? vec2(*t.screen_px) : nlohmann::json()},
                         {"inside", t.inside}};
+    if (t.pupil_ellipse)
+      p["pupil_ellipse"] = {{"center_px", vec2(t.pupil_ellipse->center)},
+                            {"axes_px", {2.0 * t.pupil_ellipse->semi_major, 2.0 * t.pupil_ellipse->semi_minor}},
+                            {"angle_deg", t.pupil_ellipse->angle * 180.0 / std::numbers::pi}};
     if (t.screen_px) {
       p["screen_error_px"] = t.screen_error_px;
       p["angle_error_deg"] = t.angle_error_deg;
@@ -175,7 +199,10 @@ GazeEvalReport evaluate_gaze_job(const GazeEvalJob& j) {
     }
     targets.push_back(p);
   }
-  r.document = {{"summary", summary_json(e)}, {"per_target", targets}};
+  r.document = {{"summary", summary_json(e)},
+                {"per_target", targets},
+                {"tracker", tracking::to_string(j.options.tracker)},
+                {"camera", unfolded_camera_json(scene)}};
   if (user) {
     r.document["user"] = sim::user_json(*user);
     r.document["user"].erase("format");
@@ -190,7 +217,10 @@ GazeEvalReport evaluate_gaze_job(const GazeEvalJob& j) {
                             j.options.slip.translation_mm.z()}},
                           {"yaw_deg", j.options.slip.yaw_deg},
                           {"pitch_deg", j.options.slip.pitch_deg}};
-  // The model-based gaze: each frame alone, then the frames as one recording.
+  // The model-based gaze: each frame alone, the frames as one recording, their pupils alone.
+  constexpr const char* kModelKeys[] = {"model_gaze", "model_gaze_sequence", "model_gaze_pupils"};
+  constexpr const char* kModelNames[] = {"each frame alone", "the frames as one recording",
+                                         "the recording's pupils alone (centre refitted, no glints)"};
   const std::size_t first_model = tables.size();
   for (std::size_t v = first_model; model && v < r.evaluations.size(); ++v) {
     const calib::GazeEvaluation& m = r.evaluations[v];
@@ -204,9 +234,11 @@ GazeEvalReport evaluate_gaze_job(const GazeEvalJob& j) {
       if (t.screen_px) {
         p["screen_px"] = vec2(*t.screen_px);
         p["angle_error_deg"] = t.angle_error_deg;
+        p["optical_axis_error_deg"] = *t.optical_axis_error_deg;
         p["eye_center_error_mm"] = *t.eye_center_error_mm;
         p["pupil_diameter_error_mm"] = *t.pupil_diameter_error_mm;
         p["center_from_glints"] = t.center_from_glints;
+        p["window_frames"] = t.window_frames;
       }
       per.push_back(p);
     }
@@ -214,7 +246,7 @@ GazeEvalReport evaluate_gaze_job(const GazeEvalJob& j) {
     summary["center_from_glints"] = m.center_from_glints;
     summary["eye_center_error_mm"] = {{"median", m.center_median_mm}, {"p95", m.center_p95_mm}};
     summary["pupil_diameter_error_mm"] = {{"median", m.pupil_median_mm}, {"p95", m.pupil_p95_mm}};
-    r.document[v == first_model ? "model_gaze" : "model_gaze_sequence"] = {{"summary", summary}, {"per_target", per}};
+    r.document[kModelKeys[v - first_model]] = {{"summary", summary}, {"per_target", per}};
   }
   if (!j.output.empty()) {
     std::filesystem::create_directories(j.output);
@@ -238,7 +270,7 @@ GazeEvalReport evaluate_gaze_job(const GazeEvalJob& j) {
     const calib::GazeEvaluation& m = r.evaluations[v];
     r.add("model-based gaze, %s (%d without a solution, the centre from glints in %d): median %.3f, p95 %.3f, "
           "max %.3f deg; eye centre error median %.3f, p95 %.3f mm; pupil diameter error median %.4f, p95 %.4f mm",
-          v == first_model ? "each frame alone" : "the frames as one recording", m.lost, m.center_from_glints,
+          kModelNames[v - first_model], m.lost, m.center_from_glints,
           m.median_deg, m.p95_deg, m.max_deg, m.center_median_mm, m.center_p95_mm, m.pupil_median_mm, m.pupil_p95_mm);
   }
   if (!j.output.empty())

@@ -471,18 +471,20 @@ nlohmann::json write_pipeline_report(const std::vector<EyeRun>& eyes, const Pipe
       if (g == &e.gaze_user) slip = "a drawn user, calibrated; " + slip;
       robust.push_back({e.side, slip, cell(""), cell("model_gaze"), cell("model_gaze_sequence"),
                         fixed(sequence["eye_center_error_mm"]["p95"].get<double>(), 3),
-                        fixed(sequence["pupil_diameter_error_mm"]["median"].get<double>(), 3)});
+                        fixed(sequence["pupil_diameter_error_mm"]["median"].get<double>(), 3), cell("model_gaze_pupils")});
     }
   page.table({"eye", "slip", "calibrated LUT: median / p95 °", "model-based gaze, each frame: median / p95 °",
               "model-based gaze, as a recording: median / p95 °", "recording: eye centre error p95 mm",
-              "pupil diameter error median mm"},
+              "pupil diameter error median mm", "pupils alone, no glints: median / p95 °"},
              robust);
   page.paragraph("The same targets rendered from the built headset as it was calibrated, and after it moved on the "
                  "head; last, a user drawn from the population (docs/calibration.md, \"Users\") after a user "
                  "calibration of 9 fixations, then the slip: the LUT column is the user's table. The LUT holds for the "
                  "eye where calibration found it; the model-based gaze solves the eye's "
                  "pose from the pupil and the glints through the calibrated optics in every frame, and as a "
-                 "recording holds the centre at the median of the last frames' (docs/gaze.md).");
+                 "recording holds the centre at the median of the last frames'; the last column ignores the glints and "
+                 "refits the centre from the recording's pupil contours (its first frames keep the calibrated centre; "
+                 "docs/gaze.md, \"Pupils alone\").");
   // The user calibration: the drawn user against what the fit found.
   std::vector<std::vector<std::string>> users;
   for (const EyeRun& e : eyes) {
@@ -543,6 +545,7 @@ nlohmann::json write_pipeline_report(const std::vector<EyeRun>& eyes, const Pipe
                              {"slipped_lut", gaze_line(e.gaze_slip["summary"])},
                              {"slipped_model_gaze", gaze_line(e.gaze_slip["model_gaze"]["summary"])},
                              {"slipped_model_gaze_sequence", gaze_line(e.gaze_slip["model_gaze_sequence"]["summary"])},
+                             {"slipped_model_gaze_pupils", gaze_line(e.gaze_slip["model_gaze_pupils"]["summary"])},
                              {"user", e.gaze_user["user"]},
                              {"user_calibration_error", e.user["error_vs_truth"]},
                              {"user_lut", gaze_line(e.gaze_user["summary"])},

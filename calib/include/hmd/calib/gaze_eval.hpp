@@ -12,6 +12,7 @@
 
 #include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/calib/model_gaze.hpp"
+#include "hmd/calib/pupil_eye_model.hpp"
 #include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/scene.hpp"
 #include "hmd/sim/sensor.hpp"
@@ -54,6 +55,12 @@ struct HeadsetSlip {
 };
 sim::Scene slipped(const sim::Scene& scene, const HeadsetSlip& slip);
 
+/// Where a point of the eye's side (HMD frame, mm) appears to the eye camera through the hot
+/// mirror's coated face, the headset lens left out: the camera frame (+x right, +y down, +z viewing)
+/// of the point's mirror image, an improper map (a reflection, det −1). The frame a pinhole eye
+/// model (Świrski, pye3d) answers in; directions map by its 3×3 part.
+Eigen::Matrix4d camera_from_hmd_through_mirror(const sim::Scene& scene);
+
 struct GazeEvalOptions {
   int targets = 30;  ///< display targets, on a grid over the part of the screen the table covers
   int spp = 1;       ///< samples per pixel of each render
@@ -61,6 +68,8 @@ struct GazeEvalOptions {
   int threads = 0;      ///< render threads (0: every core)
   LutBuildOptions lut;  ///< as the table was built (display wavelength, pupil points)
   HeadsetSlip slip;     ///< the frames are rendered from the headset slipped by this
+  /// The pupil tracker: the gaze chain's (stengel), or the default tracker for real frames (hybrid).
+  tracking::TrackMethod tracker = tracking::TrackMethod::kStengel;
   std::string validate() const;
 };
 
@@ -68,7 +77,12 @@ struct GazeTarget {
   Eigen::Vector2d target_px = Eigen::Vector2d::Zero();  ///< on the display
   Rotation rotation;                                    ///< the eye's, solved
   std::string state;                                    ///< the tracker's
+  std::optional<optics::Ellipse> pupil_ellipse;         ///< tracked (px)
   std::optional<Eigen::Vector2d> pupil_px;              ///< tracked pupil centre
+  /// The truth the frame was rendered with (the slipped headset's eye, HMD frame, mm).
+  Eigen::Vector3d true_eye_center_in_hmd = Eigen::Vector3d::Zero();
+  Eigen::Vector3d true_optical_axis_in_hmd = Eigen::Vector3d::UnitZ();
+  double true_pupil_diameter_mm = 0.0;
   std::optional<Eigen::Vector2d> screen_px;             ///< through the LUT
   bool inside = false;                                  ///< the pupil centre lies inside the table
   double screen_error_px = 0.0;                         ///< ε_Screen
@@ -79,7 +93,9 @@ struct GazeTarget {
   /// The model-based gaze's: its eye centre and pupil diameter against the truth, and whether the
   /// glints gave the centre.
   std::optional<double> eye_center_error_mm, pupil_diameter_error_mm;
+  std::optional<double> optical_axis_error_deg;  ///< the model's optical axis against the truth's
   bool center_from_glints = false;
+  int window_frames = 0;                 ///< ModelGaze::window_frames
   int glints_seen = 0, glints_used = 0;  ///< the tracker's glints, and those matched to LEDs
   std::string why;                       ///< why the model found no gaze
 };
@@ -103,9 +119,10 @@ GazeEvaluation evaluate_gaze(const sim::Scene& scene, const gaze_lut::GazeLutInd
                              const std::function<void(int, int)>& progress = {});
 /// Several tables on the same rendered and tracked frames (the targets from the first): e.g. the
 /// calibrated headset's table against the nominal one's; then, with `model`, the model-based gaze
-/// (its display point and visual axis) on the same frames, as two more evaluations at the end:
-/// each frame alone (ModelGazeSolver::solve), and the frames in order as one recording
-/// (ModelGazeSequence: the centre held at the median of the last frames' glint centres).
+/// (its display point and visual axis) on the same frames, as three more evaluations at the end:
+/// each frame alone (ModelGazeSolver::solve), the frames in order as one recording
+/// (ModelGazeSequence: the centre held at the median of the last frames' glint centres), and the
+/// recording's pupils alone (PupilEyeModel: the centre refitted over the window, glints ignored).
 std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
                                           const std::vector<const gaze_lut::GazeLutIndex*>& luts,
                                           const GazeEvalOptions& options,

@@ -54,7 +54,8 @@ struct ModelGaze {
   int glints_used = 0;
   double glint_rms_deg = 0.0, pupil_rms_mm = 0.0;  ///< residuals at the solution
   /// In a sequence: this frame's own centre from its glints (when they gave one), and how many
-  /// earlier frames' centres the held centre is the median of (0: the frame's own answer).
+  /// frames the held centre comes from (ModelGazeSequence: earlier frames' glint centres, their
+  /// median; PupilEyeModel: the window's pupils, refitted; 0: the frame's own answer or the prior).
   std::optional<optics::Vec3> frame_center_in_hmd;
   int window_frames = 0;
 };
@@ -71,6 +72,7 @@ class ModelGazeSolver {
                   const std::optional<optics::Vec3>& prior_center_in_hmd = std::nullopt,
                   bool hold_center = false, ModelGaze* held_at_prior = nullptr) const;
   const sim::Scene& headset() const { return headset_; }
+  const ModelGazeOptions& options() const { return options_; }
   /// An image point's ray traced back through the hot mirror and the headset lens (HMD frame, mm),
   /// towards the eye; nullopt when it leaves the optics.
   std::optional<optics::Ray> eye_side_ray(const optics::Vec2& px) const;

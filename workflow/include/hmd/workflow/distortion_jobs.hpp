@@ -14,6 +14,9 @@ namespace hmd::workflow {
 struct DistortionJob {
   std::vector<std::string> headsets;   ///< one scene per eye (one or two, of different sides)
   std::vector<std::string> overrides;  ///< --set, applied to each
+  /// User files (calibrate gaze -o), each applied to the headset of its eye's side: the correction
+  /// is traced from that user's eye (its centre, apex distance, cornea) instead of the headset's.
+  std::vector<std::string> users;
   std::string output;                  ///< a directory: <eye>/distortion.json, <eye>/uv_{red,green,blue}.exr
   calib::DistortionOptions options;
 };
@@ -26,6 +29,7 @@ struct DistortionEvalJob {
   std::string correction;  ///< a distortion.json
   std::string headset;     ///< the headset it is used on (the exact trace's), e.g. the built one
   std::vector<std::string> overrides;
+  std::string user;  ///< the user who wears it (calibrate gaze -o; empty: the headset's eye)
   std::string output;  ///< a directory for distortion_eval.json and the residual maps (empty: none)
   calib::DistortionEvalOptions options;
 };

@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "hmd/calib/model_gaze.hpp"
+#include "hmd/calib/pupil_eye_model.hpp"
 #include "hmd/tracking/pupil.hpp"
 
 namespace hmd::workflow {
@@ -40,7 +41,10 @@ struct GazeJob {
   std::string user;                    ///< the user's eye (calibrate gaze -o), empty: the headset's eye
   std::string method = "hybrid";       ///< the pupil tracker: hybrid or stengel
   bool frames_alone = false;           ///< each frame alone, not as a recording (ModelGazeSequence)
-  int window = 15;                     ///< frames whose centres a recording's centre is the median of
+  /// The recording's pupils alone, glints ignored: the centre refitted over the window's pupil
+  /// contours (calib::PupilEyeModel), for frames without usable glints.
+  bool pupils_only = false;
+  int window = 15;  ///< frames whose glint centres the centre is the median of, or whose pupils it is refitted from
   calib::ModelGazeOptions options;
   bool quiet = false;                  ///< no progress on stderr
 };

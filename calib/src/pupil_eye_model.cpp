@@ -1,0 +1,149 @@
+#include "hmd/calib/pupil_eye_model.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include <ceres/ceres.h>
+
+#include "hmd/core/error.hpp"
+#include "eye_residuals.hpp"
+
+namespace hmd::calib {
+namespace {
+
+using optics::Vec3;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+/// The optical axis (HMD frame) at sim::Eye's Fick yaw and pitch (rad).
+Vec3 axis_at(const double* angles) {
+  return {std::cos(angles[1]) * std::sin(angles[0]), std::sin(angles[1]), -std::cos(angles[1]) * std::cos(angles[0])};
+}
+
+}  // namespace
+
+std::string PupilEyeModelOptions::validate() const {
+  if (window < 3) return "window must hold at least 3 frames";
+  if (min_frames < 3 || min_frames > window) return "min_frames must be in [3, window]";
+  if (refit_every < 1) return "refit_every must be at least 1 frame";
+  if (!(min_spread_deg >= 0.0 && min_spread_deg < 90.0)) return "min_spread_deg must be in [0, 90)";
+  if (!(prior_sigma_mm > 0.0) || !std::isfinite(prior_sigma_mm)) return "prior_sigma_mm must be > 0";
+  if (!(huber_sigma > 0.0) || !std::isfinite(huber_sigma)) return "huber_sigma must be > 0";
+  if (!(outlier_ratio > 1.0) || !std::isfinite(outlier_ratio)) return "outlier_ratio must be > 1";
+  return {};
+}
+
+PupilEyeModel::PupilEyeModel(const ModelGazeSolver& solver, PupilEyeModelOptions options,
+                             const std::optional<Vec3>& start_center_in_hmd)
+    : solver_(solver),
+      options_(options),
+      start_(start_center_in_hmd.value_or(solver.headset().eye.center_in_hmd)),
+      center_(start_) {
+  if (const std::string why = options_.validate(); !why.empty()) throw InputError("pupil eye model: " + why);
+}
+
+double PupilEyeModel::spread_rad() const {
+  double widest = 0.0;
+  for (std::size_t i = 0; i < frames_.size(); ++i)
+    for (std::size_t j = i + 1; j < frames_.size(); ++j) {
+      const Vec3 a = axis_at(frames_[i].angles), b = axis_at(frames_[j].angles);
+      widest = std::max(widest, std::atan2(a.cross(b).norm(), a.dot(b)));
+    }
+  return widest;
+}
+
+bool PupilEyeModel::refit() {
+  const sim::Eye& eye = solver_.headset().eye;
+  const detail::CorneaModel model{&solver_.cornea_refraction(), &solver_.cornea_reflection(),
+                                  detail::shape_of(eye), eye.pupil_plane_z(), eye.torsion};
+  double center[3] = {center_.x(), center_.y(), center_.z()};
+  std::vector<Frame> fit(frames_.begin(), frames_.end());
+  const auto solve = [&](const std::vector<bool>& use) {
+    ceres::Problem problem;
+    int added = 0;
+    for (std::size_t i = 0; i < fit.size(); ++i) {
+      if (!use[i]) continue;
+      Frame& f = fit[i];
+      for (const optics::Ray& ray : f.rays) {
+        const detail::PupilResidual r{&model, ray, solver_.options().pupil_sigma_mm};
+        double probe = 0.0;
+        if (!r.evaluate(center, f.angles, &f.radius, &probe)) continue;  // misses the cornea at the start
+        problem.AddResidualBlock(
+            new ceres::NumericDiffCostFunction<detail::PupilResidual, ceres::FORWARD, 1, 3, 2, 1>(
+                new detail::PupilResidual(r)),
+            new ceres::HuberLoss(options_.huber_sigma), center, f.angles, &f.radius);
+        ++added;
+      }
+    }
+    if (added < 5 * options_.min_frames) return false;
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<detail::CenterPrior, 3, 3>(
+                                 new detail::CenterPrior{start_, options_.prior_sigma_mm}),
+                             nullptr, center);
+    ceres::Solver::Summary summary;
+    ceres::Solve(detail::quiet_solver(ceres::DENSE_SCHUR, 30, 1e-9), &problem, &summary);
+    return summary.IsSolutionUsable();
+  };
+  std::vector<bool> use(fit.size(), true);
+  if (!solve(use)) return false;
+  // Frames whose contour the fitted eye explains far worse than the window's typical frame (a lid,
+  // lashes or a glint on the pupil's edge bent the tracker's ellipse) are left out, and the
+  // rest fitted again.
+  std::vector<double> rms;
+  for (Frame& f : fit) {
+    double sum = 0.0;
+    int n = 0;
+    for (const optics::Ray& ray : f.rays) {
+      double e = 0.0;
+      if (detail::PupilResidual{&model, ray, 1.0}.evaluate(center, f.angles, &f.radius, &e)) {
+        sum += e * e;
+        ++n;
+      }
+    }
+    rms.push_back(n > 0 ? std::sqrt(sum / n) : std::numeric_limits<double>::infinity());
+  }
+  std::vector<double> sorted = rms;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+  const double cut = options_.outlier_ratio * sorted[sorted.size() / 2];
+  int kept = 0;
+  for (std::size_t i = 0; i < fit.size(); ++i) kept += (use[i] = rms[i] <= cut) ? 1 : 0;
+  // Too few frames left to fit: too few to tell the window's outliers either; the fit of all stays.
+  outliers_ = 0;
+  if (kept >= options_.min_frames && kept < static_cast<int>(fit.size())) {
+    if (!solve(use)) return false;
+    outliers_ = static_cast<int>(fit.size()) - kept;
+  }
+  const Vec3 fitted(center[0], center[1], center[2]);
+  if (!fitted.allFinite() || (fitted - start_).norm() > solver_.options().max_center_shift_mm) return false;
+  center_ = fitted;
+  std::copy(fit.begin(), fit.end(), frames_.begin());
+  ++refits_;
+  since_refit_ = 0;
+  return true;
+}
+
+ModelGaze PupilEyeModel::track(const GazeObservation& observation) {
+  const GazeObservation pupil_only{observation.pupil, {}};
+  ModelGaze g = solver_.solve(pupil_only, center_, true);
+  if (!g.solved) return g;
+  Frame f{};
+  const int points = solver_.options().pupil_points;
+  for (int k = 0; k < points; ++k)
+    if (const auto ray = solver_.eye_side_ray(observation.pupil.point_at(2.0 * std::numbers::pi * k / points)))
+      f.rays.push_back(*ray);
+  f.angles[0] = g.yaw_deg * kDeg;
+  f.angles[1] = g.pitch_deg * kDeg;
+  f.radius = 0.5 * g.pupil_diameter_mm;
+  frames_.push_back(std::move(f));
+  if (static_cast<int>(frames_.size()) > options_.window) frames_.pop_front();
+  ++since_refit_;
+  const bool due = refits_ == 0 || since_refit_ >= options_.refit_every;
+  if (due && static_cast<int>(frames_.size()) >= options_.min_frames &&
+      spread_rad() >= options_.min_spread_deg * kDeg && refit())
+    if (ModelGaze at = solver_.solve(pupil_only, center_, true); at.solved) g = std::move(at);
+  g.window_frames = refits_ > 0 ? static_cast<int>(frames_.size()) : 0;
+  return g;
+}
+
+}  // namespace hmd::calib
