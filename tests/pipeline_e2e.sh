@@ -81,6 +81,10 @@ need(r["slipped_lut"]["median_deg"] > 2, "the slip cost the table only %.3f deg"
 need(r["slipped_model_gaze_sequence"]["median_deg"] < 0.3 and r["slipped_model_gaze_sequence"]["p95_deg"] < 0.8,
      "model-based gaze after the slip %.3f / %.3f deg" % (r["slipped_model_gaze_sequence"]["median_deg"],
                                                          r["slipped_model_gaze_sequence"]["p95_deg"]))
+# Pupils alone after the slip (no glints; docs/gaze.md, "Pupils alone"): the refit brings the 2.6 mm
+# stale centre's degrees under 1 deg median (measured 0.35 deg with the paper's tracker).
+need(r["slipped_model_gaze_pupils"]["median_deg"] < 1.0,
+     "pupils alone after the slip %.3f deg median" % r["slipped_model_gaze_pupils"]["median_deg"])
 # The drawn user, calibrated with 9 fixations, then slipped: the model-based gaze as a recording
 # within the goals; without the user calibration the table loses degrees (docs/gaze.md).
 need(abs(r["user_calibration_error"]["kappa_horizontal_deg"]) < 0.3 and r["user_calibration_error"]["eye_center_mm"] < 0.2,
