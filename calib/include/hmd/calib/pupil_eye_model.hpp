@@ -20,7 +20,7 @@ struct PupilEyeModelOptions {
   int window = 30;               ///< frames whose pupils the centre is refitted from
   int min_frames = 6;            ///< frames needed before the first refit (until then: the prior)
   /// A refit every this many frames after the first (a headset slips over seconds, not frames;
-  /// a refit costs about 0.5 ms a window frame, bench/gaze_bench).
+  /// a refit costs about 1 ms a window frame, bench/gaze_bench).
   int refit_every = 5;
   /// The window's gaze must spread this far (the largest angle between two of its optical axes)
   /// for a refit: a fixation's pupils alone do not place the centre.
