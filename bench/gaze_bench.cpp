@@ -55,8 +55,8 @@ void BM_ModelGaze(benchmark::State& state) {
 }
 
 /// The pupil-only eye model (calib/pupil_eye_model.hpp): a frame of a recording whose centre is
-/// refitted from the last `window` frames' pupils each frame (glints ignored), twelve gazes over
-/// ±20° in turn, the window full.
+/// refitted from the last `window` frames' pupils every 5th frame (glints ignored; the cost is the
+/// mean over frames), twelve gazes over ±20° in turn, the window full.
 void BM_PupilEyeModel(benchmark::State& state) {
   const hmd::calib::ModelGazeSolver solver(headset());
   std::vector<hmd::calib::GazeObservation> frames;

@@ -298,8 +298,8 @@ print("pupils-only centre off the truth by %.3f mm" % d, file=sys.stderr)
 sys.exit(not (len(lines) == 4 and all(l["solved"] for l in lines) and not lines[2]["center_from_pupils"]
               and last["center_from_pupils"] and last["window_frames"] == 4 and last["glints_used"] == 0 and d < 0.5))' "$tmp/pupils.jsonl" "$scene"
 check gaze_pupils_only_content $? "gaze --pupils-only: not 4 solved lines refitted at the 4th, or its centre over 0.5 mm off"
-expect_error gaze_pupils_alone 2 '--pupils-only: needs the frames as one recording' gaze "$tmp/gazecap/fixation_00.png" --headset "$scene" --pupils-only --frames-alone -o "$tmp/none/g.jsonl"
-expect_error gaze_pupils_window 2 '--window: must be at least 3 frames with pupils only, got 2' gaze "$tmp/gazecap/fixation_00.png" --headset "$scene" --pupils-only --window 2 -o "$tmp/none/g.jsonl"
+expect_error gaze_pupils_alone 2 '--pupils-only: needs the frames as one recording .*not --frames-alone' gaze "$tmp/gazecap/fixation_00.png" --headset "$scene" --pupils-only --frames-alone -o "$tmp/none/g.jsonl"
+expect_error gaze_pupils_window 2 '--window: must be at least 3 frames with --pupils-only, got 2' gaze "$tmp/gazecap/fixation_00.png" --headset "$scene" --pupils-only --window 2 -o "$tmp/none/g.jsonl"
 expect_error capture_gaze_targets 2 '--targets: give 5 \(the centre and the corners\) or a square from 4 to 25, not 7' capture gaze "$scene" --targets 7 -o "$tmp/none/cap"
 test ! -e "$tmp/none/cap"; check capture_gaze_no_output_on_error $? "a capture set was written despite the error"
 /usr/bin/python3 -c 'import json,sys; u=json.load(open(sys.argv[1])); u["cornea_anterior_radius_mm"]=3.0; json.dump(u, open(sys.argv[2], "w"))' "$tmp/user.json" "$tmp/bad_user.json"

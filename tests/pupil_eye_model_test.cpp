@@ -65,7 +65,8 @@ TEST(PupilEyeModel, FindsASlippedCentreFromThePupilsAloneOnBothEyes) {
         // The labels' ellipse is fitted to an imaged contour that is not quite an ellipse through
         // cornea and lens (up to 0.011 mm rms in the pupil plane), and the pupils place the depth
         // weakly (below): measured up to 0.12 mm, 0.076° and 0.0063 mm of diameter; the bounds leave 1.5×.
-        EXPECT_EQ(g.window_frames, i + 1);
+        EXPECT_GT(g.window_frames, 0);  // the frames the last refit used, outliers left out
+        EXPECT_LE(g.window_frames, i + 1);
         EXPECT_LT(centre, 0.185);
         EXPECT_LT(gaze, 0.115);
         EXPECT_NEAR(g.pupil_diameter_mm, 2.0 * truth.eye.pupil_radius, 0.0095);
@@ -125,6 +126,37 @@ TEST(PupilEyeModel, AMinorAxisBiasMovesTheCentreAlongTheDepth) {
   }
 }
 
+// A frame whose ellipse the tracker got wrong (a lid or a glint bent it: here 1.5 px too wide and
+// 2 px off) is left out of the refit, and the centre stays where the good frames put it: measured
+// 0.119 mm with it left out (and one more frame), 1.02 mm with every frame kept.
+TEST(PupilEyeModel, AFrameWithAWrongEllipseIsLeftOut) {
+  const sim::Scene headset = headset_of("scenes/stengel2015.json");
+  const ModelGazeSolver solver(headset);
+  const auto run = [&](double outlier_ratio, int* outliers) {
+    PupilEyeModelOptions options;
+    options.refit_every = 1;
+    options.outlier_ratio = outlier_ratio;
+    PupilEyeModel model(solver, options);
+    sim::Scene truth;
+    for (int i = 0; i < 12; ++i) {
+      GazeObservation o = frame(headset, kGazes[i], truth);
+      if (i == 3) {
+        o.pupil.semi_major += 1.5;
+        o.pupil.center.x() += 2.0;
+      }
+      model.track(o);
+    }
+    *outliers = model.outliers();
+    return (model.center_in_hmd() - truth.eye.center_in_hmd).norm();
+  };
+  int left_out = 0, kept_all = 0;
+  const double trimmed = run(3.0, &left_out), untrimmed = run(1e9, &kept_all);
+  EXPECT_GE(left_out, 1);
+  EXPECT_EQ(kept_all, 0);
+  EXPECT_LT(trimmed, 0.185);  // the bound of the clean recording above
+  EXPECT_GT(untrimmed, 2.0 * trimmed);
+}
+
 TEST(PupilEyeModel, OptionsNameTheRuleTheyBreak) {
   const auto why = [](auto change) {
     PupilEyeModelOptions o;
@@ -138,6 +170,7 @@ TEST(PupilEyeModel, OptionsNameTheRuleTheyBreak) {
   EXPECT_NE(why([](auto& o) { o.min_spread_deg = -1.0; }).find("min_spread_deg"), std::string::npos);
   EXPECT_NE(why([](auto& o) { o.prior_sigma_mm = std::nan(""); }).find("prior_sigma_mm"), std::string::npos);
   EXPECT_NE(why([](auto& o) { o.huber_sigma = 0.0; }).find("huber_sigma"), std::string::npos);
+  EXPECT_NE(why([](auto& o) { o.outlier_ratio = 1.0; }).find("outlier_ratio"), std::string::npos);
   const ModelGazeSolver solver(headset_of("scenes/stengel2015.json"));
   PupilEyeModelOptions bad;
   bad.window = 1;

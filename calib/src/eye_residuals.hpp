@@ -1,8 +1,10 @@
-// The residuals of an eye's pose seen through the headset (model_gaze.cpp, user_calibration.cpp):
+// The residuals of an eye's pose seen through the headset (model_gaze.cpp, user_calibration.cpp,
+// pupil_eye_model.cpp):
 // a glint's back-traced ray reflected off the anterior cornea must point at its LED, a pupil point's
 // ray refracted by the cornea must meet the pupil plane on the pupil's rim. The eye's shape (the
 // anterior cornea's radius and conic, the rotation centre's distance from the apex) is an argument:
-// held at the headset eye's by the per-frame solver, fitted by the user calibration.
+// held at the headset eye's by the per-frame solver and the pupil eye model, fitted by the user
+// calibration.
 #pragma once
 
 #include <algorithm>

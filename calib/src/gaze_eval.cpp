@@ -7,6 +7,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "hmd/calib/pupil_eye_model.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/sim/lens_mask.hpp"
 #include "hmd/sim/renderer.hpp"
@@ -207,10 +208,11 @@ std::vector<GazeEvaluation> evaluate_gaze(const sim::Scene& scene,
             : variant == 1 ? std::optional<ModelGaze>(sequence->track(*o))
                            : std::optional<ModelGaze>(pupils->track(*o));
         GazeEvaluation& e = out[luts.size() + static_cast<std::size_t>(variant)];
-        GazeTarget t;
-        t.target_px = grid[i];
-        t.rotation = looking->rotation;
-        t.state = to_string(tracked.state);
+        GazeTarget t = out[0].targets.back();  // the frame's target, truth and tracked pupil
+        t.pupil_px.reset();
+        t.screen_px.reset();
+        t.inside = false;
+        t.screen_error_px = t.angle_error_deg = 0.0;
         t.why = !g ? "no pupil" : !g->solved ? g->why : !g->display_px ? "the visual axis misses the display" : "";
         if (g) {
           t.glints_seen = static_cast<int>(o->glints_px.size());

@@ -112,17 +112,21 @@ std::optional<Ray> ModelGazeSolver::eye_side_ray(const Vec2& px) const {
   return t.ray;
 }
 
+std::vector<Ray> ModelGazeSolver::pupil_rays(const optics::Ellipse& pupil) const {
+  std::vector<Ray> rays;
+  for (int k = 0; k < options_.pupil_points; ++k)
+    if (const auto ray = eye_side_ray(pupil.point_at(2.0 * std::numbers::pi * k / options_.pupil_points)))
+      rays.push_back(*ray);
+  return rays;
+}
+
 ModelGaze ModelGazeSolver::solve(const GazeObservation& observation, const std::optional<Vec3>& prior_center_in_hmd,
                                  bool hold_center, ModelGaze* held_at_prior) const {
   ModelGaze out;  // until solved: why not
   const sim::Eye& eye = headset_.eye;
   const CorneaModel model{&cornea_refract_, &cornea_reflect_, detail::shape_of(eye), eye.pupil_plane_z(), eye.torsion};
   const auto back_trace = [&](const Vec2& px) { return eye_side_ray(px); };
-  std::vector<Ray> pupil_rays;
-  for (int k = 0; k < options_.pupil_points; ++k)
-    if (const auto ray =
-            back_trace(observation.pupil.point_at(2.0 * std::numbers::pi * k / options_.pupil_points)))
-      pupil_rays.push_back(*ray);
+  const std::vector<Ray> pupil_rays = this->pupil_rays(observation.pupil);
   if (pupil_rays.size() < 5) {
     out.why = "fewer than 5 points of the pupil ellipse trace back through the hot mirror and the lens";
     return out;

@@ -40,7 +40,8 @@ PupilEyeModel::PupilEyeModel(const ModelGazeSolver& solver, PupilEyeModelOptions
     : solver_(solver),
       options_(options),
       start_(start_center_in_hmd.value_or(solver.headset().eye.center_in_hmd)),
-      center_(start_) {
+      center_(start_),
+      since_attempt_(options.refit_every - 1) {  // the first frame that can place the centre attempts
   if (const std::string why = options_.validate(); !why.empty()) throw InputError("pupil eye model: " + why);
 }
 
@@ -108,18 +109,26 @@ bool PupilEyeModel::refit() {
   const double cut = options_.outlier_ratio * sorted[sorted.size() / 2];
   int kept = 0;
   for (std::size_t i = 0; i < fit.size(); ++i) kept += (use[i] = rms[i] <= cut) ? 1 : 0;
-  // Too few frames left to fit: too few to tell the window's outliers either; the fit of all stays.
-  outliers_ = 0;
+  // Too few frames left to fit: too few to tell the window's outliers either; the fit of all stays,
+  // as it does when the fit without the outliers fails.
+  int left_out = 0;
   if (kept >= options_.min_frames && kept < static_cast<int>(fit.size())) {
-    if (!solve(use)) return false;
-    outliers_ = static_cast<int>(fit.size()) - kept;
+    const std::vector<Frame> all = fit;
+    const Vec3 all_center(center[0], center[1], center[2]);
+    if (solve(use)) {
+      left_out = static_cast<int>(fit.size()) - kept;
+    } else {
+      fit = all;
+      for (int k = 0; k < 3; ++k) center[k] = all_center[k];
+    }
   }
   const Vec3 fitted(center[0], center[1], center[2]);
   if (!fitted.allFinite() || (fitted - start_).norm() > solver_.options().max_center_shift_mm) return false;
   center_ = fitted;
   std::copy(fit.begin(), fit.end(), frames_.begin());
   ++refits_;
-  since_refit_ = 0;
+  outliers_ = left_out;
+  refit_frames_ = static_cast<int>(fit.size()) - left_out;
   return true;
 }
 
@@ -127,22 +136,19 @@ ModelGaze PupilEyeModel::track(const GazeObservation& observation) {
   const GazeObservation pupil_only{observation.pupil, {}};
   ModelGaze g = solver_.solve(pupil_only, center_, true);
   if (!g.solved) return g;
-  Frame f{};
-  const int points = solver_.options().pupil_points;
-  for (int k = 0; k < points; ++k)
-    if (const auto ray = solver_.eye_side_ray(observation.pupil.point_at(2.0 * std::numbers::pi * k / points)))
-      f.rays.push_back(*ray);
-  f.angles[0] = g.yaw_deg * kDeg;
-  f.angles[1] = g.pitch_deg * kDeg;
-  f.radius = 0.5 * g.pupil_diameter_mm;
+  Frame f{solver_.pupil_rays(observation.pupil), {g.yaw_deg * kDeg, g.pitch_deg * kDeg}, 0.5 * g.pupil_diameter_mm};
   frames_.push_back(std::move(f));
   if (static_cast<int>(frames_.size()) > options_.window) frames_.pop_front();
-  ++since_refit_;
-  const bool due = refits_ == 0 || since_refit_ >= options_.refit_every;
-  if (due && static_cast<int>(frames_.size()) >= options_.min_frames &&
-      spread_rad() >= options_.min_spread_deg * kDeg && refit())
-    if (ModelGaze at = solver_.solve(pupil_only, center_, true); at.solved) g = std::move(at);
-  g.window_frames = refits_ > 0 ? static_cast<int>(frames_.size()) : 0;
+  // An attempt, whether it takes or not, waits refit_every frames for the next (a refused refit is
+  // not retried every frame); the first comes as soon as the window can place the centre.
+  ++since_attempt_;
+  if (since_attempt_ >= options_.refit_every && static_cast<int>(frames_.size()) >= options_.min_frames &&
+      spread_rad() >= options_.min_spread_deg * kDeg) {
+    since_attempt_ = 0;
+    if (refit())
+      if (ModelGaze at = solver_.solve(pupil_only, center_, true); at.solved) g = std::move(at);
+  }
+  g.window_frames = refits_ > 0 ? refit_frames_ : 0;
   return g;
 }
 

@@ -79,7 +79,7 @@ StepReport build_distortion_job(const DistortionJob& j) {
       throw InputError(path + ": /side: the user file is for the " + user.side + " eye, and no headset given models it");
     if (!user_of[e].empty())
       throw InputError(path + ": /side: a second user file for the " + user.side + " eye (the first: " + user_of[e] + ")");
-    scenes[e] = sim::with_user(scenes[e], user);
+    scenes[e] = sim::with_user_file(scenes[e], path);  // its errors name the file
     user_of[e] = path;
   }
   StepReport r;

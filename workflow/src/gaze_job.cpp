@@ -55,10 +55,11 @@ void gaze_frames(const GazeJob& j, const std::function<void(const std::string&)>
   if (j.images.empty()) throw ParameterError("images", "give frames");
   if (j.headset.empty()) throw ParameterError("headset", "give the headset the frames were taken with");
   if (j.window < (j.pupils_only ? 3 : 1))
-    throw ParameterError("window", std::string("must be at least ") + (j.pupils_only ? "3 frames with pupils only" : "1 frame") +
+    throw ParameterError("window", std::string("must be at least ") + (j.pupils_only ? "3 frames with --pupils-only" : "1 frame") +
                                        ", got " + std::to_string(j.window));
   if (j.pupils_only && j.frames_alone)
-    throw ParameterError("pupils_only", "needs the frames as one recording (it refits the centre over them), not each frame alone");
+    throw ParameterError("pupils_only",
+                         "needs the frames as one recording (it refits the centre over them), not --frames-alone");
   if (const std::string why = j.options.validate(); !why.empty()) throw InputError("gaze: " + why);
   sim::Scene headset = sim::load_scene_file(j.headset, j.overrides);
   if (!j.user.empty()) headset = sim::with_user_file(headset, j.user);

@@ -10,6 +10,7 @@
 #include "hmd/core/progress.hpp"
 #include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/capture_set.hpp"
+#include "hmd/sim/geometry_json.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "hmd/sim/user_eye.hpp"
 #include "hmd/tracking/overlay.hpp"
@@ -32,20 +33,16 @@ sim::Scene load_headset(const std::string& path, const std::vector<std::string>&
 nlohmann::json vec2(const Eigen::Vector2d& v) {
   return {v.x(), v.y()};
 }
-nlohmann::json vec3(const Eigen::Vector3d& v) {
-  return {v.x(), v.y(), v.z()};
-}
-
-/// The eye camera as a pinhole eye model sees it (calib::camera_from_hmd_through_mirror): its
-/// intrinsics and that map, row-major, for comparing such a model's answers with the truth.
+/// The eye camera as a pinhole eye model sees it (calib::camera_from_hmd_through_mirror): the
+/// scene file's camera form and that map (row-major, translation in mm), for comparing such a
+/// model's answers with the truth.
 nlohmann::json unfolded_camera_json(const sim::Scene& scene) {
-  const optics::Camera& c = scene.camera.intrinsics;
   const Eigen::Matrix4d m = calib::camera_from_hmd_through_mirror(scene);
   nlohmann::json rows = nlohmann::json::array();
   for (int r = 0; r < 4; ++r) rows.push_back({m(r, 0), m(r, 1), m(r, 2), m(r, 3)});
-  return {{"width", c.width}, {"height", c.height}, {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy},
-          {"distortion", {c.distortion.k1, c.distortion.k2, c.distortion.k3, c.distortion.p1, c.distortion.p2}},
-          {"camera_from_hmd_through_mirror", rows}};
+  nlohmann::json c = sim::camera_json(scene.camera.intrinsics);
+  c["camera_from_hmd_through_mirror"] = rows;
+  return c;
 }
 
 /// A table and the headset file it must have been built from.
@@ -183,8 +180,8 @@ GazeEvalReport evaluate_gaze_job(const GazeEvalJob& j) {
                         {"state", t.state},
                         {"pupil_px", t.pupil_px ? vec2(*t.pupil_px) : nlohmann::json()},
                         {"truth",
-                         {{"eye_center_in_hmd", vec3(t.true_eye_center_in_hmd)},
-                          {"optical_axis_in_hmd", vec3(t.true_optical_axis_in_hmd)},
+                         {{"eye_center_mm", sim::vec3_json(t.true_eye_center_in_hmd)},
+                          {"optical_axis", sim::vec3_json(t.true_optical_axis_in_hmd)},
                           {"pupil_diameter_mm", t.true_pupil_diameter_mm}}},
                         {"screen_px", t.screen_px ? vec2(*t.screen_px) : nlohmann::json()},
                         {"inside", t.inside}};

@@ -456,7 +456,8 @@ nlohmann::json write_pipeline_report(const std::vector<EyeRun>& eyes, const Pipe
   std::vector<std::vector<std::string>> robust;
   for (const EyeRun& e : eyes)
     for (const nlohmann::json* g : {&e.gaze, &e.gaze_slip, &e.gaze_user}) {
-      const auto cell = [&](const char* key) {
+      const auto cell = [&](const char* key) -> std::string {
+        if (key[0] != '\0' && !g->contains(key)) return "–";  // an evaluation written before it existed
         const nlohmann::json& m = key[0] == '\0' ? (*g)["summary"] : (*g)[key]["summary"];
         return fixed(m["median_deg"].get<double>(), 3) + " / " + fixed(m["p95_deg"].get<double>(), 3);
       };
@@ -545,7 +546,9 @@ nlohmann::json write_pipeline_report(const std::vector<EyeRun>& eyes, const Pipe
                              {"slipped_lut", gaze_line(e.gaze_slip["summary"])},
                              {"slipped_model_gaze", gaze_line(e.gaze_slip["model_gaze"]["summary"])},
                              {"slipped_model_gaze_sequence", gaze_line(e.gaze_slip["model_gaze_sequence"]["summary"])},
-                             {"slipped_model_gaze_pupils", gaze_line(e.gaze_slip["model_gaze_pupils"]["summary"])},
+                             {"slipped_model_gaze_pupils", e.gaze_slip.contains("model_gaze_pupils")
+                                                               ? gaze_line(e.gaze_slip["model_gaze_pupils"]["summary"])
+                                                               : nlohmann::json(nullptr)},
                              {"user", e.gaze_user["user"]},
                              {"user_calibration_error", e.user["error_vs_truth"]},
                              {"user_lut", gaze_line(e.gaze_user["summary"])},

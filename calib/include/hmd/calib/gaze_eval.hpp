@@ -1,5 +1,6 @@
 // End-to-end gaze accuracy (Stengel et al. §7 T2): the eye is posed to look at held-out display
-// targets, its eye-camera frame is rendered with sensor noise, the paper's tracker finds the pupil,
+// targets, its eye-camera frame is rendered with sensor noise, a pupil tracker (the paper's by
+// default) finds the pupil,
 // the gaze LUT maps it to the screen, and the result is compared with the target.
 #pragma once
 
@@ -12,7 +13,6 @@
 
 #include "hmd/calib/gaze_lut_build.hpp"
 #include "hmd/calib/model_gaze.hpp"
-#include "hmd/calib/pupil_eye_model.hpp"
 #include "hmd/gaze_lut/gaze_lut.hpp"
 #include "hmd/sim/scene.hpp"
 #include "hmd/sim/sensor.hpp"

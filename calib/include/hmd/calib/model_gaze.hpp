@@ -23,7 +23,9 @@ struct ModelGazeOptions {
   double match_deg = 6.0;                ///< a glint's reflected ray must point this close to its LED
   double glint_sigma_deg = 0.5;          ///< 1σ of a glint's reflected direction (its weight)
   double pupil_sigma_mm = 0.02;          ///< 1σ of a pupil point's distance from the pupil's rim
-  double max_center_shift_mm = 4.0;  ///< a glint solution's centre further from the prior is refused
+  /// A glint solution's centre further from the prior is refused (and a PupilEyeModel refit's
+  /// further from its start).
+  double max_center_shift_mm = 4.0;
   double display_wavelength_nm = 550.0;  ///< the lens's index for the display point of the gaze
   /// Ablations (docs/gaze.md: what the model's physics is worth): the headset lens left out of the
   /// traced-back rays, or the cornea's refraction left out of the pupil's (straight to its plane).
@@ -76,6 +78,8 @@ class ModelGazeSolver {
   /// An image point's ray traced back through the hot mirror and the headset lens (HMD frame, mm),
   /// towards the eye; nullopt when it leaves the optics.
   std::optional<optics::Ray> eye_side_ray(const optics::Vec2& px) const;
+  /// The eye-side rays of `options().pupil_points` points round a pupil ellipse (those that trace).
+  std::vector<optics::Ray> pupil_rays(const optics::Ellipse& pupil) const;
   /// The cornea's surfaces in the eye's system frame, without their rim: both (the pupil's rays;
   /// none when the refraction is ablated), or the anterior alone (the glints).
   const optics::Chain& cornea_refraction() const { return cornea_refract_; }

@@ -40,10 +40,13 @@ class PupilEyeModel {
   /// `start_center_in_hmd`: the centre before any refit; default the solver's headset eye's.
   explicit PupilEyeModel(const ModelGazeSolver& solver, PupilEyeModelOptions options = {},
                          const std::optional<optics::Vec3>& start_center_in_hmd = std::nullopt);
+  PupilEyeModel(ModelGazeSolver&&, PupilEyeModelOptions = {}, const std::optional<optics::Vec3>& = {}) = delete;
+  /// The frame's gaze at the window's centre; `window_frames` is how many frames the last refit
+  /// used (its outliers left out; 0 before the first).
   ModelGaze track(const GazeObservation& observation);
   const optics::Vec3& center_in_hmd() const { return center_; }
   bool refitted() const { return refits_ > 0; }
-  int outliers() const { return outliers_; }  ///< frames the last refit left out
+  int outliers() const { return outliers_; }  ///< frames the last refit that took left out
 
  private:
   struct Frame {
@@ -59,9 +62,10 @@ class PupilEyeModel {
   PupilEyeModelOptions options_;
   optics::Vec3 start_, center_;
   std::deque<Frame> frames_;
-  int refits_ = 0;
-  int since_refit_ = 0;  ///< frames tracked since the last refit
-  int outliers_ = 0;
+  int refits_ = 0;        ///< refits that took
+  int refit_frames_ = 0;  ///< the frames the last of them used
+  int outliers_ = 0;      ///< and those it left out
+  int since_attempt_;     ///< frames tracked since the last attempt (starts at refit_every)
 };
 
 }  // namespace hmd::calib
