@@ -107,6 +107,24 @@ inline bool pupil_residual(const CorneaModel& model, const optics::Ray& ray_in_h
   return true;
 }
 
+/// The rms (mm) of the pupil residuals of `rays` at a pose and shape; nullopt when none meets the
+/// cornea.
+inline std::optional<double> pupil_rms_mm(const CorneaModel& model, const std::vector<optics::Ray>& rays,
+                                          const double* center, const double* angles, double pupil_radius,
+                                          const EyeShape& shape) {
+  double sum = 0.0;
+  int n = 0;
+  for (const optics::Ray& ray : rays) {
+    double e = 0.0;
+    if (pupil_residual(model, ray, 1.0, center, angles, pupil_radius, shape, &e)) {
+      sum += e * e;
+      ++n;
+    }
+  }
+  if (n == 0) return std::nullopt;
+  return std::sqrt(sum / n);
+}
+
 /// A pupil point's Ceres cost at the model's own shape (blocks: centre 3, angles 2, radius 1): the
 /// wall kMissResidual where the ray misses the cornea.
 struct PupilResidual {

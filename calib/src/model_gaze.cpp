@@ -306,16 +306,7 @@ ModelGaze ModelGazeSolver::solve(const GazeObservation& observation, const std::
       }
       g.glint_rms_deg = std::sqrt(sum / static_cast<double>(matched.size())) / kDeg;
     }
-    double sum = 0.0;
-    int n = 0;
-    for (const Ray& ray : pupil_rays) {
-      double e = 0.0;
-      if (PupilResidual{&model, ray, 1.0}.evaluate(at.center, at.angles, &r, &e)) {
-        sum += e * e;
-        ++n;
-      }
-    }
-    g.pupil_rms_mm = n > 0 ? std::sqrt(sum / n) : 0.0;
+    g.pupil_rms_mm = detail::pupil_rms_mm(model, pupil_rays, at.center, at.angles, r, model.nominal).value_or(0.0);
     std::string why;
     g.display_px =
         display_point(headset_, g.cornea_center_in_hmd, g.visual_axis, options_.display_wavelength_nm, why);

@@ -92,18 +92,9 @@ bool PupilEyeModel::refit() {
   // lashes or a glint on the pupil's edge bent the tracker's ellipse) are left out, and the
   // rest fitted again.
   std::vector<double> rms;
-  for (Frame& f : fit) {
-    double sum = 0.0;
-    int n = 0;
-    for (const optics::Ray& ray : f.rays) {
-      double e = 0.0;
-      if (detail::PupilResidual{&model, ray, 1.0}.evaluate(center, f.angles, &f.radius, &e)) {
-        sum += e * e;
-        ++n;
-      }
-    }
-    rms.push_back(n > 0 ? std::sqrt(sum / n) : std::numeric_limits<double>::infinity());
-  }
+  for (const Frame& f : fit)
+    rms.push_back(detail::pupil_rms_mm(model, f.rays, center, f.angles, f.radius, model.nominal)
+                      .value_or(std::numeric_limits<double>::infinity()));
   std::vector<double> sorted = rms;
   std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
   const double cut = options_.outlier_ratio * sorted[sorted.size() / 2];

@@ -342,19 +342,12 @@ UserCalibration calibrate_user(const sim::Scene& headset_scene, const std::vecto
     sum += fit.after_deg * fit.after_deg;
     fit.glints_used = static_cast<int>(fr.matched.size());
     fit.pupil_diameter_mm = 2.0 * fr.pupil_radius;
-    double g2 = 0.0, p2 = 0.0;
+    double g2 = 0.0;
     for (const auto& [g, led] : fr.matched)
       g2 += std::pow(detail::nearest_led(model, *fr.glint_rays[g], leds, b.center, fr.angles, b.shape()).second, 2);
     fit.glint_rms_deg = fr.matched.empty() ? 0.0 : std::sqrt(g2 / static_cast<double>(fr.matched.size())) / kDeg;
-    int n = 0;
-    for (const Ray& ray : fr.pupil_rays) {
-      double e = 0.0;
-      if (detail::pupil_residual(model, ray, 1.0, b.center, fr.angles, fr.pupil_radius, b.shape(), &e)) {
-        p2 += e * e;
-        ++n;
-      }
-    }
-    fit.pupil_rms_mm = n > 0 ? std::sqrt(p2 / n) : 0.0;
+    fit.pupil_rms_mm =
+        detail::pupil_rms_mm(model, fr.pupil_rays, b.center, fr.angles, fr.pupil_radius, b.shape()).value_or(0.0);
   }
   out.frames_used = static_cast<int>(frames.size());
   out.fixation_rms_deg = std::sqrt(sum / static_cast<double>(frames.size()));
