@@ -1,8 +1,10 @@
 // Display-correction costs (docs/distortion.md). Build (the aim is ≤ 10 s an eye): the bundled right
 // eye's 65 × 65 mesh in three colours with 25 gaze meshes, on every core. Query (what a runtime pays
-// a vertex or pixel): the static mesh, and the gaze meshes blended for a gaze between nodes.
+// a vertex or pixel): the static mesh, and the gaze meshes blended for a gaze between nodes, each
+// read linearly (the GPU's triangles) and cubically.
 #include <benchmark/benchmark.h>
 
+#include <string>
 #include <vector>
 
 #include "hmd/calib/display_distortion.hpp"
@@ -30,8 +32,9 @@ void BM_DistortionBuild(benchmark::State& state) {
 }
 
 void BM_DistortionQuery(benchmark::State& state) {
-  const hmd::gaze_lut::DisplayCorrectionQuery q(correction());
-  const bool gaze = state.range(0) != 0;
+  const bool gaze = state.range(0) != 0, cubic = state.range(1) != 0;
+  const hmd::gaze_lut::DisplayCorrectionQuery q(
+      correction(), cubic ? hmd::gaze_lut::MeshInterpolation::kCubic : hmd::gaze_lut::MeshInterpolation::kLinear);
   std::vector<Eigen::Vector2d> points;
   hmd::core::Rng rng(3, 0);
   for (int k = 0; k < 4096; ++k) points.emplace_back(rng.uniform(), rng.uniform());
@@ -43,11 +46,12 @@ void BM_DistortionQuery(benchmark::State& state) {
       benchmark::DoNotOptimize(q.uv(points[k]));
     k = (k + 1) % points.size();
   }
-  state.SetLabel(gaze ? "gaze meshes blended (3 colours)" : "static mesh (3 colours)");
+  state.SetLabel(std::string(gaze ? "gaze meshes blended" : "static mesh") + (cubic ? ", cubic" : ", linear") +
+                 " (3 colours)");
 }
 
 }  // namespace
 
 BENCHMARK(BM_DistortionBuild)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
-BENCHMARK(BM_DistortionQuery)->Arg(0)->Arg(1)->Unit(benchmark::kNanosecond);
+BENCHMARK(BM_DistortionQuery)->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})->Unit(benchmark::kNanosecond);
 BENCHMARK_MAIN();

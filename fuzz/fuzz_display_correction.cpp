@@ -1,5 +1,5 @@
-// Display correction files (docs/distortion.md): a decoded file is queried, with and without a
-// gaze, inside and outside its grid, and encoded again.
+// Display correction files (docs/distortion.md): a decoded file is queried, read linearly and
+// cubically, with and without a gaze, inside and outside its grid, and encoded again.
 #include <string>
 
 #include "fuzz_support.hpp"
@@ -11,10 +11,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     hmd::gaze_lut::DisplayCorrection c = hmd::gaze_lut::decode_display_correction(text, "fuzz.json");
     (void)hmd::gaze_lut::encode_display_correction(c);
     const bool gaze = !c.gaze_meshes.empty();
-    const hmd::gaze_lut::DisplayCorrectionQuery q(std::move(c));
-    for (const Eigen::Vector2d& d : {Eigen::Vector2d(0.5, 0.5), Eigen::Vector2d(-3.0, 7.0), Eigen::Vector2d(1.0, 0.0)}) {
-      (void)q.uv(d);
-      if (gaze) (void)q.uv(d, 12.5, -100.0);
-    }
+    const hmd::gaze_lut::DisplayCorrectionQuery linear(c), cubic(std::move(c), hmd::gaze_lut::MeshInterpolation::kCubic);
+    for (const hmd::gaze_lut::DisplayCorrectionQuery* q : {&linear, &cubic})
+      for (const Eigen::Vector2d& d : {Eigen::Vector2d(0.5, 0.5), Eigen::Vector2d(-3.0, 7.0), Eigen::Vector2d(1.0, 0.0)}) {
+        (void)q->uv(d);
+        if (gaze) (void)q->uv(d, 12.5, -100.0);
+      }
   });
 }

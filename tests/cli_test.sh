@@ -601,8 +601,8 @@ check lens_profile_no_output $(( $(ls "$tmp"/none_lens* 2>/dev/null | wc -l) != 
 # hmdsim distortion / eval distortion (docs/distortion.md).
 expect_ok distortion_build '"panotools_rms_arcmin"' distortion "$headset" -o "$tmp/dist" --grid 17x17 --gaze-samples 4 --json
 check distortion_files $(( $(ls "$tmp"/dist/right/{distortion.json,uv_red.exr,uv_green.exr,uv_blue.exr} 2>/dev/null | wc -l) != 4 )) "distortion did not write the mesh and the three UV maps"
-expect_ok distortion_eval '"gaze_blend"' eval distortion "$tmp/dist/right/distortion.json" --headset "$headset" --points 8x10 --gazes 2 -o "$tmp/dist_eval" --json
-check distortion_eval_maps $(( $(ls "$tmp"/dist_eval/{distortion_eval.json,mesh_residual.png,gaze_residual.png} 2>/dev/null | wc -l) != 3 )) "eval distortion did not write its file and maps"
+expect_ok distortion_eval '"gaze_blend_cubic"' eval distortion "$tmp/dist/right/distortion.json" --headset "$headset" --points 8x10 --gazes 2 -o "$tmp/dist_eval" --json
+check distortion_eval_maps $(( $(ls "$tmp"/dist_eval/{distortion_eval.json,mesh_residual.png,mesh_cubic_residual.png,gaze_residual.png,gaze_cubic_residual.png} 2>/dev/null | wc -l) != 5 )) "eval distortion did not write its file and maps"
 # Per user: the correction traced from the user's eye (its seat, cornea, apex distance).
 expect_ok distortion_user '"user": ".*user.json"' distortion "$headset" --user "$tmp/user.json" -o "$tmp/dist_user" --grid 17x17 --json
 expect_ok distortion_eval_user '"user": ".*user.json"' eval distortion "$tmp/dist_user/right/distortion.json" --headset "$headset" --user "$tmp/user.json" --points 8x10 --json

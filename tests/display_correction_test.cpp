@@ -1,6 +1,7 @@
 // The embeddable display-correction reader (gaze_lut/display_correction.hpp), linked alone.
 #include "hmd/gaze_lut/display_correction.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <string>
@@ -89,6 +90,79 @@ TEST(DisplayCorrection, TheGazeBlendIsBilinearOverTheGazeGrid) {
   // Beyond the grid: clamped to it.
   EXPECT_NEAR(q.uv(d, 60, 40)[0].x(), q.uv(d, 30, 20)[0].x(), 1e-15);
   EXPECT_NE(error_of([&] { DisplayCorrectionQuery(affine(5, false)).uv(d, 0, 0); }), "");
+}
+
+/// A correction on a graded 9 × 11 grid whose texture coordinates are a polynomial of the display
+/// point of degree 3 in x and in y, shifted over a 5 × 5 gaze grid by shift(yaw, pitch).
+DisplayCorrection polynomial(const std::function<double(double, double)>& shift) {
+  DisplayCorrection c = affine(9, false);
+  const auto field = [](double x, double y, int ch) {
+    return Eigen::Vector2d(0.1 + 0.8 * x + 0.3 * x * x * x - 0.2 * x * x * y + 0.01 * ch * y * y * y,
+                           0.05 + 0.9 * y - 0.1 * x * y * y + 0.05 * x * x * x * y * y * y);
+  };
+  const auto fill = [&](CorrectionMesh& m, double s) {
+    for (int j = 0; j < m.rows; ++j)
+      for (int i = 0; i < m.columns; ++i)
+        for (int ch = 0; ch < 3; ++ch) {
+          const Eigen::Vector2d uv = field(m.xs[static_cast<size_t>(i)], m.ys[static_cast<size_t>(j)], ch);
+          const size_t k = 6 * (static_cast<size_t>(j) * m.columns + i) + 2 * ch;
+          m.uv[k] = uv.x() + s;
+          m.uv[k + 1] = uv.y() - s;
+        }
+    std::fill(m.visible.begin(), m.visible.end(), 1);
+  };
+  fill(c.mesh, 0.0);
+  c.gaze_yaw_deg = c.gaze_pitch_deg = {-30, -15, 0, 15, 30};
+  for (double p : c.gaze_pitch_deg)
+    for (double y : c.gaze_yaw_deg) {
+      CorrectionMesh m = c.mesh;
+      fill(m, shift(y, p));
+      c.gaze_meshes.push_back(std::move(m));
+    }
+  return c;
+}
+
+TEST(DisplayCorrection, TheCubicReadReproducesACubicOnAGradedGrid) {
+  const DisplayCorrection c = polynomial([](double, double) { return 0.0; });
+  const DisplayCorrectionQuery cubic(c, MeshInterpolation::kCubic), linear(c);
+  double linear_error = 0.0;
+  for (const Eigen::Vector2d& d : {Eigen::Vector2d(0.0, 0.0), Eigen::Vector2d(0.37, 0.81), Eigen::Vector2d(0.03, 0.5),
+                                   Eigen::Vector2d(0.999, 0.0013), Eigen::Vector2d(0.61, 0.97)}) {
+    const auto uv = cubic.uv(d);
+    const double x = d.x(), y = d.y();
+    for (int ch = 0; ch < 3; ++ch) {
+      const Eigen::Vector2d want(0.1 + 0.8 * x + 0.3 * x * x * x - 0.2 * x * x * y + 0.01 * ch * y * y * y,
+                                 0.05 + 0.9 * y - 0.1 * x * y * y + 0.05 * x * x * x * y * y * y);
+      EXPECT_LT((uv[ch] - want).norm(), 1e-13) << x << ", " << y;  // Lagrange is exact to degree 3 a side
+      linear_error = std::max(linear_error, (linear.uv(d)[ch] - want).norm());
+    }
+  }
+  EXPECT_GT(linear_error, 1e-4);  // the triangles are not: the check would see a linear read
+  EXPECT_NEAR(cubic.uv({-0.5, 1.5})[1].x(), cubic.uv({0.0, 1.0})[1].x(), 1e-15);  // clamped to the grid
+}
+
+TEST(DisplayCorrection, TheCubicGazeBlendLeavesOutAMeshThatDoesNotSeeThePoint) {
+  // Cubic in pitch, quadratic in yaw: the 4 x 4 cubic blend is exact, and so is a 3-node stencil in yaw.
+  const auto shift = [](double yaw, double pitch) {
+    return 1e-3 * yaw + 2e-5 * yaw * yaw + 3e-3 * pitch - 1e-6 * pitch * pitch * pitch + 1e-7 * yaw * yaw * pitch;
+  };
+  DisplayCorrection c = polynomial(shift);
+  const Eigen::Vector2d d(0.42, 0.57);
+  const double base = DisplayCorrectionQuery(c, MeshInterpolation::kCubic).uv(d)[2].x(),
+               linear_base = DisplayCorrectionQuery(c).uv(d)[2].x();
+  for (const auto& [yaw, pitch] : std::vector<std::pair<double, double>>{{5, 7}, {-22, 28}, {30, -30}, {-3, -11}}) {
+    EXPECT_NEAR(DisplayCorrectionQuery(c, MeshInterpolation::kCubic).uv(d, yaw, pitch)[2].x() - base, shift(yaw, pitch), 1e-12)
+        << yaw << ", " << pitch;
+  }
+  // The mesh at yaw −15°, pitch 0 does not see the point and holds nonsense there: at yaw 5° every
+  // 4-node stencil in yaw holds it, so the blend takes yaw 0, 15, 30 (exact for this field).
+  CorrectionMesh& hidden = c.gaze_meshes[2 * 5 + 1];
+  const MeshCell cell = locate_cell(hidden, d);
+  hidden.visible[static_cast<size_t>(cell.row) * hidden.columns + cell.column] = 0;
+  for (double& v : hidden.uv) v += 0.5;
+  const DisplayCorrectionQuery cubic(c, MeshInterpolation::kCubic), linear(c);
+  EXPECT_NEAR(cubic.uv(d, 5, 7)[2].x() - base, shift(5, 7), 1e-12);
+  EXPECT_GT(std::abs(linear.uv(d, 5, 7)[2].x() - linear_base - shift(5, 7)), 1e-4);  // bilinear is not exact here
 }
 
 TEST(DisplayCorrection, TheFileRoundTripsToItsStatedPrecision) {

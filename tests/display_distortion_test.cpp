@@ -2,6 +2,7 @@
 // paraxial theory and the scene's symmetry, the mesh against the exact trace.
 #include "hmd/calib/display_distortion.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -102,6 +103,22 @@ TEST(DisplayDistortion, TheEvaluationOfAMeshOnItsOwnHeadsetShrinksWithTheGrid) {
   }
   EXPECT_GT(median[0], 0.0);
   EXPECT_LT(median[1], median[0] / 8.0) << median[0] << " " << median[1];
+}
+
+TEST(DisplayDistortion, ReadCubicallyThe65GridMeetsTheIssuesGoals) {
+  // Issue 21: ≤ 0.3 arcmin for the 65 × 65 mesh, ≤ 1 arcmin for the gaze blend over ±30° (the
+  // bundled lens, regular field, worst colour; measured 0.11 / 0.25 and 0.38 arcmin p95). The GPU's
+  // linear read of the same vertices leaves about 2.4 arcmin p95 (docs/distortion.md).
+  const sim::Scene s = without_eyelids(sim::load_scene_file(test::source_path("scenes/stengel2015.json")));
+  DistortionOptions o;
+  o.gaze_samples = 25;
+  const DistortionEvaluation e = evaluate_display_correction(s, build_display_correction(s, 1, o), {});
+  const auto worst = [](const std::array<Spread, 3>& a, double Spread::*f) { return std::max({a[0].*f, a[1].*f, a[2].*f}); };
+  EXPECT_GT(e.mesh_cubic_regular.arcmin[1].count, 400);
+  EXPECT_LT(worst(e.mesh_cubic_regular.arcmin, &Spread::max), 0.3);
+  EXPECT_LT(worst(e.mesh_cubic_regular.arcmin, &Spread::p95), worst(e.mesh_regular.arcmin, &Spread::p95) / 10.0);
+  EXPECT_LT(worst(e.gaze_blend_cubic_regular.arcmin, &Spread::p95), 1.0);
+  EXPECT_LT(e.mesh_cubic_regular.lateral_colour_px.max, 0.3);
 }
 
 TEST(DisplayDistortion, BadOptionsNameTheRule) {

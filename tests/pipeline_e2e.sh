@@ -26,7 +26,8 @@ for f in ["report.html", "true_vs_recovered.csv", "pipeline.json", "right/calibr
           "right/gaze_nominal.lut", "right/lut.png", "right/gaze_eval/gaze_error.png", "right/report.json",
           "truth/right/headset.json", "truth/right/deviations.json", "right/samples/ahead/labels.png",
           "right/distortion.json", "right/uv_green.exr", "right/distortion_nominal.json",
-          "right/distortion_eval/mesh_residual.png", "right/gaze_eval_slip/gaze_eval.json"]:
+          "right/distortion_eval/mesh_residual.png", "right/distortion_eval/mesh_cubic_residual.png",
+          "right/gaze_eval_slip/gaze_eval.json"]:
     need(os.path.isfile(os.path.join(out, f)), "missing " + f)
 
 html = open(os.path.join(out, "report.html")).read()

@@ -294,9 +294,11 @@ void extrapolate(std::vector<std::optional<Vec2>>& t, int nx, int ny) {
 
 /// A graded axis of n vertex coordinates over 0 … 1: linear interpolation's error on a line is
 /// about h² |t''| / 8, so the vertices are spread with density ∝ sqrt |t''| (equidistribution),
-/// t'' measured on 513 chief rays (green) along the line through the lens's axis. Where no chief
-/// ray lands (beyond the lens's reach) and where the view barely bends, the density is held at
-/// 0.3 × its median; it is capped at 8 × the median so the fold at the lens's edge takes no more.
+/// t'' measured on 513 chief rays (green) along the line through the lens's axis. Where the view
+/// barely bends the density is held at 0.3 × its median, where no chief ray is seen (beyond the
+/// lens's reach) at 0.02 ×; it is capped at 8 × the median so the fold at the lens's edge takes no
+/// more. (Also tried, for the cubic read as for the linear: grading for every gaze mesh's pose at
+/// once, and 0.3 or 1 × beyond the lens's reach; each was worse, docs/distortion.md.)
 std::vector<double> graded_axis(const sim::Scene& posed_scene, const std::array<double, 3>& wavelengths, int n,
                                 bool horizontal) {
   constexpr int kSamples = 513;
@@ -595,18 +597,20 @@ DistortionEvaluation evaluate_display_correction(const sim::Scene& truth, const 
                                                  const DistortionEvalOptions& options) {
   if (const std::string why = options.validate(); !why.empty()) throw InputError("eval distortion: " + why);
   const sim::Scene optics = without_eyelids(truth);
-  const gaze_lut::DisplayCorrectionQuery query(c);
+  const gaze_lut::DisplayCorrectionQuery query(c), cubic(c, gaze_lut::MeshInterpolation::kCubic);
   const std::vector<double> xs = cell_centres(options.columns), ys = cell_centres(options.rows);
   const auto point = [&](size_t n) { return Vec2(xs[n % xs.size()], ys[n / xs.size()]); };
   DistortionEvaluation e;
   e.map_columns = options.columns;
   e.map_rows = options.rows;
   e.mesh_map_arcmin.assign(xs.size() * ys.size(), std::numeric_limits<double>::quiet_NaN());
-  e.gaze_map_arcmin = e.mesh_map_arcmin;
+  e.mesh_cubic_map_arcmin = e.gaze_map_arcmin = e.gaze_cubic_map_arcmin = e.mesh_map_arcmin;
   {
     const std::vector<ExactPoint> exact = exact_points(posed(optics, {0.0, 0.0}), c.wavelengths_nm, xs, ys);
-    Accumulator mesh, pano, mesh_regular, pano_regular;
+    Accumulator mesh, mesh_cubic, pano, mesh_regular, mesh_cubic_regular, pano_regular;
     accumulate(exact, c.fov, [&](size_t n) { return query.uv(point(n)); }, mesh, &e.mesh_map_arcmin, &mesh_regular);
+    accumulate(exact, c.fov, [&](size_t n) { return cubic.uv(point(n)); }, mesh_cubic, &e.mesh_cubic_map_arcmin,
+               &mesh_cubic_regular);
     accumulate(
         exact, c.fov,
         [&](size_t n) {
@@ -617,8 +621,10 @@ DistortionEvaluation evaluate_display_correction(const sim::Scene& truth, const 
         },
         pano, nullptr, &pano_regular);
     e.mesh = mesh.done();
+    e.mesh_cubic = mesh_cubic.done();
     e.panotools = pano.done();
     e.mesh_regular = mesh_regular.done();
+    e.mesh_cubic_regular = mesh_cubic_regular.done();
     e.panotools_regular = pano_regular.done();
     std::vector<double> lateral;
     for (const ExactPoint& x : exact)
@@ -628,18 +634,22 @@ DistortionEvaluation evaluate_display_correction(const sim::Scene& truth, const 
     e.uncorrected_lateral_colour_px = spread(lateral);
   }
   if (!c.gaze_meshes.empty() && options.gazes > 0) {
-    Accumulator blend, fixed, blend_regular, fixed_regular;
+    Accumulator blend, blend_cubic, fixed, blend_regular, blend_cubic_regular, fixed_regular;
     for (int g = 0; g < options.gazes; ++g) {
       const Rotation r{options.gaze_range_deg * (2.0 * halton(g + 1, 2) - 1.0),
                        options.gaze_range_deg * (2.0 * halton(g + 1, 3) - 1.0)};
       const std::vector<ExactPoint> exact = exact_points(posed(optics, r), c.wavelengths_nm, xs, ys);
       accumulate(exact, c.fov, [&](size_t n) { return query.uv(point(n), r.yaw_deg, r.pitch_deg); }, blend,
                  &e.gaze_map_arcmin, &blend_regular);
+      accumulate(exact, c.fov, [&](size_t n) { return cubic.uv(point(n), r.yaw_deg, r.pitch_deg); }, blend_cubic,
+                 &e.gaze_cubic_map_arcmin, &blend_cubic_regular);
       accumulate(exact, c.fov, [&](size_t n) { return query.uv(point(n)); }, fixed, nullptr, &fixed_regular);
     }
     e.gaze_blend = blend.done();
+    e.gaze_blend_cubic = blend_cubic.done();
     e.gaze_static = fixed.done();
     e.gaze_blend_regular = blend_regular.done();
+    e.gaze_blend_cubic_regular = blend_cubic_regular.done();
     e.gaze_static_regular = fixed_regular.done();
     e.gazes = options.gazes;
   }

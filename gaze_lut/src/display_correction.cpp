@@ -153,6 +153,68 @@ void along(const std::vector<double>& axis, double x, int& i, double& f) {
   f = (x - axis[static_cast<size_t>(i)]) / (axis[static_cast<size_t>(i) + 1] - axis[static_cast<size_t>(i)]);
 }
 
+/// Whether all four corners of a cell are seen through the lens.
+bool cell_seen(const CorrectionMesh& m, const MeshCell& cell) {
+  const auto seen = [&](int i, int j) { return m.visible[static_cast<size_t>(j) * m.columns + i] != 0; };
+  return seen(cell.column, cell.row) && seen(cell.column + 1, cell.row) && seen(cell.column, cell.row + 1) &&
+         seen(cell.column + 1, cell.row + 1);
+}
+
+/// Interpolation along one axis (x clamped to it): the first node and the weights of the nodes
+/// used, linearly (the interval's two ends) or by Lagrange through the (up to) 4 nodes nearest x.
+struct Stencil {
+  int first = 0, size = 0;
+  std::array<double, 4> weight{};
+};
+Stencil linear_stencil(const std::vector<double>& axis, double x) {
+  Stencil s;
+  double f = 0.0;
+  along(axis, x, s.first, f);
+  s.size = 2;
+  s.weight = {1.0 - f, f, 0.0, 0.0};
+  return s;
+}
+/// Lagrange weights at x through the `size` nodes from `first` on.
+Stencil lagrange(const std::vector<double>& axis, double x, int first, int size) {
+  Stencil s;
+  s.first = first;
+  s.size = size;
+  const auto node = [&](int k) { return axis[static_cast<size_t>(s.first + k)]; };
+  for (int k = 0; k < s.size; ++k) {
+    double w = 1.0;
+    for (int m = 0; m < s.size; ++m)
+      if (m != k) w *= (x - node(m)) / (node(k) - node(m));
+    s.weight[static_cast<size_t>(k)] = w;
+  }
+  return s;
+}
+Stencil lagrange_stencil(const std::vector<double>& axis, double x) {
+  int i = 0;
+  double f = 0.0;
+  along(axis, x, i, f);
+  const int size = std::min(4, static_cast<int>(axis.size()));
+  return lagrange(axis, std::clamp(x, axis.front(), axis.back()), std::clamp(i - 1, 0, static_cast<int>(axis.size()) - size),
+                  size);
+}
+/// Every Lagrange stencil of 4, 3 or 2 nodes that holds the interval of x (clamped to the axis):
+/// the larger first, and of one size the one centred nearest x first.
+std::vector<Stencil> stencils_around(const std::vector<double>& axis, double x) {
+  int i = 0;
+  double f = 0.0;
+  along(axis, x, i, f);
+  x = std::clamp(x, axis.front(), axis.back());
+  const int n = static_cast<int>(axis.size());
+  std::vector<Stencil> out;
+  for (int size = std::min(4, n); size >= 2; --size) {
+    std::vector<int> firsts;
+    for (int first = std::max(0, i + 2 - size); first <= i && first + size <= n; ++first) firsts.push_back(first);
+    const auto off_centre = [&](int first) { return std::abs(first + 0.5 * (size - 1) - (i + f)); };
+    std::stable_sort(firsts.begin(), firsts.end(), [&](int a, int b) { return off_centre(a) < off_centre(b); });
+    for (int first : firsts) out.push_back(lagrange(axis, x, first, size));
+  }
+  return out;
+}
+
 }  // namespace
 
 Eigen::Vector2d ViewFov::uv_of_tangent(const Eigen::Vector2d& t) const {
@@ -184,16 +246,54 @@ MeshCell locate_cell(const CorrectionMesh& m, const Eigen::Vector2d& display) {
   return c;
 }
 
-Eigen::Vector2d interpolate_mesh(const CorrectionMesh& m, const Eigen::Vector2d& display, int channel) {
-  const MeshCell cell = locate_cell(m, display);
-  const int i = cell.column, j = cell.row;
-  const double fx = cell.fx, fy = cell.fy;
+namespace {
+
+/// Where a display point falls in a grid, for either read (every mesh of a file shares the grid).
+struct MeshRead {
+  bool cubic = false;
+  MeshCell cell;      ///< the linear read's
+  Stencil sx, sy;     ///< the cubic read's
+};
+MeshRead mesh_read(const CorrectionMesh& m, const Eigen::Vector2d& display, bool cubic) {
+  MeshRead r;
+  r.cubic = cubic;
+  if (cubic) {
+    r.sx = lagrange_stencil(m.xs, display.x());
+    r.sy = lagrange_stencil(m.ys, display.y());
+  } else {
+    r.cell = locate_cell(m, display);
+  }
+  return r;
+}
+Eigen::Vector2d value(const CorrectionMesh& m, const MeshRead& r, int channel) {
+  if (r.cubic) {
+    Eigen::Vector2d out = Eigen::Vector2d::Zero();
+    for (int b = 0; b < r.sy.size; ++b) {
+      Eigen::Vector2d row = Eigen::Vector2d::Zero();
+      for (int a = 0; a < r.sx.size; ++a)
+        row += r.sx.weight[static_cast<size_t>(a)] * m.at(r.sx.first + a, r.sy.first + b, channel);
+      out += r.sy.weight[static_cast<size_t>(b)] * row;
+    }
+    return out;
+  }
+  const int i = r.cell.column, j = r.cell.row;
+  const double fx = r.cell.fx, fy = r.cell.fy;
   const Eigen::Vector2d v00 = m.at(i, j, channel), v10 = m.at(i + 1, j, channel), v11 = m.at(i + 1, j + 1, channel),
                         v01 = m.at(i, j + 1, channel);
   // The cell's triangles (0,0)-(1,0)-(1,1) and (0,0)-(1,1)-(0,1), as the file's indices; linear in
   // the display inside each (the cell's corners are the display points of its vertices).
   return fx >= fy ? Eigen::Vector2d(v00 + fx * (v10 - v00) + fy * (v11 - v10))
                   : Eigen::Vector2d(v00 + fy * (v01 - v00) + fx * (v11 - v01));
+}
+
+}  // namespace
+
+Eigen::Vector2d interpolate_mesh(const CorrectionMesh& m, const Eigen::Vector2d& display, int channel) {
+  return value(m, mesh_read(m, display, false), channel);
+}
+
+Eigen::Vector2d interpolate_mesh_cubic(const CorrectionMesh& m, const Eigen::Vector2d& display, int channel) {
+  return value(m, mesh_read(m, display, true), channel);
 }
 
 std::string encode_display_correction(const DisplayCorrection& c) {
@@ -367,14 +467,15 @@ DisplayCorrection read_display_correction(const std::string& path) {
   return decode_display_correction(core::read_file(path), path);
 }
 
-DisplayCorrectionQuery::DisplayCorrectionQuery(DisplayCorrection correction) : c_(std::move(correction)) {
+DisplayCorrectionQuery::DisplayCorrectionQuery(DisplayCorrection correction, MeshInterpolation interpolation)
+    : c_(std::move(correction)), interpolation_(interpolation) {
   if (const std::string why = correction_problem(c_); !why.empty()) throw InputError("display correction: " + why);
 }
 
 std::array<Eigen::Vector2d, 3> DisplayCorrectionQuery::uv(const Eigen::Vector2d& display) const {
   if (!display.allFinite()) throw InputError("display correction query: the display point is not finite");
-  return {interpolate_mesh(c_.mesh, display, 0), interpolate_mesh(c_.mesh, display, 1),
-          interpolate_mesh(c_.mesh, display, 2)};
+  const MeshRead r = mesh_read(c_.mesh, display, interpolation_ == MeshInterpolation::kCubic);
+  return {value(c_.mesh, r, 0), value(c_.mesh, r, 1), value(c_.mesh, r, 2)};
 }
 
 std::array<Eigen::Vector2d, 3> DisplayCorrectionQuery::uv(const Eigen::Vector2d& display, double yaw_deg,
@@ -383,19 +484,40 @@ std::array<Eigen::Vector2d, 3> DisplayCorrectionQuery::uv(const Eigen::Vector2d&
     throw InputError("display correction query: the display point or gaze is not finite");
   if (c_.gaze_meshes.empty())
     throw InputError("display correction query: the file has no gaze meshes (hmdsim distortion --gaze-samples)");
-  // The cell of the gaze grid and the fractions across it (clamped to the grid).
-  int yaw_cell = 0, pitch_cell = 0;
-  double fy = 0, fp = 0;
-  along(c_.gaze_yaw_deg, yaw_deg, yaw_cell, fy);
-  along(c_.gaze_pitch_deg, pitch_deg, pitch_cell, fp);
-  const size_t iy = static_cast<size_t>(yaw_cell), ip = static_cast<size_t>(pitch_cell);
+  // The gaze grid's nodes around the gaze (clamped to the grid) and their weights: the cell's two
+  // a side, linearly; cubically, the 4 nearest whose meshes all see the display point, else fewer.
+  // A mesh's values where its pose does not see the point are only continued from the seen ones
+  // (docs/distortion.md), and a cubic's weights beyond the cell would carry their error.
   const size_t ny = c_.gaze_yaw_deg.size();
-  std::array<Eigen::Vector2d, 3> out;
-  for (int ch = 0; ch < 3; ++ch) {
-    const auto at = [&](size_t y, size_t p) { return interpolate_mesh(c_.gaze_meshes[p * ny + y], display, ch); };
-    out[static_cast<size_t>(ch)] = (1 - fp) * ((1 - fy) * at(iy, ip) + fy * at(iy + 1, ip)) +
-                                   fp * ((1 - fy) * at(iy, ip + 1) + fy * at(iy + 1, ip + 1));
+  Stencil sy = linear_stencil(c_.gaze_yaw_deg, yaw_deg), sp = linear_stencil(c_.gaze_pitch_deg, pitch_deg);
+  if (interpolation_ == MeshInterpolation::kCubic) {
+    const MeshCell cell = locate_cell(c_.mesh, display);
+    const std::vector<Stencil> yaws = stencils_around(c_.gaze_yaw_deg, yaw_deg),
+                               pitches = stencils_around(c_.gaze_pitch_deg, pitch_deg);
+    const auto all_seen = [&](const Stencil& y, const Stencil& p) {
+      for (int b = 0; b < p.size; ++b)
+        for (int a = 0; a < y.size; ++a)
+          if (!cell_seen(c_.gaze_meshes[static_cast<size_t>(p.first + b) * ny + static_cast<size_t>(y.first + a)], cell))
+            return false;
+      return true;
+    };
+    int best = 0;
+    for (const Stencil& y : yaws)
+      for (const Stencil& p : pitches)
+        if (y.size + p.size > best && all_seen(y, p)) {
+          best = y.size + p.size;
+          sy = y;
+          sp = p;
+        }
   }
+  const MeshRead r = mesh_read(c_.mesh, display, interpolation_ == MeshInterpolation::kCubic);
+  std::array<Eigen::Vector2d, 3> out{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
+  for (int b = 0; b < sp.size; ++b)
+    for (int a = 0; a < sy.size; ++a) {
+      const CorrectionMesh& m = c_.gaze_meshes[static_cast<size_t>(sp.first + b) * ny + static_cast<size_t>(sy.first + a)];
+      const double w = sp.weight[static_cast<size_t>(b)] * sy.weight[static_cast<size_t>(a)];
+      for (int ch = 0; ch < 3; ++ch) out[static_cast<size_t>(ch)] += w * value(m, r, ch);
+    }
   return out;
 }
 

@@ -35,8 +35,9 @@ double worst(const std::array<calib::Spread, 3>& s, double calib::Spread::*field
   return std::max({s[0].*field, s[1].*field, s[2].*field});
 }
 
-/// A correction's EXR UV map of one colour: the mesh interpolated at every pixel centre (as the GPU
-/// draws it); R = u, G = v, B = 1 where the pixel's nearest vertex is seen through the lens.
+/// A correction's EXR UV map of one colour: the mesh read cubically at every pixel centre (a per-pixel
+/// map is not bound to the GPU's linear triangles; docs/distortion.md gives both residuals); R = u,
+/// G = v, B = 1 where the pixel's nearest vertex is seen through the lens.
 void write_uv_map(const std::string& path, const gaze_lut::DisplayCorrection& c, int channel) {
   const int w = c.display_px[0], h = c.display_px[1];
   std::vector<float> rgb(static_cast<size_t>(w) * h * 3);
@@ -44,7 +45,7 @@ void write_uv_map(const std::string& path, const gaze_lut::DisplayCorrection& c,
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       const Eigen::Vector2d d((x + 0.5) / w, (y + 0.5) / h);
-      const Eigen::Vector2d uv = gaze_lut::interpolate_mesh(m, d, channel);
+      const Eigen::Vector2d uv = gaze_lut::interpolate_mesh_cubic(m, d, channel);
       const gaze_lut::MeshCell cell = gaze_lut::locate_cell(m, d);
       const int i = cell.column + (cell.fx >= 0.5 ? 1 : 0), j = cell.row + (cell.fy >= 0.5 ? 1 : 0);
       const size_t k = 3 * (static_cast<size_t>(y) * w + x);
@@ -130,15 +131,21 @@ StepReport build_distortion_job(const DistortionJob& j) {
 
 nlohmann::json distortion_evaluation_json(const calib::DistortionEvaluation& e) {
   nlohmann::json doc = {{"mesh", form_json(e.mesh)},
+                        {"mesh_cubic", form_json(e.mesh_cubic)},
                         {"panotools", form_json(e.panotools)},
-                        {"regular_field", {{"mesh", form_json(e.mesh_regular)}, {"panotools", form_json(e.panotools_regular)}}},
+                        {"regular_field",
+                         {{"mesh", form_json(e.mesh_regular)},
+                          {"mesh_cubic", form_json(e.mesh_cubic_regular)},
+                          {"panotools", form_json(e.panotools_regular)}}},
                         {"uncorrected_lateral_colour_px", spread_json(e.uncorrected_lateral_colour_px)},
                         {"held_out_points", {e.map_columns, e.map_rows}},
                         {"gazes", e.gazes}};
   if (e.gazes > 0) {
     doc["gaze_blend"] = form_json(e.gaze_blend);
+    doc["gaze_blend_cubic"] = form_json(e.gaze_blend_cubic);
     doc["gaze_static"] = form_json(e.gaze_static);
     doc["regular_field"]["gaze_blend"] = form_json(e.gaze_blend_regular);
+    doc["regular_field"]["gaze_blend_cubic"] = form_json(e.gaze_blend_cubic_regular);
     doc["regular_field"]["gaze_static"] = form_json(e.gaze_static_regular);
   }
   return doc;
@@ -170,19 +177,23 @@ StepReport evaluate_distortion_job(const DistortionEvalJob& j) {
           name, worst(f.arcmin, &S::p95), worst(f.arcmin, &S::max), f.arcmin[0].max, f.arcmin[1].max, f.arcmin[2].max,
           worst(f.px, &S::max), f.lateral_colour_px.max);
   };
-  line("mesh:", e.mesh);
+  line("mesh (GPU, linear):", e.mesh);
+  line("mesh read cubically:", e.mesh_cubic);
   line("Panotools:", e.panotools);
   r.add("  the regular field (%d points: the view stretches at most 2x its least; beyond, it folds at the lens's edge):",
         e.mesh_regular.arcmin[1].count);
-  line("mesh:", e.mesh_regular);
+  line("mesh (GPU, linear):", e.mesh_regular);
+  line("mesh read cubically:", e.mesh_cubic_regular);
   line("Panotools:", e.panotools_regular);
   r.add("  the lens's own lateral colour (one UV for all colours): %.3f px median, %.3f px max",
         e.uncorrected_lateral_colour_px.median, e.uncorrected_lateral_colour_px.max);
   if (e.gazes > 0) {
     r.add("  over %d held-out gazes:", e.gazes);
     line("gaze meshes blended:", e.gaze_blend);
+    line("blended, read cubically:", e.gaze_blend_cubic);
     line("static mesh (swim):", e.gaze_static);
     line("  regular field, blended:", e.gaze_blend_regular);
+    line("  regular, blended cubic:", e.gaze_blend_cubic_regular);
     line("  regular field, static:", e.gaze_static_regular);
   }
   if (!j.output.empty()) {
@@ -197,7 +208,11 @@ StepReport evaluate_distortion_job(const DistortionEvalJob& j) {
             name.c_str(), kMapFullScaleArcmin);
     };
     map("mesh_residual.png", e.mesh_map_arcmin);
-    if (e.gazes > 0) map("gaze_residual.png", e.gaze_map_arcmin);
+    map("mesh_cubic_residual.png", e.mesh_cubic_map_arcmin);
+    if (e.gazes > 0) {
+      map("gaze_residual.png", e.gaze_map_arcmin);
+      map("gaze_cubic_residual.png", e.gaze_cubic_map_arcmin);
+    }
   }
   return r;
 }

@@ -316,10 +316,14 @@ void display_correction_section(core::HtmlPage& page, const EyeRun& e) {
   };
   row("calibrated headset's mesh", "every visible point", c["mesh"]);
   row("calibrated headset's mesh", "regular field", c["regular_field"]["mesh"]);
+  if (c["regular_field"].contains("mesh_cubic"))
+    row("calibrated headset's mesh, read cubically", "regular field", c["regular_field"]["mesh_cubic"]);
   row("calibrated headset's Panotools fit", "regular field", c["regular_field"]["panotools"]);
   if (c.contains("gaze_blend")) {
-    row("calibrated gaze meshes, blended", "regular field, " + std::to_string(c["gazes"].get<int>()) + " gazes",
-        c["regular_field"]["gaze_blend"]);
+    const std::string gazes = "regular field, " + std::to_string(c["gazes"].get<int>()) + " gazes";
+    row("calibrated gaze meshes, blended", gazes, c["regular_field"]["gaze_blend"]);
+    if (c["regular_field"].contains("gaze_blend_cubic"))
+      row("calibrated gaze meshes, blended and read cubically", gazes, c["regular_field"]["gaze_blend_cubic"]);
     row("calibrated static mesh at those gazes (pupil swim)", "regular field", c["regular_field"]["gaze_static"]);
   }
   row("nominal design's mesh", "every visible point", n["mesh"]);
@@ -329,10 +333,14 @@ void display_correction_section(core::HtmlPage& page, const EyeRun& e) {
   page.paragraph("Each correction against the exact chief rays of the built headset at held-out display points, in "
                  "the worst of red, green and blue; the regular field is where the view stretches at most twice as "
                  "fast as at its centre (beyond it the lens folds its view). The nominal design's rows are what a "
-                 "correction without calibration would leave uncorrected. The issue's goals: 0.3 arcmin for the mesh, "
-                 "0.3 px of lateral colour, 1 arcmin for the gaze blend.");
+                 "correction without calibration would leave uncorrected. \"Read cubically\": the same vertices "
+                 "interpolated per pixel (the UV maps, or a shader that samples the vertex grid) rather than by the "
+                 "GPU's triangles. The issue's goals: 0.3 arcmin for the mesh, 0.3 px of lateral colour, 1 arcmin for "
+                 "the gaze blend.");
   page.images({{(e.dir / "distortion_eval" / "mesh_residual.png").string(),
                 "calibrated mesh: worst colour's error, green 0 to red at 0.3 arcmin"},
+               {(e.dir / "distortion_eval" / "mesh_cubic_residual.png").string(),
+                "calibrated mesh read cubically, same scale"},
                {(e.dir / "distortion_eval_nominal" / "mesh_residual.png").string(),
                 "nominal design's mesh on the built headset, same scale"}},
               240);

@@ -92,16 +92,22 @@ struct FormResidual {
   Spread lateral_colour_px;
 };
 struct DistortionEvaluation {
-  FormResidual mesh, panotools;  ///< eye straight ahead, every visible held-out point
+  /// Eye straight ahead, every visible held-out point: the mesh as the GPU reads it (linear), the
+  /// mesh read cubically (gaze_lut::MeshInterpolation::kCubic), the Panotools form.
+  FormResidual mesh, mesh_cubic, panotools;
   /// The same over the regular field: the points where the view stretches at most twice as fast
   /// per mm of panel as at its least (the centre); outside it the view folds at the lens's edge.
-  FormResidual mesh_regular, panotools_regular, gaze_blend_regular, gaze_static_regular;
+  FormResidual mesh_regular, mesh_cubic_regular, panotools_regular, gaze_blend_regular, gaze_blend_cubic_regular,
+      gaze_static_regular;
   /// Without per-colour UVs (green's for all): the lateral colour the lens itself makes.
   Spread uncorrected_lateral_colour_px;
-  FormResidual gaze_blend, gaze_static;  ///< over the held-out gazes (empty count without gaze meshes)
+  /// Over the held-out gazes (empty count without gaze meshes): the gaze meshes blended, read
+  /// linearly and cubically, and the static mesh (pupil swim).
+  FormResidual gaze_blend, gaze_blend_cubic, gaze_static;
   int gazes = 0;
-  /// The mesh's worst-colour error (arcmin) at each held-out point, row-major (NaN where hidden).
-  std::vector<double> mesh_map_arcmin, gaze_map_arcmin;  ///< the latter: the worst over the gazes
+  /// The mesh's worst-colour error (arcmin) at each held-out point, row-major (NaN where hidden),
+  /// read linearly and cubically; the gaze maps: the blend's worst over the gazes.
+  std::vector<double> mesh_map_arcmin, mesh_cubic_map_arcmin, gaze_map_arcmin, gaze_cubic_map_arcmin;
   int map_columns = 0, map_rows = 0;
 };
 /// `correction` against the exact trace of `truth` (the headset it is used on).

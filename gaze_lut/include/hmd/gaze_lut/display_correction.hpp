@@ -83,21 +83,31 @@ std::string encode_display_correction(const DisplayCorrection& c);
 DisplayCorrection decode_display_correction(const std::string& text, const std::string& source);
 DisplayCorrection read_display_correction(const std::string& path);
 
-/// Texture coordinates for a display point, as the GPU interpolates the mesh (linearly inside each
-/// cell's two triangles, split from the top-left to the bottom-right corner).
+/// How the mesh is read between its vertices.
+enum class MeshInterpolation {
+  kLinear,  ///< as the GPU interpolates the file's triangles (each cell split top-left to bottom-right)
+  kCubic,   ///< tensor-product cubic Lagrange over the 4 × 4 nearest vertices (a shader or CPU that
+            ///< samples the vertex grid itself; docs/distortion.md gives both residuals)
+};
+
+/// Texture coordinates for a display point, from the mesh read as `interpolation` says.
 class DisplayCorrectionQuery {
  public:
-  explicit DisplayCorrectionQuery(DisplayCorrection correction);
+  explicit DisplayCorrectionQuery(DisplayCorrection correction,
+                                  MeshInterpolation interpolation = MeshInterpolation::kLinear);
   /// `display` in display coordinates ((0, 0) top-left, (1, 1) bottom-right), clamped to the grid;
   /// returns red, green and blue (u, v). Throws InputError for a non-finite position.
   std::array<Eigen::Vector2d, 3> uv(const Eigen::Vector2d& display) const;
-  /// The same for the eye turned to (yaw, pitch) (deg, optical axis): the gaze meshes blended
-  /// bilinearly over their grid (clamped to it). Throws InputError without gaze meshes.
+  /// The same for the eye turned to (yaw, pitch) (deg, optical axis): the gaze meshes blended over
+  /// their grid (clamped to it), bilinearly, or with kCubic by cubic Lagrange over the 4 × 4 nearest
+  /// whose meshes all see the display point (3 or 2 a side where some do not). Throws InputError
+  /// without gaze meshes.
   std::array<Eigen::Vector2d, 3> uv(const Eigen::Vector2d& display, double yaw_deg, double pitch_deg) const;
   const DisplayCorrection& correction() const { return c_; }
 
  private:
   DisplayCorrection c_;
+  MeshInterpolation interpolation_;
 };
 
 /// The grid cell holding a display point (clamped to the grid) and the fractions across it.
@@ -106,7 +116,10 @@ struct MeshCell {
   double fx = 0.0, fy = 0.0;
 };
 MeshCell locate_cell(const CorrectionMesh& mesh, const Eigen::Vector2d& display);
-/// One mesh's interpolated (u, v) of one channel (the triangle rule of DisplayCorrectionQuery).
+/// One mesh's interpolated (u, v) of one channel: the GPU's triangle rule (MeshInterpolation::kLinear).
 Eigen::Vector2d interpolate_mesh(const CorrectionMesh& mesh, const Eigen::Vector2d& display, int channel);
+/// The same read as MeshInterpolation::kCubic (the display point clamped to the grid; a grid of
+/// fewer than 4 vertices a side is read at the order its vertices allow).
+Eigen::Vector2d interpolate_mesh_cubic(const CorrectionMesh& mesh, const Eigen::Vector2d& display, int channel);
 
 }  // namespace hmd::gaze_lut
