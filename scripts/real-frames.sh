@@ -77,8 +77,9 @@ for table in "${tables[@]}"; do
             -o "$dest/$mode.jsonl" 2>"$dest/track.err"); then
         break
       fi
-      bad=$(sed -n 's/^hmdsim: error: \([^:]*\): cannot read the image.*/\1/p' "$dest/track.err" | head -1)
-      [ -n "$bad" ] || { cat "$dest/track.err" >&2; exit 1; }
+      # The error names the file first ("FILE: a damaged PNG: …", "FILE: cannot read the image …").
+      bad=$(sed -n 's/^hmdsim: error: \([^:]*\): .*/\1/p' "$dest/track.err" | head -1)
+      [ -n "$bad" ] && grep -qxF "$bad" "$dest/frames.txt" || { cat "$dest/track.err" >&2; exit 1; }
       echo "real-frames.sh: $base/$bad cannot be read; left out" >&2
       grep -vxF "$bad" "$dest/frames.txt" >"$dest/frames.tmp" && mv "$dest/frames.tmp" "$dest/frames.txt"
     done
