@@ -73,6 +73,10 @@ if(HMDSIM_BUILD_PYTHON)
                                                        PASS_REGULAR_EXPRESSION "batch \\(4, 480, 640\\)")
 endif()
 
+# The sim-to-real benchmark's interface (bench/sim2real/, docs/rendering.md): about 40 s, label "slow".
+add_test(NAME sim2real COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sim2real_test.sh $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})
+set_tests_properties(sim2real PROPERTIES LABELS slow TIMEOUT 600)
+
 # The main job end to end (docs/pipeline.md): about 3 minutes, label "slow".
 add_test(NAME pipeline_end_to_end
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/pipeline_e2e.sh $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})

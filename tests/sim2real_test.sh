@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# The sim-to-real benchmark's interface (bench/sim2real/sim2real.py, docs/rendering.md): a tiny
+# rendered set, a few seconds of training, its gt.csv and the evaluation, and its one-line errors.
+#   sim2real_test.sh HMDSIM SOURCE_DIR        (label "slow": about 40 s)
+set -uo pipefail
+hmdsim=${1:?usage: sim2real_test.sh HMDSIM SOURCE_DIR}
+src=$(cd "${2:?usage: sim2real_test.sh HMDSIM SOURCE_DIR}" && pwd)
+tool="$src/bench/sim2real/sim2real.py"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+failures=0
+check() { if [ "$2" -ne 0 ]; then echo "FAIL $1: $3"; failures=$((failures + 1)); else echo "ok $1"; fi; }
+/usr/bin/python3 - "$src/scenes/datasets/stengel2015-tracking.json" "$src/scenes/stengel2015.json" "$tmp/spec.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+s.update(samples=6, headset=sys.argv[2], name="sim2real test")
+json.dump(s, open(sys.argv[3], "w"))
+PY
+/usr/bin/python3 "$tool" train --spec "$tmp/spec.json" --minutes 0.05 --out "$tmp/model.pt" --hmdsim "$hmdsim" >"$tmp/train.out" 2>"$tmp/train.err"
+check train $? "$(tail -3 "$tmp/train.err")"
+grep -q '"samples": 6' "$tmp/train.out"; check train_report $? "$(cat "$tmp/train.out")"
+/usr/bin/python3 "$tool" gt --dataset "$tmp/model-data" -o "$tmp/gt.csv" >/dev/null
+check gt $? "gt --dataset failed"
+ok_samples=$(grep -c '"status": *"ok"' "$tmp/model-data/manifest.jsonl")
+[ "$(head -1 "$tmp/gt.csv")" = "image_path,cx,cy,major,minor,angle_deg,state" ] && [ "$ok_samples" -ge 4 ] &&
+  [ "$(wc -l <"$tmp/gt.csv")" -eq $((ok_samples + 1)) ]
+check gt_rows $? "$(head -3 "$tmp/gt.csv")"
+/usr/bin/python3 "$tool" eval --model "$tmp/model.pt" --gt "$tmp/gt.csv" --json >"$tmp/eval.json" 2>"$tmp/eval.err"
+check eval $? "$(cat "$tmp/eval.err")"
+/usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["frames"] >= 4 and 0 <= d["det_5px"] <= 1 and "mean_error_px" in d, d' "$tmp/eval.json"
+check eval_json $? "$(head -c 300 "$tmp/eval.json")"
+# Errors: one line naming the file and what is wrong, exit 2.
+expect_error() {
+  local name=$1 want=$2; shift 2
+  /usr/bin/python3 "$tool" "$@" >/dev/null 2>"$tmp/err"
+  local rc=$?
+  [ $rc -eq 2 ] && grep -q -- "$want" "$tmp/err" && [ "$(wc -l <"$tmp/err")" -eq 1 ]
+  check "$name" $? "exit $rc, stderr: $(head -c 300 "$tmp/err")"
+}
+printf 'image_path,x\nframe.png,1\n' >"$tmp/bad.csv"
+expect_error eval_bad_columns 'bad.csv: line 1: expected the columns' eval --model "$tmp/model.pt" --gt "$tmp/bad.csv"
+printf 'image_path,cx,cy,major,minor,angle_deg\nmissing.png,1,2,3,3,0\n' >"$tmp/missing.csv"
+expect_error eval_missing_image 'missing.png: cannot read the image' eval --model "$tmp/model.pt" --gt "$tmp/missing.csv"
+expect_error eval_not_a_model 'gt.csv: cannot read the model' eval --model "$tmp/gt.csv" --gt "$tmp/gt.csv"
+expect_error train_bad_minutes '--minutes: expected a positive number' train --spec "$tmp/spec.json" --minutes -1 --out "$tmp/m.pt"
+[ "$failures" -eq 0 ] || { echo "$failures sim2real checks failed"; exit 1; }
+echo "sim2real: all checks pass"
