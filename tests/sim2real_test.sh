@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The sim-to-real benchmark's interface (bench/sim2real/sim2real.py, docs/rendering.md): a tiny
-# rendered set, a few seconds of training, its gt.csv and the evaluation, and its one-line errors.
+# rendered set, a few seconds of training, its gt.csv and the evaluation, the windows' geometry, and
+# its one-line errors.
 #   sim2real_test.sh HMDSIM SOURCE_DIR        (label "slow": about 40 s)
 set -uo pipefail
 hmdsim=${1:?usage: sim2real_test.sh HMDSIM SOURCE_DIR}
@@ -29,6 +30,27 @@ check gt_rows $? "$(head -3 "$tmp/gt.csv")"
 check eval $? "$(cat "$tmp/eval.err")"
 /usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["frames"] >= 4 and 0 <= d["det_5px"] <= 1 and "mean_error_px" in d, d' "$tmp/eval.json"
 check eval_json $? "$(head -c 300 "$tmp/eval.json")"
+# The windows' geometry: a bright spot (Gaussian, sd 6 px) at a known place lands where to_window
+# says (its centroid to a tenth of a network pixel), and from_window inverts to_window.
+/usr/bin/python3 - "$tool" <<'PY'
+import importlib.util, sys, torch
+spec = importlib.util.spec_from_file_location("sim2real", sys.argv[1])
+m = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(m)
+ys, xs = torch.meshgrid(torch.arange(480, dtype=torch.float32), torch.arange(640, dtype=torch.float32), indexing="ij")
+img = torch.exp(-((xs - 300.3) ** 2 + (ys - 200.7) ** 2) / (2 * 6.0 ** 2))[None, None]
+c = torch.tensor([[300.3, 200.7]])
+for x0, y0, width in [(250.0, 160.0, 192.0), (100.0, 90.0, 480.0)]:
+    x0, y0, width = torch.tensor([x0]), torch.tensor([y0]), torch.tensor([width])
+    height = width * m.IN_H / m.IN_W
+    out = m.crop(img, x0, y0, width, height)[0, 0]
+    ys, xs = torch.meshgrid(torch.arange(m.IN_H, dtype=torch.float32), torch.arange(m.IN_W, dtype=torch.float32), indexing="ij")
+    got = torch.tensor([(out * xs).sum() / out.sum(), (out * ys).sum() / out.sum()])
+    want = m.to_window(c, x0, y0, width, height)[0]
+    assert (got - want).abs().max() < 0.1, (got, want)
+    assert (m.from_window(want[None], x0, y0, width, height) - c).abs().max() < 1e-4
+PY
+check window_geometry $? "a crop does not put a pixel where to_window says"
 # Errors: one line naming the file and what is wrong, exit 2.
 expect_error() {
   local name=$1 want=$2; shift 2

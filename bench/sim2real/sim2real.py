@@ -9,11 +9,14 @@ on hmdsim renders alone, for a fixed time on the CPU, then scored on real frames
 gt.csv is the real-frame format of docs/tracking.md: image_path,cx,cy,major,minor,angle_deg[,state],
 paths relative to the file, pixel centres at integers, an empty cx for no pupil.
 
-The network sees the grey frame resized to 96 x 72 (4:3; other aspects are stretched) and answers
-a heat map at half that resolution, whose soft-argmax is the pupil centre, and the odds that a pupil
-is seen. Training draws, per sample, a random crop (35-100 % of the frame's width, 4:3, holding the
-pupil centre), a horizontal flip, a gamma and gain, blur and sensor-like noise: generic augmentation
-that the appearance features of the realism issue are measured against.
+Two networks of one design: each sees a 96 x 72 grey input and answers a heat map at half that
+resolution, whose soft-argmax is the pupil centre, and the odds that a pupil is seen. The coarse one
+sees the whole frame resized (4:3; other aspects are stretched) and says whether and roughly where;
+the fine one sees a window a third of the frame wide round that place and says exactly where.
+Training draws, per sample, a random crop (coarse: 35-100 % of the frame's width holding the pupil;
+fine: 25-45 % round it, moved by up to a fifth), a horizontal flip, a gamma and gain, blur and
+sensor-like noise: generic augmentation that the appearance features of the realism issue are
+measured against.
 """
 import argparse
 import csv
@@ -156,33 +159,67 @@ def resize_frames(frames):
     return torch.cat(out), scales
 
 
-def augment(images, centres, seen, gen):
-    """Random 4:3 crops holding the pupil, resized to the input, with photometric changes.
-    images: N x 1 x H x W (one frame size); centres: N x 2 frame px. Returns input and centres."""
+FINE_WIDTH = 0.33  # the refining window's width, a share of the frame's (4:3)
+
+
+def crop(images, x0, y0, width, height):
+    """4:3 windows (top-left x0, y0 and size in frame px, pixel edges) resampled to the input;
+    beyond the frame its border is repeated."""
     n, _, h, w = images.shape
-    width = w * (0.35 + 0.65 * torch.rand(n, generator=gen))
-    height = width * IN_H / IN_W
-    height = torch.minimum(height, torch.full_like(height, float(h)))
-    width = height * IN_W / IN_H
-    # The crop's top-left corner: the pupil inside it with a margin of 10 %, else anywhere.
-    lo_x = torch.clamp(centres[:, 0] - 0.9 * width, min=0.0)
-    hi_x = torch.clamp(centres[:, 0] - 0.1 * width, max=w - width)
-    lo_y = torch.clamp(centres[:, 1] - 0.9 * height, min=0.0)
-    hi_y = torch.clamp(centres[:, 1] - 0.1 * height, max=h - height)
-    anywhere = ~seen | (hi_x < lo_x) | (hi_y < lo_y)
-    lo_x = torch.where(anywhere, torch.zeros_like(lo_x), lo_x)
-    hi_x = torch.where(anywhere, w - width, hi_x)
-    lo_y = torch.where(anywhere, torch.zeros_like(lo_y), lo_y)
-    hi_y = torch.where(anywhere, h - height, hi_y)
-    x0 = lo_x + (hi_x - lo_x) * torch.rand(n, generator=gen)
-    y0 = lo_y + (hi_y - lo_y) * torch.rand(n, generator=gen)
     # grid_sample with align_corners=False: normalised -1 ... 1 spans pixel edges 0 ... W.
     gx = x0[:, None] + (torch.arange(IN_W) + 0.5)[None] * (width / IN_W)[:, None]
     gy = y0[:, None] + (torch.arange(IN_H) + 0.5)[None] * (height / IN_H)[:, None]
     grid = torch.stack([(2 * gx / w - 1)[:, None, :].expand(n, IN_H, IN_W),
                         (2 * gy / h - 1)[:, :, None].expand(n, IN_H, IN_W)], dim=3)
-    x = F.grid_sample(images, grid, mode="bilinear", padding_mode="border", align_corners=False)
-    c = torch.stack([(centres[:, 0] + 0.5 - x0) * IN_W / width - 0.5, (centres[:, 1] + 0.5 - y0) * IN_H / height - 0.5], 1)
+    return F.grid_sample(images, grid, mode="bilinear", padding_mode="border", align_corners=False)
+
+
+def to_window(centres, x0, y0, width, height):
+    """Frame px (centres at integers) -> the window's network px."""
+    return torch.stack([(centres[:, 0] + 0.5 - x0) * IN_W / width - 0.5, (centres[:, 1] + 0.5 - y0) * IN_H / height - 0.5], 1)
+
+
+def from_window(c, x0, y0, width, height):
+    return torch.stack([(c[:, 0] + 0.5) * width / IN_W + x0 - 0.5, (c[:, 1] + 0.5) * height / IN_H + y0 - 0.5], 1)
+
+
+def fine_window(centres, w):
+    """The refining window round estimated centres in frames w px wide: x0, y0, width, height."""
+    width = torch.full((len(centres),), FINE_WIDTH * w)
+    height = width * IN_H / IN_W
+    return centres[:, 0] + 0.5 - width / 2, centres[:, 1] + 0.5 - height / 2, width, height
+
+
+def augment(images, centres, seen, gen, fine=False):
+    """Random 4:3 crops, resized to the input, with photometric changes. Coarse: 35-100 % of the
+    frame's width, holding the pupil; fine: the refining window's size (25-45 % of the width) round
+    the pupil, moved by up to a fifth of it. images: N x 1 x H x W (one frame size); centres: N x 2
+    frame px. Returns input and centres (network px)."""
+    n, _, h, w = images.shape
+    if fine:
+        width = w * (0.25 + 0.2 * torch.rand(n, generator=gen))
+        height = width * IN_H / IN_W
+        x0 = centres[:, 0] + 0.5 - width * (0.3 + 0.4 * torch.rand(n, generator=gen))
+        y0 = centres[:, 1] + 0.5 - height * (0.3 + 0.4 * torch.rand(n, generator=gen))
+    else:
+        width = w * (0.35 + 0.65 * torch.rand(n, generator=gen))
+        height = width * IN_H / IN_W
+        height = torch.minimum(height, torch.full_like(height, float(h)))
+        width = height * IN_W / IN_H
+        # The crop's top-left corner: the pupil inside it with a margin of 10 %, else anywhere.
+        lo_x = torch.clamp(centres[:, 0] - 0.9 * width, min=0.0)
+        hi_x = torch.clamp(centres[:, 0] - 0.1 * width, max=w - width)
+        lo_y = torch.clamp(centres[:, 1] - 0.9 * height, min=0.0)
+        hi_y = torch.clamp(centres[:, 1] - 0.1 * height, max=h - height)
+        anywhere = ~seen | (hi_x < lo_x) | (hi_y < lo_y)
+        lo_x = torch.where(anywhere, torch.zeros_like(lo_x), lo_x)
+        hi_x = torch.where(anywhere, w - width, hi_x)
+        lo_y = torch.where(anywhere, torch.zeros_like(lo_y), lo_y)
+        hi_y = torch.where(anywhere, h - height, hi_y)
+        x0 = lo_x + (hi_x - lo_x) * torch.rand(n, generator=gen)
+        y0 = lo_y + (hi_y - lo_y) * torch.rand(n, generator=gen)
+    x = crop(images, x0, y0, width, height)
+    c = to_window(centres, x0, y0, width, height)
     flip = torch.rand(n, generator=gen) < 0.5
     x = torch.where(flip[:, None, None, None], x.flip(3), x)
     c[:, 0] = torch.where(flip, IN_W - 1 - c[:, 0], c[:, 0])
@@ -220,17 +257,25 @@ def train(args):
     rows = dataset_rows(data)
     images, centres, seen = load_training(rows)
     gen = torch.Generator().manual_seed(args.seed)
-    net = PupilNet()
-    opt = torch.optim.AdamW(net.parameters(), lr=2e-3, weight_decay=1e-4)
+    coarse, fine = PupilNet(), PupilNet()
+    opt = torch.optim.AdamW(list(coarse.parameters()) + list(fine.parameters()), lr=2e-3, weight_decay=1e-4)
+    with_pupil = torch.nonzero(seen)[:, 0]
+    if len(with_pupil) == 0:
+        fail(f"{data}: no sample shows a pupil")
     start, steps, budget = time.monotonic(), 0, 60.0 * args.minutes
     while time.monotonic() - start < budget:
+        # The coarse net on whole-frame crops (pupil or none), the fine one on windows round pupils.
         idx = torch.randint(len(rows), (args.batch,), generator=gen)
         x, c = augment(images[idx], centres[idx], seen[idx], gen)
-        heat, logit = net(x)
+        heat, logit = coarse(x)
         s = seen[idx]
         loss = F.binary_cross_entropy_with_logits(logit, s.float())
         if s.any():
             loss = loss + F.smooth_l1_loss(soft_argmax(heat[s]), c[s])
+        fidx = with_pupil[torch.randint(len(with_pupil), (args.batch,), generator=gen)]
+        x, c = augment(images[fidx], centres[fidx], seen[fidx], gen, fine=True)
+        heat, _ = fine(x)
+        loss = loss + F.smooth_l1_loss(soft_argmax(heat), c)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -241,22 +286,33 @@ def train(args):
     # What was trained, as JSON text: torch 1.13's weights-only reader takes no float.
     meta = json.dumps({"spec": os.path.abspath(args.spec), "samples": len(rows), "steps": steps, "minutes": args.minutes,
                        "threads": args.threads, "seed": args.seed})
-    torch.save({"format": "hmdsim.sim2real-model/1", "state": net.state_dict(), "meta": meta}, tmp)
+    torch.save({"format": "hmdsim.sim2real-model/2", "coarse": coarse.state_dict(), "fine": fine.state_dict(), "meta": meta},
+               tmp)
     os.replace(tmp, args.out)
     print(json.dumps({"model": args.out, "samples": len(rows), "steps": steps, "seconds": time.monotonic() - start}))
 
 
-def predict(net, paths, batch):
-    """Per frame: the centre (frame px) and the probability that a pupil is seen, and the time."""
+def predict(coarse, fine, paths, batch):
+    """Per frame: the centre (frame px) and the probability that a pupil is seen, and the time. The
+    coarse net places the pupil in the whole frame, the fine one in a window round that place."""
     centres, probs = [], []
     start = time.monotonic()
     with torch.no_grad():
         for k in range(0, len(paths), batch):
-            x, scales = resize_frames([read_grey(p) for p in paths[k:k + batch]])
-            heat, logit = net(standardise(x))
+            frames = [read_grey(p) for p in paths[k:k + batch]]
+            x, scales = resize_frames(frames)
+            heat, logit = coarse(standardise(x))
             c = soft_argmax(heat)
-            for i, (sx, sy) in enumerate(scales):
-                centres.append(((c[i, 0].item() + 0.5) * sx - 0.5, (c[i, 1].item() + 0.5) * sy - 0.5))
+            first = torch.stack([(c[:, 0] + 0.5) * torch.tensor([s[0] for s in scales]) - 0.5,
+                                 (c[:, 1] + 0.5) * torch.tensor([s[1] for s in scales]) - 0.5], 1)
+            windows = []
+            for i, a in enumerate(frames):
+                x0, y0, width, height = fine_window(first[i:i + 1], a.shape[1])
+                windows.append((crop(torch.from_numpy(a)[None, None], x0, y0, width, height), x0, y0, width, height))
+            heat, _ = fine(standardise(torch.cat([wnd[0] for wnd in windows])))
+            c = soft_argmax(heat)
+            for i, (_, x0, y0, width, height) in enumerate(windows):
+                centres.append(tuple(from_window(c[i:i + 1], x0, y0, width, height)[0].tolist()))
             probs.extend(torch.sigmoid(logit).tolist())
     return centres, probs, time.monotonic() - start
 
@@ -268,13 +324,15 @@ def evaluate(args):
         saved = torch.load(args.model, weights_only=True)
     except Exception as e:  # torch.load raises many kinds (pickle, zip, OS errors)
         fail(f"{args.model}: cannot read the model ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})")
-    if not isinstance(saved, dict) or saved.get("format") != "hmdsim.sim2real-model/1":
-        fail(f"{args.model}: not a sim2real model (format hmdsim.sim2real-model/1)")
-    net = PupilNet()
-    net.load_state_dict(saved["state"])
-    net.eval()
+    if not isinstance(saved, dict) or saved.get("format") != "hmdsim.sim2real-model/2":
+        fail(f"{args.model}: not a sim2real model (format hmdsim.sim2real-model/2)")
+    coarse, fine = PupilNet(), PupilNet()
+    coarse.load_state_dict(saved["coarse"])
+    fine.load_state_dict(saved["fine"])
+    coarse.eval()
+    fine.eval()
     rows = read_gt(args.gt)
-    centres, probs, seconds = predict(net, [p for p, _, _ in rows], args.batch)
+    centres, probs, seconds = predict(coarse, fine, [p for p, _, _ in rows], args.batch)
     errors, none_right, nones = [], 0, 0
     for (_, truth, _), c, p in zip(rows, centres, probs):
         if truth is None:
