@@ -1,6 +1,7 @@
 #include "hmd/workflow/distortion_jobs.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -35,25 +36,31 @@ double worst(const std::array<calib::Spread, 3>& s, double calib::Spread::*field
   return std::max({s[0].*field, s[1].*field, s[2].*field});
 }
 
-/// A correction's EXR UV map of one colour: the mesh read cubically at every pixel centre (a per-pixel
-/// map is not bound to the GPU's linear triangles; docs/distortion.md gives both residuals); R = u,
-/// G = v, B = 1 where the pixel's nearest vertex is seen through the lens.
-void write_uv_map(const std::string& path, const gaze_lut::DisplayCorrection& c, int channel) {
+/// A correction's EXR UV maps, one a colour (`paths`: red, green, blue): the mesh read cubically at
+/// every pixel centre (a per-pixel map is not bound to the GPU's linear triangles;
+/// docs/distortion.md gives both residuals); R = u, G = v, B = 1 where the pixel's nearest vertex is
+/// seen through the lens.
+void write_uv_maps(const std::array<std::string, 3>& paths, const gaze_lut::DisplayCorrection& c) {
   const int w = c.display_px[0], h = c.display_px[1];
-  std::vector<float> rgb(static_cast<size_t>(w) * h * 3);
+  std::array<std::vector<float>, 3> rgb;
+  for (std::vector<float>& map : rgb) map.resize(static_cast<size_t>(w) * h * 3);
+  const gaze_lut::DisplayCorrectionQuery cubic(c, gaze_lut::MeshInterpolation::kCubic);
   const gaze_lut::CorrectionMesh& m = c.mesh;
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       const Eigen::Vector2d d((x + 0.5) / w, (y + 0.5) / h);
-      const Eigen::Vector2d uv = gaze_lut::interpolate_mesh_cubic(m, d, channel);
+      const std::array<Eigen::Vector2d, 3> uv = cubic.uv(d);
       const gaze_lut::MeshCell cell = gaze_lut::locate_cell(m, d);
       const int i = cell.column + (cell.fx >= 0.5 ? 1 : 0), j = cell.row + (cell.fy >= 0.5 ? 1 : 0);
+      const float seen = m.visible[static_cast<size_t>(j) * m.columns + i] ? 1.0f : 0.0f;
       const size_t k = 3 * (static_cast<size_t>(y) * w + x);
-      rgb[k] = static_cast<float>(uv.x());
-      rgb[k + 1] = static_cast<float>(uv.y());
-      rgb[k + 2] = m.visible[static_cast<size_t>(j) * m.columns + i] ? 1.0f : 0.0f;
+      for (size_t ch = 0; ch < 3; ++ch) {
+        rgb[ch][k] = static_cast<float>(uv[ch].x());
+        rgb[ch][k + 1] = static_cast<float>(uv[ch].y());
+        rgb[ch][k + 2] = seen;
+      }
     }
-  core::write_exr_half_rgb(path, w, h, rgb);
+  for (size_t ch = 0; ch < 3; ++ch) core::write_exr_half_rgb(paths[ch], w, h, rgb[ch]);
 }
 
 }  // namespace
@@ -92,10 +99,12 @@ StepReport build_distortion_job(const DistortionJob& j) {
     const std::string file = distortion_file(j.output, c.eye);
     core::write_file_atomically(file, gaze_lut::encode_display_correction(c));
     std::vector<std::string> maps;
+    std::array<std::string, 3> map_paths;
     for (int ch = 0; ch < 3; ++ch) {
-      maps.push_back(j.output + "/" + c.eye + "/uv_" + kChannels[ch] + ".exr");
-      write_uv_map(maps.back(), c, ch);
+      map_paths[static_cast<size_t>(ch)] = j.output + "/" + c.eye + "/uv_" + kChannels[ch] + ".exr";
+      maps.push_back(map_paths[static_cast<size_t>(ch)]);
     }
+    write_uv_maps(map_paths, c);
     const double deg = 180.0 / std::numbers::pi;
     r.document["eyes"].push_back(
         {{"eye", c.eye},
