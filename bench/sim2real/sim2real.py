@@ -150,13 +150,8 @@ def standardise(x):
 
 
 def resize_frames(frames):
-    """Whole frames (list of HxW arrays) -> N x 1 x 72 x 96, with the scale to frame pixels."""
-    out, scales = [], []
-    for a in frames:
-        t = torch.from_numpy(a)[None, None]
-        out.append(F.interpolate(t, size=(IN_H, IN_W), mode="area"))
-        scales.append((a.shape[1] / IN_W, a.shape[0] / IN_H))
-    return torch.cat(out), scales
+    """Whole frames (list of HxW arrays) -> N x 1 x 72 x 96."""
+    return torch.cat([F.interpolate(torch.from_numpy(a)[None, None], size=(IN_H, IN_W), mode="area") for a in frames])
 
 
 FINE_WIDTH = 0.33  # the refining window's width, a share of the frame's (4:3)
@@ -300,11 +295,11 @@ def predict(coarse, fine, paths, batch):
     with torch.no_grad():
         for k in range(0, len(paths), batch):
             frames = [read_grey(p) for p in paths[k:k + batch]]
-            x, scales = resize_frames(frames)
-            heat, logit = coarse(standardise(x))
-            c = soft_argmax(heat)
-            first = torch.stack([(c[:, 0] + 0.5) * torch.tensor([s[0] for s in scales]) - 0.5,
-                                 (c[:, 1] + 0.5) * torch.tensor([s[1] for s in scales]) - 0.5], 1)
+            heat, logit = coarse(standardise(resize_frames(frames)))
+            # The whole frame is the coarse net's window.
+            zero = torch.zeros(len(frames))
+            first = from_window(soft_argmax(heat), zero, zero, torch.tensor([float(a.shape[1]) for a in frames]),
+                                torch.tensor([float(a.shape[0]) for a in frames]))
             windows = []
             for i, a in enumerate(frames):
                 x0, y0, width, height = fine_window(first[i:i + 1], a.shape[1])
