@@ -146,20 +146,44 @@ bool clip_to_cylinder_slab(const Ray& ray, double r_lim, double z_lo, double z_h
 }
 
 /// Crossings of an even asphere: the ray is clipped to the cylinder r ≤ r_lim and the slab that bounds
-/// the sag there, g(t) = z(t) − sag(r(t)) is sampled on pieces no longer than 5 % of r_lim (4 to 64
-/// of them), and every sign change is
-/// solved by safeguarded Newton (bisection whenever Newton leaves the bracket). Approximation: two
-/// crossings closer than one piece (a grazing ray) may be missed; r_lim is 1.5 × the aperture's outer
-/// radius + 1 mm (min(|R|, 100 mm) unbounded), capped by the sag domain.
-int asphere_roots(const EvenAsphere& s, const SagBand& band, const Ray& ray, double t_min,
+/// the sag there, then to the shell between the base conic shifted by the polynomial's least and
+/// greatest value (a crossing has z − conic(r²) = polynomial(r²), so it lies in that shell; the
+/// shell's walls are quadrics, met in closed form). Within each stretch of the ray inside the shell
+/// g(t) = z(t) − sag(r(t)) is sampled on pieces no longer than 5 % of r_lim (1 to 64 of them), and
+/// every sign change is solved by safeguarded Newton (bisection whenever Newton leaves the bracket).
+/// Approximation: two crossings closer than one piece (a grazing ray) may be missed; r_lim is 1.5 ×
+/// the aperture's outer radius + 1 mm (min(|R|, 100 mm) unbounded), capped by the sag domain.
+int asphere_roots(const EvenAsphere& s, const SagBand& band, const Ray& ray, double t_min, double t_max,
                   std::array<double, 2>& roots, bool& converged) {
   const double r_lim = band.r_lim;
   double lo = 0.0, hi = 0.0;
   if (!clip_to_cylinder_slab(ray, r_lim, band.z_lo, band.z_hi, t_min, lo, hi)) return 0;
+  hi = std::min(hi, t_max);
+  if (!(lo < hi)) return 0;
 
   // Work from the interval's start so that coordinates stay small whatever the ray's origin.
   const Vec3 o = ray.at(lo);
   const Vec3& d = ray.direction;
+  const ConicParams conic{s.curvature, s.conic};
+  // The shell: where the walls z = conic(r²) + p cut [0, hi − lo] (on the conic's vertex branch).
+  std::array<double, 6> cuts{};
+  int n_cuts = 0;
+  cuts[n_cuts++] = 0.0;
+  for (const double p : {band.p_lo, band.p_hi}) {
+    std::array<double, 2> wall{};
+    const int k = quadric_roots(conic, Ray{o - Vec3(0.0, 0.0, p), d}, 0.0, wall);
+    for (int i = 0; i < k; ++i)
+      if (wall[i] < hi - lo) cuts[n_cuts++] = wall[i];
+  }
+  cuts[n_cuts++] = hi - lo;
+  for (int i = 1; i < n_cuts; ++i)  // insertion sort of ≤ 6 values
+    for (int j = i; j > 0 && cuts[j] < cuts[j - 1]; --j) std::swap(cuts[j], cuts[j - 1]);
+  const auto in_shell = [&](double at) {
+    const Vec3 p = o + at * d;
+    const double h = p.z() - conic_sag(conic, p.x() * p.x() + p.y() * p.y());
+    return !(h < band.p_lo || h > band.p_hi);  // NaN (off the conic's domain) counts as inside
+  };
+
   const auto residual = [&](double at, double& g, double& dg) {
     const Vec3 p = o + at * d;
     double z = 0.0, slope = 0.0;
@@ -168,45 +192,60 @@ int asphere_roots(const EvenAsphere& s, const SagBand& band, const Ray& ray, dou
     dg = d.z() - slope * (p.x() * d.x() + p.y() * d.y());
     return true;
   };
-  const double length = hi - lo;
-  const int pieces = std::clamp(static_cast<int>(std::ceil(length / (0.05 * r_lim))), 4, 64);
   int n = 0;
-  double a = 0.0, ga = 0.0, dga = 0.0;
-  if (!residual(a, ga, dga)) return 0;
-  for (int k = 1; k <= pieces && n < 2; ++k) {
-    const double b = length * k / pieces;
-    double gb = 0.0, dgb = 0.0;
-    if (!residual(b, gb, dgb)) return n;
-    if (ga == 0.0 || (ga < 0.0) != (gb < 0.0)) {
-      // Safeguarded Newton in [a, b].
-      double x_lo = a, x_hi = b, g_lo = ga;
-      double x = ga == 0.0 ? a : a - ga * (b - a) / (gb - ga);  // secant start
-      bool done = ga == 0.0;
-      for (int iter = 0; iter < 60 && !done; ++iter) {
+  // Scans [start, end] (offsets from lo); false when the sag domain ends inside it.
+  const auto scan = [&](double start, double end) {
+    const double length = end - start;
+    const int pieces = std::clamp(static_cast<int>(std::ceil(length / (0.05 * r_lim))), 1, 64);
+    double a = start, ga = 0.0, dga = 0.0;
+    if (!residual(a, ga, dga)) return false;
+    for (int k = 1; k <= pieces && n < 2; ++k) {
+      const double b = k == pieces ? end : start + length * k / pieces;
+      double gb = 0.0, dgb = 0.0;
+      if (!residual(b, gb, dgb)) return false;
+      if (ga == 0.0 || (ga < 0.0) != (gb < 0.0)) {
+        // Safeguarded Newton in [a, b].
+        double x_lo = a, x_hi = b, g_lo = ga;
+        double x = ga == 0.0 ? a : a - ga * (b - a) / (gb - ga);  // secant start
+        bool done = ga == 0.0;
+        for (int iter = 0; iter < 60 && !done; ++iter) {
+          double g = 0.0, dg = 0.0;
+          residual(x, g, dg);
+          if (std::abs(g) <= kAsphereToleranceMm * 1e-2) break;
+          if ((g < 0.0) == (g_lo < 0.0)) {
+            x_lo = x;
+            g_lo = g;
+          } else {
+            x_hi = x;
+          }
+          double next = dg != 0.0 ? x - g / dg : 0.5 * (x_lo + x_hi);
+          if (!(next > x_lo && next < x_hi)) next = 0.5 * (x_lo + x_hi);
+          done = std::abs(next - x) <= 1e-15 * (1.0 + std::abs(x)) || x_hi - x_lo <= 1e-15;
+          x = next;
+        }
         double g = 0.0, dg = 0.0;
         residual(x, g, dg);
-        if (std::abs(g) <= kAsphereToleranceMm * 1e-2) break;
-        if ((g < 0.0) == (g_lo < 0.0)) {
-          x_lo = x;
-          g_lo = g;
-        } else {
-          x_hi = x;
+        if (std::abs(g) <= kAsphereToleranceMm && lo + x > t_min && (n == 0 || lo + x > roots[0])) {
+          roots[n++] = lo + x;
+        } else if (std::abs(g) > kAsphereToleranceMm) {
+          converged = false;
         }
-        double next = dg != 0.0 ? x - g / dg : 0.5 * (x_lo + x_hi);
-        if (!(next > x_lo && next < x_hi)) next = 0.5 * (x_lo + x_hi);
-        done = std::abs(next - x) <= 1e-15 * (1.0 + std::abs(x)) || x_hi - x_lo <= 1e-15;
-        x = next;
       }
-      double g = 0.0, dg = 0.0;
-      residual(x, g, dg);
-      if (std::abs(g) <= kAsphereToleranceMm && lo + x > t_min) {
-        roots[n++] = lo + x;
-      } else if (std::abs(g) > kAsphereToleranceMm) {
-        converged = false;
-      }
+      a = b;
+      ga = gb;
     }
-    a = b;
-    ga = gb;
+    return true;
+  };
+  // Consecutive stretches inside the shell are scanned as one (no root is met twice at a cut).
+  for (int i = 0; i + 1 < n_cuts && n < 2;) {
+    if (!(cuts[i + 1] > cuts[i]) || !in_shell(0.5 * (cuts[i] + cuts[i + 1]))) {
+      ++i;
+      continue;
+    }
+    int j = i + 1;
+    while (j + 1 < n_cuts && (!(cuts[j + 1] > cuts[j]) || in_shell(0.5 * (cuts[j] + cuts[j + 1])))) ++j;
+    if (!scan(cuts[i], cuts[j])) break;
+    i = j;
   }
   return n;
 }
@@ -224,20 +263,30 @@ SagBand asphere_sag_band_within(const EvenAsphere& s, double r_lim) {
   band.r_lim = std::min(r_lim, sag_domain_radius(s) * (1.0 - 1e-9));
   // The sag's range over r ≤ r_lim from 17 samples, widened by the largest change between neighbours
   // (a profile cannot leave that band between samples unless it wiggles within one sample step).
-  double step_change = 0.0, previous = 0.0;
-  band.z_lo = kInf;
-  band.z_hi = -kInf;
+  // The polynomial's range likewise (the shell's walls need not be tight, only safe).
+  double step_change = 0.0, previous = 0.0, p_change = 0.0, p_previous = 0.0;
+  band.z_lo = band.p_lo = kInf;
+  band.z_hi = band.p_hi = -kInf;
   for (int i = 0; i <= 16; ++i) {
     const double r = band.r_lim * i / 16.0;
     double z = 0.0, slope = 0.0;
     asphere_sag_and_slope(s, r * r, z, slope);
+    const double p = polynomial_sag(s, r * r);
     band.z_lo = std::min(band.z_lo, z);
     band.z_hi = std::max(band.z_hi, z);
-    if (i > 0) step_change = std::max(step_change, std::abs(z - previous));
+    band.p_lo = std::min(band.p_lo, p);
+    band.p_hi = std::max(band.p_hi, p);
+    if (i > 0) {
+      step_change = std::max(step_change, std::abs(z - previous));
+      p_change = std::max(p_change, std::abs(p - p_previous));
+    }
     previous = z;
+    p_previous = p;
   }
   band.z_lo -= step_change + 1e-6;
   band.z_hi += step_change + 1e-6;
+  band.p_lo -= p_change + 1e-6;
+  band.p_hi += p_change + 1e-6;
   return band;
 }
 
@@ -292,7 +341,8 @@ double aperture_outer_radius(const Aperture& a) {
       a);
 }
 
-SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_min, const SagBand* band) {
+SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_min, const SagBand* band,
+                               double t_max) {
   const Shape& shape = surface.shape;
   SurfaceCrossings out;
   std::array<double, 2> roots{};
@@ -301,7 +351,7 @@ SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_
   int n = 0;
   if (asphere) {
     const SagBand computed = band ? SagBand{} : asphere_sag_band(*asphere, surface.aperture);
-    n = asphere_roots(*asphere, band ? *band : computed, ray, t_min, roots, out.converged);
+    n = asphere_roots(*asphere, band ? *band : computed, ray, t_min, t_max, roots, out.converged);
   } else if (std::holds_alternative<Plane>(shape)) {
     // z = 0: exact in one division, whatever the origin.
     const double t = -ray.origin.z() / ray.direction.z();

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 #include "hmd/optics/interaction.hpp"
 #include "hmd/optics/specular_path.hpp"
@@ -68,11 +69,26 @@ IrisLighting::IrisLighting(const Scene& scene, const RenderGeometry& geometry,
   for (const Light& light : geometry.lights())
     pupil_.push_back(incident(hmd_from_iris_ * Vec3::Zero(), light));
   grid_.assign(static_cast<size_t>(options_.radial) * options_.angular, 0.0);
-  tbb::parallel_for(0, static_cast<int>(grid_.size()), [&](int k) {
-    const int i = k / options_.angular, j = k % options_.angular;
+  // Ring by ring (each in order, so the grid is the same on any thread count): every light's path
+  // to a node starts from its path to the node before, a few hundredths of a radian away.
+  // (The straight line alone misses a solvable path for about one node and light in ten.)
+  const size_t lights = geometry.lights().size();
+  paths_.assign(grid_.size() * lights, std::nullopt);
+  tbb::parallel_for(0, options_.radial, [&](int i) {
     const double r = node_radius(i);
-    const double phi = 2.0 * std::numbers::pi * j / options_.angular;
-    grid_[k] = irradiance_exact(hmd_from_iris_ * Vec3(r * std::cos(phi), r * std::sin(phi), 0.0));
+    for (int j = 0; j < options_.angular; ++j) {
+      const double phi = 2.0 * std::numbers::pi * j / options_.angular;
+      const Vec3 x = hmd_from_iris_ * Vec3(r * std::cos(phi), r * std::sin(phi), 0.0);
+      const size_t node = static_cast<size_t>(i) * options_.angular + j;
+      double total = 0.0;
+      for (size_t l = 0; l < lights; ++l) {
+        const std::optional<Vec3>& previous = j > 0 ? paths_[(node - 1) * lights + l] : std::nullopt;
+        const Incident in = incident(x, geometry.lights()[l], previous ? &*previous : nullptr);
+        total += in.irradiance;
+        paths_[node * lights + l] = in.path;
+      }
+      grid_[node] = total;
+    }
   });
 }
 
@@ -81,28 +97,45 @@ double IrisLighting::node_radius(int i) const {
 }
 
 double IrisLighting::irradiance_exact(const Vec3& x) const {
+  // Each light's path solved from its path to the nearest grid node.
+  const Vec3 p = iris_from_hmd_ * x;
+  const double u = (std::hypot(p.x(), p.y()) - r0_) / (r1_ - r0_) * options_.radial - 0.5;
+  const int i = std::clamp(static_cast<int>(std::lround(u)), 0, options_.radial - 1);
+  double phi = std::atan2(p.y(), p.x());
+  if (phi < 0.0) phi += 2.0 * std::numbers::pi;
+  const int j =
+      static_cast<int>(std::lround(phi / (2.0 * std::numbers::pi) * options_.angular)) % options_.angular;
+  const size_t lights = geometry_.lights().size();
+  const size_t node = static_cast<size_t>(i) * options_.angular + j;
   double total = 0.0;
-  for (const Light& light : geometry_.lights()) total += incident(x, light).irradiance;
+  for (size_t l = 0; l < lights; ++l) {
+    const std::optional<Vec3>& guess = paths_[node * lights + l];
+    total += incident(x, geometry_.lights()[l], guess ? &*guess : nullptr).irradiance;
+  }
   return total;
 }
 
-IrisLighting::Incident IrisLighting::incident(const Vec3& x, const Light& light) const {
+IrisLighting::Incident IrisLighting::incident(const Vec3& x, const Light& light, const Vec3* guess) const {
   const optics::PathSolverOptions solver = solver_options();
-  const optics::PathSolution s =
-      optics::solve_specular_path(out_, x, light.position, light.position - x, solver);
+  optics::PathSolution s;
+  if (guess) s = optics::solve_specular_path(out_, x, light.position, *guess, solver);
+  if (s.status != optics::PathStatus::kConverged)  // the straight line's start, as without a guess
+    s = optics::solve_specular_path(out_, x, light.position, light.position - x, solver);
   if (s.status != optics::PathStatus::kConverged) return {};
+  Incident none;
+  none.path = s.direction;
   std::vector<optics::TraceEvent> events;
   optics::trace_chain(out_, optics::Ray{x, s.direction}, &events);
   const Vec3 exit = events.back().point;
   const Vec3 emitted = (exit - light.position).normalized();
   const double intensity = light.profile.intensity(emitted.dot(light.axis));
-  if (intensity <= 0.0) return {};
+  if (intensity <= 0.0) return none;
   double transmittance = 1.0;
   for (size_t k = 0; k < out_.size(); ++k) {
     const optics::Fresnel f = optics::fresnel(events[k].cos_incidence, out_[k].n_before, out_[k].n_after);
     transmittance *= f.T();
   }
-  if (geometry_.occluded(exit, cornea_, light.position, light.primitive)) return {};
+  if (geometry_.occluded(exit, cornea_, light.position, light.primitive)) return none;
   // dA/dω: where rays leaving the LED round `emitted` land on the iris plane.
   Vec3 a, b;
   optics::orthonormal_basis(emitted, a, b);
@@ -115,10 +148,10 @@ IrisLighting::Incident IrisLighting::incident(const Vec3& x, const Light& light)
   };
   Vec3 pa, ma, pb, mb;
   const double h = kJacobianStep;
-  if (!land(h * a, pa) || !land(-h * a, ma) || !land(h * b, pb) || !land(-h * b, mb)) return {};
+  if (!land(h * a, pa) || !land(-h * a, ma) || !land(h * b, pb) || !land(-h * b, mb)) return none;
   const double area_per_sr = ((pa - ma) / (2 * h)).cross((pb - mb) / (2 * h)).norm();
-  if (!(area_per_sr > 0.0)) return {};
-  return {intensity * transmittance / area_per_sr, s.direction};
+  if (!(area_per_sr > 0.0)) return none;
+  return {intensity * transmittance / area_per_sr, s.direction, s.direction};
 }
 
 double IrisLighting::retro_radiance(const Vec3& towards_cornea, double reflectance, double lobe) const {

@@ -27,44 +27,124 @@ struct Box {
   }
 };
 
-/// The shape's bounding box in its local frame.
-Box local_box(const PrimitiveShape& shape) {
-  Box box;
+/// A non-mesh primitive as Embree sees it: the cells of an n × n grid over its local (x, y) extent
+/// that hold part of the surface, each an Embree primitive with the box of the surface above it, so
+/// that the BVH's boxes hug the surface (a ray through a ring's hole, or past the edge of a plate,
+/// meets none of them). Each crossing belongs to the one cell its (x, y) falls in, so every crossing
+/// is reported once, by a cell whose box holds it.
+struct Tiling {
+  double x0 = 0.0, y0 = 0.0, step_x = 1.0, step_y = 1.0;  ///< the grid's corner and cell size, mm
+  int n = 1;
+  std::vector<int> cells;  ///< per Embree primitive: its cell, row-major (i_y · n + i_x)
+  std::vector<Box> boxes;  ///< per Embree primitive: its box in the local frame
+  int cell_of(double x, double y) const {
+    const int ix = std::clamp(static_cast<int>(std::floor((x - x0) / step_x)), 0, n - 1);
+    const int iy = std::clamp(static_cast<int>(std::floor((y - y0) / step_y)), 0, n - 1);
+    return iy * n + ix;
+  }
+};
+
+/// Cells about this size (mm), at most kMaxCells a side: small enough that the holder's rings and
+/// the mirror's plates have boxes close to their surfaces, few enough that the BVH stays small.
+constexpr double kCellMm = 6.0;
+constexpr int kMaxCells = 8;
+
+/// The range of distances from the axis over the rectangle [x0, x1] × [y0, y1].
+void radius_range(double x0, double x1, double y0, double y1, double& r_min, double& r_max) {
+  const double nx = std::clamp(0.0, x0, x1), ny = std::clamp(0.0, y0, y1);
+  r_min = std::hypot(nx, ny);
+  r_max = std::hypot(std::max(std::abs(x0), std::abs(x1)), std::max(std::abs(y0), std::abs(y1)));
+}
+
+/// The sag's range over r_min ≤ r ≤ r_max, widened by its largest change between neighbouring
+/// samples (a smooth profile cannot leave that band within one sample step) and 1e-3 mm; false when
+/// the sag is undefined all over.
+bool sag_range(const optics::Shape& shape, double r_min, double r_max, double& z_lo, double& z_hi) {
+  constexpr int kSamples = 256;
+  z_lo = std::numeric_limits<double>::infinity();
+  z_hi = -z_lo;
+  double step_change = 0.0, previous = std::numeric_limits<double>::quiet_NaN();
+  for (int i = 0; i <= kSamples; ++i) {
+    const double r = r_min + (r_max - r_min) * i / kSamples;
+    const double z = optics::sag(shape, r * r);
+    if (!std::isfinite(z)) continue;
+    z_lo = std::min(z_lo, z);
+    z_hi = std::max(z_hi, z);
+    if (std::isfinite(previous)) step_change = std::max(step_change, std::abs(z - previous));
+    previous = z;
+  }
+  if (!(z_lo <= z_hi)) return false;
+  z_lo -= step_change + 1e-3;
+  z_hi += step_change + 1e-3;
+  return true;
+}
+
+Tiling tile(const PrimitiveShape& shape) {
+  Tiling tiling;
+  const auto whole = [&](const Box& box) {
+    tiling.cells = {0};
+    tiling.boxes = {box};
+    return tiling;
+  };
+  double hx = 0.0, hy = 0.0;
   if (const auto* sag = std::get_if<SagShape>(&shape)) {
-    const optics::Aperture& a = sag->surface.aperture;
-    double hx = 0.0, hy = 0.0;
-    if (const auto* rect = std::get_if<optics::RectangularAperture>(&a)) {
+    if (const auto* rect = std::get_if<optics::RectangularAperture>(&sag->surface.aperture)) {
       hx = rect->half_width;
       hy = rect->half_height;
     } else {
-      hx = hy = optics::aperture_outer_radius(a);
+      hx = hy = optics::aperture_outer_radius(sag->surface.aperture);
     }
-    const double r_max = std::hypot(hx, hy);
-    // The sag sampled densely over the aperture; the margin covers what lies between samples (the
-    // sag's variation over one step, bounded by 1 % of its range for these smooth surfaces).
-    double z_lo = 0.0, z_hi = 0.0;
-    for (int i = 0; i <= 1024; ++i) {
-      const double r = r_max * i / 1024.0;
-      const double z = optics::sag(sag->surface.shape, r * r);
-      if (std::isfinite(z)) {
-        z_lo = std::min(z_lo, z);
-        z_hi = std::max(z_hi, z);
-      }
-    }
-    const double margin = 0.01 * (z_hi - z_lo) + 1e-3;
-    box.add(Vec3(-hx, -hy, z_lo - margin));
-    box.add(Vec3(hx, hy, z_hi + margin));
-  } else if (const auto* mesh = std::get_if<MeshShape>(&shape)) {
-    for (const Vec3& v : mesh->vertices) box.add(v);
-  } else if (const auto* ball = std::get_if<BallShape>(&shape)) {
-    box.add(Vec3::Constant(-ball->radius));
-    box.add(Vec3(ball->radius, ball->radius, std::min(ball->radius, ball->z_max)));
+  } else if (const auto* tube = std::get_if<TubeShape>(&shape)) {
+    hx = hy = tube->radius;
   } else {
-    const auto& tube = std::get<TubeShape>(shape);
-    box.add(Vec3(-tube.radius, -tube.radius, tube.z_min));
-    box.add(Vec3(tube.radius, tube.radius, tube.z_max));
+    Box box;
+    if (const auto* mesh = std::get_if<MeshShape>(&shape)) {
+      for (const Vec3& v : mesh->vertices) box.add(v);
+    } else {
+      const auto& ball = std::get<BallShape>(shape);
+      box.add(Vec3::Constant(-ball.radius));
+      box.add(Vec3(ball.radius, ball.radius, std::min(ball.radius, ball.z_max)));
+    }
+    return whole(box);
   }
-  return box;
+  if (!std::isfinite(hx) || !std::isfinite(hy)) throw std::logic_error("a primitive without an aperture");
+  tiling.n = std::clamp(static_cast<int>(std::ceil(2.0 * std::max(hx, hy) / kCellMm)), 1, kMaxCells);
+  tiling.x0 = -hx;
+  tiling.y0 = -hy;
+  tiling.step_x = 2.0 * hx / tiling.n;
+  tiling.step_y = 2.0 * hy / tiling.n;
+  for (int iy = 0; iy < tiling.n; ++iy)
+    for (int ix = 0; ix < tiling.n; ++ix) {
+      const double x0 = -hx + ix * tiling.step_x, x1 = x0 + tiling.step_x;
+      const double y0 = -hy + iy * tiling.step_y, y1 = y0 + tiling.step_y;
+      double r_min = 0.0, r_max = 0.0;
+      radius_range(x0, x1, y0, y1, r_min, r_max);
+      constexpr double kSlack = 1e-6;  // mm: a crossing rounded off its circle still finds its cell
+      double z_lo = 0.0, z_hi = 0.0;
+      if (const auto* tube = std::get_if<TubeShape>(&shape)) {
+        if (r_min > tube->radius + kSlack || r_max < tube->radius - kSlack) continue;
+        z_lo = tube->z_min;
+        z_hi = tube->z_max;
+      } else {
+        const auto& sag = std::get<SagShape>(shape);
+        const optics::Aperture& a = sag.surface.aperture;
+        if (!std::holds_alternative<optics::RectangularAperture>(a)) {
+          const double inner = std::holds_alternative<optics::AnnularAperture>(a)
+                                   ? std::get<optics::AnnularAperture>(a).inner_radius
+                                   : 0.0;
+          if (r_min > hx + kSlack || r_max < inner - kSlack) continue;
+          r_min = std::max(r_min, inner - kSlack);
+          r_max = std::min(r_max, hx + kSlack);
+        }
+        if (!sag_range(sag.surface.shape, std::max(0.0, r_min), r_max, z_lo, z_hi)) continue;
+      }
+      Box box;
+      box.add(Vec3(x0, y0, z_lo));
+      box.add(Vec3(x1, y1, z_hi));
+      tiling.cells.push_back(iy * tiling.n + ix);
+      tiling.boxes.push_back(box);
+    }
+  return tiling;
 }
 
 /// Roots t0 ≤ t1 of |o_perp + t d_perp|² = r², computed from the closest approach (no cancellation
@@ -107,52 +187,51 @@ bool intersect_triangle(const MeshShape& mesh, int triangle, const Ray& ray, dou
   return true;
 }
 
-/// The first crossing of a primitive with t_min < t < t_max (local-frame ray), normal to the front.
-/// Not for meshes (intersect_triangle tests them triangle by triangle).
-bool intersect_local(const Primitive& p, const Ray& ray, double t_min, double t_max, double& t,
-                     Vec3& normal) {
+/// A primitive's crossings with a local-frame ray (t > t_min, nearest first; for sags only those
+/// inside the aperture), point and normal (to the front) in the local frame. Not for meshes
+/// (intersect_triangle tests them triangle by triangle). An asphere is searched up to t_max only.
+struct Crossings {
+  int count = 0;
+  std::array<double, 2> t{};
+  std::array<Vec3, 2> point, normal;
+  void add(double at, const Vec3& p, const Vec3& n) {
+    t[count] = at;
+    point[count] = p;
+    normal[count++] = n;
+  }
+};
+
+Crossings crossings_local(const Primitive& p, const Ray& ray, double t_min, double t_max) {
+  Crossings out;
   if (const auto* sag = std::get_if<SagShape>(&p.shape)) {
     const optics::SagBand* band = sag->band ? &*sag->band : nullptr;
-    const optics::SurfaceCrossings c = optics::intersect_all(sag->surface, ray, t_min, band);
-    for (int i = 0; i < c.count; ++i) {
-      const optics::SurfaceHit& h = c.hits[i];
-      if (h.t <= t_min || h.t >= t_max || !h.in_aperture) continue;
-      t = h.t;
-      normal = h.normal;
-      return true;
-    }
-    return false;
+    const optics::SurfaceCrossings c = optics::intersect_all(sag->surface, ray, t_min, band, t_max);
+    for (int i = 0; i < c.count; ++i)
+      if (c.hits[i].t > t_min && c.hits[i].in_aperture)
+        out.add(c.hits[i].t, c.hits[i].point, c.hits[i].normal);
+    return out;
   }
   double roots[2];
   if (const auto* ball = std::get_if<BallShape>(&p.shape)) {
     const Vec3& o = ray.origin;
     const Vec3& d = ray.direction;
     if (!circle_roots(o.dot(d), o.squaredNorm(), d.squaredNorm(), ball->radius, roots[0], roots[1]))
-      return false;
+      return out;
     for (double r : roots) {
-      if (r <= t_min || r >= t_max) continue;
       const Vec3 q = ray.at(r);
-      if (q.z() > ball->z_max) continue;
-      t = r;
-      normal = q.normalized();
-      return true;
+      if (r > t_min && q.z() <= ball->z_max) out.add(r, q, q.normalized());
     }
-    return false;
+    return out;
   }
-  if (std::holds_alternative<MeshShape>(p.shape)) return false;
   const auto& tube = std::get<TubeShape>(p.shape);
   const Eigen::Vector2d o = ray.origin.head<2>(), d = ray.direction.head<2>();
-  if (!circle_roots(o.dot(d), o.squaredNorm(), d.squaredNorm(), tube.radius, roots[0], roots[1]))
-    return false;
+  if (!circle_roots(o.dot(d), o.squaredNorm(), d.squaredNorm(), tube.radius, roots[0], roots[1])) return out;
   for (double r : roots) {
-    if (r <= t_min || r >= t_max) continue;
     const Vec3 q = ray.at(r);
-    if (q.z() < tube.z_min || q.z() > tube.z_max) continue;
-    t = r;
-    normal = Vec3(q.x(), q.y(), 0.0).normalized();
-    return true;
+    if (r > t_min && q.z() >= tube.z_min && q.z() <= tube.z_max)
+      out.add(r, q, Vec3(q.x(), q.y(), 0.0).normalized());
   }
-  return false;
+  return out;
 }
 
 /// The query Embree hands to the callbacks: its context first, then the double ray and the result.
@@ -166,14 +245,16 @@ struct Query {
   double t_best = 0.0;
   Hit hit;
   bool occluded = false;
-  bool shadow = false;  ///< an occlusion query (shadow ray)
+  int solved = -1;  ///< the primitive whose crossings `crossings` holds: its cells share one solve
+  Crossings crossings;
 };
 
 /// What each Embree geometry's user pointer points to.
 struct Slot {
   int index = 0;
-  Box box;
-  const MeshShape* mesh = nullptr;  ///< for meshes: one Embree primitive per triangle
+  Tiling tiling;           ///< non-meshes: one Embree primitive per cell
+  std::vector<Box> boxes;  ///< per cell, HMD frame, padded
+  const MeshShape* mesh = nullptr;  ///< meshes: one Embree primitive per triangle
 };
 
 Box pad(Box box) {
@@ -190,7 +271,7 @@ void bounds_callback(const RTCBoundsFunctionArguments* args) {
     for (int v : slot->mesh->triangles[args->primID]) triangle.add(slot->mesh->vertices[v]);
     triangle = pad(triangle);
   }
-  const Box* box = slot->mesh ? &triangle : &slot->box;
+  const Box* box = slot->mesh ? &triangle : &slot->boxes[args->primID];
   RTCBounds* b = args->bounds_o;
   b->lower_x = static_cast<float>(box->lo.x());
   b->lower_y = static_cast<float>(box->lo.y());
@@ -200,21 +281,29 @@ void bounds_callback(const RTCBoundsFunctionArguments* args) {
   b->upper_z = static_cast<float>(box->hi.z());
 }
 
-/// Tests primitive `index` against the query's double ray; true when it hits closer than t_best.
-bool test_primitive(Query& q, int index, unsigned part, Hit& hit) {
+/// Tests Embree primitive `part` of `slot` against the query's double ray; true when it hits closer
+/// than t_best.
+bool test_primitive(Query& q, const Slot& slot, unsigned part, Hit& hit) {
+  const int index = slot.index;
   if (index == q.skip) return false;
   const Primitive& p = (*q.primitives)[index];
-  if (q.shadow && !p.casts_shadows) return false;
   hit.primitive = index;
-  if (const auto* mesh = std::get_if<MeshShape>(&p.shape))  // vertices in the HMD frame
-    return intersect_triangle(*mesh, static_cast<int>(part), q.ray, index == q.from ? kSelfHitMm : 0.0,
-                              q.t_best, hit);
-  const Pose& local_from_hmd = (*q.local_from_hmd)[index];
-  const Ray local = optics::transform(local_from_hmd, q.ray);
-  Vec3 n;
-  if (!intersect_local(p, local, index == q.from ? kSelfHitMm : 0.0, q.t_best, hit.t, n)) return false;
-  hit.normal = p.hmd_from_local.linear() * n;
-  return true;
+  const double t_min = index == q.from ? kSelfHitMm : 0.0;
+  if (slot.mesh)  // vertices in the HMD frame
+    return intersect_triangle(*slot.mesh, static_cast<int>(part), q.ray, t_min, q.t_best, hit);
+  if (q.solved != index) {  // t_best only shrinks: crossings solved up to an earlier one still hold
+    q.crossings = crossings_local(p, optics::transform((*q.local_from_hmd)[index], q.ray), t_min, q.t_best);
+    q.solved = index;
+  }
+  const Crossings& c = q.crossings;
+  for (int i = 0; i < c.count; ++i) {
+    if (c.t[i] >= q.t_best) return false;
+    if (slot.tiling.cell_of(c.point[i].x(), c.point[i].y()) != slot.tiling.cells[part]) continue;
+    hit.t = c.t[i];
+    hit.normal = p.hmd_from_local.linear() * c.normal[i];
+    return true;
+  }
+  return false;
 }
 
 float float_above(double t) {
@@ -227,7 +316,7 @@ template <class Arguments>
 bool callback_hit(const Arguments* args, Query*& q, Hit& hit) {
   if (args->N != 1 || !args->valid[0]) return false;
   q = reinterpret_cast<Query*>(args->context);
-  return test_primitive(*q, static_cast<const Slot*>(args->geometryUserPtr)->index, args->primID, hit);
+  return test_primitive(*q, *static_cast<const Slot*>(args->geometryUserPtr), args->primID, hit);
 }
 
 void intersect_callback(const RTCIntersectFunctionNArguments* args) {
@@ -326,10 +415,12 @@ const char* to_string(MaskClass mask) {
 struct RenderGeometry::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
+  RTCScene shadow_scene = nullptr;  ///< the primitives that cast shadows
   std::vector<Pose> local_from_hmd;
   std::vector<Slot> slots;
   ~Impl() {
     if (scene) rtcReleaseScene(scene);
+    if (shadow_scene) rtcReleaseScene(shadow_scene);
     if (device) rtcReleaseDevice(device);
   }
 };
@@ -590,34 +681,43 @@ void RenderGeometry::build_embree() {
   im.device = rtcNewDevice("verbose=0");
   if (!im.device) throw std::runtime_error("Embree: cannot create a device");
   im.scene = rtcNewScene(im.device);
-  rtcSetSceneFlags(im.scene, RTC_SCENE_FLAG_ROBUST);
+  im.shadow_scene = rtcNewScene(im.device);
+  for (RTCScene scene : {im.scene, im.shadow_scene}) rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
   const size_t n = primitives_.size();
   im.local_from_hmd.resize(n);
   im.slots.resize(n);
   for (size_t i = 0; i < n; ++i) {
     const Primitive& p = primitives_[i];
+    Slot& slot = im.slots[i];
     im.local_from_hmd[i] = p.hmd_from_local.inverse();
-    const Box local = local_box(p.shape);
-    Box world;
-    for (int corner = 0; corner < 8; ++corner)
-      world.add(p.hmd_from_local * Vec3(corner & 1 ? local.hi.x() : local.lo.x(),
-                                        corner & 2 ? local.hi.y() : local.lo.y(),
-                                        corner & 4 ? local.hi.z() : local.lo.z()));
-    im.slots[i].box = pad(world);
-    im.slots[i].index = static_cast<int>(i);
-    im.slots[i].mesh = std::get_if<MeshShape>(&p.shape);
-    RTCGeometry g = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_USER);
-    const size_t parts = im.slots[i].mesh ? im.slots[i].mesh->triangles.size() : 1;
-    rtcSetGeometryUserPrimitiveCount(g, static_cast<unsigned>(parts));
-    rtcSetGeometryUserData(g, &im.slots[i]);
-    rtcSetGeometryBoundsFunction(g, bounds_callback, nullptr);
-    rtcSetGeometryIntersectFunction(g, intersect_callback);
-    rtcSetGeometryOccludedFunction(g, occluded_callback);
-    rtcCommitGeometry(g);
-    rtcAttachGeometry(im.scene, g);
-    rtcReleaseGeometry(g);
+    slot.index = static_cast<int>(i);
+    slot.mesh = std::get_if<MeshShape>(&p.shape);
+    slot.tiling = tile(p.shape);
+    for (const Box& local : slot.tiling.boxes) {
+      Box world;
+      for (int corner = 0; corner < 8; ++corner)
+        world.add(p.hmd_from_local * Vec3(corner & 1 ? local.hi.x() : local.lo.x(),
+                                          corner & 2 ? local.hi.y() : local.lo.y(),
+                                          corner & 4 ? local.hi.z() : local.lo.z()));
+      slot.boxes.push_back(pad(world));
+    }
+    const size_t parts = slot.mesh ? slot.mesh->triangles.size() : slot.boxes.size();
+    // Shadow rays see only the primitives that cast shadows (they pass the lashes).
+    for (RTCScene scene : {im.scene, im.shadow_scene}) {
+      if (scene == im.shadow_scene && !p.casts_shadows) continue;
+      RTCGeometry g = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_USER);
+      rtcSetGeometryUserPrimitiveCount(g, static_cast<unsigned>(parts));
+      rtcSetGeometryUserData(g, &slot);
+      rtcSetGeometryBoundsFunction(g, bounds_callback, nullptr);
+      rtcSetGeometryIntersectFunction(g, intersect_callback);
+      rtcSetGeometryOccludedFunction(g, occluded_callback);
+      rtcCommitGeometry(g);
+      rtcAttachGeometry(scene, g);
+      rtcReleaseGeometry(g);
+    }
   }
   rtcCommitScene(im.scene);
+  rtcCommitScene(im.shadow_scene);
 }
 
 RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl>()) {
@@ -664,10 +764,9 @@ bool RenderGeometry::occluded(const Vec3& from_point, int from, const Vec3& to_p
   q.ray = Ray{from_point, delta / distance};
   q.from = from;
   q.skip = to;
-  q.shadow = true;
   q.t_best = distance - kSelfHitMm;  // nothing at the end point itself counts
   RTCRay ray = embree_ray(q.ray, distance);
-  rtcOccluded1(impl_->scene, &q.context, &ray);
+  rtcOccluded1(impl_->shadow_scene, &q.context, &ray);
   return q.occluded;
 }
 

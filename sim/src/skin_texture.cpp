@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "hmd/core/random.hpp"
+#include "hmd/optics/frames.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -116,12 +117,14 @@ double skin_height(const Vec3& point_in_orbit, const SkinTexture& t) {
 Vec3 skin_bumped_normal(const Vec3& point_in_orbit, const Vec3& normal, const SkinTexture& t) {
   if (t.relief == 0.0) return normal;
   constexpr double step = 1e-3;
-  Vec3 gradient;
-  for (int axis = 0; axis < 3; ++axis) {
-    const Vec3 d = step * Vec3::Unit(axis);
-    gradient[axis] = (skin_height(point_in_orbit + d, t) - skin_height(point_in_orbit - d, t)) / (2.0 * step);
-  }
-  const Vec3 tangential = gradient - gradient.dot(normal) * normal;
+  // Only the gradient's tangential part bends the normal: differences along two tangents.
+  Vec3 u, v;
+  optics::orthonormal_basis(normal, u, v);
+  Vec3 tangential = Vec3::Zero();
+  for (const Vec3& axis : {u, v})
+    tangential +=
+        (skin_height(point_in_orbit + step * axis, t) - skin_height(point_in_orbit - step * axis, t)) /
+        (2.0 * step) * axis;
   return (normal - tangential).normalized();
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -95,10 +96,13 @@ struct SurfaceCrossings {
 /// The Newton tolerance of the asphere solve: the crossing lies within this distance (mm) of the surface.
 inline constexpr double kAsphereToleranceMm = 1e-11;
 
-/// Where an even asphere is searched: r ≤ r_lim, z_lo ≤ z ≤ z_hi (mm, surface frame). It depends on
-/// the shape and aperture only, so callers that intersect one surface many times compute it once.
+/// Where an even asphere is searched: r ≤ r_lim, z_lo ≤ z ≤ z_hi (mm, surface frame), and between
+/// its base conic shifted along z by p_lo and by p_hi (the polynomial's range over r ≤ r_lim). It
+/// depends on the shape and aperture only, so callers that intersect one surface many times
+/// compute it once.
 struct SagBand {
   double r_lim = 0.0, z_lo = 0.0, z_hi = 0.0;
+  double p_lo = 0.0, p_hi = 0.0;
 };
 SagBand asphere_sag_band(const EvenAsphere& shape, const Aperture& aperture);
 /// The band for r ≤ r_lim only (mm): for callers that discard crossings outside the aperture (the
@@ -106,8 +110,11 @@ SagBand asphere_sag_band(const EvenAsphere& shape, const Aperture& aperture);
 SagBand asphere_sag_band_within(const EvenAsphere& shape, double r_lim);
 
 /// `band`: the asphere's precomputed SagBand (computed here when null; ignored for other shapes).
+/// An asphere is searched for t < t_max only (a shadow segment's end, the nearest hit so far):
+/// crossings beyond it may be left out.
 SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray_in_surface, double t_min,
-                               const SagBand* band = nullptr);
+                               const SagBand* band = nullptr,
+                               double t_max = std::numeric_limits<double>::infinity());
 
 struct HitResult {
   HitStatus status = HitStatus::kMiss;

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -40,7 +41,7 @@ class IrisLighting {
 
   /// Interpolated irradiance at a point of the iris plane (HMD frame), W/mm².
   double irradiance(const Vec3& point_in_hmd) const;
-  /// The exact value, solved at that point.
+  /// The exact value, solved at that point (each light's path from its path to the nearest node).
   double irradiance_exact(const Vec3& point_in_hmd) const;
   /// What shadow rays straight through the cornea would give (Fresnel at both crossings, no
   /// bending): the cheap estimate this replaces, for measuring its error.
@@ -69,12 +70,16 @@ class IrisLighting {
   optics::Chain out_, in_;  ///< iris → air through the cornea, and LED → iris plane
   int cornea_ = -1;         ///< the anterior cornea's primitive
   std::vector<double> grid_;
+  std::vector<std::optional<Vec3>> paths_;  ///< per node and light: the solved path's direction
   double node_radius(int i) const;  ///< mm, ring i of the grid
   struct Incident {
     double irradiance = 0.0;         ///< W/mm²
     Vec3 direction = Vec3::UnitZ();  ///< from the point towards the cornea along the light's path
+    std::optional<Vec3> path;        ///< the solved path's direction, also when blocked or unlit
   };
-  Incident incident(const Vec3& point_in_hmd, const Light& light) const;
+  /// The light's irradiance at a point; its path solved from `guess` (a direction) first, then from
+  /// the straight line to the light.
+  Incident incident(const Vec3& point_in_hmd, const Light& light, const Vec3* guess = nullptr) const;
   std::vector<Incident> pupil_;  ///< per light, at the pupil centre
 };
 

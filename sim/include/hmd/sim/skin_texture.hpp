@@ -30,8 +30,8 @@ double skin_albedo_factor(const Vec3& point_in_orbit, const SkinTexture& texture
 double skin_height(const Vec3& point_in_orbit, const SkinTexture& texture);
 
 /// The shading normal bent by the relief: n − ∇h projected on the tangent plane, normalised (`normal`
-/// unit, rest frame). ∇h by central differences with a 1 µm step (the finest feature, a pore's
-/// 30 µm radius, is 30 steps wide).
+/// unit, rest frame). ∇h's tangential part by central differences along two tangents with a 1 µm
+/// step (the finest feature, a pore's 30 µm radius, is 30 steps wide).
 Vec3 skin_bumped_normal(const Vec3& point_in_orbit, const Vec3& normal, const SkinTexture& texture);
 
 }  // namespace hmd::sim
