@@ -7,6 +7,7 @@ add_library(hmd_sim
   src/geometry_json.cpp
   src/ior_bench.cpp
   src/iris_lighting.cpp
+  src/iris_texture.cpp
   src/labels.cpp
   src/lens_mask.cpp
   src/mesh.cpp

@@ -6,14 +6,19 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <numbers>
 #include <set>
+
+#include <nlohmann/json.hpp>
 
 #include "first_hits.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/core/random.hpp"
 #include "hmd/optics/interaction.hpp"
+#include "hmd/sim/iris_texture.hpp"
+#include "hmd/sim/labels.hpp"
 #include "hmd/sim/mesh.hpp"
 #include "hmd/sim/renderer.hpp"
 #include "hmd/sim/scene_file.hpp"
@@ -225,6 +230,111 @@ TEST(Render, TheAppearanceFeaturesAreTheSameForAnyThreadCountAndFollowTheirSeeds
   EXPECT_EQ(one.mask, skin.mask);  // the texture changes the shading, not the geometry
   other.back() = R"(eye.lashes={"seed": 6})";
   EXPECT_NE(render(load_scene_file(kScene, other), o).mask, one.mask);
+}
+
+TEST(IrisTexture, WithoutFamiliesThePatternIsTheFibresOfBefore) {
+  // Golden values of the fibres pattern as it was before the families (seed 7, contrast 0.3,
+  // 2026-12-24): a scene that sets no family renders the iris it did.
+  const IrisPattern pattern(IrisTexture{0.3, 0.0, 0.0, 0.0, 7});
+  const double golden[][3] = {{0.05, 0.3, 1.105168350438307},
+                              {0.30, 1.7, 0.80104412795352142},
+                              {0.55, 3.1, 1.0133987492107228},
+                              {0.80, 4.4, 0.96500877155404874},
+                              {0.97, 6.0, 0.87011735203644902}};
+  for (const auto& g : golden) EXPECT_DOUBLE_EQ(pattern(g[0], g[1]), g[2]);
+}
+
+TEST(IrisTexture, EachFamilyDarkensItsOwnZoneAndGrowsWithItsWeight) {
+  // Contrast 0 isolates a family. Its factor, averaged over rings of the iris, is lowest where its
+  // features live (crypts round the collarette at ρ 0.18–0.48, furrows in the ciliary zone at ρ
+  // 0.55–0.93, spots over ρ 0.15–0.92) and highest, the renormalisation's 1 / mean, where none can
+  // be (the pupil's margin, ρ < 0.08); raising a weight keeps the features drawn before.
+  const auto ring_mean = [](const IrisPattern& p, double lo, double hi) {
+    double sum = 0.0;
+    int n = 0;
+    for (int i = 0; i < 40; ++i)
+      for (int j = 0; j < 720; ++j, ++n)
+        sum += p(lo + (hi - lo) * (i + 0.5) / 40, 2 * std::numbers::pi * j / 720);
+    return sum / n;
+  };
+  const auto lowest = [](const IrisPattern& p) {
+    double least = 1e9;
+    for (int i = 0; i < 400; ++i)
+      for (int j = 0; j < 1440; ++j)
+        least = std::min(least, p((i + 0.5) / 400, 2 * std::numbers::pi * j / 1440));
+    return least;
+  };
+  const IrisPattern crypts(IrisTexture{0.0, 1.0, 0.0, 0.0, 3}), furrows(IrisTexture{0.0, 0.0, 1.0, 0.0, 3}),
+      spots(IrisTexture{0.0, 0.0, 0.0, 1.0, 3});
+  const double margin = ring_mean(crypts, 0.0, 0.08);
+  EXPECT_GT(margin, 1.01);  // the crypts darken at least 1 % of the iris's mean
+  EXPECT_LT(ring_mean(crypts, 0.2, 0.45), margin - 0.04);
+  EXPECT_LT(lowest(crypts), 0.6 * margin);
+  const double inner = ring_mean(furrows, 0.0, 0.5);
+  EXPECT_NEAR(ring_mean(furrows, 0.0, 0.08), inner, 1e-12);  // no furrow reaches inside ρ = 0.5
+  EXPECT_LT(ring_mean(furrows, 0.55, 0.95), inner - 0.01);
+  EXPECT_LT(lowest(furrows), 0.8 * inner);
+  EXPECT_LT(lowest(spots), 0.75 * ring_mean(spots, 0.0, 0.08));
+  std::printf("iris families: crypts margin %.3f collarette %.3f lowest %.3f; furrows inner %.3f ciliary "
+              "%.3f lowest %.3f; spots margin %.3f lowest %.3f\n",
+              margin, ring_mean(crypts, 0.2, 0.45), lowest(crypts), inner, ring_mean(furrows, 0.55, 0.95),
+              lowest(furrows), ring_mean(spots, 0.0, 0.08), lowest(spots));
+  // Half the crypts: a crypt of the half set is also one of the full set.
+  const IrisPattern half(IrisTexture{0.0, 0.5, 0.0, 0.0, 3});
+  int dark_in_half = 0, dark_in_both = 0;
+  for (int i = 0; i < 200; ++i)
+    for (int j = 0; j < 720; ++j) {
+      const double rho = (i + 0.5) / 200, phi = 2 * std::numbers::pi * j / 720;
+      if (half(rho, phi) < 0.7) {
+        ++dark_in_half;
+        dark_in_both += crypts(rho, phi) < 0.8;
+      }
+    }
+  EXPECT_GT(dark_in_half, 100);
+  EXPECT_EQ(dark_in_both, dark_in_half);
+}
+
+TEST(Render, TheIrisFamiliesKeepTheIrisMeanChangeItsPixelsAndAreLabelled) {
+  // The families' renormalisation keeps the iris's mean radiance (within 3 %: the pattern's 1 % and
+  // the iris's uneven lighting under the features); they change pixels, not the mask.
+  RenderOptions o;
+  o.spp = 1;
+  o.window = {200, 120, 240, 220};
+  o.mask_outside_window = false;
+  const RenderResult plain = render(load_scene_file(kScene, {}), o);
+  const Scene featured =
+      load_scene_file(kScene, {"eye.iris_crypts=1", "eye.iris_furrows=1", "eye.iris_spots=1"});
+  const RenderResult families = render(featured, o);
+  ASSERT_EQ(plain.mask, families.mask);
+  double a = 0.0, b = 0.0;
+  int n = 0, changed = 0;
+  for (size_t i = 0; i < plain.mask.size(); ++i) {
+    if (plain.mask[i] != static_cast<std::uint8_t>(MaskClass::kIris)) continue;
+    a += plain.radiance[i];
+    b += families.radiance[i];
+    changed += std::abs(plain.radiance[i] - families.radiance[i]) > 0.1f * plain.radiance[i];
+    ++n;
+  }
+  ASSERT_GT(n, 5000);
+  std::printf("iris families in a render: %d iris pixels, mean radiance ratio %.4f, %d changed by > 10 %%\n",
+              n, b / a, changed);
+  EXPECT_NEAR(b / a, 1.0, 0.03);
+  EXPECT_GT(changed, n / 20);
+  const nlohmann::json doc = labels_to_json(featured, compute_labels(featured));
+  EXPECT_EQ(doc["scene_parameters"]["eye"]["iris_features"]["furrows"], 1.0);
+  EXPECT_FALSE(labels_to_json(load_scene_file(kScene, {}), compute_labels(load_scene_file(kScene, {})))
+                   ["scene_parameters"]["eye"]
+                   .contains("iris_features"));
+  const auto error_of = [](const std::string& override) -> std::string {
+    try {
+      load_scene_file(kScene, {override});
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(error_of("eye.iris_crypts=1.5").find("iris_crypts"), std::string::npos);
+  EXPECT_NE(error_of("eye.iris_spots=-0.1").find("iris_spots"), std::string::npos);
 }
 
 TEST(SkinBounce, TheGatheredBounceConvergesBrightensTheLidMarginsAndIsOffByDefault) {

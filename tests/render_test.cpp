@@ -16,6 +16,7 @@
 #include "hmd/optics/interaction.hpp"
 #include "hmd/core/image_io.hpp"
 #include "hmd/sim/iris_lighting.hpp"
+#include "hmd/sim/iris_texture.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/core/random.hpp"
 #include "hmd/sim/render_job.hpp"
@@ -337,22 +338,28 @@ TEST(SurfaceLighting, CachedSkinAndScleraLightingIsCloseToExactNextEventEstimati
 
 TEST(IrisLighting, ThePatternKeepsTheMeanReflectanceAndVanishesAtZeroContrast) {
   // Averaged over the iris's area, the pattern's factor is 1 within 1 % (iris_albedo stays the mean
-  // reflectance); its fibres give it a real spread; contrast 0 is uniform; the seed changes it.
-  double sum = 0, sum2 = 0, area = 0;
-  for (int i = 0; i < 200; ++i)
-    for (int j = 0; j < 720; ++j) {
-      const double rho = (i + 0.5) / 200, phi = 2 * std::numbers::pi * (j + 0.5) / 720;
-      const double w = 2.0 + 4.0 * rho;  // area element ∝ radius (pupil 2 mm, root ≈ 6 mm)
-      const double f = iris_pattern(rho, phi, 0.3, 1);
-      sum += w * f;
-      sum2 += w * f * f;
-      area += w;
-    }
-  const double mean = sum / area;
-  EXPECT_NEAR(mean, 1.0, 0.01);
-  EXPECT_GT(std::sqrt(sum2 / area - mean * mean), 0.05);
-  EXPECT_EQ(iris_pattern(0.4, 1.0, 0.0, 1), 1.0);
-  EXPECT_NE(iris_pattern(0.4, 1.0, 0.3, 1), iris_pattern(0.4, 1.0, 0.3, 2));
+  // reflectance), with and without the stroma families (tests/appearance_test.cpp); its fibres give
+  // it a real spread; contrast 0 is uniform; the seed changes it.
+  for (const IrisTexture& texture : {IrisTexture{0.3, 0.0, 0.0, 0.0, 1}, IrisTexture{0.3, 1.0, 1.0, 1.0, 1},
+                                     IrisTexture{0.6, 0.5, 1.0, 0.3, 9}}) {
+    const IrisPattern pattern(texture);
+    double sum = 0, sum2 = 0, area = 0;
+    for (int i = 0; i < 200; ++i)
+      for (int j = 0; j < 720; ++j) {
+        const double rho = (i + 0.5) / 200, phi = 2 * std::numbers::pi * (j + 0.5) / 720;
+        const double w = 2.0 + 4.0 * rho;  // area element ∝ radius (pupil 2 mm, root ≈ 6 mm)
+        const double f = pattern(rho, phi);
+        sum += w * f;
+        sum2 += w * f * f;
+        area += w;
+      }
+    const double mean = sum / area;
+    EXPECT_NEAR(mean, 1.0, 0.01) << texture.crypts;
+    EXPECT_GT(std::sqrt(sum2 / area - mean * mean), 0.05);
+  }
+  EXPECT_EQ(IrisPattern(IrisTexture{0.0, 0.0, 0.0, 0.0, 1})(0.4, 1.0), 1.0);
+  EXPECT_NE(IrisPattern(IrisTexture{0.3, 0.0, 0.0, 0.0, 1})(0.4, 1.0),
+            IrisPattern(IrisTexture{0.3, 0.0, 0.0, 0.0, 2})(0.4, 1.0));
 }
 
 TEST(IrisLighting, ConservesTheFluxOfAnLedOnAnUnrefractedEye) {

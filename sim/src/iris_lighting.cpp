@@ -9,7 +9,6 @@
 
 #include "hmd/optics/interaction.hpp"
 #include "hmd/optics/specular_path.hpp"
-#include "hmd/core/random.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -193,19 +192,6 @@ double IrisLighting::irradiance_straight(const Vec3& x) const {
     total += intensity * transmittance * cos_iris / (d * d);
   }
   return total;
-}
-
-double iris_pattern(double rho, double phi, double contrast, std::uint64_t seed) {
-  if (contrast == 0.0) return 1.0;
-  core::Rng rng(seed, 0x1715);
-  double fibres = 0.0;
-  for (const int cycles : {29, 47, 71, 113}) {
-    const double phase = 2.0 * std::numbers::pi * rng.uniform(), drift = 6.0 * (rng.uniform() - 0.5);
-    fibres += std::sin(cycles * phi + phase + drift * rho) / 4.0;
-  }
-  const double collarette = std::exp(-std::pow((rho - 0.3) / 0.06, 2));
-  const double limbal = std::clamp((rho - 0.8) / 0.2, 0.0, 1.0);
-  return std::max(0.0, 1.0 + contrast * (fibres - 0.8 * collarette - 1.2 * limbal * limbal + 0.184));
 }
 
 std::pair<double, double> IrisLighting::polar(const Vec3& point_in_hmd) const {

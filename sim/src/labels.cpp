@@ -200,6 +200,9 @@ nlohmann::json scene_parameters(const Scene& s) {
             {"radiance_w_m2_sr", s.display.radiance_w_m2_sr}}},
           {"meshes", meshes}};
   // The appearance features, when on (a render without them keeps the document it had).
+  if (e.iris_texture().has_features())
+    out["eye"]["iris_features"] = {
+        {"crypts", e.iris_crypts}, {"furrows", e.iris_furrows}, {"spots", e.iris_spots}};
   if (e.skin_texture.on())
     out["eye"]["skin_texture"] = {{"contrast", e.skin_texture.contrast},
                                   {"relief", e.skin_texture.relief},

@@ -48,10 +48,12 @@ bool is_specular(FaceKind kind) {
 class Tracer {
  public:
   Tracer(const Scene& scene, const RenderGeometry& geometry, const IrisLighting& iris,
-         const SurfaceLighting& surfaces, const RenderOptions& options, std::uint64_t key)
+         const IrisPattern& pattern, const SurfaceLighting& surfaces, const RenderOptions& options,
+         std::uint64_t key)
       : scene_(scene),
         geometry_(geometry),
         iris_(iris),
+        pattern_(pattern),
         surfaces_(surfaces),
         options_(options),
         rng_(options.seed, key) {}
@@ -119,9 +121,7 @@ class Tracer {
         case FaceKind::kIris:
           if (!mask_only) {
             const auto [rho, phi] = iris_.polar(hit->point);
-            const double albedo =
-                std::min(1.0, face.albedo * iris_pattern(rho, phi, scene_.eye.iris_texture_contrast,
-                                                         scene_.eye.iris_pattern_seed));
+            const double albedo = std::min(1.0, face.albedo * pattern_(rho, phi));
             out.radiance += b.weight * albedo * kInvPi * iris_.irradiance(hit->point);
           }
           break;
@@ -211,6 +211,7 @@ class Tracer {
   const Scene& scene_;
   const RenderGeometry& geometry_;
   const IrisLighting& iris_;
+  const IrisPattern& pattern_;
   const SurfaceLighting& surfaces_;
   const RenderOptions& options_;
   core::Rng rng_;
@@ -269,6 +270,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   out.mask.assign(out.radiance.size(), static_cast<std::uint8_t>(MaskClass::kBackground));
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
   const RenderGeometry geometry(scene);
+  const IrisPattern pattern(scene.eye.iris_texture());
   const auto t0 = Clock::now();
   std::optional<IrisLighting> iris;
   std::optional<SurfaceLighting> surfaces;
@@ -295,7 +297,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   // pupil's visibility, which read the mask, never depend on the window.
   const auto trace_mask = [&](int x, int y) {
     if (const std::optional<Ray> centre = camera_ray(scene, optics::Vec2(x, y), 0.0, 0.0)) {
-      Tracer tracer(scene, geometry, *iris, *surfaces, options, 0);
+      Tracer tracer(scene, geometry, *iris, pattern, *surfaces, options, 0);
       out.mask[static_cast<std::size_t>(y) * cam.width + x] = static_cast<std::uint8_t>(tracer.run(*centre, true).mask);
     }
   };
@@ -313,7 +315,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
         const std::uint64_t pixel = static_cast<std::uint64_t>(y) * cam.width + x;
         double sum = 0.0;
         for (int s = 0; s < options.spp; ++s) {
-          Tracer tracer(scene, geometry, *iris, *surfaces, options, pixel * kMaxSamples + s);
+          Tracer tracer(scene, geometry, *iris, pattern, *surfaces, options, pixel * kMaxSamples + s);
           core::Rng& rng = tracer.rng();
           double u = rng.uniform(), v = rng.uniform();
           if (!options.jitter || options.spp == 1) u = v = 0.5;  // one sample: the pixel centre

@@ -224,6 +224,9 @@ Eye read_eye(const core::JsonDocument& doc, const std::string& pointer) {
   eye.optics.surfaces[eye.optics.stop_index()].surface.aperture = optics::CircularAperture{eye.pupil_radius};
   eye.iris_albedo = fraction(r, "iris_albedo", eye.iris_albedo);
   eye.iris_texture_contrast = fraction(r, "iris_texture_contrast", eye.iris_texture_contrast);
+  eye.iris_crypts = fraction(r, "iris_crypts", 0.0);
+  eye.iris_furrows = fraction(r, "iris_furrows", 0.0);
+  eye.iris_spots = fraction(r, "iris_spots", 0.0);
   const int pattern_seed = r.integer_or("iris_pattern_seed", 1);
   if (pattern_seed < 0) r.fail("iris_pattern_seed", "iris_pattern_seed must be ≥ 0");
   eye.iris_pattern_seed = static_cast<std::uint64_t>(pattern_seed);

@@ -18,13 +18,6 @@
 
 namespace hmd::sim {
 
-/// The procedural iris texture: a reflectance factor (mean ≈ 1) at normalised radius ρ (0 at the
-/// pupil edge, 1 at the iris root) and angle φ: radial fibres (sines of 29–113 cycles round the iris
-/// whose phase drifts with ρ), a darker collarette ring at ρ ≈ 0.3 and a darker limbal band, offset
-/// so that its area mean is 1; `seed`
-/// picks the phases. contrast 0 gives a uniform iris.
-double iris_pattern(double rho, double phi, double contrast, std::uint64_t seed);
-
 struct IrisLightingOptions {
   /// Grid rings at the centres of `radial` equal steps from the pupil edge to the iris root (not on
   /// the two edges: at the root the iris touches the posterior cornea and no path is solvable, so a
@@ -54,7 +47,7 @@ class IrisLighting {
   /// pupil centre stand for the whole pupil.
   double retro_radiance(const Vec3& towards_cornea, double reflectance, double lobe) const;
 
-  /// (ρ, φ) of an iris-plane point (HMD frame) for iris_pattern.
+  /// (ρ, φ) of an iris-plane point (HMD frame) for IrisPattern.
   std::pair<double, double> polar(const Vec3& point_in_hmd) const;
 
   double inner_radius() const { return r0_; }  ///< mm

@@ -12,6 +12,7 @@
 #include "hmd/optics/coating.hpp"
 #include "hmd/optics/system.hpp"
 #include "hmd/sim/mesh.hpp"
+#include "hmd/sim/iris_texture.hpp"
 #include "hmd/sim/skin_texture.hpp"
 
 namespace hmd::sim {
@@ -30,8 +31,12 @@ struct Eye {
   double pupil_radius = 2.0;                            ///< mm
   double eyeball_radius = 12.0;                         ///< mm
   double iris_radius = 6.0;                             ///< outer edge of the iris, mm
-  double iris_texture_contrast = 0.3;                   ///< iris_pattern's contrast (0: a uniform iris)
+  double iris_texture_contrast = 0.3;                   ///< IrisTexture's contrast (0: no fibres)
+  double iris_crypts = 0.0, iris_furrows = 0.0, iris_spots = 0.0;  ///< IrisTexture's families, 0–1
   std::uint64_t iris_pattern_seed = 1;
+  IrisTexture iris_texture() const {
+    return {iris_texture_contrast, iris_crypts, iris_furrows, iris_spots, iris_pattern_seed};
+  }
   double iris_albedo = 0.35;   ///< Lambertian NIR reflectance of the iris
   double sclera_albedo = 0.6;  ///< Lambertian NIR reflectance of the sclera under its tear film
   /// Eyelids and skin (a glTF file, morphed): in the eye's rest frame (the eye frame at zero gaze),
