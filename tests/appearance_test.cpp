@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "first_hits.hpp"
+#include "thread_determinism.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/core/random.hpp"
 #include "hmd/optics/interaction.hpp"
@@ -217,12 +218,7 @@ TEST(Render, TheAppearanceFeaturesAreTheSameForAnyThreadCountAndFollowTheirSeeds
   o.spp = 1;
   o.seed = 3;
   o.window = {200, 60, 240, 120};
-  o.threads = 1;
-  const RenderResult one = render(s, o);
-  o.threads = 2;
-  const RenderResult two = render(s, o);
-  EXPECT_EQ(0, std::memcmp(one.radiance.data(), two.radiance.data(), one.radiance.size() * sizeof(float)));
-  EXPECT_EQ(one.mask, two.mask);
+  const RenderResult one = test::expect_same_on_one_and_two_threads(s, o).first;
   std::vector<std::string> other = on;
   other.push_back("eye.skin_texture_seed=2");
   const RenderResult skin = render(load_scene_file(kScene, other), o);

@@ -25,6 +25,7 @@
 #include "hmd/sim/sensor.hpp"
 #include "hmd/sim/surface_lighting.hpp"
 #include "first_hits.hpp"
+#include "thread_determinism.hpp"
 #include "test_support.hpp"
 
 namespace hmd::sim {
@@ -190,13 +191,8 @@ TEST(Render, SameSeedSameImageForAnyThreadCount) {
   o.spp = 4;
   o.seed = 77;
   o.window = {250, 160, 140, 140};
-  o.threads = 1;
-  const RenderResult one = render(s, o);
-  o.threads = 2;
-  const RenderResult two = render(s, o);
+  const auto [one, two] = test::expect_same_on_one_and_two_threads(s, o);
   ASSERT_EQ(one.radiance.size(), two.radiance.size());
-  EXPECT_EQ(0, std::memcmp(one.radiance.data(), two.radiance.data(), one.radiance.size() * sizeof(float)));
-  EXPECT_EQ(one.mask, two.mask);
   EXPECT_EQ(expose(s, one.radiance, 77).dn, expose(s, two.radiance, 77).dn);
   // And another seed changes the sampling.
   o.seed = 78;

@@ -97,11 +97,9 @@ double IrisLighting::node_radius(int i) const {
 
 double IrisLighting::irradiance_exact(const Vec3& x) const {
   // Each light's path solved from its path to the nearest grid node.
-  const Vec3 p = iris_from_hmd_ * x;
-  const double u = (std::hypot(p.x(), p.y()) - r0_) / (r1_ - r0_) * options_.radial - 0.5;
-  const int i = std::clamp(static_cast<int>(std::lround(u)), 0, options_.radial - 1);
-  double phi = std::atan2(p.y(), p.x());
-  if (phi < 0.0) phi += 2.0 * std::numbers::pi;
+  const auto [rho, phi] = polar(x);
+  const int i =
+      std::clamp(static_cast<int>(std::lround(rho * options_.radial - 0.5)), 0, options_.radial - 1);
   const int j =
       static_cast<int>(std::lround(phi / (2.0 * std::numbers::pi) * options_.angular)) % options_.angular;
   const size_t lights = geometry_.lights().size();
@@ -202,11 +200,8 @@ std::pair<double, double> IrisLighting::polar(const Vec3& point_in_hmd) const {
 }
 
 double IrisLighting::irradiance(const Vec3& point_in_hmd) const {
-  const Vec3 p = iris_from_hmd_ * point_in_hmd;
-  const double r = std::hypot(p.x(), p.y());
-  double phi = std::atan2(p.y(), p.x());
-  if (phi < 0.0) phi += 2.0 * std::numbers::pi;
-  const double u = std::clamp((r - r0_) / (r1_ - r0_) * options_.radial - 0.5, 0.0, options_.radial - 1.0);
+  const auto [rho, phi] = polar(point_in_hmd);
+  const double u = std::clamp(rho * options_.radial - 0.5, 0.0, options_.radial - 1.0);
   const double v = phi / (2.0 * std::numbers::pi) * options_.angular;
   const int i = std::min(static_cast<int>(u), options_.radial - 2);
   const int j = static_cast<int>(v) % options_.angular;
