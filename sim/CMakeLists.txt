@@ -8,6 +8,7 @@ add_library(hmd_sim
   src/ior_bench.cpp
   src/iris_lighting.cpp
   src/iris_texture.cpp
+  src/sclera_texture.cpp
   src/labels.cpp
   src/lens_mask.cpp
   src/mesh.cpp

@@ -23,6 +23,7 @@
 #include "hmd/sim/mesh.hpp"
 #include "hmd/sim/renderer.hpp"
 #include "hmd/sim/scene_file.hpp"
+#include "hmd/sim/sclera_texture.hpp"
 #include "hmd/sim/skin_texture.hpp"
 #include "hmd/sim/surface_lighting.hpp"
 #include "test_support.hpp"
@@ -212,7 +213,7 @@ TEST(Lashes, AreTheirOwnMaskClassFollowTheLidsAndNameTheirBadFields) {
 
 TEST(Render, TheAppearanceFeaturesAreTheSameForAnyThreadCountAndFollowTheirSeeds) {
   const std::vector<std::string> on = {"eye.skin_relief=1", "eye.skin_texture_contrast=1",
-                                       R"(eye.lashes={"seed": 5})"};
+                                       R"(eye.lashes={"seed": 5})", "eye.sclera_vessels=1"};
   Scene s = load_scene_file(kScene, on);
   RenderOptions o;
   o.spp = 1;
@@ -331,6 +332,86 @@ TEST(Render, TheIrisFamiliesKeepTheIrisMeanChangeItsPixelsAndAreLabelled) {
   };
   EXPECT_NE(error_of("eye.iris_crypts=1.5").find("iris_crypts"), std::string::npos);
   EXPECT_NE(error_of("eye.iris_spots=-0.1").find("iris_spots"), std::string::npos);
+}
+
+TEST(ScleraTexture, AVesselPassesBeerLambertTwiceThroughItsBlood) {
+  // exp(−4 μa √(r² − d²)) with μa = 0.52/mm: a 0.1 mm vessel at its axis lets 0.90122 through
+  // (exp(−0.104)), 0.03 mm off it 0.92017 (exp(−0.0832)); none outside it.
+  EXPECT_NEAR(vessel_transmittance(0.05, 0.0), 0.901225, 1e-6);
+  EXPECT_NEAR(vessel_transmittance(0.05, 0.03), 0.920167, 1e-6);
+  EXPECT_EQ(vessel_transmittance(0.05, -0.03), vessel_transmittance(0.05, 0.03));
+  EXPECT_EQ(vessel_transmittance(0.05, 0.05), 1.0);
+  EXPECT_EQ(vessel_transmittance(0.05, 0.2), 1.0);
+}
+
+TEST(ScleraTexture, VesselsOnlyDarkenStopShortOfTheLimbusAndMoreOfThemKeepTheFirst) {
+  // On a 0.02° grid over a band of the sclera (polar angle limbus … 80°, azimuth 0 … 40°): off, the
+  // factor is 1; on, it lies in (0, 1], each vessel darkening by at most its own axis's Beer–Lambert
+  // value (≥ exp(−4 μa · 0.07 mm) = 0.864 for the thickest trunk), so only a crossing of vessels
+  // goes below 0.864² = 0.75; a weight of 1 darkens wherever 0.5 does (its trees include them);
+  // nothing within 1 mm of the limbus.
+  const double radius = 12.0, limbus = std::asin(6.0 / 12.0);
+  const Pose hmd_from_eye = Pose::Identity();
+  const ScleraPattern off({0.0, 4}, hmd_from_eye, radius, limbus), half({0.5, 4}, hmd_from_eye, radius, limbus),
+      full({1.0, 4}, hmd_from_eye, radius, limbus);
+  EXPECT_FALSE(off.on());
+  int dark = 0, n = 0;
+  double lowest = 1.0;
+  for (double theta = limbus; theta < 80 * kDeg; theta += 0.02 * kDeg)
+    for (double phi = 0.0; phi < 40 * kDeg; phi += 0.02 * kDeg) {
+      const Vec3 p = radius * Vec3(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
+      const double f = full(p), h = half(p);
+      ASSERT_EQ(off(p), 1.0);
+      ASSERT_GT(f, 0.0);
+      ASSERT_LE(f, 1.0);
+      ASSERT_LE(f, h + 1e-15);
+      if (theta < limbus + 1.0 / radius) {
+        ASSERT_EQ(f, 1.0);
+      }
+      lowest = std::min(lowest, f);
+      dark += f < 0.99;
+      ++n;
+    }
+  std::printf("sclera vessels: %.2f %% of the band darker than 0.99, lowest factor %.3f\n", 100.0 * dark / n,
+              lowest);
+  EXPECT_GT(dark, n / 200);
+  EXPECT_LT(dark, n / 5);
+  EXPECT_GE(lowest, 0.75 * 0.75);
+}
+
+TEST(Render, ScleraVesselsDarkenTheScleraOnlyAndAreLabelled) {
+  RenderOptions o;
+  o.spp = 1;
+  o.window = {170, 150, 160, 160};
+  o.mask_outside_window = false;
+  const RenderResult plain = render(load_scene_file(kScene, {"eye.yaw_deg=15"}), o);
+  const Scene s = load_scene_file(kScene, {"eye.yaw_deg=15", "eye.sclera_vessels=1"});
+  const RenderResult vessels = render(s, o);
+  ASSERT_EQ(plain.mask, vessels.mask);
+  int sclera = 0, darker = 0, others_changed = 0, others = 0;
+  for (size_t i = 0; i < plain.mask.size(); ++i) {
+    if (plain.mask[i] == static_cast<std::uint8_t>(MaskClass::kSclera)) {
+      ++sclera;
+      ASSERT_LE(vessels.radiance[i], plain.radiance[i]);
+      darker += vessels.radiance[i] < 0.99f * plain.radiance[i];
+    } else if (plain.radiance[i] > 0.0f) {  // inside the window
+      ++others;
+      others_changed += vessels.radiance[i] != plain.radiance[i];
+    }
+  }
+  std::printf("sclera vessels in a render: %d of %d sclera pixels darker by > 1 %%; %d of %d others changed\n",
+              darker, sclera, others_changed, others);
+  ASSERT_GT(sclera, 3000);
+  EXPECT_GT(darker, sclera / 50);
+  // Other pixels change only where a branch of their path meets the sclera (through the cornea's edge).
+  EXPECT_LT(others_changed, others / 1000);
+  EXPECT_EQ(labels_to_json(s, compute_labels(s))["scene_parameters"]["eye"]["sclera_vessels"], 1.0);
+  try {
+    load_scene_file(kScene, {"eye.sclera_vessels=2"});
+    ADD_FAILURE() << "sclera_vessels=2 was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("sclera_vessels"), std::string::npos);
+  }
 }
 
 TEST(SkinBounce, TheGatheredBounceConvergesBrightensTheLidMarginsAndIsOffByDefault) {

@@ -114,6 +114,7 @@ const std::vector<Section>& sections() {
                                            {"iris_radius_mm", ""},
                                            {"iris_albedo", ""},
                                            {"sclera_albedo", ""},
+                                           {"sclera_vessels", ""},
                                            {"skin_albedo", ""},
                                            {"skin_texture_contrast", ""},
                                            {"skin_relief", ""},

@@ -48,12 +48,14 @@ bool is_specular(FaceKind kind) {
 class Tracer {
  public:
   Tracer(const Scene& scene, const RenderGeometry& geometry, const IrisLighting& iris,
-         const IrisPattern& pattern, const SurfaceLighting& surfaces, const RenderOptions& options,
+         const IrisPattern& pattern, const ScleraPattern& sclera, const SurfaceLighting& surfaces,
+         const RenderOptions& options,
          std::uint64_t key)
       : scene_(scene),
         geometry_(geometry),
         iris_(iris),
         pattern_(pattern),
+        sclera_(sclera),
         surfaces_(surfaces),
         options_(options),
         rng_(options.seed, key) {}
@@ -127,9 +129,11 @@ class Tracer {
           break;
         case FaceKind::kWetDiffuse: {
           const double r = optics::fresnel(cos_i, n1, n2).R();
-          if (!mask_only)
-            out.radiance += b.weight * (1.0 - r) * face.albedo * kInvPi *
+          if (!mask_only) {
+            const double albedo = face.mask == MaskClass::kSclera ? face.albedo * sclera_(hit->point) : face.albedo;
+            out.radiance += b.weight * (1.0 - r) * albedo * kInvPi *
                             surfaces_.irradiance(*hit, front, facing, stats.shadow_rays);
+          }
           check_energy(b.weight, n1, {{b.weight * r, n1}, {b.weight * (1.0 - r) * face.albedo, n1}});
           push(Ray{hit->point, reflected}, b.weight * r, hit->primitive, b.depth, false, mask_only);
           break;
@@ -212,6 +216,7 @@ class Tracer {
   const RenderGeometry& geometry_;
   const IrisLighting& iris_;
   const IrisPattern& pattern_;
+  const ScleraPattern& sclera_;
   const SurfaceLighting& surfaces_;
   const RenderOptions& options_;
   core::Rng rng_;
@@ -271,6 +276,8 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
   const RenderGeometry geometry(scene);
   const IrisPattern pattern(scene.eye.iris_texture());
+  const ScleraPattern sclera(scene.eye.sclera_texture(), scene.eye.hmd_from_eye(), scene.eye.eyeball_radius,
+                             std::asin(std::min(1.0, scene.eye.clear_cornea_radius() / scene.eye.eyeball_radius)));
   const auto t0 = Clock::now();
   std::optional<IrisLighting> iris;
   std::optional<SurfaceLighting> surfaces;
@@ -297,7 +304,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   // pupil's visibility, which read the mask, never depend on the window.
   const auto trace_mask = [&](int x, int y) {
     if (const std::optional<Ray> centre = camera_ray(scene, optics::Vec2(x, y), 0.0, 0.0)) {
-      Tracer tracer(scene, geometry, *iris, pattern, *surfaces, options, 0);
+      Tracer tracer(scene, geometry, *iris, pattern, sclera, *surfaces, options, 0);
       out.mask[static_cast<std::size_t>(y) * cam.width + x] = static_cast<std::uint8_t>(tracer.run(*centre, true).mask);
     }
   };
@@ -315,7 +322,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
         const std::uint64_t pixel = static_cast<std::uint64_t>(y) * cam.width + x;
         double sum = 0.0;
         for (int s = 0; s < options.spp; ++s) {
-          Tracer tracer(scene, geometry, *iris, pattern, *surfaces, options, pixel * kMaxSamples + s);
+          Tracer tracer(scene, geometry, *iris, pattern, sclera, *surfaces, options, pixel * kMaxSamples + s);
           core::Rng& rng = tracer.rng();
           double u = rng.uniform(), v = rng.uniform();
           if (!options.jitter || options.spp == 1) u = v = 0.5;  // one sample: the pixel centre

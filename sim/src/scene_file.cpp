@@ -231,6 +231,7 @@ Eye read_eye(const core::JsonDocument& doc, const std::string& pointer) {
   if (pattern_seed < 0) r.fail("iris_pattern_seed", "iris_pattern_seed must be ≥ 0");
   eye.iris_pattern_seed = static_cast<std::uint64_t>(pattern_seed);
   eye.sclera_albedo = fraction(r, "sclera_albedo", eye.sclera_albedo);
+  eye.sclera_vessels = fraction(r, "sclera_vessels", 0.0);
   eye.eyelid_openness = fraction(r, "eyelid_openness", 1.0);
   eye.retina_retroreflectance = fraction(r, "retina_retroreflectance", 0.0);
   eye.retro_lobe = angle_deg(r, "retro_lobe_deg", 2.0, 60.0);

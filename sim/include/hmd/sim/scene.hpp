@@ -13,6 +13,7 @@
 #include "hmd/optics/system.hpp"
 #include "hmd/sim/mesh.hpp"
 #include "hmd/sim/iris_texture.hpp"
+#include "hmd/sim/sclera_texture.hpp"
 #include "hmd/sim/skin_texture.hpp"
 
 namespace hmd::sim {
@@ -38,7 +39,9 @@ struct Eye {
     return {iris_texture_contrast, iris_crypts, iris_furrows, iris_spots, iris_pattern_seed};
   }
   double iris_albedo = 0.35;   ///< Lambertian NIR reflectance of the iris
-  double sclera_albedo = 0.6;  ///< Lambertian NIR reflectance of the sclera under its tear film
+  double sclera_albedo = 0.6;  ///< Lambertian NIR reflectance of the sclera under its tear film (between vessels)
+  double sclera_vessels = 0.0;  ///< ScleraTexture's weight, 0–1; the vessels drawn from iris_pattern_seed
+  ScleraTexture sclera_texture() const { return {sclera_vessels, iris_pattern_seed}; }
   /// Eyelids and skin (a glTF file, morphed): in the eye's rest frame (the eye frame at zero gaze),
   /// mm. Empty without eyelids.
   std::string eyelids_file;
