@@ -213,7 +213,7 @@ TEST(Lashes, AreTheirOwnMaskClassFollowTheLidsAndNameTheirBadFields) {
 
 TEST(Render, TheAppearanceFeaturesAreTheSameForAnyThreadCountAndFollowTheirSeeds) {
   const std::vector<std::string> on = {"eye.skin_relief=1", "eye.skin_texture_contrast=1",
-                                       R"(eye.lashes={"seed": 5})", "eye.sclera_vessels=1"};
+                                       R"(eye.lashes={"seed": 5})", "eye.sclera_vessels=1", "eye.skin_bounce_rays=9"};
   Scene s = load_scene_file(kScene, on);
   RenderOptions o;
   o.spp = 1;

@@ -3,13 +3,16 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "hmd/core/check.hpp"
 #include "hmd/core/hash.hpp"
+#include "hmd/core/lazy_array.hpp"
 #include "hmd/core/output.hpp"
 #include "hmd/core/progress.hpp"
 #include "hmd/core/text.hpp"
@@ -25,6 +28,32 @@ TEST(Hash, Fnv1aMatchesThePublishedVectors) {
   // A stream hashed in pieces is the whole's hash.
   EXPECT_EQ(fnv1a("bar", fnv1a("foo")), fnv1a("foobar"));
   static_assert(fnv1a("a") == 0xaf63dc4c8601ec8cull);  // usable at compile time
+}
+
+TEST(LazyArray, EachElementIsSolvedOnceWhateverTheThreadsAsking) {
+  // Four threads ask for every element of 2000, in different orders, each solve slow enough to
+  // overlap: every element is solved exactly once and every reader sees its value.
+  constexpr int kSize = 2000;
+  const hmd::core::LazyArray<int> lazy(kSize);
+  std::atomic<int> solves{0};
+  std::vector<std::thread> threads;
+  std::atomic<bool> all_right{true};
+  for (int t = 0; t < 4; ++t)
+    threads.emplace_back([&, t] {
+      for (int k = 0; k < kSize; ++k) {
+        const int i = t % 2 == 0 ? k : kSize - 1 - k;
+        const int v = lazy.get(static_cast<std::size_t>(i), [&](std::size_t j) {
+          ++solves;
+          std::this_thread::sleep_for(std::chrono::microseconds(j % 7 == 0 ? 50 : 0));
+          return 3 * static_cast<int>(j) + 1;
+        });
+        if (v != 3 * i + 1) all_right = false;
+      }
+    });
+  for (std::thread& t : threads) t.join();
+  EXPECT_TRUE(all_right);
+  EXPECT_EQ(solves.load(), kSize);
+  EXPECT_TRUE(hmd::core::LazyArray<double>().empty());
 }
 
 TEST(Progress, TheLineHasTheCountTheRateAndTheEta) {

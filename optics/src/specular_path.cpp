@@ -98,25 +98,33 @@ PathSolution solve_specular_path(const Chain& chain, const Vec3& start, const Ve
   }
   double lambda = 1e-3;
   constexpr double kStep = 1e-7;  // finite-difference step in the direction parameters (≈ radians)
+  // The Jacobian is kept (with the basis it was taken in) while each step cuts the residual at least
+  // tenfold: near the solution a step costs one trace instead of five. A kept Jacobian's step that
+  // does not cut the residual tenfold is followed by a fresh Jacobian.
+  Eigen::Matrix2d j;
+  Vec3 a, b;
+  bool keep = false;
   for (int iter = 0; iter < options.max_iterations; ++iter) {
     out.iterations = iter + 1;
     if (r.norm() <= 0.1 * options.tolerance_mm) break;
-    Vec3 a, b;
-    orthonormal_basis(d, a, b);
-    // Central differences; the residual is smooth where the whole chain is crossed.
-    Eigen::Matrix2d j;
-    bool ok = true;
-    for (int c = 0; c < 2 && ok; ++c) {
-      Vec2 rp, rm;
-      const double du = c == 0 ? kStep : 0.0, dv = c == 0 ? 0.0 : kStep;
-      ok = residual(perturbed(d, a, b, du, dv), rp) && residual(perturbed(d, a, b, -du, -dv), rm);
-      if (ok) j.col(c) = (rp - rm) / (2.0 * kStep);
+    const bool fresh = !keep;
+    if (fresh) {
+      orthonormal_basis(d, a, b);
+      // Central differences; the residual is smooth where the whole chain is crossed.
+      bool ok = true;
+      for (int c = 0; c < 2 && ok; ++c) {
+        Vec2 rp, rm;
+        const double du = c == 0 ? kStep : 0.0, dv = c == 0 ? 0.0 : kStep;
+        ok = residual(perturbed(d, a, b, du, dv), rp) && residual(perturbed(d, a, b, -du, -dv), rm);
+        if (ok) j.col(c) = (rp - rm) / (2.0 * kStep);
+      }
+      if (!ok) break;
     }
-    if (!ok) break;
     const Eigen::Matrix2d jtj = j.transpose() * j;
     const Vec2 g = j.transpose() * r;
+    const double before = r.norm();
     bool accepted = false;
-    for (int tries = 0; tries < 20 && !accepted; ++tries) {
+    for (int tries = 0; tries < (fresh ? 20 : 1) && !accepted; ++tries) {
       Eigen::Matrix2d h = jtj;
       h.diagonal() *= 1.0 + lambda;
       const Vec2 step = -h.ldlt().solve(g);
@@ -127,11 +135,12 @@ PathSolution solve_specular_path(const Chain& chain, const Vec3& start, const Ve
         r = rc;
         lambda = std::max(lambda / 4.0, 1e-12);
         accepted = true;
-      } else {
+      } else if (fresh) {
         lambda *= 8.0;
       }
     }
-    if (!accepted) break;
+    if (!accepted && fresh) break;
+    keep = accepted && r.norm() <= 0.1 * before;
   }
 
   out.direction = d;

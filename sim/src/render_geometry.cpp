@@ -98,13 +98,9 @@ Tiling tile(const PrimitiveShape& shape) {
     hx = hy = tube->radius;
   } else {
     Box box;
-    if (const auto* mesh = std::get_if<MeshShape>(&shape)) {
-      for (const Vec3& v : mesh->vertices) box.add(v);
-    } else {
-      const auto& ball = std::get<BallShape>(shape);
-      box.add(Vec3::Constant(-ball.radius));
-      box.add(Vec3(ball.radius, ball.radius, std::min(ball.radius, ball.z_max)));
-    }
+    const auto& ball = std::get<BallShape>(shape);  // meshes are Embree's own triangles
+    box.add(Vec3::Constant(-ball.radius));
+    box.add(Vec3(ball.radius, ball.radius, std::min(ball.radius, ball.z_max)));
     return whole(box);
   }
   if (!std::isfinite(hx) || !std::isfinite(hy)) throw std::logic_error("a primitive without an aperture");
@@ -161,7 +157,15 @@ int circle_roots(double od, double oo, double a, double r, double& t0, double& t
   return 2;
 }
 
-/// Möller–Trumbore in double; the normal is the triangle's geometric normal (its winding's).
+/// How far outside its triangle (in barycentric weight) a hit that Embree's float test found is
+/// still taken: the float test is watertight, so a ray through an edge is always reported, but
+/// possibly on the neighbour of the triangle the double test puts it in. Float rounding at 30 mm
+/// is 2e-6 mm, 4e-5 of a lash's 0.05 mm half-width; the slack moves a hit by at most 1e-4 of its
+/// triangle's size.
+constexpr double kFloatSlack = 1e-4;
+
+/// Möller–Trumbore in double (barycentric bounds widened by kFloatSlack); the normal is the
+/// triangle's geometric normal (its winding's).
 bool intersect_triangle(const MeshShape& mesh, int triangle, const Ray& ray, double t_min, double t_max,
                         Hit& out) {
   const auto& tri = mesh.triangles[triangle];
@@ -173,10 +177,10 @@ bool intersect_triangle(const MeshShape& mesh, int triangle, const Ray& ray, dou
   const double inv = 1.0 / det;
   const Vec3 s = ray.origin - a;
   const double u = s.dot(p) * inv;
-  if (u < 0.0 || u > 1.0) return false;
+  if (u < -kFloatSlack || u > 1.0 + kFloatSlack) return false;
   const Vec3 q = s.cross(e1);
   const double v = ray.direction.dot(q) * inv;
-  if (v < 0.0 || u + v > 1.0) return false;
+  if (v < -kFloatSlack || u + v > 1.0 + kFloatSlack) return false;
   const double hit = e2.dot(q) * inv;
   if (hit <= t_min || hit >= t_max) return false;
   out.t = hit;
@@ -254,7 +258,7 @@ struct Slot {
   int index = 0;
   Tiling tiling;           ///< non-meshes: one Embree primitive per cell
   std::vector<Box> boxes;  ///< per cell, HMD frame, padded
-  const MeshShape* mesh = nullptr;  ///< meshes: one Embree primitive per triangle
+  const MeshShape* mesh = nullptr;  ///< meshes: Embree triangles, each hit tested again in double
 };
 
 Box pad(Box box) {
@@ -266,12 +270,7 @@ Box pad(Box box) {
 
 void bounds_callback(const RTCBoundsFunctionArguments* args) {
   const Slot* slot = static_cast<const Slot*>(args->geometryUserPtr);
-  Box triangle;
-  if (slot->mesh) {
-    for (int v : slot->mesh->triangles[args->primID]) triangle.add(slot->mesh->vertices[v]);
-    triangle = pad(triangle);
-  }
-  const Box* box = slot->mesh ? &triangle : &slot->boxes[args->primID];
+  const Box* box = &slot->boxes[args->primID];
   RTCBounds* b = args->bounds_o;
   b->lower_x = static_cast<float>(box->lo.x());
   b->lower_y = static_cast<float>(box->lo.y());
@@ -289,8 +288,6 @@ bool test_primitive(Query& q, const Slot& slot, unsigned part, Hit& hit) {
   const Primitive& p = (*q.primitives)[index];
   hit.primitive = index;
   const double t_min = index == q.from ? kSelfHitMm : 0.0;
-  if (slot.mesh)  // vertices in the HMD frame
-    return intersect_triangle(*slot.mesh, static_cast<int>(part), q.ray, t_min, q.t_best, hit);
   if (q.solved != index) {  // t_best only shrinks: crossings solved up to an earlier one still hold
     q.crossings = crossings_local(p, optics::transform((*q.local_from_hmd)[index], q.ray), t_min, q.t_best);
     q.solved = index;
@@ -338,6 +335,40 @@ void occluded_callback(const RTCOccludedFunctionNArguments* args) {
   if (!callback_hit(args, q, hit)) return;
   q->occluded = true;
   reinterpret_cast<RTCRay*>(args->ray)->tfar = -std::numeric_limits<float>::infinity();
+}
+
+/// A hit Embree's float triangle test found on a mesh, tested again in double against the query
+/// (vertices in the HMD frame); false rejects it.
+bool mesh_hit(const RTCFilterFunctionNArguments* args, Query*& q, Hit& hit) {
+  if (args->N != 1 || !args->valid[0]) return false;
+  q = reinterpret_cast<Query*>(const_cast<RTCIntersectContext*>(args->context));
+  const Slot& slot = *static_cast<const Slot*>(args->geometryUserPtr);
+  if (slot.index == q->skip) return false;
+  hit.primitive = slot.index;
+  const double t_min = slot.index == q->from ? kSelfHitMm : 0.0;
+  return intersect_triangle(*slot.mesh, static_cast<int>(RTCHitN_primID(args->hit, 1, 0)), q->ray, t_min,
+                            q->t_best, hit);
+}
+
+void mesh_intersect_filter(const RTCFilterFunctionNArguments* args) {
+  Query* q = nullptr;
+  Hit hit;
+  if (!mesh_hit(args, q, hit)) {
+    args->valid[0] = 0;
+    return;
+  }
+  q->t_best = hit.t;
+  hit.point = q->ray.at(hit.t);
+  q->hit = hit;
+}
+
+void mesh_occluded_filter(const RTCFilterFunctionNArguments* args) {
+  Query* q = nullptr;
+  Hit hit;
+  if (!mesh_hit(args, q, hit))
+    args->valid[0] = 0;
+  else
+    q->occluded = true;
 }
 
 RTCRay embree_ray(const Ray& ray, double t_max) {
@@ -692,7 +723,7 @@ void RenderGeometry::build_embree() {
     im.local_from_hmd[i] = p.hmd_from_local.inverse();
     slot.index = static_cast<int>(i);
     slot.mesh = std::get_if<MeshShape>(&p.shape);
-    slot.tiling = tile(p.shape);
+    if (!slot.mesh) slot.tiling = tile(p.shape);
     for (const Box& local : slot.tiling.boxes) {
       Box world;
       for (int corner = 0; corner < 8; ++corner)
@@ -701,16 +732,32 @@ void RenderGeometry::build_embree() {
                                           corner & 4 ? local.hi.z() : local.lo.z()));
       slot.boxes.push_back(pad(world));
     }
-    const size_t parts = slot.mesh ? slot.mesh->triangles.size() : slot.boxes.size();
     // Shadow rays see only the primitives that cast shadows (they pass the lashes).
     for (RTCScene scene : {im.scene, im.shadow_scene}) {
       if (scene == im.shadow_scene && !p.casts_shadows) continue;
-      RTCGeometry g = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_USER);
-      rtcSetGeometryUserPrimitiveCount(g, static_cast<unsigned>(parts));
+      RTCGeometry g = nullptr;
+      if (slot.mesh) {
+        g = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+        const std::vector<Vec3>& vertices = slot.mesh->vertices;
+        auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                              3 * sizeof(float), vertices.size()));
+        for (size_t k = 0; k < vertices.size(); ++k)
+          for (int c = 0; c < 3; ++c) v[3 * k + c] = static_cast<float>(vertices[k][c]);
+        const auto& triangles = slot.mesh->triangles;
+        auto* t = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                                 3 * sizeof(unsigned), triangles.size()));
+        for (size_t k = 0; k < triangles.size(); ++k)
+          for (int c = 0; c < 3; ++c) t[3 * k + c] = static_cast<unsigned>(triangles[k][c]);
+        rtcSetGeometryIntersectFilterFunction(g, mesh_intersect_filter);
+        rtcSetGeometryOccludedFilterFunction(g, mesh_occluded_filter);
+      } else {
+        g = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_USER);
+        rtcSetGeometryUserPrimitiveCount(g, static_cast<unsigned>(slot.boxes.size()));
+        rtcSetGeometryBoundsFunction(g, bounds_callback, nullptr);
+        rtcSetGeometryIntersectFunction(g, intersect_callback);
+        rtcSetGeometryOccludedFunction(g, occluded_callback);
+      }
       rtcSetGeometryUserData(g, &slot);
-      rtcSetGeometryBoundsFunction(g, bounds_callback, nullptr);
-      rtcSetGeometryIntersectFunction(g, intersect_callback);
-      rtcSetGeometryOccludedFunction(g, occluded_callback);
       rtcCommitGeometry(g);
       rtcAttachGeometry(scene, g);
       rtcReleaseGeometry(g);

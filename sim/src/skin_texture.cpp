@@ -10,10 +10,13 @@
 namespace hmd::sim {
 namespace {
 
-/// A hashed lattice value in [−1, 1] for integer cell (x, y, z) of one noise layer.
-double lattice(std::int64_t x, std::int64_t y, std::int64_t z, std::uint64_t seed, std::uint64_t layer) {
-  std::uint64_t h = core::mix64(seed ^ core::mix64(layer));
-  h = core::mix64(h ^ static_cast<std::uint64_t>(x));
+std::uint64_t layer_hash(std::uint64_t seed, std::uint64_t layer) {
+  return core::mix64(seed ^ core::mix64(layer));
+}
+
+/// A hashed lattice value in [−1, 1] for integer cell (x, y, z) of one noise layer (its layer_hash).
+double lattice(std::int64_t x, std::int64_t y, std::int64_t z, std::uint64_t layer_hash) {
+  std::uint64_t h = core::mix64(layer_hash ^ static_cast<std::uint64_t>(x));
   h = core::mix64(h ^ static_cast<std::uint64_t>(y));
   h = core::mix64(h ^ static_cast<std::uint64_t>(z));
   return static_cast<double>(h >> 11) * 0x1.0p-52 - 1.0;
@@ -24,15 +27,19 @@ double fade(double t) {
 }
 
 /// Value noise of unit cell size: the lattice values blended with quintic weights (C² smooth).
+/// Corners of weight 0 (a coordinate on the lattice, as in the noises along one or two axes) are
+/// skipped: they add exactly 0.
 double value_noise(const Vec3& p, std::uint64_t seed, std::uint64_t layer) {
   const Vec3 f(std::floor(p.x()), std::floor(p.y()), std::floor(p.z()));
   const auto x = static_cast<std::int64_t>(f.x()), y = static_cast<std::int64_t>(f.y()),
              z = static_cast<std::int64_t>(f.z());
   const double u = fade(p.x() - f.x()), v = fade(p.y() - f.y()), w = fade(p.z() - f.z());
+  const std::uint64_t hash = layer_hash(seed, layer);
   double sum = 0.0;
   for (int corner = 0; corner < 8; ++corner) {
     const int i = corner & 1, j = (corner >> 1) & 1, k = (corner >> 2) & 1;
-    sum += (i ? u : 1 - u) * (j ? v : 1 - v) * (k ? w : 1 - w) * lattice(x + i, y + j, z + k, seed, layer);
+    const double weight = (i ? u : 1 - u) * (j ? v : 1 - v) * (k ? w : 1 - w);
+    if (weight != 0.0) sum += weight * lattice(x + i, y + j, z + k, hash);
   }
   return sum;
 }
@@ -55,12 +62,11 @@ double pore(const Vec3& p, std::uint64_t seed) {
   const Vec3 f(std::floor(q.x()), std::floor(q.y()), std::floor(q.z()));
   const auto x = static_cast<std::int64_t>(f.x()), y = static_cast<std::int64_t>(f.y()),
              z = static_cast<std::int64_t>(f.z());
-  if (lattice(x, y, z, seed, 11) < 0.0) return 0.0;                                        // half the cells
-  const double radius = (30e-3 + 15e-3 * (lattice(x, y, z, seed, 12) + 1.0)) / kPoreCell;  // cells
+  const auto cell = [&](std::uint64_t layer) { return lattice(x, y, z, layer_hash(seed, layer)); };
+  if (cell(11) < 0.0) return 0.0;                                        // half the cells
+  const double radius = (30e-3 + 15e-3 * (cell(12) + 1.0)) / kPoreCell;  // cells
   const double room = 0.5 - radius;
-  const Vec3 centre =
-      f + Vec3::Constant(0.5) +
-      room * Vec3(lattice(x, y, z, seed, 13), lattice(x, y, z, seed, 14), lattice(x, y, z, seed, 15));
+  const Vec3 centre = f + Vec3::Constant(0.5) + room * Vec3(cell(13), cell(14), cell(15));
   const double r2 = (q - centre).squaredNorm() / (radius * radius);
   return r2 >= 1.0 ? 0.0 : (1.0 - r2) * (1.0 - r2);
 }

@@ -1,7 +1,5 @@
 #include "hmd/sim/surface_lighting.hpp"
 
-#include <tbb/parallel_for.h>
-
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -83,10 +81,13 @@ SurfaceLighting::SurfaceLighting(const Scene& scene, const RenderGeometry& geome
                                  const SurfaceLightingOptions& options)
     : scene_(scene), geometry_(geometry), options_(options), orbit_from_hmd_(scene.eye.hmd_from_orbit().inverse()) {
   const auto& prims = geometry.primitives();
-  // Meshes: irradiance at every vertex on both faces, the normal the area-weighted mean of its faces'.
+  // Meshes: a node at every vertex on both faces, the normal the area-weighted mean of its faces'.
   front_.resize(prims.size());
-  normals_.resize(prims.size());
   back_.resize(prims.size());
+  bounce_front_.resize(prims.size());
+  bounce_back_.resize(prims.size());
+  normals_.resize(prims.size());
+  bounce_rays_ = scene.eye.skin_bounce_rays;
   for (size_t k = 0; k < prims.size(); ++k) {
     const auto* mesh = std::get_if<MeshShape>(&prims[k].shape);
     if (!mesh) continue;
@@ -99,66 +100,76 @@ SurfaceLighting::SurfaceLighting(const Scene& scene, const RenderGeometry& geome
     }
     for (Vec3& n : normals)
       if (n.norm() > 0.0) n.normalize();
-    front_[k].assign(mesh->vertices.size(), Node{});
-    back_[k].assign(mesh->vertices.size(), Node{});
-    tbb::parallel_for(0, static_cast<int>(mesh->vertices.size()), [&](int v) {
-      if (normals[v].norm() == 0.0) return;
-      const Vec3& n = normals[v];
-      Hit h;
-      h.primitive = static_cast<int>(k);
-      h.point = mesh->vertices[v];
-      std::uint64_t unused = 0;
-      Node& f = front_[k][v];
-      Node& b = back_[k][v];
-      f.irradiance = direct_irradiance(scene, geometry, h, n, unused, &f.visibility, &f.vector);
-      b.irradiance = direct_irradiance(scene, geometry, h, -n, unused, &b.visibility, &b.vector);
-    });
+    front_[k] = core::LazyArray<Node>(mesh->vertices.size());
+    back_[k] = core::LazyArray<Node>(mesh->vertices.size());
+    // The bounce: onto the skin's meshes only (not lashes, extra meshes).
+    if (bounce_rays_ > 0 && prims[k].front.kind == FaceKind::kSkin) {
+      bounce_front_[k] = core::LazyArray<double>(mesh->vertices.size());
+      bounce_back_[k] = core::LazyArray<double>(mesh->vertices.size());
+    }
   }
   // The sclera: a grid over polar angle (from the limbus to 120° off the optical axis) and azimuth.
   sclera_ = geometry.find("eye_sclera");
-  if (sclera_ >= 0) cache_sclera();
-  bounce_ = scene.eye.skin_bounce_rays > 0;
-  if (bounce_) gather_bounce(scene.eye.skin_bounce_rays);
+  if (sclera_ >= 0) {
+    const auto& ball = std::get<BallShape>(prims[sclera_].shape);
+    eye_from_hmd_ = scene.eye.hmd_from_eye().inverse();
+    theta0_ = std::acos(std::clamp(ball.z_max / ball.radius, -1.0, 1.0));
+    theta1_ = std::max(theta0_ + 1e-3, 2.0 * std::numbers::pi / 3.0);
+    sclera_grid_ = core::LazyArray<Node>(static_cast<size_t>(options_.sclera_polar) * options_.sclera_azimuthal);
+  }
 }
 
-void SurfaceLighting::cache_sclera() {
-  const Scene& scene = scene_;
-  const RenderGeometry& geometry = geometry_;
-  const auto& prims = geometry.primitives();
-  const auto& ball = std::get<BallShape>(prims[sclera_].shape);
-  eye_from_hmd_ = scene.eye.hmd_from_eye().inverse();
-  theta0_ = std::acos(std::clamp(ball.z_max / ball.radius, -1.0, 1.0));
-  theta1_ = std::max(theta0_ + 1e-3, 2.0 * std::numbers::pi / 3.0);
+const SurfaceLighting::Node& SurfaceLighting::vertex_node(int k, int v, bool front) const {
+  return (front ? front_ : back_)[k].get(v, [&](size_t i) {
+    Node node;
+    const Vec3& n = normals_[k][i];
+    if (n.norm() == 0.0) return node;
+    Hit h;
+    h.primitive = k;
+    h.point = std::get<MeshShape>(geometry_.primitives()[k].shape).vertices[i];
+    std::uint64_t unused = 0;
+    node.irradiance =
+        direct_irradiance(scene_, geometry_, h, front ? n : Vec3(-n), unused, &node.visibility, &node.vector);
+    return node;
+  });
+}
+
+const SurfaceLighting::Node& SurfaceLighting::sclera_node(int row, int column) const {
   const int rows = options_.sclera_polar, cols = options_.sclera_azimuthal;
-  sclera_grid_.assign(static_cast<size_t>(rows) * cols, Node{});
-  const Pose hmd_from_eye = scene.eye.hmd_from_eye();
-  tbb::parallel_for(0, rows * cols, [&](int k) {
-    const double theta = theta0_ + (theta1_ - theta0_) * (k / cols) / (rows - 1);
-    const double phi = 2.0 * std::numbers::pi * (k % cols) / cols;
+  return sclera_grid_.get(static_cast<size_t>(row) * cols + column, [&](size_t) {
+    const double theta = theta0_ + (theta1_ - theta0_) * row / (rows - 1);
+    const double phi = 2.0 * std::numbers::pi * column / cols;
     const Vec3 n_eye(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
+    const Pose hmd_from_eye = scene_.eye.hmd_from_eye();
     Hit h;
     h.primitive = sclera_;
-    h.point = hmd_from_eye * (ball.radius * n_eye);
+    h.point = hmd_from_eye * (std::get<BallShape>(geometry_.primitives()[sclera_].shape).radius * n_eye);
     std::uint64_t unused = 0;
-    sclera_grid_[k].irradiance = direct_irradiance(scene, geometry, h, hmd_from_eye.linear() * n_eye, unused,
-                                                   &sclera_grid_[k].visibility);
+    Node node;
+    node.irradiance =
+        direct_irradiance(scene_, geometry_, h, hmd_from_eye.linear() * n_eye, unused, &node.visibility);
+    return node;
   });
 }
 
 Vec3 SurfaceLighting::shading_normal(const Hit& hit, bool front) const {
   const std::vector<Vec3>& normals = normals_[hit.primitive];
   if (normals.empty()) return front ? hit.normal : Vec3(-hit.normal);
-  const auto& t = std::get<MeshShape>(geometry_.primitives()[hit.primitive].shape).triangles[hit.part];
+  const auto& t = triangle(hit);
   const Vec3 n =
       ((1.0 - hit.u - hit.v) * normals[t[0]] + hit.u * normals[t[1]] + hit.v * normals[t[2]]).normalized();
   return front ? n : Vec3(-n);
 }
 
+const std::array<int, 3>& SurfaceLighting::triangle(const Hit& hit) const {
+  return std::get<MeshShape>(geometry_.primitives()[hit.primitive].shape).triangles[hit.part];
+}
+
 bool SurfaceLighting::cached(const Hit& hit, bool front, bool agreeing, double& value) const {
-  const std::vector<Node>& vertex = front ? front_[hit.primitive] : back_[hit.primitive];
-  if (!vertex.empty()) {
-    const auto& t = std::get<MeshShape>(geometry_.primitives()[hit.primitive].shape).triangles[hit.part];
-    const Node &a = vertex[t[0]], &b = vertex[t[1]], &c = vertex[t[2]];
+  if (!(front ? front_ : back_)[hit.primitive].empty()) {
+    const auto& t = triangle(hit);
+    const int k = hit.primitive;
+    const Node &a = vertex_node(k, t[0], front), &b = vertex_node(k, t[1], front), &c = vertex_node(k, t[2], front);
     if (agreeing && !(a.visibility == b.visibility && a.visibility == c.visibility)) return false;
     value = (1.0 - hit.u - hit.v) * a.irradiance + hit.u * b.irradiance + hit.v * c.irradiance;
     return true;
@@ -175,8 +186,8 @@ bool SurfaceLighting::cached(const Hit& hit, bool front, bool agreeing, double& 
   const int i = std::min(static_cast<int>(a), rows - 2);
   const int j = static_cast<int>(b) % cols, j1 = (j + 1) % cols;
   const double fa = a - i, fb = b - std::floor(b);
-  const auto g = [&](int r, int c) -> const Node& { return sclera_grid_[static_cast<size_t>(r) * cols + c]; };
-  const Node &n00 = g(i, j), &n01 = g(i, j1), &n10 = g(i + 1, j), &n11 = g(i + 1, j1);
+  const Node &n00 = sclera_node(i, j), &n01 = sclera_node(i, j1), &n10 = sclera_node(i + 1, j),
+             &n11 = sclera_node(i + 1, j1);
   if (agreeing && !(n00.visibility == n01.visibility && n00.visibility == n10.visibility &&
                     n00.visibility == n11.visibility))
     return false;
@@ -186,51 +197,48 @@ bool SurfaceLighting::cached(const Hit& hit, bool front, bool agreeing, double& 
 }
 
 double SurfaceLighting::bounce(const Hit& hit, bool front) const {
-  const std::vector<Node>& vertex = front ? front_[hit.primitive] : back_[hit.primitive];
-  if (!bounce_ || vertex.empty()) return 0.0;
-  const auto& t = std::get<MeshShape>(geometry_.primitives()[hit.primitive].shape).triangles[hit.part];
-  return (1.0 - hit.u - hit.v) * vertex[t[0]].bounce + hit.u * vertex[t[1]].bounce + hit.v * vertex[t[2]].bounce;
+  if ((front ? bounce_front_ : bounce_back_)[hit.primitive].empty()) return 0.0;
+  const auto& t = triangle(hit);
+  const int k = hit.primitive;
+  return (1.0 - hit.u - hit.v) * vertex_bounce(k, t[0], front) + hit.u * vertex_bounce(k, t[1], front) +
+         hit.v * vertex_bounce(k, t[2], front);
 }
 
-void SurfaceLighting::gather_bounce(int rays) {
-  // Cosine-weighted directions on a jittered √N × √N grid of the unit square, the jitter per vertex
-  // and face (counter-based: the same for any thread count); E = π · mean radiance seen.
-  const auto& prims = geometry_.primitives();
-  const int side = std::max(1, static_cast<int>(std::lround(std::sqrt(rays))));
-  const int count = side * side;
-  for (size_t k = 0; k < prims.size(); ++k) {
-    if (prims[k].front.kind != FaceKind::kSkin) continue;  // the skin's meshes only (not lashes, extra meshes)
-    const auto& mesh = std::get<MeshShape>(prims[k].shape);
-    tbb::parallel_for(0, static_cast<int>(mesh.vertices.size()), [&](int v) {
-      const Vec3& nv = normals_[k][v];
-      if (nv.norm() == 0.0) return;
-      for (int face = 0; face < 2; ++face) {
-        const Vec3 n = face == 0 ? nv : Vec3(-nv);
-        const Vec3 e1 = (std::abs(n.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(n).normalized();
-        const Vec3 e2 = n.cross(e1);
-        core::Rng rng(0xB0C5, (k << 40) ^ (static_cast<std::uint64_t>(v) << 1) ^ static_cast<std::uint64_t>(face));
-        double sum = 0.0;
-        for (int s = 0; s < count; ++s) {
-          const double a = (s % side + rng.uniform()) / side, b = (s / side + rng.uniform()) / side;
-          const double r = std::sqrt(a), phi = 2.0 * std::numbers::pi * b;
-          const Vec3 w = r * std::cos(phi) * e1 + r * std::sin(phi) * e2 + std::sqrt(std::max(0.0, 1.0 - a)) * n;
-          const std::optional<Hit> hit = geometry_.intersect(optics::Ray{mesh.vertices[v], w}, static_cast<int>(k));
-          if (!hit) continue;
-          const Primitive& p = prims[hit->primitive];
-          const bool seen_front = w.dot(hit->normal) < 0.0;
-          const Face& f = seen_front ? p.front : p.back;
-          if (f.kind != FaceKind::kDiffuse && f.kind != FaceKind::kSkin && f.kind != FaceKind::kWetDiffuse) continue;
-          double e = 0.0;
-          if (!cached(*hit, seen_front, false, e)) continue;
-          const double albedo =
-              f.kind == FaceKind::kSkin ? f.albedo * skin_albedo_factor(orbit_from_hmd_ * hit->point, scene_.eye.skin_texture)
-                                        : f.albedo;
-          sum += std::min(1.0, albedo) * e / std::numbers::pi;
-        }
-        (face == 0 ? front_ : back_)[k][v].bounce = std::numbers::pi * sum / count;
-      }
-    });
-  }
+double SurfaceLighting::vertex_bounce(int k, int v, bool front) const {
+  return (front ? bounce_front_ : bounce_back_)[k].get(v, [&](size_t) {
+    // Cosine-weighted directions on a jittered √N × √N grid of the unit square, the jitter per vertex
+    // and face (counter-based: the same whichever thread solves it); E = π · mean radiance seen.
+    const auto& prims = geometry_.primitives();
+    const int side = std::max(1, static_cast<int>(std::lround(std::sqrt(bounce_rays_))));
+    const int count = side * side;
+    const Vec3& nv = normals_[k][v];
+    if (nv.norm() == 0.0) return 0.0;
+    const Vec3 n = front ? nv : Vec3(-nv);
+    const Vec3 e1 = (std::abs(n.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(n).normalized();
+    const Vec3 e2 = n.cross(e1);
+    core::Rng rng(0xB0C5, (static_cast<std::uint64_t>(k) << 40) ^ (static_cast<std::uint64_t>(v) << 1) ^
+                              static_cast<std::uint64_t>(front ? 0 : 1));
+    const Vec3& origin = std::get<MeshShape>(prims[k].shape).vertices[v];
+    double sum = 0.0;
+    for (int s = 0; s < count; ++s) {
+      const double a = (s % side + rng.uniform()) / side, b = (s / side + rng.uniform()) / side;
+      const double r = std::sqrt(a), phi = 2.0 * std::numbers::pi * b;
+      const Vec3 w = r * std::cos(phi) * e1 + r * std::sin(phi) * e2 + std::sqrt(std::max(0.0, 1.0 - a)) * n;
+      const std::optional<Hit> hit = geometry_.intersect(optics::Ray{origin, w}, k);
+      if (!hit) continue;
+      const Primitive& p = prims[hit->primitive];
+      const bool seen_front = w.dot(hit->normal) < 0.0;
+      const Face& f = seen_front ? p.front : p.back;
+      if (f.kind != FaceKind::kDiffuse && f.kind != FaceKind::kSkin && f.kind != FaceKind::kWetDiffuse) continue;
+      double e = 0.0;
+      if (!cached(*hit, seen_front, false, e)) continue;
+      const double albedo =
+          f.kind == FaceKind::kSkin ? f.albedo * skin_albedo_factor(orbit_from_hmd_ * hit->point, scene_.eye.skin_texture)
+                                    : f.albedo;
+      sum += std::min(1.0, albedo) * e / std::numbers::pi;
+    }
+    return std::numbers::pi * sum / count;
+  });
 }
 
 double SurfaceLighting::skin_irradiance(const Hit& hit, bool front, double& albedo_factor,
@@ -243,15 +251,17 @@ double SurfaceLighting::skin_irradiance(const Hit& hit, bool front, double& albe
   }
   const Vec3 point = orbit_from_hmd_ * hit.point;
   albedo_factor = skin_albedo_factor(point, texture);
-  const std::vector<Node>& vertex = front ? front_[hit.primitive] : back_[hit.primitive];
-  if (vertex.empty() || texture.relief == 0.0) return irradiance(hit, front, facing, shadow_rays);
+  if ((front ? front_ : back_)[hit.primitive].empty() || texture.relief == 0.0)
+    return irradiance(hit, front, facing, shadow_rays);
   const Vec3 smooth = shading_normal(hit, front);
   const Vec3 bumped =
       orbit_from_hmd_.linear().transpose() * skin_bumped_normal(point, orbit_from_hmd_.linear() * smooth, texture);
   double e = 0.0;
   if (cached(hit, front, true, e)) {
-    const auto& t = std::get<MeshShape>(geometry_.primitives()[hit.primitive].shape).triangles[hit.part];
-    const Vec3 v = (1.0 - hit.u - hit.v) * vertex[t[0]].vector + hit.u * vertex[t[1]].vector + hit.v * vertex[t[2]].vector;
+    const auto& t = triangle(hit);
+    const int k = hit.primitive;
+    const Vec3 v = (1.0 - hit.u - hit.v) * vertex_node(k, t[0], front).vector +
+                   hit.u * vertex_node(k, t[1], front).vector + hit.v * vertex_node(k, t[2], front).vector;
     return std::max(0.0, e + v.dot(bumped - smooth)) + bounce(hit, front);
   }
   return direct_irradiance(scene_, geometry_, hit, bumped, shadow_rays) + bounce(hit, front);

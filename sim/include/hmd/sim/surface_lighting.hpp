@@ -3,15 +3,19 @@
 // mirror image). A shadow segment that meets any surface, refracting ones included, is blocked
 // (docs/rendering.md says why that is exact here). Irradiance in W/mm².
 //
-// Per frame, the irradiance of the skin meshes (at every vertex, both faces) and of the sclera (on a
-// grid over the eyeball) is computed once, with which lights each node sees. A hit whose surrounding
-// nodes all see the same lights is interpolated (the irradiance is smooth there); one near a shadow
-// edge, where they differ, is computed exactly. The error is measured in tests/render_test.cpp.
+// Per frame, the irradiance of the skin meshes (at their vertices, both faces) and of the sclera (on a
+// grid over the eyeball) is cached, with which lights each node sees; a node is solved the first time
+// a hit needs it, so a frame pays only for the nodes its pixels reach (a node depends on itself
+// alone: the same values for any thread count). A hit whose surrounding nodes all see the same
+// lights is interpolated (the irradiance is smooth there); one near a shadow edge, where they
+// differ, is computed exactly. The error is measured in tests/render_test.cpp.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
+#include "hmd/core/lazy_array.hpp"
 #include "hmd/sim/render_geometry.hpp"
 
 namespace hmd::sim {
@@ -32,7 +36,7 @@ struct SurfaceLightingOptions {
 
 class SurfaceLighting {
  public:
-  /// Solves every cache node (in parallel, deterministically).
+  /// Sets up the caches (their nodes are solved on first use; safe from any number of threads).
   SurfaceLighting(const Scene& scene, const RenderGeometry& geometry,
                   const SurfaceLightingOptions& options = {});
   /// The interpolated irradiance at a hit on a cached surface (seen from side `front`); the exact
@@ -59,21 +63,26 @@ class SurfaceLighting {
     double irradiance = 0.0;
     std::uint64_t visibility = 0;
     Vec3 vector = Vec3::Zero();  ///< vector irradiance (meshes only)
-    double bounce = 0.0;         ///< irradiance by one diffuse bounce (meshes only)
   };
-  bool bounce_ = false;
-  void cache_sclera();
-  /// The skin vertices' one-bounce irradiance: `rays` cosine-weighted rays a vertex and face, each
-  /// seeing the direct light the surface it meets reflects (skin, lashes, sclera, from their caches).
-  void gather_bounce(int rays);
+  int bounce_rays_ = 0;
+  /// Vertex v of mesh primitive k, face `front`: its direct light.
+  const Node& vertex_node(int k, int v, bool front) const;
+  /// … its one-bounce irradiance (skin meshes): `bounce_rays_` cosine-weighted rays, each seeing the
+  /// direct light the surface it meets reflects (skin, lashes, sclera, from their caches).
+  double vertex_bounce(int k, int v, bool front) const;
+  const Node& sclera_node(int row, int column) const;
   /// The cached direct irradiance at a hit on a cached surface; with `agreeing`, only where the
   /// nodes round it see the same lights.
   bool cached(const Hit& hit, bool front, bool agreeing, double& value) const;
   double bounce(const Hit& hit, bool front) const;  ///< interpolated from the vertices; 0 when off
+  /// The triangle of a mesh hit (its vertex indices).
+  const std::array<int, 3>& triangle(const Hit& hit) const;
   Pose orbit_from_hmd_;  ///< the eye's rest frame, in which the skin texture is defined
-  std::vector<Node> sclera_grid_;
-  /// Per primitive (empty unless a mesh): irradiance at each vertex for the front and back faces.
-  std::vector<std::vector<Node>> front_, back_;
+  core::LazyArray<Node> sclera_grid_;
+  /// Per primitive (empty unless a mesh): each vertex's direct light on the front and back faces,
+  /// and (skin meshes with the bounce on) its bounce.
+  std::vector<core::LazyArray<Node>> front_, back_;
+  std::vector<core::LazyArray<double>> bounce_front_, bounce_back_;
   std::vector<std::vector<Vec3>> normals_;  ///< per mesh primitive: unit vertex normals
 };
 
