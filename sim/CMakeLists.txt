@@ -9,6 +9,7 @@ add_library(hmd_sim
   src/iris_lighting.cpp
   src/iris_texture.cpp
   src/sclera_texture.cpp
+  src/optics_dust.cpp
   src/labels.cpp
   src/lens_mask.cpp
   src/mesh.cpp

@@ -21,6 +21,7 @@
 #include "hmd/sim/iris_texture.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/mesh.hpp"
+#include "hmd/sim/optics_dust.hpp"
 #include "hmd/sim/renderer.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "hmd/sim/sclera_texture.hpp"
@@ -213,7 +214,8 @@ TEST(Lashes, AreTheirOwnMaskClassFollowTheLidsAndNameTheirBadFields) {
 
 TEST(Render, TheAppearanceFeaturesAreTheSameForAnyThreadCountAndFollowTheirSeeds) {
   const std::vector<std::string> on = {"eye.skin_relief=1", "eye.skin_texture_contrast=1",
-                                       R"(eye.lashes={"seed": 5})", "eye.sclera_vessels=1", "eye.skin_bounce_rays=9"};
+                                       R"(eye.lashes={"seed": 5})", "eye.sclera_vessels=1", "eye.skin_bounce_rays=9",
+                                       R"(headset.dust={"lens": 1, "hot_mirror": 1})"};
   Scene s = load_scene_file(kScene, on);
   RenderOptions o;
   o.spp = 1;
@@ -411,6 +413,86 @@ TEST(Render, ScleraVesselsDarkenTheScleraOnlyAndAreLabelled) {
     ADD_FAILURE() << "sclera_vessels=2 was accepted";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("sclera_vessels"), std::string::npos);
+  }
+}
+
+TEST(OpticsDust, ParticlesCoverTheAreaTheirSizesPredict) {
+  // 2000 particles on a 5 mm disc, sampled on a 10 µm grid. Radii: nine in ten 10·6^u µm
+  // (E[r²] = 1e-4 · 35/ln 36 = 9.767e-4 mm²), one in ten 60–200 µm (E[r²] = 0.018533 mm²), so
+  // E[πr²] = 8.583e-3 mm² and the particles' summed area is 17.17 mm² of the disc's 78.54: placed
+  // independently, 1 − exp(−17.17/78.54) = 19.6 % of the disc is covered (tolerance 1.5 points: the
+  // disc's rim, where particles reach out of it, moves it by about 1 %; the draw's spread is ±0.7).
+  // Coverage is the particles' opacity (0.6–1) inside them, softened over the rim's outer 15 %.
+  const double radius = 5.0;
+  const DustLayer layer(2000, radius, 0.0, 0.0, Pose::Identity(), 3, 0xD057);
+  ASSERT_TRUE(layer.on());
+  int covered = 0, n = 0, opaque = 0;
+  double highest = 0.0;
+  for (double x = -radius; x < radius; x += 0.01)
+    for (double y = -radius; y < radius; y += 0.01) {
+      if (x * x + y * y > radius * radius) continue;
+      const DustCover c = layer.at(Vec3(x, y, 0.0));
+      ASSERT_GE(c.coverage, 0.0);
+      ASSERT_LT(c.coverage, 1.0);
+      if (c.coverage > 0.0) {
+        ++covered;
+        ASSERT_GE(c.albedo, 0.3);
+        ASSERT_LE(c.albedo, 0.7);
+      }
+      opaque += c.coverage >= 0.6;
+      highest = std::max(highest, c.coverage);
+      ++n;
+    }
+  const double fraction = static_cast<double>(covered) / n;
+  std::printf("optics dust: %.2f %% of the disc covered (1 - exp(-17.17/78.54) = 19.63 %%), highest %.3f\n",
+              100.0 * fraction, highest);
+  EXPECT_NEAR(fraction, 1.0 - std::exp(-17.17 / 78.54), 0.015);
+  EXPECT_GT(opaque, covered / 2);
+  EXPECT_FALSE(DustLayer(0, radius, 0.0, 0.0, Pose::Identity(), 3, 0xD057).on());
+  EXPECT_EQ(DustLayer(10, radius, 0.0, 0.0, Pose::Identity(), 3, 0xD057).at(Vec3(2 * radius, 0, 0)).coverage, 0.0);
+}
+
+TEST(Render, DustOnTheOpticsStopsLightIsLitByWhatLightsItAndIsItsOwnMaskClass) {
+  // The default LEDs face the eye, away from the dusty faces: the particles mostly darken (dark
+  // specks); only those near the lens's rim, which curves back past the LEDs' plane, catch their
+  // light. The ring lights beside the camera light the mirror's coated face: more particles glow.
+  // Only pixels whose centre's path the dust mostly blocks change class, to dust; energy is never
+  // gained.
+  RenderOptions o;
+  o.spp = 1;
+  const std::string dust = R"(headset.dust={"lens": 1, "hot_mirror": 1, "seed": 4})";
+  const RenderResult clean = render(load_scene_file(kScene, {}), o);
+  const Scene s = load_scene_file(kScene, {dust});
+  const RenderResult dusty = render(s, o);
+  EXPECT_EQ(dusty.stats.energy_gains, 0u);
+  int dust_px = 0, darker = 0, brighter = 0;
+  for (size_t i = 0; i < clean.mask.size(); ++i) {
+    if (dusty.mask[i] != clean.mask[i]) {
+      ASSERT_EQ(dusty.mask[i], static_cast<std::uint8_t>(MaskClass::kDust));
+      ++dust_px;
+    }
+    darker += dusty.radiance[i] < clean.radiance[i];
+    brighter += dusty.radiance[i] > clean.radiance[i];
+  }
+  std::printf("optics dust in a render: %d dust pixels, %d darker, %d brighter\n", dust_px, darker, brighter);
+  EXPECT_GT(dust_px, 20);
+  EXPECT_GT(darker, dust_px / 2);
+  EXPECT_LT(brighter, darker / 4);
+  const std::vector<std::string> lit = {"headset.ring_lights.on=true", "headset.camera.sensor.exposure_ms=2"};
+  std::vector<std::string> lit_dust = lit;
+  lit_dust.push_back(dust);
+  const RenderResult lit_clean = render(load_scene_file(kScene, lit), o), lit_dusty = render(load_scene_file(kScene, lit_dust), o);
+  int glowing = 0;
+  for (size_t i = 0; i < lit_clean.mask.size(); ++i) glowing += lit_dusty.radiance[i] > lit_clean.radiance[i];
+  std::printf("optics dust under the ring lights: %d pixels brighter\n", glowing);
+  EXPECT_GT(glowing, brighter + 10);
+  EXPECT_EQ(lit_dusty.stats.energy_gains, 0u);
+  EXPECT_EQ(labels_to_json(s, compute_labels(s))["scene_parameters"]["dust"]["lens"], 1.0);
+  try {
+    load_scene_file(kScene, {R"(headset.dust={"lens": 2})"});
+    ADD_FAILURE() << "dust lens 2 was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/headset/dust/lens"), std::string::npos) << e.what();
   }
 }
 

@@ -138,6 +138,7 @@ const std::vector<Section>& sections() {
                                            {"thickness_mm", ""},
                                            {"reflectance", ""},
                                            {"mascara", ""}}},
+                                         {"dust", "headset.dust.", {{"lens", ""}, {"hot_mirror", ""}}},
                                          {"camera",
                                           "headset.camera.sensor.",
                                           {{"exposure_ms", ""},
@@ -343,6 +344,7 @@ DatasetSpec load_dataset_spec(const std::string& path) {
     }
     sr.finish();
     if (std::string(s.name) == "lashes") spec.lashes = true;
+    if (std::string(s.name) == "dust") spec.dust = true;
   }
   if (r.has("headset_tolerances")) {
     r.value("headset_tolerances");
@@ -362,6 +364,8 @@ DatasetSpec load_dataset_spec(const std::string& path) {
   spec.headset_digest = digest;
   if (spec.lashes && !headset_scene.eye.lashes) spec.base_overrides.push_back("eye.lashes={}");
   spec.lashes = spec.lashes || headset_scene.eye.lashes.has_value();
+  if (spec.dust && !headset_scene.dust.on()) spec.base_overrides.push_back("headset.dust={}");
+  spec.dust = spec.dust || headset_scene.dust.on();
   for (const SampledField& f : spec.fields) {
     check_value(spec, doc, f, f.distribution.lowest(), "lowest");
     check_value(spec, doc, f, f.distribution.highest(), "highest");
@@ -416,6 +420,11 @@ SampleParameters sample_parameters(const DatasetSpec& spec, const std::optional<
     const auto lashes = static_cast<int>(stream(spec.seed, index, "eye.lashes.seed").next() % 1000000000u);
     p.overrides.push_back("eye.lashes.seed=" + std::to_string(lashes));
     p.values["eye.lashes.seed"] = lashes;
+  }
+  if (spec.dust) {
+    const auto dust = static_cast<int>(stream(spec.seed, index, "headset.dust.seed").next() % 1000000000u);
+    p.overrides.push_back("headset.dust.seed=" + std::to_string(dust));
+    p.values["headset.dust.seed"] = dust;
   }
   p.render_seed = stream(spec.seed, index, "render").next();
   return p;

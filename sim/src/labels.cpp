@@ -204,6 +204,8 @@ nlohmann::json scene_parameters(const Scene& s) {
     out["eye"]["iris_features"] = {
         {"crypts", e.iris_crypts}, {"furrows", e.iris_furrows}, {"spots", e.iris_spots}};
   if (e.sclera_vessels > 0.0) out["eye"]["sclera_vessels"] = e.sclera_vessels;
+  if (s.dust.on())
+    out["dust"] = {{"lens", s.dust.lens}, {"hot_mirror", s.dust.hot_mirror}, {"seed", s.dust.seed}};
   if (e.skin_texture.on())
     out["eye"]["skin_texture"] = {{"contrast", e.skin_texture.contrast},
                                   {"relief", e.skin_texture.relief},

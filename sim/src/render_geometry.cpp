@@ -424,7 +424,8 @@ struct MaskClassInfo {
 constexpr MaskClassInfo kMaskClassInfo[kMaskClassCount] = {
     {"background", {0, 0, 0}},          {"pupil", {230, 25, 75}},  {"iris", {60, 180, 75}},
     {"sclera", {255, 225, 25}},         {"skin", {245, 130, 48}},  {"lens_holder", {0, 130, 200}},
-    {"reflective_ring", {240, 50, 230}}, {"led", {255, 255, 255}}, {"lashes", {145, 30, 180}}};
+    {"reflective_ring", {240, 50, 230}}, {"led", {255, 255, 255}}, {"lashes", {145, 30, 180}},
+    {"dust", {150, 100, 50}}};
 
 const MaskClassInfo* info_of(MaskClass mask) {
   const int k = static_cast<int>(mask);
@@ -594,6 +595,7 @@ void RenderGeometry::add_lens_and_holder(const Scene& scene) {
   const double w = scene.wavelength_nm;
   // The lens and its holder.
   const optics::Chain lens = scene.lens.optics.chain(w);
+  lens_eye_side_ = static_cast<int>(primitives_.size());
   for (const optics::ChainSurface& c : lens) {
     Primitive p;
     p.name = "lens_" + c.name;

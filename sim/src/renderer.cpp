@@ -44,18 +44,50 @@ bool is_specular(FaceKind kind) {
   return kind == FaceKind::kDielectric || kind == FaceKind::kHotMirror;
 }
 
+/// A face with dust on it: its primitive, which side is open to the air (the particles' lit face),
+/// and its particles.
+struct DustyFace {
+  int primitive = -1;
+  bool exposed_front = false;
+  DustLayer layer;
+};
+
+/// The frame's dusty faces: the lens's eye-side surface (its normal points into the glass, so its
+/// air side is its back) and the hot mirror's coated face (its front faces the eye box), each from
+/// its own stream of the dust seed.
+std::vector<DustyFace> dusty_faces(const Scene& scene, const RenderGeometry& geometry) {
+  std::vector<DustyFace> out;
+  const OpticsDust& dust = scene.dust;
+  const auto count = [](double weight, int most) { return static_cast<int>(std::lround(weight * most)); };
+  if (dust.lens > 0.0 && geometry.lens_eye_side() >= 0) {
+    const int k = geometry.lens_eye_side();
+    const double radius = optics::aperture_outer_radius(scene.lens.optics.surfaces.front().surface.aperture);
+    out.push_back({k, false,
+                   DustLayer(count(dust.lens, 200), radius, 0.0, 0.0, geometry.primitives()[k].hmd_from_local,
+                             dust.seed, 0xD057)});
+  }
+  if (dust.hot_mirror > 0.0 && geometry.mirror_front() >= 0) {
+    const int k = geometry.mirror_front();
+    out.push_back({k, true,
+                   DustLayer(count(dust.hot_mirror, 100), 0.0, 0.5 * scene.mirror.width, 0.5 * scene.mirror.height,
+                             geometry.primitives()[k].hmd_from_local, dust.seed, 0xD058)});
+  }
+  return out;
+}
+
 /// One path tree from the camera: the pixel kernel.
 class Tracer {
  public:
   Tracer(const Scene& scene, const RenderGeometry& geometry, const IrisLighting& iris,
-         const IrisPattern& pattern, const ScleraPattern& sclera, const SurfaceLighting& surfaces,
-         const RenderOptions& options,
+         const IrisPattern& pattern, const ScleraPattern& sclera, const std::vector<DustyFace>& dust,
+         const SurfaceLighting& surfaces, const RenderOptions& options,
          std::uint64_t key)
       : scene_(scene),
         geometry_(geometry),
         iris_(iris),
         pattern_(pattern),
         sclera_(sclera),
+        dust_(dust),
         surfaces_(surfaces),
         options_(options),
         rng_(options.seed, key) {}
@@ -139,39 +171,41 @@ class Tracer {
           break;
         }
         case FaceKind::kDielectric: {
+          double scattered = 0.0;
+          const double w = b.weight * dust_clear(b, *hit, front, facing, mask_only, out, mask_locked, scattered);
           const std::optional<Vec3> refracted = optics::refract(b.ray.direction, facing, n1, n2);
           if (!refracted) {  // total internal reflection
-            push(Ray{hit->point, reflected}, b.weight, hit->primitive, b.depth, b.main, mask_only);
+            push(Ray{hit->point, reflected}, w, hit->primitive, b.depth, b.main, mask_only);
             break;
           }
           const double r = optics::fresnel(cos_i, n1, n2).R();
-          push(Ray{hit->point, reflected}, b.weight * r, hit->primitive, b.depth, b.main && r > 0.5,
-               mask_only);
+          push(Ray{hit->point, reflected}, w * r, hit->primitive, b.depth, b.main && r > 0.5, mask_only);
           // Radiance over n² is what a ray conserves: a camera path entering a denser medium sees
           // that medium's radiance scaled by (n1/n2)².
           const double squeeze = (n1 / n2) * (n1 / n2);
-          check_energy(b.weight, n1, {{b.weight * r, n1}, {b.weight * (1.0 - r) * squeeze, n2}});
-          push(Ray{hit->point, *refracted}, b.weight * (1.0 - r) * squeeze, hit->primitive, b.depth,
+          check_energy(b.weight, n1, {{w * r, n1}, {w * (1.0 - r) * squeeze, n2}, {scattered, n1}});
+          push(Ray{hit->point, *refracted}, w * (1.0 - r) * squeeze, hit->primitive, b.depth,
                b.main && r <= 0.5, mask_only);
           break;
         }
         case FaceKind::kHotMirror: {
+          double scattered = 0.0;
+          const double w = b.weight * dust_clear(b, *hit, front, facing, mask_only, out, mask_locked, scattered);
           // The coating's curves are given for the angle of incidence in air; from the glass side
           // that is the angle the light has (or would have) in air.
           const double sin_i = std::sqrt(std::max(0.0, 1.0 - cos_i * cos_i));
           const double sin_air = n1 * sin_i;
           const std::optional<Vec3> refracted = optics::refract(b.ray.direction, facing, n1, n2);
           if (sin_air >= 1.0 || !refracted) {
-            push(Ray{hit->point, reflected}, b.weight, hit->primitive, b.depth, b.main, mask_only);
+            push(Ray{hit->point, reflected}, w, hit->primitive, b.depth, b.main, mask_only);
             break;
           }
           const double angle = std::asin(sin_air);
           const double r = p.coating->reflectance(scene_.wavelength_nm, angle);
           const double t = p.coating->transmittance(scene_.wavelength_nm, angle);
-          check_energy(b.weight, n1, {{b.weight * r, n1}, {b.weight * t * (n1 / n2) * (n1 / n2), n2}});
-          push(Ray{hit->point, reflected}, b.weight * r, hit->primitive, b.depth, b.main && r >= t,
-               mask_only);
-          push(Ray{hit->point, *refracted}, b.weight * t * (n1 / n2) * (n1 / n2), hit->primitive, b.depth,
+          check_energy(b.weight, n1, {{w * r, n1}, {w * t * (n1 / n2) * (n1 / n2), n2}, {scattered, n1}});
+          push(Ray{hit->point, reflected}, w * r, hit->primitive, b.depth, b.main && r >= t, mask_only);
+          push(Ray{hit->point, *refracted}, w * t * (n1 / n2) * (n1 / n2), hit->primitive, b.depth,
                b.main && r < t, mask_only);
           break;
         }
@@ -184,6 +218,30 @@ class Tracer {
   RenderStats stats;
 
  private:
+  /// Dust on the face a branch meets: the share of its light that passes the particles (1 where
+  /// clean). A particle stopping at least half the main path's light is what the mask shows there;
+  /// met on its exposed face it reflects its albedo of the direct light diffusely, a share
+  /// `scattered` of the branch's weight (coverage × albedo).
+  double dust_clear(const Branch& b, const Hit& hit, bool front, const Vec3& facing, bool mask_only,
+                    RayRadiance& out, bool& mask_locked, double& scattered) {
+    for (const DustyFace& d : dust_) {
+      if (d.primitive != hit.primitive) continue;
+      const DustCover c = d.layer.at(hit.point);
+      if (c.coverage <= 0.0) return 1.0;
+      if (b.main && !mask_locked && c.coverage >= 0.5) {
+        out.mask = MaskClass::kDust;
+        mask_locked = true;
+      }
+      if (front == d.exposed_front) {
+        scattered = b.weight * c.coverage * c.albedo;
+        if (!mask_only)
+          out.radiance += scattered * kInvPi * direct_irradiance(scene_, geometry_, hit, facing, stats.shadow_rays);
+      }
+      return 1.0 - c.coverage;
+    }
+    return 1.0;
+  }
+
   /// Energy bookkeeping at a split: a branch's throughput is its weight times n² of the medium it
   /// travels in (the camera's air: 1); the children's throughputs (and a diffuse part) must not
   /// exceed the parent's.
@@ -217,6 +275,7 @@ class Tracer {
   const IrisLighting& iris_;
   const IrisPattern& pattern_;
   const ScleraPattern& sclera_;
+  const std::vector<DustyFace>& dust_;
   const SurfaceLighting& surfaces_;
   const RenderOptions& options_;
   core::Rng rng_;
@@ -278,6 +337,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   const IrisPattern pattern(scene.eye.iris_texture());
   const ScleraPattern sclera(scene.eye.sclera_texture(), scene.eye.hmd_from_eye(), scene.eye.eyeball_radius,
                              std::asin(std::min(1.0, scene.eye.clear_cornea_radius() / scene.eye.eyeball_radius)));
+  const std::vector<DustyFace> dust = dusty_faces(scene, geometry);
   const auto t0 = Clock::now();
   std::optional<IrisLighting> iris;
   std::optional<SurfaceLighting> surfaces;
@@ -304,7 +364,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   // pupil's visibility, which read the mask, never depend on the window.
   const auto trace_mask = [&](int x, int y) {
     if (const std::optional<Ray> centre = camera_ray(scene, optics::Vec2(x, y), 0.0, 0.0)) {
-      Tracer tracer(scene, geometry, *iris, pattern, sclera, *surfaces, options, 0);
+      Tracer tracer(scene, geometry, *iris, pattern, sclera, dust, *surfaces, options, 0);
       out.mask[static_cast<std::size_t>(y) * cam.width + x] = static_cast<std::uint8_t>(tracer.run(*centre, true).mask);
     }
   };
@@ -322,7 +382,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
         const std::uint64_t pixel = static_cast<std::uint64_t>(y) * cam.width + x;
         double sum = 0.0;
         for (int s = 0; s < options.spp; ++s) {
-          Tracer tracer(scene, geometry, *iris, pattern, sclera, *surfaces, options, pixel * kMaxSamples + s);
+          Tracer tracer(scene, geometry, *iris, pattern, sclera, dust, *surfaces, options, pixel * kMaxSamples + s);
           core::Rng& rng = tracer.rng();
           double u = rng.uniform(), v = rng.uniform();
           if (!options.jitter || options.spp == 1) u = v = 0.5;  // one sample: the pixel centre

@@ -366,6 +366,18 @@ LensHolder read_holder(const core::JsonDocument& doc, const std::string& pointer
   return h;
 }
 
+OpticsDust read_dust(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
+  OpticsDust dust;
+  dust.lens = fraction(r, "lens", 0.0);
+  dust.hot_mirror = fraction(r, "hot_mirror", 0.0);
+  const int seed = r.integer_or("seed", 1);
+  if (seed < 0) r.fail("seed", "seed must be ≥ 0");
+  dust.seed = static_cast<std::uint64_t>(seed);
+  r.finish();
+  return dust;
+}
+
 RingLights read_ring_lights(const core::JsonDocument& doc, const std::string& pointer) {
   core::ObjectReader r(doc, pointer);
   RingLights lights;
@@ -659,6 +671,10 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
   if (h.has("display")) {
     h.value("display");
     scene.display = read_display(doc, h.child("display"));
+  }
+  if (h.has("dust")) {
+    h.value("dust");
+    scene.dust = read_dust(doc, h.child("dust"));
   }
   h.finish();
   if (r.has("meshes")) scene.meshes = read_meshes(doc, r);

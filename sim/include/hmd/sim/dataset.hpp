@@ -54,6 +54,9 @@ struct DatasetSpec {
   /// Procedural lashes (a `lashes` section, or the headset's own `eye.lashes`): each sample draws
   /// its lashes' seed; `eye.lashes={}` comes first when the headset has none.
   bool lashes = false;
+  /// Dust on the optics (a `dust` section, or the headset's own `headset.dust`): each sample draws
+  /// its particles' seed; `headset.dust={}` comes first when the headset has none.
+  bool dust = false;
   std::vector<std::string> base_overrides;  ///< applied before every sample's own
 };
 

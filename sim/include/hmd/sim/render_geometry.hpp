@@ -29,12 +29,13 @@ enum class MaskClass : std::uint8_t {
   kReflectiveRing = 6,
   kLed = 7,
   kLashes = 8,
+  kDust = 9,  ///< dust on the lens or hot mirror stopping at least half the pixel centre's light
 };
 const char* to_string(MaskClass mask);
-inline constexpr int kMaskClassCount = 9;
+inline constexpr int kMaskClassCount = 10;
 /// The class's colour in mask previews (docs/rendering.md): background black, pupil red, iris
 /// green, sclera yellow, skin orange, lens holder blue, reflective ring magenta, LED white, lashes
-/// purple.
+/// purple, dust brown.
 std::array<std::uint8_t, 3> mask_class_rgb(MaskClass mask);
 
 enum class FaceKind {
@@ -126,6 +127,7 @@ class RenderGeometry {
   const std::vector<Primitive>& primitives() const { return primitives_; }
   const std::vector<Light>& lights() const { return lights_; }
   int mirror_front() const { return mirror_front_; }
+  int lens_eye_side() const { return lens_eye_side_; }  ///< the lens's first surface, facing the eye
   /// The index of the primitive with this name, or −1.
   int find(const std::string& name) const;
 
@@ -142,6 +144,7 @@ class RenderGeometry {
   std::vector<Primitive> primitives_;
   std::vector<Light> lights_;
   int mirror_front_ = -1;
+  int lens_eye_side_ = -1;
   std::unique_ptr<Impl> impl_;
   void add(Primitive p);
   // The constructor's parts, in order: each adds its primitives (and lights, the mirror's index).

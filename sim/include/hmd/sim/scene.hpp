@@ -12,6 +12,7 @@
 #include "hmd/optics/coating.hpp"
 #include "hmd/optics/system.hpp"
 #include "hmd/sim/mesh.hpp"
+#include "hmd/sim/optics_dust.hpp"
 #include "hmd/sim/iris_texture.hpp"
 #include "hmd/sim/sclera_texture.hpp"
 #include "hmd/sim/skin_texture.hpp"
@@ -193,6 +194,7 @@ struct Scene {
   LensHolder holder;
   RingLights ring_lights;
   Display display;
+  OpticsDust dust;  ///< particles on the lens and the hot mirror (scene key `headset.dust`)
   std::vector<ExtraMesh> meshes;
 };
 
