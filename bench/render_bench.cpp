@@ -2,8 +2,8 @@
 // pixel on 1 and 2 threads, and the render noise those counts leave on the iris (relative standard
 // deviation of the difference of two seeds' renders over flat iris pixels, divided by √2); with
 // appearance 1, every appearance feature on (skin texture and relief, the skin's bounce with 32 rays,
-// procedural lashes, the iris's three stroma families, sclera vessels), to be read as a ratio to
-// appearance 0 in the same run.
+// procedural lashes with mascara 0.5 and its gloss, the iris's three stroma families, sclera
+// vessels, dust on the lens and mirror), to be read as a ratio to appearance 0 in the same run.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -22,7 +22,8 @@ const hmd::sim::Scene& scene(bool appearance) {
   static const hmd::sim::Scene featured = hmd::sim::load_scene_file(
       HMDSIM_SOURCE_DIR "/scenes/stengel2015.json",
       {"eye.iris_texture_contrast=0", "eye.skin_texture_contrast=1", "eye.skin_relief=1", "eye.skin_bounce_rays=32",
-       "eye.lashes={}", "eye.iris_crypts=1", "eye.iris_furrows=1", "eye.iris_spots=1", "eye.sclera_vessels=1"});
+       R"(eye.lashes={"mascara": 0.5})", "eye.iris_crypts=1", "eye.iris_furrows=1", "eye.iris_spots=1",
+       "eye.sclera_vessels=1", R"(headset.dust={"lens": 1, "hot_mirror": 1})"});
   return appearance ? featured : plain;
 }
 

@@ -212,6 +212,41 @@ TEST(Lashes, AreTheirOwnMaskClassFollowTheLidsAndNameTheirBadFields) {
   EXPECT_NE(error_of({"eye.skin_texture_contrast=2"}).find("skin_texture_contrast"), std::string::npos);
 }
 
+TEST(Lashes, MascarasGlossReflectsLightsOffTheLashesWithoutChangingTheMask) {
+  // Mascara 1, its film on every lash (gloss 1) against none (gloss 0): the same mask; lash pixels
+  // that mirror an LED or bright skin at least 1.5× brighter, the rest a little darker (the film's
+  // Fresnel share no longer reaches the diffuse lash under it); energy never gained. By default a
+  // scene's gloss is its mascara.
+  RenderOptions o;
+  o.spp = 1;
+  o.window = {180, 40, 280, 240};
+  o.mask_outside_window = false;
+  const Scene matte = load_scene_file(kScene, {R"(eye.lashes={"mascara": 1, "gloss": 0, "seed": 3})"});
+  const Scene glossy = load_scene_file(kScene, {R"(eye.lashes={"mascara": 1, "seed": 3})"});
+  ASSERT_EQ(glossy.eye.lashes->gloss, 1.0);
+  const RenderResult a = render(matte, o), b = render(glossy, o);
+  ASSERT_EQ(a.mask, b.mask);
+  EXPECT_EQ(b.stats.energy_gains, 0u);
+  int lash = 0, mirrored = 0, dimmer = 0;
+  for (size_t i = 0; i < a.mask.size(); ++i) {
+    if (a.mask[i] != static_cast<std::uint8_t>(MaskClass::kLashes)) continue;
+    ++lash;
+    mirrored += b.radiance[i] > 1.5f * a.radiance[i];
+    dimmer += b.radiance[i] < a.radiance[i];
+  }
+  std::printf("mascara gloss: %d lash pixels, %d at least 1.5x brighter, %d dimmer\n", lash, mirrored, dimmer);
+  ASSERT_GT(lash, 5000);
+  EXPECT_GT(mirrored, lash / 100);
+  EXPECT_GT(dimmer, lash / 2);
+  EXPECT_EQ(labels_to_json(glossy, compute_labels(glossy))["scene_parameters"]["eye"]["lashes"]["gloss"], 1.0);
+  try {
+    load_scene_file(kScene, {R"(eye.lashes={"gloss": 1.5})"});
+    ADD_FAILURE() << "gloss 1.5 was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("gloss"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Render, TheAppearanceFeaturesAreTheSameForAnyThreadCountAndFollowTheirSeeds) {
   const std::vector<std::string> on = {"eye.skin_relief=1", "eye.skin_texture_contrast=1",
                                        R"(eye.lashes={"seed": 5})", "eye.sclera_vessels=1", "eye.skin_bounce_rays=9",

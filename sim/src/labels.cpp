@@ -218,7 +218,7 @@ nlohmann::json scene_parameters(const Scene& s) {
                             {"curl_deg", l.curl_deg},           {"angle_spread_deg", l.angle_spread_deg},
                             {"root_jitter", l.root_jitter},     {"clumping", l.clumping},
                             {"thickness_mm", l.thickness_mm},   {"reflectance", l.reflectance},
-                            {"mascara", l.mascara},             {"seed", l.seed}};
+                            {"mascara", l.mascara}, {"gloss", l.gloss},             {"seed", l.seed}};
   }
   return out;
 }

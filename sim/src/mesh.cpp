@@ -199,6 +199,7 @@ std::string LashOptions::validate() const {
   if (!within(thickness_mm, 0.02, 0.5)) return "thickness_mm must lie within [0.02, 0.5] mm";
   if (!within(reflectance, 0.0, 1.0)) return "reflectance must lie within [0, 1]";
   if (!within(mascara, 0.0, 1.0)) return "mascara must lie within [0, 1]";
+  if (!within(gloss, 0.0, 1.0)) return "gloss must lie within [0, 1]";
   return {};
 }
 

@@ -17,6 +17,8 @@ using optics::Ray;
 /// A ray leaving a primitive ignores that primitive's crossings closer than this (mm): far above the
 /// solvers' 1e-11 mm residual, far below any feature of the scene.
 constexpr double kSelfHitMm = 1e-6;
+/// Mascara's film: acrylate and wax polymers, n ≈ 1.5.
+constexpr double kMascaraIndex = 1.5;
 
 struct Box {
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
@@ -495,7 +497,7 @@ void RenderGeometry::add_eye(const Scene& scene) {
     bulge.shape =
         SagShape{optics::Surface{eye_chain[0].surface.shape, optics::AnnularAperture{limbus, *junction}}, {}};
     bulge.hmd_from_local = hmd_from_system * eye_chain[0].frame_from_surface;
-    bulge.back = Face{FaceKind::kWetDiffuse, eye.sclera_albedo, MaskClass::kSclera};  // outside the eye
+    bulge.back = Face{FaceKind::kWetDiffuse, eye.sclera_albedo, MaskClass::kSclera, n_cornea};  // outside the eye
     bulge.front = black(MaskClass::kIris);
     bulge.n_back = 1.0;
     bulge.n_front = n_cornea;
@@ -552,7 +554,7 @@ void RenderGeometry::add_eye(const Scene& scene) {
         eye.apex_distance - optics::sag(eye.optics.surfaces[0].surface.shape, *junction * *junction);
     ball.shape = BallShape{eye.eyeball_radius, z_limbus};
     ball.hmd_from_local = eye.hmd_from_eye();
-    ball.front = Face{FaceKind::kWetDiffuse, eye.sclera_albedo, MaskClass::kSclera};
+    ball.front = Face{FaceKind::kWetDiffuse, eye.sclera_albedo, MaskClass::kSclera, n_cornea};
     ball.back = black(MaskClass::kIris);
     ball.n_front = 1.0;
     ball.n_back = n_cornea;  // the tear film's index, for the sclera's specular reflection
@@ -573,6 +575,9 @@ void RenderGeometry::add_skin(const Scene& scene) {
     const bool lashes = m.material == "lashes";
     p.front = p.back = lashes ? diffuse(m.albedo, MaskClass::kLashes)
                               : Face{FaceKind::kSkin, m.albedo, MaskClass::kSkin};
+    // Procedural lashes with mascara's gloss: its film (a polymer of index 1.5) on both faces.
+    if (lashes && eye.lashes && eye.lashes->gloss > 0.0)
+      p.front = p.back = Face{FaceKind::kWetDiffuse, m.albedo, MaskClass::kLashes, kMascaraIndex, eye.lashes->gloss};
     p.casts_shadows = !lashes;
     add(p);
   }

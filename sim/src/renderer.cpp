@@ -160,7 +160,7 @@ class Tracer {
           }
           break;
         case FaceKind::kWetDiffuse: {
-          const double r = optics::fresnel(cos_i, n1, n2).R();
+          const double r = face.film * optics::fresnel(cos_i, n1, face.film_index).R();
           if (!mask_only) {
             const double albedo = face.mask == MaskClass::kSclera ? face.albedo * sclera_(hit->point) : face.albedo;
             out.radiance += b.weight * (1.0 - r) * albedo * kInvPi *

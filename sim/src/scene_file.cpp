@@ -72,6 +72,7 @@ LashOptions read_lashes(const core::JsonDocument& doc, const std::string& pointe
            {"reflectance", &LashOptions::reflectance},
            {"mascara", &LashOptions::mascara}})
     l.*field = r.number_or(key, l.*field);
+  l.gloss = r.number_or("gloss", l.mascara);
   const int seed = r.integer_or("seed", 1);
   if (seed < 0) r.fail("seed", "seed must be ≥ 0");
   l.seed = static_cast<std::uint64_t>(seed);

@@ -65,8 +65,11 @@ struct LashOptions {
   double thickness_mm = 0.1;    ///< ribbon width at the root
   double reflectance = 0.15;    ///< Lambertian NIR reflectance
   /// 0 … 1: mascara coats the lashes: width × (1 + 1.5 m), reflectance × (1 − 0.7 m) (carbon black
-  /// absorbs the NIR too), clumping + 0.4 m. Its gloss is left out (a named approximation).
+  /// absorbs the NIR too), clumping + 0.4 m.
   double mascara = 0.0;
+  /// 0 … 1: the share of the lashes under a glossy film (mascara's, index 1.5) that reflects
+  /// specularly by Fresnel; a scene's `eye.lashes` takes the mascara's weight unless it sets it.
+  double gloss = 0.0;
   std::uint64_t seed = 1;
   /// The bundled asset's regular comb: 64 upper lashes of 8 mm, 36 lower of 5 mm, 0.12 mm wide, all
   /// alike.

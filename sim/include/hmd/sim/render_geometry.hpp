@@ -42,7 +42,8 @@ enum class FaceKind {
   kAbsorber,    ///< black: ends the path
   kDiffuse,     ///< Lambertian, lit by next-event estimation to the lights
   kSkin,        ///< the eyelids' skin: kDiffuse with the scene's procedural texture and relief
-  kWetDiffuse,  ///< Lambertian under a tear film: Fresnel specular reflection on top (the sclera)
+  kWetDiffuse,  ///< Lambertian under a film (the sclera's tear film, mascara): `film` of the face
+                ///< reflects specularly by Fresnel from the air into the film's index
   kIris,        ///< Lambertian, lit through the cornea (IrisLighting)
   kPupil,       ///< the pupil: rays pass on to the crystalline lens; entering, they pick up the
                 ///< retina's retro-reflection (albedo = its reflectance)
@@ -56,6 +57,8 @@ struct Face {
   FaceKind kind = FaceKind::kAbsorber;
   double albedo = 0.0;
   MaskClass mask = MaskClass::kBackground;
+  double film_index = 1.0;  ///< kWetDiffuse: the film's refractive index
+  double film = 1.0;        ///< kWetDiffuse: the share of the face the film covers (0–1)
 };
 
 /// A sag surface with its aperture (local frame: vertex at 0, axis +z, normal n_z > 0).
