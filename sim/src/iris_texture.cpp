@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "hmd/core/random.hpp"
+#include "hmd/core/smoothstep.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -15,11 +16,6 @@ constexpr double kTwoPi = 2.0 * std::numbers::pi;
 /// spans at ρ: with the pupil's edge at 2 mm and the root at 6 mm, radius ∝ 0.5 + ρ.
 double angle_of(double length, double rho) {
   return length / (0.5 + rho);
-}
-
-double smoothstep(double a, double b, double x) {
-  const double t = std::clamp((x - a) / (b - a), 0.0, 1.0);
-  return t * t * (3.0 - 2.0 * t);
 }
 
 /// A value drawn uniformly from [lo, lo + span].
@@ -119,7 +115,7 @@ double IrisPattern::darkening(double rho, double phi) const {
       if (std::abs(d_rho) >= f.half_rho) continue;
       const double q = std::pow(d_rho / f.half_rho, 2) + std::pow(angle_between(phi, f.phi) / f.half_phi, 2);
       if (q >= 1.0) continue;
-      shape = 1.0 - smoothstep(0.5, 1.0, q);
+      shape = 1.0 - core::smoothstep(0.5, 1.0, q);
     }
     factor *= 1.0 - f.depth * shape;
   }

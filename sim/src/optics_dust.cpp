@@ -5,16 +5,12 @@
 #include <numbers>
 
 #include "hmd/core/random.hpp"
+#include "hmd/core/smoothstep.hpp"
 
 namespace hmd::sim {
 namespace {
 
 constexpr double kCellMm = 1.0;
-
-double smoothstep(double a, double b, double x) {
-  const double t = std::clamp((x - a) / (b - a), 0.0, 1.0);
-  return t * t * (3.0 - 2.0 * t);
-}
 
 }  // namespace
 
@@ -53,7 +49,8 @@ DustLayer::DustLayer(int count, double radius_mm, double half_width, double half
     const int r0 = std::max(0, static_cast<int>(std::floor((p.y - p.radius - y0_) / kCellMm)));
     const int r1 = std::min(rows_ - 1, static_cast<int>(std::floor((p.y + p.radius - y0_) / kCellMm)));
     for (int r = r0; r <= r1; ++r)
-      for (int c = c0; c <= c1; ++c) cells_[static_cast<size_t>(r) * columns_ + c].push_back(static_cast<int>(i));
+      for (int c = c0; c <= c1; ++c)
+        cells_[static_cast<size_t>(r) * columns_ + c].push_back(static_cast<int>(i));
   }
 }
 
@@ -61,7 +58,8 @@ DustCover DustLayer::at(const Vec3& point_in_hmd) const {
   DustCover out;
   if (particles_.empty()) return out;
   const Vec3 q = local_from_hmd_ * point_in_hmd;
-  const int c = static_cast<int>(std::floor((q.x() - x0_) / kCellMm)), r = static_cast<int>(std::floor((q.y() - y0_) / kCellMm));
+  const int c = static_cast<int>(std::floor((q.x() - x0_) / kCellMm)),
+            r = static_cast<int>(std::floor((q.y() - y0_) / kCellMm));
   if (c < 0 || r < 0 || c >= columns_ || r >= rows_) return out;
   // Overlapping particles stop light independently; the exposed face's albedo is their
   // coverage-weighted mean.
@@ -70,7 +68,8 @@ DustCover DustLayer::at(const Vec3& point_in_hmd) const {
     const Particle& p = particles_[i];
     const double d = std::hypot(q.x() - p.x, q.y() - p.y) / p.radius;
     if (d >= 1.0) continue;
-    const double cover = p.opacity * (1.0 - smoothstep(0.85, 1.0, d));  // a soft rim, 15 % of the radius
+    const double cover =
+        p.opacity * (1.0 - core::smoothstep(0.85, 1.0, d));  // a soft rim, 15 % of the radius
     clear *= 1.0 - cover;
     reflected += cover * p.albedo;
     sum += cover;

@@ -11,8 +11,8 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
-constexpr int kTrees = 40;         ///< vessel trees at weight 1
-constexpr double kStepMm = 0.25;   ///< a segment's length: its chord sags 0.7 µm below the sphere
+constexpr int kTrees = 40;        ///< vessel trees at weight 1
+constexpr double kStepMm = 0.25;  ///< a segment's length: its chord sags 0.7 µm below the sphere
 constexpr double kCellRad = 2.0 * kDeg;
 constexpr int kRows = 90, kCols = 180;
 
@@ -82,16 +82,19 @@ void ScleraPattern::index() {
   for (size_t s = 0; s < vessels_.size(); ++s) {
     const Segment& g = vessels_[s];
     const double reach = std::max(g.radius_a, g.radius_b) / radius_;
-    const double ta = std::acos(std::clamp(g.a.z(), -1.0, 1.0)), tb = std::acos(std::clamp(g.b.z(), -1.0, 1.0));
+    const double ta = std::acos(std::clamp(g.a.z(), -1.0, 1.0)),
+                 tb = std::acos(std::clamp(g.b.z(), -1.0, 1.0));
     const double t_lo = std::min(ta, tb) - reach, t_hi = std::max(ta, tb) + reach;
     const double pa = azimuth(g.a), span = std::remainder(azimuth(g.b) - pa, kTwoPi);
     const double widen = reach / std::max(std::sin(std::max(t_lo, 1e-3)), 1e-3);
     const double p_lo = std::min(pa, pa + span) - widen, p_hi = std::max(pa, pa + span) + widen;
     const int r0 = std::max(0, static_cast<int>(std::floor(t_lo / kCellRad)));
     const int r1 = std::min(kRows - 1, static_cast<int>(std::floor(t_hi / kCellRad)));
-    const int c0 = static_cast<int>(std::floor(p_lo / kCellRad)), c1 = static_cast<int>(std::floor(p_hi / kCellRad));
+    const int c0 = static_cast<int>(std::floor(p_lo / kCellRad)),
+              c1 = static_cast<int>(std::floor(p_hi / kCellRad));
     for (int r = r0; r <= r1; ++r)
-      for (int c = c0; c <= c1; ++c) cells_[static_cast<size_t>(r) * kCols + ((c % kCols) + kCols) % kCols].push_back(static_cast<int>(s));
+      for (int c = c0; c <= c1; ++c)
+        cells_[static_cast<size_t>(r) * kCols + ((c % kCols) + kCols) % kCols].push_back(static_cast<int>(s));
   }
 }
 
