@@ -318,13 +318,18 @@ bool callback_hit(const Arguments* args, Query*& q, Hit& hit) {
   return test_primitive(*q, *static_cast<const Slot*>(args->geometryUserPtr), args->primID, hit);
 }
 
+/// A closer hit becomes the query's best.
+void keep(Query& q, Hit hit) {
+  q.t_best = hit.t;
+  hit.point = q.ray.at(hit.t);
+  q.hit = hit;
+}
+
 void intersect_callback(const RTCIntersectFunctionNArguments* args) {
   Query* q = nullptr;
   Hit hit;
   if (!callback_hit(args, q, hit)) return;
-  q->t_best = hit.t;
-  hit.point = q->ray.at(hit.t);
-  q->hit = hit;
+  keep(*q, hit);
   auto* rayhit = reinterpret_cast<RTCRayHit*>(args->rayhit);
   rayhit->ray.tfar = float_above(hit.t);
   rayhit->hit.geomID = args->geomID;
@@ -355,13 +360,10 @@ bool mesh_hit(const RTCFilterFunctionNArguments* args, Query*& q, Hit& hit) {
 void mesh_intersect_filter(const RTCFilterFunctionNArguments* args) {
   Query* q = nullptr;
   Hit hit;
-  if (!mesh_hit(args, q, hit)) {
+  if (!mesh_hit(args, q, hit))
     args->valid[0] = 0;
-    return;
-  }
-  q->t_best = hit.t;
-  hit.point = q->ray.at(hit.t);
-  q->hit = hit;
+  else
+    keep(*q, hit);
 }
 
 void mesh_occluded_filter(const RTCFilterFunctionNArguments* args) {
