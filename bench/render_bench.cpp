@@ -3,7 +3,8 @@
 // deviation of the difference of two seeds' renders over flat iris pixels, divided by √2); with
 // appearance 1, every appearance feature on (skin texture and relief, the skin's bounce with 32 rays,
 // procedural lashes with mascara 0.5 and its gloss, the iris's three stroma families, sclera
-// vessels, dust on the lens and mirror), to be read as a ratio to appearance 0 in the same run.
+// vessels, dust and haze with smears on the lens and mirror), to be read as a ratio to appearance 0 in the
+// same run.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -21,9 +22,10 @@ const hmd::sim::Scene& scene(bool appearance) {
       HMDSIM_SOURCE_DIR "/scenes/stengel2015.json", {"eye.iris_texture_contrast=0"});
   static const hmd::sim::Scene featured = hmd::sim::load_scene_file(
       HMDSIM_SOURCE_DIR "/scenes/stengel2015.json",
-      {"eye.iris_texture_contrast=0", "eye.skin_texture_contrast=1", "eye.skin_relief=1", "eye.skin_bounce_rays=32",
-       R"(eye.lashes={"mascara": 0.5})", "eye.iris_crypts=1", "eye.iris_furrows=1", "eye.iris_spots=1",
-       "eye.sclera_vessels=1", R"(headset.dust={"lens": 1, "hot_mirror": 1})"});
+      {"eye.iris_texture_contrast=0", "eye.skin_texture_contrast=1", "eye.skin_relief=1",
+       "eye.skin_bounce_rays=32", R"(eye.lashes={"mascara": 0.5})", "eye.iris_crypts=1", "eye.iris_furrows=1",
+       "eye.iris_spots=1", "eye.sclera_vessels=1", R"(headset.dust={"lens": 1, "hot_mirror": 1})",
+       R"(headset.haze={"lens": 0.005, "hot_mirror": 0.001, "smears": 0.5})"});
   return appearance ? featured : plain;
 }
 

@@ -10,6 +10,8 @@ add_library(hmd_sim
   src/iris_texture.cpp
   src/sclera_texture.cpp
   src/optics_dust.cpp
+  src/optics_haze.cpp
+  src/haze_lighting.cpp
   src/labels.cpp
   src/lens_mask.cpp
   src/mesh.cpp

@@ -14,7 +14,6 @@
 #include <nlohmann/json.hpp>
 
 #include "first_hits.hpp"
-#include "thread_determinism.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/core/random.hpp"
 #include "hmd/optics/interaction.hpp"
@@ -22,12 +21,14 @@
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/mesh.hpp"
 #include "hmd/sim/optics_dust.hpp"
+#include "hmd/sim/optics_haze.hpp"
 #include "hmd/sim/renderer.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "hmd/sim/sclera_texture.hpp"
 #include "hmd/sim/skin_texture.hpp"
 #include "hmd/sim/surface_lighting.hpp"
 #include "test_support.hpp"
+#include "thread_determinism.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -248,9 +249,13 @@ TEST(Lashes, MascarasGlossReflectsLightsOffTheLashesWithoutChangingTheMask) {
 }
 
 TEST(Render, TheAppearanceFeaturesAreTheSameForAnyThreadCountAndFollowTheirSeeds) {
-  const std::vector<std::string> on = {"eye.skin_relief=1", "eye.skin_texture_contrast=1",
-                                       R"(eye.lashes={"seed": 5})", "eye.sclera_vessels=1", "eye.skin_bounce_rays=9",
-                                       R"(headset.dust={"lens": 1, "hot_mirror": 1})"};
+  const std::vector<std::string> on = {"eye.skin_relief=1",
+                                       "eye.skin_texture_contrast=1",
+                                       R"(eye.lashes={"seed": 5})",
+                                       "eye.sclera_vessels=1",
+                                       "eye.skin_bounce_rays=9",
+                                       R"(headset.dust={"lens": 1, "hot_mirror": 1})",
+                                       R"(headset.haze={"lens": 0.01, "hot_mirror": 0.01, "smears": 1})"};
   Scene s = load_scene_file(kScene, on);
   RenderOptions o;
   o.spp = 1;
@@ -529,6 +534,92 @@ TEST(Render, DustOnTheOpticsStopsLightIsLitByWhatLightsItAndIsItsOwnMaskClass) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("/headset/dust/lens"), std::string::npos) << e.what();
   }
+}
+
+TEST(OpticsHaze, SmearsCoverTheAreaTheirSizesPredictOnTopOfTheSurfacesOwnScatter) {
+  // 2000 smears on a 200 mm disc, sampled on a 1 mm grid inside r = 194 mm (a smear reaches at most
+  // 6 mm from its centre, so there the disc's rim takes nothing away). Semi-axes a = 2–6 mm, b =
+  // a·(0.4–1): E[πab] = π·(208/12)·0.7 = 38.12 mm², and a point is outside all of them with
+  // probability (1 − 38.12/125664)^2000, so 45.49 % is covered (tolerance 3 points: the draw's
+  // spread is about 1.3). Everywhere the TIS is at least the surface's own (0.002) and at most
+  // kMaxScatter; inside a smear it is more.
+  const double radius = 200.0, base = 0.002;
+  const HazeLayer layer(base, 2000, radius, 0.0, 0.0, Pose::Identity(), 3, 0x4A2E);
+  int covered = 0, n = 0;
+  double highest = 0.0;
+  for (double x = -194.0; x <= 194.0; x += 1.0)
+    for (double y = -194.0; y <= 194.0; y += 1.0) {
+      if (x * x + y * y > 194.0 * 194.0) continue;
+      const double tis = layer.at(Vec3(x, y, 0.0));
+      ASSERT_GE(tis, base);
+      ASSERT_LE(tis, kMaxScatter);
+      covered += tis > base;
+      highest = std::max(highest, tis);
+      ++n;
+    }
+  const double fraction = static_cast<double>(covered) / n;
+  const double expected = 1.0 - std::pow(1.0 - 38.12 / (std::numbers::pi * radius * radius), 2000);
+  std::printf("optics haze: %.2f %% under smears (expected %.2f %%), highest TIS %.3f\n", 100.0 * fraction,
+              100.0 * expected, highest);
+  EXPECT_NEAR(fraction, expected, 0.03);
+  EXPECT_GT(highest, 0.15);
+  const HazeLayer clean(base, 0, 20.0, 0.0, 0.0, Pose::Identity(), 3, 0x4A2E);
+  EXPECT_EQ(clean.at(Vec3(1.0, 2.0, 0.0)), base);
+}
+
+TEST(Render, HazeOnTheOpticsGreysThePupilKeepsTheMaskAndNeverGainsEnergy) {
+  // Scatter on the lens and the hot mirror (1 % TIS each, smears at full weight) takes light from
+  // the specular paths and spreads it into a veil: the black pupil greys, the bright skin loses a
+  // little, the mask (which follows the specular main path) does not change, energy is never
+  // gained. Under the ring lights, which light the mirror's coated face straight, next-event
+  // estimation adds their glare to the veil.
+  RenderOptions o;
+  o.spp = 1;
+  const std::string haze = R"(headset.haze={"lens": 0.01, "hot_mirror": 0.01, "smears": 1, "seed": 2})";
+  const RenderResult clean = render(load_scene_file(kScene, {}), o);
+  const Scene s = load_scene_file(kScene, {haze});
+  const RenderResult hazy = render(s, o);
+  EXPECT_EQ(hazy.stats.energy_gains, 0u);
+  EXPECT_EQ(hazy.mask, clean.mask);
+  const auto mean = [](const RenderResult& r, const RenderResult& labels, MaskClass c) {
+    double sum = 0.0;
+    int n = 0;
+    for (size_t i = 0; i < r.mask.size(); ++i)
+      if (labels.mask[i] == static_cast<std::uint8_t>(c)) {
+        sum += r.radiance[i];
+        ++n;
+      }
+    return sum / std::max(n, 1);
+  };
+  const double pupil0 = mean(clean, clean, MaskClass::kPupil), pupil1 = mean(hazy, clean, MaskClass::kPupil);
+  const double skin0 = mean(clean, clean, MaskClass::kSkin), skin1 = mean(hazy, clean, MaskClass::kSkin);
+  std::printf(
+      "optics haze: pupil %.4f -> %.4f W/(m2 sr) (%.1f %% -> %.1f %% of the skin), skin %.3f -> %.3f\n",
+      pupil0, pupil1, 100.0 * pupil0 / skin0, 100.0 * pupil1 / skin1, skin0, skin1);
+  // Over the seeds 1–12 the hazy pupil's mean is 0.399 with a standard deviation of 0.0065 (the
+  // clean one 0.315 at this seed): 1.2 × 0.315 = 0.378 lies 3 deviations below.
+  EXPECT_GT(pupil1, 1.2 * pupil0);
+  EXPECT_LT(skin1, skin0);
+  EXPECT_GT(skin1, 0.95 * skin0);
+  const std::vector<std::string> lit = {"headset.ring_lights.on=true", "headset.camera.sensor.exposure_ms=2"};
+  std::vector<std::string> lit_haze = lit;
+  lit_haze.push_back(R"(headset.haze={"hot_mirror": 0.01})");
+  const RenderResult lit_clean = render(load_scene_file(kScene, lit), o);
+  const RenderResult lit_hazy = render(load_scene_file(kScene, lit_haze), o);
+  EXPECT_EQ(lit_hazy.stats.energy_gains, 0u);
+  const double bg0 = mean(lit_clean, lit_clean, MaskClass::kBackground),
+               bg1 = mean(lit_hazy, lit_clean, MaskClass::kBackground);
+  std::printf("optics haze under the ring lights: background %.4f -> %.4f W/(m2 sr)\n", bg0, bg1);
+  EXPECT_GT(bg1, 2.0 * bg0);
+  const nlohmann::json p = labels_to_json(s, compute_labels(s))["scene_parameters"]["haze"];
+  EXPECT_EQ(p["smears"], 1.0);
+  EXPECT_EQ(p["seed"], 2);
+  for (const std::string bad : {R"(headset.haze={"lens": 0.2})", R"(headset.haze={"smears": -1})"}) try {
+      load_scene_file(kScene, {bad});
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("/headset/haze/"), std::string::npos) << e.what();
+    }
 }
 
 TEST(SkinBounce, TheGatheredBounceConvergesBrightensTheLidMarginsAndIsOffByDefault) {

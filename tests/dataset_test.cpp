@@ -94,6 +94,32 @@ TEST(DatasetSpec, SampleParametersDependOnSeedAndIndexAlone) {
   EXPECT_NE(sim::sample_parameters(other, none, 7).values["gaze.yaw_deg"], a7["gaze.yaw_deg"]);
 }
 
+// The seeded objects (lashes, dust, haze): a SPEC section turns one on (created empty when the
+// headset has none), every sample then draws its own seed; without the section none is drawn.
+// A value the scene refuses names the SPEC field.
+TEST(DatasetSpec, SeededObjectsAreCreatedAndDrawTheirSeedPerSample) {
+  const sim::DatasetSpec s = sim::load_dataset_spec(spec_file(
+      "seeded.json",
+      ", \"dust\": {\"lens\": 0.5}, \"haze\": {\"lens\": {\"uniform\": [0, 0.01]}, \"smears\": 0.5}"));
+  const std::vector<std::string> base = {"headset.dust={}", "headset.haze={}"};
+  EXPECT_EQ(s.base_overrides, base);
+  const std::optional<sim::HeadsetBuilder> none;
+  const nlohmann::json a = sim::sample_parameters(s, none, 1).values,
+                       b = sim::sample_parameters(s, none, 2).values;
+  for (const char* key : {"headset.dust.seed", "headset.haze.seed", "haze.lens", "haze.smears"})
+    EXPECT_TRUE(a.contains(key)) << key;
+  EXPECT_NE(a["headset.haze.seed"], b["headset.haze.seed"]);
+  EXPECT_NE(a["headset.haze.seed"], a["headset.dust.seed"]);
+  EXPECT_LE(a["haze.lens"].get<double>(), 0.01);
+  const sim::DatasetSpec plain = sim::load_dataset_spec(spec_file("plain.json", ""));
+  EXPECT_FALSE(sim::sample_parameters(plain, none, 1).values.contains("headset.haze.seed"));
+  EXPECT_NE(
+      error_of([&] {
+        sim::load_dataset_spec(spec_file("hazy.json", ", \"haze\": {\"lens\": {\"uniform\": [0, 0.5]}}"));
+      }).find("/haze/lens: its highest value 0.5 is not a valid scene value"),
+      std::string::npos);
+}
+
 // Over 4000 samples: a uniform's mean and range, a truncated normal inside its bounds, and the
 // blink fraction (binomial sd 0.0043 at p = 0.1; tolerance 0.015).
 TEST(DatasetSpec, DrawsFollowTheirDistributions) {

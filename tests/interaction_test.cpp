@@ -1,10 +1,12 @@
-// Snell, Fresnel, TIR and the hot-mirror coating.
+// Snell, Fresnel, TIR, the hot-mirror coating and the Henyey–Greenstein scattering lobe.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
 
+#include "hmd/core/random.hpp"
 #include "hmd/optics/coating.hpp"
 #include "hmd/optics/interaction.hpp"
 
@@ -121,6 +123,58 @@ TEST(HotMirror, EdgeShiftsBlueWithAngleAndEnergyNeverGrows) {
   HotMirrorCoating bad;
   bad.max_reflectance = 1.2;
   EXPECT_NE(bad.validate(), "");
+}
+
+TEST(Interaction, HenyeyGreensteinIsNormalisedHasMeanCosineGAndItsSamplerDrawsIt) {
+  // Quadrature (Simpson, 20 000 intervals in cos θ): ∫p dΩ = 1 and ∫cos θ p dΩ = g to 1e-6; the
+  // second Legendre moment is g², so E[cos²θ] = (1 + 2g²)/3.
+  for (const double g : {0.0, 0.5, 0.8, -0.3}) {
+    const int n = 20000;
+    double norm = 0.0, mean = 0.0, second = 0.0;
+    for (int i = 0; i <= n; ++i) {
+      const double mu = -1.0 + 2.0 * i / n, w = (i == 0 || i == n ? 1.0
+                                                 : i % 2          ? 4.0
+                                                                  : 2.0) *
+                                                (2.0 / n) / 3.0;
+      const double p = 2.0 * std::numbers::pi * henyey_greenstein(mu, g) * w;
+      norm += p;
+      mean += mu * p;
+      second += mu * mu * p;
+    }
+    EXPECT_NEAR(norm, 1.0, 1e-6) << g;
+    EXPECT_NEAR(mean, g, 1e-6) << g;
+    EXPECT_NEAR(second, (1.0 + 2.0 * g * g) / 3.0, 1e-6) << g;
+  }
+  // Four million draws round a tilted axis, g = 0.8: the mean cosine within 4σ of g (σ = √(0.12/N) =
+  // 1.7e-4), the share beyond the axis's horizon within 4σ of the lobe's
+  // (1 − g²)/(2g) · (1/√(1 + g²) − 1/(1 + g)) = 0.05071 (binomial σ = 1.1e-4), every draw a unit
+  // vector, and no side preferred round the axis (the mean of the perpendicular part within 4σ of 0).
+  const double g = 0.8;
+  const Vec3 axis = Vec3(0.3, -0.5, 0.8).normalized();
+  Vec3 u, v;
+  orthonormal_basis(axis, u, v);
+  core::Rng rng(7, 11);
+  const int n = 4000000;
+  double mean = 0.0, side = 0.0;
+  int behind = 0;
+  for (int i = 0; i < n; ++i) {
+    const double a = rng.uniform(), b = rng.uniform();
+    const Vec3 d = sample_henyey_greenstein(axis, g, a, b);
+    ASSERT_NEAR(d.norm(), 1.0, 1e-12);
+    mean += d.dot(axis);
+    side += d.dot(u);
+    behind += d.dot(axis) < 0.0;
+  }
+  mean /= n;
+  side /= n;
+  const double share = static_cast<double>(behind) / n;
+  const double expected = (1.0 - g * g) / (2.0 * g) * (1.0 / std::sqrt(1.0 + g * g) - 1.0 / (1.0 + g));
+  std::printf("Henyey-Greenstein g 0.8: mean cosine %.5f, beyond the horizon %.5f (expected %.5f)\n", mean,
+              share, expected);
+  EXPECT_NEAR(mean, g, 4.0 * std::sqrt(0.12 / n));
+  EXPECT_NEAR(share, expected, 4.0 * std::sqrt(expected * (1.0 - expected) / n));
+  // E[(d·u)²] = (1 − E[cos²θ]) / 2 = 0.12.
+  EXPECT_NEAR(side, 0.0, 4.0 * std::sqrt(0.12 / n));
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 #include "hmd/optics/interaction.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace hmd::optics {
 
@@ -43,6 +45,25 @@ Fresnel fresnel(double cos_incidence, double n1, double n2) {
   f.Ts = beam * ts * ts;
   f.Tp = beam * tp * tp;
   return f;
+}
+
+double henyey_greenstein(double cos_theta, double g) {
+  const double d = 1.0 + g * g - 2.0 * g * cos_theta;
+  return (1.0 - g * g) / (4.0 * std::numbers::pi * d * std::sqrt(d));
+}
+
+Vec3 sample_henyey_greenstein(const Vec3& axis, double g, double u1, double u2) {
+  // The inverse of the lobe's cumulative distribution in cos θ.
+  double c = 1.0 - 2.0 * u1;
+  if (std::abs(g) > 1e-6) {
+    const double f = (1.0 - g * g) / (1.0 - g + 2.0 * g * u1);
+    c = (1.0 + g * g - f * f) / (2.0 * g);
+  }
+  c = std::clamp(c, -1.0, 1.0);
+  const double s = std::sqrt(std::max(0.0, 1.0 - c * c)), phi = 2.0 * std::numbers::pi * u2;
+  Vec3 u, v;
+  orthonormal_basis(axis, u, v);
+  return (c * axis + s * std::cos(phi) * u + s * std::sin(phi) * v).normalized();
 }
 
 }  // namespace hmd::optics

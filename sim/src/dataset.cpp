@@ -93,6 +93,20 @@ Distribution read_distribution(const core::JsonDocument& doc, const std::string&
   return d;
 }
 
+/// The scene objects a sample draws its own seed for (in this order), the SPEC section that turns
+/// each on, and whether a headset already has it.
+struct SeededObject {
+  std::string object, section;
+  bool (*in)(const Scene&);
+};
+const std::vector<SeededObject>& seeded_objects() {
+  static const std::vector<SeededObject> s = {
+      {"eye.lashes", "lashes", [](const Scene& h) { return h.eye.lashes.has_value(); }},
+      {"headset.dust", "dust", [](const Scene& h) { return h.dust.on(); }},
+      {"headset.haze", "haze", [](const Scene& h) { return h.haze.on(); }}};
+  return s;
+}
+
 /// The SPEC's sections and the scene fields their keys set ("" = the same name under `prefix`).
 struct Section {
   const char* name;
@@ -100,53 +114,55 @@ struct Section {
   std::vector<std::pair<const char*, const char*>> keys;
 };
 const std::vector<Section>& sections() {
-  static const std::vector<Section> s = {{"eye",
-                                          "eye.",
-                                          {{"eyeball_radius_mm", ""},
-                                           {"apex_distance_mm", ""},
-                                           {"cornea_anterior_radius_mm", ""},
-                                           {"cornea_conic", ""},
-                                           {"cornea_posterior_radius_mm", ""},
-                                           {"cornea_thickness_mm", ""},
-                                           {"kappa_horizontal_deg", ""},
-                                           {"kappa_vertical_deg", ""},
-                                           {"torsion_deg", ""},
-                                           {"iris_radius_mm", ""},
-                                           {"iris_albedo", ""},
-                                           {"sclera_albedo", ""},
-                                           {"sclera_vessels", ""},
-                                           {"skin_albedo", ""},
-                                           {"skin_texture_contrast", ""},
-                                           {"skin_relief", ""},
-                                           {"skin_bounce_rays", ""},
-                                           {"iris_texture_contrast", ""},
-                                           {"iris_crypts", ""},
-                                           {"iris_furrows", ""},
-                                           {"iris_spots", ""},
-                                           {"pupil_diameter_mm", ""},
-                                           {"retina_retroreflectance", ""}}},
-                                         {"gaze", "eye.", {{"yaw_deg", ""}, {"pitch_deg", ""}}},
-                                         {"eyelids", "eye.", {{"openness", "eyelid_openness"}}},
-                                         {"lashes",
-                                          "eye.lashes.",
-                                          {{"density", ""},
-                                           {"upper_length_mm", ""},
-                                           {"lower_length_mm", ""},
-                                           {"length_spread", ""},
-                                           {"curl_deg", ""},
-                                           {"clumping", ""},
-                                           {"thickness_mm", ""},
-                                           {"reflectance", ""},
-                                           {"mascara", ""},
-                                           {"gloss", ""}}},
-                                         {"dust", "headset.dust.", {{"lens", ""}, {"hot_mirror", ""}}},
-                                         {"camera",
-                                          "headset.camera.sensor.",
-                                          {{"exposure_ms", ""},
-                                           {"read_noise_e", ""},
-                                           {"gain", ""},
-                                           {"quantum_efficiency", ""},
-                                           {"full_well_e", ""}}}};
+  static const std::vector<Section> s = {
+      {"eye",
+       "eye.",
+       {{"eyeball_radius_mm", ""},
+        {"apex_distance_mm", ""},
+        {"cornea_anterior_radius_mm", ""},
+        {"cornea_conic", ""},
+        {"cornea_posterior_radius_mm", ""},
+        {"cornea_thickness_mm", ""},
+        {"kappa_horizontal_deg", ""},
+        {"kappa_vertical_deg", ""},
+        {"torsion_deg", ""},
+        {"iris_radius_mm", ""},
+        {"iris_albedo", ""},
+        {"sclera_albedo", ""},
+        {"sclera_vessels", ""},
+        {"skin_albedo", ""},
+        {"skin_texture_contrast", ""},
+        {"skin_relief", ""},
+        {"skin_bounce_rays", ""},
+        {"iris_texture_contrast", ""},
+        {"iris_crypts", ""},
+        {"iris_furrows", ""},
+        {"iris_spots", ""},
+        {"pupil_diameter_mm", ""},
+        {"retina_retroreflectance", ""}}},
+      {"gaze", "eye.", {{"yaw_deg", ""}, {"pitch_deg", ""}}},
+      {"eyelids", "eye.", {{"openness", "eyelid_openness"}}},
+      {"lashes",
+       "eye.lashes.",
+       {{"density", ""},
+        {"upper_length_mm", ""},
+        {"lower_length_mm", ""},
+        {"length_spread", ""},
+        {"curl_deg", ""},
+        {"clumping", ""},
+        {"thickness_mm", ""},
+        {"reflectance", ""},
+        {"mascara", ""},
+        {"gloss", ""}}},
+      {"dust", "headset.dust.", {{"lens", ""}, {"hot_mirror", ""}}},
+      {"haze", "headset.haze.", {{"lens", ""}, {"hot_mirror", ""}, {"smears", ""}}},
+      {"camera",
+       "headset.camera.sensor.",
+       {{"exposure_ms", ""},
+        {"read_noise_e", ""},
+        {"gain", ""},
+        {"quantum_efficiency", ""},
+        {"full_well_e", ""}}}};
   return s;
 }
 
@@ -344,8 +360,8 @@ DatasetSpec load_dataset_spec(const std::string& path) {
       }
     }
     sr.finish();
-    if (std::string(s.name) == "lashes") spec.lashes = true;
-    if (std::string(s.name) == "dust") spec.dust = true;
+    for (const SeededObject& o : seeded_objects())
+      if (o.section == s.name) spec.seeded.push_back(o.object);
   }
   if (r.has("headset_tolerances")) {
     r.value("headset_tolerances");
@@ -363,10 +379,11 @@ DatasetSpec load_dataset_spec(const std::string& path) {
   char digest[20];
   std::snprintf(digest, sizeof digest, "%016llx", static_cast<unsigned long long>(core::fnv1a(files)));
   spec.headset_digest = digest;
-  if (spec.lashes && !headset_scene.eye.lashes) spec.base_overrides.push_back("eye.lashes={}");
-  spec.lashes = spec.lashes || headset_scene.eye.lashes.has_value();
-  if (spec.dust && !headset_scene.dust.on()) spec.base_overrides.push_back("headset.dust={}");
-  spec.dust = spec.dust || headset_scene.dust.on();
+  for (const SeededObject& o : seeded_objects()) {
+    const bool asked = std::find(spec.seeded.begin(), spec.seeded.end(), o.object) != spec.seeded.end();
+    if (asked && !o.in(headset_scene)) spec.base_overrides.push_back(o.object + "={}");
+    if (!asked && o.in(headset_scene)) spec.seeded.push_back(o.object);
+  }
   for (const SampledField& f : spec.fields) {
     check_value(spec, doc, f, f.distribution.lowest(), "lowest");
     check_value(spec, doc, f, f.distribution.highest(), "highest");
@@ -417,15 +434,12 @@ SampleParameters sample_parameters(const DatasetSpec& spec, const std::optional<
   const auto skin = static_cast<int>(stream(spec.seed, index, "eye.skin_texture_seed").next() % 1000000000u);
   p.overrides.push_back("eye.skin_texture_seed=" + std::to_string(skin));
   p.values["eye.skin_texture_seed"] = skin;
-  if (spec.lashes) {
-    const auto lashes = static_cast<int>(stream(spec.seed, index, "eye.lashes.seed").next() % 1000000000u);
-    p.overrides.push_back("eye.lashes.seed=" + std::to_string(lashes));
-    p.values["eye.lashes.seed"] = lashes;
-  }
-  if (spec.dust) {
-    const auto dust = static_cast<int>(stream(spec.seed, index, "headset.dust.seed").next() % 1000000000u);
-    p.overrides.push_back("headset.dust.seed=" + std::to_string(dust));
-    p.values["headset.dust.seed"] = dust;
+  for (const SeededObject& o : seeded_objects()) {
+    if (std::find(spec.seeded.begin(), spec.seeded.end(), o.object) == spec.seeded.end()) continue;
+    const std::string key = o.object + ".seed";
+    const auto seed = static_cast<int>(stream(spec.seed, index, key).next() % 1000000000u);
+    p.overrides.push_back(key + "=" + std::to_string(seed));
+    p.values[key] = seed;
   }
   p.render_seed = stream(spec.seed, index, "render").next();
   return p;

@@ -206,6 +206,11 @@ nlohmann::json scene_parameters(const Scene& s) {
   if (e.sclera_vessels > 0.0) out["eye"]["sclera_vessels"] = e.sclera_vessels;
   if (s.dust.on())
     out["dust"] = {{"lens", s.dust.lens}, {"hot_mirror", s.dust.hot_mirror}, {"seed", s.dust.seed}};
+  if (s.haze.on())
+    out["haze"] = {{"lens", s.haze.lens},
+                   {"hot_mirror", s.haze.hot_mirror},
+                   {"smears", s.haze.smears},
+                   {"seed", s.haze.seed}};
   if (e.skin_texture.on())
     out["eye"]["skin_texture"] = {{"contrast", e.skin_texture.contrast},
                                   {"relief", e.skin_texture.relief},

@@ -14,6 +14,15 @@ constexpr double kCellMm = 1.0;
 
 }  // namespace
 
+optics::Vec2 draw_on_face(core::Rng& rng, double radius_mm, double half_width, double half_height) {
+  if (half_width > 0.0 && half_height > 0.0) {
+    const double x = half_width * (2.0 * rng.uniform() - 1.0);
+    return {x, half_height * (2.0 * rng.uniform() - 1.0)};
+  }
+  const double r = radius_mm * std::sqrt(rng.uniform()), angle = 2.0 * std::numbers::pi * rng.uniform();
+  return {r * std::cos(angle), r * std::sin(angle)};
+}
+
 DustLayer::DustLayer(int count, double radius_mm, double half_width, double half_height,
                      const Pose& hmd_from_local, std::uint64_t seed, std::uint64_t stream)
     : local_from_hmd_(hmd_from_local.inverse()) {
@@ -22,14 +31,9 @@ DustLayer::DustLayer(int count, double radius_mm, double half_width, double half
   core::Rng rng(seed, stream);
   for (int k = 0; k < count; ++k) {
     Particle p;
-    if (rectangle) {
-      p.x = hx * (2.0 * rng.uniform() - 1.0);
-      p.y = hy * (2.0 * rng.uniform() - 1.0);
-    } else {
-      const double r = radius_mm * std::sqrt(rng.uniform()), angle = 2.0 * std::numbers::pi * rng.uniform();
-      p.x = r * std::cos(angle);
-      p.y = r * std::sin(angle);
-    }
+    const optics::Vec2 at = draw_on_face(rng, radius_mm, half_width, half_height);
+    p.x = at.x();
+    p.y = at.y();
     // Specks of 20–120 µm, one in ten a flake or fibre clump of 120–400 µm.
     const bool flake = rng.uniform() < 0.1;
     p.radius = flake ? 0.06 + 0.14 * rng.uniform() : 0.01 * std::pow(6.0, rng.uniform());

@@ -9,8 +9,9 @@
 #include <numbers>
 
 #include "hmd/core/error.hpp"
-#include "hmd/optics/interaction.hpp"
 #include "hmd/core/random.hpp"
+#include "hmd/optics/interaction.hpp"
+#include "hmd/sim/haze_lighting.hpp"
 #include "hmd/sim/surface_lighting.hpp"
 
 namespace hmd::sim {
@@ -30,6 +31,9 @@ struct Branch {
   /// The path went through the pupil: its branches are traced without roulette down to
   /// kFineWeight, so the Purkinje III/IV images (≈ 1e-3 of the light) come out without fireflies.
   bool fine = false;
+  /// The branch descends from a scatter event (haze): the lights it meets are next-event
+  /// estimation's there (straight and by the cornea), not counted again.
+  bool scattered = false;
 };
 
 constexpr double kFineWeight = 1e-6;
@@ -80,7 +84,7 @@ class Tracer {
  public:
   Tracer(const Scene& scene, const RenderGeometry& geometry, const IrisLighting& iris,
          const IrisPattern& pattern, const ScleraPattern& sclera, const std::vector<DustyFace>& dust,
-         const SurfaceLighting& surfaces, const RenderOptions& options,
+         const HazeLighting& haze, const SurfaceLighting& surfaces, const RenderOptions& options,
          std::uint64_t key)
       : scene_(scene),
         geometry_(geometry),
@@ -88,6 +92,7 @@ class Tracer {
         pattern_(pattern),
         sclera_(sclera),
         dust_(dust),
+        haze_(haze),
         surfaces_(surfaces),
         options_(options),
         rng_(options.seed, key) {}
@@ -100,6 +105,7 @@ class Tracer {
     while (top_ > 0) {
       const Branch b = stack_[--top_];
       fine_ = b.fine;
+      scattered_ = b.scattered;
       ++stats.rays;
       const std::optional<Hit> hit = geometry_.intersect(b.ray, b.from);
       if (!hit) continue;
@@ -116,7 +122,7 @@ class Tracer {
         case FaceKind::kAbsorber:
           break;
         case FaceKind::kEmitter:
-          if (!mask_only) {
+          if (!mask_only && !b.scattered) {
             const Light& light = geometry_.lights()[p.light];
             const double area = std::numbers::pi * light.profile.radius * light.profile.radius;
             out.radiance += b.weight * light.profile.intensity(cos_i) / (area * cos_i);
@@ -149,8 +155,13 @@ class Tracer {
                 b.weight * iris_.retro_radiance(-b.ray.direction, face.albedo, scene_.eye.retro_lobe);
           if (b.main) mask_locked = true;  // what lies behind the pupil is the pupil
           if (b.depth < options_.max_depth && top_ < kStack)
-            stack_[top_++] =
-                Branch{Ray{hit->point, b.ray.direction}, b.weight, hit->primitive, b.depth, b.main, true};
+            stack_[top_++] = Branch{Ray{hit->point, b.ray.direction},
+                                    b.weight,
+                                    hit->primitive,
+                                    b.depth,
+                                    b.main,
+                                    true,
+                                    b.scattered};
           break;
         case FaceKind::kIris:
           if (!mask_only) {
@@ -173,19 +184,28 @@ class Tracer {
         case FaceKind::kDielectric: {
           double scattered = 0.0;
           const double w = b.weight * dust_clear(b, *hit, front, facing, mask_only, out, mask_locked, scattered);
+          const double s = haze_.tis(*hit), keep = 1.0 - s;
           const std::optional<Vec3> refracted = optics::refract(b.ray.direction, facing, n1, n2);
           if (!refracted) {  // total internal reflection
-            push(Ray{hit->point, reflected}, w, hit->primitive, b.depth, b.main, mask_only);
+            push(Ray{hit->point, reflected}, w * keep, hit->primitive, b.depth, b.main, mask_only);
+            scatter(b, *hit, facing, w * s, 1.0, reflected, 0.0, refracted, mask_only, out);
             break;
           }
           const double r = optics::fresnel(cos_i, n1, n2).R();
-          push(Ray{hit->point, reflected}, w * r, hit->primitive, b.depth, b.main && r > 0.5, mask_only);
+          push(Ray{hit->point, reflected}, w * r * keep, hit->primitive, b.depth, b.main && r > 0.5,
+               mask_only);
           // Radiance over n² is what a ray conserves: a camera path entering a denser medium sees
           // that medium's radiance scaled by (n1/n2)².
           const double squeeze = (n1 / n2) * (n1 / n2);
-          check_energy(b.weight, n1, {{w * r, n1}, {w * (1.0 - r) * squeeze, n2}, {scattered, n1}});
-          push(Ray{hit->point, *refracted}, w * (1.0 - r) * squeeze, hit->primitive, b.depth,
+          check_energy(b.weight, n1,
+                       {{w * r * keep, n1},
+                        {w * (1.0 - r) * squeeze * keep, n2},
+                        {scattered, n1},
+                        {w * s * r, n1},
+                        {w * s * (1.0 - r) * squeeze, n2}});
+          push(Ray{hit->point, *refracted}, w * (1.0 - r) * squeeze * keep, hit->primitive, b.depth,
                b.main && r <= 0.5, mask_only);
+          scatter(b, *hit, facing, w * s, r, reflected, (1.0 - r) * squeeze, refracted, mask_only, out);
           break;
         }
         case FaceKind::kHotMirror: {
@@ -195,18 +215,28 @@ class Tracer {
           // that is the angle the light has (or would have) in air.
           const double sin_i = std::sqrt(std::max(0.0, 1.0 - cos_i * cos_i));
           const double sin_air = n1 * sin_i;
+          const double s = haze_.tis(*hit), keep = 1.0 - s;
           const std::optional<Vec3> refracted = optics::refract(b.ray.direction, facing, n1, n2);
           if (sin_air >= 1.0 || !refracted) {
-            push(Ray{hit->point, reflected}, w, hit->primitive, b.depth, b.main, mask_only);
+            push(Ray{hit->point, reflected}, w * keep, hit->primitive, b.depth, b.main, mask_only);
+            scatter(b, *hit, facing, w * s, 1.0, reflected, 0.0, refracted, mask_only, out);
             break;
           }
           const double angle = std::asin(sin_air);
           const double r = p.coating->reflectance(scene_.wavelength_nm, angle);
           const double t = p.coating->transmittance(scene_.wavelength_nm, angle);
-          check_energy(b.weight, n1, {{w * r, n1}, {w * t * (n1 / n2) * (n1 / n2), n2}, {scattered, n1}});
-          push(Ray{hit->point, reflected}, w * r, hit->primitive, b.depth, b.main && r >= t, mask_only);
-          push(Ray{hit->point, *refracted}, w * t * (n1 / n2) * (n1 / n2), hit->primitive, b.depth,
-               b.main && r < t, mask_only);
+          const double squeeze = (n1 / n2) * (n1 / n2), transmitted = w * t * (n1 / n2) * (n1 / n2);
+          check_energy(b.weight, n1,
+                       {{w * r * keep, n1},
+                        {transmitted * keep, n2},
+                        {scattered, n1},
+                        {w * s * r, n1},
+                        {w * s * t * squeeze, n2}});
+          push(Ray{hit->point, reflected}, w * r * keep, hit->primitive, b.depth, b.main && r >= t,
+               mask_only);
+          push(Ray{hit->point, *refracted}, transmitted * keep, hit->primitive, b.depth, b.main && r < t,
+               mask_only);
+          scatter(b, *hit, facing, w * s, r, reflected, t * squeeze, refracted, mask_only, out);
           break;
         }
       }
@@ -242,6 +272,28 @@ class Tracer {
     return 1.0;
   }
 
+  /// Haze at a hit: a share `w` of the branch's weight leaves the specular directions for the
+  /// Henyey–Greenstein lobes round them, `r` of it round `reflected` and `t` (the radiance squeeze
+  /// included) round `refracted`. The lights are reached by next-event estimation (HazeLighting);
+  /// one branch, drawn from the two lobes, sees the rest of the scene. Both go by the branches'
+  /// roulette. A drawn direction that crosses the surface is lost (the lobe's share beyond its
+  /// horizon; named in docs/rendering.md).
+  void scatter(const Branch& b, const Hit& hit, const Vec3& facing, double w, double r, const Vec3& reflected,
+               double t, const std::optional<Vec3>& refracted, bool mask_only, RayRadiance& out) {
+    if (!(w > 0.0) || mask_only) return;
+    if (double lit = w; survives(lit))
+      out.radiance += lit * haze_.glare(hit, facing, r, reflected, t, refracted, stats.shadow_rays);
+    // One branch: the reflected lobe with probability r / (r + t), else the transmitted one.
+    const double both = refracted ? r + t : r;
+    double weight = w * both;
+    if (!(both > 0.0) || !survives(weight)) return;
+    const bool reflecting = !refracted || rng_.uniform() * both < r;
+    const Vec3 d = optics::sample_henyey_greenstein(reflecting ? reflected : *refracted, kHazeAsymmetry,
+                                                    rng_.uniform(), rng_.uniform());
+    if ((d.dot(facing) > 0.0) == reflecting)
+      push(Ray{hit.point, d}, weight, hit.primitive, b.depth, false, false, true);
+  }
+
   /// Energy bookkeeping at a split: a branch's throughput is its weight times n² of the medium it
   /// travels in (the camera's air: 1); the children's throughputs (and a diffuse part) must not
   /// exceed the parent's.
@@ -254,19 +306,26 @@ class Tracer {
     if (sum > weight * n * n * (1.0 + 1e-12)) ++stats.energy_gains;
   }
 
-  void push(const Ray& ray, double weight, int from, int depth, bool main, bool mask_only) {
+  /// Russian roulette on a branch (or an estimate) of `weight`: lighter than the split weight it
+  /// survives with probability weight / split and then carries the split weight; false: cut.
+  bool survives(double& weight) {
+    const double split = fine_ ? kFineWeight : options_.split_weight;
+    if (weight >= split) return true;
+    if (rng_.uniform() * split >= weight) return false;
+    weight = split;
+    return true;
+  }
+
+  void push(const Ray& ray, double weight, int from, int depth, bool main, bool mask_only,
+            bool scatter = false) {
     if (depth + 1 > options_.max_depth || top_ >= kStack) return;
     if (mask_only) {
       if (main) stack_[top_++] = Branch{ray, weight, from, depth + 1, true};
       return;
     }
     if (!(weight > 0.0)) return;
-    const double split = fine_ ? kFineWeight : options_.split_weight;
-    if (weight < split && !main) {  // the main path is never cut (the mask follows it)
-      if (rng_.uniform() * split >= weight) return;
-      weight = split;
-    }
-    stack_[top_++] = Branch{ray, weight, from, depth + 1, main, fine_};
+    if (!main && !survives(weight)) return;  // the main path is never cut (the mask follows it)
+    stack_[top_++] = Branch{ray, weight, from, depth + 1, main, fine_, scattered_ || scatter};
   }
 
   static constexpr int kStack = 64;
@@ -276,12 +335,14 @@ class Tracer {
   const IrisPattern& pattern_;
   const ScleraPattern& sclera_;
   const std::vector<DustyFace>& dust_;
+  const HazeLighting& haze_;
   const SurfaceLighting& surfaces_;
   const RenderOptions& options_;
   core::Rng rng_;
   Branch stack_[kStack];
   int top_ = 0;
-  bool fine_ = false;  ///< the branch being expanded went through the pupil
+  bool fine_ = false;       ///< the branch being expanded went through the pupil
+  bool scattered_ = false;  ///< … descends from a scatter event
 };
 
 /// The camera ray through image position `pixel` (HMD frame); with a focus distance, through a point
@@ -338,6 +399,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   const ScleraPattern sclera(scene.eye.sclera_texture(), scene.eye.hmd_from_eye(), scene.eye.eyeball_radius,
                              std::asin(std::min(1.0, scene.eye.clear_cornea_radius() / scene.eye.eyeball_radius)));
   const std::vector<DustyFace> dust = dusty_faces(scene, geometry);
+  const HazeLighting haze(scene, geometry);
   const auto t0 = Clock::now();
   std::optional<IrisLighting> iris;
   std::optional<SurfaceLighting> surfaces;
@@ -364,7 +426,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
   // pupil's visibility, which read the mask, never depend on the window.
   const auto trace_mask = [&](int x, int y) {
     if (const std::optional<Ray> centre = camera_ray(scene, optics::Vec2(x, y), 0.0, 0.0)) {
-      Tracer tracer(scene, geometry, *iris, pattern, sclera, dust, *surfaces, options, 0);
+      Tracer tracer(scene, geometry, *iris, pattern, sclera, dust, haze, *surfaces, options, 0);
       out.mask[static_cast<std::size_t>(y) * cam.width + x] = static_cast<std::uint8_t>(tracer.run(*centre, true).mask);
     }
   };
@@ -382,7 +444,8 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
         const std::uint64_t pixel = static_cast<std::uint64_t>(y) * cam.width + x;
         double sum = 0.0;
         for (int s = 0; s < options.spp; ++s) {
-          Tracer tracer(scene, geometry, *iris, pattern, sclera, dust, *surfaces, options, pixel * kMaxSamples + s);
+          Tracer tracer(scene, geometry, *iris, pattern, sclera, dust, haze, *surfaces, options,
+                        pixel * kMaxSamples + s);
           core::Rng& rng = tracer.rng();
           double u = rng.uniform(), v = rng.uniform();
           if (!options.jitter || options.spp == 1) u = v = 0.5;  // one sample: the pixel centre

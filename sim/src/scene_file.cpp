@@ -20,6 +20,13 @@ namespace fs = std::filesystem;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
+/// An object's `seed` (default 1; a whole number ≥ 0).
+std::uint64_t read_seed(core::ObjectReader& r) {
+  const int seed = r.integer_or("seed", 1);
+  if (seed < 0) r.fail("seed", "seed must be ≥ 0");
+  return static_cast<std::uint64_t>(seed);
+}
+
 /// The eye's lid meshes at its openness and pitch: closed by the "closed" morph target, following
 /// vertical gaze by "gaze_up_30" (per 30°) in proportion to the openness (a closed lid stays closed
 /// whatever the gaze).
@@ -73,9 +80,7 @@ LashOptions read_lashes(const core::JsonDocument& doc, const std::string& pointe
            {"mascara", &LashOptions::mascara}})
     l.*field = r.number_or(key, l.*field);
   l.gloss = r.number_or("gloss", l.mascara);
-  const int seed = r.integer_or("seed", 1);
-  if (seed < 0) r.fail("seed", "seed must be ≥ 0");
-  l.seed = static_cast<std::uint64_t>(seed);
+  l.seed = read_seed(r);
   if (const std::string why = l.validate(); !why.empty()) {
     const std::string field = why.substr(0, why.find(' '));
     if (r.has(field)) r.fail(field, why);
@@ -372,11 +377,23 @@ OpticsDust read_dust(const core::JsonDocument& doc, const std::string& pointer) 
   OpticsDust dust;
   dust.lens = fraction(r, "lens", 0.0);
   dust.hot_mirror = fraction(r, "hot_mirror", 0.0);
-  const int seed = r.integer_or("seed", 1);
-  if (seed < 0) r.fail("seed", "seed must be ≥ 0");
-  dust.seed = static_cast<std::uint64_t>(seed);
+  dust.seed = read_seed(r);
   r.finish();
   return dust;
+}
+
+OpticsHaze read_haze(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
+  OpticsHaze haze;
+  for (auto [key, value] : {std::pair{"lens", &haze.lens}, std::pair{"hot_mirror", &haze.hot_mirror}}) {
+    *value = r.number_or(key, 0.0);
+    if (!(*value >= 0.0 && *value <= 0.1))
+      r.fail(key, std::string(key) + " must lie within [0, 0.1] (a TIS)");
+  }
+  haze.smears = fraction(r, "smears", 0.0);
+  haze.seed = read_seed(r);
+  r.finish();
+  return haze;
 }
 
 RingLights read_ring_lights(const core::JsonDocument& doc, const std::string& pointer) {
@@ -676,6 +693,10 @@ Scene load_scene_file(const std::string& path, const std::vector<std::string>& o
   if (h.has("dust")) {
     h.value("dust");
     scene.dust = read_dust(doc, h.child("dust"));
+  }
+  if (h.has("haze")) {
+    h.value("haze");
+    scene.haze = read_haze(doc, h.child("haze"));
   }
   h.finish();
   if (r.has("meshes")) scene.meshes = read_meshes(doc, r);

@@ -28,4 +28,11 @@ struct Fresnel {
 /// `cos_incidence` is cos θi in [0, 1] (angle to the normal on the incoming side).
 Fresnel fresnel(double cos_incidence, double n1, double n2);
 
+/// The Henyey–Greenstein phase function (1/sr) at cos θ from its axis, asymmetry g in (−1, 1):
+/// (1 − g²) / (4π (1 + g² − 2g cos θ)^1.5), normalised over the sphere; its mean cos θ is g.
+double henyey_greenstein(double cos_theta, double g);
+
+/// A direction drawn from the Henyey–Greenstein lobe round the unit `axis` (u1, u2 uniform on [0, 1)).
+Vec3 sample_henyey_greenstein(const Vec3& axis, double g, double u1, double u2);
+
 }  // namespace hmd::optics

@@ -51,12 +51,10 @@ struct DatasetSpec {
   std::optional<HeadsetTolerances> tolerances;  ///< each sample's own built headset when given
   nlohmann::json document;                      ///< the SPEC as read (copied into the dataset)
   std::string headset_digest;  ///< FNV-1a of the headset's files (scene, systems, meshes), hexadecimal
-  /// Procedural lashes (a `lashes` section, or the headset's own `eye.lashes`): each sample draws
-  /// its lashes' seed; `eye.lashes={}` comes first when the headset has none.
-  bool lashes = false;
-  /// Dust on the optics (a `dust` section, or the headset's own `headset.dust`): each sample draws
-  /// its particles' seed; `headset.dust={}` comes first when the headset has none.
-  bool dust = false;
+  /// The seeded scene objects on (`eye.lashes`, `headset.dust`, `headset.haze`: by a SPEC section of
+  /// that name, or in the headset): each sample draws the object's seed; `OBJECT={}` comes first
+  /// when the headset has none.
+  std::vector<std::string> seeded;
   std::vector<std::string> base_overrides;  ///< applied before every sample's own
 };
 

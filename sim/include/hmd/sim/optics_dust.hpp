@@ -8,12 +8,17 @@
 #include <cstdint>
 #include <vector>
 
+#include "hmd/core/random.hpp"
 #include "hmd/optics/frames.hpp"
 
 namespace hmd::sim {
 
 using optics::Pose;
 using optics::Vec3;
+
+/// A point drawn uniformly over the disc of `radius_mm`, or over the `half_width` × `half_height`
+/// rectangle when both are > 0 (local x, y in mm): where dust and smears lie on a face.
+optics::Vec2 draw_on_face(core::Rng& rng, double radius_mm, double half_width, double half_height);
 
 /// The scene's `headset.dust`: each weight 0–1 (0: clean, the renders before dust).
 struct OpticsDust {

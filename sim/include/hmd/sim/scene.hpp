@@ -11,9 +11,10 @@
 #include "hmd/optics/camera.hpp"
 #include "hmd/optics/coating.hpp"
 #include "hmd/optics/system.hpp"
+#include "hmd/sim/iris_texture.hpp"
 #include "hmd/sim/mesh.hpp"
 #include "hmd/sim/optics_dust.hpp"
-#include "hmd/sim/iris_texture.hpp"
+#include "hmd/sim/optics_haze.hpp"
 #include "hmd/sim/sclera_texture.hpp"
 #include "hmd/sim/skin_texture.hpp"
 
@@ -195,6 +196,7 @@ struct Scene {
   RingLights ring_lights;
   Display display;
   OpticsDust dust;  ///< particles on the lens and the hot mirror (scene key `headset.dust`)
+  OpticsHaze haze;  ///< scatter of the lens and the hot mirror (scene key `headset.haze`)
   std::vector<ExtraMesh> meshes;
 };
 
