@@ -22,6 +22,7 @@
 #include "hmd/sim/mesh.hpp"
 #include "hmd/sim/optics_dust.hpp"
 #include "hmd/sim/optics_haze.hpp"
+#include "hmd/sim/render_job.hpp"
 #include "hmd/sim/renderer.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "hmd/sim/sclera_texture.hpp"
@@ -620,6 +621,83 @@ TEST(Render, HazeOnTheOpticsGreysThePupilKeepsTheMaskAndNeverGainsEnergy) {
     } catch (const InputError& e) {
       EXPECT_NE(std::string(e.what()).find("/headset/haze/"), std::string::npos) << e.what();
     }
+}
+
+TEST(Render, MotionBlurSpreadsThePupilOverTheEyesSweepAndKeepsTheMidExposurePose) {
+  // The eye turning at 300°/s through an 8 ms exposure sweeps 2.4° (11 slices). Blurring by a sweep
+  // of s pixels along x convolves the image with a box s wide: the pupil's darkness keeps its sum
+  // and centroid and its x variance grows by s²/12, its y variance not at all. s is the distance of
+  // the label centres at the exposure's ends (the pupil moves as a whole but for its foreshortening).
+  const std::vector<std::string> base = {"eye.iris_texture_contrast=0",
+                                         "headset.camera.sensor.exposure_ms=8"};
+  std::vector<std::string> moving = base;
+  moving.push_back("eye.yaw_velocity_deg_s=300");
+  const Scene still = load_scene_file(kScene, base), turning = load_scene_file(kScene, moving);
+  EXPECT_EQ(exposure_slices(still), 1);
+  EXPECT_EQ(exposure_slices(turning), 11);
+  const auto centre = [&](const std::string& yaw) {
+    std::vector<std::string> o = base;
+    o.push_back("eye.yaw_deg=" + yaw);
+    return compute_labels(load_scene_file(kScene, o)).pupil_ellipse->center;
+  };
+  const double sweep = (centre("1.2") - centre("-1.2")).norm();
+  const optics::Ellipse pupil = *compute_labels(still).pupil_ellipse;
+  const int pad = static_cast<int>(sweep) + 6, r = static_cast<int>(pupil.semi_major);
+  RenderOptions o;
+  o.spp = 1;
+  o.window = {static_cast<int>(pupil.center.x()) - r - pad, static_cast<int>(pupil.center.y()) - r - 6,
+              2 * (r + pad), 2 * (r + 6)};
+  const RenderResult a = render_exposure(still, o), b = render_exposure(turning, o);
+  EXPECT_EQ(b.stats.energy_gains, 0u);
+  EXPECT_EQ(b.mask, a.mask);  // the mid-exposure pose's
+  // Darkness against the iris round the pupil (its median in the window), bright pixels (glints) 0.
+  std::vector<float> iris;
+  for (int y = o.window[1]; y < o.window[1] + o.window[3]; ++y)
+    for (int x = o.window[0]; x < o.window[0] + o.window[2]; ++x)
+      if (a.mask[static_cast<size_t>(y) * a.width + x] == static_cast<std::uint8_t>(MaskClass::kIris))
+        iris.push_back(a.radiance[static_cast<size_t>(y) * a.width + x]);
+  std::nth_element(iris.begin(), iris.begin() + iris.size() / 2, iris.end());
+  const double level = iris[iris.size() / 2];
+  struct Moments {
+    double sum = 0, x = 0, y = 0, xx = 0, yy = 0;
+  };
+  const auto moments = [&](const RenderResult& f) {
+    Moments m;
+    for (int y = o.window[1]; y < o.window[1] + o.window[3]; ++y)
+      for (int x = o.window[0]; x < o.window[0] + o.window[2]; ++x) {
+        const double d = std::max(0.0, level - f.radiance[static_cast<size_t>(y) * f.width + x]);
+        m.sum += d;
+        m.x += d * x;
+        m.y += d * y;
+        m.xx += d * x * x;
+        m.yy += d * y * y;
+      }
+    m.x /= m.sum;
+    m.y /= m.sum;
+    m.xx = m.xx / m.sum - m.x * m.x;
+    m.yy = m.yy / m.sum - m.y * m.y;
+    return m;
+  };
+  const Moments ma = moments(a), mb = moments(b);
+  std::printf(
+      "motion blur: sweep %.2f px; darkness sum %.1f -> %.1f, centre (%.2f, %.2f) -> (%.2f, %.2f), "
+      "x variance %.2f -> %.2f px² (+%.2f, s²/12 = %.2f), y variance %.2f -> %.2f\n",
+      sweep, ma.sum, mb.sum, ma.x, ma.y, mb.x, mb.y, ma.xx, mb.xx, mb.xx - ma.xx, sweep * sweep / 12.0, ma.yy,
+      mb.yy);
+  // Tolerances: the slices' sampling (11 poses 0.22° apart) and the pupil's foreshortening, which
+  // changes over the sweep, move the sums and centres by a fraction of these (measured: 0.25 %,
+  // 0.12 px, 0.0 % of s²/12, 0.3 % of the y variance).
+  EXPECT_NEAR(mb.sum / ma.sum, 1.0, 0.01);
+  EXPECT_NEAR(mb.x, ma.x, 0.3);
+  EXPECT_NEAR(mb.y, ma.y, 0.3);
+  EXPECT_NEAR((mb.xx - ma.xx) / (sweep * sweep / 12.0), 1.0, 0.1);
+  EXPECT_NEAR(mb.yy / ma.yy, 1.0, 0.01);
+  try {
+    load_scene_file(kScene, {"eye.yaw_velocity_deg_s=2000"});
+    ADD_FAILURE() << "a yaw velocity of 2000°/s was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/eye/yaw_velocity_deg_s"), std::string::npos) << e.what();
+  }
 }
 
 TEST(SkinBounce, TheGatheredBounceConvergesBrightensTheLidMarginsAndIsOffByDefault) {

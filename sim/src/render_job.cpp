@@ -1,12 +1,14 @@
 #include "hmd/sim/render_job.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <numbers>
 
 #include "hmd/core/error.hpp"
 #include "hmd/core/image_io.hpp"
 #include "hmd/core/output.hpp"
+#include "hmd/core/random.hpp"
 
 namespace hmd::sim {
 
@@ -35,10 +37,52 @@ nlohmann::json pupil_visibility(const Labels& labels, const std::vector<std::uin
   return v;
 }
 
+int exposure_slices(const Scene& scene) {
+  const double sweep_deg = std::hypot(scene.eye.yaw_velocity, scene.eye.pitch_velocity) *
+                           (180.0 / std::numbers::pi) * scene.camera.sensor.exposure_ms * 1e-3;
+  return std::min(kMaxSlices, static_cast<int>(std::ceil(sweep_deg / kSliceDeg)) | 1);
+}
+
+RenderResult render_exposure(const Scene& scene, const RenderOptions& options,
+                             const RenderProgress& progress) {
+  const int slices = exposure_slices(scene);
+  if (slices == 1) return render(scene, options, progress);
+  RenderResult out;
+  std::vector<double> sum;
+  for (int k = 0; k < slices; ++k) {
+    Scene at = scene;
+    const double t = ((k + 0.5) / slices - 0.5) * scene.camera.sensor.exposure_ms * 1e-3;
+    at.eye.yaw += scene.eye.yaw_velocity * t;
+    at.eye.pitch += scene.eye.pitch_velocity * t;
+    RenderOptions o = options;
+    o.seed = core::mix64(options.seed + static_cast<std::uint64_t>(k));  // each slice its own noise
+    const RenderProgress slice_progress = [&](int done, int rows) {
+      if (progress) progress(k * rows + done, slices * rows);
+    };
+    RenderResult r = render(at, o, slice_progress);
+    if (sum.empty()) sum.assign(r.radiance.size(), 0.0);
+    for (size_t i = 0; i < sum.size(); ++i) sum[i] += r.radiance[i];
+    out.stats.rays += r.stats.rays;
+    out.stats.shadow_rays += r.stats.shadow_rays;
+    out.stats.energy_gains += r.stats.energy_gains;
+    out.stats.max_throughput = std::max(out.stats.max_throughput, r.stats.max_throughput);
+    out.stats.seconds += r.stats.seconds;
+    out.stats.lighting_seconds += r.stats.lighting_seconds;
+    if (k == slices / 2) {
+      out.width = r.width;
+      out.height = r.height;
+      out.mask = std::move(r.mask);
+    }
+  }
+  out.radiance.resize(sum.size());
+  for (size_t i = 0; i < sum.size(); ++i) out.radiance[i] = static_cast<float>(sum[i] / slices);
+  return out;
+}
+
 RenderOutputs render_frame(const Scene& scene, const RenderOptions& options, const RenderProgress& progress) {
   if (const std::string problem = options.validate(); !problem.empty()) throw InputError(problem);
   RenderOutputs out;
-  out.render = render(scene, options, progress);
+  out.render = render_exposure(scene, options, progress);
   out.sensor = expose(scene, out.render.radiance, options.seed);
   const RenderGeometry geometry(scene);
   out.labels = compute_labels(scene, {}, &geometry);
@@ -53,6 +97,10 @@ RenderOutputs render_frame(const Scene& scene, const RenderOptions& options, con
                    {"rays", out.render.stats.rays},
                    {"shadow_rays", out.render.stats.shadow_rays},
                    {"window", options.window[2] > 0 ? nlohmann::json(options.window) : nlohmann::json(nullptr)}};
+  if (const int slices = exposure_slices(scene); slices > 1)
+    doc["render"]["motion"] = {{"yaw_velocity_deg_s", scene.eye.yaw_velocity * 180.0 / std::numbers::pi},
+                               {"pitch_velocity_deg_s", scene.eye.pitch_velocity * 180.0 / std::numbers::pi},
+                               {"slices", slices}};
   doc["sensor"] = {{"bits", s.bits},
                    {"png_value_scale", 1 << (s.bits == 8 ? 0 : 16 - s.bits)},
                    {"exposure_ms", s.exposure_ms},

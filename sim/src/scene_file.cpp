@@ -216,6 +216,9 @@ Eye read_eye(const core::JsonDocument& doc, const std::string& pointer) {
   eye.yaw = angle_deg(r, "yaw_deg", 0.0, 60.0);
   eye.pitch = angle_deg(r, "pitch_deg", 0.0, 60.0);
   eye.torsion = angle_deg(r, "torsion_deg", 0.0, 30.0);
+  // Saccades peak near 700°/s: 1000°/s bounds any eye.
+  eye.yaw_velocity = angle_deg(r, "yaw_velocity_deg_s", 0.0, 1000.0);
+  eye.pitch_velocity = angle_deg(r, "pitch_velocity_deg_s", 0.0, 1000.0);
   eye.kappa_horizontal = angle_deg(r, "kappa_horizontal_deg", 5.0, 15.0);
   eye.kappa_vertical = angle_deg(r, "kappa_vertical_deg", 1.5, 15.0);
   eye.iris_radius = positive(r, "iris_radius_mm", 6.0);

@@ -51,6 +51,19 @@ inline constexpr double kVisibleFrom = 0.9;
 inline constexpr double kEyeOpenFrom = 0.5;
 nlohmann::json pupil_visibility(const Labels& labels, const std::vector<std::uint8_t>& mask);
 
+/// Motion blur: the sensor (a global shutter) integrates the radiance over its exposure while the
+/// eye turns at the scene's yaw and pitch velocities. The exposure is cut into an odd number of
+/// equal slices, each at most kSliceDeg of the eye's sweep (at most kMaxSlices), and the frame is
+/// the mean of renders at the slices' mid-times (the midpoint rule); the middle slice is the
+/// mid-exposure pose, whose mask and labels the frame keeps. The lids and lashes stay where the
+/// mid-exposure gaze puts them (an approximation: docs/rendering.md).
+inline constexpr double kSliceDeg = 0.25;
+inline constexpr int kMaxSlices = 63;
+int exposure_slices(const Scene& scene);
+/// The frame's radiance and mask over the exposure (render() itself when the eye holds still).
+RenderResult render_exposure(const Scene& scene, const RenderOptions& options,
+                             const RenderProgress& progress = {});
+
 /// Renders, exposes and labels the scene in memory: `document` is labels.json without its "files".
 /// Throws InputError when the options are invalid.
 RenderOutputs render_frame(const Scene& scene, const RenderOptions& options, const RenderProgress& progress = {});

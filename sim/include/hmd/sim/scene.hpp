@@ -30,6 +30,9 @@ struct Eye {
   Vec3 center_in_hmd = Vec3::Zero();  ///< rotation centre, mm
   double apex_distance = 13.5;        ///< rotation centre to corneal apex along the optical axis, mm
   double yaw = 0.0, pitch = 0.0, torsion = 0.0;         ///< optical-axis rotation (Fick): + = right, up
+  /// The eye's turning during the exposure (rad/s of yaw and pitch; motion blur, render_job.hpp):
+  /// yaw and pitch are the pose at mid-exposure.
+  double yaw_velocity = 0.0, pitch_velocity = 0.0;
   double kappa_horizontal = 0.0, kappa_vertical = 0.0;  ///< visual axis from the optical axis: + = nasal, up
   double pupil_radius = 2.0;                            ///< mm
   double eyeball_radius = 12.0;                         ///< mm
