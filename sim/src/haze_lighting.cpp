@@ -12,7 +12,7 @@ constexpr double kCellMm = 1.0;
 }  // namespace
 
 HazeLighting::HazeLighting(const Scene& scene, const RenderGeometry& geometry)
-    : scene_(scene), geometry_(geometry) {
+    : geometry_(geometry) {
   const OpticsHaze& haze = scene.haze;
   if (!haze.on()) return;
   const auto add = [&](int k, double tis, int smears, double radius, double half_width, double half_height,

@@ -64,7 +64,6 @@ class HazeLighting {
   /// The paths all four corners of the cell round `point` see, and those any of them sees.
   bool cell(const Face& f, const Vec3& point, Node& all, Node& any) const;
 
-  const Scene& scene_;
   const RenderGeometry& geometry_;
   std::vector<Face> faces_;
   int cornea_ = -1;             ///< the anterior cornea's primitive
