@@ -31,9 +31,7 @@ DustLayer::DustLayer(int count, double radius_mm, double half_width, double half
   core::Rng rng(seed, stream);
   for (int k = 0; k < count; ++k) {
     Particle p;
-    const optics::Vec2 at = draw_on_face(rng, radius_mm, half_width, half_height);
-    p.x = at.x();
-    p.y = at.y();
+    p.centre = draw_on_face(rng, radius_mm, half_width, half_height);
     // Specks of 20–120 µm, one in ten a flake or fibre clump of 120–400 µm.
     const bool flake = rng.uniform() < 0.1;
     p.radius = flake ? 0.06 + 0.14 * rng.uniform() : 0.01 * std::pow(6.0, rng.uniform());
@@ -48,10 +46,12 @@ DustLayer::DustLayer(int count, double radius_mm, double half_width, double half
   cells_.assign(static_cast<size_t>(columns_) * rows_, {});
   for (size_t i = 0; i < particles_.size(); ++i) {
     const Particle& p = particles_[i];
-    const int c0 = std::max(0, static_cast<int>(std::floor((p.x - p.radius - x0_) / kCellMm)));
-    const int c1 = std::min(columns_ - 1, static_cast<int>(std::floor((p.x + p.radius - x0_) / kCellMm)));
-    const int r0 = std::max(0, static_cast<int>(std::floor((p.y - p.radius - y0_) / kCellMm)));
-    const int r1 = std::min(rows_ - 1, static_cast<int>(std::floor((p.y + p.radius - y0_) / kCellMm)));
+    const int c0 = std::max(0, static_cast<int>(std::floor((p.centre.x() - p.radius - x0_) / kCellMm)));
+    const int c1 =
+        std::min(columns_ - 1, static_cast<int>(std::floor((p.centre.x() + p.radius - x0_) / kCellMm)));
+    const int r0 = std::max(0, static_cast<int>(std::floor((p.centre.y() - p.radius - y0_) / kCellMm)));
+    const int r1 =
+        std::min(rows_ - 1, static_cast<int>(std::floor((p.centre.y() + p.radius - y0_) / kCellMm)));
     for (int r = r0; r <= r1; ++r)
       for (int c = c0; c <= c1; ++c)
         cells_[static_cast<size_t>(r) * columns_ + c].push_back(static_cast<int>(i));
@@ -70,7 +70,7 @@ DustCover DustLayer::at(const Vec3& point_in_hmd) const {
   double clear = 1.0, reflected = 0.0, sum = 0.0;
   for (const int i : cells_[static_cast<size_t>(r) * columns_ + c]) {
     const Particle& p = particles_[i];
-    const double d = std::hypot(q.x() - p.x, q.y() - p.y) / p.radius;
+    const double d = std::hypot(q.x() - p.centre.x(), q.y() - p.centre.y()) / p.radius;
     if (d >= 1.0) continue;
     const double cover =
         p.opacity * (1.0 - core::smoothstep(0.85, 1.0, d));  // a soft rim, 15 % of the radius

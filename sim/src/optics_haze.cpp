@@ -17,9 +17,7 @@ HazeLayer::HazeLayer(double tis, int smears, double radius_mm, double half_width
   core::Rng rng(seed, stream);
   for (int k = 0; k < smears; ++k) {
     Smear s;
-    const optics::Vec2 at = draw_on_face(rng, radius_mm, half_width, half_height);
-    s.x = at.x();
-    s.y = at.y();
+    s.centre = draw_on_face(rng, radius_mm, half_width, half_height);
     // A film of 4–12 mm across, up to 2.5 : 1 long, scattering 4–20 % at its heart; every second one
     // a fingerprint whose ridges lie 0.40–0.55 mm apart.
     s.a = 2.0 + 4.0 * rng.uniform();
@@ -38,7 +36,7 @@ double HazeLayer::at(const Vec3& point_in_hmd) const {
   if (!smears_.empty()) {
     const Vec3 q = local_from_hmd_ * point_in_hmd;
     for (const Smear& s : smears_) {
-      const double dx = q.x() - s.x, dy = q.y() - s.y;
+      const double dx = q.x() - s.centre.x(), dy = q.y() - s.centre.y();
       const double u = (s.cos_t * dx + s.sin_t * dy) / s.a, v = (-s.sin_t * dx + s.cos_t * dy) / s.b;
       const double e = std::sqrt(u * u + v * v);  // 1 on the smear's rim
       if (e >= 1.0) continue;

@@ -49,7 +49,8 @@ class DustLayer {
 
  private:
   struct Particle {
-    double x = 0.0, y = 0.0, radius = 0.0, opacity = 0.0, albedo = 0.0;
+    optics::Vec2 centre = optics::Vec2::Zero();  ///< mm
+    double radius = 0.0, opacity = 0.0, albedo = 0.0;
   };
   Pose local_from_hmd_;
   std::vector<Particle> particles_;

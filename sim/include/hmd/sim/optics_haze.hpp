@@ -43,7 +43,7 @@ class HazeLayer {
 
  private:
   struct Smear {
-    double x = 0.0, y = 0.0;          ///< centre, mm
+    optics::Vec2 centre = optics::Vec2::Zero();  ///< mm
     double a = 0.0, b = 0.0;          ///< semi-axes, mm
     double cos_t = 1.0, sin_t = 0.0;  ///< orientation of the a axis
     double tis = 0.0;                 ///< its scatter at the centre
