@@ -43,6 +43,7 @@ HazeLighting::HazeLighting(const Scene& scene, const RenderGeometry& geometry)
   if (cornea_ < 0) return;
   n_cornea_ = eye[0].n_after;
   const Primitive& cornea = geometry.primitives()[cornea_];
+  cornea_from_hmd_ = cornea.hmd_from_local.inverse();
   radius_ = 1.0 / optics::vertex_curvature(std::get<SagShape>(cornea.shape).surface.shape);
   centre_ = cornea.hmd_from_local * Vec3(0.0, 0.0, radius_);
   for (const Light& light : geometry.lights()) {
@@ -87,7 +88,7 @@ bool HazeLighting::corneal(int i, const Vec3& point, Path& path) const {
   if (t <= 0.0) return false;
   const Vec3 x = point + t * path.direction;
   const Primitive& cornea = geometry_.primitives()[cornea_];
-  const Vec3 local = cornea.hmd_from_local.inverse() * x;
+  const Vec3 local = cornea_from_hmd_ * x;
   if (local.z() >= radius_ ||
       !optics::inside_aperture(std::get<SagShape>(cornea.shape).surface.aperture, local.x(), local.y()))
     return false;

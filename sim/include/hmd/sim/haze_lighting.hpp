@@ -67,6 +67,7 @@ class HazeLighting {
   const RenderGeometry& geometry_;
   std::vector<Face> faces_;
   int cornea_ = -1;             ///< the anterior cornea's primitive
+  Pose cornea_from_hmd_;        ///< its local frame
   Vec3 centre_ = Vec3::Zero();  ///< its centre of curvature, HMD frame
   double radius_ = 0.0, n_cornea_ = 1.0;
   std::vector<Vec3> images_;  ///< each light's corneal image
