@@ -4,11 +4,14 @@
 // appearance 1, every appearance feature on (skin texture and relief, the skin's bounce with 32 rays,
 // procedural lashes with mascara 0.5 and its gloss, the iris's three stroma families, sclera
 // vessels, dust and haze with smears on the lens and mirror), to be read as a ratio to appearance 0 in the
-// same run.
+// same run; appearance 2 is that with −4 D spectacles (the eye set back 10 mm to make room for them),
+// appearance 3 the plain scene with the eye set back, appearance 4 the same with the spectacles (their
+// own cost: 4 over 3).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "hmd/sim/renderer.hpp"
@@ -16,24 +19,41 @@
 
 namespace {
 
-const hmd::sim::Scene& scene(bool appearance) {
+const hmd::sim::Scene& scene(int appearance) {
   // The iris texture off, so that the noise figure is measured on a flat iris (it costs nothing).
-  static const hmd::sim::Scene plain = hmd::sim::load_scene_file(
-      HMDSIM_SOURCE_DIR "/scenes/stengel2015.json", {"eye.iris_texture_contrast=0"});
-  static const hmd::sim::Scene featured = hmd::sim::load_scene_file(
-      HMDSIM_SOURCE_DIR "/scenes/stengel2015.json",
-      {"eye.iris_texture_contrast=0", "eye.skin_texture_contrast=1", "eye.skin_relief=1",
-       "eye.skin_bounce_rays=32", R"(eye.lashes={"mascara": 0.5})", "eye.iris_crypts=1", "eye.iris_furrows=1",
-       "eye.iris_spots=1", "eye.sclera_vessels=1", R"(headset.dust={"lens": 1, "hot_mirror": 1})",
-       R"(headset.haze={"lens": 0.005, "hot_mirror": 0.001, "smears": 0.5})"});
-  return appearance ? featured : plain;
+  const std::vector<std::string> plain = {"eye.iris_texture_contrast=0"};
+  std::vector<std::string> featured = {"eye.iris_texture_contrast=0",
+                                       "eye.skin_texture_contrast=1",
+                                       "eye.skin_relief=1",
+                                       "eye.skin_bounce_rays=32",
+                                       R"(eye.lashes={"mascara": 0.5})",
+                                       "eye.iris_crypts=1",
+                                       "eye.iris_furrows=1",
+                                       "eye.iris_spots=1",
+                                       "eye.sclera_vessels=1",
+                                       R"(headset.dust={"lens": 1, "hot_mirror": 1})",
+                                       R"(headset.haze={"lens": 0.005, "hot_mirror": 0.001, "smears": 0.5})"};
+  const std::vector<std::string> set_back = {"eye.center_mm=[32, 0, 88.5]"},
+                                 glasses = {R"(eye.spectacles={"sphere_d": -4})"};
+  const auto join = [](std::vector<std::string> a, const std::vector<std::string>& b) {
+    a.insert(a.end(), b.begin(), b.end());
+    return a;
+  };
+  static const std::vector<hmd::sim::Scene> scenes = [&] {
+    std::vector<hmd::sim::Scene> out;
+    for (const std::vector<std::string>& o : {plain, featured, join(join(featured, set_back), glasses),
+                                              join(plain, set_back), join(join(plain, set_back), glasses)})
+      out.push_back(hmd::sim::load_scene_file(HMDSIM_SOURCE_DIR "/scenes/stengel2015.json", o));
+    return out;
+  }();
+  return scenes[static_cast<size_t>(appearance)];
 }
 
 void BM_RenderFrame(benchmark::State& state) {
   hmd::sim::RenderOptions o;
   o.spp = static_cast<int>(state.range(0));
   o.threads = static_cast<int>(state.range(1));
-  const hmd::sim::Scene& s = scene(state.range(2) != 0);
+  const hmd::sim::Scene& s = scene(static_cast<int>(state.range(2)));
   std::uint64_t rays = 0;
   double noise = 0.0;
   for (auto _ : state) {
@@ -83,6 +103,9 @@ BENCHMARK(BM_RenderFrame)
     ->Args({1, 1, 0})
     ->Args({1, 2, 0})
     ->Args({1, 2, 1})
+    ->Args({1, 2, 2})
+    ->Args({1, 2, 3})
+    ->Args({1, 2, 4})
     ->Args({4, 1, 0})
     ->Args({4, 2, 0})
     ->Iterations(2)

@@ -16,6 +16,7 @@ add_executable(hmd_tests
   render_test.cpp
   mesh_test.cpp
   appearance_test.cpp
+  spectacles_test.cpp
   tracking_eval_test.cpp
   gaze_lut_build_test.cpp
   display_distortion_test.cpp

@@ -749,5 +749,80 @@ TEST(SkinBounce, TheGatheredBounceConvergesBrightensTheLidMarginsAndIsOffByDefau
   EXPECT_GT(top_bounce / top_direct, 0.02);
 }
 
+TEST(TearMeniscus, FilletsTheCornerBetweenTheLidMarginAndTheGlobe) {
+  // Every vertex lies between the eyeball (12 mm) and the margin ribbon's inner edge (12.3 mm) from
+  // the eye's centre; each cross-section's middle point lies inside the corner's triangle (concave:
+  // bowed towards the corner, not across it); 2 lids × 96 columns × 4 segments × 2 triangles.
+  const EyelidOptions o;
+  const MorphMesh m = generate_tear_meniscus(o, 0.3, 12.0);
+  EXPECT_EQ(m.triangles.size(), 2u * 96 * 4 * 2);
+  EXPECT_EQ(m.targets.size(), 2u);
+  for (const Vec3& p : m.positions) {
+    EXPECT_GE(p.norm(), 12.0 - 1e-9);
+    EXPECT_LE(p.norm(), o.margin_radius + 1e-9);
+  }
+  int concave = 0;
+  for (size_t c = 0; c + 4 < m.positions.size(); c += 5) {
+    const Vec3 a = m.positions[c], mid = m.positions[c + 2], b = m.positions[c + 4];
+    // The chord's midpoint lies farther from the eye centre than the fillet's middle.
+    concave += mid.norm() < (0.5 * (a + b)).norm();
+  }
+  EXPECT_EQ(concave, static_cast<int>(m.positions.size() / 5));
+}
+
+TEST(Render, TearMenisciLineTheLidMarginsWithSpecularHighlightsAndKeepThePupil) {
+  // 0.3 mm menisci against none, 1 spp: the pupil's mask pixels are the same; the pixels that turn
+  // to skin were sclera or iris at the margins (each within 10 px, 0.45 mm, of the dry frame's skin:
+  // the strip is 0.3–0.5 mm across at 22 px/mm), at most 15 % of them; some pixels light up by tears'
+  // mirror (at least 3 × brighter: LED highlights), energy is never gained; out-of-range heights
+  // name the field.
+  RenderOptions o;
+  o.spp = 1;
+  const Scene dry = load_scene_file(kScene, {}), wet = load_scene_file(kScene, {"eye.tear_meniscus_mm=0.3"});
+  const RenderResult a = render(dry, o), b = render(wet, o);
+  EXPECT_EQ(b.stats.energy_gains, 0u);
+  int pupil_changed = 0, to_skin = 0, far_from_skin = 0, eye_px = 0, highlights = 0;
+  for (size_t i = 0; i < a.mask.size(); ++i) {
+    const auto pupil = static_cast<std::uint8_t>(MaskClass::kPupil);
+    pupil_changed += (a.mask[i] == pupil) != (b.mask[i] == pupil);
+    const bool eye = a.mask[i] == static_cast<std::uint8_t>(MaskClass::kSclera) ||
+                     a.mask[i] == static_cast<std::uint8_t>(MaskClass::kIris);
+    eye_px += eye;
+    if (eye && b.mask[i] == static_cast<std::uint8_t>(MaskClass::kSkin)) {
+      ++to_skin;
+      const int x = static_cast<int>(i % a.width), y = static_cast<int>(i / a.width);
+      bool near_skin = false;
+      for (int dy = -10; dy <= 10 && !near_skin; ++dy)
+        for (int dx = -10; dx <= 10 && !near_skin; ++dx) {
+          const int u = x + dx, v = y + dy;
+          near_skin =
+              u >= 0 && v >= 0 && u < a.width && v < a.height &&
+              a.mask[static_cast<size_t>(v) * a.width + u] == static_cast<std::uint8_t>(MaskClass::kSkin);
+        }
+      far_from_skin += !near_skin;
+    }
+    highlights += b.radiance[i] > 3.0 * a.radiance[i] + 0.5;
+  }
+  std::printf(
+      "tear menisci 0.3 mm: %d eye pixels became skin (of %d), %d highlight pixels, pupil changed %d\n",
+      to_skin, eye_px, highlights, pupil_changed);
+  EXPECT_EQ(pupil_changed, 0);
+  EXPECT_GT(to_skin, 50);
+  EXPECT_LT(to_skin, eye_px * 15 / 100);
+  EXPECT_EQ(far_from_skin, 0);
+  EXPECT_GT(highlights, 5);
+  EXPECT_EQ(labels_to_json(wet, compute_labels(wet))["scene_parameters"]["eye"]["tear_meniscus_mm"], 0.3);
+  for (const char* bad : {"eye.tear_meniscus_mm=2", "eye.tear_meniscus_mm=-0.1"}) {
+    try {
+      load_scene_file(kScene, {bad});
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("/eye/tear_meniscus_mm: tear_meniscus_mm must lie within"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace hmd::sim

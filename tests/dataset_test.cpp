@@ -1,6 +1,8 @@
 // Dataset SPECs and per-sample parameters (docs/dataset.md); the rendering, sharding, resume and
 // merge are tested end to end by dataset_test.sh.
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <string>
 
@@ -118,6 +120,46 @@ TEST(DatasetSpec, SeededObjectsAreCreatedAndDrawTheirSeedPerSample) {
         sim::load_dataset_spec(spec_file("hazy.json", ", \"haze\": {\"lens\": {\"uniform\": [0, 0.5]}}"));
       }).find("/haze/lens: its highest value 0.5 is not a valid scene value"),
       std::string::npos);
+}
+
+// The spectacles section: a sample wears them with its probability (over 400 samples 0.5 ± 0.075,
+// 3 binomial sd), its eye then set back and its prescription and coating drawn; without them no
+// spectacle field is set. A bad value names the SPEC field and the scene's reason.
+TEST(DatasetSpec, SpectaclesAreWornByTheirShareOfSamplesWithTheEyeSetBack) {
+  const sim::DatasetSpec s = sim::load_dataset_spec(
+      spec_file("glasses.json",
+                ", \"spectacles\": {\"probability\": 0.5, \"sphere_d\": {\"uniform\": [-6, 3]}, "
+                "\"cylinder_d\": {\"uniform\": [-2, 0]}, \"axis_deg\": {\"uniform\": [0, 180]}, "
+                "\"coatings\": [\"none\", \"broadband_visible\"]}"));
+  const std::vector<std::string> wear = {"eye.spectacles={}", "eye.center_mm=[32.0,0.0,88.5]"};
+  EXPECT_EQ(s.spectacle_overrides, wear);
+  const std::optional<sim::HeadsetBuilder> none;
+  int worn = 0;
+  for (int i = 0; i < 400; ++i) {
+    const sim::SampleParameters p = sim::sample_parameters(s, none, i);
+    const bool on = p.values["spectacles.worn"].get<bool>();
+    worn += on;
+    EXPECT_EQ(p.values.contains("spectacles.sphere_d"), on);
+    EXPECT_EQ(std::find(p.overrides.begin(), p.overrides.end(), wear[1]) != p.overrides.end(), on);
+    if (on) {
+      const double sphere = p.values["spectacles.sphere_d"].get<double>();
+      EXPECT_GE(sphere, -6.0);
+      EXPECT_LE(sphere, 3.0);
+      EXPECT_TRUE(p.values["spectacles.coating"] == "none" ||
+                  p.values["spectacles.coating"] == "broadband_visible");
+    }
+  }
+  std::printf("spectacles worn by %d of 400 samples at probability 0.5\n", worn);
+  EXPECT_NEAR(worn / 400.0, 0.5, 0.075);
+  EXPECT_NE(error_of([&] {
+              sim::load_dataset_spec(
+                  spec_file("steep.json", ", \"spectacles\": {\"sphere_d\": {\"uniform\": [-30, 0]}}"));
+            }).find("/spectacles/sphere_d: its lowest value -30 is not a valid scene value"),
+            std::string::npos);
+  EXPECT_NE(error_of([&] {
+              sim::load_dataset_spec(spec_file("near.json", ", \"spectacles\": {\"eye_setback_mm\": 0}"));
+            }).find("/spectacles: the headset with spectacles (the eye set back 0 mm) is not a valid scene"),
+            std::string::npos);
 }
 
 // Over 4000 samples: a uniform's mean and range, a truncated normal inside its bounds, and the

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "hmd/core/check.hpp"
 #include "hmd/core/overloaded.hpp"
 
 namespace hmd::optics {
@@ -17,6 +18,33 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 struct ConicParams {
   double c = 0.0;
   double k = 0.0;
+  /// The implicit form's quadratic part as a bilinear form: F(p) = form(p, p) − 2 p_z.
+  double form(const Vec3& u, const Vec3& v) const {
+    return c * (u.x() * v.x() + u.y() * v.y() + (1.0 + k) * u.z() * v.z());
+  }
+  double axial() const { return (1.0 + k) * c; }  ///< the z² coefficient: the vertex branch has axial·z ≤ 1
+  /// −∇F/2, unnormalised (valid up to and beyond the hemisphere's rim).
+  Vec3 gradient_normal(const Vec3& p) const {
+    return Vec3(-c * p.x(), -c * p.y(), 1.0 - c * (1.0 + k) * p.z());
+  }
+};
+
+/// The same for an AnamorphicQuadric: F = c_x x² + c_y y² + c_z z² − 2z.
+struct AnamorphicForm {
+  double cx = 0.0, cy = 0.0, cz = 0.0;
+  explicit AnamorphicForm(const AnamorphicQuadric& s)
+      : cx(s.curvature_x), cy(s.curvature_y), cz(0.5 * (s.curvature_x + s.curvature_y)) {}
+  double form(const Vec3& u, const Vec3& v) const {
+    return cx * u.x() * v.x() + cy * u.y() * v.y() + cz * u.z() * v.z();
+  }
+  double axial() const { return cz; }
+  Vec3 gradient_normal(const Vec3& p) const { return Vec3(-cx * p.x(), -cy * p.y(), 1.0 - cz * p.z()); }
+  /// z on the vertex branch at (x, y): with q = c_x x² + c_y y², z = q / (1 + sqrt(1 − c_z q)).
+  double sag(double x, double y) const {
+    const double q = cx * x * x + cy * y * y;
+    const double arg = 1.0 - cz * q;
+    return arg < 0.0 ? std::numeric_limits<double>::quiet_NaN() : q / (1.0 + std::sqrt(arg));
+  }
 };
 
 ConicParams base_conic(const Shape& shape) {
@@ -29,6 +57,9 @@ ConicParams base_conic(const Shape& shape) {
                                },
                                [](const EvenAsphere& s) {
                                  return ConicParams{s.curvature, s.conic};
+                               },
+                               [](const AnamorphicQuadric& s) {
+                                 return ConicParams{0.5 * (s.curvature_x + s.curvature_y), 0.0};
                                }},
                     shape);
 }
@@ -62,10 +93,11 @@ double polynomial_slope_over_r(const EvenAsphere& s, double r2) {
   return acc * r2;
 }
 
-/// Normal of a plane/sphere/conic from the implicit form F = c(x² + y² + (1+k) z²) − 2z:
-/// −∇F/2 = (−c x, −c y, 1 − c(1+k) z), valid up to and beyond the hemisphere's rim.
-Vec3 quadric_normal(ConicParams q, const Vec3& p) {
-  return Vec3(-q.c * p.x(), -q.c * p.y(), 1.0 - q.c * (1.0 + q.k) * p.z()).normalized();
+/// Normal of a quadric (plane, sphere, conic from F = c(x² + y² + (1+k) z²) − 2z, or an anamorphic
+/// quadric): −∇F/2 normalised.
+template <class Form>
+Vec3 quadric_normal(const Form& q, const Vec3& p) {
+  return q.gradient_normal(p).normalized();
 }
 
 Vec3 slope_normal(const Shape& shape, const Vec3& p) {
@@ -73,14 +105,15 @@ Vec3 slope_normal(const Shape& shape, const Vec3& p) {
   return Vec3(-p.x() * s, -p.y() * s, 1.0).normalized();
 }
 
-/// Roots of the base quadric on its vertex branch ((1+k) c z ≤ 1), t > t_min, sorted.
-int quadric_roots(ConicParams q, const Ray& ray, double t_min, std::array<double, 2>& roots) {
+/// Roots of a quadric form (ConicParams, AnamorphicForm) on its vertex branch (axial · z ≤ 1), t > t_min,
+/// sorted.
+template <class Form>
+int quadric_roots(const Form& q, const Ray& ray, double t_min, std::array<double, 2>& roots) {
   const Vec3& o = ray.origin;
   const Vec3& d = ray.direction;
-  const double kz = 1.0 + q.k;
-  const double a = q.c * (d.x() * d.x() + d.y() * d.y() + kz * d.z() * d.z());
-  const double b = 2.0 * (q.c * (o.x() * d.x() + o.y() * d.y() + kz * o.z() * d.z()) - d.z());
-  const double cc = q.c * (o.x() * o.x() + o.y() * o.y() + kz * o.z() * o.z()) - 2.0 * o.z();
+  const double a = q.form(d, d);
+  const double b = 2.0 * (q.form(o, d) - d.z());
+  const double cc = q.form(o, o) - 2.0 * o.z();
   std::array<double, 2> candidates{kNaN, kNaN};
   // |a| relative to |b| tiny: the quadratic degenerates to linear (plane, or ray along a paraboloid axis).
   if (std::abs(a) <= 1e-15 * std::abs(b)) {
@@ -97,7 +130,7 @@ int quadric_roots(ConicParams q, const Ray& ray, double t_min, std::array<double
   for (double t : candidates) {
     if (!(t > t_min)) continue;
     const double z = o.z() + t * d.z();
-    if (kz * q.c * z > 1.0) continue;  // the far sheet/half of the quadric is not this surface
+    if (q.axial() * z > 1.0) continue;  // the far sheet/half of the quadric is not this surface
     roots[n++] = t;
   }
   if (n == 2 && roots[1] < roots[0]) std::swap(roots[0], roots[1]);
@@ -295,18 +328,35 @@ double vertex_curvature(const Shape& shape) {
 }
 
 double sag_domain_radius(const Shape& shape) {
+  if (const auto* a = std::get_if<AnamorphicQuadric>(&shape)) {
+    // c_z q ≤ 1 with q between c_x r² and c_y r².
+    const AnamorphicForm f(*a);
+    const double worst = std::max(f.cz * f.cx, f.cz * f.cy);
+    return worst > 0.0 ? 1.0 / std::sqrt(worst) : kInf;
+  }
   const ConicParams q = base_conic(shape);
   const double a = (1.0 + q.k) * q.c * q.c;
   return a > 0.0 ? 1.0 / std::sqrt(a) : kInf;
 }
 
+bool is_rotational(const Shape& shape) {
+  return !std::holds_alternative<AnamorphicQuadric>(shape);
+}
+
 double sag(const Shape& shape, double r2) {
+  HMD_CHECK(is_rotational(shape), "sag(shape, r²) of a shape without rotational symmetry");
   const double base = conic_sag(base_conic(shape), r2);
   if (const auto* asphere = std::get_if<EvenAsphere>(&shape)) return base + polynomial_sag(*asphere, r2);
   return base;
 }
 
+double sag_at(const Shape& shape, double x, double y) {
+  if (const auto* a = std::get_if<AnamorphicQuadric>(&shape)) return AnamorphicForm(*a).sag(x, y);
+  return sag(shape, x * x + y * y);
+}
+
 double sag_slope_over_r(const Shape& shape, double r2) {
+  HMD_CHECK(is_rotational(shape), "sag_slope_over_r of a shape without rotational symmetry");
   const double base = conic_slope_over_r(base_conic(shape), r2);
   if (const auto* asphere = std::get_if<EvenAsphere>(&shape))
     return base + polynomial_slope_over_r(*asphere, r2);
@@ -314,6 +364,10 @@ double sag_slope_over_r(const Shape& shape, double r2) {
 }
 
 Vec3 surface_normal(const Shape& shape, double x, double y) {
+  if (const auto* a = std::get_if<AnamorphicQuadric>(&shape)) {
+    const AnamorphicForm f(*a);
+    return quadric_normal(f, Vec3(x, y, f.sag(x, y)));
+  }
   const Vec3 p(x, y, sag(shape, x * x + y * y));
   if (std::holds_alternative<EvenAsphere>(shape)) return slope_normal(shape, p);
   return quadric_normal(base_conic(shape), p);
@@ -348,6 +402,7 @@ SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_
   std::array<double, 2> roots{};
   const ConicParams q = base_conic(shape);
   const auto* asphere = std::get_if<EvenAsphere>(&shape);
+  const auto* anamorphic = std::get_if<AnamorphicQuadric>(&shape);
   int n = 0;
   if (asphere) {
     const SagBand computed = band ? SagBand{} : asphere_sag_band(*asphere, surface.aperture);
@@ -360,14 +415,18 @@ SurfaceCrossings intersect_all(const Surface& surface, const Ray& ray, double t_
     // Solve from the ray's closest approach to the vertex: a far origin would otherwise make the
     // quadratic's coefficients cancel (1e4 mm away costs ~1e-8 mm).
     const double shift = -ray.origin.dot(ray.direction);
-    n = quadric_roots(q, Ray{ray.at(shift), ray.direction}, t_min - shift, roots);
+    const Ray near{ray.at(shift), ray.direction};
+    n = anamorphic ? quadric_roots(AnamorphicForm(*anamorphic), near, t_min - shift, roots)
+                   : quadric_roots(q, near, t_min - shift, roots);
     for (int i = 0; i < n; ++i) roots[i] += shift;
   }
   for (int i = 0; i < n; ++i) {
     SurfaceHit& hit = out.hits[out.count++];
     hit.t = roots[i];
     hit.point = ray.at(roots[i]);
-    hit.normal = asphere ? slope_normal(shape, hit.point) : quadric_normal(q, hit.point);
+    hit.normal = asphere      ? slope_normal(shape, hit.point)
+                 : anamorphic ? quadric_normal(AnamorphicForm(*anamorphic), hit.point)
+                              : quadric_normal(q, hit.point);
     hit.in_aperture = inside_aperture(surface.aperture, hit.point.x(), hit.point.y());
   }
   return out;

@@ -134,6 +134,7 @@ const std::vector<Section>& sections() {
         {"skin_texture_contrast", ""},
         {"skin_relief", ""},
         {"skin_bounce_rays", ""},
+        {"tear_meniscus_mm", ""},
         {"iris_texture_contrast", ""},
         {"iris_crypts", ""},
         {"iris_furrows", ""},
@@ -158,6 +159,14 @@ const std::vector<Section>& sections() {
         {"gloss", ""}}},
       {"dust", "headset.dust.", {{"lens", ""}, {"hot_mirror", ""}}},
       {"haze", "headset.haze.", {{"lens", ""}, {"hot_mirror", ""}, {"smears", ""}}},
+      {"spectacles",
+       "eye.spectacles.",
+       {{"sphere_d", ""},
+        {"cylinder_d", ""},
+        {"axis_deg", ""},
+        {"vertex_distance_mm", ""},
+        {"pantoscopic_tilt_deg", ""},
+        {"diameter_mm", ""}}},
       {"camera",
        "headset.camera.sensor.",
        {{"exposure_ms", ""},
@@ -177,6 +186,8 @@ void check_value(const DatasetSpec& spec, const core::JsonDocument& doc, const S
                  const char* which) {
   try {
     std::vector<std::string> overrides = spec.base_overrides;
+    if (f.path.starts_with("eye.spectacles."))
+      overrides.insert(overrides.end(), spec.spectacle_overrides.begin(), spec.spectacle_overrides.end());
     overrides.push_back(override_of(f.path, value));
     load_scene_file(spec.headset, overrides);
   } catch (const InputError& e) {
@@ -335,6 +346,7 @@ DatasetSpec load_dataset_spec(const std::string& path) {
     spec.exr = rr.boolean_or("exr", false);
     rr.finish();
   }
+  double setback = 10.0;  // mm: a wearer of spectacles sits this much farther from the headset lens
   for (const Section& s : sections()) {
     if (!r.has(s.name)) continue;
     r.value(s.name);
@@ -361,6 +373,25 @@ DatasetSpec load_dataset_spec(const std::string& path) {
         spec.blink_openness = read_distribution(doc, sr.child("blink_openness"));
       }
     }
+    if (std::string(s.name) == "spectacles") {
+      spec.spectacles_probability = sr.number_or("probability", 1.0);
+      if (!(spec.spectacles_probability >= 0.0 && spec.spectacles_probability <= 1.0))
+        sr.fail("probability", "probability must lie within [0, 1]");
+      setback = sr.number_or("eye_setback_mm", setback);
+      if (!(setback >= 0.0 && setback <= 30.0))
+        sr.fail("eye_setback_mm", "eye_setback_mm must lie within [0, 30]");
+      if (sr.has("coatings")) {
+        const nlohmann::json& list = sr.value("coatings");
+        const char* const usage =
+            "coatings must be a non-empty list of \"none\", \"mgf2\", \"broadband_visible\"";
+        if (!list.is_array() || list.empty()) sr.fail("coatings", usage);
+        for (const nlohmann::json& c : list) {
+          if (!c.is_string() || (c != "none" && c != "mgf2" && c != "broadband_visible"))
+            sr.fail("coatings", usage);
+          spec.spectacle_coatings.push_back(c.get<std::string>());
+        }
+      }
+    }
     sr.finish();
     for (const SeededObject& o : seeded_objects())
       if (o.section == s.name) spec.seeded.push_back(o.object);
@@ -385,6 +416,19 @@ DatasetSpec load_dataset_spec(const std::string& path) {
     const bool asked = std::find(spec.seeded.begin(), spec.seeded.end(), o.object) != spec.seeded.end();
     if (asked && !o.in(headset_scene)) spec.base_overrides.push_back(o.object + "={}");
     if (!asked && o.in(headset_scene)) spec.seeded.push_back(o.object);
+  }
+  if (spec.spectacles_probability > 0.0) {
+    if (!headset_scene.eye.spectacles) spec.spectacle_overrides.push_back("eye.spectacles={}");
+    const Vec3 c = headset_scene.eye.center_in_hmd + Vec3(0.0, 0.0, setback);
+    spec.spectacle_overrides.push_back("eye.center_mm=" + nlohmann::json({c.x(), c.y(), c.z()}).dump());
+    try {
+      std::vector<std::string> overrides = spec.base_overrides;
+      overrides.insert(overrides.end(), spec.spectacle_overrides.begin(), spec.spectacle_overrides.end());
+      load_scene_file(spec.headset, overrides);
+    } catch (const InputError& e) {
+      doc.fail("/spectacles", std::string("the headset with spectacles (the eye set back ") +
+                                  core::format_number(setback) + " mm) is not a valid scene: " + e.what());
+    }
   }
   for (const SampledField& f : spec.fields) {
     check_value(spec, doc, f, f.distribution.lowest(), "lowest");
@@ -416,7 +460,22 @@ SampleParameters sample_parameters(const DatasetSpec& spec, const std::optional<
     p.values["eyelids.blink"] = blink;
     if (blink) blink_openness = draw(spec.blink_openness, rng);
   }
+  bool spectacles = false;
+  if (spec.spectacles_probability > 0.0) {
+    core::Rng rng = stream(spec.seed, index, "spectacles.worn");
+    spectacles = rng.uniform() < spec.spectacles_probability;
+    p.values["spectacles.worn"] = spectacles;
+    if (spectacles) {
+      p.overrides.insert(p.overrides.end(), spec.spectacle_overrides.begin(), spec.spectacle_overrides.end());
+      if (!spec.spectacle_coatings.empty()) {
+        const std::string& coating = spec.spectacle_coatings[rng.next() % spec.spectacle_coatings.size()];
+        p.overrides.push_back("eye.spectacles.coating=" + nlohmann::json(coating).dump());
+        p.values["spectacles.coating"] = coating;
+      }
+    }
+  }
   for (const SampledField& f : spec.fields) {
+    if (f.path.starts_with("eye.spectacles.") && !spectacles) continue;
     core::Rng rng = stream(spec.seed, index, f.name);
     double v = draw(f.distribution, rng);
     if (f.path == "eye.eyelid_openness" && blink_openness) v = *blink_openness;

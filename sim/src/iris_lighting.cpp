@@ -59,11 +59,20 @@ IrisLighting::IrisLighting(const Scene& scene, const RenderGeometry& geometry,
     return c;
   };
   out_ = {surface(posterior, true), surface(anterior, true)};
+  out_primitives_ = {posterior, anterior};
   optics::ChainSurface plane;
   plane.name = "iris_plane";
   plane.frame_from_surface = hmd_from_iris_;
   plane.n_before = plane.n_after = geometry.primitives()[posterior].n_front;
   in_ = {surface(anterior, false), surface(posterior, false), plane};
+  if (const std::optional<SpectacleLens> glasses = scene.spectacle_lens()) {
+    for (const optics::ChainSurface& c : spectacle_chain(*glasses, false)) {
+      out_.push_back(c);
+      out_primitives_.push_back(geometry.find(c.name));
+    }
+    const optics::Chain towards_eye = spectacle_chain(*glasses, true);
+    in_.insert(in_.begin(), towards_eye.begin(), towards_eye.end());
+  }
 
   for (const Light& light : geometry.lights())
     pupil_.push_back(incident(hmd_from_iris_ * Vec3::Zero(), light));
@@ -129,10 +138,15 @@ IrisLighting::Incident IrisLighting::incident(const Vec3& x, const Light& light,
   if (intensity <= 0.0) return none;
   double transmittance = 1.0;
   for (size_t k = 0; k < out_.size(); ++k) {
-    const optics::Fresnel f = optics::fresnel(events[k].cos_incidence, out_[k].n_before, out_[k].n_after);
-    transmittance *= f.T();
+    const Primitive& p = geometry_.primitives()[out_primitives_[k]];
+    const double cos_i = events[k].cos_incidence, n1 = out_[k].n_before, n2 = out_[k].n_after;
+    transmittance *=
+        p.film ? 1.0 - interface_reflectance(p, cos_i, n1, n2) : optics::fresnel(cos_i, n1, n2).T();
   }
-  if (geometry_.occluded(exit, cornea_, light.position, light.primitive)) return none;
+  // The air gaps: cornea → spectacles (when worn) and the last surface → LED.
+  if (out_.size() > 2 && geometry_.occluded(events[1].point, cornea_, events[2].point, out_primitives_[2]))
+    return none;
+  if (geometry_.occluded(exit, out_primitives_.back(), light.position, light.primitive)) return none;
   // dA/dω: where rays leaving the LED round `emitted` land on the iris plane.
   Vec3 a, b;
   optics::orthonormal_basis(emitted, a, b);

@@ -204,6 +204,7 @@ nlohmann::json scene_parameters(const Scene& s) {
     out["eye"]["iris_features"] = {
         {"crypts", e.iris_crypts}, {"furrows", e.iris_furrows}, {"spots", e.iris_spots}};
   if (e.sclera_vessels > 0.0) out["eye"]["sclera_vessels"] = e.sclera_vessels;
+  if (e.tear_meniscus_mm > 0.0) out["eye"]["tear_meniscus_mm"] = e.tear_meniscus_mm;
   if (s.dust.on())
     out["dust"] = {{"lens", s.dust.lens}, {"hot_mirror", s.dust.hot_mirror}, {"seed", s.dust.seed}};
   if (s.haze.on())
@@ -224,6 +225,31 @@ nlohmann::json scene_parameters(const Scene& s) {
                             {"root_jitter", l.root_jitter},     {"clumping", l.clumping},
                             {"thickness_mm", l.thickness_mm},   {"reflectance", l.reflectance},
                             {"mascara", l.mascara}, {"gloss", l.gloss},             {"seed", l.seed}};
+  }
+  if (const std::optional<SpectacleLens> lens = s.spectacle_lens()) {
+    const Spectacles& g = *e.spectacles;
+    nlohmann::json layers = nlohmann::json::array();
+    for (const optics::ThinFilmLayer& l : g.coating.layers)
+      layers.push_back({{"index", l.index}, {"thickness_nm", l.thickness_nm}});
+    out["eye"]["spectacles"] = {{"sphere_d", g.sphere_d},
+                                {"cylinder_d", g.cylinder_d},
+                                {"axis_deg", g.axis * kDeg},
+                                {"index_d", g.index_d},
+                                {"abbe", g.abbe},
+                                {"index", lens->n},
+                                {"base_curve_d", lens->base_curve_d},
+                                {"center_thickness_mm", lens->center_thickness_mm},
+                                {"diameter_mm", g.diameter_mm},
+                                {"vertex_distance_mm", g.vertex_distance_mm},
+                                {"pantoscopic_tilt_deg", g.pantoscopic_tilt * kDeg},
+                                {"decentre_mm", {g.decentre_x_mm, g.decentre_y_mm}},
+                                {"coating", g.coating_name},
+                                {"coating_layers", layers},
+                                {"back_curvatures_per_mm",
+                                 {std::get<optics::AnamorphicQuadric>(lens->back.shape).curvature_x,
+                                  std::get<optics::AnamorphicQuadric>(lens->back.shape).curvature_y}},
+                                {"front_curvature_per_mm", optics::vertex_curvature(lens->front.shape)},
+                                {"hmd_from_back", pose(lens->hmd_from_back)}};
   }
   return out;
 }
@@ -258,6 +284,9 @@ Chain camera_to_eye_chain(const Scene& scene, bool glint) {
     c.frame_from_surface = scene.lens.hmd_from_lens * c.frame_from_surface;
     chain.push_back(c);
   }
+  const std::optional<SpectacleLens> glasses = scene.spectacle_lens();
+  if (glasses)
+    for (const ChainSurface& c : spectacle_chain(*glasses, true)) chain.push_back(c);
   const Chain eye = scene.eye.optics.chain(w);
   const Pose hmd_from_system = hmd_from_eye_system(scene);
   for (int i = 0; i < (glint ? 1 : 2); ++i) {
@@ -273,6 +302,8 @@ Chain camera_to_eye_chain(const Scene& scene, bool glint) {
     }
     chain.push_back(c);
   }
+  if (glint && glasses)  // back out to the LED
+    for (const ChainSurface& c : spectacle_chain(*glasses, false)) chain.push_back(c);
   return chain;
 }
 
@@ -342,51 +373,94 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options, const Ren
   // Glints: the anterior cornea as a mirror; start from the mirror-law point on its vertex sphere
   // as seen by the camera's image in the hot mirror.
   const Chain glint_chain = camera_to_eye_chain(scene, true);
+  const size_t cornea_event = glint_chain.size() - (scene.eye.spectacles ? 3 : 1);  // the reflection
   const double r_cornea = 1.0 / optics::vertex_curvature(eye.optics.surfaces[0].surface.shape);
   const Vec3 cornea_centre = hmd_from_system * Vec3(0.0, 0.0, r_cornea);
   out.cornea_center_in_hmd = cornea_centre;
   const Vec3 virtual_camera = unfold(scene, camera);
   const Vec3 led_axis = scene.leds.axis_in_hmd();
-  for (int i = 0; i < (options.glints ? scene.leds.count : 0); ++i) {
+  // One LED's reflection along `chain` (the reflection at event `reflect_event`), solved from `guess`.
+  const auto solve_glint = [&](const Chain& glint_path, size_t reflect_event, int led_index,
+                               const Vec3& guess) {
     GlintLabel g;
-    g.led = i;
+    g.led = led_index;
+    const Vec3 led = scene.leds.led_position_in_hmd(led_index);
+    const optics::PathSolution s = optics::solve_specular_path(glint_path, camera, led, guess, solver);
+    if (s.status != optics::PathStatus::kConverged) {
+      g.status = "no reflection path through the lens and on the " +
+                 std::string(reflect_event == cornea_event ? "cornea" : "spectacle lens");
+      return g;
+    }
+    std::vector<optics::TraceEvent> events;
+    optics::trace_chain(glint_path, optics::Ray{camera, s.direction}, &events);
+    g.point_in_hmd = events[reflect_event].point;
+    g.position_px = pixel_of(scene, s.direction);
+    const double cos_emission = (events.back().point - led).normalized().dot(led_axis);
+    g.relative_intensity =
+        scene.leds.profile.intensity(cos_emission) / scene.leds.profile.radiant_intensity_w_sr;
+    if (!g.position_px) {
+      g.status = "behind the camera";
+    } else if (!scene.camera.intrinsics.contains(*g.position_px)) {
+      g.status = "outside the image";
+    } else if (!scene.leds.on) {
+      g.status = "LED off";
+    } else if (cos_emission <= 0.0) {
+      g.status = "outside the LED's emission cone";
+    } else if (const std::string blocker =
+                   geometry ? path_blocker(*geometry, glint_path, camera, s.direction, led,
+                                           geometry->find("led_" + std::to_string(led_index)))
+                            : std::string();
+               !blocker.empty()) {
+      g.status = "occluded by " + blocker;
+    } else {
+      g.status = "visible";
+      g.occluded = false;
+    }
+    return g;
+  };
+  for (int i = 0; i < (options.glints ? scene.leds.count : 0); ++i) {
     const Vec3 led = scene.leds.led_position_in_hmd(i);
     const Vec3 on_sphere =
         cornea_centre +
         std::abs(r_cornea) *
             ((virtual_camera - cornea_centre).normalized() + (led - cornea_centre).normalized()).normalized();
-    const optics::PathSolution s =
-        optics::solve_specular_path(glint_chain, camera, led, unfold(scene, on_sphere) - camera, solver);
-    if (s.status != optics::PathStatus::kConverged) {
-      g.status = "no reflection path through the lens and on the cornea";
-    } else {
-      std::vector<optics::TraceEvent> events;
-      optics::trace_chain(glint_chain, optics::Ray{camera, s.direction}, &events);
-      g.point_in_hmd = events.back().point;
-      g.position_px = pixel_of(scene, s.direction);
-      const double cos_emission = (g.point_in_hmd - led).normalized().dot(led_axis);
-      g.relative_intensity =
-          scene.leds.profile.intensity(cos_emission) / scene.leds.profile.radiant_intensity_w_sr;
-      if (!g.position_px) {
-        g.status = "behind the camera";
-      } else if (!scene.camera.intrinsics.contains(*g.position_px)) {
-        g.status = "outside the image";
-      } else if (!scene.leds.on) {
-        g.status = "LED off";
-      } else if (cos_emission <= 0.0) {
-        g.status = "outside the LED's emission cone";
-      } else if (const std::string blocker =
-                     geometry ? path_blocker(*geometry, glint_chain, camera, s.direction, led,
-                                             geometry->find("led_" + std::to_string(i)))
-                              : std::string();
-                 !blocker.empty()) {
-        g.status = "occluded by " + blocker;
-      } else {
-        g.status = "visible";
-        g.occluded = false;
+    out.glints.push_back(solve_glint(glint_chain, cornea_event, i, unfold(scene, on_sphere) - camera));
+  }
+  // The LEDs' reflections in the spectacle lens's front face and (through it) its back face, from
+  // the mirror image of each LED in the plane through the face's vertex across the lens's axis.
+  const std::optional<SpectacleLens> glasses = scene.spectacle_lens();
+  if (options.glints && glasses) {
+    const Chain to_eye = camera_to_eye_chain(scene, false);
+    Chain front(to_eye.begin(), std::find_if(to_eye.begin(), to_eye.end(), [](const ChainSurface& c) {
+                  return c.name == "spectacle_front";
+                }));
+    const Chain towards = spectacle_chain(*glasses, true), away = spectacle_chain(*glasses, false);
+    Chain back = front;
+    back.push_back(towards[0]);
+    ChainSurface inner = towards[1];  // the back face from inside the glass, reflecting
+    inner.interaction = optics::Interaction::kReflect;
+    inner.n_after = inner.n_before;
+    inner.medium_after = inner.medium_before;
+    back.push_back(inner);
+    back.push_back(away[1]);
+    ChainSurface outer = towards[0];
+    outer.interaction = optics::Interaction::kReflect;
+    outer.n_after = outer.n_before;
+    outer.medium_after = outer.medium_before;
+    front.push_back(outer);
+    const Vec3 axis = glasses->hmd_from_back.linear().col(2);
+    for (const bool on_front : {true, false}) {
+      const Chain& path = on_front ? front : back;
+      const size_t reflect_event = on_front ? path.size() - 1 : path.size() - 2;
+      const Vec3 vertex = (on_front ? glasses->hmd_from_front : glasses->hmd_from_back).translation();
+      for (int i = 0; i < (scene.leds.count); ++i) {
+        const Vec3 led = scene.leds.led_position_in_hmd(i);
+        const Vec3 image = led - 2.0 * (led - vertex).dot(axis) * axis;
+        GlintLabel g = solve_glint(path, reflect_event, i, unfold(scene, image) - camera);
+        g.surface = on_front ? "front" : "back";
+        out.spectacle_glints.push_back(g);
       }
     }
-    out.glints.push_back(g);
   }
   return out;
 }
@@ -409,16 +483,22 @@ nlohmann::json labels_to_json(const Scene& scene, const Labels& labels) {
   pupil["edge_occluded"] = labels.pupil_edge_occluded;
   pupil["edge_hidden"] = labels.pupil_edge_hidden;
   pupil["in_image"] = labels.pupil_in_image;
-  nlohmann::json glints = nlohmann::json::array();
-  for (const GlintLabel& g : labels.glints)
-    glints.push_back({{"led", g.led},
-                      {"position_px", g.position_px ? vec(*g.position_px) : nlohmann::json()},
-                      {"occluded", g.occluded},
-                      {"status", g.status},
-                      {"relative_intensity", g.relative_intensity},
-                      {"point_mm", g.position_px ? vec(g.point_in_hmd) : nlohmann::json()}});
+  const auto glint_list = [](const std::vector<GlintLabel>& list) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const GlintLabel& g : list) {
+      out.push_back({{"led", g.led},
+                     {"position_px", g.position_px ? vec(*g.position_px) : nlohmann::json()},
+                     {"occluded", g.occluded},
+                     {"status", g.status},
+                     {"relative_intensity", g.relative_intensity},
+                     {"point_mm", g.position_px ? vec(g.point_in_hmd) : nlohmann::json()}});
+      if (!g.surface.empty()) out.back()["surface"] = g.surface;
+    }
+    return out;
+  };
+  const nlohmann::json glints = glint_list(labels.glints);
   const Eye& eye = scene.eye;
-  return {
+  nlohmann::json doc = {
       {"format", "hmdsim.labels/1"},
       {"scene", scene.name},
       {"scene_file", scene.file},
@@ -437,6 +517,8 @@ nlohmann::json labels_to_json(const Scene& scene, const Labels& labels) {
       {"pupil", pupil},
       {"glints", glints},
       {"scene_parameters", scene_parameters(scene)}};
+  if (scene.eye.spectacles) doc["spectacle_glints"] = glint_list(labels.spectacle_glints);
+  return doc;
 }
 
 }  // namespace hmd::sim

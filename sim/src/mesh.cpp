@@ -219,6 +219,43 @@ MorphMesh generate_lashes(const EyelidOptions& o, const LashOptions& l) {
   return mesh;
 }
 
+MorphMesh generate_tear_meniscus(const EyelidOptions& o, double height_mm, double eyeball_radius) {
+  constexpr int kColumns = 96, kSegments = 4;
+  MorphMesh mesh;
+  mesh.name = "tear_meniscus";
+  mesh.material = "tear_meniscus";
+  mesh.albedo = 0.5;
+  const auto positions = [&](double closed, double up) {
+    std::vector<Vec3> p;
+    for (int lid = 0; lid < 2; ++lid) {
+      const double towards_fissure = lid == 0 ? -1.0 : 1.0;  // the upper lid's fissure lies below its margin
+      for (int c = 0; c <= kColumns; ++c) {
+        const double u = kFissureHalfWidth * (2.0 * c / kColumns - 1.0);
+        const Margins m = margins(u, closed, up);
+        const double v = lid == 0 ? m.upper : m.lower;
+        // Towards the canthi the meniscus thins with the fissure.
+        const double h = height_mm * std::sqrt(opening_profile(u));
+        const Vec3 a = on_sphere(o.margin_radius, u, v), corner = on_sphere(eyeball_radius, u, v);
+        const Vec3 b = on_sphere(eyeball_radius + 1e-3, u, v + towards_fissure * h / eyeball_radius);
+        for (int k = 0; k <= kSegments; ++k) {
+          const double t = static_cast<double>(k) / kSegments;
+          p.push_back((1 - t) * (1 - t) * a + 2 * t * (1 - t) * corner + t * t * b);
+        }
+      }
+    }
+    return p;
+  };
+  add_lid_targets(mesh, positions);
+  for (int lid = 0; lid < 2; ++lid)
+    for (int c = 0; c < kColumns; ++c)
+      for (int k = 0; k < kSegments; ++k) {
+        const int a = (lid * (kColumns + 1) + c) * (kSegments + 1) + k, b = a + kSegments + 1;
+        mesh.triangles.push_back({a, a + 1, b});  // both faces are wet: the winding does not matter
+        mesh.triangles.push_back({a + 1, b + 1, b});
+      }
+  return mesh;
+}
+
 std::string EyelidOptions::validate() const {
   if (!(margin_radius > 0.0 && lid_radius > margin_radius)) return "need 0 < margin_radius < lid_radius";
   if (columns < 4 || columns > 4096 || rows < 2 || rows > 4096)

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "hmd/core/error.hpp"
+#include "hmd/optics/interaction.hpp"
 
 namespace hmd::sim {
 namespace {
@@ -17,6 +18,9 @@ using optics::Ray;
 /// A ray leaving a primitive ignores that primitive's crossings closer than this (mm): far above the
 /// solvers' 1e-11 mm residual, far below any feature of the scene.
 constexpr double kSelfHitMm = 1e-6;
+/// Tears: n 1.336 in the visible, ≈ 1.33 in the near-IR (water's dispersion; a 0.2 % difference in
+/// the film's reflectance is left out).
+constexpr double kTearIndex = 1.336;
 /// Mascara's film: acrylate and wax polymers, n ≈ 1.5.
 constexpr double kMascaraIndex = 1.5;
 
@@ -60,20 +64,26 @@ void radius_range(double x0, double x1, double y0, double y1, double& r_min, dou
 
 /// The sag's range over r_min ≤ r ≤ r_max, widened by its largest change between neighbouring
 /// samples (a smooth profile cannot leave that band within one sample step) and 1e-3 mm; false when
-/// the sag is undefined all over.
+/// the sag is undefined all over. An anamorphic quadric's sag at radius r lies between its two
+/// principal meridians' (it grows with c_x x² + c_y y²): both are sampled.
 bool sag_range(const optics::Shape& shape, double r_min, double r_max, double& z_lo, double& z_hi) {
   constexpr int kSamples = 256;
   z_lo = std::numeric_limits<double>::infinity();
   z_hi = -z_lo;
-  double step_change = 0.0, previous = std::numeric_limits<double>::quiet_NaN();
-  for (int i = 0; i <= kSamples; ++i) {
-    const double r = r_min + (r_max - r_min) * i / kSamples;
-    const double z = optics::sag(shape, r * r);
-    if (!std::isfinite(z)) continue;
-    z_lo = std::min(z_lo, z);
-    z_hi = std::max(z_hi, z);
-    if (std::isfinite(previous)) step_change = std::max(step_change, std::abs(z - previous));
-    previous = z;
+  const bool rotational = optics::is_rotational(shape);
+  double step_change = 0.0;
+  for (int meridian = 0; meridian < (rotational ? 1 : 2); ++meridian) {
+    double previous = std::numeric_limits<double>::quiet_NaN();
+    for (int i = 0; i <= kSamples; ++i) {
+      const double r = r_min + (r_max - r_min) * i / kSamples;
+      const double z = rotational ? optics::sag(shape, r * r)
+                                  : optics::sag_at(shape, meridian == 0 ? r : 0.0, meridian == 0 ? 0.0 : r);
+      if (!std::isfinite(z)) continue;
+      z_lo = std::min(z_lo, z);
+      z_hi = std::max(z_hi, z);
+      if (std::isfinite(previous)) step_change = std::max(step_change, std::abs(z - previous));
+      previous = z;
+    }
   }
   if (!(z_lo <= z_hi)) return false;
   z_lo -= step_change + 1e-3;
@@ -425,11 +435,17 @@ struct MaskClassInfo {
   const char* name;
   std::array<std::uint8_t, 3> rgb;
 };
-constexpr MaskClassInfo kMaskClassInfo[kMaskClassCount] = {
-    {"background", {0, 0, 0}},          {"pupil", {230, 25, 75}},  {"iris", {60, 180, 75}},
-    {"sclera", {255, 225, 25}},         {"skin", {245, 130, 48}},  {"lens_holder", {0, 130, 200}},
-    {"reflective_ring", {240, 50, 230}}, {"led", {255, 255, 255}}, {"lashes", {145, 30, 180}},
-    {"dust", {150, 100, 50}}};
+constexpr MaskClassInfo kMaskClassInfo[kMaskClassCount] = {{"background", {0, 0, 0}},
+                                                           {"pupil", {230, 25, 75}},
+                                                           {"iris", {60, 180, 75}},
+                                                           {"sclera", {255, 225, 25}},
+                                                           {"skin", {245, 130, 48}},
+                                                           {"lens_holder", {0, 130, 200}},
+                                                           {"reflective_ring", {240, 50, 230}},
+                                                           {"led", {255, 255, 255}},
+                                                           {"lashes", {145, 30, 180}},
+                                                           {"dust", {150, 100, 50}},
+                                                           {"spectacle_frame", {0, 128, 128}}};
 
 const MaskClassInfo* info_of(MaskClass mask) {
   const int k = static_cast<int>(mask);
@@ -580,7 +596,11 @@ void RenderGeometry::add_skin(const Scene& scene) {
     // Procedural lashes with mascara's gloss: its film (a polymer of index 1.5) on both faces.
     if (lashes && eye.lashes && eye.lashes->gloss > 0.0)
       p.front = p.back = Face{FaceKind::kWetDiffuse, m.albedo, MaskClass::kLashes, kMascaraIndex, eye.lashes->gloss};
-    p.casts_shadows = !lashes;
+    // The tear menisci: the lid margin's tissue under tears, a specular film everywhere.
+    const bool meniscus = m.material == "tear_meniscus";
+    if (meniscus) p.front = p.back = Face{FaceKind::kWetDiffuse, m.albedo, MaskClass::kSkin, kTearIndex, 1.0};
+    p.casts_shadows =
+        !lashes && !meniscus;  // thin: their shadows would break the lighting caches' smoothness
     add(p);
   }
 
@@ -782,7 +802,75 @@ RenderGeometry::RenderGeometry(const Scene& scene) : impl_(std::make_unique<Impl
   add_lens_and_holder(scene);
   add_lights(scene);
   add_mirror_and_display(scene);
+  add_spectacles(scene);
   build_embree();
+}
+
+void RenderGeometry::add_spectacles(const Scene& scene) {
+  const std::optional<SpectacleLens> lens = scene.spectacle_lens();
+  if (!lens) return;
+  const Spectacles& s = *scene.eye.spectacles;
+  films_.push_back(std::make_unique<FilmTable>(s.coating, 1.0, lens->n, scene.wavelength_nm));
+  // Both surfaces' normals point away from the eye: the back's into the glass, the front's out of it.
+  for (const bool front : {false, true}) {
+    Primitive p;
+    p.name = front ? "spectacle_front" : "spectacle_back";
+    p.shape = SagShape{front ? lens->front : lens->back, {}};
+    p.hmd_from_local = front ? lens->hmd_from_front : lens->hmd_from_back;
+    p.front = p.back = kGlass;
+    p.n_front = front ? 1.0 : lens->n;
+    p.n_back = front ? lens->n : 1.0;
+    p.film = films_.back().get();
+    p.casts_shadows = false;
+    see_through_.push_back(static_cast<int>(primitives_.size()));
+    add(p);
+  }
+  if (!(s.frame_width_mm > 0.0)) return;
+  // The frame: a closed ring round the rim, 0.5 mm beyond the lens's edge on either side.
+  const double r = 0.5 * s.diameter_mm, outer = r + s.frame_width_mm;
+  const double z0 = lens->rim_z_min - 0.5, z1 = lens->rim_z_max + 0.5;
+  const Face frame = diffuse(s.frame_albedo, MaskClass::kSpectacleFrame);
+  for (const double radius : {r, outer}) {
+    Primitive wall;
+    wall.name = radius == r ? "spectacle_frame_inner" : "spectacle_frame_outer";
+    wall.shape = TubeShape{radius, z0, z1};
+    wall.hmd_from_local = lens->hmd_from_back;
+    wall.front = wall.back = frame;
+    add(wall);
+  }
+  for (const double z : {z0, z1}) {
+    Primitive face;
+    face.name = z == z0 ? "spectacle_frame_eye_face" : "spectacle_frame_display_face";
+    face.shape = SagShape{flat(optics::AnnularAperture{r, outer}), {}};
+    face.hmd_from_local = translated(lens->hmd_from_back, Vec3(0, 0, z));
+    face.front = face.back = frame;
+    add(face);
+  }
+}
+
+FilmTable::FilmTable(const optics::ThinFilmStack& stack, double n_ambient, double n_substrate,
+                     double wavelength_nm)
+    : ratio_(n_substrate / n_ambient) {
+  for (int i = 0; i <= kSteps; ++i)
+    table_.push_back(
+        stack.reflectance(wavelength_nm, static_cast<double>(i) / kSteps, n_ambient, n_substrate, true));
+}
+
+double FilmTable::reflectance(double cos_incidence, bool from_ambient) const {
+  double c = std::clamp(cos_incidence, 0.0, 1.0);
+  if (!from_ambient) {  // Snell: the ambient side's cosine of the same ray pair
+    const double sin2 = ratio_ * ratio_ * (1.0 - c * c);
+    if (sin2 >= 1.0) return 1.0;
+    c = std::sqrt(1.0 - sin2);
+  }
+  const double u = c * kSteps;
+  const int i = std::min(static_cast<int>(u), kSteps - 1);
+  return table_[i] + (u - i) * (table_[i + 1] - table_[i]);
+}
+
+double interface_reflectance(const Primitive& p, double cos_incidence, double n1, double n2) {
+  if (p.film) return p.film->reflectance(cos_incidence, n1 <= n2);
+  return optics::fresnel(cos_incidence, n1, n2).R();
 }
 
 RenderGeometry::~RenderGeometry() = default;
@@ -824,6 +912,27 @@ bool RenderGeometry::occluded(const Vec3& from_point, int from, const Vec3& to_p
   RTCRay ray = embree_ray(q.ray, distance);
   rtcOccluded1(impl_->shadow_scene, &q.context, &ray);
   return q.occluded;
+}
+
+double RenderGeometry::transmission(const Vec3& from_point, int from, const Vec3& to_point, int to) const {
+  if (occluded(from_point, from, to_point, to)) return 0.0;
+  double pass = 1.0;
+  if (see_through_.empty()) return pass;
+  const Vec3 delta = to_point - from_point;
+  const double distance = delta.norm();
+  for (const int k : see_through_) {
+    const Primitive& p = primitives_[k];
+    const Ray local = optics::transform(impl_->local_from_hmd[k], Ray{from_point, delta / distance});
+    const Crossings c = crossings_local(p, local, k == from ? kSelfHitMm : 0.0, distance);
+    for (int i = 0; i < c.count; ++i) {
+      if (c.t[i] >= distance - kSelfHitMm) continue;
+      const double cos_i = local.direction.dot(c.normal[i]);
+      // Along the normal: from the back face's medium into the front face's.
+      const double n1 = cos_i > 0.0 ? p.n_back : p.n_front, n2 = cos_i > 0.0 ? p.n_front : p.n_back;
+      pass *= 1.0 - interface_reflectance(p, std::abs(cos_i), n1, n2);
+    }
+  }
+  return pass;
 }
 
 }  // namespace hmd::sim

@@ -191,7 +191,7 @@ class Tracer {
             scatter(b, *hit, facing, w * s, 1.0, reflected, 0.0, refracted, mask_only, out);
             break;
           }
-          const double r = optics::fresnel(cos_i, n1, n2).R();
+          const double r = interface_reflectance(p, cos_i, n1, n2);
           push(Ray{hit->point, reflected}, w * r * keep, hit->primitive, b.depth, b.main && r > 0.5,
                mask_only);
           // Radiance over n² is what a ray conserves: a camera path entering a denser medium sees

@@ -145,4 +145,9 @@ Pose look_at(const Vec3& position, const Vec3& target, const Vec3& up) {
   return pose;
 }
 
+std::optional<SpectacleLens> Scene::spectacle_lens() const {
+  if (!eye.spectacles) return std::nullopt;
+  return design_spectacle_lens(*eye.spectacles, eye.center_in_hmd, eye.apex_distance, wavelength_nm);
+}
+
 }  // namespace hmd::sim

@@ -45,17 +45,23 @@ std::vector<TriangleMesh> blended_eyelids(const Eye& eye) {
   for (size_t m = 0; m < lids.size() && m < rest.size(); ++m)
     for (size_t i = 0; i < lids[m].positions.size() && i < rest[m].positions.size(); ++i)
       keep_rest_distance(lids[m].positions[i], rest[m].positions[i]);
-  if (!eye.lashes) return lids;
-  // Procedural lashes replace the file's, blended as glTF blends its targets.
-  std::erase_if(lids, [](const TriangleMesh& m) { return m.material == "lashes"; });
-  const MorphMesh morph = generate_lashes({}, *eye.lashes);
+  // Generated meshes (procedural lashes, which replace the file's, and the tear menisci), blended as
+  // glTF blends its targets.
   const double weights[2] = {1.0 - eye.eyelid_openness, eye.eyelid_openness * eye.pitch / (30.0 * kDeg)};
-  TriangleMesh lashes{morph.name, morph.material, morph.positions, morph.triangles, morph.albedo};
-  for (size_t i = 0; i < lashes.positions.size(); ++i) {
-    for (int t = 0; t < 2; ++t) lashes.positions[i] += weights[t] * morph.targets[t][i];
-    keep_rest_distance(lashes.positions[i], morph.positions[i]);
+  const auto blend = [&](const MorphMesh& morph) {
+    TriangleMesh mesh{morph.name, morph.material, morph.positions, morph.triangles, morph.albedo};
+    for (size_t i = 0; i < mesh.positions.size(); ++i) {
+      for (int t = 0; t < 2; ++t) mesh.positions[i] += weights[t] * morph.targets[t][i];
+      keep_rest_distance(mesh.positions[i], morph.positions[i]);
+    }
+    return mesh;
+  };
+  if (eye.lashes) {
+    std::erase_if(lids, [](const TriangleMesh& m) { return m.material == "lashes"; });
+    lids.push_back(blend(generate_lashes({}, *eye.lashes)));
   }
-  lids.push_back(std::move(lashes));
+  if (eye.tear_meniscus_mm > 0.0)
+    lids.push_back(blend(generate_tear_meniscus({}, eye.tear_meniscus_mm, eye.eyeball_radius)));
   return lids;
 }
 
@@ -88,6 +94,88 @@ LashOptions read_lashes(const core::JsonDocument& doc, const std::string& pointe
   }
   r.finish();
   return l;
+}
+
+/// Spectacle lens materials by name: n_d and Abbe number V_d from the makers' data sheets.
+struct SpectacleMaterial {
+  const char* name;
+  double index_d, abbe;
+};
+constexpr SpectacleMaterial kSpectacleMaterials[] = {{"cr39", 1.498, 58.0},          {"trivex", 1.532, 45.0},
+                                                     {"polycarbonate", 1.586, 30.0}, {"mr8", 1.597, 41.0},
+                                                     {"mr7", 1.665, 32.0},           {"mr174", 1.74, 33.0}};
+
+/// The scene's `eye.spectacles` object (docs/scene-format.md).
+Spectacles read_spectacles(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
+  Spectacles s;
+  s.sphere_d = r.number_or("sphere_d", 0.0);
+  s.cylinder_d = r.number_or("cylinder_d", 0.0);
+  s.axis = r.number_or("axis_deg", 0.0) * kDeg;
+  if (r.has("material")) {
+    const std::string name = r.string("material");
+    std::string known;
+    const SpectacleMaterial* found = nullptr;
+    for (const SpectacleMaterial& m : kSpectacleMaterials) {
+      known += std::string(known.empty() ? "" : ", ") + m.name;
+      if (name == m.name) found = &m;
+    }
+    if (!found)
+      r.fail("material", "unknown spectacle material " + core::quoted(name) + " (known: " + known + ")");
+    if (r.has("index_d") || r.has("abbe"))
+      r.fail("material", "give either material or index_d and abbe, not both");
+    s.index_d = found->index_d;
+    s.abbe = found->abbe;
+  }
+  s.index_d = r.number_or("index_d", s.index_d);
+  s.abbe = r.number_or("abbe", s.abbe);
+  s.base_curve_d = r.has("base_curve_d") ? r.number("base_curve_d") : s.base_curve_d;
+  s.center_thickness_mm =
+      r.has("center_thickness_mm") ? r.number("center_thickness_mm") : s.center_thickness_mm;
+  s.diameter_mm = r.number_or("diameter_mm", s.diameter_mm);
+  s.vertex_distance_mm = r.number_or("vertex_distance_mm", s.vertex_distance_mm);
+  s.pantoscopic_tilt = r.number_or("pantoscopic_tilt_deg", s.pantoscopic_tilt / kDeg) * kDeg;
+  if (r.has("decentre_mm")) {
+    const std::vector<double> d = r.numbers("decentre_mm");
+    if (d.size() != 2) r.fail("decentre_mm", "expected 2 numbers [x, y]");
+    s.decentre_x_mm = d[0];
+    s.decentre_y_mm = d[1];
+  }
+  if (r.has("coating")) {
+    const nlohmann::json& c = r.value("coating");
+    if (c.is_string()) {
+      s.coating_name = c.get<std::string>();
+      if (s.coating_name == "none") {
+        s.coating = {};
+      } else if (s.coating_name == "mgf2") {
+        s.coating = optics::ThinFilmStack::single_layer_mgf2();
+      } else if (s.coating_name != "broadband_visible") {
+        r.fail("coating", "coating must be \"none\", \"mgf2\", \"broadband_visible\" or a list of layers");
+      }
+    } else if (c.is_array()) {
+      s.coating_name = "custom";
+      s.coating = {};
+      for (size_t i = 0; i < c.size(); ++i) {
+        core::ObjectReader layer(doc, r.child("coating") + "/" + std::to_string(i));
+        s.coating.layers.push_back({layer.number("index"), layer.number("thickness_nm")});
+        layer.finish();
+      }
+    } else {
+      r.fail("coating",
+             "coating must be \"none\", \"mgf2\", \"broadband_visible\" or a list of layers "
+             "[{\"index\": n, \"thickness_nm\": d}, …] from the air side, found " +
+                 core::describe_type(c));
+    }
+  }
+  s.frame_width_mm = r.number_or("frame_width_mm", s.frame_width_mm);
+  s.frame_albedo = r.number_or("frame_albedo", s.frame_albedo);
+  if (const std::string why = s.validate(); !why.empty()) {
+    const std::string field = why.substr(0, why.find_first_of(" :"));  // the rule names its key first
+    if (r.has(field)) r.fail(field, why.starts_with(field + ": ") ? why.substr(field.size() + 2) : why);
+    doc.fail(pointer, why);
+  }
+  r.finish();
+  return s;
 }
 
 Vec3 read_vec3(core::ObjectReader& r, const std::string& key) {
@@ -250,6 +338,15 @@ Eye read_eye(const core::JsonDocument& doc, const std::string& pointer) {
     r.value("lashes");
     eye.lashes = read_lashes(doc, r.child("lashes"));
   }
+  if (r.has("spectacles")) {
+    r.value("spectacles");
+    eye.spectacles = read_spectacles(doc, r.child("spectacles"));
+  }
+  eye.tear_meniscus_mm = r.number_or("tear_meniscus_mm", 0.0);
+  if (!(eye.tear_meniscus_mm >= 0.0 && eye.tear_meniscus_mm <= 1.0))
+    r.fail("tear_meniscus_mm", "tear_meniscus_mm must lie within [0, 1] mm (0: none; 0.2–0.4 typical)");
+  if (eye.tear_meniscus_mm > 0.0 && !r.has("eyelids"))
+    r.fail("tear_meniscus_mm", "a tear meniscus needs eyelids (it lines the generated lids' margins)");
   if (r.has("eyelids")) {
     eye.eyelids_file = relative_file(doc, r, "eyelids", "glTF file");
     eye.eyelids = blended_eyelids(eye);
@@ -576,6 +673,26 @@ void check_layout(const core::JsonDocument& doc, const Scene& s) {
     doc.fail("/headset/led_ring/center_mm",
              "the LED ring must lie in front of the eye (z below the corneal apex's " +
                  core::format_number(apex.z()) + " mm)");
+  if (s.eye.spectacles) {
+    // The spectacle lens and its frame must stay on the eye's side of the headset lens.
+    const SpectacleLens lens =
+        design_spectacle_lens(*s.eye.spectacles, s.eye.center_in_hmd, s.eye.apex_distance, s.wavelength_nm);
+    const double r = 0.5 * s.eye.spectacles->diameter_mm, outer = r + s.eye.spectacles->frame_width_mm;
+    double nearest = (lens.hmd_from_front * Vec3::Zero()).z();
+    for (int k = 0; k < 32; ++k) {
+      const double phi = 2.0 * std::numbers::pi * k / 32;
+      for (const double radius : {r, outer})
+        nearest = std::min(
+            nearest,
+            (lens.hmd_from_back * Vec3(radius * std::cos(phi), radius * std::sin(phi), lens.rim_z_max)).z());
+    }
+    if (nearest < lens_vertex.z() + 1.0)
+      doc.fail("/eye/spectacles/vertex_distance_mm",
+               "the spectacles reach z = " + core::format_number(nearest) +
+                   " mm, within 1 mm of the headset lens's eye-side vertex (z = " +
+                   core::format_number(lens_vertex.z()) +
+                   " mm): move the eye back (eye.center_mm) or the spectacles closer to it");
+  }
   if (!s.mirror.present) return;
   const Vec3 n = s.mirror.hmd_from_mirror.linear().col(2), m = s.mirror.hmd_from_mirror.translation();
   if ((s.camera.hmd_from_camera.translation() - m).dot(n) <= 0.0)

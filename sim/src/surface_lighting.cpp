@@ -32,11 +32,12 @@ double direct_irradiance(const Scene& scene, const RenderGeometry& geometry, con
     const double intensity = light.profile.intensity(-w.dot(light.axis));
     if (cos_s > 0.0 && intensity > 0.0) {
       ++shadow_rays;
-      if (geometry.occluded(hit.point, hit.primitive, light.position, light.primitive))
+      const double pass = geometry.transmission(hit.point, hit.primitive, light.position, light.primitive);
+      if (pass == 0.0)
         cut ^= core::mix64(2 * i);
       else {
-        e += intensity * cos_s / d2;
-        flux += (intensity / d2) * w;
+        e += pass * intensity * cos_s / d2;
+        flux += (pass * intensity / d2) * w;
       }
     }
     const double hl = (light.position - mo).dot(mn);
@@ -58,13 +59,16 @@ double direct_irradiance(const Scene& scene, const RenderGeometry& geometry, con
     }
     const double r = mirror.coating->reflectance(scene.wavelength_nm, std::acos(std::min(1.0, cos_m)));
     shadow_rays += 2;
-    if (geometry.occluded(hit.point, hit.primitive, m, geometry.mirror_front()) ||
-        geometry.occluded(m, geometry.mirror_front(), light.position, light.primitive)) {
+    const double to_mirror = geometry.transmission(hit.point, hit.primitive, m, geometry.mirror_front());
+    const double pass = to_mirror > 0.0 ? to_mirror * geometry.transmission(m, geometry.mirror_front(),
+                                                                            light.position, light.primitive)
+                                        : 0.0;
+    if (pass == 0.0) {
       cut ^= core::mix64(2 * i + 1);
       continue;
     }
-    e += intensity2 * r * cos_s2 / d2m;
-    flux += (intensity2 * r / d2m) * w2;
+    e += pass * intensity2 * r * cos_s2 / d2m;
+    flux += (pass * intensity2 * r / d2m) * w2;
   }
   if (visibility) *visibility = cut;
   if (vector) *vector = flux;

@@ -37,7 +37,18 @@ struct EvenAsphere {
   double coefficient(int power) const { return coefficients[(power - kFirstPower) / 2]; }
 };
 
-using Shape = std::variant<Plane, Sphere, Conic, EvenAsphere>;
+/// A spherocylindrical surface (a spectacle lens's toric face): the quadric
+///     c_x x² + c_y y² + c_z z² = 2z,  c_z = (c_x + c_y) / 2,
+/// on its vertex branch (c_z z ≤ 1). Its principal curvatures at the vertex are c_x along local x and
+/// c_y along local y; c_x = c_y is the sphere. Approximation (docs/optics.md): a torus has circular
+/// sections in both principal meridians, this quadric in neither unless c_x = c_y; it matches a torus
+/// to second order at the vertex and departs from it by the sag error measured there.
+struct AnamorphicQuadric {
+  double curvature_x = 0.0;  ///< 1/mm
+  double curvature_y = 0.0;  ///< 1/mm
+};
+
+using Shape = std::variant<Plane, Sphere, Conic, EvenAsphere, AnamorphicQuadric>;
 
 /// No aperture: the surface is unbounded (planes) or bounded only by its sag domain.
 struct Unbounded {};
@@ -59,13 +70,19 @@ struct Surface {
   Aperture aperture = Unbounded{};
 };
 
-/// Vertex curvature c (1/mm); 0 for a plane.
+/// Vertex curvature c (1/mm); 0 for a plane; an AnamorphicQuadric's mean curvature (c_x + c_y)/2.
 double vertex_curvature(const Shape& shape);
-/// Largest radial distance (mm) at which the sag is defined: 1/sqrt((1+k)c²) or +inf.
+/// Largest radial distance (mm) within which the sag is defined in every direction: 1/sqrt((1+k)c²)
+/// or +inf.
 double sag_domain_radius(const Shape& shape);
-/// Sag z(r) (mm) at r² = x² + y² (mm²). Undefined (NaN) outside the sag domain.
+/// Whether the shape is rotationally symmetric about its axis (all but AnamorphicQuadric).
+bool is_rotational(const Shape& shape);
+/// Sag z(r) (mm) at r² = x² + y² (mm²) of a rotational shape. Undefined (NaN) outside the sag domain.
 double sag(const Shape& shape, double r2);
-/// (dz/dr) / r (1/mm), finite at r = 0. The unit normal is normalize(−x·s, −y·s, 1).
+/// Sag z(x, y) (mm) of any shape at the local point (x, y) (mm); NaN outside the sag domain.
+double sag_at(const Shape& shape, double x, double y);
+/// (dz/dr) / r (1/mm) of a rotational shape, finite at r = 0. The unit normal is
+/// normalize(−x·s, −y·s, 1).
 double sag_slope_over_r(const Shape& shape, double r2);
 /// Unit normal at local point (x, y) on the surface, oriented with n_z > 0.
 Vec3 surface_normal(const Shape& shape, double x, double y);

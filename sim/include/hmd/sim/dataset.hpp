@@ -56,6 +56,10 @@ struct DatasetSpec {
   /// when the headset has none.
   std::vector<std::string> seeded;
   std::vector<std::string> base_overrides;  ///< applied before every sample's own
+  /// The `spectacles` section: a sample wears spectacles with this probability, its eye set back …
+  double spectacles_probability = 0.0;
+  std::vector<std::string> spectacle_overrides;  ///< … by these (`eye.spectacles={}`, `eye.center_mm`) …
+  std::vector<std::string> spectacle_coatings;   ///< … with a coating drawn from these (empty: the default)
 };
 
 /// Reads and checks a SPEC: structure, types, units and ranges (InputError with file:line:column

@@ -4,7 +4,8 @@
 //     E = I(θ_L) · T₁ · T₂ · dω_L / dA_x,
 // with I the LED's intensity towards the path, T the Fresnel transmittances of the two interfaces and
 // dω_L/dA_x the path's Jacobian (solid angle at the LED per unit iris area), from central differences
-// of forward traces LED → cornea → iris plane. Exact per point (no noise, the cornea's focusing
+// of forward traces LED → cornea → iris plane. With spectacles the path also crosses their lens's two
+// surfaces (their coating's transmittance). Exact per point (no noise, the cornea's focusing
 // included); the renderer interpolates it from a polar grid over the iris (docs/rendering.md gives
 // the interpolation error). Irradiance in W/mm².
 #pragma once
@@ -60,8 +61,10 @@ class IrisLighting {
   IrisLightingOptions options_;
   Pose hmd_from_iris_, iris_from_hmd_;
   double r0_ = 0.0, r1_ = 0.0;
-  optics::Chain out_, in_;  ///< iris → air through the cornea, and LED → iris plane
-  int cornea_ = -1;         ///< the anterior cornea's primitive
+  /// Iris → air through the cornea (and the spectacle lens, when worn), and LED → iris plane.
+  optics::Chain out_, in_;
+  std::vector<int> out_primitives_;  ///< the render primitive of each surface of out_
+  int cornea_ = -1;                  ///< the anterior cornea's primitive
   std::vector<double> grid_;
   std::vector<std::optional<Vec3>> paths_;  ///< per node and light: the solved path's direction
   double node_radius(int i) const;  ///< mm, ring i of the grid

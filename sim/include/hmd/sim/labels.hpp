@@ -28,6 +28,7 @@ struct GlintLabel {
   bool occluded = true;
   double relative_intensity = 0.0;  ///< the LED's intensity towards the cornea over its on-axis value
   std::string status;               ///< "visible", or why not
+  std::string surface;              ///< spectacle glints: "front" or "back" face; empty on the cornea
 };
 
 struct Labels {
@@ -49,11 +50,14 @@ struct Labels {
   std::optional<optics::Ellipse> pupil_ellipse;
   std::optional<optics::Vec2> pupil_center_px;  ///< image of the 3D pupil centre through the optics
   std::vector<GlintLabel> glints;
+  /// With spectacles: every LED's reflection in their lens's front face, then in its back face.
+  std::vector<GlintLabel> spectacle_glints;
 };
 
 /// The surfaces from the eye camera to the eye in the HMD frame at the scene's wavelength: hot mirror
-/// (reflection), lens (display side, eye side), cornea anterior, and — unless `glint` — the cornea's
-/// posterior surface (ending in the aqueous); with `glint` the anterior cornea reflects.
+/// (reflection), lens (display side, eye side), the spectacle lens when worn (front, back), cornea
+/// anterior, and — unless `glint` — the cornea's posterior surface (ending in the aqueous); with
+/// `glint` the anterior cornea reflects and the chain goes back out through the spectacle lens.
 optics::Chain camera_to_eye_chain(const Scene& scene, bool glint);
 
 class RenderGeometry;

@@ -79,6 +79,13 @@ struct LashOptions {
 };
 MorphMesh generate_lashes(const EyelidOptions& options = {}, const LashOptions& lashes = LashOptions::comb());
 
+/// The tear menisci along both lid margins of the generated eyelids, over the fissure (a scene's
+/// `eye.tear_meniscus_mm`): in each lid's cross-section a concave fillet (a quadratic Bézier) from
+/// the margin ribbon's inner edge to the eyeball (radius `eyeball_radius`, mm), reaching
+/// `height_mm` up the globe, bowed into the corner between them; the same morph targets as the lids.
+/// Material "tear_meniscus" (the renderer wets it with tears, n 1.336).
+MorphMesh generate_tear_meniscus(const EyelidOptions& options, double height_mm, double eyeball_radius);
+
 /// Writes a single-file glTF 2.0 (.gltf, buffers embedded) in metres, one node per mesh, atomically.
 void write_gltf(const std::vector<MorphMesh>& meshes, const std::string& path);
 

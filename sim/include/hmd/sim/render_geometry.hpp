@@ -13,6 +13,7 @@
 #include <variant>
 #include <vector>
 
+#include "hmd/optics/coating.hpp"
 #include "hmd/optics/surface.hpp"
 #include "hmd/sim/scene.hpp"
 
@@ -29,13 +30,14 @@ enum class MaskClass : std::uint8_t {
   kReflectiveRing = 6,
   kLed = 7,
   kLashes = 8,
-  kDust = 9,  ///< dust on the lens or hot mirror stopping at least half the pixel centre's light
+  kDust = 9,             ///< dust on the lens or hot mirror stopping at least half the pixel centre's light
+  kSpectacleFrame = 10,  ///< the spectacles' frame round their lens
 };
 const char* to_string(MaskClass mask);
-inline constexpr int kMaskClassCount = 10;
+inline constexpr int kMaskClassCount = 11;
 /// The class's colour in mask previews (docs/rendering.md): background black, pupil red, iris
 /// green, sclera yellow, skin orange, lens holder blue, reflective ring magenta, LED white, lashes
-/// purple, dust brown.
+/// purple, dust brown, spectacle frame teal.
 std::array<std::uint8_t, 3> mask_class_rgb(MaskClass mask);
 
 enum class FaceKind {
@@ -84,6 +86,8 @@ struct MeshShape {
 };
 using PrimitiveShape = std::variant<SagShape, BallShape, TubeShape, MeshShape>;
 
+class FilmTable;
+
 struct Primitive {
   std::string name;
   PrimitiveShape shape;
@@ -91,11 +95,34 @@ struct Primitive {
   Face front, back;                    ///< front: the side the normal points to
   double n_front = 1.0, n_back = 1.0;  ///< indices on either side (dielectrics and the mirror)
   const optics::HotMirrorCoating* coating = nullptr;
+  /// Dielectrics: a thin-film coating on the interface's lower-index side (spectacles' AR), else bare.
+  const FilmTable* film = nullptr;
   int light = -1;  ///< for emitters: the light index
   /// False for the eyelashes: shadow rays pass them (their thin shadows are left out, so the
   /// lighting caches stay smooth under them); camera rays and label paths still meet them.
   bool casts_shadows = true;
 };
+
+/// A thin-film coating's reflectance between two indices at one wavelength for the renderer's hot
+/// path: tabulated over the ambient side's incidence cosine (linear interpolation between 1025 of
+/// them; error in tests/spectacles_test.cpp). Light from the substrate reads it at the ambient-side
+/// cosine of the same ray pair (a lossless stack reflects alike both ways), so the table never
+/// meets the square-root edge at the critical angle.
+class FilmTable {
+ public:
+  FilmTable(const optics::ThinFilmStack& stack, double n_ambient, double n_substrate, double wavelength_nm);
+  double reflectance(double cos_incidence, bool from_ambient) const;
+
+ private:
+  static constexpr int kSteps = 1024;
+  double ratio_ = 1.0;         ///< n_substrate / n_ambient
+  std::vector<double> table_;  ///< at cos = i / kSteps on the ambient side
+};
+
+/// The reflectance of a dielectric primitive's interface for light going from index n1 into n2 at
+/// incidence cosine `cos_incidence`: its film's (whose ambient side is the lower index), else bare
+/// Fresnel; 1 under total internal reflection.
+double interface_reflectance(const Primitive& p, double cos_incidence, double n1, double n2);
 
 /// A light for next-event estimation: an LED treated as a point at its disc's centre (the disc is
 /// ≤ 1 mm across and ≥ 10 mm from anything it lights: the point error is below (r/d)² = 0.25 %).
@@ -120,7 +147,7 @@ struct Hit {
 class RenderGeometry {
  public:
   /// Builds the eye (cornea, iris, pupil, eyeball), lens, lens holder with its reflective ring,
-  /// LEDs, hot mirror and display of `scene` at its wavelength. Throws InputError (naming the
+  /// LEDs, hot mirror, display and spectacles of `scene` at its wavelength. Throws InputError (naming the
   /// field) when the eye's cornea does not meet its eyeball sphere.
   explicit RenderGeometry(const Scene& scene);
   ~RenderGeometry();
@@ -141,6 +168,11 @@ class RenderGeometry {
   /// Whether anything lies strictly between `from_point` (on primitive `from`) and `to_point` (on
   /// primitive `to`, ignored).
   bool occluded(const Vec3& from_point, int from, const Vec3& to_point, int to) const;
+  /// The share of light passing straight from `to_point` to `from_point` (arguments as occluded's): 0
+  /// when occluded, else the product of (1 − R) over the see-through surfaces the segment crosses
+  /// (the spectacle lens, which casts no shadow: next-event estimation passes it unbent, an
+  /// approximation measured in docs/rendering.md). 1 exactly in a scene without spectacles.
+  double transmission(const Vec3& from_point, int from, const Vec3& to_point, int to) const;
 
  private:
   struct Impl;
@@ -148,6 +180,8 @@ class RenderGeometry {
   std::vector<Light> lights_;
   int mirror_front_ = -1;
   int lens_eye_side_ = -1;
+  std::vector<int> see_through_;                   ///< the spectacle lens's surfaces
+  std::vector<std::unique_ptr<FilmTable>> films_;  ///< their coating, tabulated
   std::unique_ptr<Impl> impl_;
   void add(Primitive p);
   // The constructor's parts, in order: each adds its primitives (and lights, the mirror's index).
@@ -156,6 +190,7 @@ class RenderGeometry {
   void add_lens_and_holder(const Scene& scene);
   void add_lights(const Scene& scene);  ///< the LED ring and the ring lights
   void add_mirror_and_display(const Scene& scene);
+  void add_spectacles(const Scene& scene);  ///< the spectacle lens (see-through) and its frame
   void build_embree();  ///< one Embree user geometry per primitive
 };
 

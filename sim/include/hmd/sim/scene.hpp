@@ -17,6 +17,7 @@
 #include "hmd/sim/optics_haze.hpp"
 #include "hmd/sim/sclera_texture.hpp"
 #include "hmd/sim/skin_texture.hpp"
+#include "hmd/sim/spectacles.hpp"
 
 namespace hmd::sim {
 
@@ -55,8 +56,12 @@ struct Eye {
   SkinTexture skin_texture;      ///< procedural detail of the eyelids' skin (off by default)
   /// > 0: the skin also takes one diffuse bounce of light (gathered with this many rays a vertex).
   int skin_bounce_rays = 0;
+  /// > 0: tear menisci of this height (mm) along both lid margins (scene key `eye.tear_meniscus_mm`).
+  double tear_meniscus_mm = 0.0;
   /// Procedural lashes in place of the eyelids file's "lashes" mesh (scene key `eye.lashes`).
   std::optional<LashOptions> lashes;
+  /// Prescription spectacles in front of the eye, fixed to the head (scene key `eye.spectacles`).
+  std::optional<Spectacles> spectacles;
   /// The bright-pupil term: the fraction of the light entering the pupil that the retina returns,
   /// into a Gaussian lobe of this width round the direction it came from (IrisLighting).
   double retina_retroreflectance = 0.0;
@@ -201,6 +206,8 @@ struct Scene {
   OpticsDust dust;  ///< particles on the lens and the hot mirror (scene key `headset.dust`)
   OpticsHaze haze;  ///< scatter of the lens and the hot mirror (scene key `headset.haze`)
   std::vector<ExtraMesh> meshes;
+  /// The spectacles' lens placed in front of the eye at the scene's wavelength; empty without spectacles.
+  std::optional<SpectacleLens> spectacle_lens() const;
 };
 
 /// A camera pose looking from `position` at `target` with `up` (HMD frame) pointing up in the image.
