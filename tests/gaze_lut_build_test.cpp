@@ -4,12 +4,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "hmd/calib/gaze_eval.hpp"
 #include "hmd/core/error.hpp"
 #include "hmd/core/random.hpp"
+#include "hmd/sim/labels.hpp"
 #include "hmd/sim/scene_file.hpp"
 #include "test_support.hpp"
 
@@ -36,6 +40,38 @@ TEST(GazeLutBuild, TheOnAxisEyeLooksAtTheDisplayCentre) {
   const std::optional<gaze_lut::GazeLutSample> k = trace_gaze_sample(bundled(), {}, why);
   ASSERT_TRUE(k) << why;
   EXPECT_GT((k->screen_px - g->screen_px).norm(), 10.0);
+}
+
+TEST(GazeLutBuild, SpectaclesBendTheVisualAxisOnItsWayToTheDisplay) {
+  // The eye set back 10 mm, looking 15° to the side: untilted spectacles of 0 D move its display
+  // point by less than 3 px (a meniscus of 0 D still has some power off its centre and shifts the ray);
+  // through −4 D it lands farther from the display's centre than without (a minus lens spreads the
+  // rays: base-out prism off its centre), and through +4 D nearer.
+  const auto point = [](const std::string& glasses) {
+    std::vector<std::string> o = {"eye.center_mm=[32, 0, 88.5]", "eye.yaw_deg=15",
+                                  "eye.kappa_horizontal_deg=0", "eye.kappa_vertical_deg=0"};
+    if (!glasses.empty()) o.push_back("eye.spectacles=" + glasses);
+    const sim::Scene s = sim::load_scene_file(test::source_path("scenes/stengel2015.json"), o);
+    sim::LabelOptions lo;
+    lo.glints = false;
+    const sim::Labels l = sim::compute_labels(s, lo);
+    std::string why;
+    const std::optional<Eigen::Vector2d> p =
+        display_point(s, l.cornea_center_in_hmd, l.visual_axis, LutBuildOptions{}.display_wavelength_nm, why);
+    EXPECT_TRUE(p) << why;
+    return p.value_or(Eigen::Vector2d(0, 0));
+  };
+  const Eigen::Vector2d centre(319.5, 399.5);
+  const Eigen::Vector2d bare = point(""), plano = point(R"({"pantoscopic_tilt_deg": 0})"),
+                        minus = point(R"({"sphere_d": -4, "pantoscopic_tilt_deg": 0})"),
+                        plus = point(R"({"sphere_d": 4, "pantoscopic_tilt_deg": 0})");
+  std::printf(
+      "display point at 15 deg: bare %.1f px from the centre, plano %+.2f px, -4 D %+.1f px, +4 D %+.1f px\n",
+      (bare - centre).norm(), (plano - centre).norm() - (bare - centre).norm(),
+      (minus - centre).norm() - (bare - centre).norm(), (plus - centre).norm() - (bare - centre).norm());
+  EXPECT_LT((plano - bare).norm(), 3.0);
+  EXPECT_GT((minus - centre).norm(), (bare - centre).norm() + 5.0);
+  EXPECT_LT((plus - centre).norm(), (bare - centre).norm() - 5.0);
 }
 
 TEST(GazeLutBuild, DelaunayTrianglesAreCounterClockwiseWithEmptyCircumcircles) {

@@ -13,6 +13,7 @@
 #include "hmd/optics/chain.hpp"
 #include "hmd/sim/labels.hpp"
 #include "hmd/sim/scene_file.hpp"
+#include "hmd/sim/spectacles.hpp"
 #include "statistics.hpp"
 
 namespace hmd::calib {
@@ -49,9 +50,17 @@ Rotation lut_rotation(int i, int n, double max_eccentricity_deg, double phase) {
 std::optional<Eigen::Vector2d> display_point(const sim::Scene& scene, const Eigen::Vector3d& origin_in_hmd,
                                              const Eigen::Vector3d& direction_in_hmd, double wavelength_nm,
                                              std::string& why) {
-  // The visual axis out through the headset lens (eye side first) to the display plane.
-  optics::Chain lens = scene.lens.optics.chain(wavelength_nm);
-  for (optics::ChainSurface& c : lens) c.frame_from_surface = scene.lens.hmd_from_lens * c.frame_from_surface;
+  // The visual axis out through the spectacles (when worn) and the headset lens (eye side first) to
+  // the display plane.
+  optics::Chain lens;
+  if (scene.eye.spectacles)
+    lens = sim::spectacle_chain(sim::design_spectacle_lens(*scene.eye.spectacles, scene.eye.center_in_hmd,
+                                                           scene.eye.apex_distance, wavelength_nm),
+                                false);
+  for (optics::ChainSurface c : scene.lens.optics.chain(wavelength_nm)) {
+    c.frame_from_surface = scene.lens.hmd_from_lens * c.frame_from_surface;
+    lens.push_back(c);
+  }
   const optics::ChainTrace t = optics::trace_chain(lens, optics::Ray{origin_in_hmd, direction_in_hmd});
   if (t.status != optics::TraceStatus::kOk) {
     why = std::string("the visual axis does not pass the lens: ") + optics::to_string(t.status) + " at its " +

@@ -99,7 +99,8 @@ ModelGazeSolver::ModelGazeSolver(const sim::Scene& headset, ModelGazeOptions opt
   };
   if (options_.corneal_refraction)
     cornea_refract_ = {to_system(pupil_chain[pupil_chain.size() - 2]), to_system(pupil_chain.back())};
-  cornea_reflect_ = {to_system(glint_chain.back())};
+  // With spectacles the glint chain goes on out through their lens: the reflection is 2 from its end.
+  cornea_reflect_ = {to_system(glint_chain[glint_chain.size() - (headset_.eye.spectacles ? 3 : 1)])};
   for (int i = 0; i < headset_.leds.count; ++i) leds_in_hmd_.push_back(headset_.leds.led_position_in_hmd(i));
 }
 

@@ -41,8 +41,9 @@ sim::Scene without_eyelids(const sim::Scene& scene);
 /// The visual axis is the line through the anterior cornea's centre of curvature, which meets the
 /// (spherical) vertex region of the cornea normally and so leaves the eye unrefracted.
 /// Where a visual axis from the eye (a point and a unit direction, HMD frame) reaches the display
-/// through the headset lens at `wavelength_nm`: display px (centres at integers, y down); nullopt
-/// with `why` when it misses the lens or leaves it away from the display.
+/// through the spectacles (when the eye wears them) and the headset lens at `wavelength_nm`: display px
+/// (centres at integers, y down); nullopt with `why` when it misses the lens or leaves it away from the
+/// display.
 std::optional<Eigen::Vector2d> display_point(const sim::Scene& scene, const Eigen::Vector3d& origin_in_hmd,
                                              const Eigen::Vector3d& direction_in_hmd, double wavelength_nm,
                                              std::string& why);
