@@ -150,6 +150,10 @@ TEST(DatasetSpec, SpectaclesAreWornByTheirShareOfSamplesWithTheEyeSetBack) {
     }
   }
   std::printf("spectacles worn by %d of 400 samples at probability 0.5\n", worn);
+  const sim::DatasetSpec example =
+      sim::load_dataset_spec(source_path("scenes/datasets/stengel2015-spectacles.json"));
+  EXPECT_DOUBLE_EQ(example.spectacles_probability, 0.35);
+  EXPECT_EQ(example.spectacle_coatings.size(), 3u);
   EXPECT_NEAR(worn / 400.0, 0.5, 0.075);
   EXPECT_NE(error_of([&] {
               sim::load_dataset_spec(
