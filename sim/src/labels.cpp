@@ -40,6 +40,14 @@ optics::PathSolverOptions solver_options() {
   return o;
 }
 
+/// The chain surface as a mirror: it reflects, staying in the medium the light arrives in.
+ChainSurface reflecting(ChainSurface c) {
+  c.interaction = optics::Interaction::kReflect;
+  c.n_after = c.n_before;
+  c.medium_after = c.medium_before;
+  return c;
+}
+
 /// The render primitive a chain surface is (camera_to_eye_chain's names), or −1.
 int primitive_of(const RenderGeometry& geometry, const std::string& chain_name) {
   if (chain_name == "hot_mirror") return geometry.mirror_front();
@@ -295,12 +303,7 @@ Chain camera_to_eye_chain(const Scene& scene, bool glint) {
     c.surface.aperture =
         optics::CircularAperture{i == 0 ? scene.eye.clear_cornea_radius() : scene.eye.iris_root_radius()};
     c.frame_from_surface = hmd_from_system * c.frame_from_surface;
-    if (glint) {
-      c.interaction = optics::Interaction::kReflect;
-      c.n_after = c.n_before;
-      c.medium_after = c.medium_before;
-    }
-    chain.push_back(c);
+    chain.push_back(glint ? reflecting(c) : c);
   }
   if (glint && glasses)  // back out to the LED
     for (const ChainSurface& c : spectacle_chain(*glasses, false)) chain.push_back(c);
@@ -437,17 +440,9 @@ Labels compute_labels(const Scene& scene, const LabelOptions& options, const Ren
     const Chain towards = spectacle_chain(*glasses, true), away = spectacle_chain(*glasses, false);
     Chain back = front;
     back.push_back(towards[0]);
-    ChainSurface inner = towards[1];  // the back face from inside the glass, reflecting
-    inner.interaction = optics::Interaction::kReflect;
-    inner.n_after = inner.n_before;
-    inner.medium_after = inner.medium_before;
-    back.push_back(inner);
+    back.push_back(reflecting(towards[1]));  // the back face from inside the glass
     back.push_back(away[1]);
-    ChainSurface outer = towards[0];
-    outer.interaction = optics::Interaction::kReflect;
-    outer.n_after = outer.n_before;
-    outer.medium_after = outer.medium_before;
-    front.push_back(outer);
+    front.push_back(reflecting(towards[0]));
     const Vec3 axis = glasses->hmd_from_back.linear().col(2);
     for (const bool on_front : {true, false}) {
       const Chain& path = on_front ? front : back;
