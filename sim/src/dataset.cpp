@@ -382,12 +382,10 @@ DatasetSpec load_dataset_spec(const std::string& path) {
         sr.fail("eye_setback_mm", "eye_setback_mm must lie within [0, 30]");
       if (sr.has("coatings")) {
         const nlohmann::json& list = sr.value("coatings");
-        const char* const usage =
-            "coatings must be a non-empty list of \"none\", \"mgf2\", \"broadband_visible\"";
+        const std::string usage = std::string("coatings must be a non-empty list of ") + kCoatingNames;
         if (!list.is_array() || list.empty()) sr.fail("coatings", usage);
         for (const nlohmann::json& c : list) {
-          if (!c.is_string() || (c != "none" && c != "mgf2" && c != "broadband_visible"))
-            sr.fail("coatings", usage);
+          if (!c.is_string() || !named_coating(c.get<std::string>())) sr.fail("coatings", usage);
           spec.spectacle_coatings.push_back(c.get<std::string>());
         }
       }

@@ -145,13 +145,9 @@ Spectacles read_spectacles(const core::JsonDocument& doc, const std::string& poi
     const nlohmann::json& c = r.value("coating");
     if (c.is_string()) {
       s.coating_name = c.get<std::string>();
-      if (s.coating_name == "none") {
-        s.coating = {};
-      } else if (s.coating_name == "mgf2") {
-        s.coating = optics::ThinFilmStack::single_layer_mgf2();
-      } else if (s.coating_name != "broadband_visible") {
-        r.fail("coating", "coating must be \"none\", \"mgf2\", \"broadband_visible\" or a list of layers");
-      }
+      const std::optional<optics::ThinFilmStack> named = named_coating(s.coating_name);
+      if (!named) r.fail("coating", std::string("coating must be ") + kCoatingNames + " or a list of layers");
+      s.coating = *named;
     } else if (c.is_array()) {
       s.coating_name = "custom";
       s.coating = {};
@@ -162,8 +158,8 @@ Spectacles read_spectacles(const core::JsonDocument& doc, const std::string& poi
       }
     } else {
       r.fail("coating",
-             "coating must be \"none\", \"mgf2\", \"broadband_visible\" or a list of layers "
-             "[{\"index\": n, \"thickness_nm\": d}, …] from the air side, found " +
+             std::string("coating must be ") + kCoatingNames +
+                 " or a list of layers [{\"index\": n, \"thickness_nm\": d}, …] from the air side, found " +
                  core::describe_type(c));
     }
   }

@@ -94,6 +94,13 @@ std::string Spectacles::validate() const {
   return {};
 }
 
+std::optional<optics::ThinFilmStack> named_coating(const std::string& name) {
+  if (name == "none") return optics::ThinFilmStack{};
+  if (name == "mgf2") return optics::ThinFilmStack::single_layer_mgf2();
+  if (name == "broadband_visible") return optics::ThinFilmStack::broadband_visible();
+  return std::nullopt;
+}
+
 optics::Medium Spectacles::material() const {
   // n = A + B/λ²: n_F − n_C = B (1/λ_F² − 1/λ_C²) = (n_d − 1)/V_d, and n(λ_d) = n_d.
   const double b =

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <limits>
+#include <optional>
 #include <string>
 
 #include "hmd/optics/chain.hpp"
@@ -50,6 +51,11 @@ struct Spectacles {
   /// (an approximation: docs/optics.md gives its error against a measured Sellmeier curve).
   optics::Medium material() const;
 };
+
+/// The coatings a scene or dataset SPEC may name, as messages list them.
+inline constexpr const char* kCoatingNames = R"("none", "mgf2", "broadband_visible")";
+/// The stack a coating name stands for; empty when it is none of kCoatingNames.
+std::optional<optics::ThinFilmStack> named_coating(const std::string& name);
 
 /// A Spectacles design placed in the HMD frame. Both surfaces' local frames share the lens axis, +z
 /// pointing away from the eye (towards the display); local x is the cylinder's axis.
