@@ -3,10 +3,10 @@
 // deviation of the difference of two seeds' renders over flat iris pixels, divided by √2); with
 // appearance 1, every appearance feature on (skin texture and relief, the skin's bounce with 32 rays,
 // procedural lashes with mascara 0.5 and its gloss, the iris's three stroma families, sclera
-// vessels, dust and haze with smears on the lens and mirror), to be read as a ratio to appearance 0 in the
-// same run; appearance 2 is that with −4 D spectacles (the eye set back 10 mm to make room for them),
-// appearance 3 the plain scene with the eye set back, appearance 4 the same with the spectacles (their
-// own cost: 4 over 3).
+// vessels, tear menisci, the caruncle and plica, dust and haze with smears on the lens and mirror), to be
+// read as a ratio to appearance 0 in the same run; appearance 2 is that with −4 D spectacles (the eye set
+// back 10 mm to make room for them), appearance 3 the plain scene with the eye set back, appearance 4 the
+// same with the spectacles (their own cost: 4 over 3).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -31,6 +31,8 @@ const hmd::sim::Scene& scene(int appearance) {
                                        "eye.iris_furrows=1",
                                        "eye.iris_spots=1",
                                        "eye.sclera_vessels=1",
+                                       "eye.tear_meniscus_mm=0.3",
+                                       "eye.caruncle={}",
                                        R"(headset.dust={"lens": 1, "hot_mirror": 1})",
                                        R"(headset.haze={"lens": 0.005, "hot_mirror": 0.001, "smears": 0.5})"};
   const std::vector<std::string> set_back = {"eye.center_mm=[32, 0, 88.5]"},

@@ -824,5 +824,154 @@ TEST(Render, TearMenisciLineTheLidMarginsWithSpecularHighlightsAndKeepThePupil) 
   }
 }
 
+/// The azimuth (rad, + = the +x side) of a rest-frame point, as the generated lids measure it.
+double azimuth(const Vec3& p) {
+  return std::atan2(p.x(), p.z());
+}
+
+TEST(Caruncle, SitsInTheMedialCanthusOnTheGlobeWithThePlicaLateralAndMirrorsForTheLeftEye) {
+  // Straight-ahead eye (limbus 30° from the axis), 12 mm globe: the caruncle's vertices lie 10 µm to
+  // 10 µm + 1.1 × its elevation off the globe (its top at least the elevation: the lobules add up to
+  // up to a tenth), between the canthus (52°) and its width inwards; the plica lies lateral of it, 10 µm to
+  // 0.16 mm off the globe, its free edge concave towards the cornea (the middle row's edge nearer the
+  // nose than the quarter rows'); the left eye's meshes are the right's mirrored in x; 2 meshes.
+  const CaruncleOptions o;
+  const double r = 12.0, limbus = std::asin(0.5), canthus = 52.0 * kDeg;
+  const std::vector<MorphMesh> right = generate_caruncle(o, r, 1.0, Vec3::UnitZ(), limbus),
+                               left = generate_caruncle(o, r, -1.0, Vec3::UnitZ(), limbus);
+  ASSERT_EQ(right.size(), 2u);
+  EXPECT_EQ(right[0].material, "caruncle");
+  EXPECT_EQ(right[1].material, "plica");
+  double top = 0.0, caruncle_lateral = 1.0;
+  for (const Vec3& p : right[0].positions) {
+    EXPECT_GE(p.norm(), r + 0.01 - 1e-9);
+    EXPECT_LE(p.norm(), r + 0.01 + 1.1 * o.elevation_mm + 1e-9);
+    EXPECT_LE(azimuth(p), canthus + 1e-9);
+    EXPECT_GE(azimuth(p), canthus - o.width_mm / r - 1e-9);
+    top = std::max(top, p.norm() - r);
+    caruncle_lateral = std::min(caruncle_lateral, azimuth(p));
+  }
+  EXPECT_GE(top, o.elevation_mm);
+  for (const Vec3& p : right[1].positions) {
+    EXPECT_GE(p.norm(), r + 0.01 - 1e-9);
+    EXPECT_LE(p.norm(), r + 0.16 + 1e-9);
+    EXPECT_LE(azimuth(p), caruncle_lateral - 0.3 / r + 1e-9);
+    EXPECT_GE(std::acos(p.normalized().z()), limbus + 0.5 / r);  // 0.5 mm of sclera to the limbus
+  }
+  // The free edge is column 0 of rows of 5 vertices, 33 rows: the middle row 16, the quarters 8, 24.
+  const auto edge = [&](int row) { return azimuth(right[1].positions[static_cast<size_t>(row) * 5]); };
+  EXPECT_GT(edge(16), edge(8));
+  EXPECT_GT(edge(16), edge(24));
+  for (size_t m = 0; m < 2; ++m) {
+    ASSERT_EQ(left[m].positions.size(), right[m].positions.size());
+    for (size_t i = 0; i < right[m].positions.size(); ++i)
+      EXPECT_LT((left[m].positions[i] - Vec3(-1, 1, 1).cwiseProduct(right[m].positions[i])).norm(), 1e-12);
+    for (const auto& target : right[m].targets)
+      for (const Vec3& d : target) EXPECT_EQ(d, Vec3::Zero());  // fixed to the orbit
+  }
+  CaruncleOptions none = o;
+  none.plica_width_mm = 0.0;
+  EXPECT_EQ(generate_caruncle(none, r, 1.0, Vec3::UnitZ(), limbus).size(), 1u);
+}
+
+TEST(Caruncle, IsSqueezedIntoTheCanthusAheadOfTheLimbusUnderAdduction) {
+  // The eye turned 8° towards the nose (right eye: +x) and 5° up: every vertex of both meshes stays
+  // at least 0.5 mm of sclera beyond the limbus (angle from the axis ≥ limbus + 0.5 mm / r), the
+  // medial border (the canthus) does not move, the tissue's azimuths keep their order along a row
+  // (the squeeze is monotonic), and nothing moves radially.
+  const CaruncleOptions o;
+  const double r = 12.0, limbus = std::asin(0.5);
+  const Vec3 axis = Vec3(std::sin(8 * kDeg) * std::cos(5 * kDeg), std::sin(5 * kDeg),
+                         std::cos(8 * kDeg) * std::cos(5 * kDeg));
+  const std::vector<MorphMesh> rest = generate_caruncle(o, r, 1.0, Vec3::UnitZ(), limbus),
+                               turned = generate_caruncle(o, r, 1.0, axis, limbus);
+  double rest_medial = 0.0, turned_medial = 0.0;
+  int moved = 0;
+  for (size_t m = 0; m < 2; ++m)
+    for (size_t i = 0; i < rest[m].positions.size(); ++i) {
+      const Vec3 &a = rest[m].positions[i], &b = turned[m].positions[i];
+      EXPECT_NEAR(a.norm(), b.norm(), 1e-12);
+      EXPECT_GE(std::acos(b.normalized().dot(axis)), limbus + 0.5 / r - 1e-9) << m << " " << i;
+      rest_medial = std::max(rest_medial, azimuth(a));
+      turned_medial = std::max(turned_medial, azimuth(b));
+      moved += (a - b).norm() > 1e-6;
+    }
+  EXPECT_NEAR(rest_medial, turned_medial, 1e-12);
+  EXPECT_GT(moved, 100);
+  // Rows of 5; the first and last rows, where the crescent's width is 0, are one point.
+  for (size_t i = 5; i + 1 < turned[1].positions.size() - 5; ++i) {
+    if ((i + 1) % 5 == 0) continue;  // the last vertex of a row
+    EXPECT_LT(azimuth(turned[1].positions[i]), azimuth(turned[1].positions[i + 1]));
+  }
+}
+
+TEST(Render, TheCaruncleIsWetItsOwnMaskClassOnTheNasalSideAndDeterministic) {
+  // The default right eye with and without `eye.caruncle={}`, 1 spp: the caruncle class covers at
+  // least 300 pixels, all nasal of the iris (the camera sees the eye in the hot mirror: nasal is the
+  // image's left); the pupil's pixels are the same; the tears' mirror lights some of its pixels
+  // (3 × its median, with the lobules of seed 3); energy is never gained; the left eye's caruncle covers as
+  // many pixels (within 2 %); the labels record it; the same bytes on one and two threads; bad fields are
+  // named.
+  RenderOptions o;
+  o.spp = 1;
+  const Scene plain = load_scene_file(kScene, {}), with = load_scene_file(kScene, {"eye.caruncle={}"});
+  const RenderResult a = render(plain, o), b = render(with, o);
+  EXPECT_EQ(b.stats.energy_gains, 0u);
+  const auto caruncle = static_cast<std::uint8_t>(MaskClass::kCaruncle),
+             pupil = static_cast<std::uint8_t>(MaskClass::kPupil),
+             iris = static_cast<std::uint8_t>(MaskClass::kIris);
+  int count = 0, pupil_changed = 0, right_most = 0;
+  double iris_x = 0.0;
+  int iris_px = 0;
+  std::vector<float> values;
+  for (size_t i = 0; i < b.mask.size(); ++i) {
+    const int x = static_cast<int>(i % b.width);
+    pupil_changed += (a.mask[i] == pupil) != (b.mask[i] == pupil);
+    if (b.mask[i] == iris) iris_x += x, ++iris_px;
+    if (b.mask[i] != caruncle) continue;
+    ++count;
+    right_most = std::max(right_most, x);
+    values.push_back(b.radiance[i]);
+  }
+  ASSERT_GT(count, 300);
+  EXPECT_LT(right_most, iris_x / iris_px);
+  EXPECT_EQ(pupil_changed, 0);
+  std::sort(values.begin(), values.end());
+  const float median = values[values.size() / 2];
+  const RenderResult left =
+      render(load_scene_file(test::source_path("scenes/stengel2015-left.json"), {"eye.caruncle={}"}), o);
+  const auto left_count = std::count(left.mask.begin(), left.mask.end(), caruncle);
+  // Lobules seeded 3 catch an LED's highlight (one and two threads, a window round the caruncle).
+  RenderOptions window = o;
+  window.window = {200, 190, 80, 110};
+  const RenderResult lobed =
+      test::expect_same_on_one_and_two_threads(
+          load_scene_file(kScene, {R"(eye.caruncle={"seed": 3})", "eye.skin_bounce_rays=9"}), window)
+          .first;
+  int highlights = 0;
+  for (size_t i = 0; i < lobed.mask.size(); ++i)
+    highlights += lobed.mask[i] == caruncle && lobed.radiance[i] > 3.0f * median;
+  std::printf(
+      "caruncle: %d px right, %d px left, median radiance %.4g, brightest %.4g; seed 3: %d highlight px\n",
+      count, static_cast<int>(left_count), median, values.back(), highlights);
+  EXPECT_GT(highlights, 0);
+  EXPECT_NEAR(static_cast<double>(left_count), count, 0.02 * count);
+  const nlohmann::json labels = labels_to_json(with, compute_labels(with));
+  EXPECT_EQ(labels["scene_parameters"]["eye"]["caruncle"]["width_mm"], 2.4);
+  EXPECT_STREQ(to_string(MaskClass::kCaruncle), "caruncle");
+  for (const auto& [bad, message] : std::initializer_list<std::pair<const char*, const char*>>{
+           {R"(eye.caruncle={"width_mm": 9})", "/eye/caruncle/width_mm: width_mm must lie within [1, 5] mm"},
+           {R"(eye.caruncle={"plica_albedo": 2})",
+            "/eye/caruncle/plica_albedo: plica_albedo must lie within"},
+           {R"(eye.caruncle={"colour": 1})", "/eye/caruncle/colour"}}) {
+    try {
+      load_scene_file(kScene, {bad});
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace hmd::sim

@@ -106,6 +106,8 @@ expect_error integer_out_of_range 2 '^hmdsim: error: --spp: 99999999999 is out o
 expect_error negative_count 2 '^hmdsim: error: --seed: -1 is out of range: it must be 0 or more; see hmdsim render --help$' render "$scene" --seed -1
 expect_error spectacles_too_close 2 '^hmdsim: error: --set eye\.spectacles=\{"sphere_d": -3\}: /eye/spectacles/vertex_distance_mm: the spectacles reach z = 50\.[0-9]+ mm, within 1 mm of the headset lens.s eye-side vertex \(z = 52 mm\): move the eye back' render "$scene" -o "$tmp/glasses_out" --set 'eye.spectacles={"sphere_d": -3}'
 test ! -e "$tmp/glasses_out"; check spectacles_too_close_no_output $? "an output folder was made"
+expect_error caruncle_bad_width 2 '^hmdsim: error: --set eye\.caruncle=\{"width_mm": 9\}: /eye/caruncle/width_mm: width_mm must lie within \[1, 5\] mm' render "$scene" -o "$tmp/caruncle_out" --set 'eye.caruncle={"width_mm": 9}'
+test ! -e "$tmp/caruncle_out"; check caruncle_bad_width_no_output $? "an output folder was made"
 expect_error spectacles_bad_axis 2 '/eye/spectacles/axis_deg: axis_deg must lie within \[0, 180\]' render "$scene" -o "$tmp/glasses_out" --set 'eye.center_mm=[32,0,88.5]' --set 'eye.spectacles={"axis_deg": 181}'
 expect_error count_out_of_range 2 '^hmdsim: error: --seed: 18446744073709551616 is out of range \(more than 2\^64 - 1\)' render "$scene" --seed 18446744073709551616
 expect_error number_out_of_range 2 '^hmdsim: error: --wavelength-nm: 1e999 is out of range \(too large for a double\); see hmdsim optics ior --help$' optics ior pmma --wavelength-nm 1e999

@@ -96,7 +96,7 @@ TEST(DatasetSpec, SampleParametersDependOnSeedAndIndexAlone) {
   EXPECT_NE(sim::sample_parameters(other, none, 7).values["gaze.yaw_deg"], a7["gaze.yaw_deg"]);
 }
 
-// The seeded objects (lashes, dust, haze): a SPEC section turns one on (created empty when the
+// The seeded objects (lashes, caruncle, dust, haze): a SPEC section turns one on (created empty when the
 // headset has none), every sample then draws its own seed; without the section none is drawn.
 // A value the scene refuses names the SPEC field.
 TEST(DatasetSpec, SeededObjectsAreCreatedAndDrawTheirSeedPerSample) {
@@ -120,6 +120,19 @@ TEST(DatasetSpec, SeededObjectsAreCreatedAndDrawTheirSeedPerSample) {
         sim::load_dataset_spec(spec_file("hazy.json", ", \"haze\": {\"lens\": {\"uniform\": [0, 0.5]}}"));
       }).find("/haze/lens: its highest value 0.5 is not a valid scene value"),
       std::string::npos);
+  // The caruncle likewise (its lobules' seed per sample).
+  const sim::DatasetSpec c = sim::load_dataset_spec(
+      spec_file("caruncle.json", ", \"caruncle\": {\"width_mm\": {\"uniform\": [1.8, 3]}, \"albedo\": 0.4}"));
+  EXPECT_EQ(c.base_overrides, std::vector<std::string>{"eye.caruncle={}"});
+  const nlohmann::json c1 = sim::sample_parameters(c, none, 1).values,
+                       c2 = sim::sample_parameters(c, none, 2).values;
+  EXPECT_NE(c1["eye.caruncle.seed"], c2["eye.caruncle.seed"]);
+  EXPECT_GE(c1["caruncle.width_mm"].get<double>(), 1.8);
+  EXPECT_NE(error_of([&] {
+              sim::load_dataset_spec(
+                  spec_file("big.json", ", \"caruncle\": {\"height_mm\": {\"uniform\": [2, 9]}}"));
+            }).find("/caruncle/height_mm: its highest value 9 is not a valid scene value"),
+            std::string::npos);
 }
 
 // The spectacles section: a sample wears them with its probability (over 400 samples 0.5 ± 0.075,

@@ -102,6 +102,7 @@ struct SeededObject {
 const std::vector<SeededObject>& seeded_objects() {
   static const std::vector<SeededObject> s = {
       {"eye.lashes", "lashes", [](const Scene& h) { return h.eye.lashes.has_value(); }},
+      {"eye.caruncle", "caruncle", [](const Scene& h) { return h.eye.caruncle.has_value(); }},
       {"headset.dust", "dust", [](const Scene& h) { return h.dust.on(); }},
       {"headset.haze", "haze", [](const Scene& h) { return h.haze.on(); }}};
   return s;
@@ -157,6 +158,14 @@ const std::vector<Section>& sections() {
         {"reflectance", ""},
         {"mascara", ""},
         {"gloss", ""}}},
+      {"caruncle",
+       "eye.caruncle.",
+       {{"width_mm", ""},
+        {"height_mm", ""},
+        {"elevation_mm", ""},
+        {"albedo", ""},
+        {"plica_width_mm", ""},
+        {"plica_albedo", ""}}},
       {"dust", "headset.dust.", {{"lens", ""}, {"hot_mirror", ""}}},
       {"haze", "headset.haze.", {{"lens", ""}, {"hot_mirror", ""}, {"smears", ""}}},
       {"spectacles",

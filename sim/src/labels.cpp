@@ -213,6 +213,14 @@ nlohmann::json scene_parameters(const Scene& s) {
         {"crypts", e.iris_crypts}, {"furrows", e.iris_furrows}, {"spots", e.iris_spots}};
   if (e.sclera_vessels > 0.0) out["eye"]["sclera_vessels"] = e.sclera_vessels;
   if (e.tear_meniscus_mm > 0.0) out["eye"]["tear_meniscus_mm"] = e.tear_meniscus_mm;
+  if (e.caruncle)
+    out["eye"]["caruncle"] = {{"width_mm", e.caruncle->width_mm},
+                              {"height_mm", e.caruncle->height_mm},
+                              {"elevation_mm", e.caruncle->elevation_mm},
+                              {"albedo", e.caruncle->albedo},
+                              {"plica_width_mm", e.caruncle->plica_width_mm},
+                              {"plica_albedo", e.caruncle->plica_albedo},
+                              {"seed", e.caruncle->seed}};
   if (s.dust.on())
     out["dust"] = {{"lens", s.dust.lens}, {"hot_mirror", s.dust.hot_mirror}, {"seed", s.dust.seed}};
   if (s.haze.on())

@@ -13,7 +13,7 @@ std::vector<std::uint8_t> compute_lens_mask(const Scene& scene, int margin_px) {
   for (size_t i = 0; i < r.mask.size(); ++i) {
     const auto c = static_cast<MaskClass>(r.mask[i]);
     eye[i] = c == MaskClass::kPupil || c == MaskClass::kIris || c == MaskClass::kSclera ||
-                     c == MaskClass::kSkin || c == MaskClass::kLashes
+                     c == MaskClass::kSkin || c == MaskClass::kLashes || c == MaskClass::kCaruncle
                  ? 255
                  : 0;
   }

@@ -256,6 +256,122 @@ MorphMesh generate_tear_meniscus(const EyelidOptions& o, double height_mm, doubl
   return mesh;
 }
 
+std::string CaruncleOptions::validate() const {
+  const auto within = [](double x, double lo, double hi) { return x >= lo && x <= hi; };
+  if (!within(width_mm, 1.0, 5.0)) return "width_mm must lie within [1, 5] mm";
+  if (!within(height_mm, 1.5, 6.0)) return "height_mm must lie within [1.5, 6] mm";
+  if (!within(elevation_mm, 0.2, 2.0)) return "elevation_mm must lie within [0.2, 2] mm";
+  if (!within(albedo, 0.0, 1.0)) return "albedo must lie within [0, 1]";
+  if (!within(plica_width_mm, 0.0, 3.0)) return "plica_width_mm must lie within [0, 3] mm (0: no plica)";
+  if (!within(plica_albedo, 0.0, 1.0)) return "plica_albedo must lie within [0, 1]";
+  return {};
+}
+
+std::vector<MorphMesh> generate_caruncle(const CaruncleOptions& o, double eyeball_radius, double nasal,
+                                         const Vec3& optical_axis, double limbus_angle) {
+  const double radius = eyeball_radius;
+  // Points as (azimuth towards the nose, elevation, radius); the caruncle's medial half lies under
+  // the canthus, where the lids meet.
+  struct Polar {
+    double u, v, r;
+  };
+  const double half_u = 0.5 * o.width_mm / radius, half_v = 0.5 * o.height_mm / radius;
+  const double centre_u = kFissureHalfWidth - half_u;
+  constexpr int kRings = 10, kSegments = 40;
+  core::Rng rng(o.seed, 0xCA7);
+  std::array<std::array<double, 2>, 6> lobules;
+  for (auto& l : lobules) {
+    const double a = 2.0 * std::numbers::pi * rng.uniform(), d = 0.7 * std::sqrt(rng.uniform());
+    l = {d * std::cos(a), d * std::sin(a)};
+  }
+  const auto mound = [&](double x, double y) {  // x, y: the footprint's unit disc
+    // A rounded profile meeting the globe at the footprint's rim (10 µm above it, clear of the
+    // sclera's sphere between vertices), lobulated: up to a tenth of its height more where one of
+    // six lobules rises.
+    double lobe = 0.0;
+    for (const auto& l : lobules)
+      lobe =
+          std::max(lobe, std::exp(-((x - l[0]) * (x - l[0]) + (y - l[1]) * (y - l[1])) / (2 * 0.25 * 0.25)));
+    const double inside = std::max(0.0, 1.0 - x * x - y * y);
+    return radius + 0.01 +
+           o.elevation_mm * (std::pow(inside, 0.7) + 0.1 * lobe * std::min(1.0, 4.0 * inside));
+  };
+  std::vector<Polar> caruncle{{centre_u, kCanthus, mound(0.0, 0.0)}};
+  for (int i = 1; i <= kRings; ++i)
+    for (int j = 0; j < kSegments; ++j) {
+      const double rho = static_cast<double>(i) / kRings, phi = 2.0 * std::numbers::pi * j / kSegments;
+      const double x = rho * std::cos(phi), y = rho * std::sin(phi);
+      caruncle.push_back({centre_u + half_u * x, kCanthus + half_v * y, mound(x, y)});
+    }
+  // The plica: rows up the fold (its ends under both lids at any lid pose), columns from its free
+  // edge (lifted 0.15 mm) to its base on the globe, 0.3 mm lateral of the caruncle; the crescent's
+  // width w0 √(1 − t²) and its base bowed by 0.8 w0, so that the free edge is concave towards the
+  // cornea over the middle of the fold.
+  std::vector<Polar> plica;
+  constexpr int kRows = 32, kColumns = 4;
+  const double width = o.plica_width_mm / radius, base_mid = kFissureHalfWidth - 2.0 * half_u - 0.3 / radius;
+  if (width > 0.0) {
+    const double top = margins(base_mid, 0.0, 2.0).upper + 3.0 * kDeg,
+                 bottom = margins(base_mid, 0.0, -2.0).lower - 3.0 * kDeg;
+    for (int i = 0; i <= kRows; ++i) {
+      const double t = 2.0 * i / kRows - 1.0;
+      const double base = base_mid - 0.8 * width * t * t, edge = base - width * std::sqrt(1.0 - t * t);
+      for (int k = 0; k <= kColumns; ++k) {
+        const double s = static_cast<double>(k) / kColumns;
+        plica.push_back({edge + s * (base - edge), 0.5 * (top + bottom) + 0.5 * t * (top - bottom),
+                         radius + 0.01 + 0.15 * (1.0 - s) * (1.0 - s)});
+      }
+    }
+  }
+  // Pushed ahead of the limbus: where the limbus (widened by 0.5 mm of sclera) reaches past the
+  // tissue's lateral border at a point's elevation, the tissue between there and the canthus is
+  // squeezed horizontally into what is left, so that the cornea never runs under it.
+  double lateral = kFissureHalfWidth, medial = 0.0;
+  for (const std::vector<Polar>* mesh : {&caruncle, &plica})
+    for (const Polar& p : *mesh) lateral = std::min(lateral, p.u), medial = std::max(medial, p.u);
+  const double axis_u = nasal * std::atan2(optical_axis.x(), optical_axis.z()),
+               axis_horizontal = std::hypot(optical_axis.x(), optical_axis.z()),
+               clear = std::cos(limbus_angle + 0.5 / radius);
+  const auto squeeze = [&](Polar& p) {
+    const double c = (clear - optical_axis.y() * std::sin(p.v)) / (std::cos(p.v) * axis_horizontal);
+    if (!(c < 1.0)) return;  // this elevation lies beyond the limbus's circle
+    const double limit = std::min(medial - 1e-3, axis_u + std::acos(std::max(-1.0, c)));
+    if (limit > lateral) p.u = limit + (p.u - lateral) * (medial - limit) / (medial - lateral);
+  };
+  const auto mesh_of = [&](std::vector<Polar>& points, const char* material, double albedo) {
+    MorphMesh mesh;
+    mesh.name = mesh.material = material;
+    mesh.albedo = albedo;
+    for (Polar& p : points) {
+      squeeze(p);
+      mesh.positions.push_back(on_sphere(p.r, nasal * p.u, p.v));
+    }
+    // Fixed to the orbit: the lids' morph targets move nothing.
+    mesh.target_names = {"closed", "gaze_up_30"};
+    mesh.targets.assign(2, std::vector<Vec3>(mesh.positions.size(), Vec3::Zero()));
+    return mesh;
+  };
+  std::vector<MorphMesh> out{mesh_of(caruncle, "caruncle", o.albedo)};
+  // Wound outwards for a right eye; a left eye's mirror image flips them (both faces are alike).
+  for (int j = 0; j < kSegments; ++j) {
+    const int a = 1 + j, b = 1 + (j + 1) % kSegments;
+    out[0].triangles.push_back({0, a, b});
+    for (int i = 1; i < kRings; ++i)
+      out[0].triangles.push_back({a + (i - 1) * kSegments, a + i * kSegments, b + (i - 1) * kSegments}),
+          out[0].triangles.push_back({b + (i - 1) * kSegments, a + i * kSegments, b + i * kSegments});
+  }
+  if (!plica.empty()) {
+    out.push_back(mesh_of(plica, "plica", o.plica_albedo));
+    for (int i = 0; i < kRows; ++i)
+      for (int k = 0; k < kColumns; ++k) {
+        const int a = i * (kColumns + 1) + k, b = a + kColumns + 1;
+        out[1].triangles.push_back({a, a + 1, b});
+        out[1].triangles.push_back({a + 1, b + 1, b});
+      }
+  }
+  return out;
+}
+
 std::string EyelidOptions::validate() const {
   if (!(margin_radius > 0.0 && lid_radius > margin_radius)) return "need 0 < margin_radius < lid_radius";
   if (columns < 4 || columns > 4096 || rows < 2 || rows > 4096)

@@ -445,7 +445,8 @@ constexpr MaskClassInfo kMaskClassInfo[kMaskClassCount] = {{"background", {0, 0,
                                                            {"led", {255, 255, 255}},
                                                            {"lashes", {145, 30, 180}},
                                                            {"dust", {150, 100, 50}},
-                                                           {"spectacle_frame", {0, 128, 128}}};
+                                                           {"spectacle_frame", {0, 128, 128}},
+                                                           {"caruncle", {250, 160, 190}}};
 
 const MaskClassInfo* info_of(MaskClass mask) {
   const int k = static_cast<int>(mask);
@@ -597,10 +598,13 @@ void RenderGeometry::add_skin(const Scene& scene) {
     if (lashes && eye.lashes && eye.lashes->gloss > 0.0)
       p.front = p.back = Face{FaceKind::kWetDiffuse, m.albedo, MaskClass::kLashes, kMascaraIndex, eye.lashes->gloss};
     // The tear menisci: the lid margin's tissue under tears, a specular film everywhere.
-    const bool meniscus = m.material == "tear_meniscus";
+    const bool meniscus = m.material == "tear_meniscus", plica = m.material == "plica";
     if (meniscus) p.front = p.back = Face{FaceKind::kWetDiffuse, m.albedo, MaskClass::kSkin, kTearIndex, 1.0};
-    p.casts_shadows =
-        !lashes && !meniscus;  // thin: their shadows would break the lighting caches' smoothness
+    // The caruncle and plica: tissue under the tear film, their own mask class.
+    if (plica || m.material == "caruncle")
+      p.front = p.back = Face{FaceKind::kWetDiffuse, m.albedo, MaskClass::kCaruncle, kTearIndex, 1.0};
+    // Thin sheets: their shadows would break the lighting caches' smoothness.
+    p.casts_shadows = !lashes && !meniscus && !plica;
     add(p);
   }
 

@@ -45,7 +45,8 @@ std::vector<TriangleMesh> blended_eyelids(const Eye& eye) {
   for (size_t m = 0; m < lids.size() && m < rest.size(); ++m)
     for (size_t i = 0; i < lids[m].positions.size() && i < rest[m].positions.size(); ++i)
       keep_rest_distance(lids[m].positions[i], rest[m].positions[i]);
-  // Generated meshes (procedural lashes, which replace the file's, and the tear menisci), blended as
+  // Generated meshes (procedural lashes, which replace the file's, the tear menisci, the caruncle and
+  // plica), blended as
   // glTF blends its targets.
   const double weights[2] = {1.0 - eye.eyelid_openness, eye.eyelid_openness * eye.pitch / (30.0 * kDeg)};
   const auto blend = [&](const MorphMesh& morph) {
@@ -62,6 +63,13 @@ std::vector<TriangleMesh> blended_eyelids(const Eye& eye) {
   }
   if (eye.tear_meniscus_mm > 0.0)
     lids.push_back(blend(generate_tear_meniscus({}, eye.tear_meniscus_mm, eye.eyeball_radius)));
+  if (eye.caruncle) {
+    const Vec3 axis = (eye.hmd_from_orbit().inverse() * eye.hmd_from_eye()).linear() * Vec3::UnitZ();
+    const double limbus = std::asin(std::min(1.0, eye.iris_radius / eye.eyeball_radius));
+    for (const MorphMesh& m :
+         generate_caruncle(*eye.caruncle, eye.eyeball_radius, eye.side == "left" ? -1.0 : 1.0, axis, limbus))
+      lids.push_back(blend(m));
+  }
   return lids;
 }
 
@@ -94,6 +102,24 @@ LashOptions read_lashes(const core::JsonDocument& doc, const std::string& pointe
   }
   r.finish();
   return l;
+}
+
+/// The scene's `eye.caruncle` object (docs/scene-format.md).
+CaruncleOptions read_caruncle(const core::JsonDocument& doc, const std::string& pointer) {
+  core::ObjectReader r(doc, pointer);
+  CaruncleOptions c;
+  for (const auto& [key, field] : std::initializer_list<std::pair<const char*, double CaruncleOptions::*>>{
+           {"width_mm", &CaruncleOptions::width_mm},
+           {"height_mm", &CaruncleOptions::height_mm},
+           {"elevation_mm", &CaruncleOptions::elevation_mm},
+           {"albedo", &CaruncleOptions::albedo},
+           {"plica_width_mm", &CaruncleOptions::plica_width_mm},
+           {"plica_albedo", &CaruncleOptions::plica_albedo}})
+    c.*field = r.number_or(key, c.*field);
+  c.seed = read_seed(r);
+  if (const std::string why = c.validate(); !why.empty()) r.fail(why.substr(0, why.find(' ')), why);
+  r.finish();
+  return c;
 }
 
 /// Spectacle lens materials by name: n_d and Abbe number V_d from the makers' data sheets.
@@ -333,6 +359,12 @@ Eye read_eye(const core::JsonDocument& doc, const std::string& pointer) {
     if (!r.has("eyelids")) r.fail("lashes", "lashes need eyelids (the lashes grow on the generated lids' margins)");
     r.value("lashes");
     eye.lashes = read_lashes(doc, r.child("lashes"));
+  }
+  if (r.has("caruncle")) {
+    if (!r.has("eyelids"))
+      r.fail("caruncle", "a caruncle needs eyelids (it sits in the generated lids' medial canthus)");
+    r.value("caruncle");
+    eye.caruncle = read_caruncle(doc, r.child("caruncle"));
   }
   if (r.has("spectacles")) {
     r.value("spectacles");

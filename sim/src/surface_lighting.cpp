@@ -106,8 +106,11 @@ SurfaceLighting::SurfaceLighting(const Scene& scene, const RenderGeometry& geome
       if (n.norm() > 0.0) n.normalize();
     front_[k] = core::LazyArray<Node>(mesh->vertices.size());
     back_[k] = core::LazyArray<Node>(mesh->vertices.size());
-    // The bounce: onto the skin's meshes only (not lashes, extra meshes).
-    if (bounce_rays_ > 0 && prims[k].front.kind == FaceKind::kSkin) {
+    // The bounce: onto the skin's meshes and the wet tissue at the lids (tear menisci, caruncle,
+    // plica); not the lashes or extra meshes.
+    const Face& face = prims[k].front;
+    if (bounce_rays_ > 0 && (face.kind == FaceKind::kSkin ||
+                             (face.kind == FaceKind::kWetDiffuse && face.mask != MaskClass::kLashes))) {
       bounce_front_[k] = core::LazyArray<double>(mesh->vertices.size());
       bounce_back_[k] = core::LazyArray<double>(mesh->vertices.size());
     }

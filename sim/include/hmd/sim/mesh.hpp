@@ -86,6 +86,30 @@ MorphMesh generate_lashes(const EyelidOptions& options = {}, const LashOptions& 
 /// Material "tear_meniscus" (the renderer wets it with tears, n 1.336).
 MorphMesh generate_tear_meniscus(const EyelidOptions& options, double height_mm, double eyeball_radius);
 
+/// The caruncle and the plica semilunaris in the medial canthus of the generated eyelids (a scene's
+/// `eye.caruncle`). The caruncle: a rounded, slightly lobulated mound in the corner where the lids
+/// meet, rising `elevation_mm` off the globe; the plica: a vertical crescent fold of conjunctiva
+/// lateral to it, its free edge (concave towards the cornea) lifted 0.15 mm off the globe. Both are
+/// fixed to the orbit and wet (tear film); where the limbus comes within 0.5 mm of them, they are
+/// squeezed horizontally into the canthus ahead of it (the cornea never runs under them). Defaults: a few
+/// millimetres of caruncle and a plica of about 1.3 mm, scaled by 0.78 to the generated lids' 22 mm fissure
+/// (a real one is 28–30 mm); the NIR reflectances are chosen (docs/rendering.md, "Appearance").
+struct CaruncleOptions {
+  double width_mm = 2.4;         ///< the caruncle's horizontal extent
+  double height_mm = 3.5;        ///< … and its vertical extent (the lids cover its ends)
+  double elevation_mm = 0.8;     ///< its top above the globe
+  double albedo = 0.45;          ///< its Lambertian NIR reflectance under the tears
+  double plica_width_mm = 1.0;   ///< the plica's widest (0: no plica)
+  double plica_albedo = 0.55;    ///< its Lambertian NIR reflectance under the tears
+  std::uint64_t seed = 1;        ///< the caruncle's lobules
+  std::string validate() const;  ///< names the field and its range
+};
+/// The meshes (materials "caruncle" and, unless its width is 0, "plica"), in the eye's rest frame;
+/// `nasal` +1 for a right eye (nasal +x), −1 for a left; `optical_axis` the eye's (unit, rest
+/// frame) and `limbus_angle` the limbus's angle from it at the rotation centre (rad), for the push.
+std::vector<MorphMesh> generate_caruncle(const CaruncleOptions& options, double eyeball_radius, double nasal,
+                                         const Vec3& optical_axis, double limbus_angle);
+
 /// Writes a single-file glTF 2.0 (.gltf, buffers embedded) in metres, one node per mesh, atomically.
 void write_gltf(const std::vector<MorphMesh>& meshes, const std::string& path);
 

@@ -32,12 +32,13 @@ enum class MaskClass : std::uint8_t {
   kLashes = 8,
   kDust = 9,             ///< dust on the lens or hot mirror stopping at least half the pixel centre's light
   kSpectacleFrame = 10,  ///< the spectacles' frame round their lens
+  kCaruncle = 11,        ///< the caruncle and the plica semilunaris in the medial canthus
 };
 const char* to_string(MaskClass mask);
-inline constexpr int kMaskClassCount = 11;
+inline constexpr int kMaskClassCount = 12;
 /// The class's colour in mask previews (docs/rendering.md): background black, pupil red, iris
 /// green, sclera yellow, skin orange, lens holder blue, reflective ring magenta, LED white, lashes
-/// purple, dust brown, spectacle frame teal.
+/// purple, dust brown, spectacle frame teal, caruncle pink.
 std::array<std::uint8_t, 3> mask_class_rgb(MaskClass mask);
 
 enum class FaceKind {

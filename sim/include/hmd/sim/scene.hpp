@@ -58,6 +58,8 @@ struct Eye {
   int skin_bounce_rays = 0;
   /// > 0: tear menisci of this height (mm) along both lid margins (scene key `eye.tear_meniscus_mm`).
   double tear_meniscus_mm = 0.0;
+  /// The caruncle and plica in the medial canthus (scene key `eye.caruncle`).
+  std::optional<CaruncleOptions> caruncle;
   /// Procedural lashes in place of the eyelids file's "lashes" mesh (scene key `eye.lashes`).
   std::optional<LashOptions> lashes;
   /// Prescription spectacles in front of the eye, fixed to the head (scene key `eye.spectacles`).

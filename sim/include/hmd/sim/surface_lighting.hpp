@@ -67,7 +67,8 @@ class SurfaceLighting {
   int bounce_rays_ = 0;
   /// Vertex v of mesh primitive k, face `front`: its direct light.
   const Node& vertex_node(int k, int v, bool front) const;
-  /// … its one-bounce irradiance (skin meshes): `bounce_rays_` cosine-weighted rays, each seeing the
+  /// … its one-bounce irradiance (skin meshes, the wet tissue at the lids): `bounce_rays_`
+  /// cosine-weighted rays, each seeing the
   /// direct light the surface it meets reflects (skin, lashes, sclera, from their caches).
   double vertex_bounce(int k, int v, bool front) const;
   const Node& sclera_node(int row, int column) const;
