@@ -623,6 +623,70 @@ TEST(Render, HazeOnTheOpticsGreysThePupilKeepsTheMaskAndNeverGainsEnergy) {
     }
 }
 
+TEST(Render, TheHazeVeilCacheMatchesSampledScatterAndCutsItsNoise) {
+  // The haze of the test above, in a window round the pupil at 64 spp: the veil (hazy − clean, at
+  // the same seed and spp) with the cached lobes against one sampled branch a hit (the unbiased
+  // reference), over the pupil's pixels (all gain) within 12 % (the cache is unbiased, but its 32
+  // directions a face and node miss the lobes' rare bright directions more often than not: over
+  // the seeds 1–4 it came out 2.5–8.1 % low) and over the iris's (gain less the specular light
+  // lost) within 1 % of the iris's radiance; and the noise on the iris at 1 spp (two seeds'
+  // difference / √2, relative): at most 1.5 % cached, a tenth of the sampled's.
+  RenderOptions o;
+  o.spp = 1;
+  o.window = {296, 196, 88, 88};
+  const std::string haze = R"(headset.haze={"lens": 0.01, "hot_mirror": 0.01, "smears": 1, "seed": 2})";
+  const Scene clean_scene = load_scene_file(kScene, {}), s = load_scene_file(kScene, {haze});
+  RenderOptions many = o;
+  many.spp = 64;
+  const RenderResult clean = render(clean_scene, many), cached = render(s, many);
+  RenderOptions reference = many;
+  reference.cached_veil = false;
+  const RenderResult sampled = render(s, reference);
+  EXPECT_EQ(cached.stats.energy_gains, 0u);
+  const auto mean = [&](const RenderResult& r, MaskClass c, const RenderResult* minus) {
+    double sum = 0.0;
+    int n = 0;
+    for (size_t i = 0; i < r.mask.size(); ++i)
+      if (clean.mask[i] == static_cast<std::uint8_t>(c) && clean.radiance[i] > 0.0f) {
+        sum += r.radiance[i] - (minus ? minus->radiance[i] : 0.0f);
+        ++n;
+      }
+    return sum / std::max(n, 1);
+  };
+  const double pupil_c = mean(cached, MaskClass::kPupil, &clean),
+               pupil_s = mean(sampled, MaskClass::kPupil, &clean);
+  const double iris_c = mean(cached, MaskClass::kIris, &clean),
+               iris_s = mean(sampled, MaskClass::kIris, &clean),
+               iris = mean(clean, MaskClass::kIris, nullptr);
+  reference.spp = 1;
+  RenderOptions other = o;
+  other.seed = 2;
+  const RenderResult c1 = render(s, o), c2 = render(s, other), s1 = render(s, reference);
+  reference.seed = 2;
+  const RenderResult s2 = render(s, reference);
+  const auto noise = [&](const RenderResult& a, const RenderResult& b) {
+    double diff2 = 0.0, sum = 0.0;
+    int n = 0;
+    for (size_t i = 0; i < a.mask.size(); ++i)
+      if (clean.mask[i] == static_cast<std::uint8_t>(MaskClass::kIris) && clean.radiance[i] > 0.0f) {
+        diff2 += std::pow(a.radiance[i] - b.radiance[i], 2);
+        sum += a.radiance[i];
+        ++n;
+      }
+    return std::sqrt(diff2 / n / 2.0) / (sum / n);
+  };
+  const double noise_c = noise(c1, c2), noise_s = noise(s1, s2);
+  std::printf(
+      "haze veil, cached vs sampled (64 spp): pupil %.5f vs %.5f W/(m2 sr) (%+.2f %%), iris %.5f vs %.5f "
+      "(%+.3f %% of the iris's %.4f); iris noise at 1 spp: cached %.3f %%, sampled %.3f %%\n",
+      pupil_c, pupil_s, 100 * (pupil_c / pupil_s - 1), iris_c, iris_s, 100 * (iris_c - iris_s) / iris, iris,
+      100 * noise_c, 100 * noise_s);
+  EXPECT_NEAR(pupil_c / pupil_s, 1.0, 0.12);
+  EXPECT_LT(std::abs(iris_c - iris_s), 0.01 * iris);
+  EXPECT_LT(noise_c, 0.015);
+  EXPECT_LT(noise_c, 0.1 * noise_s);
+}
+
 TEST(Render, MotionBlurSpreadsThePupilOverTheEyesSweepAndKeepsTheMidExposurePose) {
   // The eye turning at 300°/s through an 8 ms exposure sweeps 2.4° (11 slices). Blurring by a sweep
   // of s pixels along x convolves the image with a box s wide: the pupil's darkness keeps its sum

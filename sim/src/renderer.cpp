@@ -3,9 +3,12 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "hmd/core/error.hpp"
@@ -79,6 +82,52 @@ std::vector<DustyFace> dusty_faces(const Scene& scene, const RenderGeometry& geo
   return out;
 }
 
+/// The light the haze scatters out of the scene into the camera's main path, cached (docs/rendering.md,
+/// "Haze and smears"): at every kVeilStep-th pixel centre, for each hazy face the main path meets
+/// there, the mean radiance the scene sends back over the Henyey–Greenstein lobe round the reflected
+/// direction and over the one round the transmitted direction (kVeilSamples directions a face,
+/// shared between the lobes by their weights, counter-based: the same for any thread count). A main
+/// path's hit on a face that the 4 nodes round its pixel all met takes their bilinear blend; other
+/// hits (off the main path, or at a face's edge) sample one branch.
+constexpr int kVeilStep = 16, kVeilSamples = 32, kVeilFaces = 4;
+constexpr std::uint64_t kVeilKey = std::uint64_t{1}
+                                   << 62;  ///< the probes' random streams, apart from any pixel's
+struct VeilEntry {
+  int primitive = -1;
+  double reflected = 0.0, transmitted = 0.0;  ///< mean radiance over each lobe, W/(mm²·sr)
+};
+struct VeilNode {
+  std::array<VeilEntry, kVeilFaces> entries{};
+  int count = 0;
+  const VeilEntry* find(int primitive) const {
+    for (int i = 0; i < count; ++i)
+      if (entries[i].primitive == primitive) return &entries[i];
+    return nullptr;
+  }
+};
+struct Veil {
+  int columns = 0, rows = 0;  ///< nodes at pixel origin + (i, j) · kVeilStep
+  optics::Vec2 origin = optics::Vec2::Zero();
+  std::vector<VeilNode> nodes;
+  /// The blended lobe radiances at image position `pixel` for a hit on `primitive`; false unless
+  /// the 4 nodes round it all met that face.
+  bool at(const optics::Vec2& pixel, int primitive, double& reflected, double& transmitted) const {
+    const double fx = (pixel.x() - origin.x()) / kVeilStep, fy = (pixel.y() - origin.y()) / kVeilStep;
+    const int i = std::clamp(static_cast<int>(std::floor(fx)), 0, columns - 2),
+              j = std::clamp(static_cast<int>(std::floor(fy)), 0, rows - 2);
+    const double u = std::clamp(fx - i, 0.0, 1.0), v = std::clamp(fy - j, 0.0, 1.0);
+    reflected = transmitted = 0.0;
+    for (int k = 0; k < 4; ++k) {
+      const VeilEntry* e = nodes[static_cast<size_t>(j + k / 2) * columns + i + k % 2].find(primitive);
+      if (!e) return false;
+      const double w = (k % 2 ? u : 1.0 - u) * (k / 2 ? v : 1.0 - v);
+      reflected += w * e->reflected;
+      transmitted += w * e->transmitted;
+    }
+    return true;
+  }
+};
+
 /// One path tree from the camera: the pixel kernel.
 class Tracer {
  public:
@@ -97,11 +146,25 @@ class Tracer {
         options_(options),
         rng_(options.seed, key) {}
 
+  /// The camera ray through image position `pixel` takes the haze's scattered light along its main
+  /// path from `veil`.
+  void use_veil(const Veil* veil, const optics::Vec2& pixel) {
+    veil_ = veil;
+    pixel_ = pixel;
+  }
+  /// Follows the main path only (run with mask_only) and records at each hazy face it meets the
+  /// lobes' radiance into `node`.
+  void probe_veil(VeilNode* node) { probe_ = node; }
+
   RayRadiance run(const Ray& camera_ray, bool mask_only) {
+    return trace(Branch{camera_ray, 1.0, -1, 0, true}, mask_only);
+  }
+
+  RayRadiance trace(const Branch& start, bool mask_only) {
     RayRadiance out;
     bool mask_locked = false;
     top_ = 0;
-    stack_[top_++] = Branch{camera_ray, 1.0, -1, 0, true};
+    stack_[top_++] = start;
     while (top_ > 0) {
       const Branch b = stack_[--top_];
       fine_ = b.fine;
@@ -280,9 +343,18 @@ class Tracer {
   /// horizon; named in docs/rendering.md).
   void scatter(const Branch& b, const Hit& hit, const Vec3& facing, double w, double r, const Vec3& reflected,
                double t, const std::optional<Vec3>& refracted, bool mask_only, RayRadiance& out) {
+    if (probe_) {
+      if (b.main) probe_lobes(b, hit, facing, r, reflected, t, refracted);
+      return;
+    }
     if (!(w > 0.0) || mask_only) return;
     if (double lit = w; survives(lit))
       out.radiance += lit * haze_.glare(hit, facing, r, reflected, t, refracted, stats.shadow_rays);
+    double lobe_r = 0.0, lobe_t = 0.0;
+    if (b.main && veil_ && veil_->at(pixel_, hit.primitive, lobe_r, lobe_t)) {
+      out.radiance += w * (r * lobe_r + (refracted ? t * lobe_t : 0.0));
+      return;
+    }
     // One branch: the reflected lobe with probability r / (r + t), else the transmitted one.
     const double both = refracted ? r + t : r;
     double weight = w * both;
@@ -292,6 +364,38 @@ class Tracer {
                                                     rng_.uniform(), rng_.uniform());
     if ((d.dot(facing) > 0.0) == reflecting)
       push(Ray{hit.point, d}, weight, hit.primitive, b.depth, false, false, true);
+  }
+
+  /// The veil's node: each lobe's mean radiance at a hazy face of the main path, from its share of
+  /// kVeilSamples directions (at least 2 a lobe); a direction crossing the surface brings nothing.
+  void probe_lobes(const Branch& b, const Hit& hit, const Vec3& facing, double r, const Vec3& reflected,
+                   double t, const std::optional<Vec3>& refracted) {
+    if (!haze_.hazy(hit.primitive) || probe_->count == kVeilFaces) return;
+    VeilEntry e;
+    e.primitive = hit.primitive;
+    const double share = refracted && r + t > 0.0 ? r / (r + t) : 1.0;
+    for (const bool reflecting : {true, false}) {
+      if (!reflecting && !refracted) break;
+      const int n =
+          std::clamp(static_cast<int>(std::lround(kVeilSamples * (reflecting ? share : 1.0 - share))), 2,
+                     kVeilSamples - 2);
+      double sum = 0.0;
+      for (int k = 0; k < n; ++k) {
+        const Vec3 d = optics::sample_henyey_greenstein(reflecting ? reflected : *refracted, kHazeAsymmetry,
+                                                        rng_.uniform(), rng_.uniform());
+        if ((d.dot(facing) > 0.0) != reflecting) continue;
+        Tracer lobe(scene_, geometry_, iris_, pattern_, sclera_, dust_, haze_, surfaces_, options_,
+                    rng_.next());
+        sum +=
+            lobe.trace(Branch{Ray{hit.point, d}, 1.0, hit.primitive, b.depth + 1, false, false, true}, false)
+                .radiance;
+        stats.rays += lobe.stats.rays;
+        stats.shadow_rays += lobe.stats.shadow_rays;
+        stats.energy_gains += lobe.stats.energy_gains;
+      }
+      (reflecting ? e.reflected : e.transmitted) = sum / n;
+    }
+    probe_->entries[probe_->count++] = e;
   }
 
   /// Energy bookkeeping at a split: a branch's throughput is its weight times n² of the medium it
@@ -343,6 +447,9 @@ class Tracer {
   int top_ = 0;
   bool fine_ = false;       ///< the branch being expanded went through the pupil
   bool scattered_ = false;  ///< … descends from a scatter event
+  const Veil* veil_ = nullptr;
+  optics::Vec2 pixel_ = optics::Vec2::Zero();
+  VeilNode* probe_ = nullptr;
 };
 
 /// The camera ray through image position `pixel` (HMD frame); with a focus distance, through a point
@@ -422,6 +529,33 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
     x1 = x0 + options.window[2];
     y1 = y0 + options.window[3];
   }
+  // The haze's veil over the window's pixels (its nodes solved side by side before the frame).
+  Veil veil;
+  if (haze.on() && options.cached_veil) {
+    const int i0 = x0 / kVeilStep, j0 = y0 / kVeilStep;
+    veil.columns = (x1 - 1) / kVeilStep - i0 + 2;
+    veil.rows = (y1 - 1) / kVeilStep - j0 + 2;
+    veil.origin = optics::Vec2(i0 * kVeilStep, j0 * kVeilStep);
+    veil.nodes.resize(static_cast<size_t>(veil.columns) * veil.rows);
+    arena.execute([&] {
+      tbb::parallel_for(0, static_cast<int>(veil.nodes.size()), [&](int n) {
+        const std::optional<Ray> centre = camera_ray(
+            scene, veil.origin + kVeilStep * optics::Vec2(n % veil.columns, n / veil.columns), 0.0, 0.0);
+        if (!centre) return;
+        // Keyed by the node's place in the whole frame's grid: a window's pixels come out as the frame's.
+        const std::uint64_t node =
+            static_cast<std::uint64_t>(j0 + n / veil.columns) * (cam.width / kVeilStep + 2) +
+            static_cast<std::uint64_t>(i0 + n % veil.columns);
+        Tracer probe(scene, geometry, *iris, pattern, sclera, dust, haze, *surfaces, options,
+                     kVeilKey + node);
+        probe.probe_veil(&veil.nodes[static_cast<size_t>(n)]);
+        probe.run(*centre, true);
+        rays += probe.stats.rays;
+        shadow_rays += probe.stats.shadow_rays;
+        gains += probe.stats.energy_gains;
+      });
+    });
+  }
   // Outside a window only the mask is traced (one path a pixel centre), so that labels and the
   // pupil's visibility, which read the mask, never depend on the window.
   const auto trace_mask = [&](int x, int y) {
@@ -456,6 +590,7 @@ RenderResult render(const Scene& scene, const RenderOptions& options, const Rend
           const double a = rng.uniform(), b = rng.uniform();
           const std::optional<Ray> ray = camera_ray(scene, optics::Vec2(x - 0.5 + u, y - 0.5 + v), a, b);
           if (!ray) continue;
+          if (!veil.nodes.empty()) tracer.use_veil(&veil, optics::Vec2(x - 0.5 + u, y - 0.5 + v));
           const RayRadiance traced = tracer.run(*ray, false);
           sum += traced.radiance;
           if (mask_from_sample) out.mask[pixel] = static_cast<std::uint8_t>(traced.mask);

@@ -23,6 +23,7 @@ class HazeLighting {
   /// surface only) and the hot mirror's coated face, the smears each from their own stream.
   HazeLighting(const Scene& scene, const RenderGeometry& geometry);
   bool on() const { return !faces_.empty(); }
+  bool hazy(int primitive) const { return face(primitive) != nullptr; }
   /// The TIS at a hit (0 off the hazy faces).
   double tis(const Hit& hit) const;
   /// The radiance (W/(mm²·sr)) a unit weight of scatter sends back along the branch that met `hit`

@@ -32,6 +32,10 @@ struct RenderOptions {
   /// With a window: false traces the mask inside it only (the rest stays background), for callers
   /// that read only the window's radiance (the glint LUT's renders); labels need the whole mask.
   bool mask_outside_window = true;
+  /// The haze's scattered light along the camera's main path from a cache on every 16th pixel
+  /// (docs/rendering.md, "Haze and smears"); false: one sampled branch a hit, the unbiased and
+  /// noisier estimate the cache is measured against.
+  bool cached_veil = true;
   std::string validate() const;
   /// Why the window does not lie inside a width × height image (empty when it does or is unset).
   std::string window_outside(int width, int height) const;
