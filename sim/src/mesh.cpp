@@ -323,12 +323,15 @@ std::vector<MorphMesh> generate_caruncle(const CaruncleOptions& o, double eyebal
       }
     }
   }
-  // Pushed ahead of the limbus: where the limbus (widened by 0.5 mm of sclera) reaches past the
-  // tissue's lateral border at a point's elevation, the tissue between there and the canthus is
-  // squeezed horizontally into what is left, so that the cornea never runs under it.
+  // Pushed ahead of the limbus: where the limbus (widened by 0.5 mm of sclera) reaches, at a point's
+  // elevation, past the tissue's most lateral point, the tissue there is squeezed horizontally
+  // (linearly from that point to the canthus) into what is left, so the cornea never runs under it.
   double lateral = kFissureHalfWidth, medial = 0.0;
   for (const std::vector<Polar>* mesh : {&caruncle, &plica})
-    for (const Polar& p : *mesh) lateral = std::min(lateral, p.u), medial = std::max(medial, p.u);
+    for (const Polar& p : *mesh) {
+      lateral = std::min(lateral, p.u);
+      medial = std::max(medial, p.u);
+    }
   const double axis_u = nasal * std::atan2(optical_axis.x(), optical_axis.z()),
                axis_horizontal = std::hypot(optical_axis.x(), optical_axis.z()),
                clear = std::cos(limbus_angle + 0.5 / radius);
@@ -356,9 +359,10 @@ std::vector<MorphMesh> generate_caruncle(const CaruncleOptions& o, double eyebal
   for (int j = 0; j < kSegments; ++j) {
     const int a = 1 + j, b = 1 + (j + 1) % kSegments;
     out[0].triangles.push_back({0, a, b});
-    for (int i = 1; i < kRings; ++i)
-      out[0].triangles.push_back({a + (i - 1) * kSegments, a + i * kSegments, b + (i - 1) * kSegments}),
-          out[0].triangles.push_back({b + (i - 1) * kSegments, a + i * kSegments, b + i * kSegments});
+    for (int i = 1; i < kRings; ++i) {
+      out[0].triangles.push_back({a + (i - 1) * kSegments, a + i * kSegments, b + (i - 1) * kSegments});
+      out[0].triangles.push_back({b + (i - 1) * kSegments, a + i * kSegments, b + i * kSegments});
+    }
   }
   if (!plica.empty()) {
     out.push_back(mesh_of(plica, "plica", o.plica_albedo));

@@ -8,7 +8,6 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <numbers>
 
 #include "hmd/core/error.hpp"
@@ -90,8 +89,8 @@ std::vector<DustyFace> dusty_faces(const Scene& scene, const RenderGeometry& geo
 /// path's hit on a face that the 4 nodes round its pixel all met takes their bilinear blend; other
 /// hits (off the main path, or at a face's edge) sample one branch.
 constexpr int kVeilStep = 16, kVeilSamples = 32, kVeilFaces = 4;
-constexpr std::uint64_t kVeilKey = std::uint64_t{1}
-                                   << 62;  ///< the probes' random streams, apart from any pixel's
+/// The probes' random streams start here, apart from any pixel's.
+constexpr std::uint64_t kVeilKey = std::uint64_t{1} << 62;
 struct VeilEntry {
   int primitive = -1;
   double reflected = 0.0, transmitted = 0.0;  ///< mean radiance over each lobe, W/(mm²·sr)
