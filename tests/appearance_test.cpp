@@ -626,9 +626,9 @@ TEST(Render, HazeOnTheOpticsGreysThePupilKeepsTheMaskAndNeverGainsEnergy) {
 TEST(Render, TheHazeVeilCacheMatchesSampledScatterAndCutsItsNoise) {
   // The haze of the test above, in a window round the pupil at 64 spp: the veil (hazy − clean, at
   // the same seed and spp) with the cached lobes against one sampled branch a hit (the unbiased
-  // reference), over the pupil's pixels (all gain) within 12 % (the cache is unbiased, but its 32
-  // directions a face and node miss the lobes' rare bright directions more often than not: over
-  // the seeds 1–4 it came out 2.5–8.1 % low) and over the iris's (gain less the specular light
+  // reference), over the pupil's pixels (all gain) within 8 % (the cache's 32 stratified directions
+  // a face and node miss the lobes' rare bright directions more often than not: over the seeds 1–4
+  // it came out 2.3–4.8 % low) and over the iris's (gain less the specular light
   // lost) within 1 % of the iris's radiance; and the noise on the iris at 1 spp (two seeds'
   // difference / √2, relative): at most 1.5 % cached, a tenth of the sampled's.
   RenderOptions o;
@@ -681,7 +681,7 @@ TEST(Render, TheHazeVeilCacheMatchesSampledScatterAndCutsItsNoise) {
       "(%+.3f %% of the iris's %.4f); iris noise at 1 spp: cached %.3f %%, sampled %.3f %%\n",
       pupil_c, pupil_s, 100 * (pupil_c / pupil_s - 1), iris_c, iris_s, 100 * (iris_c - iris_s) / iris, iris,
       100 * noise_c, 100 * noise_s);
-  EXPECT_NEAR(pupil_c / pupil_s, 1.0, 0.12);
+  EXPECT_NEAR(pupil_c / pupil_s, 1.0, 0.08);
   EXPECT_LT(std::abs(iris_c - iris_s), 0.01 * iris);
   EXPECT_LT(noise_c, 0.015);
   EXPECT_LT(noise_c, 0.1 * noise_s);

@@ -116,6 +116,18 @@ TEST(ThinFilmStack, TheRenderersTableFollowsTheStackWithin1e5) {
   }
   std::printf("FilmTable vs the thin-film stack: worst %.2e\n", worst);
   EXPECT_LT(worst, 1e-5);
+  // Grazing incidence reflects everything (the admittances' limit; a NaN there once reached the
+  // renderer's shadow segments through the spectacles): stacks and the table at cos 0 and just above.
+  for (const optics::ThinFilmStack& stack : {qhq, optics::ThinFilmStack{}}) {
+    EXPECT_EQ(stack.reflectance(830, 0.0, 1.0, n, true), 1.0);
+    EXPECT_EQ(stack.reflectance(830, 0.0, n, 1.0, false), 1.0);
+    const FilmTable grazing(stack, 1.0, n, 830.0);
+    for (const double c : {0.0, 1e-9, 0.5 / 1024, 1.0 / 1024})
+      for (const bool from_air : {true, false}) {
+        const double r = grazing.reflectance(c, from_air);
+        EXPECT_TRUE(std::isfinite(r) && r >= 0.0 && r <= 1.0) << c << " " << from_air << " " << r;
+      }
+  }
 }
 
 /// The back-vertex power (D) of `lens` in the meridian along `direction` (a unit vector across the

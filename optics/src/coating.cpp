@@ -52,7 +52,8 @@ double ThinFilmStack::reflectance(double wavelength_nm, double cos_incidence, do
   const double c = std::min(1.0, std::abs(cos_incidence));
   const double invariant =
       n_from * std::sqrt(std::max(0.0, 1.0 - c * c));  // n sin θ, the same in every layer
-  if (invariant >= n_to) return 1.0;
+  // Total internal reflection, and grazing incidence (where the admittances' 0 / 0 has the limit 1).
+  if (invariant >= n_to || c <= 0.0) return 1.0;
   const double n_ambient = from_ambient ? n_from : n_to, n_substrate = from_ambient ? n_to : n_from;
   const auto cosine = [&](double n) {
     return std::sqrt(Complex(1.0 - (invariant / n) * (invariant / n), 0.0));

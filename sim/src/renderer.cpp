@@ -366,7 +366,8 @@ class Tracer {
   }
 
   /// The veil's node: each lobe's mean radiance at a hazy face of the main path, from its share of
-  /// kVeilSamples directions (at least 2 a lobe); a direction crossing the surface brings nothing.
+  /// kVeilSamples directions (at least 2 a lobe, stratified); a direction crossing the surface
+  /// brings nothing.
   void probe_lobes(const Branch& b, const Hit& hit, const Vec3& facing, double r, const Vec3& reflected,
                    double t, const std::optional<Vec3>& refracted) {
     if (!haze_.hazy(hit.primitive) || probe_->count == kVeilFaces) return;
@@ -378,10 +379,15 @@ class Tracer {
       const int n =
           std::clamp(static_cast<int>(std::lround(kVeilSamples * (reflecting ? share : 1.0 - share))), 2,
                      kVeilSamples - 2);
+      // Stratified: one direction in each of n equal bands of the lobe's polar distribution, their
+      // azimuths a golden-ratio sequence from a random start (each direction is still the lobe's).
       double sum = 0.0;
+      const double start = rng_.uniform();
       for (int k = 0; k < n; ++k) {
+        const double polar = (k + rng_.uniform()) / n,
+                     azimuth = std::fmod(start + 0.6180339887498949 * k, 1.0);
         const Vec3 d = optics::sample_henyey_greenstein(reflecting ? reflected : *refracted, kHazeAsymmetry,
-                                                        rng_.uniform(), rng_.uniform());
+                                                        polar, azimuth);
         if ((d.dot(facing) > 0.0) != reflecting) continue;
         Tracer lobe(scene_, geometry_, iris_, pattern_, sclera_, dust_, haze_, surfaces_, options_,
                     rng_.next());

@@ -45,7 +45,7 @@ struct ThinFilmStack {
   std::string validate() const;
   /// Reflectance of light meeting the stack from medium `n_from` at incidence cosine `cos_incidence`,
   /// passing into `n_to`; `from_ambient` says which side it comes from. 1 under total internal
-  /// reflection.
+  /// reflection and at grazing incidence (cos 0).
   double reflectance(double wavelength_nm, double cos_incidence, double n_from, double n_to,
                      bool from_ambient) const;
 
