@@ -54,6 +54,11 @@ Margins margins(double u, double closed, double gaze_up) {
           lower_open + closed * (shut - lower_open) + gaze_up * kLowerFollow * s};
 }
 
+/// x lies within [lo, hi] (false for NaN): the options' range checks.
+bool within(double x, double lo, double hi) {
+  return x >= lo && x <= hi;
+}
+
 Vec3 on_sphere(double radius, double u, double v) {
   return radius * Vec3(std::sin(u) * std::cos(v), std::sin(v), std::cos(u) * std::cos(v));
 }
@@ -184,7 +189,6 @@ int LashOptions::count(bool upper) const {
 }
 
 std::string LashOptions::validate() const {
-  const auto within = [](double x, double lo, double hi) { return x >= lo && x <= hi; };
   if (!(upper_count >= 1 && upper_count <= 400 && lower_count >= 1 && lower_count <= 400))
     return "upper_count and lower_count must lie within 1..400";
   if (!within(density, 0.25, 2.0)) return "density must lie within [0.25, 2]";
@@ -257,7 +261,6 @@ MorphMesh generate_tear_meniscus(const EyelidOptions& o, double height_mm, doubl
 }
 
 std::string CaruncleOptions::validate() const {
-  const auto within = [](double x, double lo, double hi) { return x >= lo && x <= hi; };
   if (!within(width_mm, 1.0, 5.0)) return "width_mm must lie within [1, 5] mm";
   if (!within(height_mm, 1.5, 6.0)) return "height_mm must lie within [1.5, 6] mm";
   if (!within(elevation_mm, 0.2, 2.0)) return "elevation_mm must lie within [0.2, 2] mm";
