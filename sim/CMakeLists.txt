@@ -23,6 +23,7 @@ add_library(hmd_sim
   src/scene_file.cpp
   src/sensor.cpp
   src/skin_texture.cpp
+  src/spectacle_lighting.cpp
   src/spectacles.cpp
   src/surface_lighting.cpp
   src/system_file.cpp

@@ -22,6 +22,7 @@
 #include "hmd/sim/render_geometry.hpp"
 #include "hmd/sim/renderer.hpp"
 #include "hmd/sim/scene_file.hpp"
+#include "hmd/sim/spectacle_lighting.hpp"
 #include "hmd/sim/spectacles.hpp"
 #include "test_support.hpp"
 #include "thread_determinism.hpp"
@@ -268,23 +269,27 @@ TEST(Spectacles, BadPrescriptionsAndLayoutsNameTheirField) {
       "accepted");
 }
 
-TEST(Spectacles, StraightShadowSegmentsThroughTheLensLightTheScleraCloseToTheExactRefractedPaths) {
-  // The renderer lights the sclera and skin through the spectacle lens by straight shadow segments
-  // scaled by the lens's transmittance (RenderGeometry::transmission). Against the exact refracted
-  // path (solved LED → front → back → point, its Jacobian by central differences as IrisLighting
-  // does) on sclera points 30–50° off the optical axis, summed over the LEDs: −4 D and +4 D lenses,
-  // within 12 % (docs/rendering.md: the segments miss the lens's focusing, which a plus lens's oblique
-  // power makes ≈ 10 % where the LEDs see it 40–60° off its axis; a minus lens's spreading is smaller).
+TEST(Spectacles, TheLightThroughTheLensOnTheScleraIsTheExactRefractedPathsNotTheStraightSegments) {
+  // The sclera and skin are lit through the spectacle lens along the refracted paths, read from
+  // SpectacleLighting's grid. Here, on sclera points 30–50° off the optical axis, summed over the
+  // LEDs, against the exact refracted path solved by this test (LED → front → back → point, its
+  // Jacobian by central differences on the tangent plane): the grid's value within 0.5 % (trilinear
+  // reading of two smooth fields at 2 mm spacing; measured under 0.1 %, docs/rendering.md), and the
+  // grid's own solve at the point within 1e-6 (the same physics by another route). The straight
+  // shadow segments the grid replaced are printed beside it: they miss the lens's focusing, which a
+  // plus lens's oblique power makes ≈ 10 % where the LEDs see it 40–60° off its axis.
   for (const double power : {-4.0, 4.0}) {
     const Scene s =
         load_scene_file(kScene, {kRoom, "eye.spectacles={\"sphere_d\": " + std::to_string(power) + "}"});
     const SpectacleLens lens = *s.spectacle_lens();
+    const RenderGeometry geometry(s);
+    const SpectacleLighting through(s, geometry);
     const optics::Chain out = spectacle_chain(lens, false), towards = spectacle_chain(lens, true);
     const optics::ThinFilmStack& film = s.eye.spectacles->coating;
     const auto pass = [&](const optics::ChainSurface& c, double cos_i) {
       return 1.0 - film.reflectance(s.wavelength_nm, cos_i, c.n_before, c.n_after, c.n_before <= c.n_after);
     };
-    double worst = 0.0, sum = 0.0;
+    double worst_straight = 0.0, sum_straight = 0.0, worst_grid = 0.0, sum_grid = 0.0, worst_solve = 0.0;
     int points = 0;
     for (const double theta : {30.0, 40.0, 50.0})
       for (int k = 0; k < 8; ++k) {
@@ -292,7 +297,7 @@ TEST(Spectacles, StraightShadowSegmentsThroughTheLensLightTheScleraCloseToTheExa
         const Vec3 n(std::sin(theta * kDeg) * std::cos(phi), std::sin(theta * kDeg) * std::sin(phi),
                      -std::cos(theta * kDeg));
         const Vec3 x = s.eye.center_in_hmd + s.eye.eyeball_radius * n;
-        double exact = 0.0, straight = 0.0;
+        double exact = 0.0, straight = 0.0, grid = 0.0, solved = 0.0;
         for (int i = 0; i < s.leds.count; ++i) {
           const Vec3 led = s.leds.led_position_in_hmd(i), axis = s.leds.axis_in_hmd();
           // Straight: the segment's crossings of both faces.
@@ -332,17 +337,59 @@ TEST(Spectacles, StraightShadowSegmentsThroughTheLensLightTheScleraCloseToTheExa
           const double area_per_sr =
               ((land(h * a) - land(-h * a)) / (2 * h)).cross((land(h * b) - land(-h * b)) / (2 * h)).norm();
           exact += s.leds.profile.intensity(emitted.dot(axis)) * t_exact / area_per_sr;
+          const std::optional<SpectacleLighting::Incoming> read = through.at(static_cast<size_t>(i), x),
+                                                           own = through.exact(static_cast<size_t>(i), x);
+          ASSERT_TRUE(read && own);
+          grid += read->irradiance * std::max(0.0, read->direction.dot(n));
+          solved += own->irradiance * std::max(0.0, own->direction.dot(n));
         }
-        const double error = straight / exact - 1.0;
-        worst = std::max(worst, std::abs(error));
-        sum += error;
+        worst_straight = std::max(worst_straight, std::abs(straight / exact - 1.0));
+        sum_straight += straight / exact - 1.0;
+        worst_grid = std::max(worst_grid, std::abs(grid / exact - 1.0));
+        sum_grid += grid / exact - 1.0;
+        worst_solve = std::max(worst_solve, std::abs(solved / exact - 1.0));
         ++points;
       }
     std::printf(
-        "%+.0f D spectacles: straight shadow segments vs exact paths on the sclera: mean %+.2f %%, worst "
-        "%.2f %%\n",
-        power, 100 * sum / points, 100 * worst);
-    EXPECT_LT(worst, 0.12);
+        "%+.0f D spectacles, sclera against the exact paths: the grid mean %+.3f %%, worst %.3f %% (its own "
+        "solve "
+        "%.1e); straight segments mean %+.2f %%, worst %.2f %%\n",
+        power, 100 * sum_grid / points, 100 * worst_grid, worst_solve, 100 * sum_straight / points,
+        100 * worst_straight);
+    EXPECT_LT(worst_grid, 0.005);
+    EXPECT_LT(worst_solve, 1e-6);
+  }
+}
+
+TEST(Spectacles, EveryLidAndLashVertexLitThroughTheLensHasTheRefractedLightOnTheGrid) {
+  // Where a straight segment from the lids' or lashes' vertices to an LED crosses the lens, the grid
+  // has the refracted light there (no fallback to the straight segment on the eye's surfaces).
+  for (const double power : {-4.0, 4.0}) {
+    const Scene s =
+        load_scene_file(kScene, {kRoom, "eye.spectacles={\"sphere_d\": " + std::to_string(power) + "}"});
+    const RenderGeometry geometry(s);
+    const SpectacleLighting through(s, geometry);
+    int crossing = 0, missing = 0;
+    for (const char* name : {"eyelids_eyelids", "eyelids_lashes"}) {
+      const int k = geometry.find(name);
+      ASSERT_GE(k, 0) << name;
+      const auto& mesh = std::get<MeshShape>(geometry.primitives()[static_cast<size_t>(k)].shape);
+      for (size_t v = 0; v < mesh.vertices.size(); v += 3)
+        for (size_t i = 0; i < geometry.lights().size(); ++i) {
+          const Light& light = geometry.lights()[i];
+          int crossings = 0;
+          if (geometry.transmission(mesh.vertices[v], k, light.position, light.primitive, &crossings) ==
+                  0.0 ||
+              crossings == 0)
+            continue;
+          ++crossing;
+          missing += !through.at(i, mesh.vertices[v]);
+        }
+    }
+    std::printf("%+.0f D: %d vertex-LED segments through the lens, %d without the grid's light\n", power,
+                crossing, missing);
+    EXPECT_GT(crossing, 1000);
+    EXPECT_EQ(missing, 0);
   }
 }
 

@@ -9,23 +9,9 @@
 
 #include "hmd/optics/interaction.hpp"
 #include "hmd/optics/specular_path.hpp"
+#include "hmd/sim/spectacle_lighting.hpp"
 
 namespace hmd::sim {
-namespace {
-
-/// Launch-direction step of the Jacobian's central differences (rad): moves the iris point by
-/// ~2e-4 mm, where the traces' 1e-13 mm noise is 1e-9 relative and the O(δ²) truncation smaller.
-constexpr double kJacobianStep = 1e-5;
-
-optics::PathSolverOptions solver_options() {
-  optics::PathSolverOptions o;
-  o.tolerance_mm = 1e-9;
-  o.search_half_angle_rad = 0.2;
-  o.search_rings = 4;
-  return o;
-}
-
-}  // namespace
 
 std::string IrisLightingOptions::validate() const {
   if (radial < 2 || radial > 4096) return "radial must lie within 2..4096";
@@ -122,7 +108,7 @@ double IrisLighting::irradiance_exact(const Vec3& x) const {
 }
 
 IrisLighting::Incident IrisLighting::incident(const Vec3& x, const Light& light, const Vec3* guess) const {
-  const optics::PathSolverOptions solver = solver_options();
+  const optics::PathSolverOptions solver = refracted_path_options();
   optics::PathSolution s;
   if (guess) s = optics::solve_specular_path(out_, x, light.position, *guess, solver);
   if (s.status != optics::PathStatus::kConverged)  // the straight line's start, as without a guess
@@ -148,21 +134,9 @@ IrisLighting::Incident IrisLighting::incident(const Vec3& x, const Light& light,
     return none;
   if (geometry_.occluded(exit, out_primitives_.back(), light.position, light.primitive)) return none;
   // dA/dω: where rays leaving the LED round `emitted` land on the iris plane.
-  Vec3 a, b;
-  optics::orthonormal_basis(emitted, a, b);
-  const auto land = [&](const Vec3& offset, Vec3& p) {
-    const optics::ChainTrace t =
-        optics::trace_chain(in_, optics::Ray{light.position, (emitted + offset).normalized()});
-    if (t.status != optics::TraceStatus::kOk) return false;
-    p = t.ray.origin;
-    return true;
-  };
-  Vec3 pa, ma, pb, mb;
-  const double h = kJacobianStep;
-  if (!land(h * a, pa) || !land(-h * a, ma) || !land(h * b, pb) || !land(-h * b, mb)) return none;
-  const double area_per_sr = ((pa - ma) / (2 * h)).cross((pb - mb) / (2 * h)).norm();
-  if (!(area_per_sr > 0.0)) return none;
-  return {intensity * transmittance / area_per_sr, s.direction, s.direction};
+  const std::optional<double> area_per_sr = landing_area_per_sr(in_, light.position, emitted);
+  if (!area_per_sr || !(*area_per_sr > 0.0)) return none;
+  return {intensity * transmittance / *area_per_sr, s.direction, s.direction};
 }
 
 double IrisLighting::retro_radiance(const Vec3& towards_cornea, double reflectance, double lobe) const {

@@ -918,7 +918,9 @@ bool RenderGeometry::occluded(const Vec3& from_point, int from, const Vec3& to_p
   return q.occluded;
 }
 
-double RenderGeometry::transmission(const Vec3& from_point, int from, const Vec3& to_point, int to) const {
+double RenderGeometry::transmission(const Vec3& from_point, int from, const Vec3& to_point, int to,
+                                    int* crossings) const {
+  if (crossings) *crossings = 0;
   if (occluded(from_point, from, to_point, to)) return 0.0;
   double pass = 1.0;
   if (see_through_.empty()) return pass;
@@ -934,6 +936,7 @@ double RenderGeometry::transmission(const Vec3& from_point, int from, const Vec3
       // Along the normal: from the back face's medium into the front face's.
       const double n1 = cos_i > 0.0 ? p.n_back : p.n_front, n2 = cos_i > 0.0 ? p.n_front : p.n_back;
       pass *= 1.0 - interface_reflectance(p, std::abs(cos_i), n1, n2);
+      if (crossings) ++*crossings;
     }
   }
   return pass;

@@ -11,8 +11,8 @@
 namespace hmd::sim {
 
 double direct_irradiance(const Scene& scene, const RenderGeometry& geometry, const Hit& hit,
-                         const Vec3& normal, std::uint64_t& shadow_rays, std::uint64_t* visibility,
-                         Vec3* vector) {
+                         const Vec3& normal, std::uint64_t& shadow_rays, const SpectacleLighting* spectacles,
+                         std::uint64_t* visibility, Vec3* vector) {
   // The hash marks the light paths that face the point but are cut off (blocked, or off the
   // mirror's aperture): where that set changes the irradiance jumps; where a light merely sets below
   // the point's horizon it falls smoothly to zero.
@@ -32,10 +32,17 @@ double direct_irradiance(const Scene& scene, const RenderGeometry& geometry, con
     const double intensity = light.profile.intensity(-w.dot(light.axis));
     if (cos_s > 0.0 && intensity > 0.0) {
       ++shadow_rays;
-      const double pass = geometry.transmission(hit.point, hit.primitive, light.position, light.primitive);
-      if (pass == 0.0)
+      int crossings = 0;
+      const double pass =
+          geometry.transmission(hit.point, hit.primitive, light.position, light.primitive, &crossings);
+      std::optional<SpectacleLighting::Incoming> refracted;
+      if (pass > 0.0 && crossings > 0 && spectacles) refracted = spectacles->at(i, hit.point);
+      if (pass == 0.0) {
         cut ^= core::mix64(2 * i);
-      else {
+      } else if (refracted) {
+        e += refracted->irradiance * std::max(0.0, refracted->direction.dot(normal));
+        flux += refracted->irradiance * refracted->direction;
+      } else {  // no spectacles, or their rim: the straight segment's light
         e += pass * intensity * cos_s / d2;
         flux += (pass * intensity / d2) * w;
       }
@@ -84,6 +91,7 @@ std::string SurfaceLightingOptions::validate() const {
 SurfaceLighting::SurfaceLighting(const Scene& scene, const RenderGeometry& geometry,
                                  const SurfaceLightingOptions& options)
     : scene_(scene), geometry_(geometry), options_(options), orbit_from_hmd_(scene.eye.hmd_from_orbit().inverse()) {
+  if (scene.spectacle_lens()) spectacles_.emplace(scene, geometry);
   const auto& prims = geometry.primitives();
   // Meshes: a node at every vertex on both faces, the normal the area-weighted mean of its faces'.
   front_.resize(prims.size());
@@ -135,8 +143,8 @@ const SurfaceLighting::Node& SurfaceLighting::vertex_node(int k, int v, bool fro
     h.primitive = k;
     h.point = std::get<MeshShape>(geometry_.primitives()[k].shape).vertices[i];
     std::uint64_t unused = 0;
-    node.irradiance =
-        direct_irradiance(scene_, geometry_, h, front ? n : Vec3(-n), unused, &node.visibility, &node.vector);
+    node.irradiance = direct_irradiance(scene_, geometry_, h, front ? n : Vec3(-n), unused, through(),
+                                        &node.visibility, &node.vector);
     return node;
   });
 }
@@ -153,8 +161,8 @@ const SurfaceLighting::Node& SurfaceLighting::sclera_node(int row, int column) c
     h.point = hmd_from_eye * (std::get<BallShape>(geometry_.primitives()[sclera_].shape).radius * n_eye);
     std::uint64_t unused = 0;
     Node node;
-    node.irradiance =
-        direct_irradiance(scene_, geometry_, h, hmd_from_eye.linear() * n_eye, unused, &node.visibility);
+    node.irradiance = direct_irradiance(scene_, geometry_, h, hmd_from_eye.linear() * n_eye, unused,
+                                        through(), &node.visibility);
     return node;
   });
 }
@@ -271,7 +279,7 @@ double SurfaceLighting::skin_irradiance(const Hit& hit, bool front, double& albe
                    hit.u * vertex_node(k, t[1], front).vector + hit.v * vertex_node(k, t[2], front).vector;
     return std::max(0.0, e + v.dot(bumped - smooth)) + bounce(hit, front);
   }
-  return direct_irradiance(scene_, geometry_, hit, bumped, shadow_rays) + bounce(hit, front);
+  return direct_irradiance(scene_, geometry_, hit, bumped, shadow_rays, through()) + bounce(hit, front);
 }
 
 double SurfaceLighting::irradiance(const Hit& hit, bool front, const Vec3& normal,
@@ -279,8 +287,9 @@ double SurfaceLighting::irradiance(const Hit& hit, bool front, const Vec3& norma
   double e = 0.0;
   if (cached(hit, front, true, e)) return e + bounce(hit, front);
   if (!(front ? front_ : back_)[hit.primitive].empty())
-    return direct_irradiance(scene_, geometry_, hit, shading_normal(hit, front), shadow_rays) + bounce(hit, front);
-  return direct_irradiance(scene_, geometry_, hit, normal, shadow_rays);
+    return direct_irradiance(scene_, geometry_, hit, shading_normal(hit, front), shadow_rays, through()) +
+           bounce(hit, front);
+  return direct_irradiance(scene_, geometry_, hit, normal, shadow_rays, through());
 }
 
 }  // namespace hmd::sim

@@ -171,9 +171,10 @@ class RenderGeometry {
   bool occluded(const Vec3& from_point, int from, const Vec3& to_point, int to) const;
   /// The share of light passing straight from `to_point` to `from_point` (arguments as occluded's): 0
   /// when occluded, else the product of (1 − R) over the see-through surfaces the segment crosses
-  /// (the spectacle lens, which casts no shadow: next-event estimation passes it unbent, an
-  /// approximation measured in docs/rendering.md). 1 exactly in a scene without spectacles.
-  double transmission(const Vec3& from_point, int from, const Vec3& to_point, int to) const;
+  /// (the spectacle lens, which casts no shadow), their count in `crossings` when given. 1 exactly
+  /// in a scene without spectacles.
+  double transmission(const Vec3& from_point, int from, const Vec3& to_point, int to,
+                      int* crossings = nullptr) const;
 
  private:
   struct Impl;

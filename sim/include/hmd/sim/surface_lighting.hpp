@@ -1,7 +1,9 @@
 // Direct light on the diffuse surfaces outside the eye: next-event estimation to every light, each a
 // point at its disc's centre, straight and by way of the hot mirror's coated face (the light's
 // mirror image). A shadow segment that meets any surface, refracting ones included, is blocked
-// (docs/rendering.md says why that is exact here). Irradiance in W/mm².
+// (docs/rendering.md says why that is exact here), except a wearer's spectacle lens: light through
+// it comes along its refracted path (SpectacleLighting), blocked where the straight segment is.
+// Irradiance in W/mm².
 //
 // Per frame, the irradiance of the skin meshes (at their vertices, both faces) and of the sclera (on a
 // grid over the eyeball) is cached, with which lights each node sees; a node is solved the first time
@@ -13,19 +15,23 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "hmd/core/lazy_array.hpp"
 #include "hmd/sim/render_geometry.hpp"
+#include "hmd/sim/spectacle_lighting.hpp"
 
 namespace hmd::sim {
 
-/// The exact direct irradiance at a hit on a diffuse surface whose facing normal is `normal`.
-/// Counts its occlusion queries in `shadow_rays`; `visibility`, when given, receives a hash of which
-/// light paths reach the point; `vector`, the vector irradiance V = Σ I·w/d² (w the unit direction
-/// to each light path reaching the point from above its horizon), so that E = V·normal.
+/// The direct irradiance at a hit on a diffuse surface whose facing normal is `normal`: exact, but
+/// for the light through `spectacles` (when given), read from its grid. Counts its occlusion queries
+/// in `shadow_rays`; `visibility`, when given, receives a hash of which light paths reach the point;
+/// `vector`, the vector irradiance V = Σ I·w/d² (w the unit direction of each light path reaching
+/// the point, those whose straight segment lies above its horizon), so that E = V·normal.
 double direct_irradiance(const Scene& scene, const RenderGeometry& geometry, const Hit& hit,
-                         const Vec3& normal, std::uint64_t& shadow_rays, std::uint64_t* visibility = nullptr,
+                         const Vec3& normal, std::uint64_t& shadow_rays,
+                         const SpectacleLighting* spectacles = nullptr, std::uint64_t* visibility = nullptr,
                          Vec3* vector = nullptr);
 
 struct SurfaceLightingOptions {
@@ -56,6 +62,8 @@ class SurfaceLighting {
   const Scene& scene_;
   const RenderGeometry& geometry_;
   SurfaceLightingOptions options_;
+  std::optional<SpectacleLighting> spectacles_;  ///< when the eye wears spectacles
+  const SpectacleLighting* through() const { return spectacles_ ? &*spectacles_ : nullptr; }
   int sclera_ = -1;
   Pose eye_from_hmd_;
   double theta0_ = 0.0, theta1_ = 0.0;  ///< the sclera grid's polar range, rad from the optical axis
