@@ -88,7 +88,7 @@ std::vector<DustyFace> dusty_faces(const Scene& scene, const RenderGeometry& geo
 /// shared between the lobes by their weights, counter-based: the same for any thread count). A main
 /// path's hit on a face that the 4 nodes round its pixel all met takes their bilinear blend; other
 /// hits (off the main path, or at a face's edge) sample one branch.
-constexpr int kVeilStep = 16, kVeilSamples = 32, kVeilFaces = 4;
+constexpr int kVeilStep = 32, kVeilSamples = 32, kVeilFaces = 4;
 /// The probes' random streams start here, apart from any pixel's.
 constexpr std::uint64_t kVeilKey = std::uint64_t{1} << 62;
 struct VeilEntry {
