@@ -75,6 +75,9 @@ if(HMDSIM_BUILD_PYTHON)
                                                        PASS_REGULAR_EXPRESSION "batch \\(4, 480, 640\\)")
 endif()
 
+# scripts/label-consistency.py's counts on a table known by hand (docs/tracking.md).
+add_test(NAME label_consistency COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/label_consistency_test.sh ${PROJECT_SOURCE_DIR})
+
 # The sim-to-real benchmark's interface (bench/sim2real/, docs/rendering.md): about 40 s, label "slow".
 add_test(NAME sim2real COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sim2real_test.sh $<TARGET_FILE:hmdsim> ${PROJECT_SOURCE_DIR})
 set_tests_properties(sim2real PROPERTIES LABELS slow TIMEOUT 600)
