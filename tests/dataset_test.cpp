@@ -34,6 +34,27 @@ TEST(DatasetSpec, TheExampleLoads) {
   EXPECT_DOUBLE_EQ(s.blink_probability, 0.08);
 }
 
+// Every bundled SPEC loads (each distribution's extremes checked against the headset); the
+// every-feature set and its held-out copy differ in their seed and size alone.
+TEST(DatasetSpec, EveryBundledSpecLoads) {
+  for (const char* name :
+       {"stengel2015-tracking", "stengel2015-tracking-heldout", "stengel2015-tracking-appearance",
+        "stengel2015-tracking-appearance-heldout", "stengel2015-tracking-every-feature",
+        "stengel2015-tracking-every-feature-heldout", "stengel2015-spectacles"})
+    EXPECT_NO_THROW(sim::load_dataset_spec(source_path(std::string("scenes/datasets/") + name + ".json")))
+        << name;
+  const sim::DatasetSpec train =
+      sim::load_dataset_spec(source_path("scenes/datasets/stengel2015-tracking-every-feature.json"));
+  const sim::DatasetSpec held =
+      sim::load_dataset_spec(source_path("scenes/datasets/stengel2015-tracking-every-feature-heldout.json"));
+  EXPECT_EQ(train.samples, 1000);
+  EXPECT_EQ(held.samples, 200);
+  EXPECT_NE(train.seed, held.seed);
+  EXPECT_EQ(train.fields.size(), held.fields.size());
+  EXPECT_EQ(train.seeded, held.seeded);
+  EXPECT_DOUBLE_EQ(train.spectacles_probability, 0.2);
+}
+
 TEST(DatasetSpec, BadSpecsNameTheFileAndField) {
   const auto error = [](const std::string& name, const std::string& body) {
     return error_of([&] { sim::load_dataset_spec(spec_file(name, body)); });

@@ -28,7 +28,7 @@ ok_samples=$(grep -c '"status": *"ok"' "$tmp/model-data/manifest.jsonl")
 check gt_rows $? "$(head -3 "$tmp/gt.csv")"
 /usr/bin/python3 "$tool" eval --model "$tmp/model.pt" --gt "$tmp/gt.csv" --json >"$tmp/eval.json" 2>"$tmp/eval.err"
 check eval $? "$(cat "$tmp/eval.err")"
-/usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["frames"] >= 4 and 0 <= d["det_5px"] <= 1 and "mean_error_px" in d, d' "$tmp/eval.json"
+/usr/bin/python3 -c 'import json,sys; d=json.load(open(sys.argv[1])); assert d["frames"] >= 4 and 0 <= d["det_5px"] <= 1 and "mean_error_px" in d and "offset_within_5px" in d, d' "$tmp/eval.json"
 check eval_json $? "$(head -c 300 "$tmp/eval.json")"
 # The windows' geometry: a bright spot (Gaussian, sd 6 px) at a known place lands where to_window
 # says (its centroid to a tenth of a network pixel), and from_window inverts to_window.
@@ -51,6 +51,28 @@ for x0, y0, width in [(250.0, 160.0, 192.0), (100.0, 90.0, 480.0)]:
     assert (m.from_window(want[None], x0, y0, width, height) - c).abs().max() < 1e-4
 PY
 check window_geometry $? "a crop does not put a pixel where to_window says"
+# The heat-map loss: a map that is the log of its one-cell Gaussian target, centred on the truth,
+# costs only the soft-argmax's smooth L1 (the Jensen-Shannon part within 1e-6); the map of a point
+# far from the truth pays nearly log 2 (the divergence of two disjoint distributions).
+/usr/bin/python3 - "$tool" <<'PY'
+import importlib.util, math, sys, torch
+spec = importlib.util.spec_from_file_location("sim2real", sys.argv[1])
+m = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(m)
+h, w = m.IN_H // 2, m.IN_W // 2
+xs = (torch.arange(w) + 0.5) * (m.IN_W / w) - 0.5
+ys = (torch.arange(h) + 0.5) * (m.IN_H / h) - 0.5
+truth = torch.tensor([[40.3, 30.8]])
+sigma = m.IN_W / w
+target = -0.5 * (((xs[None, :] - truth[0, 0]) / sigma) ** 2 + ((ys[:, None] - truth[0, 1]) / sigma) ** 2)
+l1 = torch.nn.functional.smooth_l1_loss(m.soft_argmax(target[None]), truth)
+assert abs(m.heat_loss(target[None], truth) - l1) < 1e-6, (m.heat_loss(target[None], truth), l1)
+far = torch.full((1, h, w), -50.0)
+far[0, 2, 2] = 50.0
+js = m.heat_loss(far, truth) - torch.nn.functional.smooth_l1_loss(m.soft_argmax(far), truth)
+assert abs(js - math.log(2)) < 1e-3, js
+PY
+check heat_loss $? "the heat map's Jensen-Shannon term is not 0 on its own target or log 2 on a disjoint one"
 # Errors: one line naming the file and what is wrong, exit 2.
 expect_error() {
   local name=$1 want=$2; shift 2
@@ -64,6 +86,7 @@ expect_error eval_bad_columns 'bad.csv: line 1: expected the columns' eval --mod
 printf 'image_path,cx,cy,major,minor,angle_deg\nmissing.png,1,2,3,3,0\n' >"$tmp/missing.csv"
 expect_error eval_missing_image 'missing.png: cannot read the image' eval --model "$tmp/model.pt" --gt "$tmp/missing.csv"
 expect_error eval_not_a_model 'gt.csv: cannot read the model' eval --model "$tmp/gt.csv" --gt "$tmp/gt.csv"
+expect_error eval_bad_passes '--passes: expected positive whole numbers' eval --model "$tmp/model.pt" --gt "$tmp/gt.csv" --passes 0
 expect_error train_bad_minutes '--minutes: expected a positive number' train --spec "$tmp/spec.json" --minutes -1 --out "$tmp/m.pt"
 [ "$failures" -eq 0 ] || { echo "$failures sim2real checks failed"; exit 1; }
 echo "sim2real: all checks pass"

@@ -4,7 +4,7 @@ on hmdsim renders alone, for a fixed time on the CPU, then scored on real frames
 
   sim2real.py train --spec SPEC --minutes M --out model.pt [--data DIR] [--hmdsim PATH] [--threads T]
   sim2real.py gt --dataset DIR -o gt.csv         a rendered set's labels as a gt.csv
-  sim2real.py eval --model model.pt --gt DIR/gt.csv [--json] [--batch N]
+  sim2real.py eval --model model.pt --gt DIR/gt.csv [--json] [--batch N] [--passes P]
 
 gt.csv is the real-frame format of docs/tracking.md: image_path,cx,cy,major,minor,angle_deg[,state],
 paths relative to the file, pixel centres at integers, an empty cx for no pupil.
@@ -12,7 +12,10 @@ paths relative to the file, pixel centres at integers, an empty cx for no pupil.
 Two networks of one design: each sees a 96 x 72 grey input and answers a heat map at half that
 resolution, whose soft-argmax is the pupil centre, and the odds that a pupil is seen. The coarse one
 sees the whole frame resized (4:3; other aspects are stretched) and says whether and roughly where;
-the fine one sees a window a third of the frame wide round that place and says exactly where.
+the fine one sees a window a third of the frame wide round that place and says exactly where, then
+once more in the window round its own answer (--passes). Training: smooth L1 on the centres plus a
+Jensen-Shannon pull of each heat map towards a one-cell Gaussian, AdamW with a learning rate that
+falls to zero over the time budget (a cosine).
 Training draws, per sample, a random crop (coarse: 35-100 % of the frame's width holding the pupil;
 fine: 25-45 % round it, moved by up to a fifth), a horizontal flip, a gamma and gain, blur and
 sensor-like noise: generic augmentation that the appearance features of the realism issue are
@@ -142,6 +145,26 @@ def soft_argmax(heat):
     return torch.stack([(p.sum(1) * xs).sum(1), (p.sum(2) * ys).sum(1)], 1)
 
 
+def heat_loss(heat, centres):
+    """Soft-argmax error (smooth L1, network px) plus the heat map's divergence from a Gaussian of one
+    heat cell round the true centre (Jensen-Shannon, as DSNT's regulariser, Nibali et al. 2018): the
+    expectation alone can be right with the mass spread anywhere, and spread mass pulls the
+    soft-argmax off on frames unlike the training ones."""
+    n, h, w = heat.shape
+    p = F.softmax(heat.reshape(n, -1), dim=1)
+    xs = (torch.arange(w, dtype=heat.dtype) + 0.5) * (IN_W / w) - 0.5
+    ys = (torch.arange(h, dtype=heat.dtype) + 0.5) * (IN_H / h) - 0.5
+    sigma = IN_W / w
+    gx = torch.exp(-0.5 * ((xs[None] - centres[:, :1]) / sigma) ** 2)
+    gy = torch.exp(-0.5 * ((ys[None] - centres[:, 1:]) / sigma) ** 2)
+    q = (gy[:, :, None] * gx[:, None, :]).reshape(n, -1)
+    q = q / q.sum(1, keepdim=True).clamp_min(1e-12)
+    m = 0.5 * (p + q)
+    js = 0.5 * ((p * (torch.log(p + 1e-12) - torch.log(m + 1e-12))).sum(1) +
+                (q * (torch.log(q + 1e-12) - torch.log(m + 1e-12))).sum(1))
+    return F.smooth_l1_loss(soft_argmax(heat), centres) + js.mean()
+
+
 def standardise(x):
     """Per-image zero mean, unit spread: the exposure of a frame carries no information here."""
     m = x.mean(dim=(1, 2, 3), keepdim=True)
@@ -258,7 +281,11 @@ def train(args):
     if len(with_pupil) == 0:
         fail(f"{data}: no sample shows a pupil")
     start, steps, budget = time.monotonic(), 0, 60.0 * args.minutes
-    while time.monotonic() - start < budget:
+    while (elapsed := time.monotonic() - start) < budget:
+        # The learning rate falls from 2e-3 to 0 over the budget (a cosine): the model written is
+        # where the steps settled, not a snapshot of a noisy walk.
+        for group in opt.param_groups:
+            group["lr"] = 2e-3 * 0.5 * (1.0 + math.cos(math.pi * elapsed / budget))
         # The coarse net on whole-frame crops (pupil or none), the fine one on windows round pupils.
         idx = torch.randint(len(rows), (args.batch,), generator=gen)
         x, c = augment(images[idx], centres[idx], seen[idx], gen)
@@ -266,11 +293,11 @@ def train(args):
         s = seen[idx]
         loss = F.binary_cross_entropy_with_logits(logit, s.float())
         if s.any():
-            loss = loss + F.smooth_l1_loss(soft_argmax(heat[s]), c[s])
+            loss = loss + heat_loss(heat[s], c[s])
         fidx = with_pupil[torch.randint(len(with_pupil), (args.batch,), generator=gen)]
         x, c = augment(images[fidx], centres[fidx], seen[fidx], gen, fine=True)
         heat, _ = fine(x)
-        loss = loss + F.smooth_l1_loss(soft_argmax(heat), c)
+        loss = loss + heat_loss(heat, c)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -287,9 +314,18 @@ def train(args):
     print(json.dumps({"model": args.out, "samples": len(rows), "steps": steps, "seconds": time.monotonic() - start}))
 
 
-def predict(coarse, fine, paths, batch):
+def refine(fine, frames, centres):
+    """The fine net's centres (N x 2, frame px) in the windows round `centres` of `frames`."""
+    windows = [fine_window(centres[i:i + 1], a.shape[1]) for i, a in enumerate(frames)]
+    x = torch.cat([crop(torch.from_numpy(a)[None, None], *wnd) for a, wnd in zip(frames, windows)])
+    c = soft_argmax(fine(standardise(x))[0])
+    return torch.cat([from_window(c[i:i + 1], *wnd) for i, wnd in enumerate(windows)])
+
+
+def predict(coarse, fine, paths, batch, passes):
     """Per frame: the centre (frame px) and the probability that a pupil is seen, and the time. The
-    coarse net places the pupil in the whole frame, the fine one in a window round that place."""
+    coarse net places the pupil in the whole frame, the fine one in a window round that place, then
+    `passes` − 1 more times in the window round its own last answer."""
     centres, probs = [], []
     start = time.monotonic()
     with torch.no_grad():
@@ -298,16 +334,11 @@ def predict(coarse, fine, paths, batch):
             heat, logit = coarse(standardise(resize_frames(frames)))
             # The whole frame is the coarse net's window.
             zero = torch.zeros(len(frames))
-            first = from_window(soft_argmax(heat), zero, zero, torch.tensor([float(a.shape[1]) for a in frames]),
-                                torch.tensor([float(a.shape[0]) for a in frames]))
-            windows = []
-            for i, a in enumerate(frames):
-                x0, y0, width, height = fine_window(first[i:i + 1], a.shape[1])
-                windows.append((crop(torch.from_numpy(a)[None, None], x0, y0, width, height), x0, y0, width, height))
-            heat, _ = fine(standardise(torch.cat([wnd[0] for wnd in windows])))
-            c = soft_argmax(heat)
-            for i, (_, x0, y0, width, height) in enumerate(windows):
-                centres.append(tuple(from_window(c[i:i + 1], x0, y0, width, height)[0].tolist()))
+            c = from_window(soft_argmax(heat), zero, zero, torch.tensor([float(a.shape[1]) for a in frames]),
+                            torch.tensor([float(a.shape[0]) for a in frames]))
+            for _ in range(passes):
+                c = refine(fine, frames, c)
+            centres.extend(tuple(row) for row in c.tolist())
             probs.extend(torch.sigmoid(logit).tolist())
     return centres, probs, time.monotonic() - start
 
@@ -327,22 +358,30 @@ def evaluate(args):
     coarse.eval()
     fine.eval()
     rows = read_gt(args.gt)
-    centres, probs, seconds = predict(coarse, fine, [p for p, _, _ in rows], args.batch)
-    errors, none_right, nones = [], 0, 0
+    centres, probs, seconds = predict(coarse, fine, [p for p, _, _ in rows], args.batch, args.passes)
+    errors, deltas, none_right, nones = [], [], 0, 0
     for (_, truth, _), c, p in zip(rows, centres, probs):
         if truth is None:
             nones += 1
             none_right += p < 0.5
         else:
             errors.append(math.hypot(c[0] - truth[0], c[1] - truth[1]) if p >= 0.5 else math.inf)
+            if errors[-1] <= 5.0:
+                deltas.append((c[0] - truth[0], c[1] - truth[1]))
     e = np.array(errors) if errors else np.array([math.inf])
     found = e[np.isfinite(e)]
     within5 = e[e <= 5.0]
+    # Within 5 px, the error split into its mean (an offset the whole set shares: a convention or a
+    # bias) and the spread round it (median distance from that offset).
+    d = np.array(deltas).reshape(-1, 2)
+    offset = d.mean(axis=0) if len(d) else None
     report = {"gt": args.gt, "model": args.model, "frames": len(rows), "with_pupil": len(errors),
               "det_2px": float((e <= 2).mean()), "det_5px": float((e <= 5).mean()), "det_10px": float((e <= 10).mean()),
               "mean_error_px": float(found.mean()) if len(found) else None,
               "median_error_px": float(np.median(found)) if len(found) else None,
               "mean_error_within_5px": float(within5.mean()) if len(within5) else None,
+              "offset_within_5px": offset.tolist() if offset is not None else None,
+              "spread_within_5px": float(np.median(np.hypot(*(d - offset).T))) if offset is not None else None,
               "no_pupil_frames": nones, "no_pupil_right": (none_right / nones) if nones else None,
               "ms_per_frame": 1000.0 * seconds / len(rows)}
     if args.json:
@@ -353,6 +392,9 @@ def evaluate(args):
     print(f"det@2px {100 * report['det_2px']:.1f} %, det@5px {100 * report['det_5px']:.1f} %, "
           f"det@10px {100 * report['det_10px']:.1f} %; mean error {fmt(report['mean_error_px'])} px "
           f"(median {fmt(report['median_error_px'])}, within 5 px {fmt(report['mean_error_within_5px'])})")
+    if offset is not None:
+        print(f"within 5 px: mean offset (detected - true) {offset[0]:+.2f}, {offset[1]:+.2f} px; "
+              f"median spread round it {report['spread_within_5px']:.2f} px")
     if nones:
         print(f"no pupil: {none_right} of {nones} answered so")
     print(f"{report['ms_per_frame']:.2f} ms a frame ({args.threads} threads, reading included)")
@@ -390,6 +432,7 @@ def main():
     e.add_argument("--json", action="store_true")
     e.add_argument("--threads", type=int, default=2)
     e.add_argument("--batch", type=int, default=64)
+    e.add_argument("--passes", type=int, default=2, help="fine-network passes, each round the last answer (2)")
     g = sub.add_parser("gt")
     g.add_argument("--dataset", required=True)
     g.add_argument("-o", dest="output", required=True)
@@ -401,8 +444,8 @@ def main():
             fail("--threads, --batch: expected positive whole numbers")
         train(args)
     elif args.command == "eval":
-        if args.threads < 1 or args.batch < 1:
-            fail("--threads, --batch: expected positive whole numbers")
+        if args.threads < 1 or args.batch < 1 or args.passes < 1:
+            fail("--threads, --batch, --passes: expected positive whole numbers")
         evaluate(args)
     else:
         write_gt(args)
