@@ -136,13 +136,23 @@ class PupilNet(nn.Module):
         return self.heat(y)[:, 0], self.seen(x4.mean(dim=(2, 3)))[:, 0]
 
 
-def soft_argmax(heat):
-    """The heat map's expected position, in network-input pixels (centres at integers)."""
+def heat_cells(heat):
+    """A heat map's softmax (N x h x w) and its cells' centres along x and y in network-input pixels
+    (centres at integers)."""
     n, h, w = heat.shape
     p = F.softmax(heat.reshape(n, -1), dim=1).reshape(n, h, w)
     xs = (torch.arange(w, dtype=heat.dtype) + 0.5) * (IN_W / w) - 0.5
     ys = (torch.arange(h, dtype=heat.dtype) + 0.5) * (IN_H / h) - 0.5
+    return p, xs, ys
+
+
+def expectation(p, xs, ys):
     return torch.stack([(p.sum(1) * xs).sum(1), (p.sum(2) * ys).sum(1)], 1)
+
+
+def soft_argmax(heat):
+    """The heat map's expected position, in network-input pixels (centres at integers)."""
+    return expectation(*heat_cells(heat))
 
 
 def heat_loss(heat, centres):
@@ -150,19 +160,16 @@ def heat_loss(heat, centres):
     heat cell round the true centre (Jensen-Shannon, as DSNT's regulariser, Nibali et al. 2018): the
     expectation alone can be right with the mass spread anywhere, and spread mass pulls the
     soft-argmax off on frames unlike the training ones."""
-    n, h, w = heat.shape
-    p = F.softmax(heat.reshape(n, -1), dim=1)
-    xs = (torch.arange(w, dtype=heat.dtype) + 0.5) * (IN_W / w) - 0.5
-    ys = (torch.arange(h, dtype=heat.dtype) + 0.5) * (IN_H / h) - 0.5
-    sigma = IN_W / w
+    p, xs, ys = heat_cells(heat)
+    sigma = xs[1] - xs[0]
     gx = torch.exp(-0.5 * ((xs[None] - centres[:, :1]) / sigma) ** 2)
     gy = torch.exp(-0.5 * ((ys[None] - centres[:, 1:]) / sigma) ** 2)
-    q = (gy[:, :, None] * gx[:, None, :]).reshape(n, -1)
-    q = q / q.sum(1, keepdim=True).clamp_min(1e-12)
+    q = gy[:, :, None] * gx[:, None, :]
+    q = q / q.sum(dim=(1, 2), keepdim=True).clamp_min(1e-12)
     m = 0.5 * (p + q)
-    js = 0.5 * ((p * (torch.log(p + 1e-12) - torch.log(m + 1e-12))).sum(1) +
-                (q * (torch.log(q + 1e-12) - torch.log(m + 1e-12))).sum(1))
-    return F.smooth_l1_loss(soft_argmax(heat), centres) + js.mean()
+    js = 0.5 * ((p * (torch.log(p + 1e-12) - torch.log(m + 1e-12))).sum(dim=(1, 2)) +
+                (q * (torch.log(q + 1e-12) - torch.log(m + 1e-12))).sum(dim=(1, 2)))
+    return F.smooth_l1_loss(expectation(p, xs, ys), centres) + js.mean()
 
 
 def standardise(x):
