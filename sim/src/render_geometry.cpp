@@ -51,9 +51,10 @@ struct Tiling {
 };
 
 /// Cells about this size (mm), at most kMaxCells a side: small enough that the holder's rings and
-/// the mirror's plates have boxes close to their surfaces, few enough that the BVH stays small.
-constexpr double kCellMm = 6.0;
-constexpr int kMaxCells = 8;
+/// the mirror's plates have boxes close to their surfaces, few enough that the BVH stays small
+/// (bench/render_bench: 2 % faster than 6 mm and 8 a side, and 3 mm and 16 a side no faster).
+constexpr double kCellMm = 4.0;
+constexpr int kMaxCells = 12;
 
 /// The range of distances from the axis over the rectangle [x0, x1] × [y0, y1].
 void radius_range(double x0, double x1, double y0, double y1, double& r_min, double& r_max) {
