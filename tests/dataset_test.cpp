@@ -35,7 +35,7 @@ TEST(DatasetSpec, TheExampleLoads) {
 }
 
 // Every bundled SPEC loads (each distribution's extremes checked against the headset); the
-// every-feature set and its held-out copy differ in their seed and size alone.
+// every-feature set and its held-out copy have another seed and size but the same fields.
 TEST(DatasetSpec, EveryBundledSpecLoads) {
   for (const char* name :
        {"stengel2015-tracking", "stengel2015-tracking-heldout", "stengel2015-tracking-appearance",
