@@ -20,6 +20,10 @@ PY
 /usr/bin/python3 "$tool" train --spec "$tmp/spec.json" --minutes 0.05 --out "$tmp/model.pt" --hmdsim "$hmdsim" >"$tmp/train.out" 2>"$tmp/train.err"
 check train $? "$(tail -3 "$tmp/train.err")"
 grep -q '"samples": 6' "$tmp/train.out"; check train_report $? "$(cat "$tmp/train.out")"
+# A budget in steps does exactly that many, on the same set.
+/usr/bin/python3 "$tool" train --spec "$tmp/spec.json" --steps 3 --data "$tmp/model-data" --out "$tmp/steps.pt" >"$tmp/steps.out" 2>&1
+check train_steps $? "$(tail -3 "$tmp/steps.out")"
+grep -q '"steps": 3,' "$tmp/steps.out"; check train_steps_report $? "$(tail -1 "$tmp/steps.out")"
 /usr/bin/python3 "$tool" gt --dataset "$tmp/model-data" -o "$tmp/gt.csv" >/dev/null
 check gt $? "gt --dataset failed"
 ok_samples=$(grep -c '"status": *"ok"' "$tmp/model-data/manifest.jsonl")
@@ -87,6 +91,8 @@ printf 'image_path,cx,cy,major,minor,angle_deg\nmissing.png,1,2,3,3,0\n' >"$tmp/
 expect_error eval_missing_image 'missing.png: cannot read the image' eval --model "$tmp/model.pt" --gt "$tmp/missing.csv"
 expect_error eval_not_a_model 'gt.csv: cannot read the model' eval --model "$tmp/gt.csv" --gt "$tmp/gt.csv"
 expect_error eval_bad_passes '--passes: expected positive whole numbers' eval --model "$tmp/model.pt" --gt "$tmp/gt.csv" --passes 0
+expect_error train_bad_steps '--steps: expected a positive whole number' train --spec "$tmp/spec.json" --steps 0 --out "$tmp/m.pt"
+expect_error train_no_budget 'one of the arguments --minutes --steps is required' train --spec "$tmp/spec.json" --out "$tmp/m.pt"
 expect_error train_bad_minutes '--minutes: expected a positive number' train --spec "$tmp/spec.json" --minutes -1 --out "$tmp/m.pt"
 [ "$failures" -eq 0 ] || { echo "$failures sim2real checks failed"; exit 1; }
 echo "sim2real: all checks pass"

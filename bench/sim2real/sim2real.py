@@ -2,7 +2,7 @@
 """The sim-to-real benchmark (docs/rendering.md, "Sim-to-real"): a small pupil-centre network trained
 on hmdsim renders alone, for a fixed time on the CPU, then scored on real frames.
 
-  sim2real.py train --spec SPEC --minutes M --out model.pt [--data DIR] [--hmdsim PATH] [--threads T]
+  sim2real.py train --spec SPEC (--minutes M | --steps N) --out model.pt [--data DIR] [--hmdsim PATH] [--threads T]
   sim2real.py gt --dataset DIR -o gt.csv         a rendered set's labels as a gt.csv
   sim2real.py eval --model model.pt --gt DIR/gt.csv [--json] [--batch N] [--passes P]
 
@@ -15,7 +15,8 @@ sees the whole frame resized (4:3; other aspects are stretched) and says whether
 the fine one sees a window a third of the frame wide round that place and says exactly where, then
 once more in the window round its own answer (--passes). Training: smooth L1 on the centres plus a
 Jensen-Shannon pull of each heat map towards a one-cell Gaussian, AdamW with a learning rate that
-falls to zero over the time budget (a cosine).
+falls to zero over the budget (a cosine): --minutes of training, or --steps for a run that does the
+same work whatever the machine's load.
 Training draws, per sample, a random crop (coarse: 35-100 % of the frame's width holding the pupil;
 fine: 25-45 % round it, moved by up to a fifth), a horizontal flip, a gamma and gain, blur and
 sensor-like noise: generic augmentation that the appearance features of the realism issue are
@@ -287,12 +288,16 @@ def train(args):
     with_pupil = torch.nonzero(seen)[:, 0]
     if len(with_pupil) == 0:
         fail(f"{data}: no sample shows a pupil")
-    start, steps, budget = time.monotonic(), 0, 60.0 * args.minutes
-    while (elapsed := time.monotonic() - start) < budget:
+    start, steps = time.monotonic(), 0
+
+    def progress():  # the share of the budget spent, 0 to 1
+        return steps / args.steps if args.steps else (time.monotonic() - start) / (60.0 * args.minutes)
+
+    while (done := progress()) < 1.0:
         # The learning rate falls from 2e-3 to 0 over the budget (a cosine): the model written is
         # where the steps settled, not a snapshot of a noisy walk.
         for group in opt.param_groups:
-            group["lr"] = 2e-3 * 0.5 * (1.0 + math.cos(math.pi * elapsed / budget))
+            group["lr"] = 2e-3 * 0.5 * (1.0 + math.cos(math.pi * done))
         # The coarse net on whole-frame crops (pupil or none), the fine one on windows round pupils.
         idx = torch.randint(len(rows), (args.batch,), generator=gen)
         x, c = augment(images[idx], centres[idx], seen[idx], gen)
@@ -313,7 +318,7 @@ def train(args):
             print(f"step {steps}, {time.monotonic() - start:.0f} s, loss {loss.item():.3f}", file=sys.stderr)
     tmp = args.out + ".tmp"
     # What was trained, as JSON text: torch 1.13's weights-only reader takes no float.
-    meta = json.dumps({"spec": os.path.abspath(args.spec), "samples": len(rows), "steps": steps, "minutes": args.minutes,
+    meta = json.dumps({"spec": os.path.abspath(args.spec), "samples": len(rows), "steps": steps, "minutes": args.minutes, "budget_steps": args.steps,
                        "threads": args.threads, "seed": args.seed})
     torch.save({"format": "hmdsim.sim2real-model/2", "coarse": coarse.state_dict(), "fine": fine.state_dict(), "meta": meta},
                tmp)
@@ -421,12 +426,21 @@ def write_gt(args):
     print(f"wrote {args.output}: {len(rows)} frames")
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, with its usage errors as sim2real's one line (--help still prints the usage)."""
+
+    def error(self, message):
+        fail(f"{self.prog}: {message}")
+
+
 def main():
-    ap = argparse.ArgumentParser(prog="sim2real.py", description=__doc__.split("\n\n")[0])
-    sub = ap.add_subparsers(dest="command", required=True)
+    ap = OneLineParser(prog="sim2real.py", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     t = sub.add_parser("train")
     t.add_argument("--spec", required=True)
-    t.add_argument("--minutes", type=float, required=True)
+    budget = t.add_mutually_exclusive_group(required=True)
+    budget.add_argument("--minutes", type=float, help="train for this long")
+    budget.add_argument("--steps", type=int, help="train for this many steps (the same work at any load)")
     t.add_argument("--out", required=True)
     t.add_argument("--data", help="the rendered set (default: OUT's name + -data; rendered when missing)")
     t.add_argument("--hmdsim", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "../../build/hmdsim"))
@@ -445,8 +459,10 @@ def main():
     g.add_argument("-o", dest="output", required=True)
     args = ap.parse_args()
     if args.command == "train":
-        if not (args.minutes > 0 and math.isfinite(args.minutes)):
+        if args.minutes is not None and not (args.minutes > 0 and math.isfinite(args.minutes)):
             fail(f"--minutes: expected a positive number, got {args.minutes}")
+        if args.steps is not None and args.steps < 1:
+            fail(f"--steps: expected a positive whole number, got {args.steps}")
         if args.threads < 1 or args.batch < 1:
             fail("--threads, --batch: expected positive whole numbers")
         train(args)
