@@ -163,6 +163,101 @@ TEST(DisplayCorrection, TheCubicGazeBlendLeavesOutAMeshThatDoesNotSeeThePoint) {
   const DisplayCorrectionQuery cubic(c, MeshInterpolation::kCubic), linear(c);
   EXPECT_NEAR(cubic.uv(d, 5, 7)[2].x() - base, shift(5, 7), 1e-12);
   EXPECT_GT(std::abs(linear.uv(d, 5, 7)[2].x() - linear_base - shift(5, 7)), 1e-4);  // bilinear is not exact here
+  // Quadratic in both, the mesh at yaw 15°, pitch 0 hidden: at (5°, 7°) every stencil that holds
+  // both the yaw's and the pitch's interval takes it, so the blend holds the pitch (4 nodes) and
+  // reaches the yaw from one side (−30°, −15°, 0: exact for a quadratic).
+  const auto quadratic = [](double yaw, double pitch) {
+    return 1e-3 * yaw + 2e-5 * yaw * yaw + 3e-3 * pitch - 1e-5 * pitch * pitch;
+  };
+  DisplayCorrection q = polynomial(quadratic);
+  CorrectionMesh& far = q.gaze_meshes[2 * 5 + 3];
+  for (size_t v = 0; v < far.visible.size(); ++v) {
+    far.visible[v] = 0;
+    for (int k = 0; k < 6; ++k) far.uv[6 * v + static_cast<size_t>(k)] += 0.5;
+  }
+  EXPECT_NEAR(DisplayCorrectionQuery(q, MeshInterpolation::kCubic).uv(d, 5, 7)[2].x() - base, quadratic(5, 7),
+              1e-12);
+}
+
+/// A correction whose eye pose moves the display point an aim lands on by a cubic of the gaze:
+/// display = 0.5 + 0.4 aim + drift(yaw, pitch) (per colour the same), view tangent = 1.3 aim. Its
+/// gaze meshes (9 × 11, uniform) hold the exact texture coordinates, its forward maps (9 × 9 aims
+/// over ±1.6) the exact landings; both are read exactly by cubic Lagrange.
+Eigen::Vector2d drift(double yaw, double pitch) {
+  return {1e-3 * yaw + 2e-5 * yaw * yaw, -2e-3 * pitch + 1e-7 * pitch * pitch * pitch};
+}
+DisplayCorrection swim(bool forward) {
+  DisplayCorrection c = affine(9, false);
+  const auto uv_at = [&](const Eigen::Vector2d& display, double yaw, double pitch) {
+    return c.fov.uv_of_tangent(1.3 * (display - Eigen::Vector2d::Constant(0.5) - drift(yaw, pitch)) / 0.4);
+  };
+  c.gaze_yaw_deg = c.gaze_pitch_deg = {-30, -15, 0, 15, 30};
+  for (double pitch : c.gaze_pitch_deg)
+    for (double yaw : c.gaze_yaw_deg) {
+      CorrectionMesh m = c.mesh;
+      for (size_t v = 0; v < m.visible.size(); ++v) {
+        const Eigen::Vector2d uv = uv_at(
+            {m.xs[v % static_cast<size_t>(m.columns)], m.ys[v / static_cast<size_t>(m.columns)]}, yaw, pitch);
+        for (int ch = 0; ch < 3; ++ch) {
+          m.uv[6 * v + 2 * static_cast<size_t>(ch)] = uv.x();
+          m.uv[6 * v + 2 * static_cast<size_t>(ch) + 1] = uv.y();
+        }
+        m.visible[v] = 1;
+      }
+      c.gaze_meshes.push_back(std::move(m));
+    }
+  if (!forward) return c;
+  ForwardMaps& f = c.gaze_forward;
+  f.nodes = 9;
+  f.aim_range = {-1.6, 1.6, -1.6, 1.6};
+  for (double pitch : c.gaze_pitch_deg)
+    for (double yaw : c.gaze_yaw_deg) {
+      std::vector<double> map;
+      for (int j = 0; j < f.nodes; ++j)
+        for (int i = 0; i < f.nodes; ++i) {
+          const Eigen::Vector2d aim(-1.6 + 3.2 * i / (f.nodes - 1), -1.6 + 3.2 * j / (f.nodes - 1));
+          const Eigen::Vector2d at = Eigen::Vector2d::Constant(0.5) + 0.4 * aim + drift(yaw, pitch),
+                                t = 1.3 * aim;
+          for (int ch = 0; ch < 3; ++ch) map.insert(map.end(), {at.x(), at.y(), t.x(), t.y()});
+        }
+      f.values.push_back(std::move(map));
+    }
+  return c;
+}
+
+TEST(DisplayCorrection, WhereAGazeMeshDoesNotSeeThePointTheForwardMapsAreInverted) {
+  const Eigen::Vector2d d(0.42, 0.57);
+  const auto exact = [&](double yaw, double pitch) {
+    const DisplayCorrection c = swim(false);
+    return c.fov.uv_of_tangent(1.3 * (d - Eigen::Vector2d::Constant(0.5) - drift(yaw, pitch)) / 0.4);
+  };
+  // The mesh at yaw 0, pitch 15° does not see the point and holds nonsense round it: the blend at
+  // pitch 7° takes fewer pitch nodes without forward maps (not exact for a cubic in pitch), and with
+  // them inverts the 4 × 4 gaze nodes' maps (exact: to Newton's 1e-10 of the display).
+  const auto hide = [&](DisplayCorrection c) {
+    CorrectionMesh& hidden = c.gaze_meshes[3 * 5 + 2];
+    for (size_t v = 0; v < hidden.visible.size(); ++v) {
+      const double x = hidden.xs[v % static_cast<size_t>(hidden.columns)],
+                   y = hidden.ys[v / static_cast<size_t>(hidden.columns)];
+      if (std::abs(x - d.x()) < 0.3 && std::abs(y - d.y()) < 0.3) {
+        hidden.visible[v] = 0;
+        for (int k = 0; k < 6; ++k) hidden.uv[6 * v + static_cast<size_t>(k)] += 0.5;
+      }
+    }
+    return c;
+  };
+  const DisplayCorrectionQuery with(hide(swim(true)), MeshInterpolation::kCubic),
+      without(hide(swim(false)), MeshInterpolation::kCubic);
+  for (const auto& [yaw, pitch] : std::vector<std::pair<double, double>>{{5, 7}, {-3, 11}, {2, 22}}) {
+    for (int ch = 0; ch < 3; ++ch)
+      EXPECT_LT((with.uv(d, yaw, pitch)[ch] - exact(yaw, pitch)).norm(), 1e-8) << yaw << ", " << pitch;
+    EXPECT_GT((without.uv(d, yaw, pitch)[1] - exact(yaw, pitch)).norm(), 1e-6) << yaw << ", " << pitch;
+  }
+  // Where every mesh sees the point, the meshes are blended (exact here too), maps or not.
+  EXPECT_LT((with.uv({0.1, 0.1}, 5, 7)[0] -
+             DisplayCorrectionQuery(swim(false), MeshInterpolation::kCubic).uv({0.1, 0.1}, 5, 7)[0])
+                .norm(),
+            1e-12);
 }
 
 TEST(DisplayCorrection, TheFileRoundTripsToItsStatedPrecision) {
@@ -184,6 +279,14 @@ TEST(DisplayCorrection, TheFileRoundTripsToItsStatedPrecision) {
       EXPECT_NEAR(back.gaze_meshes[m].uv[k], c.gaze_meshes[m].uv[k], 1.2e-7);
   EXPECT_EQ(encode_display_correction(back), encode_display_correction(decode_display_correction(
                                                   encode_display_correction(back), "again.json")));
+  const DisplayCorrection s = swim(true);
+  const ForwardMaps f = decode_display_correction(encode_display_correction(s), "forward.json").gaze_forward;
+  EXPECT_EQ(f.nodes, s.gaze_forward.nodes);
+  EXPECT_EQ(f.aim_range, s.gaze_forward.aim_range);
+  ASSERT_EQ(f.values.size(), s.gaze_forward.values.size());
+  for (size_t m = 0; m < f.values.size(); ++m)
+    for (size_t k = 0; k < f.values[m].size(); ++k)  // float32: half an ulp at ≤ 4
+      EXPECT_NEAR(f.values[m][k], s.gaze_forward.values[m][k], 2.4e-7);
 }
 
 TEST(DisplayCorrection, DamagedFilesNameTheField) {
@@ -206,6 +309,17 @@ TEST(DisplayCorrection, DamagedFilesNameTheField) {
   off["mesh"]["vertices"][8 * 5] = 0.123;  // row 1, column 1 of 4
   EXPECT_NE(error_of([&] { decode_display_correction(off.dump(), "off.json"); }).find("form a grid"), std::string::npos);
   EXPECT_NE(error_of([] { decode_display_correction("{", "cut.json"); }).find("cut.json"), std::string::npos);
+  nlohmann::json forward = nlohmann::json::parse(encode_display_correction(swim(true)));
+  forward["gaze"]["forward"]["maps_f32le_base64"].erase(3);
+  EXPECT_NE(error_of([&] {
+              decode_display_correction(forward.dump(), "f.json");
+            }).find("/gaze/forward/maps_f32le_base64"),
+            std::string::npos);
+  forward = nlohmann::json::parse(encode_display_correction(swim(true)));
+  forward["gaze"]["forward"]["aim_range"] = {1.0, -1.0, -1.0, 1.0};
+  EXPECT_NE(
+      error_of([&] { decode_display_correction(forward.dump(), "f.json"); }).find("/gaze/forward/aim_range"),
+      std::string::npos);
 }
 
 }  // namespace

@@ -107,8 +107,9 @@ TEST(DisplayDistortion, TheEvaluationOfAMeshOnItsOwnHeadsetShrinksWithTheGrid) {
 
 TEST(DisplayDistortion, ReadCubicallyThe65GridMeetsTheIssuesGoals) {
   // Issue 21: ≤ 0.3 arcmin for the 65 × 65 mesh, ≤ 1 arcmin for the gaze blend over ±30° (the
-  // bundled lens, regular field, worst colour; measured 0.11 / 0.25 and 0.38 arcmin p95). The GPU's
-  // linear read of the same vertices leaves about 2.4 arcmin p95 (docs/distortion.md).
+  // bundled lens, regular field, worst colour; measured 0.11 / 0.25 arcmin p95 / max, and 0.38 /
+  // 0.95 with the forward maps inverted where the lens's fold moves with the gaze: 7.2 without).
+  // The GPU's linear read of the same vertices leaves about 2.4 arcmin p95 (docs/distortion.md).
   const sim::Scene s = without_eyelids(sim::load_scene_file(test::source_path("scenes/stengel2015.json")));
   DistortionOptions o;
   o.gaze_samples = 25;
@@ -117,7 +118,7 @@ TEST(DisplayDistortion, ReadCubicallyThe65GridMeetsTheIssuesGoals) {
   EXPECT_GT(e.mesh_cubic_regular.arcmin[1].count, 400);
   EXPECT_LT(worst(e.mesh_cubic_regular.arcmin, &Spread::max), 0.3);
   EXPECT_LT(worst(e.mesh_cubic_regular.arcmin, &Spread::p95), worst(e.mesh_regular.arcmin, &Spread::p95) / 10.0);
-  EXPECT_LT(worst(e.gaze_blend_cubic_regular.arcmin, &Spread::p95), 1.0);
+  EXPECT_LT(worst(e.gaze_blend_cubic_regular.arcmin, &Spread::max), 1.0);
   EXPECT_LT(e.mesh_cubic_regular.lateral_colour_px.max, 0.3);
 }
 

@@ -331,6 +331,58 @@ std::vector<double> graded_axis(const sim::Scene& posed_scene, const std::array<
   return axis;
 }
 
+/// The forward maps (gaze_lut::ForwardMaps) of the eye at `poses`, on kForwardNodes² aims over
+/// every solved chief ray's aim in `grids` (their meshes' rays), a twentieth wider a side. 33 nodes
+/// a side: 49, 65 or 97 leave the cubic gaze blend's worst point in the regular field within 0.01
+/// arcmin of 33's (docs/distortion.md); what is left is the blend's over the gaze.
+constexpr int kForwardNodes = 33;
+gaze_lut::ForwardMaps forward_maps(const sim::Scene& optics, const std::vector<Rotation>& poses,
+                                   const std::vector<RayGrid>& grids,
+                                   const std::array<double, 3>& wavelengths) {
+  Vec2 lo = Vec2::Constant(1e300), hi = Vec2::Constant(-1e300);
+  for (const RayGrid& g : grids)
+    for (const auto& channel : g)
+      for (const auto& ray : channel)
+        if (ray) {
+          lo = lo.cwiseMin(ray->aim);
+          hi = hi.cwiseMax(ray->aim);
+        }
+  gaze_lut::ForwardMaps f;
+  if (!(lo.x() < hi.x() && lo.y() < hi.y())) return f;
+  const Vec2 pad = 0.05 * (hi - lo);
+  lo -= pad;
+  hi += pad;
+  const int n = kForwardNodes;
+  f.nodes = n;
+  f.aim_range = {lo.x(), hi.x(), lo.y(), hi.y()};
+  f.values.assign(poses.size(), std::vector<double>(12 * static_cast<size_t>(n) * n, 0.0));
+  const sim::Display& d = optics.display;
+  tbb::parallel_for(0, static_cast<int>(3 * poses.size()), [&](int task) {
+    const size_t m = static_cast<size_t>(task) / 3, c = static_cast<size_t>(task) % 3;
+    const ChiefRayTracer tracer(posed(optics, poses[m]), wavelengths[c]);
+    std::vector<std::optional<Vec2>> at(static_cast<size_t>(n) * n), tangent(at.size());
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const Vec2 aim(lo.x() + (hi.x() - lo.x()) * i / (n - 1), lo.y() + (hi.y() - lo.y()) * j / (n - 1));
+        if (const auto l = tracer.forward(aim)) {
+          const size_t k = static_cast<size_t>(j) * n + i;
+          at[k] = Vec2(l->display_mm.x() / d.width + 0.5, 0.5 - l->display_mm.y() / d.height);
+          tangent[k] = l->tangent;
+        }
+      }
+    // Aims whose ray misses (far beyond the lens's reach) continued from their neighbours, as the
+    // meshes' unsolved vertices are: no query inverts the map there.
+    extrapolate(at, n, n);
+    extrapolate(tangent, n, n);
+    for (size_t k = 0; k < at.size(); ++k)
+      for (int q = 0; q < 2; ++q) {
+        f.values[m][12 * k + 4 * c + static_cast<size_t>(q)] = at[k] ? (*at[k])[q] : 0.0;
+        f.values[m][12 * k + 4 * c + 2 + static_cast<size_t>(q)] = tangent[k] ? (*tangent[k])[q] : 0.0;
+      }
+  });
+  return f;
+}
+
 }  // namespace
 
 std::string DistortionOptions::validate() const {
@@ -422,6 +474,16 @@ std::optional<Eigen::Vector2d> ChiefRayTracer::land(const Eigen::Vector2d& aim) 
   return Vec2(p.x(), p.y());
 }
 
+std::optional<ChiefRayTracer::Landing> ChiefRayTracer::forward(const Eigen::Vector2d& aim) const {
+  std::vector<optics::TraceEvent> events;
+  const optics::ChainTrace t =
+      optics::trace_chain(unbounded_, optics::Ray{pupil_in_hmd_, direction_of(aim)}, &events);
+  if (t.status != optics::TraceStatus::kOk) return std::nullopt;
+  const Vec3 p = display_from_hmd_ * t.ray.origin;
+  return Landing{Vec2(p.x(), p.y()),
+                 tangent_of(events[1].direction_after)};  // after the anterior cornea: in air
+}
+
 Eigen::Vector2d ChiefRayTracer::straight_aim(const Eigen::Vector2d& mm) const {
   const Vec3 target = display_from_hmd_.inverse() * Vec3(mm.x(), mm.y(), 0.0);
   return tangent_of((target - pupil_in_hmd_).normalized());
@@ -453,11 +515,11 @@ std::optional<ChiefRayTracer::Ray> ChiefRayTracer::solve(const Eigen::Vector2d& 
     if (!(f > 1e-4)) return std::nullopt;
   }
   if (!((*at - mm).norm() <= 1e-9)) return std::nullopt;
-  std::vector<optics::TraceEvent> events;
-  optics::trace_chain(unbounded_, optics::Ray{pupil_in_hmd_, direction_of(aim)}, &events);
+  const std::optional<Landing> landing = forward(aim);
+  if (!landing) return std::nullopt;
   Ray r;
   r.aim = aim;
-  r.tangent = tangent_of(events[1].direction_after);  // after the anterior cornea: in air
+  r.tangent = landing->tangent;
   r.visible =
       optics::trace_chain(bounded_, optics::Ray{pupil_in_hmd_, direction_of(aim)}).status == optics::TraceStatus::kOk;
   return r;
@@ -582,12 +644,15 @@ gaze_lut::DisplayCorrection build_display_correction(const sim::Scene& scene, st
   if (options.gaze_samples > 0) {
     out.gaze_yaw_deg = out.gaze_pitch_deg = axis;
     for (size_t m = 1; m < grids.size(); ++m) out.gaze_meshes.push_back(mesh_of(grids[m]));
+    out.gaze_forward = forward_maps(optics, {poses.begin() + 1, poses.end()},
+                                    {grids.begin() + 1, grids.end()}, options.wavelengths_nm);
   }
   if (report) {
     report->meshes = static_cast<int>(grids.size());
     report->vertices = options.columns * options.rows;
     report->visible = visible;
     report->unsolved = unsolved;
+    report->forward_nodes = out.gaze_forward.nodes;
     report->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   return out;

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include <Eigen/LU>
 #include <nlohmann/json.hpp>
 
 #include "hmd/core/error.hpp"
@@ -21,6 +22,10 @@ constexpr const char* kUvConvention =
     "u = (tan_x - tan(angle_left)) / (tan(angle_right) - tan(angle_left)), v = (tan(angle_up) - tan_y) / "
     "(tan(angle_up) - tan(angle_down)); tan_x = d.x / -d.z, tan_y = d.y / -d.z of the chief ray's direction d "
     "between the eye and the lens in the HMD frame; (0, 0) is the rendered view's top-left corner";
+constexpr const char* kForwardLayout =
+    "per gaze mesh, nodes row-major over aim y then aim x, uniform over aim_range (x from, x to, y from, "
+    "y to; aims are the tangents x/-z, y/-z in the HMD frame of the chief ray leaving the pupil centre); "
+    "per node for red, green, blue: display x, y where it lands (display coordinates), its view tangent x, y";
 constexpr int kMaxGrid = kMaxCorrectionGrid;
 constexpr int kMaxGazeSide = kMaxGazeSamplesAxis;
 constexpr const char* kBase64 = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -141,6 +146,24 @@ std::string correction_problem(const DisplayCorrection& c) {
     if (const std::string why = mesh_problem(m); !why.empty()) return "/gaze/meshes: " + why;
     if (m.xs != c.mesh.xs || m.ys != c.mesh.ys) return "/gaze/meshes: every mesh has the static mesh's grid";
   }
+  const ForwardMaps& forward = c.gaze_forward;
+  if (forward.nodes == 0 && forward.values.empty()) return {};
+  if (c.gaze_meshes.empty()) return "/gaze/forward: forward maps come with gaze meshes";
+  if (forward.nodes < 4 || forward.nodes > kMaxForwardNodes)
+    return "/gaze/forward/nodes: expected 4 … " + std::to_string(kMaxForwardNodes) + " a side";
+  const auto& r = forward.aim_range;
+  if (!(std::abs(r[0]) <= 10.0 && std::abs(r[1]) <= 10.0 && std::abs(r[2]) <= 10.0 &&
+        std::abs(r[3]) <= 10.0 && r[0] < r[1] && r[2] < r[3]))
+    return "/gaze/forward/aim_range: expected x from < x to, y from < y to, within ±10 (tangents)";
+  if (forward.values.size() != c.gaze_meshes.size())
+    return "/gaze/forward/maps_f32le_base64: expected one map a gaze mesh";
+  for (const std::vector<double>& m : forward.values) {
+    if (m.size() != 12 * static_cast<size_t>(forward.nodes) * forward.nodes)
+      return "/gaze/forward/maps_f32le_base64: expected 12 values a node";
+    for (double x : m)
+      if (!std::isfinite(x) || std::abs(x) > 1e3)
+        return "/gaze/forward/maps_f32le_base64: a value is not finite or beyond ±1000";
+  }
   return {};
 }
 
@@ -153,18 +176,12 @@ void along(const std::vector<double>& axis, double x, int& i, double& f) {
   f = (x - axis[static_cast<size_t>(i)]) / (axis[static_cast<size_t>(i) + 1] - axis[static_cast<size_t>(i)]);
 }
 
-/// Whether all four corners of a cell are seen through the lens.
-bool cell_seen(const CorrectionMesh& m, const MeshCell& cell) {
-  const auto seen = [&](int i, int j) { return m.visible[static_cast<size_t>(j) * m.columns + i] != 0; };
-  return seen(cell.column, cell.row) && seen(cell.column + 1, cell.row) && seen(cell.column, cell.row + 1) &&
-         seen(cell.column + 1, cell.row + 1);
-}
-
 /// Interpolation along one axis (x clamped to it): the first node and the weights of the nodes
 /// used, linearly (the interval's two ends) or by Lagrange through the (up to) 4 nodes nearest x.
 struct Stencil {
   int first = 0, size = 0;
   std::array<double, 4> weight{};
+  bool holds = true;  ///< its nodes hold x's interval (else it extrapolates from one side)
 };
 Stencil linear_stencil(const std::vector<double>& axis, double x) {
   Stencil s;
@@ -188,6 +205,21 @@ Stencil lagrange(const std::vector<double>& axis, double x, int first, int size)
   }
   return s;
 }
+/// The derivatives along x of a stencil's weights at x (0 beyond the axis, where reads are clamped).
+std::array<double, 4> lagrange_slopes(const std::vector<double>& axis, const Stencil& s, double x) {
+  std::array<double, 4> d{};
+  if (x < axis.front() || x > axis.back()) return d;
+  const auto node = [&](int k) { return axis[static_cast<size_t>(s.first + k)]; };
+  for (int k = 0; k < s.size; ++k)
+    for (int m = 0; m < s.size; ++m) {
+      if (m == k) continue;
+      double term = 1.0 / (node(k) - node(m));
+      for (int l = 0; l < s.size; ++l)
+        if (l != k && l != m) term *= (x - node(l)) / (node(k) - node(l));
+      d[static_cast<size_t>(k)] += term;
+    }
+  return d;
+}
 Stencil lagrange_stencil(const std::vector<double>& axis, double x) {
   int i = 0;
   double f = 0.0;
@@ -196,8 +228,10 @@ Stencil lagrange_stencil(const std::vector<double>& axis, double x) {
   return lagrange(axis, std::clamp(x, axis.front(), axis.back()), std::clamp(i - 1, 0, static_cast<int>(axis.size()) - size),
                   size);
 }
-/// Every Lagrange stencil of 4, 3 or 2 nodes that holds the interval of x (clamped to the axis):
-/// the larger first, and of one size the one centred nearest x first.
+/// The Lagrange stencils of up to 4 nodes worth trying at x (clamped to the axis), best first:
+/// those that hold x's interval (4, 3, then 2 nodes; of one size the one centred nearest x first),
+/// then those that reach x from one side only, ending at the interval's nearer end, else at its
+/// farther (4, 3, 2, then 1 node: extrapolation over less than the interval).
 std::vector<Stencil> stencils_around(const std::vector<double>& axis, double x) {
   int i = 0;
   double f = 0.0;
@@ -212,6 +246,14 @@ std::vector<Stencil> stencils_around(const std::vector<double>& axis, double x) 
     std::stable_sort(firsts.begin(), firsts.end(), [&](int a, int b) { return off_centre(a) < off_centre(b); });
     for (int first : firsts) out.push_back(lagrange(axis, x, first, size));
   }
+  const bool low_nearer = f <= 0.5;
+  for (int size = std::min(4, n - 1); size >= 1; --size)
+    for (const bool low : {low_nearer, !low_nearer}) {
+      const int first = low ? i + 1 - size : i + 1;  // ends at node i, or starts at node i + 1
+      if (first < 0 || first + size > n) continue;
+      out.push_back(lagrange(axis, x, first, size));
+      out.back().holds = false;
+    }
   return out;
 }
 
@@ -265,6 +307,20 @@ MeshRead mesh_read(const CorrectionMesh& m, const Eigen::Vector2d& display, bool
   }
   return r;
 }
+/// Whether any corner of a cell is seen through the lens.
+bool corner_seen(const CorrectionMesh& m, const MeshCell& cell) {
+  const auto seen = [&](int i, int j) { return m.visible[static_cast<size_t>(j) * m.columns + i] != 0; };
+  return seen(cell.column, cell.row) || seen(cell.column + 1, cell.row) || seen(cell.column, cell.row + 1) ||
+         seen(cell.column + 1, cell.row + 1);
+}
+/// Whether every vertex the cubic read `r` weighs is seen through the lens.
+bool read_seen(const CorrectionMesh& m, const MeshRead& r) {
+  for (int b = 0; b < r.sy.size; ++b)
+    for (int a = 0; a < r.sx.size; ++a)
+      if (!m.visible[static_cast<size_t>(r.sy.first + b) * m.columns + static_cast<size_t>(r.sx.first + a)])
+        return false;
+  return true;
+}
 Eigen::Vector2d value(const CorrectionMesh& m, const MeshRead& r, int channel) {
   if (r.cubic) {
     Eigen::Vector2d out = Eigen::Vector2d::Zero();
@@ -317,6 +373,14 @@ std::string encode_display_correction(const DisplayCorrection& c) {
     for (const CorrectionMesh& g : c.gaze_meshes)
       meshes.push_back({{"uv_f32le_base64", base64_floats(g.uv)}, {"visible", g.visible}});
     gaze = {{"optical_axis_yaw_deg", c.gaze_yaw_deg}, {"optical_axis_pitch_deg", c.gaze_pitch_deg}, {"meshes", meshes}};
+    if (const ForwardMaps& f = c.gaze_forward; f.nodes > 0) {
+      nlohmann::json maps = nlohmann::json::array();
+      for (const std::vector<double>& values : f.values) maps.push_back(base64_floats(values));
+      gaze["forward"] = {{"nodes", f.nodes},
+                         {"aim_range", f.aim_range},
+                         {"layout", kForwardLayout},
+                         {"maps_f32le_base64", maps}};
+    }
   }
   const nlohmann::json doc = {
       {"format", kFormat},
@@ -456,6 +520,26 @@ DisplayCorrection decode_display_correction(const std::string& text, const std::
       e.finish();
       c.gaze_meshes.push_back(std::move(gm));
     }
+    if (g.has("forward")) {
+      g.value("forward");
+      core::ObjectReader fr(doc, g.child("forward"));
+      ForwardMaps& fw = c.gaze_forward;
+      fw.nodes = count(fr, "nodes", 4, kMaxForwardNodes);
+      const std::vector<double> range = fixed(fr, "aim_range", 4);
+      std::copy(range.begin(), range.end(), fw.aim_range.begin());
+      fr.string("layout");
+      const nlohmann::json& maps = fr.value("maps_f32le_base64");
+      if (!maps.is_array() || maps.size() != c.gaze_meshes.size())
+        fr.fail("maps_f32le_base64", "expected an array of one map a gaze mesh");
+      const size_t values = 12 * static_cast<size_t>(fw.nodes) * fw.nodes;
+      for (const nlohmann::json& map : maps) {
+        fw.values.emplace_back();
+        if (!map.is_string() || !floats_of_base64(map.get<std::string>(), values, fw.values.back()))
+          fr.fail("maps_f32le_base64",
+                  "expected base64 of " + std::to_string(values) + " little-endian float32 values a map");
+      }
+      fr.finish();
+    }
   }
   g.finish();
   r.finish();
@@ -470,6 +554,11 @@ DisplayCorrection read_display_correction(const std::string& path) {
 DisplayCorrectionQuery::DisplayCorrectionQuery(DisplayCorrection correction, MeshInterpolation interpolation)
     : c_(std::move(correction)), interpolation_(interpolation) {
   if (const std::string why = correction_problem(c_); !why.empty()) throw InputError("display correction: " + why);
+  const ForwardMaps& f = c_.gaze_forward;
+  for (int k = 0; k < f.nodes; ++k) {
+    aim_xs_.push_back(f.aim_range[0] + (f.aim_range[1] - f.aim_range[0]) * k / (f.nodes - 1));
+    aim_ys_.push_back(f.aim_range[2] + (f.aim_range[3] - f.aim_range[2]) * k / (f.nodes - 1));
+  }
 }
 
 std::array<Eigen::Vector2d, 3> DisplayCorrectionQuery::uv(const Eigen::Vector2d& display) const {
@@ -485,40 +574,139 @@ std::array<Eigen::Vector2d, 3> DisplayCorrectionQuery::uv(const Eigen::Vector2d&
   if (c_.gaze_meshes.empty())
     throw InputError("display correction query: the file has no gaze meshes (hmdsim distortion --gaze-samples)");
   // The gaze grid's nodes around the gaze (clamped to the grid) and their weights: the cell's two
-  // a side, linearly; cubically, the 4 nearest whose meshes all see the display point, else fewer.
-  // A mesh's values where its pose does not see the point are only continued from the seen ones
-  // (docs/distortion.md), and a cubic's weights beyond the cell would carry their error.
+  // a side, linearly; cubically, the 4 nearest whose meshes all see the display point. A mesh's
+  // values where its pose does not see the point are only continued from the seen ones
+  // (docs/distortion.md), and any weight on them would carry their error: where some of the 4 × 4
+  // do not see it, the forward maps are inverted, and without them the blend takes fewer nodes
+  // (3 or 2 a side, else one side's only, where the lens's fold has moved over the point).
   const size_t ny = c_.gaze_yaw_deg.size();
   Stencil sy = linear_stencil(c_.gaze_yaw_deg, yaw_deg), sp = linear_stencil(c_.gaze_pitch_deg, pitch_deg);
+  bool whole = true;     // the 4 × 4 (or as many as the grid has) all see the point
+  bool reached = false;  // a mesh of the gaze's own cell sees it
+  const MeshRead r = mesh_read(c_.mesh, display, interpolation_ == MeshInterpolation::kCubic);
+  const auto mesh_at = [&](int yaw, int pitch) -> const CorrectionMesh& {
+    return c_.gaze_meshes[static_cast<size_t>(pitch) * ny + static_cast<size_t>(yaw)];
+  };
   if (interpolation_ == MeshInterpolation::kCubic) {
     const MeshCell cell = locate_cell(c_.mesh, display);
+    for (int b = 0; b < 2; ++b)
+      for (int a = 0; a < 2; ++a) reached = reached || corner_seen(mesh_at(sy.first + a, sp.first + b), cell);
     const std::vector<Stencil> yaws = stencils_around(c_.gaze_yaw_deg, yaw_deg),
                                pitches = stencils_around(c_.gaze_pitch_deg, pitch_deg);
     const auto all_seen = [&](const Stencil& y, const Stencil& p) {
       for (int b = 0; b < p.size; ++b)
         for (int a = 0; a < y.size; ++a)
-          if (!cell_seen(c_.gaze_meshes[static_cast<size_t>(p.first + b) * ny + static_cast<size_t>(y.first + a)], cell))
-            return false;
+          if (!read_seen(mesh_at(y.first + a, p.first + b), r)) return false;
       return true;
     };
+    // Merit: holding the gaze on an axis outweighs any number of nodes; then the more nodes.
+    const auto merit = [](const Stencil& y, const Stencil& p) {
+      return 8 * (y.holds + p.holds) + y.size + p.size;
+    };
+    whole = all_seen(yaws.front(), pitches.front());
     int best = 0;
     for (const Stencil& y : yaws)
       for (const Stencil& p : pitches)
-        if (y.size + p.size > best && all_seen(y, p)) {
-          best = y.size + p.size;
+        if (merit(y, p) > best && all_seen(y, p)) {
+          best = merit(y, p);
           sy = y;
           sp = p;
         }
   }
-  const MeshRead r = mesh_read(c_.mesh, display, interpolation_ == MeshInterpolation::kCubic);
   std::array<Eigen::Vector2d, 3> out{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
   for (int b = 0; b < sp.size; ++b)
     for (int a = 0; a < sy.size; ++a) {
-      const CorrectionMesh& m = c_.gaze_meshes[static_cast<size_t>(sp.first + b) * ny + static_cast<size_t>(sy.first + a)];
+      const CorrectionMesh& m = mesh_at(sy.first + a, sp.first + b);
       const double w = sp.weight[static_cast<size_t>(b)] * sy.weight[static_cast<size_t>(a)];
       for (int ch = 0; ch < 3; ++ch) out[static_cast<size_t>(ch)] += w * value(m, r, ch);
     }
+  // Inverted only where the gaze's own cell reaches the point: elsewhere it is past the lens's
+  // reach for this gaze too (no chief ray to invert for), and the blend is only a continuation.
+  if (!whole && reached && c_.gaze_forward.nodes > 0) invert(display, yaw_deg, pitch_deg, out);
+
   return out;
+}
+
+void DisplayCorrectionQuery::invert(const Eigen::Vector2d& display, double yaw_deg, double pitch_deg,
+                                    std::array<Eigen::Vector2d, 3>& uv) const {
+  const ForwardMaps& f = c_.gaze_forward;
+  const size_t ny = c_.gaze_yaw_deg.size(), nodes = static_cast<size_t>(f.nodes);
+  const Stencil gy = lagrange_stencil(c_.gaze_yaw_deg, yaw_deg),
+                gp = lagrange_stencil(c_.gaze_pitch_deg, pitch_deg);
+  // The forward maps blended for the gaze and read cubically at an aim, one colour's: (display x,
+  // y, tangent x, y) and its derivatives along the aim's x and y (0 beyond the maps' range, where
+  // the read is clamped to their edge).
+  struct Read {
+    Eigen::Vector4d value = Eigen::Vector4d::Zero(), dx = Eigen::Vector4d::Zero(),
+                    dy = Eigen::Vector4d::Zero();
+  };
+  const auto at = [&](const Eigen::Vector2d& aim, int channel) {
+    const Stencil ax = lagrange_stencil(aim_xs_, aim.x()), ay = lagrange_stencil(aim_ys_, aim.y());
+    const std::array<double, 4> sx = lagrange_slopes(aim_xs_, ax, aim.x()),
+                                sy = lagrange_slopes(aim_ys_, ay, aim.y());
+    Read r;
+    for (int b = 0; b < gp.size; ++b)
+      for (int a = 0; a < gy.size; ++a) {
+        const double* m =
+            f.values[static_cast<size_t>(gp.first + b) * ny + static_cast<size_t>(gy.first + a)].data();
+        const double w = gp.weight[static_cast<size_t>(b)] * gy.weight[static_cast<size_t>(a)];
+        for (int q = 0; q < ay.size; ++q)
+          for (int k = 0; k < ax.size; ++k) {
+            const size_t node = static_cast<size_t>(ay.first + q) * nodes + static_cast<size_t>(ax.first + k);
+            const Eigen::Map<const Eigen::Vector4d> v(m + 12 * node + 4 * static_cast<size_t>(channel));
+            const size_t uk = static_cast<size_t>(k), uq = static_cast<size_t>(q);
+            r.value += (w * ax.weight[uk] * ay.weight[uq]) * v;
+            r.dx += (w * sx[uk] * ay.weight[uq]) * v;
+            r.dy += (w * ax.weight[uk] * sy[uq]) * v;
+          }
+      }
+    return r;
+  };
+  // Damped Newton's method for the aim where `part` (0: the display point, 2: the view tangent) of
+  // a colour's read is `target`. The display map folds at the lens's edge: its steps are at most a
+  // node long (a long step from a far start could cross the fold to its other branch), and a
+  // search that stops halving its residual after 3 steps fails (the point is past the fold).
+  const double reach = std::max(aim_xs_[1] - aim_xs_[0], aim_ys_[1] - aim_ys_[0]);
+  const auto newton = [&](int channel, int part, const Eigen::Vector2d& target, Eigen::Vector2d aim,
+                          double tolerance) -> std::optional<Eigen::Vector2d> {
+    Read now = at(aim, channel);
+    double last = 0.0;
+    Eigen::Vector2d r = now.value.segment<2>(part) - target;
+    for (int it = 0; it < 30; ++it) {
+      if (r.norm() <= tolerance) return aim;
+      if (part == 0 && it >= 3 && r.norm() > 0.5 * last) return std::nullopt;
+      last = r.norm();
+      Eigen::Matrix2d j;
+      j << now.dx.segment<2>(part), now.dy.segment<2>(part);
+      if (!(std::abs(j.determinant()) > 1e-12)) return std::nullopt;
+      Eigen::Vector2d step = j.inverse() * r;
+      if (part == 0 && step.norm() > reach) step *= reach / step.norm();
+      double s = 1.0;
+      for (; s > 1e-3; s *= 0.5) {
+        const Read next = at(aim - s * step, channel);
+        const Eigen::Vector2d rn = next.value.segment<2>(part) - target;
+        if (rn.norm() < r.norm()) {
+          aim -= s * step;
+          now = next;
+          r = rn;
+          break;
+        }
+      }
+      if (!(s > 1e-3)) return std::nullopt;
+    }
+    return std::nullopt;
+  };
+  // The start: green's aim whose view tangent is the blend's guess (that map is nearly affine), to
+  // 1e-6; then each colour's aim that lands on the display point, to 1e-10 of the display (a few
+  // nm), red and blue from green's.
+  const Eigen::Vector2d centre(0.5 * (f.aim_range[0] + f.aim_range[1]),
+                               0.5 * (f.aim_range[2] + f.aim_range[3]));
+  const Eigen::Vector2d start = newton(1, 2, c_.fov.tangent_of_uv(uv[1]), centre, 1e-6).value_or(centre);
+  const std::optional<Eigen::Vector2d> green = newton(1, 0, display, start, 1e-10);
+  if (!green) return;  // past the fold for this gaze: no chief ray reaches the point
+  for (int ch : {1, 0, 2})
+    if (const auto aim = ch == 1 ? green : newton(ch, 0, display, *green, 1e-10))
+      uv[static_cast<size_t>(ch)] = c_.fov.uv_of_tangent(at(*aim, ch).value.tail<2>());
 }
 
 }  // namespace hmd::gaze_lut

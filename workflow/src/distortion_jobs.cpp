@@ -113,12 +113,15 @@ StepReport build_distortion_job(const DistortionJob& j) {
          {"correction", file},
          {"uv_maps", maps},
          {"fov_deg",
-          {{"left", c.fov.angle_left * deg}, {"right", c.fov.angle_right * deg}, {"up", c.fov.angle_up * deg},
+          {{"left", c.fov.angle_left * deg},
+           {"right", c.fov.angle_right * deg},
+           {"up", c.fov.angle_up * deg},
            {"down", c.fov.angle_down * deg}}},
          {"meshes", report.meshes},
          {"vertices", report.vertices},
          {"visible", report.visible},
          {"unsolved", report.unsolved},
+         {"forward_nodes", report.forward_nodes},
          {"panotools_rms_arcmin", c.panotools.rms_arcmin},
          {"panotools_max_arcmin", c.panotools.max_arcmin},
          {"seconds", report.seconds}});
@@ -133,6 +136,11 @@ StepReport build_distortion_job(const DistortionJob& j) {
           c.panotools.aberration[2], c.panotools.rms_arcmin, c.panotools.max_arcmin);
     if (report.unsolved > 0)
       r.add("  %d vertex colours beyond the lens's reach (no chief ray) continued from the solved ones", report.unsolved);
+    if (report.forward_nodes > 0)
+      r.add(
+          "  each gaze mesh's forward map: %dx%d aims (the query inverts it where the lens's fold moves with "
+          "the gaze)",
+          report.forward_nodes, report.forward_nodes);
     r.add("  wrote %s/%s/uv_{red,green,blue}.exr (16-bit half: u, v, seen)", j.output.c_str(), c.eye.c_str());
   }
   return r;

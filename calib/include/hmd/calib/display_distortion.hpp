@@ -43,6 +43,13 @@ class ChiefRayTracer {
   std::optional<Ray> solve(const Eigen::Vector2d& display_mm, const Eigen::Vector2d& aim_guess) const;
   /// A first aim at a display point: the straight line from the pupil centre.
   Eigen::Vector2d straight_aim(const Eigen::Vector2d& display_mm) const;
+  struct Landing {
+    Eigen::Vector2d display_mm;  ///< where it meets the panel's plane (panel frame)
+    Eigen::Vector2d tangent;     ///< its view tangent, as Ray's
+  };
+  /// The ray leaving the pupil centre at `aim` through the optics without their rims (the panel's
+  /// plane unbounded); nullopt when it misses a surface or is totally reflected.
+  std::optional<Landing> forward(const Eigen::Vector2d& aim) const;
 
  private:
   std::optional<Eigen::Vector2d> land(const Eigen::Vector2d& aim) const;  ///< panel point, unvignetted
@@ -64,6 +71,7 @@ struct DistortionBuildReport {
   int vertices = 0;          ///< a mesh's
   int visible = 0;           ///< of the static mesh's vertices
   int unsolved = 0;          ///< vertex × colour × mesh with no chief ray (continued from the solved ones)
+  int forward_nodes = 0;     ///< the gaze meshes' forward maps: nodes a side (0: none)
   double seconds = 0.0;
 };
 

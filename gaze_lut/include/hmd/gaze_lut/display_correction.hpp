@@ -16,9 +16,11 @@
 
 namespace hmd::gaze_lut {
 
-/// The largest mesh a file holds (vertices a side; Monado's has 65) and the most gaze samples an axis.
+/// The largest mesh a file holds (vertices a side; Monado's has 65), the most gaze samples an axis,
+/// and the largest forward map (nodes a side).
 inline constexpr int kMaxCorrectionGrid = 257;
 inline constexpr int kMaxGazeSamplesAxis = 33;
+inline constexpr int kMaxForwardNodes = 129;
 
 /// The rendered view's frustum: angles (rad) of its four edges from the view axis (the HMD frame's
 /// −z, +x right, +y up), as XrFovf: left and down negative.
@@ -61,6 +63,21 @@ struct PanotoolsFit {
   Eigen::Vector2d tangent(const Eigen::Vector2d& display_mm, int channel) const;
 };
 
+/// The gaze meshes' forward maps (optional): for each gaze mesh's eye pose, on one uniform grid of
+/// `nodes` × `nodes` aims (the tangents x/−z, y/−z, HMD frame, of the chief ray as it leaves the
+/// pupil's centre) over aim_range, where that ray lands on the display's plane (display
+/// coordinates, through the optics without their rims) and its view tangent, per colour. This map
+/// is smooth in the gaze where the display meshes are not: past the lens's fold a display point has
+/// no chief ray, and the fold moves with the eye. So a cubic gaze query inverts the blended maps
+/// where some of the gaze meshes around it do not see the point (docs/distortion.md).
+struct ForwardMaps {
+  int nodes = 0;                      ///< a side; 0 when the file has none
+  std::array<double, 4> aim_range{};  ///< aim x from, x to, y from, y to
+  /// Per gaze mesh (its order), nodes row-major (aim y, then x), 12 values a node: for red, green
+  /// and blue the display x, y and the view tangent x, y.
+  std::vector<std::vector<double>> values;
+};
+
 struct DisplayCorrection {
   std::string eye;                 ///< "left" or "right"
   std::uint64_t headset_hash = 0;  ///< headset_file_hash() of the headset file it was traced from
@@ -75,6 +92,7 @@ struct DisplayCorrection {
   /// scene's eye.yaw_deg / pitch_deg), strictly increasing. Empty without gaze samples.
   std::vector<double> gaze_yaw_deg, gaze_pitch_deg;
   std::vector<CorrectionMesh> gaze_meshes;
+  ForwardMaps gaze_forward;
 };
 
 /// The JSON text; throws InputError when the correction is not consistent (as decoding checks).
@@ -100,14 +118,20 @@ class DisplayCorrectionQuery {
   std::array<Eigen::Vector2d, 3> uv(const Eigen::Vector2d& display) const;
   /// The same for the eye turned to (yaw, pitch) (deg, optical axis): the gaze meshes blended over
   /// their grid (clamped to it), bilinearly, or with kCubic by cubic Lagrange over the 4 × 4 nearest
-  /// whose meshes all see the display point (3 or 2 a side where some do not). Throws InputError
-  /// without gaze meshes.
+  /// whose meshes all see the display point; where some do not, the forward maps blended over the
+  /// 4 × 4 and inverted by Newton's method for the point (without forward maps: 3 or 2 gaze meshes
+  /// a side, else one side's only). Throws InputError without gaze meshes.
   std::array<Eigen::Vector2d, 3> uv(const Eigen::Vector2d& display, double yaw_deg, double pitch_deg) const;
   const DisplayCorrection& correction() const { return c_; }
 
  private:
+  /// kCubic, a gaze mesh or more around the gaze not seeing the point: `uv` (the blend's guess)
+  /// replaced, per colour, by the forward maps' inverse where Newton's method converges.
+  void invert(const Eigen::Vector2d& display, double yaw_deg, double pitch_deg,
+              std::array<Eigen::Vector2d, 3>& uv) const;
   DisplayCorrection c_;
   MeshInterpolation interpolation_;
+  std::vector<double> aim_xs_, aim_ys_;  ///< the forward maps' node aims
 };
 
 /// The grid cell holding a display point (clamped to the grid) and the fractions across it.
