@@ -588,9 +588,6 @@ std::array<Eigen::Vector2d, 3> DisplayCorrectionQuery::uv(const Eigen::Vector2d&
     return c_.gaze_meshes[static_cast<size_t>(pitch) * ny + static_cast<size_t>(yaw)];
   };
   if (interpolation_ == MeshInterpolation::kCubic) {
-    const MeshCell cell = locate_cell(c_.mesh, display);
-    for (int b = 0; b < 2; ++b)
-      for (int a = 0; a < 2; ++a) reached = reached || corner_seen(mesh_at(sy.first + a, sp.first + b), cell);
     const std::vector<Stencil> yaws = stencils_around(c_.gaze_yaw_deg, yaw_deg),
                                pitches = stencils_around(c_.gaze_pitch_deg, pitch_deg);
     const auto all_seen = [&](const Stencil& y, const Stencil& p) {
@@ -604,14 +601,23 @@ std::array<Eigen::Vector2d, 3> DisplayCorrectionQuery::uv(const Eigen::Vector2d&
       return 8 * (y.holds + p.holds) + y.size + p.size;
     };
     whole = all_seen(yaws.front(), pitches.front());
-    int best = 0;
-    for (const Stencil& y : yaws)
-      for (const Stencil& p : pitches)
-        if (merit(y, p) > best && all_seen(y, p)) {
-          best = merit(y, p);
-          sy = y;
-          sp = p;
-        }
+    if (whole) {
+      sy = yaws.front();
+      sp = pitches.front();
+    } else {
+      const MeshCell cell = locate_cell(c_.mesh, display);
+      for (int b = 0; b < 2; ++b)  // sy, sp: still the gaze's cell
+        for (int a = 0; a < 2; ++a)
+          reached = reached || corner_seen(mesh_at(sy.first + a, sp.first + b), cell);
+      int best = 0;
+      for (const Stencil& y : yaws)
+        for (const Stencil& p : pitches)
+          if (merit(y, p) > best && all_seen(y, p)) {
+            best = merit(y, p);
+            sy = y;
+            sp = p;
+          }
+    }
   }
   std::array<Eigen::Vector2d, 3> out{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
   for (int b = 0; b < sp.size; ++b)
@@ -623,7 +629,6 @@ std::array<Eigen::Vector2d, 3> DisplayCorrectionQuery::uv(const Eigen::Vector2d&
   // Inverted only where the gaze's own cell reaches the point: elsewhere it is past the lens's
   // reach for this gaze too (no chief ray to invert for), and the blend is only a continuation.
   if (!whole && reached && c_.gaze_forward.nodes > 0) invert(display, yaw_deg, pitch_deg, out);
-
   return out;
 }
 
