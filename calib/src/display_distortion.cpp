@@ -50,12 +50,17 @@ double halton(int i, int base) {
   return r;
 }
 
+/// A panel-frame point (mm from its centre, y up) → display coordinates: display_mm's inverse.
+Vec2 coordinate_of(const sim::Display& d, const Vec2& mm) {
+  return {mm.x() / d.width + 0.5, 0.5 - mm.y() / d.height};
+}
+
 /// Where the lens's axis meets the panel, in display coordinates (the centre of its distortion).
 Vec2 lens_axis_on_display(const sim::Scene& s) {
   const optics::Pose display_from_lens = s.display.hmd_from_display.inverse() * s.lens.hmd_from_lens;
   const Vec3 o = display_from_lens.translation(), a = display_from_lens.linear() * Vec3::UnitZ();
   const Vec2 mm = std::abs(a.z()) > 1e-9 ? Vec2((o + (-o.z() / a.z()) * a).head<2>()) : Vec2::Zero();
-  return {mm.x() / s.display.width + 0.5, 0.5 - mm.y() / s.display.height};
+  return coordinate_of(s.display, mm);
 }
 
 Spread spread(std::vector<double> v) {
@@ -366,7 +371,7 @@ gaze_lut::ForwardMaps forward_maps(const sim::Scene& optics, const std::vector<R
         const Vec2 aim(lo.x() + (hi.x() - lo.x()) * i / (n - 1), lo.y() + (hi.y() - lo.y()) * j / (n - 1));
         if (const auto l = tracer.forward(aim)) {
           const size_t k = static_cast<size_t>(j) * n + i;
-          at[k] = Vec2(l->display_mm.x() / d.width + 0.5, 0.5 - l->display_mm.y() / d.height);
+          at[k] = coordinate_of(d, l->display_mm);
           tangent[k] = l->tangent;
         }
       }
